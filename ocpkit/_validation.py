@@ -1,0 +1,115 @@
+"""Argument checks shared by every module: one place that words the error messages."""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import DimensionError, OCPDefinitionError, OptionError
+
+__all__ = [
+    "as_vector",
+    "as_matrix",
+    "check_name",
+    "check_positive",
+    "check_int",
+    "check_options",
+    "closest",
+]
+
+
+def closest(name: str, valid: Iterable[str], n: int = 3) -> list[str]:
+    """Return up to `n` entries of `valid` that look like `name`."""
+    return difflib.get_close_matches(name, list(valid), n=n, cutoff=0.5)
+
+
+def as_vector(
+    value: ArrayLike, n: int, name: str, *, allow_nan: bool = False
+) -> NDArray[np.float64]:
+    """Return `value` as a float vector of length `n`, or raise `DimensionError`.
+
+    A scalar is accepted when ``n == 1``.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise DimensionError(f"`{name}` must be numeric, got {value!r}") from exc
+    if arr.ndim == 0 and n == 1:
+        arr = arr.reshape(1)
+    if arr.ndim == 2 and 1 in arr.shape:
+        arr = arr.reshape(-1)
+    if arr.ndim != 1 or arr.shape[0] != n:
+        raise DimensionError(
+            f"`{name}` must have shape ({n},), got shape {np.shape(value)}"
+        )
+    if not allow_nan and not np.all(np.isfinite(arr)):
+        raise DimensionError(f"`{name}` must be finite, got {arr.tolist()}")
+    return arr
+
+
+def as_matrix(
+    value: ArrayLike, shape: tuple[int, int], name: str
+) -> NDArray[np.float64]:
+    """Return `value` as a float matrix of `shape`, or raise `DimensionError`."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise DimensionError(f"`{name}` must be numeric, got {value!r}") from exc
+    if arr.shape != tuple(shape):
+        raise DimensionError(f"`{name}` must have shape {tuple(shape)}, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise DimensionError(f"`{name}` must be finite")
+    return arr
+
+
+def check_name(name: str, valid: Sequence[str], what: str) -> int:
+    """Return the index of `name` in `valid`, or raise `OCPDefinitionError` naming it."""
+    if not isinstance(name, str):
+        raise OCPDefinitionError(f"a {what} name must be a string, got {name!r}")
+    try:
+        return list(valid).index(name)
+    except ValueError:
+        hint = closest(name, valid)
+        extra = f" (did you mean {', '.join(map(repr, hint))}?)" if hint else ""
+        raise OCPDefinitionError(
+            f"unknown {what} {name!r}{extra}; valid names: {', '.join(valid) or 'none'}"
+        ) from None
+
+
+def check_positive(value: float, name: str, *, strict: bool = True) -> float:
+    """Return `value` as a float if it is finite and positive (or >= 0)."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"`{name}` must be a number, got {value!r}") from exc
+    ok = v > 0 if strict else v >= 0
+    if not np.isfinite(v) or not ok:
+        rel = "> 0" if strict else ">= 0"
+        raise ValueError(f"`{name}` must be finite and {rel}, got {value!r}")
+    return v
+
+
+def check_int(value: int, name: str, minimum: int = 1) -> int:
+    """Return `value` if it is an integer >= `minimum`."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"`{name}` must be an integer, got {value!r}")
+    if value < minimum:
+        raise ValueError(f"`{name}` must be >= {minimum}, got {value}")
+    return int(value)
+
+
+def check_options(given: dict, valid: Iterable[str], what: str) -> None:
+    """Raise `OptionError` if `given` has a key that is not in `valid`."""
+    valid = list(valid)
+    for key in given:
+        if key not in valid:
+            hint = closest(key, valid)
+            extra = f"; did you mean {', '.join(map(repr, hint))}?" if hint else ""
+            raise OptionError(
+                f"unknown {what} {key!r}{extra} (valid: {', '.join(sorted(valid))})"
+                if len(valid) <= 40
+                else f"unknown {what} {key!r}{extra}"
+            )

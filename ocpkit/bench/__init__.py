@@ -1,0 +1,1 @@
+"""Problem library with reference optima, and the study runner for transcription choices."""

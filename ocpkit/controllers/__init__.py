@@ -1,0 +1,1 @@
+"""How to track a plan: the Controller protocol, LQR, gain-scheduled LQR, closed-loop simulation."""

@@ -1,0 +1,71 @@
+"""Fixed-step integrators (forward Euler, classical RK4) as SX CasADi functions."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import casadi as ca
+
+from .._validation import check_int
+from ..errors import OCPDefinitionError
+
+if TYPE_CHECKING:
+    from .model import Model
+
+__all__ = ["METHODS", "step_function", "euler_step", "rk4_step"]
+
+METHODS = ("euler", "rk4")
+
+
+def euler_step(f, x, u, h, p, d):
+    """One forward-Euler step ``x + h f(x, u, p, d)``."""
+    return x + h * f(x, u, p, d)
+
+
+def rk4_step(f, x, u, h, p, d):
+    """One classical fourth-order Runge-Kutta step with piecewise-constant ``u`` and ``d``."""
+    k1 = f(x, u, p, d)
+    k2 = f(x + h / 2 * k1, u, p, d)
+    k3 = f(x + h / 2 * k2, u, p, d)
+    k4 = f(x + h * k3, u, p, d)
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+_STEPS = {"euler": euler_step, "rk4": rk4_step}
+
+
+def step_function(model: "Model", method: str = "euler", substeps: int = 1) -> ca.Function:
+    """Build ``F(x, u, h, p, d) -> x_next`` for `model`: `substeps` steps of ``h/substeps``.
+
+    Parameters
+    ----------
+    model : Model
+    method : {"euler", "rk4"}
+    substeps : int, >= 1
+
+    Returns
+    -------
+    casadi.Function
+        An SX function with inputs x (nx,), u (nu,), h (scalar), p (np,), d (nd,).
+    """
+    if method not in _STEPS:
+        raise OCPDefinitionError(
+            f"`method` must be one of {', '.join(map(repr, METHODS))}, got {method!r}"
+        )
+    substeps = check_int(substeps, "substeps")
+    x = ca.SX.sym("x", model.nx)
+    u = ca.SX.sym("u", model.nu)
+    h = ca.SX.sym("h")
+    p = ca.SX.sym("p", model.np)
+    d = ca.SX.sym("d", model.nd)
+    step = _STEPS[method]
+    xn = x
+    for _ in range(substeps):
+        xn = step(model.f, xn, u, h / substeps, p, d)
+    return ca.Function(
+        f"{model.name}_{method}{substeps}",
+        [x, u, h, p, d],
+        [xn],
+        ["x", "u", "h", "p", "d"],
+        ["x_next"],
+    )

@@ -1,0 +1,1 @@
+"""What we want and how it becomes an NLP: problems, transcriptions, solvers, solutions."""

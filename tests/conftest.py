@@ -1,0 +1,5 @@
+"""Test configuration: headless matplotlib, shared fixtures."""
+
+import matplotlib
+
+matplotlib.use("Agg")
