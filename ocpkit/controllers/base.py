@@ -1,0 +1,134 @@
+"""The `Controller` protocol and the checks and Riccati solve shared by the LQR controllers.
+
+A controller is anything callable as ``u = controller(t, x)``: a state of shape (nx,) gives a
+control of shape (nu,), a stack of states of shape (R, nx) gives controls of shape (R, nu).
+`simulate` and `ocpkit.dynamics.rollout` accept any such callable.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import control
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .._validation import as_matrix
+from ..dynamics.model import Model
+from ..errors import DimensionError, SolveError
+
+__all__ = ["Controller", "check_weights", "solve_care"]
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """A state-feedback law ``u = controller(t, x)``.
+
+    Contract:
+
+    1. ``t`` is a float (the time), ``x`` an array of shape (nx,) or (R, nx).
+    2. The return value has shape (nu,) for a single state and (R, nu) for a stack; row ``r``
+       depends only on row ``r`` of ``x``.
+    3. A call does not change the controller (no hidden state between calls), so a
+       controller can be reused across simulations.
+    """
+
+    def __call__(self, t: float, x: ArrayLike) -> NDArray[np.float64]: ...
+
+
+def check_model(model: object) -> Model:
+    """Return `model` if it is an ocpkit `Model`, or raise `TypeError` naming it."""
+    if not isinstance(model, Model):
+        raise TypeError(f"`model` must be an ocpkit Model, got {type(model).__name__}")
+    return model
+
+
+def check_weights(
+    Q: ArrayLike, R: ArrayLike, nx: int, nu: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Validate LQR weights: `Q` (nx, nx) symmetric positive semidefinite, `R` (nu, nu)
+    symmetric positive definite.
+
+    Returns
+    -------
+    Q : ndarray, shape (nx, nx)
+    R : ndarray, shape (nu, nu)
+
+    Raises
+    ------
+    DimensionError
+        A weight has the wrong shape (a 1-D `R` is not taken as a diagonal: pass
+        ``np.diag(r)``).
+    ValueError
+        A weight is not symmetric, `Q` has a negative eigenvalue or `R` a non-positive one.
+    """
+    Q = as_matrix(Q, (nx, nx), "Q")
+    R = as_matrix(R, (nu, nu), "R")
+    for name, W in (("Q", Q), ("R", R)):
+        scale = max(1.0, float(np.abs(W).max()))
+        asym = float(np.abs(W - W.T).max())
+        if asym > 1e-10 * scale:
+            raise ValueError(
+                f"`{name}` must be symmetric, got max |{name} - {name}.T| = {asym:.3g}"
+            )
+    q_min = float(np.linalg.eigvalsh(Q).min())
+    if q_min < -1e-10 * max(1.0, float(np.abs(Q).max())):
+        raise ValueError(
+            f"`Q` must be positive semidefinite, got smallest eigenvalue {q_min:.3g}"
+        )
+    r_min = float(np.linalg.eigvalsh(R).min())
+    if r_min <= 1e-12 * max(1.0, float(np.abs(R).max())):
+        raise ValueError(f"`R` must be positive definite, got smallest eigenvalue {r_min:.3g}")
+    return Q, R
+
+
+def solve_care(
+    A: NDArray[np.float64], B: NDArray[np.float64], Q: NDArray[np.float64], R: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.complex128]]:
+    """Infinite-horizon continuous-time LQR gain by `control.lqr`.
+
+    Parameters
+    ----------
+    A : ndarray, shape (nx, nx)
+    B : ndarray, shape (nx, nu)
+    Q : ndarray, shape (nx, nx)
+    R : ndarray, shape (nu, nu)
+
+    Returns
+    -------
+    K : ndarray, shape (nu, nx)
+        ``R^-1 B^T S``.
+    S : ndarray, shape (nx, nx)
+        The stabilizing solution of the algebraic Riccati equation.
+    E : ndarray, shape (nx,)
+        Eigenvalues of ``A - B K``.
+
+    Raises
+    ------
+    SolveError
+        The Riccati equation has no stabilizing solution (``(A, B)`` not stabilizable, or
+        ``(Q, A)`` with an unobservable mode on the imaginary axis).
+    """
+    try:
+        K, S, E = control.lqr(A, B, Q, R)
+    except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
+        raise SolveError(f"the Riccati equation has no stabilizing solution: {exc}") from exc
+    K = np.asarray(K, dtype=float)
+    S = np.asarray(S, dtype=float)
+    E = np.asarray(E).reshape(-1)
+    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(S))) or np.max(E.real) >= 0:
+        raise SolveError(
+            "the Riccati equation has no stabilizing solution: closed-loop eigenvalues "
+            f"{np.round(E, 6).tolist()}"
+        )
+    return K, S, E
+
+
+def as_states(x: ArrayLike, nx: int) -> tuple[NDArray[np.float64], bool]:
+    """Return `x` as a stack (R, nx) and whether it was a single state (nx,)."""
+    X = np.asarray(x, dtype=float)
+    if X.ndim == 1 and X.shape[0] == nx:
+        return X[None, :], True
+    if X.ndim == 2 and X.shape[1] == nx:
+        return X, False
+    raise DimensionError(f"`x` must have shape ({nx},) or (R, {nx}), got shape {X.shape}")

@@ -1,0 +1,126 @@
+"""`LQR`: infinite-horizon LQR about one operating point of a model's AD linearization."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .._validation import as_vector
+from ..dynamics.model import Model
+from .base import as_states, check_model, check_weights, solve_care
+
+__all__ = ["LQR"]
+
+
+class LQR:
+    """Linear-quadratic regulator ``u = u_ref - K (x - x_ref)``.
+
+    The gain comes from `control.lqr` on ``(A, B) = model.linearize(x_ref, u_ref)``: it
+    minimizes ``integral (dx' Q dx + du' R du) dt`` for the linearized dynamics.
+
+    Parameters
+    ----------
+    model : Model
+    x_ref : array_like, shape (nx,)
+        Operating-point state.
+    u_ref : array_like, shape (nu,)
+        Operating-point control (the feedforward).
+    Q : array_like, shape (nx, nx)
+        State weight, symmetric positive semidefinite.
+    R : array_like, shape (nu, nu)
+        Control weight, symmetric positive definite.
+    params : array_like, shape (np,), or mapping, optional
+        Model parameters for the linearization; the model's values when omitted.
+    saturate : bool, optional
+        Clip the control to the model's control bounds (default True).
+
+    Attributes
+    ----------
+    K : ndarray, shape (nu, nx)
+        Feedback gain ``R^-1 B^T S``.
+    S : ndarray, shape (nx, nx)
+        Riccati solution; ``dx0' S dx0`` is the optimal cost of the linear problem.
+    E : ndarray, shape (nx,)
+        Closed-loop eigenvalues of ``A - B K``.
+    A : ndarray, shape (nx, nx)
+    B : ndarray, shape (nx, nu)
+
+    Raises
+    ------
+    DimensionError, ValueError
+        Bad shapes or weights (before any linearization).
+    SolveError
+        The Riccati equation has no stabilizing solution at this operating point.
+
+    Examples
+    --------
+    >>> from ocpkit.dynamics import PlanarQuadrotor
+    >>> quad = PlanarQuadrotor()
+    >>> uh = quad.hover_thrust
+    >>> lqr = LQR(quad, [0, 0, 5, 0, 0, 0], [uh, uh], np.eye(6), np.eye(2))
+    >>> lqr.K.shape
+    (2, 6)
+    """
+
+    def __init__(
+        self,
+        model: Model,
+        x_ref: ArrayLike,
+        u_ref: ArrayLike,
+        Q: ArrayLike,
+        R: ArrayLike,
+        *,
+        params: ArrayLike | Mapping[str, float] | None = None,
+        saturate: bool = True,
+    ) -> None:
+        self.model = check_model(model)
+        self.x_ref = as_vector(x_ref, model.nx, "x_ref")
+        self.u_ref = as_vector(u_ref, model.nu, "u_ref")
+        self.Q, self.R = check_weights(Q, R, model.nx, model.nu)
+        self.saturate = bool(saturate)
+        self.u_lower, self.u_upper = model.control_bounds_arrays()
+        self.A, self.B = model.linearize(self.x_ref, self.u_ref, p=params)
+        self.K, self.S, self.E = solve_care(self.A, self.B, self.Q, self.R)
+
+    def __call__(self, t: float, x: ArrayLike) -> NDArray[np.float64]:
+        """The control at state `x`.
+
+        Parameters
+        ----------
+        t : float
+            Time (unused: the law is time-invariant).
+        x : array_like, shape (nx,) or (R, nx)
+
+        Returns
+        -------
+        u : ndarray, shape (nu,) or (R, nu)
+        """
+        X, single = as_states(x, self.model.nx)
+        U = self.u_ref - (X - self.x_ref) @ self.K.T
+        if self.saturate:
+            U = np.clip(U, self.u_lower, self.u_upper)
+        return U[0] if single else U
+
+    def cost_to_go(self, x: ArrayLike) -> NDArray[np.float64] | float:
+        """The linear problem's optimal cost ``(x - x_ref)' S (x - x_ref)``.
+
+        Parameters
+        ----------
+        x : array_like, shape (nx,) or (R, nx)
+
+        Returns
+        -------
+        float, or ndarray of shape (R,)
+        """
+        X, single = as_states(x, self.model.nx)
+        dX = X - self.x_ref
+        V = np.einsum("ri,ij,rj->r", dX, self.S, dX)
+        return float(V[0]) if single else V
+
+    def __repr__(self) -> str:
+        return (
+            f"LQR(model={self.model.name}, x_ref={self.x_ref.tolist()}, "
+            f"u_ref={self.u_ref.tolist()}, saturate={self.saturate})"
+        )
