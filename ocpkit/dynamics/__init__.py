@@ -3,6 +3,8 @@
 from .discretization import METHODS, step_function
 from .model import Model, Named
 from .models import DoubleIntegrator, PlanarQuadrotor, Unicycle
+from .rollout import Rollout, rollout
+from .wind import WindField
 
 __all__ = [
     "Model",
@@ -12,4 +14,7 @@ __all__ = [
     "PlanarQuadrotor",
     "step_function",
     "METHODS",
+    "rollout",
+    "Rollout",
+    "WindField",
 ]
