@@ -1,0 +1,84 @@
+"""Turn a solver's raw result into a `Solution`: trajectories, statistics, violated constraints."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .solution import Solution, SolveStats, Violation
+
+if TYPE_CHECKING:
+    from .nlp import NLP
+    from .problem import OCP
+
+__all__ = ["make_solution", "violations"]
+
+VIOLATION_TOL = 1e-6
+
+
+def violations(nlp: "NLP", w: np.ndarray, g: np.ndarray, bounds, tol: float = VIOLATION_TOL):
+    """Constraints and bounds violated at ``(w, g)`` by more than `tol`, largest first.
+
+    Returns
+    -------
+    list of Violation, float
+        The violations and the largest violation (0 when everything holds).
+    """
+    lbx, ubx, lbg, ubg = bounds
+    vx = np.maximum(np.maximum(lbx - w, w - ubx), 0.0)
+    vg = np.maximum(np.maximum(lbg - g, g - ubg), 0.0) if g.size else np.zeros(0)
+    worst = float(max(vx.max(initial=0.0), vg.max(initial=0.0)))
+    out = []
+    model = nlp.spec.model
+    for i in np.nonzero(vg > tol)[0]:
+        out.append(Violation(nlp.row_label(int(i)), float(vg[i])))
+    for i in np.nonzero(vx > tol)[0]:
+        out.append(Violation(nlp.var_label(int(i), model.state_names, model.control_names), float(vx[i])))
+    out.sort(key=lambda v: -v.amount)
+    return out, worst
+
+
+def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: str | None,
+                  w0: np.ndarray, bounds, pv: np.ndarray, solve_time: float,
+                  build_time: float) -> Solution:
+    """Assemble the `Solution` of one solve (also of a failed or crashed one)."""
+    model = ocp.model
+    if res is not None:
+        w = np.asarray(res["x"]).ravel()
+        g = np.asarray(res["g"]).ravel()
+        cost = float(res["f"])
+        lam_x = np.asarray(res["lam_x"]).ravel()
+        lam_g = np.asarray(res["lam_g"]).ravel()
+    else:
+        w, lam_x, lam_g = w0, None, None
+        g = np.full(nlp.maps.ng, np.nan)
+        cost = float("nan")
+    X, U, tf = nlp.traj(w, pv)
+    X, U = np.asarray(X), np.asarray(U)
+    tf = float(tf)
+    t = tf * nlp.transcription.tau
+    found, worst = violations(nlp, w, g, bounds) if res is not None else ([], float("nan"))
+    success = bool(stats.get("success", False)) and error is None
+    status = str(stats.get("return_status", "exception" if error else "unknown"))
+    if error is not None:
+        message = f"the solver raised an error: {error.strip().splitlines()[-1]}"
+    elif success:
+        message = f"{nlp.preset.name} converged ({status}) in {stats.get('iter_count', 0)} iterations"
+    else:
+        shown = "; ".join(str(v) for v in found[:8])
+        more = f" and {len(found) - 8} more" if len(found) > 8 else ""
+        message = (f"{nlp.preset.name} did not converge: {status} after "
+                   f"{stats.get('iter_count', 0)} iterations"
+                   + (f"; violated: {shown}{more}" if found else ""))
+    sizes = nlp.sizes()
+    st = SolveStats(
+        iterations=int(stats.get("iter_count", 0)), solve_time=solve_time, build_time=build_time,
+        max_violation=worst, solver=nlp.preset.name, transcription=repr(nlp.transcription), **sizes,
+    )
+    return Solution(
+        t=t, x=X.T.reshape(-1, model.nx), u=U.T.reshape(-1, model.nu), tf=tf, cost=cost,
+        success=success, status=status, message=message, stats=st,
+        state_names=model.state_names, control_names=model.control_names, violations=found,
+        params=ocp.parameters, model=model, _w=w, _lam_x=lam_x, _lam_g=lam_g, _nlp_key=nlp.key,
+    )

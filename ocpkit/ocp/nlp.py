@@ -1,0 +1,230 @@
+"""The assembly layer: decision variables and constraint rows in stage order, and the solver call.
+
+Transcriptions declare SX variables and constraints through `NLPBuilder`, tagged with their
+stage so that the finished NLP is laid out stage by stage (what structure-exploiting
+solvers such as fatrop need), whatever order they were declared in. `NLPBuilder.finish`
+returns an `NLP`: the CasADi ``nlpsol`` built once, plus index maps that turn an OCP's
+current numbers (bounds, boundary values, guesses) into the solver's inputs, so a re-solve
+with new values builds nothing.
+
+Why not ``casadi.Opti``: Opti assembles in MX and adds per-solve overhead (about 15 ms for
+P1 against about 5 ms for a direct ``nlpsol`` call, see PERFORMANCE.md); SX assembly here is
+expanded by construction, keeps a name for every constraint row, and lays out stages for
+fatrop. The vocabulary (variables, ``subject_to``, parameters) is Opti's.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["NLPBuilder", "NLP", "VarBlock", "ConBlock"]
+
+# Declaration order inside a stage, as fatrop wants it: variables (states before controls),
+# then the gap-closing constraint, then initial, path and terminal constraints.
+PRIO_STATE, PRIO_AUX, PRIO_CONTROL, PRIO_TIME = 0, 1, 2, 3
+PRIO_DYNAMICS, PRIO_INITIAL, PRIO_PATH, PRIO_FINAL = 0, 1, 2, 3
+
+
+@dataclass
+class VarBlock:
+    sym: ca.SX
+    kind: str  # "x" (state-like), "u" (control), "tf" (final time), "z" (free auxiliary)
+    stage: int
+    prio: int
+    tau: float  # position in the horizon, in [0, 1], for guesses
+    label: str  # "state", "control", "final time", ...
+    node: int
+
+
+@dataclass
+class ConBlock:
+    expr: ca.SX
+    lb: np.ndarray
+    ub: np.ndarray
+    equality: np.ndarray
+    stage: int
+    prio: int
+    labels: list[str]
+    source: tuple | None = None  # ("initial" | "final", state indices): values set at solve
+
+
+class NLPBuilder:
+    """Collects variables, constraints and the objective of one NLP.
+
+    Parameters
+    ----------
+    p : casadi.SX
+        The NLP's parameter vector (the OCP's parameters).
+    """
+
+    def __init__(self, p: ca.SX) -> None:
+        self.p = p
+        self.vars: list[VarBlock] = []
+        self.cons: list[ConBlock] = []
+        self.f: ca.SX = ca.SX(0)
+
+    def variable(
+        self, n: int, kind: str, stage: int, *, tau: float = 0.0, label: str = "",
+        node: int = 0, prio: int | None = None,
+    ) -> ca.SX:
+        """Declare ``n`` decision variables; return their SX symbol, shape (n, 1)."""
+        sym = ca.SX.sym(f"{kind}{stage}", n)
+        if prio is None:
+            prio = {"x": PRIO_STATE, "z": PRIO_AUX, "u": PRIO_CONTROL, "tf": PRIO_TIME}[kind]
+        self.vars.append(VarBlock(sym, kind, stage, prio, float(tau), label, node))
+        return sym
+
+    def constrain(
+        self, expr: ca.SX, lb: Any, ub: Any, *, stage: int, prio: int, labels: list[str],
+        equality: Any = None, source: tuple | None = None,
+    ) -> None:
+        """Add rows ``lb <= expr <= ub`` (``labels`` names each row)."""
+        n = int(expr.numel())
+        if n == 0:
+            return
+        lb = np.broadcast_to(np.asarray(lb, float), (n,)).copy()
+        ub = np.broadcast_to(np.asarray(ub, float), (n,)).copy()
+        eq = lb == ub if equality is None else np.broadcast_to(np.asarray(equality, bool), (n,))
+        self.cons.append(ConBlock(ca.reshape(expr, n, 1), lb, ub, np.array(eq), stage, prio,
+                                  list(labels), source))
+
+    def add_objective(self, expr: ca.SX) -> None:
+        self.f = self.f + expr
+
+    def finish(
+        self, X: ca.SX, U: ca.SX, tf: ca.SX, *, plugin: str, options: dict, name: str,
+        nx: int, nu: int, equality_flags: bool = False,
+    ) -> "NLP":
+        """Order everything by stage, build the ``nlpsol`` and the index maps."""
+        order = sorted(range(len(self.vars)), key=lambda i: (self.vars[i].stage, self.vars[i].prio, i))
+        blocks = [self.vars[i] for i in order]
+        corder = sorted(range(len(self.cons)), key=lambda i: (self.cons[i].stage, self.cons[i].prio, i))
+        cblocks = [self.cons[i] for i in corder]
+        w = ca.vertcat(*[b.sym for b in blocks])
+        g = ca.vertcat(*[c.expr for c in cblocks]) if cblocks else ca.SX(0, 1)
+        maps = _IndexMaps.from_blocks(blocks, cblocks, nx, nu)
+        opts = dict(options)
+        if equality_flags:
+            opts["equality"] = [bool(e) for e in maps.equality]
+        t0 = time.perf_counter()
+        solver = ca.nlpsol(name, plugin, {"x": w, "f": self.f, "g": g, "p": self.p}, opts)
+        traj = ca.Function(f"{name}_traj", [w, self.p], [X, U, tf])
+        return NLP(solver=solver, traj=traj, maps=maps, plugin=plugin,
+                   solver_build_time=time.perf_counter() - t0, w=w, g=g, f=self.f, p=self.p)
+
+
+@dataclass
+class _IndexMaps:
+    nw: int
+    ng: int
+    x_idx: np.ndarray  # (M, nx) indices of state-like blocks
+    x_tau: np.ndarray  # (M,)
+    u_idx: np.ndarray  # (K, nu)
+    u_tau: np.ndarray  # (K,)
+    tf_idx: np.ndarray  # (T,)
+    z_idx: np.ndarray  # free auxiliaries
+    var_labels: list[tuple[int, int, str, int, str]]  # (start, n, label, node, kind)
+    lbg: np.ndarray
+    ubg: np.ndarray
+    equality: np.ndarray
+    row_labels: list[str]
+    sources: list[tuple[str, np.ndarray, np.ndarray]]  # (kind, rows, state indices)
+
+    @classmethod
+    def from_blocks(cls, blocks: list[VarBlock], cblocks: list[ConBlock], nx: int, nu: int):
+        offset = 0
+        x_idx, x_tau, u_idx, u_tau, tf_idx, z_idx, labels = [], [], [], [], [], [], []
+        for b in blocks:
+            n = int(b.sym.numel())
+            idx = np.arange(offset, offset + n)
+            if b.kind == "x":
+                x_idx.append(idx), x_tau.append(b.tau)
+            elif b.kind == "u":
+                u_idx.append(idx), u_tau.append(b.tau)
+            elif b.kind == "tf":
+                tf_idx.extend(idx.tolist())
+            else:
+                z_idx.extend(idx.tolist())
+            labels.append((offset, n, b.label, b.node, b.kind))
+            offset += n
+        rows, lbg, ubg, eq, sources = [], [], [], [], []
+        r = 0
+        for c in cblocks:
+            n = int(c.expr.numel())
+            rows.extend(c.labels)
+            lbg.append(c.lb), ubg.append(c.ub), eq.append(c.equality)
+            if c.source is not None:
+                sources.append((c.source[0], np.arange(r, r + n), np.asarray(c.source[1], int)))
+            r += n
+        cat = (lambda a: np.concatenate(a) if a else np.zeros(0))
+        return cls(
+            nw=offset, ng=r,
+            x_idx=np.array(x_idx, int).reshape(-1, nx), x_tau=np.array(x_tau, float),
+            u_idx=np.array(u_idx, int).reshape(-1, nu), u_tau=np.array(u_tau, float),
+            tf_idx=np.array(tf_idx, int), z_idx=np.array(z_idx, int), var_labels=labels,
+            lbg=cat(lbg), ubg=cat(ubg), equality=cat(eq).astype(bool), row_labels=rows,
+            sources=sources,
+        )
+
+
+@dataclass
+class NLP:
+    """A built NLP: the solver, the trajectory map and the index maps. Built once, solved often."""
+
+    solver: ca.Function
+    traj: ca.Function
+    maps: _IndexMaps
+    plugin: str
+    solver_build_time: float
+    w: ca.SX
+    g: ca.SX
+    f: ca.SX
+    p: ca.SX
+    build_time: float = 0.0
+    n_solves: int = 0
+    _sizes: dict | None = field(default=None, repr=False)
+
+    def sizes(self) -> dict[str, int]:
+        """Numbers of variables, constraints and Jacobian / Hessian nonzeros (computed once)."""
+        if self._sizes is None:
+            jac = self._nnz("nlp_jac_g")
+            hess = self._nnz("nlp_hess_l")
+            if jac is None:
+                jac = int(ca.jacobian(self.g, self.w).nnz())
+            if hess is None:
+                lam = ca.SX.sym("lam", self.g.numel())
+                hess = int(ca.triu(ca.hessian(self.f + ca.dot(lam, self.g), self.w)[0]).nnz())
+            self._sizes = {
+                "n_variables": self.maps.nw, "n_constraints": self.maps.ng,
+                "nnz_jacobian": jac, "nnz_hessian": hess,
+            }
+        return self._sizes
+
+    def _nnz(self, fname: str) -> int | None:
+        try:
+            fun = self.solver.get_function(fname)
+        except RuntimeError:  # not every plugin builds this function
+            return None
+        sp = fun.sparsity_out(fun.n_out() - 1)
+        return int(ca.triu(ca.DM.ones(sp)).nnz()) if fname == "nlp_hess_l" else int(sp.nnz())
+
+    def row_label(self, i: int) -> str:
+        return self.maps.row_labels[i]
+
+    def var_label(self, i: int, state_names, control_names) -> str:
+        for start, n, label, node, kind in self.maps.var_labels:
+            if start <= i < start + n:
+                j = i - start
+                if kind == "x" and n == len(state_names):
+                    return f"bound on {label} {state_names[j]} at node {node}"
+                if kind == "u" and n == len(control_names):
+                    return f"bound on control {control_names[j]} at node {node}"
+                if kind == "tf":
+                    return "bound on final time"
+                return f"bound on {label} {j} at node {node}"
+        return f"bound on variable {i}"

@@ -1,0 +1,487 @@
+"""`OCP`: the transcription-agnostic problem statement, and the solve loop around a built NLP.
+
+The statement holds symbolic functions (cost, constraints) and numbers (boundary values,
+bounds, parameter values) apart: a change of numbers re-solves the NLP already built; a
+change of structure (a new constraint, another set of fixed states) builds a new one.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .._validation import as_vector, check_name
+from ..dynamics.model import Model, Named
+from ..errors import OCPDefinitionError
+from .guess import Guess, resolve_guess
+from .horizon import FixedTime, FreeTime, as_horizon
+from .nlp import NLP, NLPBuilder
+from .relations import Rows, parse_relations
+from .solution import Solution, SolveStats, Violation
+from .solvers import is_option_error, resolve_options, solver_preset
+from .transcription import ProblemSpec, Transcription
+
+__all__ = ["OCP"]
+
+VIOLATION_TOL = 1e-6
+
+
+class OCP:
+    """An optimal control problem on a `Model`.
+
+    Parameters
+    ----------
+    model : Model
+    horizon : float or FixedTime or FreeTime
+        A float is a fixed final time; ``FreeTime(guess, lower, upper)`` a free one.
+
+    Examples
+    --------
+    >>> from ocpkit.dynamics import Unicycle
+    >>> from ocpkit.ocp import OCP, FreeTime, MultipleShooting
+    >>> ocp = OCP(Unicycle(), horizon=FreeTime(guess=20.0))
+    >>> ocp.initial_state([0.0, 0.0, 1.5708])
+    >>> ocp.final_state(x=5.0, y=5.0)
+    >>> ocp.minimize(running=lambda x, u: 1 + u["v"] ** 2 + u["om"] ** 2)
+    >>> sol = ocp.solve(MultipleShooting(N=20))
+    """
+
+    def __init__(self, model: Model, horizon: float | FixedTime | FreeTime) -> None:
+        if not isinstance(model, Model):
+            raise TypeError(f"`model` must be an ocpkit Model, got {type(model).__name__}")
+        self.model = model
+        self.horizon = as_horizon(horizon)
+        nx, nu = model.nx, model.nu
+        self._x_sym = ca.SX.sym("x", nx)
+        self._u_sym = ca.SX.sym("u", nu)
+        self._xf_sym = ca.SX.sym("xf", nx)
+        self._tf_sym = ca.SX.sym("tf")
+        self._initial: dict[int, float] = {}
+        self._final: dict[int, float] = {}
+        lo, hi = model.control_bounds_arrays()
+        self._u_lb, self._u_ub = lo, hi
+        self._x_lb, self._x_ub = np.full(nx, -np.inf), np.full(nx, np.inf)
+        for name, (a, b) in model.state_bounds.items():
+            i = model.state_index(name)
+            self._x_lb[i], self._x_ub[i] = a, b
+        self._params: dict[str, ca.SX] = {}
+        self._param_values: dict[str, np.ndarray] = {}
+        self._running: ca.SX | None = None
+        self._terminal: ca.SX | None = None
+        self._path: list[Rows] = []
+        self._final_cons: list[Rows] = []
+        self._version = 0
+        self._cache: dict[tuple, NLP] = {}
+        self.n_builds = 0
+
+    # -- boundary conditions and bounds ---------------------------------------------------
+    def _values(self, values: ArrayLike | None, named: Mapping[str, float], what: str) -> dict[int, float]:
+        names = self.model.state_names
+        if values is not None and named:
+            raise OCPDefinitionError(f"give `{what}` as a full vector or by name, not both")
+        if values is not None:
+            vec = as_vector(values, self.model.nx, what)
+            return dict(enumerate(vec.tolist()))
+        if not named:
+            raise OCPDefinitionError(f"`{what}` needs a vector of length {self.model.nx} or state names")
+        out = {}
+        for name, v in named.items():
+            out[check_name(name, names, "state")] = float(as_vector(v, 1, f"{what}[{name!r}]")[0])
+        return out
+
+    def initial_state(self, values: ArrayLike | None = None, **named: float) -> None:
+        """Fix the initial state: a full vector, shape (nx,), or some states by name."""
+        new = self._values(values, named, "initial_state")
+        if set(new) != set(self._initial):
+            self._version += 1
+        self._initial = new
+
+    def final_state(self, values: ArrayLike | None = None, **named: float) -> None:
+        """Fix the final state: a full vector, shape (nx,), or some states by name (others free)."""
+        new = self._values(values, named, "final_state")
+        if set(new) != set(self._final):
+            self._version += 1
+        self._final = new
+
+    @staticmethod
+    def _pair(lower: float, upper: float, what: str) -> tuple[float, float]:
+        try:
+            lo, hi = float(lower), float(upper)
+        except (TypeError, ValueError):
+            raise OCPDefinitionError(f"`{what}` bounds must be numbers, got {lower!r}, {upper!r}") from None
+        if np.isnan(lo) or np.isnan(hi):
+            raise OCPDefinitionError(f"`{what}` bounds must not be NaN")
+        if lo > hi:
+            raise OCPDefinitionError(f"`{what}`: lower bound {lo} > upper bound {hi}")
+        return lo, hi
+
+    def bound_state(self, name: str, lower: float = -np.inf, upper: float = np.inf) -> None:
+        """Bound state `name` at every node: ``lower <= x[name] <= upper``."""
+        i = check_name(name, self.model.state_names, "state")
+        self._x_lb[i], self._x_ub[i] = self._pair(lower, upper, f"bound_state({name!r})")
+
+    def bound_control(self, name: str, lower: float = -np.inf, upper: float = np.inf) -> None:
+        """Bound control `name` (overrides the model's default bounds)."""
+        i = check_name(name, self.model.control_names, "control")
+        self._u_lb[i], self._u_ub[i] = self._pair(lower, upper, f"bound_control({name!r})")
+
+    # -- parameters -----------------------------------------------------------------------
+    def parameter(self, name: str, value: ArrayLike) -> ca.SX:
+        """Declare a parameter: a symbol for cost and constraints, re-set without rebuilding.
+
+        Parameters
+        ----------
+        name : str
+        value : float or array_like, shape (n,)
+
+        Returns
+        -------
+        casadi.SX, shape (n, 1)
+        """
+        if not isinstance(name, str) or not name.isidentifier():
+            raise OCPDefinitionError(f"parameter `name` must be an identifier, got {name!r}")
+        if name in self._params:
+            raise OCPDefinitionError(f"parameter {name!r} is already declared")
+        arr = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
+        vec = as_vector(arr, arr.size, f"parameter {name!r} value")
+        sym = ca.SX.sym(name, vec.size)
+        self._params[name] = sym
+        self._param_values[name] = vec
+        self._version += 1
+        return sym
+
+    def set_parameter(self, name: str, value: ArrayLike) -> None:
+        """Set a parameter's value for the next solve (nothing is rebuilt)."""
+        check_name(name, list(self._params), "parameter")
+        n = self._param_values[name].size
+        self._param_values[name] = as_vector(value, n, f"parameter {name!r} value")
+
+    @property
+    def parameters(self) -> dict[str, NDArray[np.float64]]:
+        """Current parameter values by name (copies)."""
+        return {k: v.copy() for k, v in self._param_values.items()}
+
+    # -- cost and constraints -------------------------------------------------------------
+    def _views(self):
+        m = self.model
+        return Named(self._x_sym, m.state_names, "state"), Named(self._u_sym, m.control_names, "control")
+
+    def _scalar(self, fn: Callable, args: tuple, what: str) -> ca.SX:
+        if not callable(fn):
+            raise OCPDefinitionError(f"`{what}` must be a function, got {type(fn).__name__}")
+        out = fn(*args)
+        if isinstance(out, (int, float)) and not isinstance(out, bool):
+            out = ca.SX(float(out))
+        if not isinstance(out, (ca.SX, ca.DM)):
+            raise OCPDefinitionError(f"`{what}` must return a scalar expression, got {type(out).__name__}")
+        out = ca.SX(out)
+        if out.numel() != 1:
+            raise OCPDefinitionError(f"`{what}` must return a scalar, got shape {out.shape}")
+        return out
+
+    def minimize(self, running: Callable | None = None, terminal: Callable | None = None) -> None:
+        """Set the objective ``integral of running(x, u) dt + terminal(xf, tf)``.
+
+        Parameters
+        ----------
+        running : callable, optional
+            ``running(x, u)`` with named views ``x["..."]``, ``u["..."]``; a scalar.
+        terminal : callable, optional
+            ``terminal(xf, tf)``; a scalar.
+        """
+        if running is None and terminal is None:
+            raise OCPDefinitionError("`minimize` needs a `running` or a `terminal` cost")
+        x, u = self._views()
+        self._running = self._scalar(running, (x, u), "running") if running is not None else None
+        xf = Named(self._xf_sym, self.model.state_names, "state")
+        self._terminal = (self._scalar(terminal, (xf, self._tf_sym), "terminal")
+                          if terminal is not None else None)
+        self._version += 1
+
+    def subject_to_path(self, constraint: Callable) -> None:
+        """Add a path constraint ``constraint(x, u)`` (a relation), enforced at every node."""
+        if not callable(constraint):
+            raise OCPDefinitionError("`constraint` must be a function of (x, u) returning a relation")
+        rows = parse_relations(constraint(*self._views()), f"path constraint {len(self._path)}")
+        self._path.append(rows)
+        self._version += 1
+
+    def subject_to_final(self, constraint: Callable) -> None:
+        """Add a final constraint ``constraint(xf, tf)`` (a relation)."""
+        if not callable(constraint):
+            raise OCPDefinitionError("`constraint` must be a function of (xf, tf) returning a relation")
+        xf = Named(self._xf_sym, self.model.state_names, "state")
+        rows = parse_relations(constraint(xf, self._tf_sym), f"final constraint {len(self._final_cons)}")
+        self._final_cons.append(rows)
+        self._version += 1
+
+    # -- building -------------------------------------------------------------------------
+    def _p_sym(self) -> ca.SX:
+        return ca.vertcat(*self._params.values()) if self._params else ca.SX(0, 1)
+
+    def _p_value(self) -> np.ndarray:
+        vals = list(self._param_values.values())
+        return np.concatenate(vals) if vals else np.zeros(0)
+
+    def _spec(self) -> ProblemSpec:
+        p = self._p_sym()
+        x, u, xf, tf = self._x_sym, self._u_sym, self._xf_sym, self._tf_sym
+
+        def fun(name, ins, expr):
+            return ca.Function(name, ins, [expr]) if expr is not None else None
+
+        def stack(rows_list):
+            if not rows_list:
+                return None, np.zeros(0), np.zeros(0), np.zeros(0, bool)
+            g = ca.vertcat(*[r.g for r in rows_list])
+            return (g, np.concatenate([r.lb for r in rows_list]),
+                    np.concatenate([r.ub for r in rows_list]),
+                    np.concatenate([r.equality for r in rows_list]))
+
+        pg, plb, pub, peq = stack(self._path)
+        fg, flb, fub, feq = stack(self._final_cons)
+        for what, expr, allowed in (("running cost", self._running, [x, u, p]),
+                                    ("terminal cost", self._terminal, [xf, tf, p]),
+                                    ("path constraint", pg, [x, u, p]),
+                                    ("final constraint", fg, [xf, tf, p])):
+            if expr is not None:
+                free = [s for s in ca.symvar(expr) if not any(ca.depends_on(s, a) for a in allowed)]
+                if free:
+                    raise OCPDefinitionError(
+                        f"the {what} uses symbols that are not this OCP's states, controls or "
+                        f"parameters: {[str(s) for s in free]} (declare them with `ocp.parameter`)"
+                    )
+        return ProblemSpec(
+            model=self.model, p=p, p_model=ca.DM(self.model.param_values),
+            running=fun("L", [x, u, p], self._running), terminal=fun("M", [xf, tf, p], self._terminal),
+            path=fun("G", [x, u, p], pg), path_lb=plb, path_ub=pub, path_eq=peq,
+            final=fun("H", [xf, tf, p], fg), final_lb=flb, final_ub=fub, final_eq=feq,
+            initial_idx=tuple(sorted(self._initial)), final_idx=tuple(sorted(self._final)),
+            free_time=self.horizon.free,
+            tf_fixed=None if self.horizon.free else float(self.horizon.tf),
+        )
+
+    def _key(self, transcription: Transcription, solver: str, options: dict) -> tuple:
+        return (self._version, transcription.key(), solver, repr(sorted(options.items())),
+                self.horizon if not self.horizon.free else "free")
+
+    def build(self, transcription: Transcription, solver: str = "ipopt",
+              solver_options: Mapping[str, Any] | None = None) -> NLP:
+        """Build (or fetch the cached) NLP for `transcription` and `solver`."""
+        if not isinstance(transcription, Transcription):
+            raise TypeError(
+                f"`transcription` must be a Transcription such as MultipleShooting(N=50), "
+                f"got {type(transcription).__name__}"
+            )
+        preset = solver_preset(solver)
+        options = resolve_options(preset, solver_options)
+        key = self._key(transcription, solver, options)
+        nlp = self._cache.get(key)
+        if nlp is not None:
+            return nlp
+        t0 = time.perf_counter()
+        spec = self._spec()
+        if transcription.N < 1:
+            raise OCPDefinitionError("`N` must be >= 1")
+        builder = NLPBuilder(spec.p)
+        X, U, tf = transcription.transcribe(spec, builder, stagewise=preset.stagewise)
+        nlp = builder.finish(
+            X, U, tf, plugin=preset.plugin, options=options, name=f"ocp_{transcription.name}",
+            nx=self.model.nx, nu=self.model.nu, equality_flags=preset.equality_flags,
+        )
+        nlp.build_time = time.perf_counter() - t0
+        nlp.key = key
+        nlp.spec = spec
+        nlp.transcription = transcription
+        nlp.preset = preset
+        self._cache[key] = nlp
+        self.n_builds += 1
+        return nlp
+
+    # -- guesses --------------------------------------------------------------------------
+    def default_guess(self, node_tau: NDArray[np.float64] | None = None) -> Guess:
+        """The default guess: states on the straight line between the given boundary states,
+        controls constant inside their bounds, the horizon's guess.
+
+        A straight line through a point where a path constraint's gradient vanishes (the
+        centre of a circular obstacle, say) leaves the solver without a side to push the
+        path to; such nodes are moved off the singular point, perpendicular to the line, in a
+        fixed direction (see `_repair_guess`), so the result never depends on round-off.
+        """
+        nx = self.model.nx
+        x0 = np.zeros(nx)
+        x1 = np.zeros(nx)
+        for i in range(nx):
+            a, b = self._initial.get(i), self._final.get(i)
+            mid = _inside(0.0, self._x_lb[i], self._x_ub[i])
+            x0[i] = a if a is not None else (b if b is not None else mid)
+            x1[i] = b if b is not None else x0[i]
+        u_const = np.array([_inside(0.0, lo, hi, prefer_mid=True)
+                            for lo, hi in zip(self._u_lb, self._u_ub)])
+        X = lambda tau: x0[None, :] + np.asarray(tau)[:, None] * (x1 - x0)[None, :]  # noqa: E731
+        U = lambda tau: np.tile(u_const, (np.size(tau), 1))  # noqa: E731
+        return Guess(X, U, float(self.horizon.guess))
+
+    def _repair_guess(self, guess: Guess, spec: ProblemSpec, node_tau: np.ndarray) -> Guess:
+        """Project default-guess nodes that violate a path constraint onto its boundary.
+
+        Each interior node that violates a path constraint takes minimum-norm Gauss-Newton
+        steps ``x += J^+ (bound - g)`` on its violated rows (each at most 2 % of the
+        guess's extent long). Where a violated
+        row's gradient vanishes (a node on a circular obstacle's centre) the node is first
+        moved off that point, perpendicular to the line, along the first state axis the row
+        depends on (for a path in the (x, y) plane: to the right of the direction of travel).
+        The guess then passes the obstacle on one side by construction, not by round-off.
+        """
+        if spec.path is None:
+            return guess
+        xs = guess.X(node_tau)
+        us = guess.U(node_tau)
+        x, u, p = self._x_sym, self._u_sym, spec.p
+        g = spec.path(x, u, p)
+        jac = ca.Function("Gx", [x, u, p], [g, ca.jacobian(g, x)])
+        pv = self._p_value()
+        support = np.array(ca.DM(ca.jacobian(g, x).sparsity(), 1)) != 0
+        span = np.maximum(np.abs(xs).max(axis=0), 1.0)
+        lb, ub = spec.path_lb, spec.path_ub
+        new = xs.copy()
+        for k in range(1, len(node_tau) - 1):
+            uk = us[min(k, len(us) - 1)]
+            xk = xs[k].copy()
+            cap = 0.02 * float(span.max())
+            for _ in range(100):
+                gv, J = jac(xk, uk, pv)
+                gv, J = np.asarray(gv).ravel(), np.asarray(J)
+                target = np.clip(gv, lb, ub)
+                bad = np.abs(target - gv) > 1e-9
+                if not bad.any():
+                    break
+                flat = bad & (np.linalg.norm(J, axis=1) < 1e-9)
+                if flat.any():
+                    for i in np.nonzero(flat)[0]:
+                        sup = np.nonzero(support[i])[0]
+                        tangent = np.zeros(xs.shape[1])
+                        tangent[sup] = (xs[k + 1] - xs[k - 1])[sup]
+                        xk = xk + 1e-3 * span * _normal(tangent, sup)
+                    continue
+                Jb = J[bad]
+                # Overshoot by 1 % so the node ends strictly inside the feasible side.
+                step = np.linalg.lstsq(Jb, 1.01 * (target - gv)[bad], rcond=None)[0]
+                norm = np.linalg.norm(step)
+                xk = xk + (step if norm <= cap else step * (cap / norm))
+            new[k] = xk
+        shift = new - xs
+        if not np.any(shift):
+            return guess
+        X0 = guess.X
+        return Guess(lambda tau: X0(tau) + np.stack(
+            [np.interp(tau, node_tau, shift[:, i]) for i in range(xs.shape[1])], axis=1),
+            guess.U, guess.tf, guess.source)
+
+    # -- solving --------------------------------------------------------------------------
+    def solve(
+        self,
+        transcription: Transcription,
+        solver: str = "ipopt",
+        solver_options: Mapping[str, Any] | None = None,
+        guess: Solution | Mapping[str, Any] | None = None,
+    ) -> Solution:
+        """Transcribe (once) and solve.
+
+        Parameters
+        ----------
+        transcription : Transcription
+            ``MultipleShooting(N=50)``, say.
+        solver : {"ipopt", "fatrop", "sqpmethod"}
+        solver_options : dict, optional
+            Options checked against the solver's option names (see `ocpkit.ocp.solvers`).
+        guess : Solution or dict, optional
+            A previous solution (a warm start: same NLP, primal and dual values), or a dict
+            with any of ``"x"``, ``"u"``, ``"tf"``.
+
+        Returns
+        -------
+        Solution
+            Also when the solver fails (``success=False``).
+        """
+        n_before = self.n_builds
+        t0 = time.perf_counter()
+        nlp = self.build(transcription, solver, solver_options)
+        build_time = nlp.build_time if self.n_builds > n_before else 0.0
+        del t0
+        return self._solve_built(nlp, guess, build_time)
+
+    def _numbers(self, nlp: NLP):
+        m = nlp.maps
+        lbx, ubx = np.full(m.nw, -np.inf), np.full(m.nw, np.inf)
+        lbx[m.x_idx], ubx[m.x_idx] = self._x_lb, self._x_ub
+        lbx[m.u_idx], ubx[m.u_idx] = self._u_lb, self._u_ub
+        lbx[m.tf_idx], ubx[m.tf_idx] = self.horizon.lower, self.horizon.upper
+        lbg, ubg = m.lbg.copy(), m.ubg.copy()
+        for kind, rows, idx in m.sources:
+            vals = self._initial if kind == "initial" else self._final
+            v = np.array([vals[i] for i in idx])
+            lbg[rows], ubg[rows] = v, v
+        return lbx, ubx, lbg, ubg
+
+    def _start(self, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
+        m = nlp.maps
+        if isinstance(guess, Solution) and guess._nlp_key == nlp.key and guess._w is not None:
+            return guess._w.copy(), {"lam_x0": guess._lam_x, "lam_g0": guess._lam_g}
+        tau = nlp.transcription.tau
+        g = resolve_guess(guess, self.default_guess(tau), tau, self.model.nx, self.model.nu)
+        if guess is None:
+            g = self._repair_guess(g, nlp.spec, tau)
+        w0 = np.zeros(m.nw)
+        if m.x_idx.size:
+            w0[m.x_idx] = g.X(m.x_tau)
+        if m.u_idx.size:
+            w0[m.u_idx] = g.U(m.u_tau)
+        w0[m.tf_idx] = g.tf
+        return w0, {}
+
+    def _solve_built(self, nlp: NLP, guess, build_time: float) -> Solution:
+        from .diagnostics import make_solution
+
+        lbx, ubx, lbg, ubg = self._numbers(nlp)
+        w0, duals = self._start(nlp, guess)
+        pv = self._p_value()
+        t0 = time.perf_counter()
+        error = None
+        try:
+            res = nlp.solver(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv, **duals)
+            stats = nlp.solver.stats()
+        except RuntimeError as exc:
+            msg = str(exc)
+            if is_option_error(msg):
+                from ..errors import OptionError
+                raise OptionError(f"the solver rejected an option: {msg.splitlines()[-1]}") from None
+            res, stats, error = None, {}, msg
+        solve_time = time.perf_counter() - t0
+        nlp.n_solves += 1
+        return make_solution(self, nlp, res, stats, error, w0, (lbx, ubx, lbg, ubg), pv,
+                             solve_time, build_time)
+
+
+def _inside(value: float, lo: float, hi: float, prefer_mid: bool = False) -> float:
+    if prefer_mid and np.isfinite(lo) and np.isfinite(hi):
+        return 0.5 * (lo + hi)
+    return float(np.clip(value, lo, hi))
+
+
+def _normal(tangent: np.ndarray, support: np.ndarray) -> np.ndarray:
+    """A unit vector on `support`, orthogonal to `tangent`: the first such basis direction."""
+    n = np.linalg.norm(tangent)
+    t = tangent / n if n > 0 else tangent
+    for j in support:
+        e = np.zeros_like(tangent)
+        e[j] = 1.0
+        v = e - (e @ t) * t
+        if np.linalg.norm(v) > 1e-6:
+            return v / np.linalg.norm(v)
+    return np.zeros_like(tangent)
