@@ -169,9 +169,16 @@ class _OptiBaseline:
     tf: Any
     p: Any
 
+    def solve_raw(self) -> Any:
+        """Re-solve the built problem from the stored guess; return Opti's solution object."""
+        return self.opti.solve_limited()
+
     def solve(self) -> Result:
         """Re-solve the built problem with ``opti.solve()`` from the stored guess."""
-        sol = self.opti.solve_limited()
+        return self.extract(self.solve_raw())
+
+    def extract(self, sol: Any) -> Result:
+        """The :class:`Result` of an Opti solution object."""
         stats = sol.stats()
         return Result(float(sol.value(self.tf)), float(sol.value(self.opti.f)),
                       np.atleast_2d(sol.value(self.X)).T.copy(),
@@ -320,10 +327,17 @@ class Rockit:
         ocp.method(rockit.MultipleShooting(N=N, intg="expl_euler"))
         self.ocp, self.x, self.u, self.p = ocp, x, u, p
 
+    def solve_raw(self) -> Any:
+        """Solve (transcribing first, on the first call); return rockit's solution object."""
+        return self.ocp.solve_limited()
+
     def solve(self) -> Result:
         """Solve (transcribing first, on the first call) from the stored guess."""
+        return self.extract(self.solve_raw())
+
+    def extract(self, sol: Any) -> Result:
+        """The :class:`Result` of a rockit solution (``sample`` costs ~30 ms a call)."""
         ocp = self.ocp
-        sol = ocp.solve_limited() if hasattr(ocp, "solve_limited") else ocp.solve()
         _, x = sol.sample(self.x, grid="control")
         _, u = sol.sample(self.u, grid="control")
         stats = sol.stats

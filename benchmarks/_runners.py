@@ -72,7 +72,8 @@ def attempt(measure: Callable[[], Measurement]) -> Measurement | str:
     try:
         return measure()
     except Exception as err:  # noqa: BLE001 - any failure of a measured library is data here
-        return f"{type(err).__name__}: {str(err).strip().splitlines()[-1][:200]}"
+        text = " | ".join(line.strip() for line in str(err).strip().splitlines())
+        return f"{type(err).__name__}: {text[:300]}"
 
 
 def _row(name: str, problem: B.Problem, build: float | None, first: float | None,
@@ -92,12 +93,17 @@ def measure_slsqp(problem: B.Problem, N: int, repeats: int) -> Measurement:
 
 def measure_baseline(name: str, make: Callable[[], Any], problem: B.Problem,
                      repeats: int) -> Measurement:
-    """A casadi baseline: construct + first solve, then ``repeats`` re-solves."""
+    """A casadi baseline: construct + first solve, then ``repeats`` re-solves.
+
+    Only the solver call is timed (``solve_raw``); turning its solution into arrays is not
+    (for rockit, ``sample`` adds about 30 ms a call).
+    """
     start = time.perf_counter()
     baseline = make()
-    baseline.solve()
+    baseline.solve_raw()
     first = time.perf_counter() - start
-    times, result = T.repeat(baseline.solve, repeats)
+    times, raw = T.repeat(baseline.solve_raw, repeats)
+    result = baseline.extract(raw)
     return _row(name, problem, max(first - T.median(times), 0.0), first, times, result)
 
 
