@@ -60,7 +60,9 @@ def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: 
     t = tf * nlp.transcription.tau
     found, worst = violations(nlp, w, g, bounds) if res is not None else ([], float("nan"))
     success = bool(stats.get("success", False)) and error is None
-    status = str(stats.get("return_status", "exception" if error else "unknown"))
+    status = stats.get("return_status", "exception" if error else "unknown")
+    if not isinstance(status, str):  # fatrop returns a number; its unified status is a word
+        status = str(stats.get("unified_return_status", status))
     if error is not None:
         message = f"the solver raised an error: {error.strip().splitlines()[-1]}"
     elif success:

@@ -26,7 +26,8 @@ __all__ = ["NLPBuilder", "NLP", "VarBlock", "ConBlock"]
 
 # Declaration order inside a stage, as fatrop wants it: variables (states before controls),
 # then the gap-closing constraint, then initial, path and terminal constraints.
-PRIO_STATE, PRIO_AUX, PRIO_CONTROL, PRIO_TIME = 0, 1, 2, 3
+# A free final time carried stage-wise is a state for fatrop, so it comes with the states.
+PRIO_STATE, PRIO_TIME, PRIO_CONTROL, PRIO_AUX = 0, 1, 2, 3
 PRIO_DYNAMICS, PRIO_INITIAL, PRIO_PATH, PRIO_FINAL = 0, 1, 2, 3
 
 
@@ -187,6 +188,7 @@ class NLP:
     p: ca.SX
     build_time: float = 0.0
     n_solves: int = 0
+    default_start: tuple | None = field(default=None, repr=False)
     _sizes: dict | None = field(default=None, repr=False)
 
     def sizes(self) -> dict[str, int]:

@@ -434,6 +434,14 @@ class OCP:
         if isinstance(guess, Solution) and guess._nlp_key == nlp.key and guess._w is not None:
             return guess._w.copy(), {"lam_x0": guess._lam_x, "lam_g0": guess._lam_g}
         tau = nlp.transcription.tau
+        if guess is None:
+            # The default guess depends only on numbers of the statement: cache it per NLP.
+            key = (tuple(sorted(self._initial.items())), tuple(sorted(self._final.items())),
+                   self._x_lb.tobytes(), self._x_ub.tobytes(), self._u_lb.tobytes(),
+                   self._u_ub.tobytes(), self._p_value().tobytes(), self.horizon.guess)
+            cached = nlp.default_start
+            if cached is not None and cached[0] == key:
+                return cached[1].copy(), {}
         g = resolve_guess(guess, self.default_guess(tau), tau, self.model.nx, self.model.nu)
         if guess is None:
             g = self._repair_guess(g, nlp.spec, tau)
@@ -443,6 +451,8 @@ class OCP:
         if m.u_idx.size:
             w0[m.u_idx] = g.U(m.u_tau)
         w0[m.tf_idx] = g.tf
+        if guess is None:
+            nlp.default_start = (key, w0.copy())
         return w0, {}
 
     def _solve_built(self, nlp: NLP, guess, build_time: float) -> Solution:

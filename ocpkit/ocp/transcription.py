@@ -137,9 +137,6 @@ class Transcription:
                 # fatrop: the final time as a state with zero dynamics, T_{k+1} = T_k.
                 Ts = [nlp.variable(1, "tf", k, tau=self.tau[k], label="final time", node=k)
                       for k in range(N + 1)]
-                for k in range(N):
-                    nlp.constrain(Ts[k + 1] - Ts[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
-                                  labels=[f"final time continuity at interval {k}"])
             else:
                 T = nlp.variable(1, "tf", 0, label="final time")
                 Ts = [T] * (N + 1)
@@ -147,6 +144,12 @@ class Transcription:
             Ts = [None] * (N + 1)
         self._Ts = Ts
         X, U, J = self._transcribe(spec, nlp, Ts)
+        if spec.free_time and stagewise:
+            # Declared after the states' gap constraints: fatrop wants the stage's gap rows
+            # in the order of the stage's states (x_k, then T_k).
+            for k in range(N):
+                nlp.constrain(Ts[k + 1] - Ts[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
+                              labels=[f"final time continuity at interval {k}"])
         tf = Ts[-1] if spec.free_time else ca.SX(spec.tf_fixed)
         names = spec.model.state_names
         if spec.initial_idx:
