@@ -82,5 +82,5 @@ def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: 
         t=t, x=X.T.reshape(-1, model.nx), u=U.T.reshape(-1, model.nu), tf=tf, cost=cost,
         success=success, status=status, message=message, stats=st,
         state_names=model.state_names, control_names=model.control_names, violations=found,
-        params=ocp.parameters, model=model, _w=w, _lam_x=lam_x, _lam_g=lam_g, _nlp_key=nlp.key,
+        params=ocp.parameters, model=model, _w=w, _lam_x=lam_x, _lam_g=lam_g, _layout=nlp.layout,
     )

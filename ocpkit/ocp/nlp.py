@@ -31,6 +31,19 @@ PRIO_STATE, PRIO_TIME, PRIO_CONTROL, PRIO_AUX = 0, 1, 2, 3
 PRIO_DYNAMICS, PRIO_INITIAL, PRIO_PATH, PRIO_FINAL = 0, 1, 2, 3
 
 
+# IPOPT settings for a primal-dual warm start from a nearby solution: start at the given
+# point and multipliers, pushed only slightly off the bounds, with a small barrier parameter.
+WARM_IPOPT = {
+    "warm_start_init_point": "yes",
+    "mu_init": 1e-4,
+    "warm_start_bound_push": 1e-6,
+    "warm_start_bound_frac": 1e-6,
+    "warm_start_slack_bound_push": 1e-6,
+    "warm_start_slack_bound_frac": 1e-6,
+    "warm_start_mult_bound_push": 1e-6,
+}
+
+
 @dataclass
 class VarBlock:
     sym: ca.SX
@@ -116,7 +129,8 @@ class NLPBuilder:
         solver = ca.nlpsol(name, plugin, {"x": w, "f": self.f, "g": g, "p": self.p}, opts)
         traj = ca.Function(f"{name}_traj", [w, self.p], [X, U, tf])
         return NLP(solver=solver, traj=traj, maps=maps, plugin=plugin,
-                   solver_build_time=time.perf_counter() - t0, w=w, g=g, f=self.f, p=self.p)
+                   solver_build_time=time.perf_counter() - t0, w=w, g=g, f=self.f, p=self.p,
+                   options=opts)
 
 
 @dataclass
@@ -189,7 +203,33 @@ class NLP:
     build_time: float = 0.0
     n_solves: int = 0
     default_start: tuple | None = field(default=None, repr=False)
+    options: dict = field(default_factory=dict, repr=False)
+    _warm: ca.Function | None = field(default=None, repr=False)
     _sizes: dict | None = field(default=None, repr=False)
+
+    @property
+    def layout(self) -> tuple:
+        """What a warm start must match: transcription, solver and sizes."""
+        return (self.transcription.key(), self.preset.name, self.maps.nw, self.maps.ng)
+
+    def warm_solver(self) -> ca.Function:
+        """The solver for primal-dual warm starts (built on first use).
+
+        IPOPT ignores given multipliers unless ``warm_start_init_point`` is set, and a
+        warm start only pays with a small initial barrier parameter; both are fixed when
+        the solver is created, so warm starts get a second IPOPT instance. Other solvers
+        take the multipliers as they are.
+        """
+        if self.preset.plugin != "ipopt":
+            return self.solver
+        if self._warm is None:
+            opts = dict(self.options)
+            ip = dict(WARM_IPOPT)
+            ip.update(opts.get("ipopt", {}))
+            opts["ipopt"] = ip
+            self._warm = ca.nlpsol(self.solver.name() + "_warm", "ipopt",
+                                   {"x": self.w, "f": self.f, "g": self.g, "p": self.p}, opts)
+        return self._warm
 
     def sizes(self) -> dict[str, int]:
         """Numbers of variables, constraints and Jacobian / Hessian nonzeros (computed once)."""

@@ -410,10 +410,8 @@ class OCP:
             Also when the solver fails (``success=False``).
         """
         n_before = self.n_builds
-        t0 = time.perf_counter()
         nlp = self.build(transcription, solver, solver_options)
         build_time = nlp.build_time if self.n_builds > n_before else 0.0
-        del t0
         return self._solve_built(nlp, guess, build_time)
 
     def _numbers(self, nlp: NLP):
@@ -431,7 +429,8 @@ class OCP:
 
     def _start(self, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
         m = nlp.maps
-        if isinstance(guess, Solution) and guess._nlp_key == nlp.key and guess._w is not None:
+        if (isinstance(guess, Solution) and guess._layout == nlp.layout
+                and guess._w is not None and guess._lam_g is not None):
             return guess._w.copy(), {"lam_x0": guess._lam_x, "lam_g0": guess._lam_g}
         tau = nlp.transcription.tau
         if guess is None:
@@ -461,11 +460,19 @@ class OCP:
         lbx, ubx, lbg, ubg = self._numbers(nlp)
         w0, duals = self._start(nlp, guess)
         pv = self._p_value()
-        t0 = time.perf_counter()
         error = None
+        if duals:
+            n_warm = nlp._warm is None and nlp.plugin == "ipopt"
+            tw = time.perf_counter()
+            solver = nlp.warm_solver()
+            if n_warm:
+                build_time += time.perf_counter() - tw
+        else:
+            solver = nlp.solver
+        t0 = time.perf_counter()
         try:
-            res = nlp.solver(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv, **duals)
-            stats = nlp.solver.stats()
+            res = solver(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv, **duals)
+            stats = solver.stats()
         except RuntimeError as exc:
             msg = str(exc)
             if is_option_error(msg):

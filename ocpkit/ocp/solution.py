@@ -115,7 +115,8 @@ class Solution:
     _w: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
     _lam_x: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
     _lam_g: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
-    _nlp_key: Any = field(default=None, repr=False, compare=False)
+    # What NLP layout `_w` belongs to: (transcription key, solver, n_variables, n_constraints).
+    _layout: tuple | None = field(default=None, repr=False, compare=False)
 
     # -- access ---------------------------------------------------------------------------
     @property
@@ -196,6 +197,7 @@ class Solution:
             "state_names": list(self.state_names), "control_names": list(self.control_names),
             "violations": [[v.name, v.amount] for v in self.violations],
             "params": {k: np.asarray(v).tolist() for k, v in self.params.items()},
+            "layout": None if self._layout is None else repr(self._layout),
         }
         arrays = {"t": self.t, "x": self.x, "u": self.u}
         for key in ("_w", "_lam_x", "_lam_g"):
@@ -217,5 +219,17 @@ class Solution:
             stats=SolveStats(**meta["stats"]), state_names=tuple(meta["state_names"]),
             control_names=tuple(meta["control_names"]),
             violations=[Violation(n, float(a)) for n, a in meta["violations"]],
-            params=meta["params"], **extra,
+            params=meta["params"], _layout=_parse_layout(meta.get("layout")), **extra,
         )
+
+
+def _parse_layout(text: str | None) -> tuple | None:
+    """Read back a layout tuple written by `Solution.save` (literals only)."""
+    if text is None:
+        return None
+    import ast
+
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return None
