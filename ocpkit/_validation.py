@@ -22,8 +22,11 @@ __all__ = [
 
 
 def closest(name: str, valid: Iterable[str], n: int = 3) -> list[str]:
-    """Return up to `n` entries of `valid` that look like `name`."""
-    return difflib.get_close_matches(name, list(valid), n=n, cutoff=0.5)
+    """Return up to `n` entries of `valid` that look like `name` (case first, then spelling)."""
+    valid = list(valid)
+    same_case = [v for v in valid if v.lower() == str(name).lower()]
+    rest = difflib.get_close_matches(str(name), valid, n=n, cutoff=0.5)
+    return (same_case + [v for v in rest if v not in same_case])[:n]
 
 
 def as_vector(
