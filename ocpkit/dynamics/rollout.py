@@ -312,23 +312,32 @@ def rollout(
     step = batch_function(model.step_function(method, substeps), [True, True, False, False, True])
 
     t = dt * np.arange(K + 1)
-    xs = np.empty((R, K + 1, model.nx))
-    us = np.empty((R, K, model.nu))
-    xs[:, 0] = X0
-    zero_d = np.zeros((R, model.nd))
-    X = X0
+    # Internally point-minor, (step, entry, rollout): each step reads and writes contiguous
+    # rows of length R, the layout the batch step function works in.
+    xs = np.empty((K + 1, model.nx, R))
+    us = np.empty((K, model.nu, R))
+    xs[0] = X0.T
+    table_t = None if table is None else table.transpose(1, 2, 0)
+    zero_d = np.zeros((model.nd, R))
+    lo_c, hi_c = (lo[:, None], hi[:, None]) if clip else (None, None)
+    X = xs[0]
     for k in range(K):
-        U = table[:, k] if policy is None else policy(t[k], X)
+        U = table_t[k] if policy is None else policy(t[k], X.T).T
         if clip:
-            U = np.clip(U, lo, hi)
-        D = dist(k, t[k], X) if dist is not None and dist.mode == "dynamics" else zero_d
+            U = np.clip(U, lo_c, hi_c)
+        if dist is not None and dist.mode == "dynamics":
+            D = dist(k, t[k], X.T.copy()).T
+        else:
+            D = zero_d
         X = step(X, U, dt, p, D)[0]
         if dist is not None and dist.mode == "after_step":
-            X[:, dist.index] += dt * dist(k, t[k + 1], X)
+            X[dist.index] += dt * dist(k, t[k + 1], X.T.copy()).T
         if W is not None:
-            X += W[:, k]
-        xs[:, k + 1] = X
-        us[:, k] = U
-    for a in (t, xs, us):
+            X += W[:, k].T
+        xs[k + 1] = X
+        us[k] = U
+    x_out = xs.transpose(2, 0, 1)  # views: (R, K+1, nx) and (R, K, nu)
+    u_out = us.transpose(2, 0, 1)
+    for a in (t, x_out, u_out):
         a.setflags(write=False)
-    return Rollout(t, xs, us, model.state_names, model.control_names)
+    return Rollout(t, x_out, u_out, model.state_names, model.control_names)

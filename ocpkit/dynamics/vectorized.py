@@ -110,12 +110,12 @@ class BatchFunction:
     fun : casadi.Function
         An SX function whose inputs and outputs are column vectors.
     batched : sequence of bool
-        For each input, whether it comes per point (shape (R, n_i)) or shared (shape (n_i,)).
+        For each input, whether it comes per point (shape (n_i, R)) or shared (shape (n_i,)).
 
     Notes
     -----
-    Call with one array per input: shape (R, n_i) where `batched`, (n_i,) otherwise. Returns
-    a list with one (R, m_j) array per output. ``backend`` is ``"numpy"`` when the
+    Call with one array per input: shape (n_i, R) where `batched`, (n_i,) otherwise. Returns
+    a list with one (m_j, R) array per output. ``backend`` is ``"numpy"`` when the
     function translated, ``"casadi"`` when it fell back to ``Function.map``.
     """
 
@@ -140,23 +140,28 @@ class BatchFunction:
             self.backend = "numpy"
 
     def __call__(self, *args: NDArray[np.float64]) -> list[NDArray[np.float64]]:
-        R = next(a.shape[0] for a, b in zip(args, self.batched) if b)
+        """Evaluate on R points: batched inputs of shape (n_i, R), shared ones (n_i,).
+
+        Returns one array of shape (m_j, R) per output (point-minor: row ``i`` holds
+        entry ``i`` of every point, so rows are contiguous).
+        """
+        R = next(a.shape[1] for a, b in zip(args, self.batched) if b)
         if self._numpy is not None:
-            cols = [a.T if b else np.atleast_1d(a) for a, b in zip(args, self.batched)]
+            cols = [a if b else np.atleast_1d(a) for a, b in zip(args, self.batched)]
             raw = self._numpy(cols, self._consts, [len(r) for r in self._out_rows])
             result = []
             for rows, n, vals in zip(self._out_rows, self._out_n, raw):
-                out = np.zeros((R, n))
+                out = np.zeros((n, R)) if len(rows) < n else np.empty((n, R))
                 for i, v in zip(rows, vals):
-                    out[:, i] = v
+                    out[i] = v
                 result.append(out)
             return result
         fmap = self._maps.get(R)
         if fmap is None:
             fmap = self._maps[R] = self.fun.map(R)
-        res = fmap(*[np.asarray(a).T if b else a for a, b in zip(args, self.batched)])
+        res = fmap(*args)
         res = res if isinstance(res, (list, tuple)) else [res]
-        return [np.asarray(r, dtype=float).T.reshape(R, -1) for r in res]
+        return [np.asarray(r, dtype=float).reshape(-1, R) for r in res]
 
 
 def batch_function(fun: ca.Function, batched: Sequence[bool]) -> BatchFunction:
