@@ -1,0 +1,199 @@
+"""Figures: rollout ensembles, paths in the plane and control histories.
+
+Every function returns a `matplotlib.figure.Figure` (built without `pyplot`, so nothing
+global is touched and nothing is shown); save it with ``fig.savefig(path)``. Functions that
+accept ``ax`` draw into the given axes instead and return their figure.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from matplotlib.figure import Figure
+from numpy.typing import ArrayLike
+
+from ._validation import check_name
+from .errors import DimensionError
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+    from .dynamics.rollout import Rollout
+
+__all__ = ["plot_rollouts", "plot_rollout_paths", "plot_controls"]
+
+_THIN = dict(lw=0.7, alpha=0.55, color="tab:blue")
+_BOLD = dict(lw=2.2, color="black")
+
+
+def _axes_grid(n: int, ax: Any, width: float = 6.0, height: float = 2.0) -> tuple[Figure, list]:
+    if ax is None:
+        fig = Figure(figsize=(width, height * n + 0.6), layout="constrained")
+        axes = list(np.atleast_1d(fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]))
+        return fig, axes
+    axes = list(np.atleast_1d(ax).ravel())
+    if len(axes) != n:
+        raise DimensionError(f"`ax` must hold {n} axes (one per name), got {len(axes)}")
+    return axes[0].figure, axes
+
+
+def _nominal_states(nominal: Any, ro: "Rollout") -> np.ndarray | None:
+    if nominal is None:
+        return None
+    arr = np.asarray(getattr(nominal, "x", nominal), dtype=float)
+    if arr.ndim == 3:
+        arr = arr[0]
+    if arr.shape != ro.x.shape[1:]:
+        raise DimensionError(
+            f"`nominal` must have shape (K+1, nx) = {ro.x.shape[1:]}, got {arr.shape}"
+        )
+    return arr
+
+
+def plot_rollouts(
+    rollout: "Rollout",
+    names: Sequence[str] | None = None,
+    nominal: "Rollout | ArrayLike | None" = None,
+    ax: "Axes | Sequence[Axes] | None" = None,
+    *,
+    title: str | None = None,
+) -> Figure:
+    """States of every rollout over time, one panel per state.
+
+    Parameters
+    ----------
+    rollout : Rollout
+    names : sequence of str, optional
+        States to draw (default: all).
+    nominal : Rollout or array_like, shape (K+1, nx), optional
+        A reference trajectory (the noise-free rollout, say), drawn bold.
+    ax : Axes or sequence of Axes, optional
+        One axes per name to draw into.
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    names = list(rollout.state_names if names is None else names)
+    idx = [check_name(n, rollout.state_names, "state") for n in names]
+    ref = _nominal_states(nominal, rollout)
+    fig, axes = _axes_grid(len(names), ax)
+    for a, i, name in zip(axes, idx, names):
+        a.plot(rollout.t, rollout.x[:, :, i].T, **_THIN)
+        if ref is not None:
+            a.plot(rollout.t, ref[:, i], label="noise-free", **_BOLD)
+        a.set_ylabel(name)
+        a.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    if ref is not None:
+        axes[0].legend(loc="best", fontsize="small")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_rollout_paths(
+    rollout: "Rollout",
+    x: str = "x",
+    y: str = "y",
+    nominal: "Rollout | ArrayLike | None" = None,
+    ax: "Axes | None" = None,
+    *,
+    title: str | None = None,
+) -> Figure:
+    """Paths of every rollout in the plane of states `x` and `y`.
+
+    Parameters
+    ----------
+    rollout : Rollout
+    x, y : str, optional
+        State names of the horizontal and vertical axes.
+    nominal : Rollout or array_like, shape (K+1, nx), optional
+        Drawn bold.
+    ax : Axes, optional
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    i = check_name(x, rollout.state_names, "state")
+    j = check_name(y, rollout.state_names, "state")
+    ref = _nominal_states(nominal, rollout)
+    if ax is None:
+        fig = Figure(figsize=(5.5, 5.0), layout="constrained")
+        ax = fig.subplots()
+    else:
+        fig = ax.figure
+    ax.plot(rollout.x[:, :, i].T, rollout.x[:, :, j].T, **_THIN)
+    ax.plot(rollout.x[:, -1, i], rollout.x[:, -1, j], "o", ms=3, color="tab:blue")
+    if ref is not None:
+        ax.plot(ref[:, i], ref[:, j], label="noise-free", **_BOLD)
+        ax.legend(loc="best", fontsize="small")
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    if title:
+        ax.set_title(title)
+    return fig
+
+
+def plot_controls(
+    t: ArrayLike,
+    u: ArrayLike,
+    names: Sequence[str],
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    ax: "Axes | Sequence[Axes] | None" = None,
+    *,
+    title: str | None = None,
+) -> Figure:
+    """Piecewise-constant controls, one panel per control, with optional bounds.
+
+    Parameters
+    ----------
+    t : array_like, shape (K+1,) or (K,)
+        Step boundaries (or step start times; the last step is then as long as the one
+        before it).
+    u : array_like, shape (K, nu)
+        Control values over each step.
+    names : sequence of str, length nu
+    bounds : mapping of str to (float, float), optional
+        Bounds drawn as dashed lines (a model's ``control_bounds``).
+    ax : Axes or sequence of Axes, optional
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    u = np.asarray(u, dtype=float)
+    names = list(names)
+    if u.ndim == 1 and len(names) == 1:
+        u = u[:, None]
+    if u.ndim != 2 or u.shape[1] != len(names):
+        raise DimensionError(
+            f"`u` must have shape (K, {len(names)}) for names {names}, got {u.shape}"
+        )
+    t = np.asarray(t, dtype=float).ravel()
+    K = u.shape[0]
+    if t.shape == (K,) and K >= 2:
+        t = np.append(t, 2 * t[-1] - t[-2])
+    if t.shape != (K + 1,):
+        raise DimensionError(f"`t` must have shape ({K + 1},) or ({K},), got {t.shape}")
+    fig, axes = _axes_grid(len(names), ax)
+    for a, c, name in zip(axes, range(len(names)), names):
+        a.stairs(u[:, c], t, lw=1.6, color="tab:orange", baseline=None)
+        lo, hi = (bounds or {}).get(name, (None, None))
+        for b in (lo, hi):
+            if b is not None and np.isfinite(b):
+                a.axhline(b, ls="--", lw=1.0, color="gray")
+        a.set_ylabel(name)
+        a.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    if title:
+        fig.suptitle(title)
+    return fig
