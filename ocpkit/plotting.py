@@ -22,7 +22,7 @@ if TYPE_CHECKING:
 
     from .dynamics.rollout import Rollout
 
-__all__ = ["plot_rollouts", "plot_rollout_paths", "plot_controls"]
+__all__ = ["plot_rollouts", "plot_rollout_paths", "plot_controls", "plot_plan_paths"]
 
 _THIN = dict(lw=0.7, alpha=0.55, color="tab:blue")
 _BOLD = dict(lw=2.2, color="black")
@@ -196,4 +196,66 @@ def plot_controls(
     axes[-1].set_xlabel("t [s]")
     if title:
         fig.suptitle(title)
+    return fig
+
+
+def plot_plan_paths(
+    plans: Mapping[str, Any],
+    *,
+    xy: tuple[str, str] = ("x", "y"),
+    heading: str | None = None,
+    obstacles: Sequence[tuple[float, float, float]] = (),
+    footprint: float | None = None,
+    ax: "Axes | None" = None,
+    title: str | None = None,
+) -> Figure:
+    """Paths of plans (solutions) in the plane, with obstacle disks and the robot's footprint.
+
+    Parameters
+    ----------
+    plans : mapping of str to Solution
+        Label -> plan (anything with ``state(name)``).
+    xy : (str, str)
+        The state names of the plane's axes.
+    heading : str, optional
+        A heading-angle state; arrows show it at every fifth node.
+    obstacles : sequence of (cx, cy, radius)
+        Disks drawn filled.
+    footprint : float, optional
+        Robot radius, drawn as circles at every fifth node.
+    ax : Axes, optional
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.patches import Circle
+
+    if ax is None:
+        fig = Figure(figsize=(5.5, 5.5), layout="constrained")
+        ax = fig.add_subplot()
+    fig = ax.figure
+    for cx, cy, r in obstacles:
+        ax.add_patch(Circle((cx, cy), r, color="tab:red", alpha=0.35, lw=0))
+    colors = ["tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown"]
+    for (label, plan), color in zip(plans.items(), colors * 4):
+        px, py = plan.state(xy[0]), plan.state(xy[1])
+        ax.plot(px, py, "-", color=color, lw=1.6, label=label)
+        ax.plot(px, py, ".", color=color, ms=3)
+        idx = np.arange(0, len(px), 5)
+        if footprint is not None:
+            for i in idx:
+                ax.add_patch(Circle((px[i], py[i]), footprint, fill=False, color=color, lw=0.6))
+        if heading is not None:
+            th = plan.state(heading)
+            ax.quiver(px[idx], py[idx], np.cos(th[idx]), np.sin(th[idx]), color=color,
+                      angles="xy", scale_units="xy", scale=3.0, width=0.004)
+    ax.set_aspect("equal")
+    ax.set_xlabel(xy[0])
+    ax.set_ylabel(xy[1])
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    if title:
+        ax.set_title(title)
     return fig
