@@ -1,0 +1,198 @@
+"""The ``ocpkit bench`` command: arguments and the function that runs them.
+
+`add_bench_arguments` adds the options to an ``argparse`` parser (the ``bench`` subparser
+of ``ocpkit``); `run_bench` runs the study they describe, writes the report and prints the
+table (or one JSON object with ``--json``). ``--list`` prints the problems and methods.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import os
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from .problems import Problem, problems
+from .specs import METHODS, grid
+from .study import Study
+
+__all__ = ["add_bench_arguments", "run_bench", "default_methods", "DEFAULT_MESHES"]
+
+DEFAULT_MESHES = (20, 50)
+_DEFAULT_METHODS = ("ms-euler", "ms-rk4", "ss-rk4", "dc-radau3")
+_SOLVER_NAMES = ("ipopt", "fatrop", "sqpmethod")
+
+
+def default_methods() -> list[str]:
+    """The default method labels whose transcription this ocpkit has."""
+    from .. import ocp
+
+    have = {m for m, (cls, _) in METHODS.items() if hasattr(ocp, cls)}
+    return [m for m in _DEFAULT_METHODS if m.split("-")[0] in have]
+
+
+def _default_out() -> Path:
+    return Path(os.environ.get("OCPKIT_OUT", "out")) / "bench"
+
+
+def add_bench_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the ``ocpkit bench`` options to `parser` and return it."""
+    parser.add_argument("--problem", nargs="+", metavar="P", help=(
+        "problems by name, or MODULE:ATTR for a user Problem (or a list of them); default: all built-ins"))
+    parser.add_argument("--method", nargs="+", metavar="M", help=(
+        "method labels: ms[-INTEGRATOR][xSUBSTEPS], ss[-INTEGRATOR][xSUBSTEPS], dc[-SCHEME][DEGREE]; "
+        f"default: {' '.join(_DEFAULT_METHODS)} (those this ocpkit has)"))
+    parser.add_argument("--N", nargs="+", type=int, metavar="N", dest="N",
+                        help=f"mesh sizes (intervals); default: {' '.join(map(str, DEFAULT_MESHES))}")
+    parser.add_argument("--solver", nargs="+", metavar="S", help="solvers; default: ipopt")
+    parser.add_argument("--repeats", type=int, default=3, metavar="R", help="solves per case (default 3)")
+    parser.add_argument("--jobs", type=int, default=None, metavar="J",
+                        help="cases at once on local processes (default: min(2, CPU count))")
+    parser.add_argument("--scheduler", metavar="ADDR",
+                        help="Dask scheduler address (tcp://host:8786); needs ocpkit[dask]")
+    parser.add_argument("--timeout", type=float, default=120.0, metavar="S",
+                        help="time limit per case in seconds (default 120)")
+    parser.add_argument("--out", type=Path, default=None, metavar="DIR",
+                        help="output folder (default: $OCPKIT_OUT/bench or out/bench); results.jsonl there is resumed")
+    parser.add_argument("--retry-failed", action="store_true",
+                        help="re-run cases recorded as timeout, crashed or error")
+    parser.add_argument("--no-figures", action="store_true", help="write the tables only")
+    parser.add_argument("--list", action="store_true", help="list problems, methods and solvers, then exit")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    return parser
+
+
+def _load_problems(items: Sequence[str] | None) -> list[str | Problem] | None:
+    if items is None:
+        return None
+    out: list[str | Problem] = []
+    for item in items:
+        if ":" not in item:
+            out.append(item)
+            continue
+        module, _, attr = item.partition(":")
+        obj = getattr(importlib.import_module(module), attr)
+        found = [obj] if isinstance(obj, Problem) else list(obj)
+        for p in found:
+            if not isinstance(p, Problem):
+                raise TypeError(f"`--problem {item}` must name a Problem or a list of them, got {p!r}")
+        out.extend(found)
+    return out
+
+
+def _listing() -> dict[str, Any]:
+    import casadi as ca
+
+    from .. import ocp
+
+    return {
+        "problems": [
+            {
+                "name": p.name,
+                "description": p.description,
+                "features": list(p.features),
+                "references": [
+                    {"objective": r.objective, "tf": r.tf, "label": r.label, "source": r.source,
+                     "transcription": dict(r.transcription) if r.transcription else "continuous"}
+                    for r in p.references
+                ],
+            }
+            for p in problems().values()
+        ],
+        "methods": {
+            m: {"class": cls, "available": hasattr(ocp, cls), "defaults": dict(d)}
+            for m, (cls, d) in METHODS.items()
+        },
+        "method_labels": "ms[-INTEGRATOR][xSUBSTEPS] ss[-INTEGRATOR][xSUBSTEPS] dc[-SCHEME][DEGREE]",
+        "default_methods": default_methods(),
+        "solvers": {s: bool(ca.has_nlpsol(s)) for s in _SOLVER_NAMES},
+    }
+
+
+def _print_listing(info: dict[str, Any]) -> None:
+    print("Problems:")
+    for p in info["problems"]:
+        refs = "; ".join(
+            f"J*={r['objective']:.10g}" + (f" tf*={r['tf']:.10g}" if r["tf"] is not None else "")
+            + (f" ({r['label']})" if r["label"] else "")
+            + (" [continuous]" if r["transcription"] == "continuous" else f" [{r['transcription']}]")
+            for r in p["references"]
+        )
+        print(f"  {p['name']:16s} {p['description']}")
+        print(f"  {'':16s} features: {', '.join(p['features'])}")
+        print(f"  {'':16s} reference: {refs or 'none'}")
+    print("Methods (labels: " + info["method_labels"] + "):")
+    for m, d in info["methods"].items():
+        state = "available" if d["available"] else "not in this ocpkit"
+        print(f"  {m}  {d['class']:18s} defaults {d['defaults']}  ({state})")
+    print("Default methods: " + " ".join(info["default_methods"]))
+    print("Solvers: " + ", ".join(f"{s} ({'yes' if ok else 'plugin missing'})" for s, ok in info["solvers"].items()))
+
+
+def run_bench(args: argparse.Namespace) -> int:
+    """Run the study that `args` (from `add_bench_arguments`) describes; return the exit code.
+
+    Failed cases are results, not errors: the exit code is 0 when the study ran, 2 for
+    bad arguments.
+    """
+    from .report import markdown_table, write_report
+
+    if args.list:
+        info = _listing()
+        if args.json:
+            print(json.dumps(info, indent=1))
+        else:
+            _print_listing(info)
+        return 0
+    try:
+        jobs = args.jobs if args.jobs is not None else max(1, min(2, os.cpu_count() or 1))
+        study = Study(
+            _load_problems(args.problem),
+            grid(args.method or default_methods(), args.N or DEFAULT_MESHES),
+            args.solver or ["ipopt"],
+            repeats=args.repeats,
+            timeout=args.timeout,
+        )
+        if jobs < 1:
+            raise ValueError(f"`--jobs` must be >= 1, got {jobs}")
+    except (ValueError, TypeError, ImportError, AttributeError) as exc:
+        print(f"ocpkit bench: error: {exc}", file=sys.stderr)
+        return 2
+    out = args.out if args.out is not None else _default_out()
+    t0 = time.perf_counter()
+    try:
+        records = study.run(
+            out, jobs=jobs, scheduler=args.scheduler, retry_failed=args.retry_failed,
+            progress=None if args.quiet or args.json else sys.stderr,
+        )
+    except ImportError as exc:
+        print(f"ocpkit bench: error: {exc}", file=sys.stderr)
+        return 2
+    elapsed = time.perf_counter() - t0
+    paths = write_report(records, out, figures=not args.no_figures)
+    solved = sum(bool(r.get("success")) for r in records)
+    if args.json:
+        print(json.dumps({
+            "cases": len(records), "solved": solved, "elapsed": elapsed,
+            "results": str(study_results_path(out)),
+            "report": {k: str(v) for k, v in paths.items()},
+            "records": records,
+        }))
+    else:
+        print(markdown_table(records), end="")
+        print(f"\n{solved}/{len(records)} cases solved in {elapsed:.1f} s; "
+              f"report: {paths['markdown']}, results: {study_results_path(out)}")
+    return 0
+
+
+def study_results_path(out: str | Path) -> Path:
+    """Where a study with output folder `out` keeps its JSON lines."""
+    from .store import ResultStore
+
+    return ResultStore(out).path

@@ -1,0 +1,277 @@
+"""Reports of a study: a Markdown and a CSV table, and three figures.
+
+The table has one row per case, sorted by problem, method, N and solver. `table_rows` with
+``times=False`` drops the columns that vary from run to run (times and memory), so that two
+runs of one study (locally and on Dask, say) can be compared row by row.
+
+Figures (matplotlib, drawn on `matplotlib.figure.Figure` objects so no pyplot state or GUI
+backend is touched): a Pareto plot per problem (median solve time against relative objective
+error, one marker per method, solvers by colour, the non-dominated cases joined by a line),
+solve time against N (log-log, one line per method and solver), and the success rate per
+method.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections import defaultdict
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from .worker import RECORD_FIELDS
+
+__all__ = [
+    "COLUMNS",
+    "TIME_COLUMNS",
+    "table_rows",
+    "markdown_table",
+    "write_csv",
+    "success_rates",
+    "plot_pareto",
+    "plot_time_vs_N",
+    "plot_success",
+    "write_report",
+]
+
+# (header, record field, format)
+COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("problem", "problem", "s"),
+    ("method", "method", "s"),
+    ("N", "N", "d"),
+    ("solver", "solver", "s"),
+    ("status", "status", "s"),
+    ("objective", "objective", ".8g"),
+    ("rel. error", "objective_rel_error", ".1e"),
+    ("reference", "reference_kind", "s"),
+    ("tf", "tf", ".6g"),
+    ("iter", "iterations", "d"),
+    ("vars", "n_variables", "d"),
+    ("cons", "n_constraints", "d"),
+    ("nnz J", "nnz_jacobian", "d"),
+    ("nnz H", "nnz_hessian", "d"),
+    ("resim defect", "resim_defect", ".1e"),
+    ("build [s]", "build_time", ".3f"),
+    ("solve [ms]", "solve_time", "ms"),
+    ("IQR [ms]", "solve_time_iqr", "ms"),
+    ("peak [MiB]", "peak_rss_mb", ".0f"),
+)
+TIME_COLUMNS = frozenset({"build [s]", "solve [ms]", "IQR [ms]", "peak [MiB]"})
+_SORT = ("problem", "method", "N", "solver")
+
+
+def _fmt(value: Any, fmt: str) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return ""
+    if fmt == "s":
+        return str(value)
+    if fmt == "ms":
+        return f"{1e3 * float(value):.3g}"
+    if fmt == "d":
+        return str(int(value))
+    return format(float(value), fmt)
+
+
+def _sorted(records: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
+    return sorted(records, key=lambda r: tuple(str(r.get(k)).zfill(8) if k == "N" else str(r.get(k)) for k in _SORT))
+
+
+def table_rows(records: Iterable[Mapping[str, Any]], times: bool = True) -> list[dict[str, str]]:
+    """Formatted table rows, one per record, sorted; without times when `times` is False."""
+    cols = [c for c in COLUMNS if times or c[0] not in TIME_COLUMNS]
+    return [{h: _fmt(r.get(f), fmt) for h, f, fmt in cols} for r in _sorted(records)]
+
+
+def markdown_table(records: Iterable[Mapping[str, Any]], times: bool = True) -> str:
+    """The table as GitHub Markdown."""
+    rows = table_rows(records, times)
+    if not rows:
+        return "(no results)\n"
+    headers = list(rows[0])
+    lines = ["| " + " | ".join(headers) + " |", "|" + "|".join("---" for _ in headers) + "|"]
+    lines += ["| " + " | ".join(row[h] for h in headers) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+def write_csv(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
+    """Every field of every record as CSV (lists and dicts JSON-encoded)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(RECORD_FIELDS)
+        for r in _sorted(records):
+            writer.writerow(
+                [json.dumps(v) if isinstance(v, (list, dict)) else ("" if v is None else v)
+                 for v in (r.get(k) for k in RECORD_FIELDS)]
+            )
+    return path
+
+
+def success_rates(records: Iterable[Mapping[str, Any]]) -> dict[str, tuple[int, int]]:
+    """``{"method solver": (successes, cases)}``, sorted by key."""
+    counts: dict[str, list[int]] = defaultdict(lambda: [0, 0])
+    for r in records:
+        c = counts[f"{r.get('method')} {r.get('solver')}"]
+        c[0] += bool(r.get("success"))
+        c[1] += 1
+    return {k: (v[0], v[1]) for k, v in sorted(counts.items())}
+
+
+# -- figures --------------------------------------------------------------------------------
+_MARKERS = "osD^v<>pP*Xh"
+_ERROR_FLOOR = 1e-16
+
+
+def _styles(records: Sequence[Mapping[str, Any]]) -> tuple[dict[str, str], dict[str, Any]]:
+    from matplotlib import colormaps
+
+    methods = sorted({str(r.get("method")) for r in records})
+    solvers = sorted({str(r.get("solver")) for r in records})
+    cmap = colormaps["tab10"]
+    return (
+        {m: _MARKERS[i % len(_MARKERS)] for i, m in enumerate(methods)},
+        {s: cmap(i % 10) for i, s in enumerate(solvers)},
+    )
+
+
+def _panels(n: int, width: float = 4.2, height: float = 3.4) -> tuple[Any, list[Any]]:
+    from matplotlib.figure import Figure
+
+    ncols = min(3, max(1, n))
+    nrows = math.ceil(max(n, 1) / ncols)
+    fig = Figure(figsize=(width * ncols, height * nrows), layout="constrained")
+    axes = [fig.add_subplot(nrows, ncols, i + 1) for i in range(max(n, 1))]
+    return fig, axes
+
+
+def _by_problem(records: Iterable[Mapping[str, Any]]) -> dict[str, list[Mapping[str, Any]]]:
+    out: dict[str, list[Mapping[str, Any]]] = defaultdict(list)
+    for r in _sorted(records):
+        out[str(r.get("problem"))].append(r)
+    return dict(out)
+
+
+def _legend(fig: Any, markers: Mapping[str, str], colours: Mapping[str, Any]) -> None:
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], ls="", marker=m, color="0.3", label=k) for k, m in markers.items()]
+    handles += [Line2D([], [], ls="-", lw=6, color=c, label=k) for k, c in colours.items()]
+    fig.legend(handles=handles, loc="outside right upper", fontsize="small")
+
+
+def plot_pareto(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
+    """Median solve time against relative objective error, one panel per problem.
+
+    Only successful cases with a reference are drawn; errors below 1e-16 sit on 1e-16.
+    The non-dominated cases (no other case is both faster and more accurate) are joined
+    by a grey step line.
+    """
+    records = [r for r in records if r.get("success") and r.get("objective_rel_error") is not None]
+    groups = _by_problem(records)
+    markers, colours = _styles(records)
+    fig, axes = _panels(len(groups))
+    for ax, (problem, rows) in zip(axes, groups.items()):
+        pts = []
+        for r in rows:
+            t, e = float(r["solve_time"]), max(float(r["objective_rel_error"]), _ERROR_FLOOR)
+            pts.append((t, e))
+            ax.scatter(t, e, marker=markers[str(r["method"])], color=colours[str(r["solver"])], zorder=3)
+            ax.annotate(f"N={r['N']}", (t, e), fontsize=6, xytext=(3, 3), textcoords="offset points")
+        front, best = [], math.inf
+        for t, e in sorted(pts):
+            if e < best:
+                front.append((t, e))
+                best = e
+        if len(front) > 1:
+            ax.step(*zip(*front), where="post", color="0.6", lw=1, zorder=1)
+        ax.set(xscale="log", yscale="log", title=problem, xlabel="median solve time [s]",
+               ylabel="relative objective error")
+        ax.grid(True, which="major", alpha=0.3)
+    if not groups:
+        axes[0].text(0.5, 0.5, "no successful case with a reference", ha="center", transform=axes[0].transAxes)
+    _legend(fig, markers, colours)
+    return _save(fig, path)
+
+
+def plot_time_vs_N(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
+    """Median solve time against N on log-log axes, one line per method and solver."""
+    records = [r for r in records if r.get("success") and r.get("solve_time")]
+    groups = _by_problem(records)
+    markers, colours = _styles(records)
+    fig, axes = _panels(len(groups))
+    for ax, (problem, rows) in zip(axes, groups.items()):
+        lines: dict[tuple[str, str], list[tuple[int, float]]] = defaultdict(list)
+        for r in rows:
+            lines[(str(r["method"]), str(r["solver"]))].append((int(r["N"]), float(r["solve_time"])))
+        for (method, solver), pts in sorted(lines.items()):
+            pts.sort()
+            ax.plot(*zip(*pts), marker=markers[method], color=colours[solver], lw=1)
+        ax.set(xscale="log", yscale="log", title=problem, xlabel="N (intervals)", ylabel="median solve time [s]")
+        ax.grid(True, which="major", alpha=0.3)
+    if not groups:
+        axes[0].text(0.5, 0.5, "no successful case", ha="center", transform=axes[0].transAxes)
+    _legend(fig, markers, colours)
+    return _save(fig, path)
+
+
+def plot_success(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
+    """Fraction of successful cases per method and solver, as bars."""
+    from matplotlib.figure import Figure
+
+    rates = success_rates(records)
+    fig = Figure(figsize=(max(4.0, 0.8 * len(rates) + 2), 3.4), layout="constrained")
+    ax = fig.add_subplot()
+    names = list(rates)
+    ax.bar(range(len(names)), [s / n for s, n in rates.values()], color="tab:blue")
+    for i, (s, n) in enumerate(rates.values()):
+        ax.annotate(f"{s}/{n}", (i, s / n), ha="center", xytext=(0, 2), textcoords="offset points", fontsize=8)
+    ax.set_xticks(range(len(names)), names, rotation=30, ha="right", fontsize=8)
+    ax.set(ylim=(0, 1.1), ylabel="success rate", title="cases solved per method")
+    return _save(fig, path)
+
+
+def _save(fig: Any, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    return path
+
+
+def write_report(records: Iterable[Mapping[str, Any]], out: str | Path, figures: bool = True) -> dict[str, Path]:
+    """Write ``results.md``, ``results.csv`` and (with `figures`) three PNGs to folder `out`.
+
+    Returns
+    -------
+    dict of str to Path
+        ``markdown``, ``csv``, and ``pareto``, ``time_vs_N``, ``success`` with `figures`.
+    """
+    records = list(records)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    ok = sum(bool(r.get("success")) for r in records)
+    lines = [
+        "# ocpkit bench results", "",
+        f"{len(records)} cases, {ok} solved. Objective error: against the reference of the case's own "
+        "discretization where one is published ('discrete'), else against the continuous optimum "
+        "('continuous'). Times: median over repeats of the solver's own clock.", "",
+        markdown_table(records), "## Success rate per method", "",
+        "| method solver | solved |", "|---|---|",
+    ]
+    lines += [f"| {k} | {s}/{n} |" for k, (s, n) in success_rates(records).items()]
+    paths = {"markdown": out / "results.md", "csv": write_csv(records, out / "results.csv")}
+    if figures:
+        paths["pareto"] = plot_pareto(records, out / "pareto.png")
+        paths["time_vs_N"] = plot_time_vs_N(records, out / "time_vs_N.png")
+        paths["success"] = plot_success(records, out / "success.png")
+        lines += ["", "![Pareto: solve time against objective error](pareto.png)", "",
+                  "![Solve time against N](time_vs_N.png)", "", "![Success rate](success.png)"]
+    failures = [r for r in _sorted(records) if not r.get("success")]
+    if failures:
+        lines += ["", "## Failures", ""]
+        lines += [f"- {r['problem']} {r['method']} N={r['N']} {r['solver']}: {r.get('status')}: "
+                  f"{str(r.get('reason') or '')[:300]}" for r in failures]
+    paths["markdown"].write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return paths
