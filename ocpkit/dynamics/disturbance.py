@@ -91,8 +91,9 @@ def step_disturbance(
         Number of steps K, to check per-step arrays.
     mode : {"dynamics", "after_step"}
         ``"dynamics"`` feeds the values into the model's disturbance inputs during each
-        step (held constant over the step, evaluated at its start); ``"after_step"`` adds
-        ``dt * D`` to the states `states` after each step, evaluated at the new state.
+        step (held constant over the step, evaluated at its start ``(t_k, x_k)``);
+        ``"after_step"`` adds ``dt * D`` to the states `states` after each step, evaluated
+        at the stepped state and time ``(t_{k+1}, x_{k+1})`` (the homework's wind).
     states : sequence of str, optional
         The states of ``"after_step"`` mode; defaults to the callable's ``states``.
 
