@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import math
 import os
 import statistics
 import time
@@ -26,6 +27,7 @@ __all__ = [
     "ratio",
     "fmt_time",
     "format_table",
+    "loglog_slope",
 ]
 
 BLAS_ENV_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
@@ -175,3 +177,20 @@ def format_table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
     lines = ["  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in cells]
     lines.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join(lines)
+
+
+def loglog_slope(xs: Sequence[float], ys: Sequence[float]) -> float:
+    """Least-squares slope of ``log(y)`` against ``log(x)``: the growth exponent of y in x.
+
+    Parameters
+    ----------
+    xs, ys : sequences of positive floats, same length >= 2
+    """
+    if len(xs) != len(ys) or len(xs) < 2:
+        raise ValueError(f"`xs` and `ys` must have one length >= 2, got {len(xs)} and {len(ys)}")
+    lx, ly = [math.log(x) for x in xs], [math.log(y) for y in ys]
+    mx, my = sum(lx) / len(lx), sum(ly) / len(ly)
+    sxx = sum((a - mx) ** 2 for a in lx)
+    if sxx == 0:
+        raise ValueError("`xs` must not all be equal")
+    return sum((a - mx) * (b - my) for a, b in zip(lx, ly)) / sxx

@@ -129,9 +129,8 @@ def growth_exponent(points: list[dict], key: str = "solve", per_iteration: bool 
         use = [p for p in use if p.get("iterations")]
     if len(use) < 2:
         return None
-    n = np.log([p["N"] for p in use])
-    t = np.array([p[key] / (p["iterations"] if per_iteration else 1.0) for p in use])
-    return float(np.polyfit(n, np.log(t), 1)[0])
+    return T.loglog_slope([p["N"] for p in use],
+                          [p[key] / (p["iterations"] if per_iteration else 1.0) for p in use])
 
 
 def _plot(results: dict[str, list[dict]], out: Path) -> Path:
@@ -140,7 +139,8 @@ def _plot(results: dict[str, list[dict]], out: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax_t, ax_m) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (ax_t, ax_b, ax_m) = plt.subplots(1, 3, figsize=(15, 4.4))
+    measured = sorted({p["N"] for points in results.values() for p in points})
     for series, points in results.items():
         pts = [p for p in points if p["success"]]
         if not pts:
@@ -149,19 +149,21 @@ def _plot(results: dict[str, list[dict]], out: Path) -> Path:
         slope = growth_exponent(points)
         label = series + (f" (slope {slope:.2f})" if slope is not None else "")
         line, = ax_t.loglog(n, [p["solve"] for p in pts], "o-", label=label)
-        ax_t.loglog(n, [p["build"] for p in pts], "x--", color=line.get_color(), alpha=0.6)
+        ax_b.loglog(n, [p["build"] for p in pts], "o-", color=line.get_color(), label=series)
         ax_m.loglog(n, [max(p["peak_rss_mib"], 1e-2) for p in pts], "o-",
                     color=line.get_color(), label=series)
-    ns = np.array(N_VALUES, dtype=float)
-    ax_t.loglog(ns, 1e-4 * ns, ":", color="gray", label="slope 1")
-    ax_t.set(xlabel="N (intervals)", ylabel="time [s]",
-             title="P1: solve (solid) and build (dashed)")
+    if len(measured) > 1:
+        ns = np.array(measured, dtype=float)
+        for ax in (ax_t, ax_b):
+            low = min(v for v in (line.get_ydata()[0] for line in ax.get_lines()))
+            ax.loglog(ns, low * ns / ns[0], ":", color="gray", label="slope 1")
+    ax_t.set(xlabel="N (intervals)", ylabel="median re-solve [s]", title="P1: solve time")
+    ax_b.set(xlabel="N (intervals)", ylabel="build [s]", title="P1: build time")
     ax_m.set(xlabel="N (intervals)", ylabel="peak RSS above imports [MiB]",
              title="P1: memory (build + solves)")
-    for ax in (ax_t, ax_m):
+    for ax in (ax_t, ax_b, ax_m):
         ax.grid(True, which="both", alpha=0.3)
-    ax_t.legend(fontsize=7)
-    ax_m.legend(fontsize=7)
+        ax.legend(fontsize=7)
     fig.tight_layout()
     path = out / "scaling.png"
     fig.savefig(path, dpi=120)
@@ -210,14 +212,21 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [s for s in series if s not in known]
     if unknown:
         parser.error(f"unknown `--series` {unknown}; valid: {list(known)}")
+    notes: dict[str, str] = {}
     if R.ocpkit_available() is not None:
-        print(f"ocpkit skipped: {R.ocpkit_available()}", file=sys.stderr)
-        series = [s for s in series if not s.startswith("ocpkit")]
+        for name in [s for s in series if _SERIES[s][0] == "ocpkit"]:
+            notes[name] = f"skipped: {R.ocpkit_available()}"
+    else:
+        import ocpkit.ocp
+
+        if not hasattr(ocpkit.ocp, "DirectCollocation"):
+            for name in [s for s in series if _SERIES[s][1] == "dc"]:
+                notes[name] = "skipped: ocpkit.ocp has no DirectCollocation yet"
+    series = [s for s in series if s not in notes]
     ns = [n for n in N_VALUES if n <= args.max_N]
     out = args.out or Path(os.environ.get("OCPKIT_OUT", "out")) / "scaling"
     out.mkdir(parents=True, exist_ok=True)
     results: dict[str, list[dict]] = {}
-    notes: dict[str, str] = {}
     for name in series:
         results[name] = []
         for n in ns:

@@ -120,3 +120,12 @@ def test_fmt_time(seconds, expected) -> None:
 def test_format_table_pads_columns() -> None:
     text = T.format_table(["a", "long"], [["xyz", 1], ["w", 22]])
     assert text.splitlines() == ["a    long", "---  ----", "xyz  1", "w    22"]
+
+
+def test_loglog_slope_recovers_power_law() -> None:
+    ns = [100, 200, 400, 800, 1600, 3200]
+    assert T.loglog_slope(ns, [3e-5 * n ** 1.5 for n in ns]) == pytest.approx(1.5, rel=1e-12)
+    noisy = [2e-4 * n * f for n, f in zip(ns, [1.1, 0.9, 1.05, 0.95, 1.0, 1.02])]
+    assert T.loglog_slope(ns, noisy) == pytest.approx(1.0, abs=0.05)
+    with pytest.raises(ValueError, match="`xs` and `ys`"):
+        T.loglog_slope([1.0], [1.0])
