@@ -129,3 +129,14 @@ def test_loglog_slope_recovers_power_law() -> None:
     assert T.loglog_slope(ns, noisy) == pytest.approx(1.0, abs=0.05)
     with pytest.raises(ValueError, match="`xs` and `ys`"):
         T.loglog_slope([1.0], [1.0])
+
+
+def test_blas_threads_pins_and_restores() -> None:
+    libs = [(lib, T._first_symbol(lib, T._GET_NAMES)) for lib in T._openblas_libraries()]
+    getters = [g for _, g in libs if g is not None]
+    if not getters:
+        pytest.skip("no OpenBLAS loaded in this process")
+    before = [int(g()) for g in getters]
+    with T.blas_threads(1):
+        assert [int(g()) for g in getters] == [1] * len(getters)
+    assert [int(g()) for g in getters] == before
