@@ -29,11 +29,14 @@ def run(repeats: int, slsqp_repeats: int) -> tuple[list[R.Measurement], str | No
     rows = []
     missing = R.ocpkit_available()
     if missing is None:
-        row = R.attempt(lambda: R.measure_ocpkit(B.P1, N, repeats))
-        if isinstance(row, str):
-            missing = f"ocpkit failed: {row}"
-        else:
-            rows.append(row)
+        failures = []
+        for solver in ("ipopt", "fatrop"):
+            row = R.attempt(lambda: R.measure_ocpkit(B.P1, N, repeats, solver=solver))
+            if isinstance(row, str):
+                failures.append(f"ocpkit + {solver} failed: {row}")
+            else:
+                rows.append(row)
+        missing = "; ".join(failures) or None
     rows.append(R.measure_baseline("plain Opti + IPOPT, MX",
                                    lambda: B.OptiIpopt(B.P1, N, expand=False), B.P1, repeats))
     rows.append(R.measure_baseline("plain Opti + IPOPT, expand",
@@ -57,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps({
             "problem": "P1 alpha=1 N=50 euler", "blas": blas, "repeats": args.repeats,
-            "reference": reference.name, "ocpkit_missing": missing,
+            "reference": reference.name, "skipped": missing,
             "rows": [r.as_dict() for r in rows],
             "solve_ratio": {r.name: (r.solve / reference.solve) for r in rows},
         }, indent=2))
@@ -66,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
           f"({args.slsqp_repeats} for SLSQP)")
     print(blas)
     if missing:
-        print(f"ocpkit skipped: {missing}; ratios are against {reference.name}")
+        print(f"skipped: {missing}; ratios are against {reference.name}")
     print(R.table(rows, reference))
     return 0
 
