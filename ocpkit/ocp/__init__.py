@@ -1,8 +1,9 @@
 """What we want and how it becomes an NLP: problems, transcriptions, solvers, solutions."""
 
+from .collocation import DirectCollocation
 from .horizon import FixedTime, FreeTime
 from .problem import OCP
-from .shooting import MultipleShooting
+from .shooting import MultipleShooting, SingleShooting
 from .solution import Solution, SolveStats, Violation
 from .solvers import SOLVERS
 from .transcription import Transcription
@@ -13,6 +14,8 @@ __all__ = [
     "FreeTime",
     "Transcription",
     "MultipleShooting",
+    "SingleShooting",
+    "DirectCollocation",
     "Solution",
     "SolveStats",
     "Violation",

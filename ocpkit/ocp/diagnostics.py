@@ -54,9 +54,13 @@ def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: 
         w, lam_x, lam_g = w0, None, None
         g = np.full(nlp.maps.ng, np.nan)
         cost = float("nan")
-    X, U, tf = nlp.traj(w, pv)
-    X, U = np.asarray(X), np.asarray(U)
-    tf = float(tf)
+    outs = nlp.traj(w, pv)
+    X, U, tf = np.asarray(outs[0]), np.asarray(outs[1]), float(outs[2])
+    u_points = None
+    if nlp.control_roots is not None:
+        d = nlp.control_roots.size
+        vals = np.asarray(outs[3]).T.reshape(-1, d, model.nu)
+        u_points = (nlp.control_roots.copy(), vals)
     t = tf * nlp.transcription.tau
     found, worst = violations(nlp, w, g, bounds) if res is not None else ([], float("nan"))
     success = bool(stats.get("success", False)) and error is None
@@ -82,5 +86,5 @@ def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: 
         t=t, x=X.T.reshape(-1, model.nx), u=U.T.reshape(-1, model.nu), tf=tf, cost=cost,
         success=success, status=status, message=message, stats=st,
         state_names=model.state_names, control_names=model.control_names, violations=found,
-        params=ocp.parameters, model=model, _w=w, _lam_x=lam_x, _lam_g=lam_g, _layout=nlp.layout,
+        params=ocp.parameters, model=model, u_points=u_points, _w=w, _lam_x=lam_x, _lam_g=lam_g, _layout=nlp.layout, _problem=(nlp.spec, pv),
     )

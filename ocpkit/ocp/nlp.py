@@ -72,22 +72,27 @@ class NLPBuilder:
 
     Parameters
     ----------
-    p : casadi.SX
-        The NLP's parameter vector (the OCP's parameters).
+    p : casadi.SX or casadi.MX
+        The NLP's parameter vector (the OCP's parameters). An MX vector makes the whole NLP
+        MX, for transcriptions that call functions with no SX form (CVODES).
     """
 
-    def __init__(self, p: ca.SX) -> None:
+    def __init__(self, p: ca.SX | ca.MX) -> None:
         self.p = p
+        self.sym = ca.MX if isinstance(p, ca.MX) else ca.SX
         self.vars: list[VarBlock] = []
         self.cons: list[ConBlock] = []
-        self.f: ca.SX = ca.SX(0)
+        self.f = self.sym(0)
+        #: Control samples inside the intervals, ``(roots (d,), SX (nu, N*d))``, for
+        #: transcriptions whose controls are not piecewise constant.
+        self.control_points: tuple | None = None
 
     def variable(
         self, n: int, kind: str, stage: int, *, tau: float = 0.0, label: str = "",
         node: int = 0, prio: int | None = None,
     ) -> ca.SX:
         """Declare ``n`` decision variables; return their SX symbol, shape (n, 1)."""
-        sym = ca.SX.sym(f"{kind}{stage}", n)
+        sym = self.sym.sym(f"{kind}{stage}", n)
         if prio is None:
             prio = {"x": PRIO_STATE, "z": PRIO_AUX, "u": PRIO_CONTROL, "tf": PRIO_TIME}[kind]
         self.vars.append(VarBlock(sym, kind, stage, prio, float(tau), label, node))
@@ -120,17 +125,21 @@ class NLPBuilder:
         corder = sorted(range(len(self.cons)), key=lambda i: (self.cons[i].stage, self.cons[i].prio, i))
         cblocks = [self.cons[i] for i in corder]
         w = ca.vertcat(*[b.sym for b in blocks])
-        g = ca.vertcat(*[c.expr for c in cblocks]) if cblocks else ca.SX(0, 1)
+        g = ca.vertcat(*[c.expr for c in cblocks]) if cblocks else self.sym(0, 1)
         maps = _IndexMaps.from_blocks(blocks, cblocks, nx, nu)
         opts = dict(options)
         if equality_flags:
             opts["equality"] = [bool(e) for e in maps.equality]
         t0 = time.perf_counter()
         solver = ca.nlpsol(name, plugin, {"x": w, "f": self.f, "g": g, "p": self.p}, opts)
-        traj = ca.Function(f"{name}_traj", [w, self.p], [X, U, tf])
+        outs = [X, U, tf]
+        if self.control_points is not None:
+            outs.append(self.control_points[1])
+        traj = ca.Function(f"{name}_traj", [w, self.p], outs)
         return NLP(solver=solver, traj=traj, maps=maps, plugin=plugin,
                    solver_build_time=time.perf_counter() - t0, w=w, g=g, f=self.f, p=self.p,
-                   options=opts)
+                   options=opts,
+                   control_roots=None if self.control_points is None else self.control_points[0])
 
 
 @dataclass
@@ -202,6 +211,7 @@ class NLP:
     p: ca.SX
     build_time: float = 0.0
     n_solves: int = 0
+    control_roots: np.ndarray | None = None
     default_start: tuple | None = field(default=None, repr=False)
     options: dict = field(default_factory=dict, repr=False)
     _warm: ca.Function | None = field(default=None, repr=False)
@@ -239,7 +249,7 @@ class NLP:
             if jac is None:
                 jac = int(ca.jacobian(self.g, self.w).nnz())
             if hess is None:
-                lam = ca.SX.sym("lam", self.g.numel())
+                lam = type(self.g).sym("lam", self.g.numel())
                 hess = int(ca.triu(ca.hessian(self.f + ca.dot(lam, self.g), self.w)[0]).nnz())
             self._sizes = {
                 "n_variables": self.maps.nw, "n_constraints": self.maps.ng,

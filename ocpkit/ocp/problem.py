@@ -262,13 +262,16 @@ class OCP:
             path=fun("G", [x, u, p], pg), path_lb=plb, path_ub=pub, path_eq=peq,
             final=fun("H", [xf, tf, p], fg), final_lb=flb, final_ub=fub, final_eq=feq,
             initial_idx=tuple(sorted(self._initial)), final_idx=tuple(sorted(self._final)),
-            free_time=self.horizon.free,
+            bounded_idx=self._bounded_states(), free_time=self.horizon.free,
             tf_fixed=None if self.horizon.free else float(self.horizon.tf),
         )
 
+    def _bounded_states(self) -> tuple[int, ...]:
+        return tuple(int(i) for i in np.nonzero(np.isfinite(self._x_lb) | np.isfinite(self._x_ub))[0])
+
     def _key(self, transcription: Transcription, solver: str, options: dict) -> tuple:
         return (self._version, transcription.key(), solver, repr(sorted(options.items())),
-                self.horizon if not self.horizon.free else "free")
+                self.horizon if not self.horizon.free else "free", self._bounded_states())
 
     def build(self, transcription: Transcription, solver: str = "ipopt",
               solver_options: Mapping[str, Any] | None = None) -> NLP:
@@ -279,7 +282,16 @@ class OCP:
                 f"got {type(transcription).__name__}"
             )
         preset = solver_preset(solver)
+        suggested = transcription.solver_defaults(preset.name)
         options = resolve_options(preset, solver_options)
+        if suggested:
+            options = resolve_options(preset, {**suggested, **dict(solver_options or {})})
+        if preset.stagewise and not transcription.stagewise_capable:
+            raise OCPDefinitionError(
+                f"{preset.name} needs a stage-wise NLP (states as variables at every node); "
+                f"{type(transcription).__name__} has none. Use MultipleShooting or "
+                f"DirectCollocation with {preset.name}, or solver='ipopt'."
+            )
         key = self._key(transcription, solver, options)
         nlp = self._cache.get(key)
         if nlp is not None:
@@ -288,7 +300,8 @@ class OCP:
         spec = self._spec()
         if transcription.N < 1:
             raise OCPDefinitionError("`N` must be >= 1")
-        builder = NLPBuilder(spec.p)
+        p = ca.MX.sym("p", spec.p.numel()) if transcription.needs_mx else spec.p
+        builder = NLPBuilder(p)
         X, U, tf = transcription.transcribe(spec, builder, stagewise=preset.stagewise)
         nlp = builder.finish(
             X, U, tf, plugin=preset.plugin, options=options, name=f"ocp_{transcription.name}",
@@ -422,6 +435,9 @@ class OCP:
         lbx[m.tf_idx], ubx[m.tf_idx] = self.horizon.lower, self.horizon.upper
         lbg, ubg = m.lbg.copy(), m.ubg.copy()
         for kind, rows, idx in m.sources:
+            if kind == "state_bounds":
+                lbg[rows], ubg[rows] = self._x_lb[idx], self._x_ub[idx]
+                continue
             vals = self._initial if kind == "initial" else self._final
             v = np.array([vals[i] for i in idx])
             lbg[rows], ubg[rows] = v, v

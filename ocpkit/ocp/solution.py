@@ -18,7 +18,18 @@ from numpy.typing import ArrayLike, NDArray
 from .._validation import check_name
 from ..errors import SolveError
 
-__all__ = ["Solution", "SolveStats", "Violation"]
+__all__ = ["Solution", "SolveStats", "Violation", "lagrange_basis"]
+
+
+def lagrange_basis(roots: NDArray[np.float64], s: ArrayLike) -> NDArray[np.float64]:
+    """Lagrange basis polynomials of `roots` at points `s`: shape (len(s), len(roots))."""
+    s = np.atleast_1d(np.asarray(s, dtype=float))
+    out = np.ones((s.size, roots.size))
+    for j, rj in enumerate(roots):
+        for m, rm in enumerate(roots):
+            if m != j:
+                out[:, j] *= (s - rm) / (rj - rm)
+    return out
 
 
 @dataclass
@@ -95,6 +106,10 @@ class Solution:
     state_names, control_names : tuple of str
     params : dict
         The OCP parameter values used.
+    u_points : (ndarray (d,), ndarray (N, d, nu)) or None
+        For transcriptions whose controls are polynomials on each interval (collocation):
+        the roots in [0, 1] and the control values there. `u_at` and `resimulate` use them;
+        ``u`` then holds interval averages.
     """
 
     t: NDArray[np.float64]
@@ -110,6 +125,7 @@ class Solution:
     control_names: tuple[str, ...]
     violations: list[Violation] = field(default_factory=list)
     params: dict[str, Any] = field(default_factory=dict)
+    u_points: tuple | None = field(default=None, repr=False, compare=False)
     model: Any = field(default=None, repr=False, compare=False)
     # The raw iterate and multipliers, for warm starts of the same NLP.
     _w: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
@@ -117,6 +133,8 @@ class Solution:
     _lam_g: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
     # What NLP layout `_w` belongs to: (transcription key, solver, n_variables, n_constraints).
     _layout: tuple | None = field(default=None, repr=False, compare=False)
+    # (ProblemSpec, parameter values): the path constraints, for re-simulation.
+    _problem: Any = field(default=None, repr=False, compare=False)
 
     # -- access ---------------------------------------------------------------------------
     @property
@@ -149,14 +167,44 @@ class Solution:
         return out[:, 0] if tt.ndim == 0 else out
 
     def u_at(self, t: ArrayLike) -> NDArray[np.float64]:
-        """Controls at times `t` (piecewise constant, right-continuous; the last at ``tf``).
+        """Controls at times `t`: piecewise constant (right-continuous; the last at ``tf``),
+        or the collocation polynomial of the interval when `u_points` is set.
 
         Returns shape (nu,) for a scalar `t`, (nu, k) for an array.
         """
         tt = np.asarray(t, dtype=float)
-        k = np.clip(np.searchsorted(self.t, tt.ravel(), side="right") - 1, 0, self.N - 1)
-        out = self.u[k].T
+        flat = tt.ravel()
+        k = np.clip(np.searchsorted(self.t, flat, side="right") - 1, 0, self.N - 1)
+        if self.u_points is None:
+            out = self.u[k].T
+        else:
+            roots, vals = self.u_points
+            s = (flat - self.t[k]) / (self.t[k + 1] - self.t[k])
+            basis = lagrange_basis(roots, s)  # (k, d)
+            out = np.einsum("kd,kdn->nk", basis, vals[k])
         return out[:, 0] if tt.ndim == 0 else out
+
+    def resimulate(self, method: str = "cvodes", refine: int = 10):
+        """Integrate the plan's controls accurately and report its defect.
+
+        The defect (largest state error at the nodes, at the end, and the largest path
+        constraint violation on the fine grid) is also stored in ``stats.resim``.
+
+        Parameters
+        ----------
+        method : {"cvodes", "rk4"}
+        refine : int
+            Fine-grid points per interval.
+
+        Returns
+        -------
+        Resimulation
+        """
+        from .resimulate import resimulate
+
+        res = resimulate(self, method, refine)
+        self.stats.resim = res.as_dict()
+        return res
 
     # -- status ---------------------------------------------------------------------------
     def raise_for_status(self) -> "Solution":

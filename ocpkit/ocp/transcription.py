@@ -44,6 +44,8 @@ class ProblemSpec:
         ``H(xf, tf, p) -> h`` with `final_lb`, `final_ub`, `final_eq`.
     initial_idx, final_idx : tuple of int
         States fixed at the start and at the end (values are set at solve time).
+    bounded_idx : tuple of int
+        States with a finite bound (values are set at solve time).
     free_time : bool
     tf_fixed : float or None
         The final time of a fixed horizon.
@@ -64,6 +66,7 @@ class ProblemSpec:
     final_eq: np.ndarray
     initial_idx: tuple[int, ...]
     final_idx: tuple[int, ...]
+    bounded_idx: tuple[int, ...]
     free_time: bool
     tf_fixed: float | None
 
@@ -103,12 +106,25 @@ class Transcription:
     """
 
     name = "transcription"
-    #: Whether states at the nodes are decision variables (state bounds go into lbx/ubx).
-    states_are_variables = True
+
+    #: Whether node states are expressions, not variables, so that state bounds must be
+    #: constraint rows (single shooting).
+    state_bounds_as_constraints = False
+    #: Whether the NLP can be laid out stage by stage (for fatrop).
+    stagewise_capable = True
+
+    @property
+    def needs_mx(self) -> bool:
+        """Whether the NLP must be assembled in MX (it calls a function with no SX form)."""
+        return False
 
     def __init__(self, N: int, mesh: ArrayLike | None = None) -> None:
         self.N = check_int(N, "N", 1)
         self.mesh = check_mesh(mesh, self.N)
+
+    def solver_defaults(self, solver: str) -> dict:
+        """Solver options this transcription suggests (the user's options override them)."""
+        return {}
 
     def key(self) -> tuple:
         """Hashable settings that determine the NLP."""
@@ -150,18 +166,24 @@ class Transcription:
             for k in range(N):
                 nlp.constrain(Ts[k + 1] - Ts[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
                               labels=[f"final time continuity at interval {k}"])
-        tf = Ts[-1] if spec.free_time else ca.SX(spec.tf_fixed)
+        tf = Ts[-1] if spec.free_time else nlp.sym(spec.tf_fixed)
         names = spec.model.state_names
         if spec.initial_idx:
             idx = list(spec.initial_idx)
             nlp.constrain(X[idx, 0], 0.0, 0.0, stage=0, prio=PRIO_INITIAL,
                           labels=[f"initial state {names[i]}" for i in idx],
                           source=("initial", idx))
+        if self.state_bounds_as_constraints and spec.bounded_idx:
+            idx = list(spec.bounded_idx)
+            for k in range(1, N + 1):
+                nlp.constrain(X[idx, k], -np.inf, np.inf, stage=k, prio=PRIO_PATH,
+                              labels=[f"bound on state {names[i]} at node {k}" for i in idx],
+                              source=("state_bounds", idx))
         if spec.path is not None:
             m = spec.path_lb.size
             for k in range(N + 1):
                 u = U[:, min(k, N - 1)]
-                nlp.constrain(spec.path(X[:, k], u, spec.p), spec.path_lb, spec.path_ub,
+                nlp.constrain(spec.path(X[:, k], u, nlp.p), spec.path_lb, spec.path_ub,
                               equality=spec.path_eq, stage=k, prio=PRIO_PATH,
                               labels=[f"path constraint {i} at node {k}" for i in range(m)])
         if spec.final_idx:
@@ -172,12 +194,12 @@ class Transcription:
         tf_expr = tf
         if spec.final is not None:
             m = spec.final_lb.size
-            nlp.constrain(spec.final(X[:, N], tf_expr, spec.p), spec.final_lb, spec.final_ub,
+            nlp.constrain(spec.final(X[:, N], tf_expr, nlp.p), spec.final_lb, spec.final_ub,
                           equality=spec.final_eq, stage=N, prio=PRIO_FINAL,
                           labels=[f"final constraint {i}" for i in range(m)])
         nlp.add_objective(J)
         if spec.terminal is not None:
-            nlp.add_objective(spec.terminal(X[:, N], tf_expr, spec.p))
+            nlp.add_objective(spec.terminal(X[:, N], tf_expr, nlp.p))
         return X, U, tf_expr
 
     def step_lengths(self, spec: ProblemSpec, Ts: list) -> list:
