@@ -3,5 +3,6 @@
 from .base import Controller
 from .lqr import LQR
 from .scheduled import SCHEDULES, GainScheduledLQR
+from .simulate import Simulation, simulate
 
-__all__ = ["Controller", "LQR", "GainScheduledLQR", "SCHEDULES"]
+__all__ = ["Controller", "LQR", "GainScheduledLQR", "SCHEDULES", "Simulation", "simulate"]

@@ -64,6 +64,9 @@ class LQR:
     (2, 6)
     """
 
+    #: Calls accept a stack of states (R, nx): `rollout` passes all rollouts at once.
+    vectorized = True
+
     def __init__(
         self,
         model: Model,

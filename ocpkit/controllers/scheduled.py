@@ -91,6 +91,9 @@ class GainScheduledLQR:
     t_nominal : ndarray, shape (N+1,)
     """
 
+    #: Calls accept a stack of states (R, nx): `rollout` passes all rollouts at once.
+    vectorized = True
+
     def __init__(
         self,
         model: Model,
