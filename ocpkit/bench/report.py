@@ -30,6 +30,7 @@ __all__ = [
     "markdown_table",
     "write_csv",
     "success_rates",
+    "pareto_front",
     "plot_pareto",
     "plot_time_vs_N",
     "plot_success",
@@ -162,6 +163,21 @@ def _legend(fig: Any, markers: Mapping[str, str], colours: Mapping[str, Any]) ->
     fig.legend(handles=handles, loc="outside right upper", fontsize="small")
 
 
+def pareto_front(points: Iterable[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The non-dominated ``(time, error)`` points, by increasing time (and decreasing error).
+
+    A point is dominated when another is no slower and strictly more accurate, or faster
+    and no less accurate.
+    """
+    front: list[tuple[float, float]] = []
+    best = math.inf
+    for t, e in sorted(points):
+        if e < best:
+            front.append((t, e))
+            best = e
+    return front
+
+
 def plot_pareto(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
     """Median solve time against relative objective error, one panel per problem.
 
@@ -180,11 +196,7 @@ def plot_pareto(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
             pts.append((t, e))
             ax.scatter(t, e, marker=markers[str(r["method"])], color=colours[str(r["solver"])], zorder=3)
             ax.annotate(f"N={r['N']}", (t, e), fontsize=6, xytext=(3, 3), textcoords="offset points")
-        front, best = [], math.inf
-        for t, e in sorted(pts):
-            if e < best:
-                front.append((t, e))
-                best = e
+        front = pareto_front(pts)
         if len(front) > 1:
             ax.step(*zip(*front), where="post", color="0.6", lw=1, zorder=1)
         ax.set(xscale="log", yscale="log", title=problem, xlabel="median solve time [s]",

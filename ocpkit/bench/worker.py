@@ -123,7 +123,8 @@ def _accuracy(problem: Any, spec: Mapping[str, Any], objective: float | None, tf
     return out
 
 
-_DEFECT_KEYS = ("resim_defect", "defect", "max_defect", "state_defect", "node_defect")
+# The largest state error against the plan at the nodes, under the names it may have.
+_DEFECT_KEYS = ("node_error", "resim_defect", "defect", "max_defect", "state_defect", "node_defect")
 
 
 def _resim_fields(value: Any) -> dict[str, Any]:
@@ -157,7 +158,7 @@ def run_case(case: Any) -> dict[str, Any]:
     """Build and solve one case `case.repeats` times; return its record.
 
     The first solve's solution gives the accuracy fields, iterations and NLP sizes; the
-    solve time fields are over all repeats (``stats.solve_time``, the solver's own clock;
+    solve time fields are over all repeats (one only when the first solve fails) (``stats.solve_time``, the solver's own clock;
     ``wall_times`` include ocpkit's per-solve overhead). ``define_time`` is the time of
     `Problem.build` (the OCP statement), ``build_time`` the transcription's
     (``stats.build_time`` of the first solve).
@@ -181,6 +182,8 @@ def run_case(case: Any) -> dict[str, Any]:
             sol = ocp.solve(transcription, solver=case.solver, solver_options=case.options or None, guess=guess)
             walls.append(time.perf_counter() - t0)
             sols.append(sol)
+            if not sols[0].success:
+                break  # the time of a failure says little; do not repeat it
         phase = "measure"
         _measure(case, sols, walls, record)
         phase = "resimulate"
