@@ -259,3 +259,100 @@ def plot_plan_paths(
     if title:
         ax.set_title(title)
     return fig
+
+
+# -- planar quadrotor (P3): obstacle, wind arrows, the vehicle drawn at intervals ----------
+def _draw_planar_vehicle(ax: "Axes", px: float, py: float, phi: float, l: float, color: str) -> None:
+    """A bar of length 2 l along the body axis with short rotor posts along the thrust."""
+    c, s = np.cos(phi), np.sin(phi)
+    ends = np.array([[px - l * c, py - l * s], [px + l * c, py + l * s]])
+    ax.plot(ends[:, 0], ends[:, 1], "-", color=color, lw=1.8, solid_capstyle="round")
+    for e in ends:   # thrust acts along (-sin phi, cos phi)
+        ax.plot([e[0], e[0] - 0.2 * l * s], [e[1], e[1] + 0.2 * l * c], "-", color=color, lw=1.2)
+
+
+def plot_quadrotor_paths(
+    paths: Mapping[str, Any],
+    *,
+    xy: tuple[str, str] = ("x", "y"),
+    angle: str = "phi",
+    obstacle: tuple[float, float, float] | None = None,
+    margin: float | None = None,
+    wind: Any = None,
+    half_length: float = 1.0,
+    every: int = 10,
+    goal: ArrayLike | None = None,
+    dashed: Sequence[str] = (),
+    ax: "Axes | None" = None,
+    title: str | None = None,
+) -> Figure:
+    """Planar-quadrotor paths over the wind field, with the obstacle and the vehicle drawn.
+
+    Parameters
+    ----------
+    paths : mapping of str to trajectory
+        Label -> anything with ``state(name)`` (a `Solution`, a `Simulation`).
+    xy : (str, str), optional
+        Position states.
+    angle : str, optional
+        Pitch-angle state, for the vehicle outlines.
+    obstacle : (cx, cy, radius), optional
+        Drawn as a filled disk.
+    margin : float, optional
+        Planning clearance from the obstacle's centre, drawn as a dotted circle.
+    wind : WindField, optional
+        Arrows at its grid points (``xs``, ``ys``, ``wx``, ``wy`` of shape (nx, ny)); the
+        longest is one grid cell long.
+    half_length : float, optional
+        Vehicle half-length ``l``.
+    every : int, optional
+        The vehicle is drawn at every `every`-th point and at the last.
+    goal : array_like, shape (2,), optional
+    dashed : sequence of str, optional
+        Labels drawn dashed (the nominal plan, say).
+    ax : Axes, optional
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.patches import Circle
+
+    if ax is None:
+        fig = Figure(figsize=(9.0, 5.0), layout="constrained")
+        ax = fig.add_subplot()
+    fig = ax.figure
+    if wind is not None:
+        PX, PY = np.meshgrid(wind.xs, wind.ys, indexing="ij")
+        wx, wy = np.asarray(wind.wx), np.asarray(wind.wy)
+        cell = min(np.diff(wind.xs).min(), np.diff(wind.ys).min())
+        k = cell / max(float(np.hypot(wx, wy).max()), 1e-12)
+        ax.quiver(PX, PY, k * wx, k * wy, angles="xy", scale_units="xy", scale=1.0,
+                  color="0.6", width=0.0025)
+    if obstacle is not None:
+        cx, cy, r = obstacle
+        ax.add_patch(Circle((cx, cy), r, color="tab:red", alpha=0.35, lw=0, label="obstacle"))
+        if margin is not None:
+            ax.add_patch(Circle((cx, cy), margin, fill=False, ls=":", color="tab:red",
+                                label=f"planning margin {margin:g}"))
+    colors = ["black", "tab:orange", "tab:blue", "tab:green", "tab:purple"]
+    for (label, traj), color in zip(paths.items(), colors * 4):
+        px, py, phi = traj.state(xy[0]), traj.state(xy[1]), traj.state(angle)
+        ax.plot(px, py, "--" if label in dashed else "-", color=color, lw=1.5, label=label)
+        for i in sorted(set(range(0, len(px), max(int(every), 1))) | {len(px) - 1}):
+            _draw_planar_vehicle(ax, px[i], py[i], phi[i], half_length, color)
+    if goal is not None:
+        ax.plot(*np.asarray(goal, dtype=float)[:2], "*", ms=12, color="gold", mec="black",
+                label="goal", zorder=5)
+    ax.set_aspect("equal")
+    ax.set_xlabel(xy[0])
+    ax.set_ylabel(xy[1])
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    if title:
+        ax.set_title(title)
+    return fig
+
+
+__all__ += ["plot_quadrotor_paths"]

@@ -1,0 +1,216 @@
+"""P3: plan a planar quadrotor around an obstacle, blow it off course, bring it back with LQR.
+
+1. Nominal plan: hover at (0, 0, 5, 0, 0, 0) to hover at (10, 0, 7, 0, 0, 0), free final
+   time, N = 50 forward-Euler intervals, cost ``tf + h sum_k ||u_k - u_hover||^2``, thrusts
+   in ``[0, 0.75 m g]``, clearance 3 from (5, 5) at every node (drawn as a disk of radius
+   1.5 = 3 - 1.5 l). Reference: tf = 8.534734, cost 11.172333.
+2. Open loop in the homework's wind field: the nominal thrusts, ``v += dt * wind(x, y)``
+   after each Euler step of ``dt = h``. Reference: ends 8.58 from the goal, closest
+   approach to (5, 5) 1.84.
+3. Closed loop: gain-scheduled LQR (one continuous-time LQR gain per plan node, the node
+   nearest to the current state, thrusts clipped). Reference: final error 0.875, closest
+   approach 2.671, and the spec's gain ``K_0``.
+
+How the homework simulated (found by reproducing its numbers): ``dt = tf / N`` and N steps;
+the wind is added after each Euler step and evaluated at the *new* position (evaluated at
+the old one, i.e. inside the Euler step, gives 8.12 / 2.27 / 0.821 / 2.604 instead); the
+wind grid is sampled x-major (``meshgrid(..., indexing="ij")``); the nearest node is sought
+among all N + 1 nodes in the full-state 2-norm, and the final node uses the last nominal
+control for its linearization and its feedforward.
+
+The plan has many local optima: the obstacle is enforced at the nodes only, and which pair
+of consecutive nodes straddles the circle picks one of them (costs 11.169 to 11.57 within a
+few tenths of a second of tf). The reference is the one the homework's SLSQP reaches from
+the straight line; IPOPT from that straight line reaches another (11.449). The default
+guess here is that optimum's path at every fifth node, rounded to one decimal
+(`SEED_PATH`); IPOPT, fatrop and plain Opti all converge from it to the reference.
+
+Run: ``python examples/04_quadrotor_gain_scheduling.py [--out DIR] [--schedule nearest|time]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from _common import output_dir, parse, parser, save_figure
+from ocpkit.controllers import GainScheduledLQR, Simulation, simulate
+from ocpkit.dynamics import PlanarQuadrotor, WindField
+from ocpkit.ocp import OCP, FreeTime, MultipleShooting, Solution
+from ocpkit.plotting import plot_controls, plot_quadrotor_paths
+
+NAME = "04_quadrotor_gain_scheduling"
+START = np.array([0.0, 0.0, 5.0, 0.0, 0.0, 0.0])
+GOAL = np.array([10.0, 0.0, 7.0, 0.0, 0.0, 0.0])
+CENTRE = (5.0, 5.0)
+CLEARANCE = 3.0          # planning constraint at every node
+DRAWN_RADIUS = 1.5       # 3 - 1.5 l: the obstacle without the vehicle's bubble
+N = 50
+Q = 100.0 * np.diag([1.0, 0.1, 1.0, 0.1, 0.1, 0.1])
+R = np.eye(2)
+
+#: States (x, vx, y, vy, phi, om) of the homework's optimum at nodes 0, 5, ..., 50 (of 50),
+#: rounded to one decimal: a guess that selects that local optimum.
+SEED_PATH = np.array([
+    [0.0, 0.0, 5.0, 0.0, 0.0, 0.0],
+    [0.0, 0.0, 5.2, 0.4, 0.0, 0.0],
+    [0.0, -0.1, 5.6, 0.7, 0.0, 0.0],
+    [-0.2, -0.2, 6.3, 0.9, 0.0, -0.1],
+    [-0.2, 0.5, 7.1, 0.9, -0.2, -0.2],
+    [0.9, 2.6, 7.7, 0.5, -0.3, 0.1],
+    [3.9, 4.4, 8.0, 0.0, -0.1, 0.5],
+    [7.5, 3.3, 7.9, -0.2, 0.3, 0.1],
+    [9.5, 1.1, 7.6, -0.5, 0.2, -0.2],
+    [10.0, 0.1, 7.2, -0.4, 0.0, -0.1],
+    [10.0, 0.0, 7.0, 0.0, 0.0, 0.0],
+])
+SEED_TF = 8.5
+
+
+def quadrotor_plan_ocp(model: PlanarQuadrotor | None = None) -> OCP:
+    """The P3 planning problem (transcribe it with ``MultipleShooting(N=50)``, Euler).
+
+    Parameters
+    ----------
+    model : PlanarQuadrotor, optional
+        The vehicle (default parameters when omitted); its thrust bounds are the OCP's.
+    """
+    quad = PlanarQuadrotor() if model is None else model
+    uh = quad.hover_thrust
+    ocp = OCP(quad, horizon=FreeTime(guess=10.0, lower=0.0))
+    ocp.initial_state(START)
+    ocp.final_state(GOAL)
+    ocp.minimize(running=lambda x, u: (u["T1"] - uh) ** 2 + (u["T2"] - uh) ** 2,
+                 terminal=lambda xf, tf: tf)
+    cx, cy = CENTRE
+    ocp.subject_to_path(lambda x, u: (x["x"] - cx) ** 2 + (x["y"] - cy) ** 2 >= CLEARANCE**2)
+    return ocp
+
+
+def quadrotor_plan_guess(n: int = N, kind: str = "seeded", hover: float | None = None) -> dict:
+    """An initial guess for `quadrotor_plan_ocp` with `n` intervals.
+
+    Parameters
+    ----------
+    n : int
+    kind : {"seeded", "straight_line"}
+        ``"seeded"``: `SEED_PATH` interpolated onto the nodes, ``tf = 8.5`` (reaches the
+        reference optimum). ``"straight_line"``: the homework's guess, states on the line
+        from start to goal, ``tf = 10``.
+    hover : float, optional
+        Thrust guess per propeller (default: the default vehicle's hover thrust).
+    """
+    uh = PlanarQuadrotor().hover_thrust if hover is None else float(hover)
+    tau = np.linspace(0.0, 1.0, n + 1)
+    if kind == "seeded":
+        knots = np.linspace(0.0, 1.0, SEED_PATH.shape[0])
+        x = np.column_stack([np.interp(tau, knots, col) for col in SEED_PATH.T])
+        return {"x": x, "u": [uh, uh], "tf": SEED_TF}
+    if kind == "straight_line":
+        return {"x": START + np.outer(tau, GOAL - START), "u": [uh, uh], "tf": 10.0}
+    raise ValueError(f"`kind` must be 'seeded' or 'straight_line', got {kind!r}")
+
+
+def solve_quadrotor_plan(
+    n: int = N,
+    *,
+    solver: str = "ipopt",
+    solver_options: Mapping[str, Any] | None = None,
+    guess: str = "seeded",
+) -> Solution:
+    """Solve the P3 plan (N = 50, Euler) and return the `Solution` (for ``ocpkit solve``)."""
+    ocp = quadrotor_plan_ocp()
+    return ocp.solve(MultipleShooting(N=n, integrator="euler"), solver=solver,
+                     solver_options=solver_options, guess=quadrotor_plan_guess(n, guess))
+
+
+def track_in_wind(
+    plan: Solution, schedule: str = "nearest", wind: WindField | None = None,
+    disturbance_mode: str = "after_step",
+) -> tuple[Simulation, Simulation, GainScheduledLQR]:
+    """Open-loop and gain-scheduled closed-loop runs of `plan` in the wind.
+
+    Both take N steps of ``dt = tf / N`` from the start hover, with the wind applied as the
+    homework does (`disturbance_mode="after_step"`).
+
+    Returns
+    -------
+    open_loop, closed_loop : Simulation
+    controller : GainScheduledLQR
+    """
+    quad = plan.model
+    wind = WindField.homework() if wind is None else wind
+    dt, steps = plan.tf / plan.N, plan.N
+    open_loop = simulate(quad, plan.u, START, dt, steps, disturbance=wind,
+                         disturbance_mode=disturbance_mode)
+    controller = GainScheduledLQR(quad, plan, Q, R, schedule=schedule)
+    closed_loop = simulate(quad, controller, START, dt, steps, disturbance=wind,
+                           disturbance_mode=disturbance_mode)
+    return open_loop, closed_loop, controller
+
+
+def _run_numbers(sim: Simulation) -> dict[str, float]:
+    return {"final_error": float(np.linalg.norm(sim.final - GOAL)),
+            "closest_approach": float(sim.distance_to(CENTRE).min())}
+
+
+def main(argv: Sequence[str] | None = None) -> dict:
+    """Run the example; return its key numbers (plan, open and closed loop, K_0, figures)."""
+    p = parser(__doc__.splitlines()[0])
+    p.add_argument("--schedule", choices=["nearest", "time"], default="nearest",
+                   help="gain-scheduling rule (default: nearest node, as in the homework)")
+    args = parse(p, argv)
+    folder = output_dir(NAME, args.out)
+
+    plan = solve_quadrotor_plan()
+    plan.raise_for_status()
+    wind = WindField.homework()
+    open_loop, closed_loop, gs = track_in_wind(plan, args.schedule, wind)
+    quad = plan.model
+    clearance = np.hypot(plan.state("x") - CENTRE[0], plan.state("y") - CENTRE[1])
+    result = {
+        "plan": {"tf": float(plan.tf), "cost": float(plan.cost), "success": bool(plan.success),
+                 "iterations": int(plan.stats.iterations),
+                 "solve_time": float(plan.stats.solve_time),
+                 "min_clearance": float(clearance.min()),
+                 "thrust_range": [float(plan.u.min()), float(plan.u.max())]},
+        "open_loop": _run_numbers(open_loop),
+        "closed_loop": _run_numbers(closed_loop),
+        "schedule": args.schedule,
+        "K0": gs.gains[0].tolist(),
+        "riccati_failed_nodes": np.flatnonzero(~gs.riccati_ok).tolist(),
+        "figures": [],
+    }
+
+    paths = plot_quadrotor_paths(
+        {"nominal plan": plan, "open loop in wind": open_loop,
+         f"GS-LQR ({args.schedule}) in wind": closed_loop},
+        obstacle=(*CENTRE, DRAWN_RADIUS), margin=CLEARANCE, wind=wind,
+        half_length=quad.params["l"], every=10, goal=GOAL[[0, 2]], dashed=["nominal plan"],
+        title="P3: planar quadrotor, nominal plan and tracking in the wind")
+    thrusts = plot_controls(closed_loop.t, closed_loop.u, quad.control_names,
+                            bounds=quad.control_bounds, title="Thrusts: GS-LQR (orange), plan (dashed)")
+    for ax, c in zip(thrusts.axes, range(quad.nu)):
+        ax.stairs(plan.u[:, c], plan.t, color="black", ls="--", lw=1.2, baseline=None)
+        ax.axhline(quad.hover_thrust, color="tab:green", lw=0.8, ls=":")
+    for fig, filename in ((paths, "paths.png"), (thrusts, "thrusts.png")):
+        result["figures"].append(str(save_figure(fig, folder, filename)))
+
+    ol, cl = result["open_loop"], result["closed_loop"]
+    print(f"plan: tf = {plan.tf:.6f} s, cost = {plan.cost:.6f} (reference 8.534734, 11.172333), "
+          f"{plan.stats.iterations} iterations, {1e3 * plan.stats.solve_time:.1f} ms")
+    print(f"  min clearance {clearance.min():.4f} (>= {CLEARANCE}), thrusts in "
+          f"[{plan.u.min():.2f}, {plan.u.max():.2f}] N")
+    print(f"open loop in wind:   final error {ol['final_error']:.4f} (ref 8.58), "
+          f"closest approach {ol['closest_approach']:.4f} (ref 1.84)")
+    print(f"GS-LQR ({args.schedule}): final error {cl['final_error']:.4f} (ref 0.875), "
+          f"closest approach {cl['closest_approach']:.4f} (ref 2.671)")
+    print("K_0 =\n" + np.array2string(gs.gains[0], precision=4, suppress_small=True))
+    print("figures: " + ", ".join(result["figures"]))
+    return result
+
+
+if __name__ == "__main__":
+    main(__import__("sys").argv[1:])
