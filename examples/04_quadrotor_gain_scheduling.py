@@ -191,7 +191,8 @@ def main(argv: Sequence[str] | None = None) -> dict:
         half_length=quad.params["l"], every=10, goal=GOAL[[0, 2]], dashed=["nominal plan"],
         title="P3: planar quadrotor, nominal plan and tracking in the wind")
     thrusts = plot_controls(closed_loop.t, closed_loop.u, quad.control_names,
-                            bounds=quad.control_bounds, title="Thrusts: GS-LQR (orange), plan (dashed)")
+                            bounds=quad.control_bounds,
+                            title="Thrusts: GS-LQR (orange), plan (dashed), hover (dotted)")
     for ax, c in zip(thrusts.axes, range(quad.nu)):
         ax.stairs(plan.u[:, c], plan.t, color="black", ls="--", lw=1.2, baseline=None)
         ax.axhline(quad.hover_thrust, color="tab:green", lw=0.8, ls=":")

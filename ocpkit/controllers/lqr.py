@@ -56,6 +56,7 @@ class LQR:
 
     Examples
     --------
+    >>> import numpy as np
     >>> from ocpkit.dynamics import PlanarQuadrotor
     >>> quad = PlanarQuadrotor()
     >>> uh = quad.hover_thrust

@@ -132,7 +132,9 @@ class GainScheduledLQR:
                 pass
         good = np.flatnonzero(ok)
         if good.size == 0:
-            raise SolveError("the Riccati equation has no stabilizing solution at any node of `plan`")
+            raise SolveError(
+                "the Riccati equation has no stabilizing solution at any node of `plan`"
+            )
         for i in np.flatnonzero(~ok):
             j = int(good[np.argmin(np.abs(good - i))])
             gains[i] = gains[j]

@@ -57,7 +57,9 @@ class Simulation:
         """Control `name` over the steps, shape (steps,)."""
         return self.u[:, check_name(name, self.control_names, "control")]
 
-    def distance_to(self, point: ArrayLike, states: tuple[str, str] = ("x", "y")) -> NDArray[np.float64]:
+    def distance_to(
+        self, point: ArrayLike, states: tuple[str, str] = ("x", "y")
+    ) -> NDArray[np.float64]:
         """Euclidean distance of `states` to `point` at every step, shape (steps+1,)."""
         idx = [check_name(s, self.state_names, "state") for s in states]
         return np.linalg.norm(self.x[:, idx] - np.asarray(point, dtype=float), axis=1)

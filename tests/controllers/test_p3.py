@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ocpkit.controllers import LQR, GainScheduledLQR
+from ocpkit.controllers import LQR
 from ocpkit.errors import SolveError
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"

@@ -87,7 +87,8 @@ def test_failed_riccati_node_reuses_nearest_gain_with_warning():
     plan = hover_plan(quad)
     plan.u = plan.u.copy()
     plan.u[3] = 0.0            # zero thrust: x and vx uncontrollable at node 3
-    with pytest.warns(RuntimeWarning, match=r"node 3 \(t = 1\.5\); node 3 reuses the gain of node 2"):
+    match = r"node 3 \(t = 1\.5\); node 3 reuses the gain of node 2"
+    with pytest.warns(RuntimeWarning, match=match):
         gs = GainScheduledLQR(quad, plan, Q_P3, R_P3)
     np.testing.assert_array_equal(np.flatnonzero(~gs.riccati_ok), [3])
     np.testing.assert_allclose(gs.gains[3], gs.gains[2])
@@ -134,11 +135,16 @@ GOOD = curved_plan()
         ({"Q": np.triu(np.ones((4, 4)))}, ValueError, r"`Q` must be symmetric"),
         ({"R": [[1.0, 2.0], [0.0, 1.0]]}, ValueError, r"`R` must be symmetric"),
         ({"R": np.zeros((2, 2))}, ValueError, r"`R` must be positive definite"),
-        ({"plan": hover_plan(PlanarQuadrotor())}, OCPDefinitionError, r"`plan` was made for another model"),
-        ({"plan": types.SimpleNamespace(x=GOOD.x, u=GOOD.u)}, TypeError, r"`plan` must have attributes t, x and u.*lacks t"),
-        ({"plan": make_plan(GOOD.x[:, :3], GOOD.u)}, DimensionError, r"`plan.x` must have shape \(N\+1, 4\)"),
-        ({"plan": make_plan(GOOD.x, GOOD.u[:-1])}, DimensionError, r"`plan.u` must have shape \(20, 2\)"),
-        ({"schedule": "closest"}, ValueError, r"`schedule` must be one of 'nearest', 'time', got 'closest'"),
+        ({"plan": hover_plan(PlanarQuadrotor())}, OCPDefinitionError,
+         r"`plan` was made for another model"),
+        ({"plan": types.SimpleNamespace(x=GOOD.x, u=GOOD.u)}, TypeError,
+         r"`plan` must have attributes t, x and u.*lacks t"),
+        ({"plan": make_plan(GOOD.x[:, :3], GOOD.u)}, DimensionError,
+         r"`plan.x` must have shape \(N\+1, 4\)"),
+        ({"plan": make_plan(GOOD.x, GOOD.u[:-1])}, DimensionError,
+         r"`plan.u` must have shape \(20, 2\)"),
+        ({"schedule": "closest"}, ValueError,
+         r"`schedule` must be one of 'nearest', 'time', got 'closest'"),
         ({"model": None}, TypeError, r"`model` must be an ocpkit Model"),
     ],
 )

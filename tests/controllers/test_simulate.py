@@ -58,7 +58,8 @@ def test_after_step_wind_matches_the_homework_loop():
 
 def test_open_loop_array_and_scalar_controller():
     di = DoubleIntegrator()
-    u = np.column_stack([np.sin(np.linspace(0, 2 * np.pi, 100)), np.cos(np.linspace(0, 2 * np.pi, 100))])
+    s = np.linspace(0, 2 * np.pi, 100)
+    u = np.column_stack([np.sin(s), np.cos(s)])
     sim = simulate(di, u, np.zeros(4), 0.01, 100, clip=False)
     ro = rollout(di, np.zeros(4), u, 0.01)
     np.testing.assert_allclose(sim.x, ro.x[0], rtol=0, atol=0)
@@ -98,7 +99,8 @@ def test_distance_and_named_access():
 @pytest.mark.parametrize(
     "kwargs, exception, match",
     [
-        ({"x0": np.zeros((2, 4))}, DimensionError, r"`x0` must have shape \(4,\) \(one trajectory\)"),
+        ({"x0": np.zeros((2, 4))}, DimensionError,
+         r"`x0` must have shape \(4,\) \(one trajectory\)"),
         ({"x0": np.zeros(3)}, DimensionError, r"`x0` must have shape \(4,\)"),
         ({"steps": 0}, ValueError, r"`steps` must be >= 1"),
         ({"steps": 2.5}, TypeError, r"`steps` must be an integer"),
