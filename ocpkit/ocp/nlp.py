@@ -219,8 +219,9 @@ class NLP:
 
     @property
     def layout(self) -> tuple:
-        """What a warm start must match: transcription, solver and sizes."""
-        return (self.transcription.key(), self.preset.name, self.maps.nw, self.maps.ng)
+        """What a warm start must match: transcription and sizes (the variable order is the
+        same for every solver of equal size, so IPOPT's multipliers can start SQP)."""
+        return (self.transcription.key(), self.preset.stagewise, self.maps.nw, self.maps.ng)
 
     def warm_solver(self) -> ca.Function:
         """The solver for primal-dual warm starts (built on first use).

@@ -37,3 +37,27 @@ def bent_guess(side: str, N: int, tf: float = 20.0) -> dict:
 @pytest.fixture
 def p1():
     return build_p1()
+
+
+def build_p3():
+    """P3's plan: planar quadrotor from hover to hover over the obstacle, free tf."""
+    from ocpkit.dynamics import PlanarQuadrotor
+
+    model = PlanarQuadrotor()
+    uh = model.hover_thrust
+    ocp = OCP(model, horizon=FreeTime(guess=10.0))
+    ocp.initial_state([0, 0, 5, 0, 0, 0])
+    ocp.final_state([10, 0, 7, 0, 0, 0])
+    ocp.minimize(running=lambda x, u: (u["T1"] - uh) ** 2 + (u["T2"] - uh) ** 2,
+                 terminal=lambda xf, tf: tf)
+    ocp.subject_to_path(lambda x, u: (x["x"] - 5) ** 2 + (x["y"] - 5) ** 2 >= 9.0)
+    return ocp
+
+
+def p3_line_guess():
+    """The spec's guess: the straight line, hover thrust, tf = 10."""
+    from ocpkit.dynamics import PlanarQuadrotor
+
+    uh = PlanarQuadrotor().hover_thrust
+    start, goal = np.array([0, 0, 5, 0, 0, 0.0]), np.array([10, 0, 7, 0, 0, 0.0])
+    return {"x": lambda t: start + t / 10.0 * (goal - start), "u": [uh, uh], "tf": 10.0}
