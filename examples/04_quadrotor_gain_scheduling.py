@@ -16,7 +16,9 @@ the wind is added after each Euler step and evaluated at the *new* position (eva
 the old one, i.e. inside the Euler step, gives 8.12 / 2.27 / 0.821 / 2.604 instead); the
 wind grid is sampled x-major (``meshgrid(..., indexing="ij")``); the nearest node is sought
 among all N + 1 nodes in the full-state 2-norm, and the final node uses the last nominal
-control for its linearization and its feedforward.
+control for its linearization and its feedforward (its gain is never picked in this run).
+The nearest-node rule relies on that lockstep: with ``dt = h / 10`` or RK4 it locks onto
+the start hover's node and never leaves; ``--schedule time`` tracks in every setting.
 
 The plan has many local optima: the obstacle is enforced at the nodes only, and which pair
 of consecutive nodes straddles the circle picks one of them (costs 11.169 to 11.57 within a

@@ -89,6 +89,15 @@ class GainScheduledLQR:
     u_nominal : ndarray, shape (N+1, nu)
         The plan's controls with the last one repeated at the final node.
     t_nominal : ndarray, shape (N+1,)
+
+    Notes
+    -----
+    The nearest-state rule ignores time, so near a hover it can lock onto one node: on the
+    P3 plan, simulating with ``dt = h / 10`` (or RK4) in the wind holds the vehicle at the
+    start hover, whose node regulates it back, and it never leaves (final error 10.3). It
+    works in the homework because the simulation steps in lockstep with the plan
+    (``dt = h``, Euler), so each step lands next to the following node. ``"time"`` does not
+    stall (final error 0.64 to 0.66 for Euler or RK4, ``dt = h`` or ``h / 10``).
     """
 
     #: Calls accept a stack of states (R, nx): `rollout` passes all rollouts at once.

@@ -118,3 +118,20 @@ def test_example_main(ex, tmp_path, capsys):
     assert len(res["figures"]) == 2 and all(Path(f).is_file() for f in res["figures"])
     out = capsys.readouterr().out
     assert "K_0 =" in out and "GS-LQR (nearest): final error 0.875" in out
+
+
+def test_nearest_schedule_stalls_off_lockstep_time_schedule_does_not(ex, plan):
+    # Documented in GainScheduledLQR: with dt = h / 10 the nearest-state rule keeps picking
+    # the start hover's node; the time-indexed rule tracks.
+    from ocpkit.controllers import GainScheduledLQR, simulate
+    from ocpkit.dynamics import WindField
+
+    wind, dt = WindField.homework(), plan.tf / plan.N / 10
+    errors = {}
+    for schedule in ("nearest", "time"):
+        gs = GainScheduledLQR(plan.model, plan, ex.Q, ex.R, schedule=schedule)
+        sim = simulate(plan.model, gs, ex.START, dt, 10 * plan.N, disturbance=wind,
+                       disturbance_mode="after_step")
+        errors[schedule] = np.linalg.norm(sim.final - ex.GOAL)
+    assert errors["nearest"] > 10.0
+    assert errors["time"] < 0.7
