@@ -23,7 +23,7 @@ from .study import Study
 
 __all__ = ["add_bench_arguments", "run_bench", "default_methods", "DEFAULT_MESHES"]
 
-DEFAULT_MESHES = (20, 50)
+DEFAULT_MESHES = (20, 50, 100)
 _DEFAULT_METHODS = ("ms-euler", "ms-rk4", "ss-rk4", "dc-radau3")
 _SOLVER_NAMES = ("ipopt", "fatrop", "sqpmethod")
 

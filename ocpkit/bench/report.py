@@ -201,6 +201,7 @@ def plot_pareto(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
             ax.step(*zip(*front), where="post", color="0.6", lw=1, zorder=1)
         ax.set(xscale="log", yscale="log", title=problem, xlabel="median solve time [s]",
                ylabel="relative objective error")
+        _quiet_minor_ticks(ax)
         ax.grid(True, which="major", alpha=0.3)
     if not groups:
         axes[0].text(0.5, 0.5, "no successful case with a reference", ha="center", transform=axes[0].transAxes)
@@ -209,10 +210,15 @@ def plot_pareto(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
 
 
 def plot_time_vs_N(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
-    """Median solve time against N on log-log axes, one line per method and solver."""
+    """Median solve time against N on log-log axes: colour and marker per method, line style per solver."""
+    from matplotlib import colormaps
+
     records = [r for r in records if r.get("success") and r.get("solve_time")]
     groups = _by_problem(records)
     markers, colours = _styles(records)
+    cmap = colormaps["tab10"]
+    method_colours = {m: cmap(i % 10) for i, m in enumerate(markers)}
+    dashes = {s: ("-", "--", ":", "-.")[i % 4] for i, s in enumerate(colours)}
     fig, axes = _panels(len(groups))
     for ax, (problem, rows) in zip(axes, groups.items()):
         lines: dict[tuple[str, str], list[tuple[int, float]]] = defaultdict(list)
@@ -220,13 +226,29 @@ def plot_time_vs_N(records: Iterable[Mapping[str, Any]], path: str | Path) -> Pa
             lines[(str(r["method"]), str(r["solver"]))].append((int(r["N"]), float(r["solve_time"])))
         for (method, solver), pts in sorted(lines.items()):
             pts.sort()
-            ax.plot(*zip(*pts), marker=markers[method], color=colours[solver], lw=1)
+            ax.plot(*zip(*pts), marker=markers[method], color=method_colours[method],
+                    ls=dashes[solver], lw=1)
+        meshes = sorted({int(r["N"]) for r in rows})
         ax.set(xscale="log", yscale="log", title=problem, xlabel="N (intervals)", ylabel="median solve time [s]")
+        ax.set_xticks(meshes, [str(n) for n in meshes])
+        _quiet_minor_ticks(ax)
         ax.grid(True, which="major", alpha=0.3)
     if not groups:
         axes[0].text(0.5, 0.5, "no successful case", ha="center", transform=axes[0].transAxes)
-    _legend(fig, markers, colours)
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], marker=markers[m], color=c, label=m) for m, c in method_colours.items()]
+    handles += [Line2D([], [], ls=d, color="0.3", label=s) for s, d in dashes.items()]
+    fig.legend(handles=handles, loc="outside right upper", fontsize="small")
     return _save(fig, path)
+
+
+def _quiet_minor_ticks(ax: Any) -> None:
+    # Log axes spanning less than a decade label their minor ticks, which then overlap.
+    from matplotlib.ticker import NullFormatter
+
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.yaxis.set_minor_formatter(NullFormatter())
 
 
 def plot_success(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:

@@ -196,6 +196,11 @@ def run_case(case: Any) -> dict[str, Any]:
     return record
 
 
+def _failure_reason(sol: Any) -> str:
+    status, message = str(sol.status), str(getattr(sol, "message", "") or "")
+    return message if status in message else f"{status}: {message}".strip(": ")
+
+
 def _measure(case: Any, sols: list[Any], walls: list[float], record: dict[str, Any]) -> None:
     first = sols[0]
     stats = _stats_dict(getattr(first, "stats", None))
@@ -206,7 +211,7 @@ def _measure(case: Any, sols: list[Any], walls: list[float], record: dict[str, A
         success=success,
         status="ok" if success else "not-converged",
         solver_status=str(first.status),
-        reason=None if success else f"{first.status}: {getattr(first, 'message', '')}".strip(": "),
+        reason=None if success else _failure_reason(first),
         objective=objective,
         tf=tf,
         iterations=stats.get("iterations"),
