@@ -244,11 +244,22 @@ def plot_time_vs_N(records: Iterable[Mapping[str, Any]], path: str | Path) -> Pa
 
 
 def _quiet_minor_ticks(ax: Any) -> None:
-    # Log axes spanning less than a decade label their minor ticks, which then overlap.
-    from matplotlib.ticker import NullFormatter
+    # Log axes spanning less than a decade label all their minor ticks, which then overlap:
+    # label only 2 and 5 times a power of ten there, and no minor tick on wider axes.
+    from matplotlib.ticker import FuncFormatter
 
-    ax.xaxis.set_minor_formatter(NullFormatter())
-    ax.yaxis.set_minor_formatter(NullFormatter())
+    def formatter(limits: Any) -> FuncFormatter:
+        def label(value: float, pos: Any) -> str:
+            lo, hi = sorted(limits())
+            if value <= 0 or lo <= 0 or math.log10(hi / lo) >= 1.0:
+                return ""
+            mantissa = value / 10 ** math.floor(math.log10(value) + 1e-9)
+            return f"{value:g}" if round(mantissa) in (2, 5) else ""
+
+        return FuncFormatter(label)
+
+    ax.xaxis.set_minor_formatter(formatter(ax.get_xlim))
+    ax.yaxis.set_minor_formatter(formatter(ax.get_ylim))
 
 
 def plot_success(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
@@ -274,8 +285,12 @@ def _save(fig: Any, path: str | Path) -> Path:
     return path
 
 
-def write_report(records: Iterable[Mapping[str, Any]], out: str | Path, figures: bool = True) -> dict[str, Path]:
+def write_report(
+    records: Iterable[Mapping[str, Any]], out: str | Path, figures: bool = True, notes: str = ""
+) -> dict[str, Path]:
     """Write ``results.md``, ``results.csv`` and (with `figures`) three PNGs to folder `out`.
+
+    `notes` (Markdown: the machine, the command) goes under the title.
 
     Returns
     -------
@@ -287,7 +302,7 @@ def write_report(records: Iterable[Mapping[str, Any]], out: str | Path, figures:
     out.mkdir(parents=True, exist_ok=True)
     ok = sum(bool(r.get("success")) for r in records)
     lines = [
-        "# ocpkit bench results", "",
+        "# ocpkit bench results", "", *([notes, ""] if notes else []),
         f"{len(records)} cases, {ok} solved. Objective error: against the reference of the case's own "
         "discretization where one is published ('discrete'), else against the continuous optimum "
         "('continuous'). Times: median over repeats of the solver's own clock.", "",
