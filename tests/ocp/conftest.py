@@ -3,24 +3,16 @@
 import numpy as np
 import pytest
 
-from ocpkit.dynamics import Unicycle
-from ocpkit.ocp import OCP, FreeTime
+from ocpkit.bench.reference import p1_ocp, p3_ocp
+from ocpkit.ocp import OCP
 
 START = np.array([0.0, 0.0, np.pi / 2])
 GOAL = np.array([5.0, 5.0, np.pi / 2])
 
 
 def build_p1(alpha: float = 1.0, horizon=None, goal=GOAL) -> OCP:
-    """P1 of the spec: unicycle, free tf, obstacle of radius 0.3 + 0.1 at (2.5, 2.5)."""
-    ocp = OCP(Unicycle(), horizon=FreeTime(guess=20.0) if horizon is None else horizon)
-    ocp.initial_state(START)
-    ocp.final_state(x=goal[0], y=goal[1], th=goal[2])
-    ocp.bound_control("v", 0.01, 0.5)
-    ocp.bound_control("om", -1.0, 1.0)
-    a = ocp.parameter("alpha", alpha)
-    ocp.minimize(running=lambda x, u: a + u["v"] ** 2 + u["om"] ** 2)
-    ocp.subject_to_path(lambda x, u: (x["x"] - 2.5) ** 2 + (x["y"] - 2.5) ** 2 >= 0.4**2)
-    return ocp
+    """P1 of the spec (free tf unless `horizon` is given), from the reference module."""
+    return p1_ocp(alpha, horizon=horizon, goal=goal)
 
 
 def bent_guess(side: str, N: int, tf: float = 20.0) -> dict:
@@ -41,17 +33,7 @@ def p1():
 
 def build_p3():
     """P3's plan: planar quadrotor from hover to hover over the obstacle, free tf."""
-    from ocpkit.dynamics import PlanarQuadrotor
-
-    model = PlanarQuadrotor()
-    uh = model.hover_thrust
-    ocp = OCP(model, horizon=FreeTime(guess=10.0))
-    ocp.initial_state([0, 0, 5, 0, 0, 0])
-    ocp.final_state([10, 0, 7, 0, 0, 0])
-    ocp.minimize(running=lambda x, u: (u["T1"] - uh) ** 2 + (u["T2"] - uh) ** 2,
-                 terminal=lambda xf, tf: tf)
-    ocp.subject_to_path(lambda x, u: (x["x"] - 5) ** 2 + (x["y"] - 5) ** 2 >= 9.0)
-    return ocp
+    return p3_ocp()
 
 
 def p3_line_guess():

@@ -1,0 +1,185 @@
+"""The ``ocpkit`` command: ``demo``, ``solve`` and ``bench``.
+
+Human-readable output by default; ``--json`` prints one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import runpy
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+__all__ = ["main", "build_parser", "solve_reference", "DEMO_EXAMPLES"]
+
+#: The examples `ocpkit demo` runs, in order: P2, P2, P1, P3.
+DEMO_EXAMPLES = (
+    "01_turtlebot_rollouts.py",
+    "02_double_integrator_rollouts.py",
+    "03_unicycle_obstacle.py",
+    "04_quadrotor_gain_scheduling.py",
+)
+
+
+def _examples_dir() -> Path:
+    return Path(__file__).resolve().parent.parent / "examples"
+
+
+# -- demo ---------------------------------------------------------------------------------
+def run_demo(out: Path | None) -> int:
+    """Run the reference examples headless and say where their figures went."""
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    folder = _examples_dir()
+    if not folder.is_dir():
+        print("ocpkit demo: the examples/ folder is not next to the package; run it from a "
+              "source checkout (pip install -e .)", file=sys.stderr)
+        return 2
+    sys.path.insert(0, str(folder))
+    failures = 0
+    for name in DEMO_EXAMPLES:
+        path = folder / name
+        if not path.exists():
+            continue
+        print(f"\n=== {name} " + "=" * max(0, 60 - len(name)))
+        argv = [] if out is None else ["--out", str(out / path.stem)]
+        t0 = time.perf_counter()
+        try:
+            module = runpy.run_path(str(path), run_name="ocpkit_demo")
+            result = module["main"](argv)
+        except Exception as exc:  # noqa: BLE001 - a demo reports every example's fate
+            failures += 1
+            print(f"{name} failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+            continue
+        where = result.get("out") if isinstance(result, dict) else None
+        print(f"[{name}: {time.perf_counter() - t0:.1f} s; figures in {where}]")
+    return 1 if failures else 0
+
+
+# -- solve --------------------------------------------------------------------------------
+def _transcription(args: argparse.Namespace):
+    from .ocp import DirectCollocation, MultipleShooting, SingleShooting
+
+    if args.method == "ms":
+        return MultipleShooting(N=args.N, integrator=args.integrator or "euler")
+    if args.method == "ss":
+        return SingleShooting(N=args.N, integrator=args.integrator or "rk4")
+    return DirectCollocation(N=args.N, degree=args.degree, scheme=args.scheme)
+
+
+def solve_reference(problem: str, *, alpha: float = 1.0, N: int = 50, method: str = "ms",
+                    integrator: str | None = None, degree: int = 3, scheme: str = "radau",
+                    solver: str = "ipopt", side: str = "right", resim: bool = True):
+    """Solve reference problem P1 ("unicycle") or the P3 plan ("quadrotor").
+
+    Returns
+    -------
+    Solution
+    """
+    from .bench.reference import p1_guess, p1_ocp, p3_guess, p3_ocp
+
+    args = argparse.Namespace(N=N, method=method, integrator=integrator, degree=degree,
+                              scheme=scheme)
+    transcription = _transcription(args)
+    if problem == "unicycle":
+        ocp, guess = p1_ocp(alpha), p1_guess(side)
+    elif problem == "quadrotor":
+        ocp, guess = p3_ocp(), p3_guess()
+    else:
+        raise ValueError(f"`problem` must be 'unicycle' or 'quadrotor', got {problem!r}")
+    sol = ocp.solve(transcription, solver=solver, guess=guess)
+    if resim:
+        sol.resimulate("cvodes")
+    return sol
+
+
+def _print_solution(problem: str, sol) -> None:
+    s = sol.summary()
+    print(f"{problem}: {'converged' if sol.success else 'FAILED'} ({sol.status})")
+    print(f"  {sol.stats.transcription} on {sol.stats.solver}")
+    print(f"  tf          {s['tf']:.6f} s")
+    print(f"  cost        {s['cost']:.8g}")
+    print(f"  iterations  {s['iterations']}")
+    print(f"  solve time  {1e3 * s['solve_time']:.2f} ms   build time {1e3 * s['build_time']:.1f} ms")
+    print(f"  NLP         {s['n_variables']} variables, {s['n_constraints']} constraints")
+    print(f"  max violation {s['max_violation']:.2e}")
+    if "resim" in s:
+        r = s["resim"]
+        mpv = r["max_path_violation"]
+        print(f"  re-simulation ({r['method']}): node error {r['node_error']:.2e}, "
+              f"final error {r['final_error']:.2e}"
+              + ("" if mpv is None else f", path violation between nodes {mpv:.2e}"))
+    if not sol.success:
+        print(f"  {sol.message}")
+
+
+def run_solve(args: argparse.Namespace) -> int:
+    from .errors import OCPDefinitionError, OptionError
+
+    try:
+        sol = solve_reference(args.problem, alpha=args.alpha, N=args.N, method=args.method,
+                              integrator=args.integrator, degree=args.degree, scheme=args.scheme,
+                              solver=args.solver, side=args.side, resim=not args.no_resim)
+    except (OCPDefinitionError, OptionError, ValueError, TypeError) as exc:
+        print(f"ocpkit solve: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        out: dict[str, Any] = {"problem": args.problem, **sol.summary()}
+        if args.problem == "unicycle":
+            out.update(alpha=args.alpha, side=args.side)
+        print(json.dumps(out))
+    else:
+        _print_solution(args.problem, sol)
+    return 0 if sol.success else 1
+
+
+# -- parser -------------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="ocpkit", description="Optimal control on CasADi.")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    demo = sub.add_parser("demo", help="run the reference examples (P2, P1, P3), save figures")
+    demo.add_argument("--out", type=Path, default=None,
+                      help="base folder for the figures (default: out/<example>/)")
+
+    solve = sub.add_parser("solve", help="solve a reference problem and print its numbers")
+    solve.add_argument("problem", choices=["unicycle", "quadrotor"])
+    solve.add_argument("--alpha", type=float, default=1.0, help="P1's time weight (default 1)")
+    solve.add_argument("--N", type=int, default=50, help="intervals (default 50)")
+    solve.add_argument("--method", choices=["ms", "ss", "dc"], default="ms",
+                       help="multiple shooting, single shooting or direct collocation")
+    solve.add_argument("--integrator", choices=["euler", "rk4", "cvodes"], default=None,
+                       help="for ms/ss (default euler for ms, rk4 for ss)")
+    solve.add_argument("--degree", type=int, default=3, help="collocation degree (dc)")
+    solve.add_argument("--scheme", choices=["radau", "legendre"], default="radau")
+    solve.add_argument("--solver", default="ipopt", help="ipopt, fatrop or sqpmethod")
+    solve.add_argument("--side", choices=["right", "left"], default="right",
+                       help="P1: pass the obstacle right (south-east) or left")
+    solve.add_argument("--no-resim", action="store_true", help="skip the CVODES re-simulation")
+    solve.add_argument("--json", action="store_true", help="print one JSON object")
+
+    from .bench.cli import add_bench_arguments
+
+    bench = sub.add_parser("bench", help="benchmark transcription choices on the problem library")
+    add_bench_arguments(bench)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``ocpkit`` console script."""
+    args = build_parser().parse_args(argv)
+    if args.command == "demo":
+        return run_demo(args.out)
+    if args.command == "solve":
+        return run_solve(args)
+    from .bench.cli import run_bench
+
+    return run_bench(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
