@@ -23,9 +23,9 @@ the start hover's node and never leaves; ``--schedule time`` tracks in every set
 The plan has many local optima: the obstacle is enforced at the nodes only, and which pair
 of consecutive nodes straddles the circle picks one of them (costs 11.169 to 11.57 within a
 few tenths of a second of tf). The reference is the one the homework's SLSQP reaches from
-the straight line; IPOPT from that straight line reaches another (11.449). The default
-guess here is that optimum's path at every fifth node, rounded to one decimal
-(`SEED_PATH`); IPOPT, fatrop and plain Opti all converge from it to the reference.
+the straight line; IPOPT from that straight line reaches another (11.572). The default
+guess here (`ocpkit.bench.reference.p3_guess`) is the straight line lifted over the
+obstacle by a skewed bump, hover thrust, tf = 10; IPOPT converges from it to the reference.
 
 Run: ``python examples/04_quadrotor_gain_scheduling.py [--out DIR] [--schedule nearest|time]``.
 """
@@ -40,92 +40,44 @@ import numpy as np
 from _common import output_dir, parse, parser, save_figure
 from ocpkit.controllers import GainScheduledLQR, Simulation, simulate
 from ocpkit.dynamics import PlanarQuadrotor, WindField
-from ocpkit.ocp import OCP, FreeTime, MultipleShooting, Solution
+from ocpkit.bench.reference import P3_GOAL, P3_OBSTACLE, P3_START, p3_guess, p3_ocp
+from ocpkit.ocp import MultipleShooting, Solution
 from ocpkit.plotting import plot_controls, plot_quadrotor_paths
 
 NAME = "04_quadrotor_gain_scheduling"
-START = np.array([0.0, 0.0, 5.0, 0.0, 0.0, 0.0])
-GOAL = np.array([10.0, 0.0, 7.0, 0.0, 0.0, 0.0])
-CENTRE = (5.0, 5.0)
-CLEARANCE = 3.0          # planning constraint at every node
+START = np.array(P3_START)
+GOAL = np.array(P3_GOAL)
+CENTRE = P3_OBSTACLE[:2]
+CLEARANCE = P3_OBSTACLE[2]  # planning constraint at every node
 DRAWN_RADIUS = 1.5       # 3 - 1.5 l: the obstacle without the vehicle's bubble
 N = 50
 Q = 100.0 * np.diag([1.0, 0.1, 1.0, 0.1, 0.1, 0.1])
 R = np.eye(2)
-
-#: States (x, vx, y, vy, phi, om) of the homework's optimum at nodes 0, 5, ..., 50 (of 50),
-#: rounded to one decimal: a guess that selects that local optimum.
-SEED_PATH = np.array([
-    [0.0, 0.0, 5.0, 0.0, 0.0, 0.0],
-    [0.0, 0.0, 5.2, 0.4, 0.0, 0.0],
-    [0.0, -0.1, 5.6, 0.7, 0.0, 0.0],
-    [-0.2, -0.2, 6.3, 0.9, 0.0, -0.1],
-    [-0.2, 0.5, 7.1, 0.9, -0.2, -0.2],
-    [0.9, 2.6, 7.7, 0.5, -0.3, 0.1],
-    [3.9, 4.4, 8.0, 0.0, -0.1, 0.5],
-    [7.5, 3.3, 7.9, -0.2, 0.3, 0.1],
-    [9.5, 1.1, 7.6, -0.5, 0.2, -0.2],
-    [10.0, 0.1, 7.2, -0.4, 0.0, -0.1],
-    [10.0, 0.0, 7.0, 0.0, 0.0, 0.0],
-])
-SEED_TF = 8.5
-
-
-def quadrotor_plan_ocp(model: PlanarQuadrotor | None = None) -> OCP:
-    """The P3 planning problem (transcribe it with ``MultipleShooting(N=50)``, Euler).
-
-    Parameters
-    ----------
-    model : PlanarQuadrotor, optional
-        The vehicle (default parameters when omitted); its thrust bounds are the OCP's.
-    """
-    quad = PlanarQuadrotor() if model is None else model
-    uh = quad.hover_thrust
-    ocp = OCP(quad, horizon=FreeTime(guess=10.0, lower=0.0))
-    ocp.initial_state(START)
-    ocp.final_state(GOAL)
-    ocp.minimize(running=lambda x, u: (u["T1"] - uh) ** 2 + (u["T2"] - uh) ** 2,
-                 terminal=lambda xf, tf: tf)
-    cx, cy = CENTRE
-    ocp.subject_to_path(lambda x, u: (x["x"] - cx) ** 2 + (x["y"] - cy) ** 2 >= CLEARANCE**2)
-    return ocp
-
-
-def quadrotor_plan_guess(n: int = N, kind: str = "seeded", hover: float | None = None) -> dict:
-    """An initial guess for `quadrotor_plan_ocp` with `n` intervals.
-
-    Parameters
-    ----------
-    n : int
-    kind : {"seeded", "straight_line"}
-        ``"seeded"``: `SEED_PATH` interpolated onto the nodes, ``tf = 8.5`` (reaches the
-        reference optimum). ``"straight_line"``: the homework's guess, states on the line
-        from start to goal, ``tf = 10``.
-    hover : float, optional
-        Thrust guess per propeller (default: the default vehicle's hover thrust).
-    """
-    uh = PlanarQuadrotor().hover_thrust if hover is None else float(hover)
-    tau = np.linspace(0.0, 1.0, n + 1)
-    if kind == "seeded":
-        knots = np.linspace(0.0, 1.0, SEED_PATH.shape[0])
-        x = np.column_stack([np.interp(tau, knots, col) for col in SEED_PATH.T])
-        return {"x": x, "u": [uh, uh], "tf": SEED_TF}
-    if kind == "straight_line":
-        return {"x": START + np.outer(tau, GOAL - START), "u": [uh, uh], "tf": 10.0}
-    raise ValueError(f"`kind` must be 'seeded' or 'straight_line', got {kind!r}")
-
 
 def solve_quadrotor_plan(
     n: int = N,
     *,
     solver: str = "ipopt",
     solver_options: Mapping[str, Any] | None = None,
-    guess: str = "seeded",
+    guess: str = "bump",
 ) -> Solution:
-    """Solve the P3 plan (N = 50, Euler) and return the `Solution` (for ``ocpkit solve``)."""
-    ocp = quadrotor_plan_ocp()
-    return ocp.solve(MultipleShooting(N=n, integrator="euler"), solver=solver,
-                     solver_options=solver_options, guess=quadrotor_plan_guess(n, guess))
+    """Solve the P3 plan (N = 50, Euler) and return the `Solution`.
+
+    Parameters
+    ----------
+    guess : {"bump", "straight_line"}
+        ``"bump"``: `ocpkit.bench.reference.p3_guess`, which reaches the reference optimum;
+        ``"straight_line"``: the homework's guess (the line, hover thrust, tf = 10).
+    """
+    if guess == "bump":
+        start = p3_guess()
+    elif guess == "straight_line":
+        uh = PlanarQuadrotor().hover_thrust
+        start = {"x": lambda t: START + t / 10.0 * (GOAL - START), "u": [uh, uh], "tf": 10.0}
+    else:
+        raise ValueError(f"`guess` must be 'bump' or 'straight_line', got {guess!r}")
+    return p3_ocp().solve(MultipleShooting(N=n, integrator="euler"), solver=solver,
+                          solver_options=solver_options, guess=start)
 
 
 def track_in_wind(

@@ -67,7 +67,7 @@ def test_gains_along_the_plan(ex, plan, runs):
     # The spec's warning case: the final hover node linearized at zero thrust has no
     # stabilizing Riccati solution.
     with pytest.raises(SolveError):
-        LQR(plan.model, plan.x[-1], [0.0, 0.0], ex.Q, ex.R)
+        LQR(plan.model, ex.GOAL, [0.0, 0.0], ex.Q, ex.R)
 
 
 def test_open_and_closed_loop_in_the_wind(ex, runs):
@@ -101,7 +101,7 @@ def test_time_schedule_also_tracks(ex, plan, runs):
 
 def test_straight_line_guess_lands_on_another_local_optimum(ex):
     # Documented in the example: IPOPT from the homework's straight line finds a worse
-    # local optimum; the seeded guess is what selects the reference.
+    # local optimum; the bump guess is what selects the reference.
     sol = ex.solve_quadrotor_plan(guess="straight_line")
     assert sol.success
     assert sol.cost > 11.172333 * 1.001
