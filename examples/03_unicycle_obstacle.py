@@ -5,6 +5,9 @@ twice, from a guess bent to pass the obstacle on the right (south-east) and from
 pass it on the left (north-west): the two local optima of the spec. It prints a table and
 saves one figure per alpha. The published table of the homework is the right passage.
 
+The problem statement is `ocpkit.bench.reference.p1_ocp` (about ten lines of the OCP API,
+as in the README); the guesses are `p1_guess("right" | "left")`.
+
 Run: ``python examples/03_unicycle_obstacle.py [--out DIR]``
 """
 
@@ -19,41 +22,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import output_dir, parse, parser, save_figure  # noqa: E402
 
-from ocpkit.dynamics import Unicycle  # noqa: E402
-from ocpkit.ocp import OCP, FreeTime, MultipleShooting  # noqa: E402
+from ocpkit.bench.reference import P1_OBSTACLE, p1_guess, p1_ocp  # noqa: E402
+from ocpkit.ocp import MultipleShooting  # noqa: E402
 from ocpkit.plotting import plot_controls, plot_plan_paths  # noqa: E402
 
-START = np.array([0.0, 0.0, np.pi / 2])
-GOAL = np.array([5.0, 5.0, np.pi / 2])
-CENTRE, RADIUS, ROBOT = (2.5, 2.5), 0.3, 0.1
+CENTRE, RADIUS, ROBOT = P1_OBSTACLE[:2], P1_OBSTACLE[2], P1_OBSTACLE[3]
 ALPHAS = (0.1, 1.0, 10.0)
 # The spec's re-computed optima (N = 50, Euler): alpha -> (right tf, J, left tf, J).
 SPEC = {0.1: (25.0455, 5.00910, 24.9656, 4.99312), 1.0: (14.6520, 19.07290, 14.5959, 18.96773),
         10.0: (14.4681, 149.59935, 14.4128, 148.99690)}
-
-
-def build_ocp(alpha: float) -> OCP:
-    """P1 as the spec states it, through ocpkit's API."""
-    ocp = OCP(Unicycle(), horizon=FreeTime(guess=20.0))
-    ocp.initial_state(START)
-    ocp.final_state(x=GOAL[0], y=GOAL[1], th=GOAL[2])
-    ocp.bound_control("v", 0.01, 0.5)
-    ocp.bound_control("om", -1.0, 1.0)
-    a = ocp.parameter("alpha", alpha)
-    ocp.minimize(running=lambda x, u: a + u["v"] ** 2 + u["om"] ** 2)
-    ocp.subject_to_path(
-        lambda x, u: (x["x"] - CENTRE[0]) ** 2 + (x["y"] - CENTRE[1]) ** 2 >= (RADIUS + ROBOT) ** 2
-    )
-    return ocp
-
-
-def bent_guess(side: str, N: int) -> dict:
-    """States on two straight legs through a waypoint beside the obstacle; tf = 20."""
-    way = np.array([3.5, 1.5]) if side == "right" else np.array([1.5, 3.5])
-    s = np.linspace(0.0, 1.0, N + 1)[:, None]
-    xy = np.where(s <= 0.5, START[:2] + 2 * s * (way - START[:2]),
-                  way + (2 * s - 1) * (GOAL[:2] - way))
-    return {"x": np.column_stack([xy, np.full(N + 1, np.pi / 2)]), "tf": 20.0}
 
 
 def clearance(sol) -> float:
@@ -74,10 +51,10 @@ def main(argv: list[str] | None = None) -> dict:
     print(header)
     print("-" * len(header))
     for alpha in ALPHAS:
-        ocp = build_ocp(alpha)
+        ocp = p1_ocp(alpha)
         plans = {}
         for side in ("right", "left"):
-            sol = ocp.solve(transcription, guess=bent_guess(side, args.N))
+            sol = ocp.solve(transcription, guess=p1_guess(side))
             sol.raise_for_status()
             v, om = sol.control("v"), sol.control("om")
             spec_tf = SPEC[alpha][0 if side == "right" else 2]

@@ -15,17 +15,6 @@ def build_p1(alpha: float = 1.0, horizon=None, goal=GOAL) -> OCP:
     return p1_ocp(alpha, horizon=horizon, goal=goal)
 
 
-def bent_guess(side: str, N: int, tf: float = 20.0) -> dict:
-    """States on a path bent through a waypoint right (south-east) or left of the obstacle."""
-    way = np.array([3.5, 1.5]) if side == "right" else np.array([1.5, 3.5])
-    s = np.linspace(0.0, 1.0, N + 1)
-    a = np.clip(2 * s, 0, 1)[:, None]
-    b = np.clip(2 * s - 1, 0, 1)[:, None]
-    xy = (1 - a) * START[:2] + a * way + b * (GOAL[:2] - way)
-    x = np.column_stack([xy, np.full(N + 1, np.pi / 2)])
-    return {"x": x, "tf": tf}
-
-
 @pytest.fixture
 def p1():
     return build_p1()

@@ -5,7 +5,9 @@ import pytest
 
 from ocpkit.ocp import FreeTime, MultipleShooting, Solution
 
-from .conftest import GOAL, START, bent_guess, build_p1
+from ocpkit.bench.reference import p1_guess
+
+from .conftest import GOAL, START, build_p1
 
 # Spec P1, N = 50, Euler: (alpha, right/SE tf, J, left/NW tf, J)
 P1_REFERENCE = [
@@ -33,7 +35,7 @@ def _check_feasible(sol):
 @pytest.mark.parametrize("side", ["right", "left"])
 def test_p1_both_passages_match_spec(alpha, tf_r, J_r, tf_l, J_l, side):
     ocp = build_p1(alpha)
-    sol = ocp.solve(MultipleShooting(N=50, integrator="euler"), guess=bent_guess(side, 50))
+    sol = ocp.solve(MultipleShooting(N=50, integrator="euler"), guess=p1_guess(side))
     assert sol.success, sol.message
     tf_ref, J_ref = (tf_r, J_r) if side == "right" else (tf_l, J_l)
     assert sol.tf == pytest.approx(tf_ref, rel=1e-3)
@@ -102,8 +104,8 @@ def test_structure_change_rebuilds(p1):
 def test_rk4_and_substeps_converge_towards_the_continuous_optimum():
     # Spec: with RK4 both passages cost the same and tf -> 14.618 for alpha = 1.
     ocp = build_p1(1.0)
-    right = ocp.solve(MultipleShooting(N=50, integrator="rk4"), guess=bent_guess("right", 50))
-    left = ocp.solve(MultipleShooting(N=50, integrator="rk4"), guess=bent_guess("left", 50))
+    right = ocp.solve(MultipleShooting(N=50, integrator="rk4"), guess=p1_guess("right"))
+    left = ocp.solve(MultipleShooting(N=50, integrator="rk4"), guess=p1_guess("left"))
     assert right.success and left.success
     assert right.cost == pytest.approx(left.cost, rel=1e-4)
     assert right.tf == pytest.approx(14.618, rel=2e-3)
