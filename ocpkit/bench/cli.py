@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from .problems import Problem, problems
-from .specs import METHODS, grid
+from .specs import METHODS, grid, method_label
 from .study import Study
 
 __all__ = ["add_bench_arguments", "run_bench", "default_methods", "DEFAULT_MESHES"]
@@ -86,6 +86,13 @@ def _load_problems(items: Sequence[str] | None) -> list[str | Problem] | None:
     return out
 
 
+def _ref_label(items: Any) -> str:
+    if not items:
+        return "continuous"
+    spec = dict(items)
+    return f"{method_label(spec)} N={spec['N']}" if "method" in spec and "N" in spec else str(spec)
+
+
 def _listing() -> dict[str, Any]:
     import casadi as ca
 
@@ -99,7 +106,7 @@ def _listing() -> dict[str, Any]:
                 "features": list(p.features),
                 "references": [
                     {"objective": r.objective, "tf": r.tf, "label": r.label, "source": r.source,
-                     "transcription": dict(r.transcription) if r.transcription else "continuous"}
+                     "transcription": _ref_label(r.transcription)}
                     for r in p.references
                 ],
             }
@@ -121,7 +128,7 @@ def _print_listing(info: dict[str, Any]) -> None:
         refs = "; ".join(
             f"J*={r['objective']:.10g}" + (f" tf*={r['tf']:.10g}" if r["tf"] is not None else "")
             + (f" ({r['label']})" if r["label"] else "")
-            + (" [continuous]" if r["transcription"] == "continuous" else f" [{r['transcription']}]")
+            + f" [{r['transcription']}]"
             for r in p["references"]
         )
         print(f"  {p['name']:16s} {p['description']}")
