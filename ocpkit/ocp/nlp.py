@@ -106,11 +106,17 @@ class NLPBuilder:
         n = int(expr.numel())
         if n == 0:
             return
-        lb = np.broadcast_to(np.asarray(lb, float), (n,)).copy()
-        ub = np.broadcast_to(np.asarray(ub, float), (n,)).copy()
-        eq = lb == ub if equality is None else np.broadcast_to(np.asarray(equality, bool), (n,))
-        self.cons.append(ConBlock(ca.reshape(expr, n, 1), lb, ub, np.array(eq), stage, prio,
-                                  list(labels), source))
+        lb = np.full(n, float(lb)) if np.isscalar(lb) else np.array(lb, dtype=float).reshape(n)
+        ub = np.full(n, float(ub)) if np.isscalar(ub) else np.array(ub, dtype=float).reshape(n)
+        if equality is None:
+            eq = lb == ub
+        elif np.isscalar(equality):
+            eq = np.full(n, bool(equality))
+        else:
+            eq = np.array(equality, dtype=bool).reshape(n)
+        if expr.size2() != 1:
+            expr = ca.reshape(expr, n, 1)
+        self.cons.append(ConBlock(expr, lb, ub, eq, stage, prio, list(labels), source))
 
     def add_objective(self, expr: ca.SX) -> None:
         self.f = self.f + expr
@@ -212,6 +218,11 @@ class NLP:
     build_time: float = 0.0
     n_solves: int = 0
     control_roots: np.ndarray | None = None
+    # Set by `OCP.build`: the cache key, the problem, the transcription and solver preset.
+    key: tuple | None = None
+    spec: Any = field(default=None, repr=False)
+    transcription: Any = None
+    preset: Any = None
     default_start: tuple | None = field(default=None, repr=False)
     options: dict = field(default_factory=dict, repr=False)
     _warm: ca.Function | None = field(default=None, repr=False)
@@ -224,7 +235,7 @@ class NLP:
         return (self.transcription.key(), self.preset.stagewise, self.maps.nw, self.maps.ng)
 
     def warm_solver(self) -> ca.Function:
-        """The solver for primal-dual warm starts (built on first use).
+        """The solver for primal-dual warm starts (`OCP.build` builds it with the NLP).
 
         IPOPT ignores given multipliers unless ``warm_start_init_point`` is set, and a
         warm start only pays with a small initial barrier parameter; both are fixed when

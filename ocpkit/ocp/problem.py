@@ -307,11 +307,10 @@ class OCP:
             X, U, tf, plugin=preset.plugin, options=options, name=f"ocp_{transcription.name}",
             nx=self.model.nx, nu=self.model.nu, equality_flags=preset.equality_flags,
         )
+        nlp.key, nlp.spec, nlp.transcription, nlp.preset = key, spec, transcription, preset
+        if preset.plugin == "ipopt":
+            nlp.warm_solver()  # built now, so that a warm start builds nothing
         nlp.build_time = time.perf_counter() - t0
-        nlp.key = key
-        nlp.spec = spec
-        nlp.transcription = transcription
-        nlp.preset = preset
         self._cache[key] = nlp
         self.n_builds += 1
         return nlp
@@ -477,14 +476,7 @@ class OCP:
         w0, duals = self._start(nlp, guess)
         pv = self._p_value()
         error = None
-        if duals:
-            n_warm = nlp._warm is None and nlp.plugin == "ipopt"
-            tw = time.perf_counter()
-            solver = nlp.warm_solver()
-            if n_warm:
-                build_time += time.perf_counter() - tw
-        else:
-            solver = nlp.solver
+        solver = nlp.warm_solver() if duals else nlp.solver
         t0 = time.perf_counter()
         try:
             res = solver(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv, **duals)
