@@ -15,8 +15,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..dynamics import Model, PlanarQuadrotor, Unicycle
+from ..dynamics import Model
 from .problems import Problem, Reference
+from .reference import p1_guess, p1_ocp, p3_guess, p3_ocp
 
 __all__ = ["builtin_problems", "EULER_N50"]
 
@@ -24,67 +25,22 @@ __all__ = ["builtin_problems", "EULER_N50"]
 EULER_N50 = {"method": "ms", "integrator": "euler", "substeps": 1, "N": 50}
 
 
-# -- reference problems P1 and P3 of the spec ---------------------------------------------
+# -- reference problems P1 and P3 of the spec (stated once, in `reference`) ---------------
 def _build_p1(alpha: float) -> Any:
-    from ..ocp import OCP, FreeTime
-
-    ocp = OCP(Unicycle(), horizon=FreeTime(guess=20.0, lower=0.0))
-    ocp.initial_state([0.0, 0.0, np.pi / 2])
-    ocp.final_state([5.0, 5.0, np.pi / 2])
-    ocp.bound_control("v", 0.01, 0.5)
-    ocp.bound_control("om", -1.0, 1.0)
-    a = ocp.parameter("alpha", alpha)
-    ocp.minimize(running=lambda x, u: a + u["v"] ** 2 + u["om"] ** 2)
-    ocp.subject_to_path(lambda x, u: (x["x"] - 2.5) ** 2 + (x["y"] - 2.5) ** 2 >= 0.4**2)
-    return ocp
-
-
-def _p1_state(t: float, tf: float) -> list[float]:
-    # The straight line bent 1 m to the south-east: the spec's straight-line guess puts a
-    # node on the obstacle centre, where the constraint gradient vanishes.
-    s = min(max(t / tf, 0.0), 1.0)
-    bend = np.sin(np.pi * s)
-    dx = 5.0 + np.pi * np.cos(np.pi * s)
-    dy = 5.0 - np.pi * np.cos(np.pi * s)
-    return [5.0 * s + bend, 5.0 * s - bend, float(np.arctan2(dy, dx))]
+    return p1_ocp(alpha)
 
 
 def _guess_p1(spec: Mapping[str, Any]) -> dict[str, Any]:
-    tf = 20.0
-    return {"tf": tf, "x": partial(_p1_state, tf=tf), "u": [0.4, 0.0]}
+    # The straight line puts a node on the obstacle centre; this passes it south-east.
+    return p1_guess("right")
 
 
 def _build_p3() -> Any:
-    from ..ocp import OCP, FreeTime
-
-    model = PlanarQuadrotor()
-    hover = model.hover_thrust
-    ocp = OCP(model, horizon=FreeTime(guess=10.0, lower=0.0))
-    ocp.initial_state([0.0, 0.0, 5.0, 0.0, 0.0, 0.0])
-    ocp.final_state([10.0, 0.0, 7.0, 0.0, 0.0, 0.0])
-    ocp.minimize(
-        running=lambda x, u: (u["T1"] - hover) ** 2 + (u["T2"] - hover) ** 2,
-        terminal=lambda xf, tf: tf,
-    )
-    ocp.subject_to_path(lambda x, u: (x["x"] - 5.0) ** 2 + (x["y"] - 5.0) ** 2 >= 3.0**2)
-    return ocp
-
-
-def _p3_state(t: float, tf: float) -> list[float]:
-    # The straight line lifted over the obstacle by a skewed bump (1.5 m, peak at 35 % of
-    # the way). The plan has many local optima, one per way the nodes straddle the obstacle
-    # (a multi-start at N = 50 Euler found eleven between J = 11.1687 and 12.07); from the
-    # spec's straight line IPOPT ends in J = 11.265 or, below the obstacle, 17.235. This
-    # guess reaches the spec's J = 11.172333 at N = 50 Euler.
-    s = min(max(t / tf, 0.0), 1.0)
-    bump = 1.5 * np.sin(np.pi * s ** (np.log(0.5) / np.log(0.35)))
-    return [10.0 * s, 10.0 / tf, 5.0 + 2.0 * s + bump, 0.0, 0.0, 0.0]
+    return p3_ocp()
 
 
 def _guess_p3(spec: Mapping[str, Any]) -> dict[str, Any]:
-    tf = 10.0
-    hover = PlanarQuadrotor().hover_thrust
-    return {"tf": tf, "x": partial(_p3_state, tf=tf), "u": [hover, hover]}
+    return p3_guess()
 
 
 # -- problems with analytic optima --------------------------------------------------------
