@@ -23,7 +23,6 @@ from dataclasses import asdict, dataclass
 from typing import Any, Callable
 
 import casadi as ca
-import numpy as np
 
 import _baselines as B
 import _timing as T
@@ -132,34 +131,19 @@ def ocpkit_available() -> str | None:
     return None
 
 
-def ocpkit_problem(problem: B.Problem, param: float | None = None) -> tuple[Any, str]:
-    """The ocpkit OCP of ``P1`` or ``P3`` and the name of its parameter."""
-    from ocpkit.dynamics import PlanarQuadrotor, Unicycle
-    from ocpkit.ocp import OCP, FreeTime
+def ocpkit_problem(problem: B.Problem, param: float | None = None) -> tuple[Any, str, Any]:
+    """The ocpkit OCP of ``P1`` or ``P3``, the name of its parameter, and its guess.
+
+    Both come from `ocpkit.bench.reference` (P1 as DESIGN.md writes it); P1 starts from
+    ocpkit's default guess, P3 from `p3_guess`, which reaches the spec's optimum.
+    """
+    from ocpkit.bench.reference import p1_ocp, p3_guess, p3_ocp
 
     value = problem.param if param is None else param
     if problem is B.P1:
-        ocp = OCP(Unicycle(), horizon=FreeTime(guess=20.0))
-        ocp.initial_state([0.0, 0.0, np.pi / 2])
-        ocp.final_state(x=5.0, y=5.0, th=np.pi / 2)
-        ocp.bound_control("v", 0.01, 0.5)
-        ocp.bound_control("om", -1.0, 1.0)
-        alpha = ocp.parameter("alpha", value)
-        ocp.minimize(running=lambda x, u: alpha + u["v"] ** 2 + u["om"] ** 2)
-        ocp.subject_to_path(lambda x, u: (x["x"] - 2.5) ** 2 + (x["y"] - 2.5) ** 2 >= 0.4 ** 2)
-        return ocp, "alpha"
+        return p1_ocp(value), "alpha", None
     if problem is B.P3:
-        model = PlanarQuadrotor()
-        hover = model.hover_thrust
-        ocp = OCP(model, horizon=FreeTime(guess=10.0))
-        ocp.initial_state([0.0, 0.0, 5.0, 0.0, 0.0, 0.0])
-        ocp.final_state([10.0, 0.0, 7.0, 0.0, 0.0, 0.0])
-        weight = ocp.parameter("weight", value)
-        ocp.minimize(running=lambda x, u: weight * ((u["T1"] - hover) ** 2
-                                                    + (u["T2"] - hover) ** 2),
-                     terminal=lambda xf, tf: tf)
-        ocp.subject_to_path(lambda x, u: (x["x"] - 5.0) ** 2 + (x["y"] - 5.0) ** 2 >= 3.0 ** 2)
-        return ocp, "weight"
+        return p3_ocp(weight=value), "weight", p3_guess()
     raise ValueError(f"`problem` must be P1 or P3, got {problem.name!r}")
 
 
@@ -184,12 +168,12 @@ def measure_ocpkit(problem: B.Problem, N: int, repeats: int, solver: str = "ipop
     passes the cold solution as ``guess``; the parameter is restored afterwards.
     """
     start = time.perf_counter()
-    ocp, pname = ocpkit_problem(problem)
+    ocp, pname, guess = ocpkit_problem(problem)
     tr = ocpkit_transcription(kind, N)
-    sol = ocp.solve(tr, solver=solver)
+    sol = ocp.solve(tr, solver=solver, guess=guess)
     first = time.perf_counter() - start
     build = sol.stats.build_time
-    times, sol = T.repeat(lambda: ocp.solve(tr, solver=solver), repeats)
+    times, sol = T.repeat(lambda: ocp.solve(tr, solver=solver, guess=guess), repeats)
     new_value = 1.2 * problem.param if warm_param is None else warm_param
     ocp.set_parameter(pname, new_value)
     warm_times, warm_sol = T.repeat(lambda: ocp.solve(tr, solver=solver, guess=sol), repeats)

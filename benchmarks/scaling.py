@@ -74,7 +74,7 @@ def _solver_for(series: str, N: int):
 
     who, kind, solver = _SERIES[series]
     if who == "ocpkit":
-        ocp, _ = R.ocpkit_problem(B.P1)
+        ocp, _, _ = R.ocpkit_problem(B.P1)
         tr = R.ocpkit_transcription(kind, N)
 
         def solve():

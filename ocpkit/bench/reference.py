@@ -78,11 +78,17 @@ def p1_guess(side: str = "right", tf: float = 20.0) -> dict[str, Any]:
     return {"x": partial(_p1_state, tf=tf, way=way), "tf": tf}
 
 
-def p3_ocp() -> OCP:
+def p3_ocp(weight: float | None = None) -> OCP:
     """P3's plan: planar quadrotor hover to hover over the obstacle, free tf.
 
-    ``J = tf + int ||u - u_hover||^2 dt``, thrusts in ``[0, 0.75 m g]``, and
+    ``J = tf + w int ||u - u_hover||^2 dt``, thrusts in ``[0, 0.75 m g]``, and
     ``(x - 5)^2 + (y - 5)^2 >= 9`` at every node.
+
+    Parameters
+    ----------
+    weight : float, optional
+        When given, ``w`` is an OCP parameter named "weight" with this value (to re-solve
+        after a change); otherwise ``w = 1``, the spec's problem.
     """
     model = PlanarQuadrotor()
     hover = model.hover_thrust
@@ -90,7 +96,8 @@ def p3_ocp() -> OCP:
     ocp = OCP(model, horizon=FreeTime(guess=10.0))
     ocp.initial_state(P3_START)
     ocp.final_state(P3_GOAL)
-    ocp.minimize(running=lambda x, u: (u["T1"] - hover) ** 2 + (u["T2"] - hover) ** 2,
+    w = 1.0 if weight is None else ocp.parameter("weight", weight)
+    ocp.minimize(running=lambda x, u: w * ((u["T1"] - hover) ** 2 + (u["T2"] - hover) ** 2),
                  terminal=lambda xf, tf: tf)
     ocp.subject_to_path(lambda x, u: (x["x"] - cx) ** 2 + (x["y"] - cy) ** 2 >= r**2)
     return ocp

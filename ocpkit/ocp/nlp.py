@@ -123,7 +123,7 @@ class NLPBuilder:
 
     def finish(
         self, X: ca.SX, U: ca.SX, tf: ca.SX, *, plugin: str, options: dict, name: str,
-        nx: int, nu: int, equality_flags: bool = False,
+        nx: int, nu: int, equality_flags: bool = False, jit: bool = False,
     ) -> "NLP":
         """Order everything by stage, build the ``nlpsol`` and the index maps."""
         order = sorted(range(len(self.vars)), key=lambda i: (self.vars[i].stage, self.vars[i].prio, i))
@@ -137,14 +137,23 @@ class NLPBuilder:
         if equality_flags:
             opts["equality"] = [bool(e) for e in maps.equality]
         t0 = time.perf_counter()
-        solver = ca.nlpsol(name, plugin, {"x": w, "f": self.f, "g": g, "p": self.p}, opts)
+        problem = {"x": w, "f": self.f, "g": g, "p": self.p}
+        solver = ca.nlpsol(name, plugin, problem, opts)
+        source = problem
+        if jit:
+            from .jit import compiled_source
+
+            library = compiled_source(solver, name)
+            if library is not None:
+                source = library
+                solver = ca.nlpsol(name, plugin, library, opts)
         outs = [X, U, tf]
         if self.control_points is not None:
             outs.append(self.control_points[1])
         traj = ca.Function(f"{name}_traj", [w, self.p], outs)
         return NLP(solver=solver, traj=traj, maps=maps, plugin=plugin,
                    solver_build_time=time.perf_counter() - t0, w=w, g=g, f=self.f, p=self.p,
-                   options=opts,
+                   options=opts, source=source,
                    control_roots=None if self.control_points is None else self.control_points[0])
 
 
@@ -225,6 +234,8 @@ class NLP:
     preset: Any = None
     default_start: tuple | None = field(default=None, repr=False)
     options: dict = field(default_factory=dict, repr=False)
+    #: What the solvers are built from: the symbolic problem, or a compiled library's path.
+    source: Any = field(default=None, repr=False)
     _warm: ca.Function | None = field(default=None, repr=False)
     _sizes: dict | None = field(default=None, repr=False)
 
@@ -249,8 +260,7 @@ class NLP:
             ip = dict(WARM_IPOPT)
             ip.update(opts.get("ipopt", {}))
             opts["ipopt"] = ip
-            self._warm = ca.nlpsol(self.solver.name() + "_warm", "ipopt",
-                                   {"x": self.w, "f": self.f, "g": self.g, "p": self.p}, opts)
+            self._warm = ca.nlpsol(self.solver.name() + "_warm", "ipopt", self.source, opts)
         return self._warm
 
     def sizes(self) -> dict[str, int]:

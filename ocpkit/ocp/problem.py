@@ -269,13 +269,17 @@ class OCP:
     def _bounded_states(self) -> tuple[int, ...]:
         return tuple(int(i) for i in np.nonzero(np.isfinite(self._x_lb) | np.isfinite(self._x_ub))[0])
 
-    def _key(self, transcription: Transcription, solver: str, options: dict) -> tuple:
+    def _key(self, transcription: Transcription, solver: str, options: dict, jit: bool) -> tuple:
         return (self._version, transcription.key(), solver, repr(sorted(options.items())),
-                self.horizon if not self.horizon.free else "free", self._bounded_states())
+                self.horizon if not self.horizon.free else "free", self._bounded_states(), jit)
 
     def build(self, transcription: Transcription, solver: str = "ipopt",
-              solver_options: Mapping[str, Any] | None = None) -> NLP:
-        """Build (or fetch the cached) NLP for `transcription` and `solver`."""
+              solver_options: Mapping[str, Any] | None = None, *, jit: bool = False) -> NLP:
+        """Build (or fetch the cached) NLP for `transcription` and `solver`.
+
+        With ``jit=True`` the NLP's functions are compiled by the system C compiler and
+        cached on disk (`ocpkit.ocp.jit`); without a compiler this warns and falls back.
+        """
         if not isinstance(transcription, Transcription):
             raise TypeError(
                 f"`transcription` must be a Transcription such as MultipleShooting(N=50), "
@@ -292,7 +296,7 @@ class OCP:
                 f"{type(transcription).__name__} has none. Use MultipleShooting or "
                 f"DirectCollocation with {preset.name}, or solver='ipopt'."
             )
-        key = self._key(transcription, solver, options)
+        key = self._key(transcription, solver, options, bool(jit))
         nlp = self._cache.get(key)
         if nlp is not None:
             return nlp
@@ -306,6 +310,7 @@ class OCP:
         nlp = builder.finish(
             X, U, tf, plugin=preset.plugin, options=options, name=f"ocp_{transcription.name}",
             nx=self.model.nx, nu=self.model.nu, equality_flags=preset.equality_flags,
+            jit=bool(jit),
         )
         nlp.key, nlp.spec, nlp.transcription, nlp.preset = key, spec, transcription, preset
         if preset.plugin == "ipopt":
@@ -402,6 +407,8 @@ class OCP:
         solver: str = "ipopt",
         solver_options: Mapping[str, Any] | None = None,
         guess: Solution | Mapping[str, Any] | None = None,
+        *,
+        jit: bool = False,
     ) -> Solution:
         """Transcribe (once) and solve.
 
@@ -415,6 +422,9 @@ class OCP:
         guess : Solution or dict, optional
             A previous solution (a warm start: same NLP, primal and dual values), or a dict
             with any of ``"x"``, ``"u"``, ``"tf"``.
+        jit : bool, optional
+            Compile the NLP's functions with the system C compiler (cached on disk; falls
+            back with a warning when no compiler is present).
 
         Returns
         -------
@@ -422,7 +432,7 @@ class OCP:
             Also when the solver fails (``success=False``).
         """
         n_before = self.n_builds
-        nlp = self.build(transcription, solver, solver_options)
+        nlp = self.build(transcription, solver, solver_options, jit=jit)
         build_time = nlp.build_time if self.n_builds > n_before else 0.0
         return self._solve_built(nlp, guess, build_time)
 
