@@ -54,8 +54,17 @@ def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: 
         w, lam_x, lam_g = w0, None, None
         g = np.full(nlp.maps.ng, np.nan)
         cost = float("nan")
-    outs = nlp.traj(w, pv)
-    X, U, tf = np.asarray(outs[0]), np.asarray(outs[1]), float(outs[2])
+    N = nlp.transcription.N
+    if nlp.picks is not None:
+        vals = w[nlp.picks]
+        nX = model.nx * (N + 1)
+        outs = None
+        X = vals[:nX].reshape(N + 1, model.nx).T
+        U = vals[nX:nX + model.nu * N].reshape(N, model.nu).T
+        tf = float(vals[-1])
+    else:
+        outs = nlp.traj(w, pv)
+        X, U, tf = np.asarray(outs[0]), np.asarray(outs[1]), float(outs[2])
     u_points = None
     if nlp.control_roots is not None:
         d = nlp.control_roots.size

@@ -31,16 +31,20 @@ PRIO_STATE, PRIO_TIME, PRIO_CONTROL, PRIO_AUX = 0, 1, 2, 3
 PRIO_DYNAMICS, PRIO_INITIAL, PRIO_PATH, PRIO_FINAL = 0, 1, 2, 3
 
 
-# IPOPT settings for a primal-dual warm start from a nearby solution: start at the given
-# point and multipliers, pushed only slightly off the bounds, with a small barrier parameter.
-WARM_IPOPT = {
-    "warm_start_init_point": "yes",
-    "mu_init": 1e-4,
-    "warm_start_bound_push": 1e-6,
-    "warm_start_bound_frac": 1e-6,
-    "warm_start_slack_bound_push": 1e-6,
-    "warm_start_slack_bound_frac": 1e-6,
-    "warm_start_mult_bound_push": 1e-6,
+# Settings for a warm start from a nearby solution. IPOPT: start at the given point and
+# multipliers, pushed only slightly off the bounds, with a small barrier parameter (P1 after
+# alpha 1 -> 1.2: 5 iterations instead of 14). fatrop: a small barrier parameter (11 -> 6).
+WARM_OPTIONS = {
+    "ipopt": {
+        "warm_start_init_point": "yes",
+        "mu_init": 1e-4,
+        "warm_start_bound_push": 1e-6,
+        "warm_start_bound_frac": 1e-6,
+        "warm_start_slack_bound_push": 1e-6,
+        "warm_start_slack_bound_frac": 1e-6,
+        "warm_start_mult_bound_push": 1e-6,
+    },
+    "fatrop": {"mu_init": 1e-4},
 }
 
 
@@ -151,10 +155,20 @@ class NLPBuilder:
         if self.control_points is not None:
             outs.append(self.control_points[1])
         traj = ca.Function(f"{name}_traj", [w, self.p], outs)
+        picks = _selection(ca.vertcat(ca.vec(X), ca.vec(U), tf), w) if len(outs) == 3 else None
         return NLP(solver=solver, traj=traj, maps=maps, plugin=plugin,
                    solver_build_time=time.perf_counter() - t0, w=w, g=g, f=self.f, p=self.p,
-                   options=opts, source=source,
+                   options=opts, source=source, picks=picks,
                    control_roots=None if self.control_points is None else self.control_points[0])
+
+
+def _selection(expr: ca.SX | ca.MX, w: ca.SX | ca.MX) -> np.ndarray | None:
+    """Indices ``i`` with ``expr == w[i]`` entry by entry, or None if `expr` is not a selection."""
+    if not isinstance(expr, ca.SX) or not expr.is_valid_input():
+        return None
+    index = {str(w[i]): i for i in range(w.numel())}
+    out = [index.get(str(expr[j]), -1) for j in range(expr.numel())]
+    return None if min(out, default=0) < 0 else np.array(out, dtype=int)
 
 
 @dataclass
@@ -234,6 +248,9 @@ class NLP:
     preset: Any = None
     default_start: tuple | None = field(default=None, repr=False)
     options: dict = field(default_factory=dict, repr=False)
+    #: Indices of X, U and tf in the variables when they are plain variables (then
+    #: unpacking a solution is indexing, not a function call).
+    picks: np.ndarray | None = field(default=None, repr=False)
     #: What the solvers are built from: the symbolic problem, or a compiled library's path.
     source: Any = field(default=None, repr=False)
     _warm: ca.Function | None = field(default=None, repr=False)
@@ -246,21 +263,24 @@ class NLP:
         return (self.transcription.key(), self.preset.stagewise, self.maps.nw, self.maps.ng)
 
     def warm_solver(self) -> ca.Function:
-        """The solver for primal-dual warm starts (`OCP.build` builds it with the NLP).
+        """The solver for warm starts from a nearby solution (`OCP.build` builds it).
 
-        IPOPT ignores given multipliers unless ``warm_start_init_point`` is set, and a
-        warm start only pays with a small initial barrier parameter; both are fixed when
-        the solver is created, so warm starts get a second IPOPT instance. Other solvers
-        take the multipliers as they are.
+        An interior-point method restarted at a solution with its default initial barrier
+        parameter first walks away from it; the warm instance starts with a small one
+        (and, for IPOPT, from the given multipliers, which IPOPT ignores unless
+        ``warm_start_init_point`` is set). These options are fixed when a solver is
+        created, hence a second instance. SQP takes the multipliers as they are.
         """
-        if self.preset.plugin != "ipopt":
+        warm = WARM_OPTIONS.get(self.preset.plugin)
+        if warm is None:
             return self.solver
         if self._warm is None:
+            plugin = self.preset.plugin
             opts = dict(self.options)
-            ip = dict(WARM_IPOPT)
-            ip.update(opts.get("ipopt", {}))
-            opts["ipopt"] = ip
-            self._warm = ca.nlpsol(self.solver.name() + "_warm", "ipopt", self.source, opts)
+            inner = dict(warm)
+            inner.update(opts.get(plugin, {}))
+            opts[plugin] = inner
+            self._warm = ca.nlpsol(self.solver.name() + "_warm", plugin, self.source, opts)
         return self._warm
 
     def sizes(self) -> dict[str, int]:

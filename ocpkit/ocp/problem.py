@@ -77,6 +77,7 @@ class OCP:
         self._final_cons: list[Rows] = []
         self._version = 0
         self._cache: dict[tuple, NLP] = {}
+        self._quick: dict[tuple, NLP] = {}  # by the request as given, for re-solves
         self.n_builds = 0
 
     # -- boundary conditions and bounds ---------------------------------------------------
@@ -285,6 +286,14 @@ class OCP:
                 f"`transcription` must be a Transcription such as MultipleShooting(N=50), "
                 f"got {type(transcription).__name__}"
             )
+        try:  # the re-solve path: the same request as before, nothing to check again
+            quick = (self._version, transcription.key(), solver, repr(solver_options),
+                     bool(jit), self._bounded_states())
+            nlp = self._quick.get(quick)
+        except TypeError:  # unhashable options: take the full path
+            quick, nlp = None, None
+        if nlp is not None:
+            return nlp
         preset = solver_preset(solver)
         suggested = transcription.solver_defaults(preset.name)
         options = resolve_options(preset, solver_options)
@@ -299,6 +308,8 @@ class OCP:
         key = self._key(transcription, solver, options, bool(jit))
         nlp = self._cache.get(key)
         if nlp is not None:
+            if quick is not None:
+                self._quick[quick] = nlp
             return nlp
         t0 = time.perf_counter()
         spec = self._spec()
@@ -313,10 +324,11 @@ class OCP:
             jit=bool(jit),
         )
         nlp.key, nlp.spec, nlp.transcription, nlp.preset = key, spec, transcription, preset
-        if preset.plugin == "ipopt":
-            nlp.warm_solver()  # built now, so that a warm start builds nothing
+        nlp.warm_solver()  # built now, so that a warm start builds nothing
         nlp.build_time = time.perf_counter() - t0
         self._cache[key] = nlp
+        if quick is not None:
+            self._quick[quick] = nlp
         self.n_builds += 1
         return nlp
 
