@@ -48,8 +48,17 @@ def _from_entry(value, n: int, name: str, tf: float, node_tau: np.ndarray, hold:
     """One dict entry: an array over the nodes, a constant vector, or a function of time."""
     if callable(value):
         def f(tau, value=value):
-            rows = [as_vector(value(float(s) * tf), n, f"guess[{name!r}](t)") for s in np.atleast_1d(tau)]
-            return np.array(rows).reshape(-1, n)
+            try:
+                rows = np.array([value(float(s) * tf) for s in np.atleast_1d(tau)], dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise DimensionError(f"`guess[{name!r}](t)` must return a numeric vector "
+                                     f"of length {n}: {exc}") from None
+            if rows.ndim == 1 and n == 1:
+                rows = rows[:, None]
+            if rows.ndim != 2 or rows.shape[1] != n or not np.all(np.isfinite(rows)):
+                raise DimensionError(f"`guess[{name!r}](t)` must return a finite vector of "
+                                     f"length {n}, got shape {rows.shape[1:]}")
+            return rows
         f(np.array([0.0]))  # fail early, naming the entry
         return f
     arr = np.asarray(value, dtype=float)
