@@ -3,3 +3,29 @@
 import matplotlib
 
 matplotlib.use("Agg")
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _import_example(name: str):
+    """Import ``examples/<name>.py`` as a module (its folder on sys.path while it loads)."""
+    sys.path.insert(0, str(EXAMPLES))
+    try:
+        spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(EXAMPLES))
+    return module
+
+
+@pytest.fixture(scope="session")
+def import_example():
+    """``import_example("03_unicycle_obstacle")`` -> the example's module."""
+    return _import_example

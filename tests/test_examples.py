@@ -5,7 +5,6 @@ P3's in tests/controllers/test_p3.py; this file checks P1's, and that no example
 without a test.
 """
 
-import importlib.util
 from pathlib import Path
 
 import pytest
@@ -18,14 +17,6 @@ TESTED_ELSEWHERE = {
 }
 
 
-def load(name, monkeypatch):
-    monkeypatch.syspath_prepend(str(EXAMPLES))
-    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_every_example_has_a_test():
     names = {p.stem for p in EXAMPLES.glob("[0-9][0-9]_*.py")}
     untested = names - set(TESTED_ELSEWHERE) - {"03_unicycle_obstacle"}
@@ -35,8 +26,8 @@ def test_every_example_has_a_test():
         assert name in (root / where).read_text()
 
 
-def test_p1_example_reproduces_the_spec(monkeypatch, tmp_path, capsys):
-    res = load("03_unicycle_obstacle", monkeypatch).main(["--out", str(tmp_path)])
+def test_p1_example_reproduces_the_spec(import_example, tmp_path, capsys):
+    res = import_example("03_unicycle_obstacle").main(["--out", str(tmp_path)])
     rows = {(r["alpha"], r["side"]): r for r in res["rows"]}
     spec = {(0.1, "right"): 25.0455, (1.0, "right"): 14.6520, (10.0, "right"): 14.4681,
             (0.1, "left"): 24.9656, (1.0, "left"): 14.5959, (10.0, "left"): 14.4128}

@@ -22,13 +22,11 @@ from .guess import Guess, resolve_guess
 from .horizon import FixedTime, FreeTime, as_horizon
 from .nlp import NLP, NLPBuilder
 from .relations import Rows, parse_relations
-from .solution import Solution, SolveStats, Violation
+from .solution import Solution
 from .solvers import is_option_error, resolve_options, solver_preset
 from .transcription import ProblemSpec, Transcription
 
 __all__ = ["OCP"]
-
-VIOLATION_TOL = 1e-6
 
 
 class OCP:

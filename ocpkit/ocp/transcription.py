@@ -147,7 +147,7 @@ class Transcription:
     # -- the shared part ------------------------------------------------------------------
     def transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, *, stagewise: bool) -> tuple:
         """Build the NLP of `spec` into `nlp`; return ``(X, U, tf)`` as SX expressions."""
-        N, nx = self.N, spec.model.nx
+        N = self.N
         if spec.free_time:
             if stagewise:
                 # fatrop: the final time as a state with zero dynamics, T_{k+1} = T_k.

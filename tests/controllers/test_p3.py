@@ -1,8 +1,6 @@
 """Reference problem P3 end to end: the nominal plan, the open-loop run in the wind and the
 gain-scheduled LQR closed loop reproduce the spec's numbers (examples/04)."""
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -11,22 +9,14 @@ import pytest
 from ocpkit.controllers import LQR
 from ocpkit.errors import SolveError
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 NAME = "04_quadrotor_gain_scheduling"
 K0_SPEC = [[7.0711, 6.0807, 7.0711, 4.6387, -25.0938, -5.4745],
            [-7.0711, -6.0807, 7.0711, 4.6387, 25.0938, 5.4745]]
 
 
 @pytest.fixture(scope="module")
-def ex():
-    sys.path.insert(0, str(EXAMPLES))
-    try:
-        spec = importlib.util.spec_from_file_location(NAME, EXAMPLES / f"{NAME}.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.remove(str(EXAMPLES))
-    return module
+def ex(import_example):
+    return import_example(NAME)
 
 
 @pytest.fixture(scope="module")
