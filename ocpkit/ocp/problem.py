@@ -358,12 +358,13 @@ class OCP:
         """Project default-guess nodes that violate a path constraint onto its boundary.
 
         Each interior node that violates a path constraint takes minimum-norm Gauss-Newton
-        steps ``x += J^+ (bound - g)`` on its violated rows (each at most 2 % of the
-        guess's extent long). Where a violated
-        row's gradient vanishes (a node on a circular obstacle's centre) the node is first
-        moved off that point, perpendicular to the line, along the first state axis the row
-        depends on (for a path in the (x, y) plane: to the right of the direction of travel).
-        The guess then passes the obstacle on one side by construction, not by round-off.
+        steps ``x += (J P)^+ (bound - g)`` on its violated rows, ``P`` the projection
+        perpendicular to the path (each step at most 2 % of the guess's extent long). Where
+        a violated row has no gradient across the path (a line through a circular
+        obstacle's centre) the node is first moved perpendicular to the line, along the
+        first state axis the row depends on (for a path in the (x, y) plane: to the right of
+        the direction of travel). The guess then passes the obstacle on one side, as a
+        smooth detour, by construction and not by round-off.
         """
         if spec.path is None:
             return guess
@@ -377,10 +378,15 @@ class OCP:
         span = np.maximum(np.abs(xs).max(axis=0), 1.0)
         lb, ub = spec.path_lb, spec.path_ub
         new = xs.copy()
+        nx = xs.shape[1]
         for k in range(1, len(node_tau) - 1):
             uk = us[min(k, len(us) - 1)]
             xk = xs[k].copy()
             cap = 0.02 * float(span.max())
+            tangent = xs[k + 1] - xs[k - 1]
+            tn = np.linalg.norm(tangent)
+            # Steps perpendicular to the path keep the nodes' spacing along it.
+            P = np.eye(nx) - np.outer(tangent, tangent) / tn**2 if tn > 0 else np.eye(nx)
             for _ in range(100):
                 gv, J = jac(xk, uk, pv)
                 gv, J = np.asarray(gv).ravel(), np.asarray(J)
@@ -388,17 +394,17 @@ class OCP:
                 bad = np.abs(target - gv) > 1e-9
                 if not bad.any():
                     break
-                flat = bad & (np.linalg.norm(J, axis=1) < 1e-9)
+                Jp = J @ P
+                flat = bad & (np.linalg.norm(Jp, axis=1) <= 1e-9 * (1.0 + np.linalg.norm(J, axis=1)))
                 if flat.any():
                     for i in np.nonzero(flat)[0]:
                         sup = np.nonzero(support[i])[0]
-                        tangent = np.zeros(xs.shape[1])
-                        tangent[sup] = (xs[k + 1] - xs[k - 1])[sup]
-                        xk = xk + 1e-3 * span * _normal(tangent, sup)
+                        t_sup = np.zeros(nx)
+                        t_sup[sup] = tangent[sup]
+                        xk = xk + 1e-3 * span * _normal(t_sup, sup)
                     continue
-                Jb = J[bad]
                 # Overshoot by 1 % so the node ends strictly inside the feasible side.
-                step = np.linalg.lstsq(Jb, 1.01 * (target - gv)[bad], rcond=None)[0]
+                step = P @ np.linalg.lstsq(Jp[bad], 1.01 * (target - gv)[bad], rcond=None)[0]
                 norm = np.linalg.norm(step)
                 xk = xk + (step if norm <= cap else step * (cap / norm))
             new[k] = xk
