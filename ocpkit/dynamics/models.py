@@ -94,6 +94,14 @@ class PlanarQuadrotor(Model):
             ((u["T2"] - u["T1"]) * p["l"] - p["Cd_phi"] * x["om"]) / p["Iyy"],
         )
 
+    def with_params(self, **params: float) -> "PlanarQuadrotor":
+        """A copy with other parameter values; the thrust bounds follow ``0.75 m g``."""
+        new = super().with_params(**params)
+        p = new.params
+        t_max = 0.75 * p["m"] * p["g"]
+        new.control_bounds = {"T1": (0.0, t_max), "T2": (0.0, t_max)}
+        return new
+
     @property
     def hover_thrust(self) -> float:
         """Thrust per propeller that holds the vehicle still: ``m g / 2``."""

@@ -251,6 +251,8 @@ class Solution:
         for key in ("_w", "_lam_x", "_lam_g"):
             if getattr(self, key) is not None:
                 arrays[key] = getattr(self, key)
+        if self.u_points is not None:
+            arrays["u_roots"], arrays["u_values"] = self.u_points
         np.savez(path, meta=json.dumps(meta), **arrays)
         return path
 
@@ -260,6 +262,8 @@ class Solution:
         with np.load(Path(path), allow_pickle=False) as data:
             meta = json.loads(str(data["meta"]))
             extra = {k: data[k].copy() for k in ("_w", "_lam_x", "_lam_g") if k in data}
+            if "u_roots" in data:
+                extra["u_points"] = (data["u_roots"].copy(), data["u_values"].copy())
             t, x, u = data["t"].copy(), data["x"].copy(), data["u"].copy()
         return cls(
             t=t, x=x, u=u, tf=float(meta["tf"]), cost=float(meta["cost"]),

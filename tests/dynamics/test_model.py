@@ -178,3 +178,12 @@ def test_bad_model_definitions(kwargs, exception, match):
 def test_bad_model_calls(call, match):
     with pytest.raises(ValueError, match=match):
         call(Unicycle())
+
+
+def test_quadrotor_with_params_scales_thrust_bounds():
+    from ocpkit.dynamics import PlanarQuadrotor
+
+    heavy = PlanarQuadrotor().with_params(m=5.0)
+    assert heavy.control_bounds["T1"] == pytest.approx((0.0, 0.75 * 5.0 * 9.807))
+    assert heavy.hover_thrust == pytest.approx(0.5 * 5.0 * 9.807)
+    assert PlanarQuadrotor().control_bounds["T2"][1] == pytest.approx(0.75 * 2.5 * 9.807)

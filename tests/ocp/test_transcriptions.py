@@ -250,3 +250,13 @@ def test_objective_error_shrinks_at_the_promised_order(make, expected):
     ocp = lq_ocp()
     errors = [abs(ocp.solve(make(N), solver_options={"tol": 1e-12}).cost - np.tanh(1.0)) for N in Ns]
     assert _order(errors, Ns) == pytest.approx(expected, abs=0.3)
+
+
+def test_collocated_controls_survive_save_and_load(tmp_path):
+    from ocpkit.ocp import Solution
+
+    sol = block_move_ocp().solve(DirectCollocation(N=10, degree=3))
+    back = Solution.load(sol.save(tmp_path / "dc"))
+    t = np.linspace(0, 1, 9)
+    np.testing.assert_allclose(back.u_at(t), sol.u_at(t))
+    np.testing.assert_allclose(back.u_at(t)[0], 6 - 12 * t, atol=1e-5)
