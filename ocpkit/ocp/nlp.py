@@ -188,6 +188,31 @@ class _IndexMaps:
     row_labels: list[str]
     sources: list[tuple[str, np.ndarray, np.ndarray]]  # (kind, rows, state indices)
 
+    def bounds(self, x_bounds: tuple, u_bounds: tuple, tf_bounds: tuple,
+               initial: dict[int, float], final: dict[int, float]) -> tuple[np.ndarray, ...]:
+        """The solver's ``lbx, ubx, lbg, ubg`` from an OCP's current numbers.
+
+        Parameters
+        ----------
+        x_bounds, u_bounds : (ndarray (nx,), ndarray (nx,)), (ndarray (nu,), ndarray (nu,))
+        tf_bounds : (float, float)
+        initial, final : dict of state index to value
+            The fixed boundary states.
+        """
+        lbx, ubx = np.full(self.nw, -np.inf), np.full(self.nw, np.inf)
+        lbx[self.x_idx], ubx[self.x_idx] = x_bounds
+        lbx[self.u_idx], ubx[self.u_idx] = u_bounds
+        lbx[self.tf_idx], ubx[self.tf_idx] = tf_bounds
+        lbg, ubg = self.lbg.copy(), self.ubg.copy()
+        for kind, rows, idx in self.sources:
+            if kind == "state_bounds":
+                lbg[rows], ubg[rows] = x_bounds[0][idx], x_bounds[1][idx]
+                continue
+            vals = initial if kind == "initial" else final
+            v = np.array([vals[i] for i in idx])
+            lbg[rows], ubg[rows] = v, v
+        return lbx, ubx, lbg, ubg
+
     @classmethod
     def from_blocks(cls, blocks: list[VarBlock], cblocks: list[ConBlock], nx: int, nu: int):
         offset = 0

@@ -18,10 +18,10 @@ from numpy.typing import ArrayLike, NDArray
 from .._validation import as_vector, check_name
 from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError
-from .guess import Guess, resolve_guess
+from .guess import Guess, repair_guess, resolve_guess, straight_line_guess
 from .horizon import FixedTime, FreeTime, as_horizon
 from .nlp import NLP, NLPBuilder
-from .relations import Rows, parse_relations
+from .relations import Rows, check_symbols, parse_relations, stack_rows
 from .solution import Solution
 from .solvers import is_option_error, resolve_options, solver_preset
 from .transcription import ProblemSpec, Transcription
@@ -230,31 +230,16 @@ class OCP:
     def _spec(self) -> ProblemSpec:
         p = self._p_sym()
         x, u, xf, tf = self._x_sym, self._u_sym, self._xf_sym, self._tf_sym
+        pg, plb, pub, peq = stack_rows(self._path)
+        fg, flb, fub, feq = stack_rows(self._final_cons)
+        check_symbols("running cost", self._running, [x, u, p])
+        check_symbols("terminal cost", self._terminal, [xf, tf, p])
+        check_symbols("path constraint", pg, [x, u, p])
+        check_symbols("final constraint", fg, [xf, tf, p])
 
         def fun(name, ins, expr):
             return ca.Function(name, ins, [expr]) if expr is not None else None
 
-        def stack(rows_list):
-            if not rows_list:
-                return None, np.zeros(0), np.zeros(0), np.zeros(0, bool)
-            g = ca.vertcat(*[r.g for r in rows_list])
-            return (g, np.concatenate([r.lb for r in rows_list]),
-                    np.concatenate([r.ub for r in rows_list]),
-                    np.concatenate([r.equality for r in rows_list]))
-
-        pg, plb, pub, peq = stack(self._path)
-        fg, flb, fub, feq = stack(self._final_cons)
-        for what, expr, allowed in (("running cost", self._running, [x, u, p]),
-                                    ("terminal cost", self._terminal, [xf, tf, p]),
-                                    ("path constraint", pg, [x, u, p]),
-                                    ("final constraint", fg, [xf, tf, p])):
-            if expr is not None:
-                free = [s for s in ca.symvar(expr) if not any(ca.depends_on(s, a) for a in allowed)]
-                if free:
-                    raise OCPDefinitionError(
-                        f"the {what} uses symbols that are not this OCP's states, controls or "
-                        f"parameters: {[str(s) for s in free]} (declare them with `ocp.parameter`)"
-                    )
         return ProblemSpec(
             model=self.model, p=p, p_model=ca.DM(self.model.param_values),
             running=fun("L", [x, u, p], self._running), terminal=fun("M", [xf, tf, p], self._terminal),
@@ -337,84 +322,20 @@ class OCP:
 
         A straight line through a point where a path constraint's gradient vanishes (the
         centre of a circular obstacle, say) leaves the solver without a side to push the
-        path to; such nodes are moved off the singular point, perpendicular to the line, in a
-        fixed direction (see `_repair_guess`), so the result never depends on round-off.
+        path to; `solve` therefore moves violating nodes off the constraints, perpendicular
+        to the line in a fixed direction (`ocpkit.ocp.guess.repair_guess`), so the result
+        never depends on round-off.
         """
-        nx = self.model.nx
-        x0 = np.zeros(nx)
-        x1 = np.zeros(nx)
-        for i in range(nx):
-            a, b = self._initial.get(i), self._final.get(i)
-            mid = _inside(0.0, self._x_lb[i], self._x_ub[i])
-            x0[i] = a if a is not None else (b if b is not None else mid)
-            x1[i] = b if b is not None else x0[i]
-        u_const = np.array([_inside(0.0, lo, hi, prefer_mid=True)
-                            for lo, hi in zip(self._u_lb, self._u_ub)])
-        X = lambda tau: x0[None, :] + np.asarray(tau)[:, None] * (x1 - x0)[None, :]  # noqa: E731
-        U = lambda tau: np.tile(u_const, (np.size(tau), 1))  # noqa: E731
-        return Guess(X, U, float(self.horizon.guess))
+        return straight_line_guess(self._initial, self._final, (self._x_lb, self._x_ub),
+                                   (self._u_lb, self._u_ub), float(self.horizon.guess))
 
     def _repair_guess(self, guess: Guess, spec: ProblemSpec, node_tau: np.ndarray) -> Guess:
-        """Project default-guess nodes that violate a path constraint onto its boundary.
-
-        Each interior node that violates a path constraint takes minimum-norm Gauss-Newton
-        steps ``x += (J P)^+ (bound - g)`` on its violated rows, ``P`` the projection
-        perpendicular to the path (each step at most 2 % of the guess's extent long). Where
-        a violated row has no gradient across the path (a line through a circular
-        obstacle's centre) the node is first moved perpendicular to the line, along the
-        first state axis the row depends on (for a path in the (x, y) plane: to the right of
-        the direction of travel). The guess then passes the obstacle on one side, as a
-        smooth detour, by construction and not by round-off.
-        """
+        """The default guess moved off violated path constraints (see `repair_guess`)."""
         if spec.path is None:
             return guess
-        xs = guess.X(node_tau)
-        us = guess.U(node_tau)
-        x, u, p = self._x_sym, self._u_sym, spec.p
-        g = spec.path(x, u, p)
-        jac = ca.Function("Gx", [x, u, p], [g, ca.jacobian(g, x)])
-        pv = self._p_value()
-        support = np.array(ca.DM(ca.jacobian(g, x).sparsity(), 1)) != 0
-        span = np.maximum(np.abs(xs).max(axis=0), 1.0)
-        lb, ub = spec.path_lb, spec.path_ub
-        new = xs.copy()
-        nx = xs.shape[1]
-        for k in range(1, len(node_tau) - 1):
-            uk = us[min(k, len(us) - 1)]
-            xk = xs[k].copy()
-            cap = 0.02 * float(span.max())
-            tangent = xs[k + 1] - xs[k - 1]
-            tn = np.linalg.norm(tangent)
-            # Steps perpendicular to the path keep the nodes' spacing along it.
-            P = np.eye(nx) - np.outer(tangent, tangent) / tn**2 if tn > 0 else np.eye(nx)
-            for _ in range(100):
-                gv, J = jac(xk, uk, pv)
-                gv, J = np.asarray(gv).ravel(), np.asarray(J)
-                target = np.clip(gv, lb, ub)
-                bad = np.abs(target - gv) > 1e-9
-                if not bad.any():
-                    break
-                Jp = J @ P
-                flat = bad & (np.linalg.norm(Jp, axis=1) <= 1e-9 * (1.0 + np.linalg.norm(J, axis=1)))
-                if flat.any():
-                    for i in np.nonzero(flat)[0]:
-                        sup = np.nonzero(support[i])[0]
-                        t_sup = np.zeros(nx)
-                        t_sup[sup] = tangent[sup]
-                        xk = xk + 1e-3 * span * _normal(t_sup, sup)
-                    continue
-                # Overshoot by 1 % so the node ends strictly inside the feasible side.
-                step = P @ np.linalg.lstsq(Jp[bad], 1.01 * (target - gv)[bad], rcond=None)[0]
-                norm = np.linalg.norm(step)
-                xk = xk + (step if norm <= cap else step * (cap / norm))
-            new[k] = xk
-        shift = new - xs
-        if not np.any(shift):
-            return guess
-        X0 = guess.X
-        return Guess(lambda tau: X0(tau) + np.stack(
-            [np.interp(tau, node_tau, shift[:, i]) for i in range(xs.shape[1])], axis=1),
-            guess.U, guess.tf, guess.source)
+        return repair_guess(guess, spec.path(self._x_sym, self._u_sym, spec.p),
+                            (self._x_sym, self._u_sym, spec.p), self._p_value(),
+                            spec.path_lb, spec.path_ub, node_tau)
 
     # -- solving --------------------------------------------------------------------------
     def solve(
@@ -453,20 +374,9 @@ class OCP:
         return self._solve_built(nlp, guess, build_time)
 
     def _numbers(self, nlp: NLP):
-        m = nlp.maps
-        lbx, ubx = np.full(m.nw, -np.inf), np.full(m.nw, np.inf)
-        lbx[m.x_idx], ubx[m.x_idx] = self._x_lb, self._x_ub
-        lbx[m.u_idx], ubx[m.u_idx] = self._u_lb, self._u_ub
-        lbx[m.tf_idx], ubx[m.tf_idx] = self.horizon.lower, self.horizon.upper
-        lbg, ubg = m.lbg.copy(), m.ubg.copy()
-        for kind, rows, idx in m.sources:
-            if kind == "state_bounds":
-                lbg[rows], ubg[rows] = self._x_lb[idx], self._x_ub[idx]
-                continue
-            vals = self._initial if kind == "initial" else self._final
-            v = np.array([vals[i] for i in idx])
-            lbg[rows], ubg[rows] = v, v
-        return lbx, ubx, lbg, ubg
+        return nlp.maps.bounds((self._x_lb, self._x_ub), (self._u_lb, self._u_ub),
+                               (self.horizon.lower, self.horizon.upper),
+                               self._initial, self._final)
 
     def _start(self, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
         m = nlp.maps
@@ -517,22 +427,3 @@ class OCP:
         nlp.n_solves += 1
         return make_solution(self, nlp, res, stats, error, w0, (lbx, ubx, lbg, ubg), pv,
                              solve_time, build_time)
-
-
-def _inside(value: float, lo: float, hi: float, prefer_mid: bool = False) -> float:
-    if prefer_mid and np.isfinite(lo) and np.isfinite(hi):
-        return 0.5 * (lo + hi)
-    return float(np.clip(value, lo, hi))
-
-
-def _normal(tangent: np.ndarray, support: np.ndarray) -> np.ndarray:
-    """A unit vector on `support`, orthogonal to `tangent`: the first such basis direction."""
-    n = np.linalg.norm(tangent)
-    t = tangent / n if n > 0 else tangent
-    for j in support:
-        e = np.zeros_like(tangent)
-        e[j] = 1.0
-        v = e - (e @ t) * t
-        if np.linalg.norm(v) > 1e-6:
-            return v / np.linalg.norm(v)
-    return np.zeros_like(tangent)

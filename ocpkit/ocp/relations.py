@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import OCPDefinitionError
 
-__all__ = ["Rows", "parse_relations"]
+__all__ = ["Rows", "parse_relations", "stack_rows", "check_symbols"]
 
 
 @dataclass
@@ -105,3 +105,24 @@ def parse_relations(result, what: str) -> Rows:
     if bad.size:
         raise OCPDefinitionError(f"{what} row {int(bad[0])} can never hold (lower > upper)")
     return Rows(ca.vertcat(*gs), lb, ub, np.array(eqs, bool))
+
+
+def stack_rows(rows_list: list[Rows]) -> tuple:
+    """Concatenate several `Rows`: ``(g or None, lb, ub, equality)``."""
+    if not rows_list:
+        return None, np.zeros(0), np.zeros(0), np.zeros(0, bool)
+    return (ca.vertcat(*[r.g for r in rows_list]), np.concatenate([r.lb for r in rows_list]),
+            np.concatenate([r.ub for r in rows_list]),
+            np.concatenate([r.equality for r in rows_list]))
+
+
+def check_symbols(what: str, expr: ca.SX | None, allowed: list) -> None:
+    """Raise `OCPDefinitionError` if `expr` uses a symbol outside `allowed`."""
+    if expr is None:
+        return
+    free = [s for s in ca.symvar(expr) if not any(ca.depends_on(s, a) for a in allowed)]
+    if free:
+        raise OCPDefinitionError(
+            f"the {what} uses symbols that are not this OCP's states, controls or "
+            f"parameters: {[str(s) for s in free]} (declare them with `ocp.parameter`)"
+        )
