@@ -55,9 +55,18 @@ def run_demo(out: Path | None) -> int:
             failures += 1
             print(f"{name} failed: {type(exc).__name__}: {exc}", file=sys.stderr)
             continue
-        where = result.get("out") if isinstance(result, dict) else None
-        print(f"[{name}: {time.perf_counter() - t0:.1f} s; figures in {where}]")
+        print(f"[{name}: {time.perf_counter() - t0:.1f} s; figures in {_figure_folder(result)}]")
     return 1 if failures else 0
+
+
+def _figure_folder(result: Any) -> str:
+    """Where an example's `main()` result says it saved its figures."""
+    if not isinstance(result, dict):
+        return "?"
+    if result.get("out"):
+        return str(result["out"])
+    figures = result.get("figures") or []
+    return str(Path(figures[0]).parent) if figures else "?"
 
 
 # -- solve --------------------------------------------------------------------------------

@@ -60,4 +60,4 @@ def test_demo_runs_every_reference_example(tmp_path, capsys):
                  "03_unicycle_obstacle", "04_quadrotor_gain_scheduling"):
         assert f"=== {name}.py" in out
         assert list((tmp_path / name).glob("*.png")), name
-    assert "figures in" in out
+        assert f"figures in {tmp_path / name}]" in out
