@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike
 
 from .._validation import check_int
 from ..errors import OCPDefinitionError
-from .nlp import PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
+from .nlp import PRIO_AUX, PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
 from .transcription import ProblemSpec, Transcription
 
 __all__ = ["DirectCollocation", "collocation_coefficients", "SCHEMES"]
@@ -139,7 +139,7 @@ class DirectCollocation(Transcription):
                 U.append(sum(B[j] * uc[j] for j in range(1, d + 1)))
                 Uc.extend(uc[1:])
             xc = [xs[k]] + [
-                nlp.variable(nx, "x", k, tau=tj[j], label="collocation state", node=k, prio=3)
+                nlp.variable(nx, "x", k, tau=tj[j], label="collocation state", node=k, prio=PRIO_AUX)
                 for j in range(1, d + 1)
             ]
             h = hs[k]

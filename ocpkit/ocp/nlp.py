@@ -15,7 +15,6 @@ fatrop. The vocabulary (variables, ``subject_to``, parameters) is Opti's.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,7 +26,7 @@ __all__ = ["NLPBuilder", "NLP", "VarBlock", "ConBlock"]
 # Declaration order inside a stage, as fatrop wants it: variables (states before controls),
 # then the gap-closing constraint, then initial, path and terminal constraints.
 # A free final time carried stage-wise is a state for fatrop, so it comes with the states.
-PRIO_STATE, PRIO_TIME, PRIO_CONTROL, PRIO_AUX = 0, 1, 2, 3
+PRIO_STATE, PRIO_TIME, PRIO_CONTROL, PRIO_AUX = 0, 1, 2, 3  # AUX: collocation states
 PRIO_DYNAMICS, PRIO_INITIAL, PRIO_PATH, PRIO_FINAL = 0, 1, 2, 3
 
 
@@ -51,7 +50,7 @@ WARM_OPTIONS = {
 @dataclass
 class VarBlock:
     sym: ca.SX
-    kind: str  # "x" (state-like), "u" (control), "tf" (final time), "z" (free auxiliary)
+    kind: str  # "x" (state-like), "u" (control), "tf" (final time)
     stage: int
     prio: int
     tau: float  # position in the horizon, in [0, 1], for guesses
@@ -98,7 +97,7 @@ class NLPBuilder:
         """Declare ``n`` decision variables; return their SX symbol, shape (n, 1)."""
         sym = self.sym.sym(f"{kind}{stage}", n)
         if prio is None:
-            prio = {"x": PRIO_STATE, "z": PRIO_AUX, "u": PRIO_CONTROL, "tf": PRIO_TIME}[kind]
+            prio = {"x": PRIO_STATE, "u": PRIO_CONTROL, "tf": PRIO_TIME}[kind]
         self.vars.append(VarBlock(sym, kind, stage, prio, float(tau), label, node))
         return sym
 
@@ -140,7 +139,6 @@ class NLPBuilder:
         opts = dict(options)
         if equality_flags:
             opts["equality"] = [bool(e) for e in maps.equality]
-        t0 = time.perf_counter()
         problem = {"x": w, "f": self.f, "g": g, "p": self.p}
         solver = ca.nlpsol(name, plugin, problem, opts)
         source = problem
@@ -156,8 +154,7 @@ class NLPBuilder:
             outs.append(self.control_points[1])
         traj = ca.Function(f"{name}_traj", [w, self.p], outs)
         picks = _selection(ca.vertcat(ca.vec(X), ca.vec(U), tf), w) if len(outs) == 3 else None
-        return NLP(solver=solver, traj=traj, maps=maps, plugin=plugin,
-                   solver_build_time=time.perf_counter() - t0, w=w, g=g, f=self.f, p=self.p,
+        return NLP(solver=solver, traj=traj, maps=maps, w=w, g=g, f=self.f, p=self.p,
                    options=opts, source=source, picks=picks,
                    control_roots=None if self.control_points is None else self.control_points[0])
 
@@ -180,7 +177,6 @@ class _IndexMaps:
     u_idx: np.ndarray  # (K, nu)
     u_tau: np.ndarray  # (K,)
     tf_idx: np.ndarray  # (T,)
-    z_idx: np.ndarray  # free auxiliaries
     var_labels: list[tuple[int, int, str, int, str]]  # (start, n, label, node, kind)
     lbg: np.ndarray
     ubg: np.ndarray
@@ -216,7 +212,7 @@ class _IndexMaps:
     @classmethod
     def from_blocks(cls, blocks: list[VarBlock], cblocks: list[ConBlock], nx: int, nu: int):
         offset = 0
-        x_idx, x_tau, u_idx, u_tau, tf_idx, z_idx, labels = [], [], [], [], [], [], []
+        x_idx, x_tau, u_idx, u_tau, tf_idx, labels = [], [], [], [], [], []
         for b in blocks:
             n = int(b.sym.numel())
             idx = np.arange(offset, offset + n)
@@ -224,10 +220,8 @@ class _IndexMaps:
                 x_idx.append(idx), x_tau.append(b.tau)
             elif b.kind == "u":
                 u_idx.append(idx), u_tau.append(b.tau)
-            elif b.kind == "tf":
-                tf_idx.extend(idx.tolist())
             else:
-                z_idx.extend(idx.tolist())
+                tf_idx.extend(idx.tolist())
             labels.append((offset, n, b.label, b.node, b.kind))
             offset += n
         rows, lbg, ubg, eq, sources = [], [], [], [], []
@@ -244,7 +238,7 @@ class _IndexMaps:
             nw=offset, ng=r,
             x_idx=np.array(x_idx, int).reshape(-1, nx), x_tau=np.array(x_tau, float),
             u_idx=np.array(u_idx, int).reshape(-1, nu), u_tau=np.array(u_tau, float),
-            tf_idx=np.array(tf_idx, int), z_idx=np.array(z_idx, int), var_labels=labels,
+            tf_idx=np.array(tf_idx, int), var_labels=labels,
             lbg=cat(lbg), ubg=cat(ubg), equality=cat(eq).astype(bool), row_labels=rows,
             sources=sources,
         )
@@ -257,8 +251,6 @@ class NLP:
     solver: ca.Function
     traj: ca.Function
     maps: _IndexMaps
-    plugin: str
-    solver_build_time: float
     w: ca.SX
     g: ca.SX
     f: ca.SX

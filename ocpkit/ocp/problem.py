@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._validation import as_vector, check_name
 from ..dynamics.model import Model, Named
-from ..errors import OCPDefinitionError
+from ..errors import OCPDefinitionError, OptionError
 from .guess import Guess, repair_guess, resolve_guess, straight_line_guess
 from .horizon import FixedTime, FreeTime, as_horizon
 from .nlp import NLP, NLPBuilder
@@ -278,10 +278,8 @@ class OCP:
         if nlp is not None:
             return nlp
         preset = solver_preset(solver)
-        suggested = transcription.solver_defaults(preset.name)
-        options = resolve_options(preset, solver_options)
-        if suggested:
-            options = resolve_options(preset, {**suggested, **dict(solver_options or {})})
+        options = resolve_options(preset, solver_options,
+                                  suggested=transcription.solver_defaults(preset.name))
         if preset.stagewise and not transcription.stagewise_capable:
             raise OCPDefinitionError(
                 f"{preset.name} needs a stage-wise NLP (states as variables at every node); "
@@ -296,8 +294,6 @@ class OCP:
             return nlp
         t0 = time.perf_counter()
         spec = self._spec()
-        if transcription.N < 1:
-            raise OCPDefinitionError("`N` must be >= 1")
         p = ca.MX.sym("p", spec.p.numel()) if transcription.needs_mx else spec.p
         builder = NLPBuilder(p)
         X, U, tf = transcription.transcribe(spec, builder, stagewise=preset.stagewise)
@@ -316,7 +312,7 @@ class OCP:
         return nlp
 
     # -- guesses --------------------------------------------------------------------------
-    def default_guess(self, node_tau: NDArray[np.float64] | None = None) -> Guess:
+    def default_guess(self) -> Guess:
         """The default guess: states on the straight line between the given boundary states,
         controls constant inside their bounds, the horizon's guess.
 
@@ -392,7 +388,7 @@ class OCP:
             cached = nlp.default_start
             if cached is not None and cached[0] == key:
                 return cached[1].copy(), {}
-        g = resolve_guess(guess, self.default_guess(tau), tau, self.model.nx, self.model.nu)
+        g = resolve_guess(guess, self.default_guess(), tau, self.model.nx, self.model.nu)
         if guess is None:
             g = self._repair_guess(g, nlp.spec, tau)
         w0 = np.zeros(m.nw)
@@ -420,7 +416,6 @@ class OCP:
         except RuntimeError as exc:
             msg = str(exc)
             if is_option_error(msg):
-                from ..errors import OptionError
                 raise OptionError(f"the solver rejected an option: {msg.splitlines()[-1]}") from None
             res, stats, error = None, {}, msg
         solve_time = time.perf_counter() - t0

@@ -136,7 +136,8 @@ def _merge(base: dict, extra: Mapping) -> dict:
 
 
 def resolve_options(
-    preset: SolverPreset, solver_options: Mapping[str, Any] | None
+    preset: SolverPreset, solver_options: Mapping[str, Any] | None,
+    suggested: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Merge the preset's defaults with the user's options, checking every name.
 
@@ -145,6 +146,9 @@ def resolve_options(
     preset : SolverPreset
     solver_options : mapping or None
         The user's options (see the module docstring for the accepted forms).
+    suggested : mapping, optional
+        A transcription's suggestions (`Transcription.solver_defaults`); the user's
+        options override them.
 
     Returns
     -------
@@ -162,6 +166,8 @@ def resolve_options(
         raise OptionError(
             f"`solver_options` must be a dict, got {type(solver_options).__name__}"
         )
+    if suggested:
+        solver_options = {**suggested, **solver_options}
     top_valid = NLPSOL_OPTIONS[preset.plugin]
     plugin = preset.plugin
     user: dict[str, Any] = {}

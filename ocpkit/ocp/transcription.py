@@ -158,7 +158,6 @@ class Transcription:
                 Ts = [T] * (N + 1)
         else:
             Ts = [None] * (N + 1)
-        self._Ts = Ts
         X, U, J = self._transcribe(spec, nlp, Ts)
         if spec.free_time and stagewise:
             # Declared after the states' gap constraints: fatrop wants the stage's gap rows

@@ -59,7 +59,7 @@ def test_default_guess_is_robust_and_finds_the_published_passage(alpha, tf_r, J_
 def test_default_guess_moves_the_singular_node_off_the_centre(p1):
     tr = MultipleShooting(N=50)
     nlp = p1.build(tr)
-    guess = p1._repair_guess(p1.default_guess(tr.tau), nlp.spec, tr.tau)
+    guess = p1._repair_guess(p1.default_guess(), nlp.spec, tr.tau)
     xs = guess.X(tr.tau)
     d2 = (xs[:, 0] - 2.5) ** 2 + (xs[:, 1] - 2.5) ** 2
     assert np.all(d2 >= 0.4**2 - 1e-9)
