@@ -55,16 +55,17 @@ def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: 
         g = np.full(nlp.maps.ng, np.nan)
         cost = float("nan")
     N = nlp.transcription.N
-    if nlp.picks is not None:
+    if nlp.picks is not None:  # states, controls and tf are plain variables
         vals = w[nlp.picks]
         nX = model.nx * (N + 1)
-        outs = None
-        X = vals[:nX].reshape(N + 1, model.nx).T
-        U = vals[nX:nX + model.nu * N].reshape(N, model.nu).T
+        x = vals[:nX].reshape(N + 1, model.nx)
+        u = vals[nX:nX + model.nu * N].reshape(N, model.nu)
         tf = float(vals[-1])
     else:
         outs = nlp.traj(w, pv)
-        X, U, tf = np.asarray(outs[0]), np.asarray(outs[1]), float(outs[2])
+        x = np.asarray(outs[0]).T.reshape(N + 1, model.nx)
+        u = np.asarray(outs[1]).T.reshape(N, model.nu)
+        tf = float(outs[2])
     u_points = None
     if nlp.control_roots is not None:
         d = nlp.control_roots.size
@@ -92,8 +93,8 @@ def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: 
         max_violation=worst, solver=nlp.preset.name, transcription=repr(nlp.transcription), **sizes,
     )
     return Solution(
-        t=t, x=X.T.reshape(-1, model.nx), u=U.T.reshape(-1, model.nu), tf=tf, cost=cost,
-        success=success, status=status, message=message, stats=st,
-        state_names=model.state_names, control_names=model.control_names, violations=found,
-        params=ocp.parameters, model=model, u_points=u_points, _w=w, _lam_x=lam_x, _lam_g=lam_g, _layout=nlp.layout, _problem=(nlp.spec, pv),
+        t=t, x=x, u=u, tf=tf, cost=cost, success=success, status=status, message=message,
+        stats=st, state_names=model.state_names, control_names=model.control_names,
+        violations=found, params=ocp.parameters, model=model, u_points=u_points,
+        _w=w, _lam_x=lam_x, _lam_g=lam_g, _layout=nlp.layout, _problem=(nlp.spec, pv),
     )
