@@ -70,14 +70,17 @@ def _figure_folder(result: Any) -> str:
 
 
 # -- solve --------------------------------------------------------------------------------
-def _transcription(args: argparse.Namespace):
-    from .ocp import DirectCollocation, MultipleShooting, SingleShooting
+def _transcription(method: str, N: int, integrator: str | None, degree: int, scheme: str):
+    """The transcription the `solve` options name (multiple shooting defaults to Euler,
+    as the reference problems are stated)."""
+    from .bench.specs import make_transcription
 
-    if args.method == "ms":
-        return MultipleShooting(N=args.N, integrator=args.integrator or "euler")
-    if args.method == "ss":
-        return SingleShooting(N=args.N, integrator=args.integrator or "rk4")
-    return DirectCollocation(N=args.N, degree=args.degree, scheme=args.scheme)
+    spec: dict[str, Any] = {"method": method, "N": N}
+    if method == "dc":
+        spec.update(degree=degree, scheme=scheme)
+    else:
+        spec["integrator"] = integrator or ("euler" if method == "ms" else "rk4")
+    return make_transcription(spec)
 
 
 def solve_reference(problem: str, *, alpha: float = 1.0, N: int = 50, method: str = "ms",
@@ -91,9 +94,7 @@ def solve_reference(problem: str, *, alpha: float = 1.0, N: int = 50, method: st
     """
     from .bench.reference import p1_guess, p1_ocp, p3_guess, p3_ocp
 
-    args = argparse.Namespace(N=N, method=method, integrator=integrator, degree=degree,
-                              scheme=scheme)
-    transcription = _transcription(args)
+    transcription = _transcription(method, N, integrator, degree, scheme)
     if problem == "unicycle":
         ocp, guess = p1_ocp(alpha), p1_guess(side)
     elif problem == "quadrotor":
