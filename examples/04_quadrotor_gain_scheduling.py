@@ -39,8 +39,10 @@ import numpy as np
 
 from _common import output_dir, parse, parser, save_figure
 from ocpkit.controllers import GainScheduledLQR, Simulation, simulate
-from ocpkit.dynamics import PlanarQuadrotor, WindField
-from ocpkit.bench.reference import P3_GOAL, P3_OBSTACLE, P3_START, p3_guess, p3_ocp
+from ocpkit.dynamics import WindField
+from ocpkit.bench.reference import (
+    P3_GOAL, P3_OBSTACLE, P3_START, p3_guess, p3_line_guess, p3_ocp,
+)
 from ocpkit.ocp import MultipleShooting, Solution
 from ocpkit.plotting import plot_controls, plot_quadrotor_paths
 
@@ -72,8 +74,7 @@ def solve_quadrotor_plan(
     if guess == "bump":
         start = p3_guess()
     elif guess == "straight_line":
-        uh = PlanarQuadrotor().hover_thrust
-        start = {"x": lambda t: START + t / 10.0 * (GOAL - START), "u": [uh, uh], "tf": 10.0}
+        start = p3_line_guess()
     else:
         raise ValueError(f"`guess` must be 'bump' or 'straight_line', got {guess!r}")
     return p3_ocp().solve(MultipleShooting(N=n, integrator="euler"), solver=solver,

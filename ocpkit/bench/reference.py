@@ -14,7 +14,7 @@ import numpy as np
 from ..dynamics import PlanarQuadrotor, Unicycle
 from ..ocp import OCP, FreeTime
 
-__all__ = ["p1_ocp", "p1_guess", "p3_ocp", "p3_guess", "P1_START", "P1_GOAL", "P1_OBSTACLE",
+__all__ = ["p1_ocp", "p1_guess", "p3_ocp", "p3_guess", "p3_line_guess", "P1_START", "P1_GOAL", "P1_OBSTACLE",
            "P3_START", "P3_GOAL", "P3_OBSTACLE"]
 
 P1_START = (0.0, 0.0, np.pi / 2)
@@ -120,3 +120,17 @@ def p3_guess(tf: float = 10.0) -> dict[str, Any]:
     """
     hover = PlanarQuadrotor().hover_thrust
     return {"tf": tf, "x": partial(_p3_state, tf=tf), "u": [hover, hover]}
+
+
+def _p3_line(t: float, tf: float) -> list[float]:
+    s = min(max(t / tf, 0.0), 1.0)
+    return [a + s * (b - a) for a, b in zip(P3_START, P3_GOAL)]
+
+
+def p3_line_guess(tf: float = 10.0) -> dict[str, Any]:
+    """The spec's P3 guess: the straight line from start to goal, hover thrust, tf = 10.
+
+    From it IPOPT stops in another local optimum than the homework's SLSQP (J = 11.572).
+    """
+    hover = PlanarQuadrotor().hover_thrust
+    return {"tf": tf, "x": partial(_p3_line, tf=tf), "u": [hover, hover]}

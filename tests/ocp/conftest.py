@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from ocpkit.bench.reference import p1_ocp, p3_ocp
+from ocpkit.bench.reference import P1_GOAL, P1_START, p1_ocp, p3_ocp
 from ocpkit.ocp import OCP
 
-START = np.array([0.0, 0.0, np.pi / 2])
-GOAL = np.array([5.0, 5.0, np.pi / 2])
+START = np.array(P1_START)
+GOAL = np.array(P1_GOAL)
 
 
 def build_p1(alpha: float = 1.0, horizon=None, goal=GOAL) -> OCP:
@@ -23,12 +23,3 @@ def p1():
 def build_p3():
     """P3's plan: planar quadrotor from hover to hover over the obstacle, free tf."""
     return p3_ocp()
-
-
-def p3_line_guess():
-    """The spec's guess: the straight line, hover thrust, tf = 10."""
-    from ocpkit.dynamics import PlanarQuadrotor
-
-    uh = PlanarQuadrotor().hover_thrust
-    start, goal = np.array([0, 0, 5, 0, 0, 0.0]), np.array([10, 0, 7, 0, 0, 0.0])
-    return {"x": lambda t: start + t / 10.0 * (goal - start), "u": [uh, uh], "tf": 10.0}

@@ -8,7 +8,9 @@ from ocpkit.dynamics import Model
 from ocpkit.errors import OCPDefinitionError, OptionError
 from ocpkit.ocp import OCP, DirectCollocation, FreeTime, MultipleShooting, SingleShooting
 
-from .conftest import build_p1, build_p3, p3_line_guess
+from ocpkit.bench.reference import p3_line_guess
+
+from .conftest import build_p1, build_p3
 
 # P1, alpha = 1: the right passage of Euler multiple shooting (spec) and of the smooth
 # transcriptions (tf -> 14.618 as the mesh is refined).
