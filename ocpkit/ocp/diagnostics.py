@@ -47,7 +47,7 @@ def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: 
     if res is not None:
         w = np.asarray(res["x"]).ravel()
         g = np.asarray(res["g"]).ravel()
-        cost = float(res["f"])
+        cost = float(np.asarray(res["f"]).reshape(-1)[0])
         lam_x = np.asarray(res["lam_x"]).ravel()
         lam_g = np.asarray(res["lam_g"]).ravel()
     else:

@@ -21,6 +21,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .fastcall import BufferedCall
+
 __all__ = ["NLPBuilder", "NLP", "VarBlock", "ConBlock"]
 
 # Declaration order inside a stage, as fatrop wants it: variables (states before controls),
@@ -272,6 +274,7 @@ class NLP:
     source: Any = field(default=None, repr=False)
     _warm: ca.Function | None = field(default=None, repr=False)
     _sizes: dict | None = field(default=None, repr=False)
+    _calls: dict = field(default_factory=dict, repr=False)
 
     @property
     def layout(self) -> tuple:
@@ -299,6 +302,29 @@ class NLP:
             opts[plugin] = inner
             self._warm = ca.nlpsol(self.solver.name() + "_warm", plugin, self.source, opts)
         return self._warm
+
+    def call(self, inputs: dict[str, np.ndarray], *, warm: bool = False) -> tuple[dict, dict]:
+        """Run the solver (the warm instance if `warm`) on numpy inputs, without conversions.
+
+        Parameters
+        ----------
+        inputs : dict of str to ndarray
+            ``x0, p, lbx, ubx, lbg, ubg`` and optionally ``lam_x0, lam_g0``.
+        warm : bool
+            Use `warm_solver`.
+
+        Returns
+        -------
+        outputs : dict of str to ndarray
+            ``x (nw,), f (1,), g (ng,), lam_x (nw,), lam_g (ng,), lam_p (np,)``.
+        stats : dict
+            The solver's statistics of this call.
+        """
+        solver = self.warm_solver() if warm else self.solver
+        caller = self._calls.get(warm)
+        if caller is None or caller.fn is not solver:
+            caller = self._calls[warm] = BufferedCall(solver)
+        return caller(inputs)
 
     def sizes(self) -> dict[str, int]:
         """Numbers of variables, constraints and Jacobian / Hessian nonzeros (computed once)."""

@@ -408,11 +408,10 @@ class OCP:
         w0, duals = self._start(nlp, guess)
         pv = self._p_value()
         error = None
-        solver = nlp.warm_solver() if duals else nlp.solver
         t0 = time.perf_counter()
         try:
-            res = solver(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv, **duals)
-            stats = solver.stats()
+            res, stats = nlp.call(dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv, **duals),
+                                  warm=bool(duals))
         except RuntimeError as exc:
             msg = str(exc)
             if is_option_error(msg):

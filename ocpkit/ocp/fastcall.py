@@ -1,0 +1,112 @@
+"""Calling a CasADi function with numpy arrays, without converting them.
+
+A plain call ``solver(x0=..., lbx=..., ...)`` turns every numpy input into a ``casadi.DM``
+and every output back, element by element: about 0.13 microseconds per number, so 0.4 ms
+per solve of P1 at N = 50 (8 inputs and 6 outputs of a few hundred numbers) and tens of
+milliseconds at N = 3200. `BufferedCall` instead hands CasADi pointers to the numpy arrays
+(``Function.buffer``): the inputs are read and the outputs written in place, and a call
+costs about 10 microseconds on top of the solver itself.
+
+One buffer serves one call at a time. A call that finds the buffer busy (another thread
+inside the same solver) takes the plain path, so calls from several threads stay correct.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Mapping
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["BufferedCall"]
+
+
+class BufferedCall:
+    """A CasADi function called through a buffer of numpy arrays.
+
+    Parameters
+    ----------
+    fn : casadi.Function
+        Any function with dense vector inputs and outputs (an ``nlpsol`` here).
+
+    Examples
+    --------
+    >>> import casadi as ca, numpy as np
+    >>> x = ca.SX.sym("x", 3)
+    >>> call = BufferedCall(ca.Function("f", [x], [2 * x], ["x"], ["y"]))
+    >>> out, _ = call({"x": np.arange(3.0)})
+    >>> out["y"]
+    array([0., 2., 4.])
+    """
+
+    def __init__(self, fn: ca.Function) -> None:
+        self.fn = fn
+        self.names_in = tuple(fn.name_in())
+        self.names_out = tuple(fn.name_out())
+        self.sizes_in = tuple(int(fn.nnz_in(i)) for i in range(fn.n_in()))
+        self.sizes_out = tuple(int(fn.nnz_out(i)) for i in range(fn.n_out()))
+        self._zeros = tuple(np.zeros(n) for n in self.sizes_in)
+        self._lock = threading.Lock()
+        self._buffer = None
+        self._eval = None
+
+    def _arrays(self, inputs: Mapping[str, np.ndarray]) -> list[np.ndarray]:
+        unknown = set(inputs) - set(self.names_in)
+        if unknown:
+            raise ValueError(
+                f"unknown inputs {sorted(unknown)} for {self.fn.name()!r} "
+                f"(expected some of {list(self.names_in)})"
+            )
+        args = []
+        for name, n, zero in zip(self.names_in, self.sizes_in, self._zeros):
+            value = inputs.get(name)
+            if value is None:
+                args.append(zero)
+                continue
+            a = np.ascontiguousarray(value, dtype=float).reshape(-1)
+            if a.size != n:
+                raise ValueError(f"input {name!r} of {self.fn.name()!r} has {a.size} values, "
+                                 f"expected {n}")
+            args.append(a)
+        return args
+
+    def __call__(self, inputs: Mapping[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict]:
+        """Evaluate once.
+
+        Parameters
+        ----------
+        inputs : mapping of str to array_like
+            Values by input name; a missing input is zero.
+
+        Returns
+        -------
+        outputs : dict of str to ndarray
+            Fresh 1-D arrays, one per output (``(nnz,)``, column-major for matrices).
+        stats : dict
+            ``fn.stats()`` of this call.
+
+        Raises
+        ------
+        RuntimeError
+            Whatever CasADi raises (an option the solver rejects at solve time, say).
+        """
+        args = self._arrays(inputs)
+        outs = [np.empty(n) for n in self.sizes_out]
+        if not self._lock.acquire(blocking=False):  # busy: another thread is in this solver
+            res = self.fn.call(dict(zip(self.names_in, args)))
+            return ({k: np.asarray(res[k], dtype=float).reshape(-1, order="F")
+                     for k in self.names_out}, self.fn.stats())
+        try:
+            if self._buffer is None:
+                self._buffer, self._eval = self.fn.buffer()
+            buf = self._buffer
+            for i, a in enumerate(args):
+                buf.set_arg(i, memoryview(a))
+            for i, o in enumerate(outs):
+                buf.set_res(i, memoryview(o))
+            self._eval()
+            stats = buf.stats()
+        finally:
+            self._lock.release()
+        return dict(zip(self.names_out, outs)), stats
