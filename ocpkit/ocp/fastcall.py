@@ -7,8 +7,9 @@ milliseconds at N = 3200. `BufferedCall` instead hands CasADi pointers to the nu
 (``Function.buffer``): the inputs are read and the outputs written in place, and a call
 costs about 10 microseconds on top of the solver itself.
 
-One buffer serves one call at a time. A call that finds the buffer busy (another thread
-inside the same solver) takes the plain path, so calls from several threads stay correct.
+One buffer serves one call at a time: calls from several threads are serialized by a lock.
+(Concurrent calls of one IPOPT solver crash the process even through CasADi's plain call, so
+this only makes that case safe; it does not make it parallel.)
 """
 
 from __future__ import annotations
@@ -93,11 +94,7 @@ class BufferedCall:
         """
         args = self._arrays(inputs)
         outs = [np.empty(n) for n in self.sizes_out]
-        if not self._lock.acquire(blocking=False):  # busy: another thread is in this solver
-            res = self.fn.call(dict(zip(self.names_in, args)))
-            return ({k: np.asarray(res[k], dtype=float).reshape(-1, order="F")
-                     for k in self.names_out}, self.fn.stats())
-        try:
+        with self._lock:
             if self._buffer is None:
                 self._buffer, self._eval = self.fn.buffer()
             buf = self._buffer
@@ -107,6 +104,4 @@ class BufferedCall:
                 buf.set_res(i, memoryview(o))
             self._eval()
             stats = buf.stats()
-        finally:
-            self._lock.release()
         return dict(zip(self.names_out, outs)), stats
