@@ -61,6 +61,14 @@ class SolverPreset:
     aliases: tuple[str, ...] = field(default=())
 
 
+# MUMPS inside IPOPT, set for the banded KKT systems of transcribed OCPs: approximate
+# minimum degree ordering (METIS, IPOPT's automatic choice for large systems, costs more to
+# compute per solve and orders a banded matrix no better) and no matrix scaling (the
+# maximum-transversal scaling is an analysis step repeated every solve). P1 multiple
+# shooting at N = 3200: 0.94 -> 0.66 s a solve, same iterations; N = 50: about 5 % less
+# (benchmarks/scaling.py, benchmarks/unicycle.py). Any of them can be overridden.
+MUMPS_DEFAULTS = {"mumps_pivot_order": 0, "mumps_scaling": 0, "mumps_permuting_scaling": 0}
+
 SOLVERS: Mapping[str, SolverPreset] = {
     "ipopt": SolverPreset(
         name="ipopt",
@@ -68,7 +76,8 @@ SOLVERS: Mapping[str, SolverPreset] = {
         defaults={
             "print_time": False,
             "error_on_fail": False,
-            "ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-8, "max_iter": 3000},
+            "ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-8, "max_iter": 3000,
+                      **MUMPS_DEFAULTS},
         },
         plugin_options=IPOPT_OPTIONS,
         description="IPOPT interior point (MUMPS), exact Hessian; the default",
