@@ -161,13 +161,35 @@ class NLPBuilder:
                    control_roots=None if self.control_points is None else self.control_points[0])
 
 
+# IPOPT's derivative functions by their names inside a solver, and the options that take them.
+_DERIVATIVES = {"nlp_grad_f": "grad_f", "nlp_jac_g": "jac_g", "nlp_hess_l": "hess_lag"}
+
+
+def _derivative_options(solver: ca.Function) -> dict[str, ca.Function]:
+    """The derivative functions `solver` generated, as options for another IPOPT instance.
+
+    A second instance of the same NLP would otherwise differentiate and build them again
+    (P1 at N = 50: 12 ms, against 5 ms with them given).
+    """
+    out = {}
+    for name, option in _DERIVATIVES.items():
+        try:
+            out[option] = solver.get_function(name)
+        except RuntimeError:  # not generated (a quasi-Newton Hessian has no hess_l)
+            continue
+    return out
+
+
 def _selection(expr: ca.SX | ca.MX, w: ca.SX | ca.MX) -> np.ndarray | None:
     """Indices ``i`` with ``expr == w[i]`` entry by entry, or None if `expr` is not a selection."""
     if not isinstance(expr, ca.SX) or not expr.is_valid_input():
         return None
-    index = {str(w[i]): i for i in range(w.numel())}
-    out = [index.get(str(expr[j]), -1) for j in range(expr.numel())]
-    return None if min(out, default=0) < 0 else np.array(out, dtype=int)
+    try:  # evaluated at w = (0, 1, 2, ...), a selection returns its own indices
+        pick = ca.Function("pick", [w], [expr])
+    except RuntimeError:  # symbols that are not variables (free parameters)
+        return None
+    out = np.asarray(pick(np.arange(w.numel(), dtype=float))).reshape(-1)
+    return np.rint(out).astype(int)
 
 
 @dataclass
@@ -300,6 +322,8 @@ class NLP:
             inner = dict(warm)
             inner.update(opts.get(plugin, {}))
             opts[plugin] = inner
+            if plugin == "ipopt":  # reuse the derivative functions the main instance made
+                opts.update(_derivative_options(self.solver))
             self._warm = ca.nlpsol(self.solver.name() + "_warm", plugin, self.source, opts)
         return self._warm
 
