@@ -33,19 +33,22 @@ PRIO_DYNAMICS, PRIO_INITIAL, PRIO_PATH, PRIO_FINAL = 0, 1, 2, 3
 
 
 # Settings for a warm start from a nearby solution. IPOPT: start at the given point and
-# multipliers, pushed only slightly off the bounds, with a small barrier parameter (P1 after
-# alpha 1 -> 1.2: 5 iterations instead of 14). fatrop: a small barrier parameter (11 -> 6).
+# multipliers, pushed only slightly off the bounds, with a small barrier parameter. fatrop
+# (which takes no multipliers from CasADi): a small barrier parameter. 1e-6, two decades
+# above the tolerance, was the best of 1e-4 ... 1e-8 on P1 (alpha 1 -> 0.5 ... 3) and the P3
+# plan (weight 1 -> 0.7 ... 2), never worse and reaching the same optimum as a cold solve;
+# P1 after alpha 1 -> 1.2: IPOPT 3 iterations (14 cold), fatrop 5 (11 at its default).
 WARM_OPTIONS = {
     "ipopt": {
         "warm_start_init_point": "yes",
-        "mu_init": 1e-4,
+        "mu_init": 1e-6,
         "warm_start_bound_push": 1e-6,
         "warm_start_bound_frac": 1e-6,
         "warm_start_slack_bound_push": 1e-6,
         "warm_start_slack_bound_frac": 1e-6,
         "warm_start_mult_bound_push": 1e-6,
     },
-    "fatrop": {"mu_init": 1e-4},
+    "fatrop": {"mu_init": 1e-6},
 }
 
 
