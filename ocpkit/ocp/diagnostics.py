@@ -26,10 +26,12 @@ def violations(nlp: "NLP", w: np.ndarray, g: np.ndarray, bounds, tol: float = VI
         The violations and the largest violation (0 when everything holds).
     """
     lbx, ubx, lbg, ubg = bounds
-    vx = np.maximum(np.maximum(lbx - w, w - ubx), 0.0)
-    vg = np.maximum(np.maximum(lbg - g, g - ubg), 0.0) if g.size else np.zeros(0)
-    worst = float(max(vx.max(initial=0.0), vg.max(initial=0.0)))
+    vx = np.maximum(lbx - w, w - ubx)
+    vg = np.maximum(lbg - g, g - ubg)
+    worst = max(float(vx.max(initial=0.0)), float(vg.max(initial=0.0)))
     out = []
+    if worst <= tol:  # the common case: nothing to name
+        return out, worst
     model = nlp.spec.model
     for i in np.nonzero(vg > tol)[0]:
         out.append(Violation(nlp.row_label(int(i)), float(vg[i])))
@@ -71,7 +73,7 @@ def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: 
         d = nlp.control_roots.size
         vals = np.asarray(outs[3]).T.reshape(-1, d, model.nu)
         u_points = (nlp.control_roots.copy(), vals)
-    t = tf * nlp.transcription.tau
+    t = tf * nlp.node_tau
     found, worst = violations(nlp, w, g, bounds) if res is not None else ([], float("nan"))
     success = bool(stats.get("success", False)) and error is None
     status = stats.get("return_status", "exception" if error else "unknown")

@@ -300,6 +300,16 @@ class NLP:
     _warm: ca.Function | None = field(default=None, repr=False)
     _sizes: dict | None = field(default=None, repr=False)
     _calls: dict = field(default_factory=dict, repr=False)
+    _node_tau: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def node_tau(self) -> np.ndarray:
+        """The transcription's node positions in [0, 1], shape (N+1,), computed once."""
+        if self._node_tau is None:
+            tau = np.array(self.transcription.tau, dtype=float)
+            tau.setflags(write=False)
+            self._node_tau = tau
+        return self._node_tau
 
     @property
     def layout(self) -> tuple:

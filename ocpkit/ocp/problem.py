@@ -379,7 +379,7 @@ class OCP:
         if (isinstance(guess, Solution) and guess._layout == nlp.layout
                 and guess._w is not None and guess._lam_g is not None):
             return guess._w.copy(), {"lam_x0": guess._lam_x, "lam_g0": guess._lam_g}
-        tau = nlp.transcription.tau
+        tau = nlp.node_tau
         if guess is None:
             # The default guess depends only on numbers of the statement: cache it per NLP.
             key = (tuple(sorted(self._initial.items())), tuple(sorted(self._final.items())),
