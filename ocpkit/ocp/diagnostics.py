@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import weakref
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -99,4 +100,5 @@ def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: 
         stats=st, state_names=model.state_names, control_names=model.control_names,
         violations=found, params=ocp.parameters, model=model, u_points=u_points,
         _w=w, _lam_x=lam_x, _lam_g=lam_g, _layout=nlp.layout, _problem=(nlp.spec, pv),
+        _origin=ocp._origin, _nlp=weakref.ref(nlp),
     )

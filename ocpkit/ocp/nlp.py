@@ -302,6 +302,16 @@ class NLP:
     _calls: dict = field(default_factory=dict, repr=False)
     _node_tau: np.ndarray | None = field(default=None, repr=False)
 
+    _duals: Any = field(default=None, repr=False)
+
+    def dual_layout(self):
+        """Where each multiplier sits (`ocpkit.ocp.duals.DualLayout`), computed once."""
+        if self._duals is None:
+            from .duals import dual_layout
+
+            self._duals = dual_layout(self.maps, self.node_tau)
+        return self._duals
+
     @property
     def node_tau(self) -> np.ndarray:
         """The transcription's node positions in [0, 1], shape (N+1,), computed once."""

@@ -374,6 +374,30 @@ class OCP:
                                (self.horizon.lower, self.horizon.upper),
                                self._initial, self._final)
 
+    @property
+    def _origin(self) -> tuple:
+        """Which statement of this OCP a solution solved (a changed statement, another id)."""
+        return (id(self), self._version)
+
+    def _other_mesh_duals(self, nlp: NLP, guess) -> dict:
+        """Multipliers of `guess` carried onto `nlp`'s mesh, if it solved this statement with
+        the same transcription family and solver layout (else none: a primal-only start)."""
+        if not (isinstance(guess, Solution) and guess._lam_g is not None
+                and guess._lam_x is not None and guess._origin == self._origin
+                and guess._nlp is not None):
+            return {}
+        old = guess._nlp()
+        if old is None or old.preset.stagewise != nlp.preset.stagewise:
+            return {}
+        k_old, k_new = old.transcription.key(), nlp.transcription.key()
+        if k_old[0] != k_new[0] or k_old[3:] != k_new[3:]:
+            return {}
+        from .duals import transfer_duals
+
+        lam_x, lam_g = transfer_duals(old.dual_layout(), guess._lam_x, guess._lam_g,
+                                      nlp.dual_layout())
+        return {"lam_x0": lam_x, "lam_g0": lam_g}
+
     def _start(self, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
         m = nlp.maps
         if (isinstance(guess, Solution) and guess._layout == nlp.layout
@@ -399,7 +423,8 @@ class OCP:
         w0[m.tf_idx] = g.tf
         if guess is None:
             nlp.default_start = (key, w0.copy())
-        return w0, {}
+            return w0, {}
+        return w0, self._other_mesh_duals(nlp, guess)
 
     def _solve_built(self, nlp: NLP, guess, build_time: float) -> Solution:
         from .diagnostics import make_solution

@@ -135,6 +135,10 @@ class Solution:
     _layout: tuple | None = field(default=None, repr=False, compare=False)
     # (ProblemSpec, parameter values): the path constraints, for re-simulation.
     _problem: Any = field(default=None, repr=False, compare=False)
+    # For warm starts on another mesh: the OCP statement it solved ((id, version) of the
+    # OCP) and a weak reference to its NLP (whose labels place the multipliers).
+    _origin: tuple | None = field(default=None, repr=False, compare=False)
+    _nlp: Any = field(default=None, repr=False, compare=False)
 
     # -- access ---------------------------------------------------------------------------
     @property
