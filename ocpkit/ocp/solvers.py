@@ -61,13 +61,16 @@ class SolverPreset:
     aliases: tuple[str, ...] = field(default=())
 
 
-# MUMPS inside IPOPT, set for the banded KKT systems of transcribed OCPs: approximate
-# minimum degree ordering (METIS, IPOPT's automatic choice for large systems, costs more to
-# compute per solve and orders a banded matrix no better) and no matrix scaling (the
+# MUMPS inside IPOPT, set for the sparse, banded KKT systems of transcribed OCPs: QAMD
+# ordering (approximate minimum degree that sets aside quasi-dense rows, such as a free
+# final time that enters every interval; IPOPT's automatic choice, METIS for large systems,
+# is recomputed every solve and orders these matrices no better) and no matrix scaling (the
 # maximum-transversal scaling is an analysis step repeated every solve). P1 multiple
-# shooting at N = 3200: 0.94 -> 0.66 s a solve, same iterations; N = 50: about 5 % less
-# (benchmarks/scaling.py, benchmarks/unicycle.py). Any of them can be overridden.
-MUMPS_DEFAULTS = {"mumps_pivot_order": 0, "mumps_scaling": 0, "mumps_permuting_scaling": 0}
+# shooting at N = 3200: 0.94 -> 0.45 s a solve with the same iterations; collocation at
+# N = 1600: 1.17 -> 0.94 s; N = 50: about 5 % less (benchmarks/scaling.py,
+# benchmarks/unicycle.py). The whole bench study solves with the same iteration counts.
+# Any of them can be overridden.
+MUMPS_DEFAULTS = {"mumps_pivot_order": 6, "mumps_scaling": 0, "mumps_permuting_scaling": 0}
 
 SOLVERS: Mapping[str, SolverPreset] = {
     "ipopt": SolverPreset(
