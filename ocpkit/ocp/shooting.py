@@ -70,13 +70,21 @@ class MultipleShooting(_Shooting):
         phi = interval_function(spec, self.integrator, self.substeps)
         xs = [nlp.variable(model.nx, "x", k, tau=tau[k], label="state", node=k) for k in range(N + 1)]
         us = [nlp.variable(model.nu, "u", k, tau=tau[k], label="control", node=k) for k in range(N)]
-        J = 0
         names = model.state_names
+        if nlp.sym is ca.SX:  # all intervals in one symbolic call (the same expressions)
+            x_next, q = phi.map(N)(ca.horzcat(*xs[:N]), ca.horzcat(*us),
+                                   ca.horzcat(*[ca.SX(h) for h in hs]), nlp.p)
+            ends = ca.horzsplit(x_next)
+            J = ca.sum2(q)
+        else:
+            ends, J = [], 0
+            for k in range(N):
+                x_k, q = phi(xs[k], us[k], hs[k], nlp.p)
+                ends.append(x_k)
+                J = J + q
         for k in range(N):
-            x_next, q = phi(xs[k], us[k], hs[k], nlp.p)
-            nlp.constrain(xs[k + 1] - x_next, 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
+            nlp.constrain(xs[k + 1] - ends[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
                           labels=[f"continuity of {n} at interval {k}" for n in names])
-            J = J + q
         return ca.horzcat(*xs), ca.horzcat(*us), J
 
 

@@ -180,9 +180,13 @@ class Transcription:
                               source=("state_bounds", idx))
         if spec.path is not None:
             m = spec.path_lb.size
+            U_nodes = ca.horzcat(U, U[:, N - 1])  # the last node takes the last control
+            if isinstance(X, ca.SX):  # every node in one symbolic call
+                values = ca.horzsplit(spec.path.map(N + 1)(X, U_nodes, nlp.p))
+            else:
+                values = [spec.path(X[:, k], U_nodes[:, k], nlp.p) for k in range(N + 1)]
             for k in range(N + 1):
-                u = U[:, min(k, N - 1)]
-                nlp.constrain(spec.path(X[:, k], u, nlp.p), spec.path_lb, spec.path_ub,
+                nlp.constrain(values[k], spec.path_lb, spec.path_ub,
                               equality=spec.path_eq, stage=k, prio=PRIO_PATH,
                               labels=[f"path constraint {i} at node {k}" for i in range(m)])
         if spec.final_idx:
