@@ -10,12 +10,17 @@ guess; baselines: the straight line). Series: ocpkit MultipleShooting (Euler) an
 DirectCollocation (when ocpkit has it) on IPOPT and fatrop; ``--baselines`` adds plain Opti
 + IPOPT (expand) and plain Opti + fatrop.
 
+A shared machine has slow phases that last minutes and bend a fit: ``--rounds K`` runs the
+whole sweep K times, one round after the other, and keeps each point's fastest round (its
+solve times in every round are kept as ``solve_rounds``).
+
 The fitted growth exponent is the least-squares slope of log(solve time) against log(N)
 over the successful points with N >= 100; "per iteration" divides by IPOPT's/fatrop's
 iteration count first. A log-log figure and the raw numbers go to ``--out``
 (default ``$OCPKIT_OUT/scaling`` or ``out/scaling``).
 
-Run: ``python benchmarks/scaling.py [--max-N 3200] [--repeats 3] [--baselines] [--json]``.
+Run: ``python benchmarks/scaling.py [--max-N 3200] [--repeats 3] [--rounds 1] [--baselines]
+[--json]``.
 """
 
 from __future__ import annotations
@@ -186,10 +191,25 @@ def _run_case(series: str, N: int, args: argparse.Namespace) -> dict | str:
     return json.loads(lines[-1])
 
 
+def _print_point(name: str, n: int, point: dict, round_: int, args: argparse.Namespace) -> None:
+    if args.json:
+        return
+    tag = f"  (round {round_ + 1})" if args.rounds > 1 else ""
+    print(f"{name:20s} N = {n:5d}  solve {T.fmt_time(point['solve']):>9s}  "
+          f"build {T.fmt_time(point['build']):>9s}  it {point['iterations']}  "
+          f"tf {point['tf']:.4f}  peak RSS +{point['peak_rss_mib']:.1f} MiB"
+          + (f"  tracemalloc {point['tracemalloc_peak_mib']:.1f} MiB"
+             if point["tracemalloc_peak_mib"] is not None else "")
+          + ("" if point["success"] else "  FAILED") + tag, flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--max-N", type=int, default=3200, help="largest N (default 3200)")
     parser.add_argument("--repeats", type=int, default=3, help="re-solves per point")
+    parser.add_argument("--rounds", type=int, default=1,
+                        help="run every point this many times, rounds one after the other, "
+                             "and keep each point's fastest round (default 1)")
     parser.add_argument("--series", nargs="+", default=None,
                         help=f"subset of {OCPKIT_SERIES + BASELINE_SERIES}")
     parser.add_argument("--baselines", action="store_true", help="add the plain Opti series")
@@ -201,6 +221,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.repeats < 1:
         parser.error("`--repeats` must be >= 1")
+    if args.rounds < 1:
+        parser.error("`--rounds` must be >= 1")
     if args.child:
         print(json.dumps(child(args.child[0], int(args.child[1]), args.repeats,
                                args.tracemalloc)))
@@ -226,29 +248,33 @@ def main(argv: list[str] | None = None) -> int:
     ns = [n for n in N_VALUES if n <= args.max_N]
     out = args.out or Path(os.environ.get("OCPKIT_OUT", "out")) / "scaling"
     out.mkdir(parents=True, exist_ok=True)
-    results: dict[str, list[dict]] = {}
-    for name in series:
-        results[name] = []
-        for n in ns:
-            point = _run_case(name, n, args)
-            if isinstance(point, str):
-                notes[name] = f"N = {n}: {point}; larger N not run"
-                break
-            results[name].append(point)
-            if not args.json:
-                print(f"{name:20s} N = {n:5d}  solve {T.fmt_time(point['solve']):>9s}  "
-                      f"build {T.fmt_time(point['build']):>9s}  it {point['iterations']}  "
-                      f"tf {point['tf']:.4f}  peak RSS +{point['peak_rss_mib']:.1f} MiB"
-                      + (f"  tracemalloc {point['tracemalloc_peak_mib']:.1f} MiB"
-                         if point["tracemalloc_peak_mib"] is not None else "")
-                      + ("" if point["success"] else "  FAILED"), flush=True)
+    best: dict[str, dict[int, dict]] = {name: {} for name in series}
+    stop: dict[str, int] = {}  # series -> first N that failed to run
+    for round_ in range(args.rounds):
+        for name in series:
+            for n in ns:
+                if n >= stop.get(name, n + 1):
+                    break
+                point = _run_case(name, n, args)
+                if isinstance(point, str):
+                    notes[name] = f"N = {n}: {point}; larger N not run"
+                    stop[name] = n
+                    break
+                prev = best[name].get(n)
+                point["solve_rounds"] = (prev["solve_rounds"] if prev else []) + [point["solve"]]
+                if prev is None or point["solve"] < prev["solve"]:
+                    best[name][n] = point
+                else:
+                    prev["solve_rounds"] = point["solve_rounds"]
+                _print_point(name, n, point, round_, args)
+    results = {name: [best[name][n] for n in ns if n in best[name]] for name in series}
     summary = {name: {"exponent": growth_exponent(pts),
                       "exponent_per_iteration": growth_exponent(pts, per_iteration=True),
                       "build_exponent": growth_exponent(pts, key="build")}
                for name, pts in results.items()}
     figure = _plot(results, out)
     report = {"problem": "P1 alpha=1 euler", "blas": T.blas_report(), "N": ns,
-              "repeats": args.repeats, "results": results, "summary": summary,
+              "repeats": args.repeats, "rounds": args.rounds, "results": results, "summary": summary,
               "notes": notes, "figure": str(figure)}
     (out / "scaling.json").write_text(json.dumps(report, indent=2))
     if args.json:
