@@ -299,12 +299,11 @@ class NLP:
     source: Any = field(default=None, repr=False)
     _warm: ca.Function | None = field(default=None, repr=False)
     _sizes: dict | None = field(default=None, repr=False)
-    _calls: dict = field(default_factory=dict, repr=False)
+    _calls: dict = field(default_factory=dict, repr=False)  # BufferedCall per instance
     _node_tau: np.ndarray | None = field(default=None, repr=False)
-
     _duals: Any = field(default=None, repr=False)
 
-    def dual_layout(self):
+    def dual_layout(self) -> Any:
         """Where each multiplier sits (`ocpkit.ocp.duals.DualLayout`), computed once."""
         if self._duals is None:
             from .duals import dual_layout

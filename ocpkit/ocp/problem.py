@@ -353,8 +353,11 @@ class OCP:
         solver_options : dict, optional
             Options checked against the solver's option names (see `ocpkit.ocp.solvers`).
         guess : Solution or dict, optional
-            A previous solution (a warm start: same NLP, primal and dual values), or a dict
-            with any of ``"x"``, ``"u"``, ``"tf"``.
+            A previous solution: a warm start, primal and dual values. From the same NLP
+            they are taken as they are; from another mesh (N or `mesh`) of the same method
+            they are interpolated, the multipliers matched by constraint label
+            (`ocpkit.ocp.duals`); from another method only the states, controls and tf
+            are. Or a dict with any of ``"x"``, ``"u"``, ``"tf"``.
         jit : bool, optional
             Compile the NLP's functions with the system C compiler (cached on disk; falls
             back with a warning when no compiler is present).
