@@ -71,19 +71,19 @@ class MultipleShooting(_Shooting):
         xs = [nlp.variable(model.nx, "x", k, tau=tau[k], label="state", node=k) for k in range(N + 1)]
         us = [nlp.variable(model.nu, "u", k, tau=tau[k], label="control", node=k) for k in range(N)]
         names = model.state_names
-        if nlp.sym is ca.SX:  # all intervals in one symbolic call (the same expressions)
+        if nlp.sym is ca.SX:  # all intervals in a few symbolic calls (the same expressions)
             x_next, q = phi.map(N)(ca.horzcat(*xs[:N]), ca.horzcat(*us),
                                    ca.horzcat(*[ca.SX(h) for h in hs]), nlp.p)
-            ends = ca.horzsplit(x_next)
+            defects = ca.horzsplit(ca.horzcat(*xs[1:]) - x_next)
             J = ca.sum2(q)
         else:
-            ends, J = [], 0
+            defects, J = [], 0
             for k in range(N):
                 x_k, q = phi(xs[k], us[k], hs[k], nlp.p)
-                ends.append(x_k)
+                defects.append(xs[k + 1] - x_k)
                 J = J + q
         for k in range(N):
-            nlp.constrain(xs[k + 1] - ends[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
+            nlp.constrain(defects[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
                           labels=[f"continuity of {n} at interval {k}" for n in names])
         return ca.horzcat(*xs), ca.horzcat(*us), J
 

@@ -162,8 +162,10 @@ class Transcription:
         if spec.free_time and stagewise:
             # Declared after the states' gap constraints: fatrop wants the stage's gap rows
             # in the order of the stage's states (x_k, then T_k).
+            T_row = ca.horzcat(*Ts)
+            gaps = ca.horzsplit(T_row[:, 1:] - T_row[:, :-1])
             for k in range(N):
-                nlp.constrain(Ts[k + 1] - Ts[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
+                nlp.constrain(gaps[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
                               labels=[f"final time continuity at interval {k}"])
         tf = Ts[-1] if spec.free_time else nlp.sym(spec.tf_fixed)
         names = spec.model.state_names
@@ -209,7 +211,9 @@ class Transcription:
         """Interval lengths ``h_k`` as SX (free time) or floats."""
         if Ts[0] is None:
             return [float(spec.tf_fixed) * m for m in self.mesh]
-        return [Ts[k] * float(m) for k, m in enumerate(self.mesh)]
+        if Ts[0] is Ts[-1]:  # one final time for the whole horizon: one product
+            return ca.horzsplit(Ts[0] * ca.DM(self.mesh).T)
+        return ca.horzsplit(ca.horzcat(*Ts[:-1]) * ca.DM(self.mesh).T)
 
     # -- the hook -------------------------------------------------------------------------
     def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list) -> tuple:
