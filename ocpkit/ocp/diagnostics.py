@@ -65,10 +65,10 @@ def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: 
         u = vals[nX:nX + model.nu * N].reshape(N, model.nu)
         tf = float(vals[-1])
     else:
-        outs = nlp.traj(w, pv)
+        outs = nlp.trajectory(w, pv)
         x = np.asarray(outs[0]).T.reshape(N + 1, model.nx)
         u = np.asarray(outs[1]).T.reshape(N, model.nu)
-        tf = float(outs[2])
+        tf = float(outs[2].reshape(-1)[0])
     u_points = None
     if nlp.control_roots is not None:
         d = nlp.control_roots.size

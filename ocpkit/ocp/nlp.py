@@ -372,6 +372,19 @@ class NLP:
             caller = self._calls[warm] = BufferedCall(solver)
         return caller(inputs)
 
+    def trajectory(self, w: np.ndarray, pv: np.ndarray) -> list[np.ndarray]:
+        """`traj` evaluated at the variables `w` (nw,) and parameters `pv` (np,): ``X (nx, N+1),
+        U (nu, N), tf (1, 1)`` and, for interpolated controls, their samples (nu, N*d)."""
+        caller = self._calls.get("traj")
+        if caller is None:
+            dense = all(self.traj.sparsity_out(i).is_dense() for i in range(self.traj.n_out()))
+            caller = self._calls["traj"] = BufferedCall(self.traj) if dense else False
+        if caller is False:  # structural zeros: the plain call keeps the shapes right
+            return [np.asarray(v, dtype=float) for v in self.traj(w, pv)]
+        outs, _ = caller(dict(zip(self.traj.name_in(), (w, pv))))
+        return [outs[name].reshape(self.traj.size_out(i), order="F")
+                for i, name in enumerate(self.traj.name_out())]
+
     def sizes(self) -> dict[str, int]:
         """Numbers of variables, constraints and Jacobian / Hessian nonzeros (computed once)."""
         if self._sizes is None:
