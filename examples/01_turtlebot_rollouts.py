@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from _common import output_dir, parse, parser, save_figure
+from _common import output_dir, parse, parser, print_final_states, save_figure
 from ocpkit.dynamics import Unicycle, rollout
 from ocpkit.plotting import plot_controls, plot_rollout_paths, plot_rollouts
 
@@ -65,10 +65,8 @@ def main(argv: Sequence[str] | None = None) -> dict:
     result["figures"] = [str(save_figure(f, folder, n)) for n, f in figs.items()]
 
     np.set_printoptions(precision=5, suppress=True)
-    print(f"noise-free final state (x, y, th): {nominal.final[0]}")
-    print(f"noisy final state over {args.rollouts} rollouts (seed {args.seed}, legacy order):")
-    print(f"  mean {final.mean(axis=0)}")
-    print(f"  std  {final.std(axis=0)}")
+    print_final_states("", "x, y, th", nominal.final[0], final, args.rollouts,
+                       f"seed {args.seed}, legacy order")
     print(f"figures in {folder}")
     return result
 

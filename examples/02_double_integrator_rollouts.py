@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from _common import output_dir, parse, parser, save_figure
+from _common import output_dir, parse, parser, print_final_states, save_figure
 from ocpkit.dynamics import DoubleIntegrator, rollout
 from ocpkit.plotting import plot_controls, plot_rollout_paths, plot_rollouts
 
@@ -68,10 +68,8 @@ def main(argv: Sequence[str] | None = None) -> dict:
                 noisy, "x", "y", nominal=nominal, title=f"paths, {label}"),
         }
         result["figures"] += [str(save_figure(f, folder, n)) for n, f in figs.items()]
-        print(f"[{label}] noise-free final state (x, y, vx, vy): {nominal.final[0]}")
-        print(f"[{label}] noisy final state over {args.rollouts} rollouts (seed {args.seed}):")
-        print(f"  mean {final.mean(axis=0)}")
-        print(f"  std  {final.std(axis=0)}")
+        print_final_states(f"[{label}] ", "x, y, vx, vy", nominal.final[0], final,
+                           args.rollouts, f"seed {args.seed}")
     print(f"figures in {folder}")
     return result
 

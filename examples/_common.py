@@ -14,7 +14,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-__all__ = ["parser", "output_dir", "save_figure", "parse"]
+__all__ = ["parser", "output_dir", "save_figure", "parse", "print_final_states"]
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -47,3 +47,15 @@ def save_figure(fig: Figure, folder: Path, filename: str) -> Path:
 def parse(p: argparse.ArgumentParser, argv: Sequence[str] | None) -> argparse.Namespace:
     """Parse `argv` (None: no arguments, so that ``main()`` from a test ignores pytest's)."""
     return p.parse_args([] if argv is None else list(argv))
+
+
+def print_final_states(prefix: str, states: str, nominal_final, final, rollouts: int,
+                       seed_note: str) -> None:
+    """Print the noise-free final state and the mean and std of the noisy final states.
+
+    `final` has shape (rollouts, nx); `states` names the components, ``"x, y, th"`` say.
+    """
+    print(f"{prefix}noise-free final state ({states}): {nominal_final}")
+    print(f"{prefix}noisy final state over {rollouts} rollouts ({seed_note}):")
+    print(f"  mean {final.mean(axis=0)}")
+    print(f"  std  {final.std(axis=0)}")
