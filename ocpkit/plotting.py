@@ -199,6 +199,24 @@ def plot_controls(
     return fig
 
 
+def _plane_axes(ax: "Axes | None", figsize: tuple[float, float]) -> tuple[Figure, "Axes"]:
+    """`ax` and its figure, or a new figure of `figsize` with one axes."""
+    if ax is None:
+        ax = Figure(figsize=figsize, layout="constrained").add_subplot()
+    return ax.figure, ax
+
+
+def _finish_plane(ax: "Axes", xy: tuple[str, str], legend_loc: str, title: str | None) -> None:
+    """Equal axes labelled by the state names `xy`, a light grid, the legend and the title."""
+    ax.set_aspect("equal")
+    ax.set_xlabel(xy[0])
+    ax.set_ylabel(xy[1])
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc=legend_loc, fontsize=8)
+    if title:
+        ax.set_title(title)
+
+
 def plot_plan_paths(
     plans: Mapping[str, Any],
     *,
@@ -232,10 +250,7 @@ def plot_plan_paths(
     """
     from matplotlib.patches import Circle
 
-    if ax is None:
-        fig = Figure(figsize=(5.5, 5.5), layout="constrained")
-        ax = fig.add_subplot()
-    fig = ax.figure
+    fig, ax = _plane_axes(ax, (5.5, 5.5))
     for cx, cy, r in obstacles:
         ax.add_patch(Circle((cx, cy), r, color="tab:red", alpha=0.35, lw=0))
     colors = ["tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown"]
@@ -251,13 +266,7 @@ def plot_plan_paths(
             th = plan.state(heading)
             ax.quiver(px[idx], py[idx], np.cos(th[idx]), np.sin(th[idx]), color=color,
                       angles="xy", scale_units="xy", scale=3.0, width=0.004)
-    ax.set_aspect("equal")
-    ax.set_xlabel(xy[0])
-    ax.set_ylabel(xy[1])
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    if title:
-        ax.set_title(title)
+    _finish_plane(ax, xy, "best", title)
     return fig
 
 
@@ -319,10 +328,7 @@ def plot_quadrotor_paths(
     """
     from matplotlib.patches import Circle
 
-    if ax is None:
-        fig = Figure(figsize=(9.0, 5.0), layout="constrained")
-        ax = fig.add_subplot()
-    fig = ax.figure
+    fig, ax = _plane_axes(ax, (9.0, 5.0))
     if wind is not None:
         PX, PY = np.meshgrid(wind.xs, wind.ys, indexing="ij")
         wx, wy = np.asarray(wind.wx), np.asarray(wind.wy)
@@ -345,13 +351,7 @@ def plot_quadrotor_paths(
     if goal is not None:
         ax.plot(*np.asarray(goal, dtype=float)[:2], "*", ms=12, color="gold", mec="black",
                 label="goal", zorder=5)
-    ax.set_aspect("equal")
-    ax.set_xlabel(xy[0])
-    ax.set_ylabel(xy[1])
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="lower right", fontsize=8)
-    if title:
-        ax.set_title(title)
+    _finish_plane(ax, xy, "lower right", title)
     return fig
 
 
