@@ -123,11 +123,7 @@ def plot_rollout_paths(
     i = check_name(x, rollout.state_names, "state")
     j = check_name(y, rollout.state_names, "state")
     ref = _nominal_states(nominal, rollout)
-    if ax is None:
-        fig = Figure(figsize=(5.5, 5.0), layout="constrained")
-        ax = fig.subplots()
-    else:
-        fig = ax.figure
+    fig, ax = _plane_axes(ax, (5.5, 5.0))
     ax.plot(rollout.x[:, :, i].T, rollout.x[:, :, j].T, **_THIN)
     ax.plot(rollout.x[:, -1, i], rollout.x[:, -1, j], "o", ms=3, color="tab:blue")
     if ref is not None:
