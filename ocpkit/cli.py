@@ -27,7 +27,10 @@ DEMO_EXAMPLES = (
 
 
 def _examples_dir() -> Path:
-    return Path(__file__).resolve().parent.parent / "examples"
+    """The example scripts: ``examples/`` of a checkout, else the copy a wheel ships."""
+    here = Path(__file__).resolve().parent
+    checkout = here.parent / "examples"
+    return checkout if checkout.is_dir() else here / "_examples"
 
 
 # -- demo ---------------------------------------------------------------------------------
@@ -36,9 +39,12 @@ def run_demo(out: Path | None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     folder = _examples_dir()
     if not folder.is_dir():
-        print("ocpkit demo: the examples/ folder is not next to the package; run it from a "
-              "source checkout (pip install -e .)", file=sys.stderr)
+        print(f"ocpkit demo: no example scripts in {folder} (a broken install?)", file=sys.stderr)
         return 2
+    if out is None and folder.name == "_examples":
+        # Installed from a wheel: the figures go under the working directory, not into
+        # site-packages.
+        out = Path(os.environ.get("OCPKIT_OUT") or "out")
     sys.path.insert(0, str(folder))
     failures = 0
     for name in DEMO_EXAMPLES:
@@ -128,9 +134,11 @@ def _print_solution(problem: str, sol) -> None:
 
 
 def run_solve(args: argparse.Namespace) -> int:
+    from ._cli_checks import check_solve_args
     from .errors import OCPDefinitionError, OptionError
 
     try:
+        check_solve_args(args)
         sol = solve_reference(args.problem, alpha=args.alpha, N=args.N, method=args.method,
                               integrator=args.integrator, degree=args.degree, scheme=args.scheme,
                               solver=args.solver, side=args.side, resim=not args.no_resim)
@@ -149,26 +157,40 @@ def run_solve(args: argparse.Namespace) -> int:
 
 # -- parser -------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     p = argparse.ArgumentParser(prog="ocpkit", description="Optimal control on CasADi.")
+    p.add_argument("--version", action="version", version=_version_line(__version__))
     sub = p.add_subparsers(dest="command", required=True)
 
     demo = sub.add_parser("demo", help="run the reference examples (P2, P1, P3), save figures")
     demo.add_argument("--out", type=Path, default=None,
                       help="base folder for the figures (default: out/<example>/)")
 
+    # Options that apply to some problems or methods only default to None here; the
+    # defaults named in their help are filled in by `check_solve_args`, which refuses an
+    # option given where it does not apply.
     solve = sub.add_parser("solve", help="solve a reference problem and print its numbers")
-    solve.add_argument("problem", choices=["unicycle", "quadrotor"])
-    solve.add_argument("--alpha", type=float, default=1.0, help="P1's time weight (default 1)")
+    solve.add_argument("problem", choices=["unicycle", "quadrotor"],
+                       help="unicycle: P1 around an obstacle, free final time; "
+                            "quadrotor: the P3 plan")
+    solve.add_argument("--alpha", type=float, default=None,
+                       help="unicycle only: P1's weight on time, > 0 (default 1)")
     solve.add_argument("--N", type=int, default=50, help="intervals (default 50)")
     solve.add_argument("--method", choices=["ms", "ss", "dc"], default="ms",
-                       help="multiple shooting, single shooting or direct collocation")
+                       help="multiple shooting, single shooting or direct collocation "
+                            "(default ms)")
     solve.add_argument("--integrator", choices=["euler", "rk4", "cvodes"], default=None,
-                       help="for ms/ss (default euler for ms, rk4 for ss)")
-    solve.add_argument("--degree", type=int, default=3, help="collocation degree (dc)")
-    solve.add_argument("--scheme", choices=["radau", "legendre"], default="radau")
-    solve.add_argument("--solver", default="ipopt", help="ipopt, fatrop or sqpmethod")
-    solve.add_argument("--side", choices=["right", "left"], default="right",
-                       help="P1: pass the obstacle right (south-east) or left")
+                       help="ms and ss only (default euler for ms, rk4 for ss)")
+    solve.add_argument("--degree", type=int, default=None,
+                       help="dc only: collocation degree, 1 to 9 (default 3)")
+    solve.add_argument("--scheme", choices=["radau", "legendre"], default=None,
+                       help="dc only: collocation points (default radau)")
+    solve.add_argument("--solver", default="ipopt",
+                       help="ipopt, fatrop or sqpmethod (default ipopt)")
+    solve.add_argument("--side", choices=["right", "left"], default=None,
+                       help="unicycle only: pass the obstacle right (south-east) or left "
+                            "(default right)")
     solve.add_argument("--no-resim", action="store_true", help="skip the CVODES re-simulation")
     solve.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -177,6 +199,19 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="benchmark transcription choices on the problem library")
     add_bench_arguments(bench)
     return p
+
+
+def _version_line(version: str) -> str:
+    """``ocpkit 0.1.0 (casadi 3.8.2, Python 3.11.2)``: what a bug report needs."""
+    import platform
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
+
+    try:
+        casadi = dist_version("casadi")
+    except PackageNotFoundError:
+        casadi = "not installed"
+    return f"ocpkit {version} (casadi {casadi}, Python {platform.python_version()})"
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -49,7 +49,8 @@ def add_bench_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
         f"default: {' '.join(_DEFAULT_METHODS)} (those this ocpkit has)"))
     parser.add_argument("--N", nargs="+", type=int, metavar="N", dest="N",
                         help=f"mesh sizes (intervals); default: {' '.join(map(str, DEFAULT_MESHES))}")
-    parser.add_argument("--solver", nargs="+", metavar="S", help="solvers; default: ipopt")
+    parser.add_argument("--solver", nargs="+", metavar="S",
+                        help="solvers: ipopt, fatrop, sqpmethod; default: ipopt")
     parser.add_argument("--repeats", type=int, default=3, metavar="R", help="solves per case (default 3)")
     parser.add_argument("--jobs", type=int, default=None, metavar="J",
                         help="cases at once on local processes (default: min(2, CPU count))")
@@ -145,8 +146,10 @@ def _print_listing(info: dict[str, Any]) -> None:
 def run_bench(args: argparse.Namespace) -> int:
     """Run the study that `args` (from `add_bench_arguments`) describes; return the exit code.
 
-    Failed cases are results, not errors: the exit code is 0 when the study ran, 2 for
-    bad arguments.
+    Failed cases are results, not errors: the exit code is 0 when the study ran and at
+    least one case was solved, 1 when every case failed, 2 for bad arguments (checked
+    before the study starts: every method's transcription is built and every solver
+    looked up first).
     """
     from .report import markdown_table, write_report
 
@@ -157,12 +160,17 @@ def run_bench(args: argparse.Namespace) -> int:
         else:
             _print_listing(info)
         return 0
+    from .._cli_checks import check_bench_cases
+
     try:
         jobs = args.jobs if args.jobs is not None else max(1, min(2, os.cpu_count() or 1))
+        specs = grid(args.method or default_methods(), args.N or DEFAULT_MESHES)
+        solvers = args.solver or ["ipopt"]
+        check_bench_cases(specs, solvers)
         study = Study(
             _load_problems(args.problem),
-            grid(args.method or default_methods(), args.N or DEFAULT_MESHES),
-            args.solver or ["ipopt"],
+            specs,
+            solvers,
             repeats=args.repeats,
             timeout=args.timeout,
         )
@@ -193,9 +201,27 @@ def run_bench(args: argparse.Namespace) -> int:
         }))
     else:
         print(markdown_table(records), end="")
+        _print_failures(records)
         print(f"\n{solved}/{len(records)} cases solved in {elapsed:.1f} s; "
               f"report: {paths['markdown']}, results: {study_results_path(out)}")
+    if records and not solved:
+        print(f"ocpkit bench: every case failed ({len(records)} of {len(records)})",
+              file=sys.stderr)
+        return 1
     return 0
+
+
+def _print_failures(records: Sequence[dict[str, Any]], limit: int = 10) -> None:
+    """Say why cases failed: one line per distinct reason, the first `limit` of them."""
+    reasons: dict[str, int] = {}
+    for r in records:
+        if not r.get("success"):
+            why = str(r.get("reason") or r.get("solver_status") or r.get("status"))
+            reasons[why] = reasons.get(why, 0) + 1
+    if reasons:
+        print("\nFailed cases, by reason:")
+        for why, count in list(reasons.items())[:limit]:
+            print(f"  {count} x {why.splitlines()[0][:160]}")
 
 
 def study_results_path(out: str | Path) -> Path:

@@ -1,0 +1,101 @@
+"""Checks of the ``ocpkit solve`` and ``ocpkit bench`` arguments, before anything runs.
+
+An option that does not apply to the chosen problem or method is an error (it would
+otherwise be ignored silently), and so is a value outside its range. Each check raises
+`OCPDefinitionError` (or the library's own error) naming the option, what it expects and
+what it got; the command prints the message and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from .errors import OCPDefinitionError
+
+__all__ = ["SOLVE_DEFAULTS", "check_solve_args", "check_bench_cases"]
+
+#: The defaults of the ``ocpkit solve`` options that apply to some choices only. The parser
+#: leaves them None so that `check_solve_args` can tell a given option from a default.
+SOLVE_DEFAULTS: Mapping[str, Any] = {"alpha": 1.0, "side": "right", "degree": 3, "scheme": "radau"}
+
+# option -> (the argument it depends on, the choices it applies to, what it is)
+_APPLIES = {
+    "alpha": ("problem", ("unicycle",), "P1's weight on time"),
+    "side": ("problem", ("unicycle",), "P1's initial guess"),
+    "integrator": ("method", ("ms", "ss"), "the shooting integrator"),
+    "degree": ("method", ("dc",), "the collocation degree"),
+    "scheme": ("method", ("dc",), "the collocation points"),
+}
+
+def check_solve_args(args: argparse.Namespace) -> argparse.Namespace:
+    """Refuse `ocpkit solve` options that do not apply; fill in the defaults of the others.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        As parsed by ``ocpkit.cli.build_parser``: ``problem``, ``method``, and ``alpha``,
+        ``side``, ``integrator``, ``degree``, ``scheme`` (None when not given).
+
+    Returns
+    -------
+    argparse.Namespace
+        `args`, with the defaults of `SOLVE_DEFAULTS` in place of None.
+
+    Raises
+    ------
+    OCPDefinitionError
+        An option given for a problem or method it does not apply to, or ``--alpha`` not a
+        finite number > 0.
+    """
+    for option, (key, choices, what) in _APPLIES.items():
+        chosen = getattr(args, key)
+        if getattr(args, option) is not None and chosen not in choices:
+            where = " or ".join(choices)
+            raise OCPDefinitionError(
+                f"`--{option}` ({what}) applies to {key} {where} only, got {key} {chosen!r}")
+    for option, default in SOLVE_DEFAULTS.items():
+        if getattr(args, option) is None:
+            setattr(args, option, default)
+    if not (math.isfinite(args.alpha) and args.alpha > 0):
+        raise OCPDefinitionError(
+            f"`--alpha` must be a finite number > 0 (P1's weight on time: the time term of "
+            f"the cost is alpha * tf), got {args.alpha}")
+    return args
+
+
+def check_bench_cases(specs: Sequence[Mapping[str, Any]], solvers: Sequence[str]) -> None:
+    """Build every transcription a study names and look up every solver, before it runs.
+
+    Parameters
+    ----------
+    specs : sequence of mapping
+        Transcription specs with ``N`` (`ocpkit.bench.specs.grid`).
+    solvers : sequence of str
+        Solver names.
+
+    Raises
+    ------
+    OCPDefinitionError, OptionError, ValueError, TypeError
+        The first spec whose transcription cannot be built (an unknown integrator, scheme,
+        degree out of range, ...) or the first unknown solver, with the library's message.
+    """
+    import casadi as ca
+
+    from .bench.specs import make_transcription, method_label
+    from .ocp.solvers import solver_preset
+
+    for spec in specs:
+        try:
+            make_transcription(spec)
+        except NotImplementedError as exc:
+            raise OCPDefinitionError(f"`--method {method_label(spec)}`: {exc}") from None
+        except (ValueError, TypeError) as exc:
+            raise type(exc)(f"`--method {method_label(spec)}`: {exc}") from None
+    for name in solvers:
+        solver_preset(name)
+        if not ca.has_nlpsol(name):
+            raise OCPDefinitionError(
+                f"`--solver {name}`: this CasADi ({ca.__version__}) has no {name} plugin")
