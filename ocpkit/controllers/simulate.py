@@ -64,6 +64,12 @@ class Simulation:
         idx = [check_name(s, self.state_names, "state") for s in states]
         return np.linalg.norm(self.x[:, idx] - np.asarray(point, dtype=float), axis=1)
 
+    def __repr__(self) -> str:
+        from .._repr import short_names, short_vector, time_span
+
+        return (f"Simulation(steps={self.u.shape[0]}, {time_span(self.t)}, "
+                f"states={short_names(self.state_names)}, final={short_vector(self.final)})")
+
 
 def simulate(
     model: Model,

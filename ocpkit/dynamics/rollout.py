@@ -78,6 +78,13 @@ class Rollout:
         """Control `name` over the steps, shape (n_rollouts, K)."""
         return self.u[:, :, check_name(name, self.control_names, "control")]
 
+    def __repr__(self) -> str:
+        from .._repr import short_names, short_vector, time_span
+
+        return (f"Rollout(n_rollouts={self.n_rollouts}, steps={self.steps}, {time_span(self.t)}, "
+                f"states={short_names(self.state_names)}, "
+                f"final mean={short_vector(self.final.mean(axis=0))})")
+
 
 def _params(model: Model, params: Any) -> NDArray[np.float64]:
     if params is None:

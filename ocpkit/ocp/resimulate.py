@@ -56,8 +56,17 @@ class Resimulation:
     refine: int
 
     def as_dict(self) -> dict:
+        """The defect numbers (no arrays) as a JSON-ready dict."""
         return {"method": self.method, "refine": self.refine, "node_error": self.node_error,
                 "final_error": self.final_error, "max_path_violation": self.max_path_violation}
+
+    def __repr__(self) -> str:
+        from .._repr import time_span
+
+        path = "" if self.max_path_violation is None else (
+            f", max_path_violation={self.max_path_violation:.3g}")
+        return (f"Resimulation({self.method}, refine={self.refine}, {time_span(self.t)}, "
+                f"node_error={self.node_error:.3g}, final_error={self.final_error:.3g}{path})")
 
 
 def _interval_map(model, method: str, refine: int, roots: np.ndarray) -> ca.Function:
@@ -127,7 +136,13 @@ def resimulate(sol: "Solution", method: str = "cvodes", refine: int = 10) -> Res
     refine = check_int(refine, "refine", 1)
     model = sol.model
     if model is None:
-        raise OCPDefinitionError("`sol` has no model (a loaded solution): cannot re-simulate")
+        spec = sol._model_spec
+        if spec is not None and spec.get("class") is None:
+            raise OCPDefinitionError(
+                f"`sol` was loaded from a file and its model {spec.get('name')!r} is a user "
+                "Model, which a file cannot carry: set `sol.model` to that model, then "
+                "re-simulate")
+        raise OCPDefinitionError("`sol` has no model (`sol.model` is None): cannot re-simulate")
     if sol.u_points is not None:
         roots, values = sol.u_points  # (d,), (N, d, nu)
     else:

@@ -7,8 +7,7 @@ into a `SolveError`.
 
 from __future__ import annotations
 
-import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -139,6 +138,8 @@ class Solution:
     # OCP) and a weak reference to its NLP (whose labels place the multipliers).
     _origin: tuple | None = field(default=None, repr=False, compare=False)
     _nlp: Any = field(default=None, repr=False, compare=False)
+    # What a loaded archive said of the model (`solution_io.model_spec`), for messages.
+    _model_spec: dict | None = field(default=None, repr=False, compare=False)
 
     # -- access ---------------------------------------------------------------------------
     @property
@@ -239,44 +240,43 @@ class Solution:
 
     # -- I/O ------------------------------------------------------------------------------
     def save(self, path: str | Path) -> Path:
-        """Save to an ``.npz`` file (arrays, statistics and names); `load` reads it back."""
-        path = Path(path)
-        if path.suffix != ".npz":
-            path = path.with_suffix(".npz")
-        meta = {
-            "tf": self.tf, "cost": self.cost, "success": self.success, "status": self.status,
-            "message": self.message, "stats": asdict(self.stats),
-            "state_names": list(self.state_names), "control_names": list(self.control_names),
-            "violations": [[v.name, v.amount] for v in self.violations],
-            "params": {k: np.asarray(v).tolist() for k, v in self.params.items()},
-            "layout": None if self._layout is None else repr(self._layout),
-        }
-        arrays = {"t": self.t, "x": self.x, "u": self.u}
-        for key in ("_w", "_lam_x", "_lam_g"):
-            if getattr(self, key) is not None:
-                arrays[key] = getattr(self, key)
-        if self.u_points is not None:
-            arrays["u_roots"], arrays["u_values"] = self.u_points
-        np.savez(path, meta=json.dumps(meta), **arrays)
-        return path
+        """Save to an ``.npz`` archive (arrays, statistics, names, model); `load` reads it.
+
+        Parameters
+        ----------
+        path : str or Path
+            Ends in ``.npz``, or has no suffix (``.npz`` is then added); any other suffix
+            raises `ValueError` rather than writing a file of another name.
+
+        Returns
+        -------
+        Path
+            The file written.
+
+        Notes
+        -----
+        A built-in model is saved by class and parameters, so the loaded solution
+        re-simulates; a user's model is not (set ``sol.model`` on the loaded solution).
+        """
+        from .solution_io import save_solution
+
+        return save_solution(self, path)
 
     @classmethod
     def load(cls, path: str | Path) -> "Solution":
-        """Read a solution written by `save`."""
-        with np.load(Path(path), allow_pickle=False) as data:
-            meta = json.loads(str(data["meta"]))
-            extra = {k: data[k].copy() for k in ("_w", "_lam_x", "_lam_g") if k in data}
-            if "u_roots" in data:
-                extra["u_points"] = (data["u_roots"].copy(), data["u_values"].copy())
-            t, x, u = data["t"].copy(), data["x"].copy(), data["u"].copy()
-        return cls(
-            t=t, x=x, u=u, tf=float(meta["tf"]), cost=float(meta["cost"]),
-            success=bool(meta["success"]), status=meta["status"], message=meta["message"],
-            stats=SolveStats(**meta["stats"]), state_names=tuple(meta["state_names"]),
-            control_names=tuple(meta["control_names"]),
-            violations=[Violation(n, float(a)) for n, a in meta["violations"]],
-            params=meta["params"], _layout=_parse_layout(meta.get("layout")), **extra,
-        )
+        """Read a solution written by `save`.
+
+        Raises
+        ------
+        FileNotFoundError
+            No file at `path`.
+        ValueError
+            The file is not an archive written by `save` (a text file, an ``.npz`` without
+            ``meta``, ...).
+        """
+        from .solution_io import load_solution
+
+        return load_solution(cls, path)
 
 
 def _parse_layout(text: str | None) -> tuple | None:

@@ -1,0 +1,141 @@
+"""Reading and writing a `Solution`: one ``.npz`` archive of its arrays and a JSON ``meta``.
+
+A built-in model (`Unicycle`, `DoubleIntegrator`, `PlanarQuadrotor`) is saved by class name
+and parameter values, so a loaded solution re-simulates; a user's `Model` holds Python code
+that an archive cannot carry: its name is saved, and `Solution.resimulate` on the loaded
+solution says to set ``sol.model`` first.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from dataclasses import asdict
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from ..dynamics.model import Model
+    from .solution import Solution
+
+__all__ = ["SUFFIX", "save_solution", "load_solution", "model_spec", "model_from_spec"]
+
+#: The file suffix `Solution.save` writes.
+SUFFIX = ".npz"
+
+
+def model_spec(model: "Model | None") -> dict[str, Any] | None:
+    """What an archive records of `model`: class and parameters for a built-in one.
+
+    Returns
+    -------
+    dict or None
+        ``{"class": "PlanarQuadrotor", "name": ..., "params": {...}}`` for a built-in
+        model (``"a_max"`` too for `DoubleIntegrator`); ``{"class": None, "name": ...}``
+        for a user's model; None without a model.
+    """
+    from ..dynamics.models import DoubleIntegrator, PlanarQuadrotor, Unicycle
+
+    if model is None:
+        return None
+    spec: dict[str, Any] = {"class": None, "name": model.name}
+    kind = type(model)
+    if kind in (Unicycle, DoubleIntegrator, PlanarQuadrotor):
+        spec["class"] = kind.__name__
+        spec["params"] = dict(model.params)
+        if kind is DoubleIntegrator:
+            spec["a_max"] = float(model.control_bounds["ax"][1])
+    return spec
+
+
+def model_from_spec(spec: dict[str, Any] | None) -> "Model | None":
+    """The built-in model an archive names, or None (no model, or a user's model)."""
+    from ..dynamics.models import DoubleIntegrator, PlanarQuadrotor, Unicycle
+
+    if not spec or spec.get("class") is None:
+        return None
+    if spec["class"] == "Unicycle":
+        return Unicycle()
+    if spec["class"] == "DoubleIntegrator":
+        return DoubleIntegrator(a_max=spec.get("a_max", 0.5))
+    if spec["class"] == "PlanarQuadrotor":
+        return PlanarQuadrotor(**spec.get("params", {}))
+    return None
+
+
+def _checked_path(path: str | Path) -> Path:
+    path = Path(path)
+    if path.suffix == "":
+        return path.with_name(path.name + SUFFIX)
+    if path.suffix != SUFFIX:
+        raise ValueError(
+            f"`path` must end in {SUFFIX} (a Solution is saved as a numpy .npz archive) or have "
+            f"no suffix, got {str(path)!r} (suffix {path.suffix!r})")
+    return path
+
+
+def save_solution(sol: "Solution", path: str | Path) -> Path:
+    """Write `sol` to `path` (see `Solution.save`); return the path written."""
+    path = _checked_path(path)
+    meta = {
+        "tf": sol.tf, "cost": sol.cost, "success": sol.success, "status": sol.status,
+        "message": sol.message, "stats": asdict(sol.stats),
+        "state_names": list(sol.state_names), "control_names": list(sol.control_names),
+        "violations": [[v.name, v.amount] for v in sol.violations],
+        "params": {k: np.asarray(v).tolist() for k, v in sol.params.items()},
+        "layout": None if sol._layout is None else repr(sol._layout),
+        "model": model_spec(sol.model) if sol.model is not None else sol._model_spec,
+    }
+    arrays = {"t": sol.t, "x": sol.x, "u": sol.u}
+    for key in ("_w", "_lam_x", "_lam_g"):
+        if getattr(sol, key) is not None:
+            arrays[key] = getattr(sol, key)
+    if sol.u_points is not None:
+        arrays["u_roots"], arrays["u_values"] = sol.u_points
+    with open(path, "wb") as fh:  # a file object: numpy adds no suffix of its own
+        np.savez(fh, meta=json.dumps(meta), **arrays)
+    return path
+
+
+def load_solution(cls: type, path: str | Path) -> "Solution":
+    """Read a solution written by `save_solution` (see `Solution.load`)."""
+    from .solution import SolveStats, Violation, _parse_layout
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"`path` {str(path)!r} is not a file")
+    try:
+        data = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, zipfile.BadZipFile) as exc:
+        raise ValueError(
+            f"`path` {str(path)!r} is not a Solution archive (an .npz file written by "
+            f"Solution.save): numpy cannot read it ({exc})") from None
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        raise ValueError(f"`path` {str(path)!r} holds one array (.npy), not a Solution archive "
+                         "(an .npz file written by Solution.save)")
+    with data:
+        missing = [k for k in ("meta", "t", "x", "u") if k not in data]
+        if missing:
+            raise ValueError(
+                f"`path` {str(path)!r} is an .npz archive without {', '.join(map(repr, missing))}: "
+                f"not written by Solution.save (it holds {sorted(data.files)})")
+        try:
+            meta = json.loads(str(data["meta"]))
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"`path` {str(path)!r}: its 'meta' entry is not JSON ({exc})") from None
+        extra = {k: data[k].copy() for k in ("_w", "_lam_x", "_lam_g") if k in data}
+        if "u_roots" in data:
+            extra["u_points"] = (data["u_roots"].copy(), data["u_values"].copy())
+        t, x, u = data["t"].copy(), data["x"].copy(), data["u"].copy()
+    spec = meta.get("model")
+    return cls(
+        t=t, x=x, u=u, tf=float(meta["tf"]), cost=float(meta["cost"]),
+        success=bool(meta["success"]), status=meta["status"], message=meta["message"],
+        stats=SolveStats(**meta["stats"]), state_names=tuple(meta["state_names"]),
+        control_names=tuple(meta["control_names"]),
+        violations=[Violation(n, float(a)) for n, a in meta["violations"]],
+        params=meta["params"], model=model_from_spec(spec), _model_spec=spec,
+        _layout=_parse_layout(meta.get("layout")), **extra,
+    )
