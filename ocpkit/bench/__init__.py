@@ -2,8 +2,11 @@
 
 >>> from ocpkit.bench import grid_study, write_report
 >>> study = grid_study(["block-move", "brachistochrone"], ["ms-rk4", "dc-radau3"], [20, 50])
->>> records = study.run("out/bench")          # resumable: finished cases are skipped
->>> write_report(records, "out/bench")        # results.md, results.csv, figures
+>>> records = study.run("out/bench", progress=None)   # resumable: finished cases are skipped
+>>> sum(r["success"] for r in records), len(records)
+(8, 8)
+>>> sorted(write_report(records, "out/bench"))         # results.md, results.csv, figures
+['csv', 'markdown', 'pareto', 'success', 'time_vs_N']
 
 `problems()` lists the built-in problems; a user `Problem` goes into a `Study` next to them.
 Cases run in fresh worker processes with a time limit (`LocalExecutor`), or on Dask
