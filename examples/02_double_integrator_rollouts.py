@@ -61,7 +61,8 @@ def main(argv: Sequence[str] | None = None) -> dict:
         figs = {
             f"controls_{tag}.png": plot_controls(
                 nominal.t, nominal.u[0], model.control_names,
-                bounds=model.control_bounds, title=f"accelerations, {label}"),
+                bounds=model.control_bounds, title=f"accelerations, {label}",
+                bound_label="a_max bound" if clip else "a_max bound (not applied)"),
             f"states_{tag}.png": plot_rollouts(
                 noisy, nominal=nominal, title=f"double integrator, {label}"),
             f"paths_{tag}.png": plot_rollout_paths(

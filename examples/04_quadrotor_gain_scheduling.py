@@ -146,11 +146,14 @@ def main(argv: Sequence[str] | None = None) -> dict:
         half_length=quad.params["l"], every=10, goal=GOAL[[0, 2]], dashed=["nominal plan"],
         title="P3: planar quadrotor, nominal plan and tracking in the wind")
     thrusts = plot_controls(closed_loop.t, closed_loop.u, quad.control_names,
-                            bounds=quad.control_bounds,
-                            title="Thrusts: GS-LQR (orange), plan (dashed), hover (dotted)")
+                            bounds=quad.control_bounds, label=f"GS-LQR ({args.schedule})",
+                            bound_label="thrust bound",
+                            title="Thrusts: GS-LQR in the wind against the plan")
     for ax, c in zip(thrusts.axes, range(quad.nu)):
-        ax.stairs(plan.u[:, c], plan.t, color="black", ls="--", lw=1.2, baseline=None)
-        ax.axhline(quad.hover_thrust, color="tab:green", lw=0.8, ls=":")
+        ax.stairs(plan.u[:, c], plan.t, color="black", ls="--", lw=1.2, baseline=None,
+                  label="nominal plan")
+        ax.axhline(quad.hover_thrust, color="tab:green", lw=0.8, ls=":", label="hover m g / 2")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=8)
     for fig, filename in ((paths, "paths.png"), (thrusts, "thrusts.png")):
         result["figures"].append(str(save_figure(fig, folder, filename)))
 

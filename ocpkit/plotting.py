@@ -3,11 +3,16 @@
 Every function returns a `matplotlib.figure.Figure` (built without `pyplot`, so nothing
 global is touched and nothing is shown); save it with ``fig.savefig(path)``. Functions that
 accept ``ax`` draw into the given axes instead and return their figure.
+
+Axes carry units: a state or control name in `UNITS` (the names of ocpkit's models) is
+labelled ``"v [m/s]"``; ``units={"pos": "m"}`` adds or overrides entries. Every drawn
+element has a legend entry, and legends sit outside the axes, where they hide no data.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -22,10 +27,29 @@ if TYPE_CHECKING:
 
     from .dynamics.rollout import Rollout
 
-__all__ = ["plot_rollouts", "plot_rollout_paths", "plot_controls", "plot_plan_paths"]
+__all__ = ["plot_rollouts", "plot_rollout_paths", "plot_controls", "plot_plan_paths", "UNITS"]
 
 _THIN = dict(lw=0.7, alpha=0.55, color="tab:blue")
 _BOLD = dict(lw=2.2, color="black")
+
+#: Units of the state and control names of ocpkit's models, for axis labels.
+UNITS: Mapping[str, str] = MappingProxyType({
+    "x": "m", "y": "m", "pos": "m", "vx": "m/s", "vy": "m/s", "vel": "m/s", "v": "m/s",
+    "th": "rad", "phi": "rad", "om": "rad/s", "ax": "m/s²", "ay": "m/s²",
+    "T1": "N", "T2": "N", "force": "N",
+})
+
+
+def _label(name: str, units: Mapping[str, str] | None) -> str:
+    """``"v [m/s]"``: `name` with its unit from `units`, else from `UNITS`, else bare."""
+    unit = (units or {}).get(name, UNITS.get(name))
+    return f"{name} [{unit}]" if unit else name
+
+
+def _legend_outside(ax: "Axes", fontsize: float | str = 8) -> None:
+    """The legend of `ax` to the right of it, outside the data area."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
+              fontsize=fontsize)
 
 
 def _axes_grid(n: int, ax: Any, width: float = 6.0, height: float = 2.0) -> tuple[Figure, list]:
@@ -59,6 +83,7 @@ def plot_rollouts(
     ax: "Axes | Sequence[Axes] | None" = None,
     *,
     title: str | None = None,
+    units: Mapping[str, str] | None = None,
 ) -> Figure:
     """States of every rollout over time, one panel per state.
 
@@ -72,6 +97,8 @@ def plot_rollouts(
     ax : Axes or sequence of Axes, optional
         One axes per name to draw into.
     title : str, optional
+    units : mapping of str to str, optional
+        Units by state name, for the axis labels (see `UNITS`).
 
     Returns
     -------
@@ -80,16 +107,16 @@ def plot_rollouts(
     names = list(rollout.state_names if names is None else names)
     idx = [check_name(n, rollout.state_names, "state") for n in names]
     ref = _nominal_states(nominal, rollout)
-    fig, axes = _axes_grid(len(names), ax)
+    fig, axes = _axes_grid(len(names), ax, width=7.0)
     for a, i, name in zip(axes, idx, names):
-        a.plot(rollout.t, rollout.x[:, :, i].T, **_THIN)
+        lines = a.plot(rollout.t, rollout.x[:, :, i].T, **_THIN)
+        lines[0].set_label(f"rollouts ({rollout.n_rollouts})")
         if ref is not None:
             a.plot(rollout.t, ref[:, i], label="noise-free", **_BOLD)
-        a.set_ylabel(name)
+        a.set_ylabel(_label(name, units))
         a.grid(True, alpha=0.3)
     axes[-1].set_xlabel("t [s]")
-    if ref is not None:
-        axes[0].legend(loc="best", fontsize="small")
+    _legend_outside(axes[0])
     if title:
         fig.suptitle(title)
     return fig
@@ -103,6 +130,7 @@ def plot_rollout_paths(
     ax: "Axes | None" = None,
     *,
     title: str | None = None,
+    units: Mapping[str, str] | None = None,
 ) -> Figure:
     """Paths of every rollout in the plane of states `x` and `y`.
 
@@ -115,6 +143,8 @@ def plot_rollout_paths(
         Drawn bold.
     ax : Axes, optional
     title : str, optional
+    units : mapping of str to str, optional
+        Units by state name, for the axis labels (see `UNITS`).
 
     Returns
     -------
@@ -123,14 +153,16 @@ def plot_rollout_paths(
     i = check_name(x, rollout.state_names, "state")
     j = check_name(y, rollout.state_names, "state")
     ref = _nominal_states(nominal, rollout)
-    fig, ax = _plane_axes(ax, (5.5, 5.0))
-    ax.plot(rollout.x[:, :, i].T, rollout.x[:, :, j].T, **_THIN)
-    ax.plot(rollout.x[:, -1, i], rollout.x[:, -1, j], "o", ms=3, color="tab:blue")
+    fig, ax = _plane_axes(ax, (7.0, 5.0))
+    lines = ax.plot(rollout.x[:, :, i].T, rollout.x[:, :, j].T, **_THIN)
+    lines[0].set_label(f"rollouts ({rollout.n_rollouts})")
+    ax.plot(rollout.x[:, -1, i], rollout.x[:, -1, j], "o", ms=3, color="tab:blue",
+            label="final states")
     if ref is not None:
         ax.plot(ref[:, i], ref[:, j], label="noise-free", **_BOLD)
-        ax.legend(loc="best", fontsize="small")
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
+    _legend_outside(ax)
+    ax.set_xlabel(_label(x, units))
+    ax.set_ylabel(_label(y, units))
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
     if title:
@@ -146,6 +178,9 @@ def plot_controls(
     ax: "Axes | Sequence[Axes] | None" = None,
     *,
     title: str | None = None,
+    units: Mapping[str, str] | None = None,
+    label: str = "control",
+    bound_label: str = "bound",
 ) -> Figure:
     """Piecewise-constant controls, one panel per control, with optional bounds.
 
@@ -161,6 +196,11 @@ def plot_controls(
         Bounds drawn as dashed lines (a model's ``control_bounds``).
     ax : Axes or sequence of Axes, optional
     title : str, optional
+    units : mapping of str to str, optional
+        Units by control name, for the axis labels (see `UNITS`).
+    label, bound_label : str, optional
+        Legend entries of the controls and of the bound lines (``"bound (not applied)"``
+        for controls that were not clipped, say).
 
     Returns
     -------
@@ -180,15 +220,16 @@ def plot_controls(
         t = np.append(t, 2 * t[-1] - t[-2])
     if t.shape != (K + 1,):
         raise DimensionError(f"`t` must have shape ({K + 1},) or ({K},), got {t.shape}")
-    fig, axes = _axes_grid(len(names), ax)
+    fig, axes = _axes_grid(len(names), ax, width=7.0)
     for a, c, name in zip(axes, range(len(names)), names):
-        a.stairs(u[:, c], t, lw=1.6, color="tab:orange", baseline=None)
+        a.stairs(u[:, c], t, lw=1.6, color="tab:orange", baseline=None, label=label)
         lo, hi = (bounds or {}).get(name, (None, None))
-        for b in (lo, hi):
-            if b is not None and np.isfinite(b):
-                a.axhline(b, ls="--", lw=1.0, color="gray")
-        a.set_ylabel(name)
+        drawn = [b for b in (lo, hi) if b is not None and np.isfinite(b)]
+        for k, b in enumerate(drawn):
+            a.axhline(b, ls="--", lw=1.0, color="gray", label=bound_label if k == 0 else None)
+        a.set_ylabel(_label(name, units))
         a.grid(True, alpha=0.3)
+        _legend_outside(a)
     axes[-1].set_xlabel("t [s]")
     if title:
         fig.suptitle(title)
@@ -202,13 +243,15 @@ def _plane_axes(ax: "Axes | None", figsize: tuple[float, float]) -> tuple[Figure
     return ax.figure, ax
 
 
-def _finish_plane(ax: "Axes", xy: tuple[str, str], legend_loc: str, title: str | None) -> None:
-    """Equal axes labelled by the state names `xy`, a light grid, the legend and the title."""
+def _finish_plane(ax: "Axes", xy: tuple[str, str], title: str | None,
+                  units: Mapping[str, str] | None = None) -> None:
+    """Equal axes labelled by the state names `xy` with units, a light grid, the legend
+    outside the axes and the title."""
     ax.set_aspect("equal")
-    ax.set_xlabel(xy[0])
-    ax.set_ylabel(xy[1])
+    ax.set_xlabel(_label(xy[0], units))
+    ax.set_ylabel(_label(xy[1], units))
     ax.grid(True, alpha=0.3)
-    ax.legend(loc=legend_loc, fontsize=8)
+    _legend_outside(ax)
     if title:
         ax.set_title(title)
 
@@ -222,6 +265,7 @@ def plot_plan_paths(
     footprint: float | None = None,
     ax: "Axes | None" = None,
     title: str | None = None,
+    units: Mapping[str, str] | None = None,
 ) -> Figure:
     """Paths of plans (solutions) in the plane, with obstacle disks and the robot's footprint.
 
@@ -239,6 +283,8 @@ def plot_plan_paths(
         Robot radius, drawn as circles at every fifth node.
     ax : Axes, optional
     title : str, optional
+    units : mapping of str to str, optional
+        Units by state name, for the axis labels (see `UNITS`).
 
     Returns
     -------
@@ -246,32 +292,39 @@ def plot_plan_paths(
     """
     from matplotlib.patches import Circle
 
-    fig, ax = _plane_axes(ax, (5.5, 5.5))
-    for cx, cy, r in obstacles:
-        ax.add_patch(Circle((cx, cy), r, color="tab:red", alpha=0.35, lw=0))
+    fig, ax = _plane_axes(ax, (9.5, 5.5))
+    for k, (cx, cy, r) in enumerate(obstacles):
+        ax.add_patch(Circle((cx, cy), r, color="tab:red", alpha=0.35, lw=0,
+                            label="obstacle" if k == 0 else None))
     colors = ["tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown"]
-    for (label, plan), color in zip(plans.items(), colors * 4):
+    for n, ((label, plan), color) in enumerate(zip(plans.items(), colors * 4)):
         px, py = plan.state(xy[0]), plan.state(xy[1])
         ax.plot(px, py, "-", color=color, lw=1.6, label=label)
-        ax.plot(px, py, ".", color=color, ms=3)
+        ax.plot(px, py, ".", color=color, ms=3, label="nodes" if n == 0 else None)
         idx = np.arange(0, len(px), 5)
         if footprint is not None:
             for i in idx:
-                ax.add_patch(Circle((px[i], py[i]), footprint, fill=False, color=color, lw=0.6))
+                first = n == 0 and i == 0
+                ax.add_patch(Circle((px[i], py[i]), footprint, fill=False, color=color, lw=0.6,
+                                    label=f"robot footprint (r = {footprint:g} m), every 5th node"
+                                    if first else None))
         if heading is not None:
             th = plan.state(heading)
             ax.quiver(px[idx], py[idx], np.cos(th[idx]), np.sin(th[idx]), color=color,
-                      angles="xy", scale_units="xy", scale=3.0, width=0.004)
-    _finish_plane(ax, xy, "best", title)
+                      angles="xy", scale_units="xy", scale=3.0, width=0.004,
+                      label=f"heading {heading} (arrows)" if n == 0 else None)
+    _finish_plane(ax, xy, title, units)
     return fig
 
 
 # -- planar quadrotor (P3): obstacle, wind arrows, the vehicle drawn at intervals ----------
-def _draw_planar_vehicle(ax: "Axes", px: float, py: float, phi: float, l: float, color: str) -> None:
+def _draw_planar_vehicle(ax: "Axes", px: float, py: float, phi: float, l: float, color: str,
+                         label: str | None = None) -> None:
     """A bar of length 2 l along the body axis with short rotor posts along the thrust."""
     c, s = np.cos(phi), np.sin(phi)
     ends = np.array([[px - l * c, py - l * s], [px + l * c, py + l * s]])
-    ax.plot(ends[:, 0], ends[:, 1], "-", color=color, lw=1.8, solid_capstyle="round")
+    ax.plot(ends[:, 0], ends[:, 1], "-", color=color, lw=1.8, solid_capstyle="round",
+            label=label)
     for e in ends:   # thrust acts along (-sin phi, cos phi)
         ax.plot([e[0], e[0] - 0.2 * l * s], [e[1], e[1] + 0.2 * l * c], "-", color=color, lw=1.2)
 
@@ -290,6 +343,7 @@ def plot_quadrotor_paths(
     dashed: Sequence[str] = (),
     ax: "Axes | None" = None,
     title: str | None = None,
+    units: Mapping[str, str] | None = None,
 ) -> Figure:
     """Planar-quadrotor paths over the wind field, with the obstacle and the vehicle drawn.
 
@@ -317,6 +371,8 @@ def plot_quadrotor_paths(
         Labels drawn dashed (the nominal plan, say).
     ax : Axes, optional
     title : str, optional
+    units : mapping of str to str, optional
+        Units by state name, for the axis labels (see `UNITS`).
 
     Returns
     -------
@@ -324,30 +380,34 @@ def plot_quadrotor_paths(
     """
     from matplotlib.patches import Circle
 
-    fig, ax = _plane_axes(ax, (9.0, 5.0))
+    fig, ax = _plane_axes(ax, (11.0, 5.0))
     if wind is not None:
         PX, PY = np.meshgrid(wind.xs, wind.ys, indexing="ij")
         wx, wy = np.asarray(wind.wx), np.asarray(wind.wy)
         cell = min(np.diff(wind.xs).min(), np.diff(wind.ys).min())
         k = cell / max(float(np.hypot(wx, wy).max()), 1e-12)
         ax.quiver(PX, PY, k * wx, k * wy, angles="xy", scale_units="xy", scale=1.0,
-                  color="0.6", width=0.0025)
+                  color="0.6", width=0.0025, label="wind (longest arrow: one grid cell)")
     if obstacle is not None:
         cx, cy, r = obstacle
         ax.add_patch(Circle((cx, cy), r, color="tab:red", alpha=0.35, lw=0, label="obstacle"))
         if margin is not None:
             ax.add_patch(Circle((cx, cy), margin, fill=False, ls=":", color="tab:red",
-                                label=f"planning margin {margin:g}"))
+                                label=f"planning margin {margin:g} m"))
     colors = ["black", "tab:orange", "tab:blue", "tab:green", "tab:purple"]
-    for (label, traj), color in zip(paths.items(), colors * 4):
+    step = max(int(every), 1)
+    for n, ((label, traj), color) in enumerate(zip(paths.items(), colors * 4)):
         px, py, phi = traj.state(xy[0]), traj.state(xy[1]), traj.state(angle)
         ax.plot(px, py, "--" if label in dashed else "-", color=color, lw=1.5, label=label)
-        for i in sorted(set(range(0, len(px), max(int(every), 1))) | {len(px) - 1}):
-            _draw_planar_vehicle(ax, px[i], py[i], phi[i], half_length, color)
+        for i in sorted(set(range(0, len(px), step)) | {len(px) - 1}):
+            first = n == 0 and i == 0
+            _draw_planar_vehicle(ax, px[i], py[i], phi[i], half_length, color,
+                                 f"vehicle (2 l = {2 * half_length:g} m), every {step} points"
+                                 if first else None)
     if goal is not None:
         ax.plot(*np.asarray(goal, dtype=float)[:2], "*", ms=12, color="gold", mec="black",
                 label="goal", zorder=5)
-    _finish_plane(ax, xy, "lower right", title)
+    _finish_plane(ax, xy, title, units)
     return fig
 
 

@@ -155,12 +155,25 @@ def _by_problem(records: Iterable[Mapping[str, Any]]) -> dict[str, list[Mapping[
     return dict(out)
 
 
-def _legend(fig: Any, markers: Mapping[str, str], colours: Mapping[str, Any]) -> None:
+def _legend(fig: Any, markers: Mapping[str, str], colours: Mapping[str, Any],
+            sizes: Mapping[int, float] | None = None) -> None:
     from matplotlib.lines import Line2D
 
     handles = [Line2D([], [], ls="", marker=m, color="0.3", label=k) for k, m in markers.items()]
     handles += [Line2D([], [], ls="-", lw=6, color=c, label=k) for k, c in colours.items()]
+    handles += [Line2D([], [], ls="", marker="o", color="0.3", markersize=math.sqrt(s),
+                       label=f"N = {n}") for n, s in (sizes or {}).items()]
+    if sizes is not None:
+        handles.append(Line2D([], [], color="0.6", lw=1, label="non-dominated cases"))
     fig.legend(handles=handles, loc="outside right upper", fontsize="small")
+
+
+def _mesh_sizes(records: Sequence[Mapping[str, Any]]) -> dict[int, float]:
+    """Marker area per mesh size, growing with N (the Pareto plot's third dimension)."""
+    meshes = sorted({int(r["N"]) for r in records})
+    if len(meshes) == 1:
+        return {meshes[0]: 40.0}
+    return {n: 15.0 + 85.0 * i / (len(meshes) - 1) for i, n in enumerate(meshes)}
 
 
 def pareto_front(points: Iterable[tuple[float, float]]) -> list[tuple[float, float]]:
@@ -182,30 +195,34 @@ def plot_pareto(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
     """Median solve time against relative objective error, one panel per problem.
 
     Only successful cases with a reference are drawn; errors below 1e-16 sit on 1e-16.
-    The non-dominated cases (no other case is both faster and more accurate) are joined
-    by a grey step line.
+    Marker shape is the method, colour the solver, size the mesh (N; the legend lists the
+    sizes, so no text labels pile up on nearby points). The non-dominated cases (no other
+    case is both faster and more accurate) are joined by a grey step line.
     """
     records = [r for r in records if r.get("success") and r.get("objective_rel_error") is not None]
     groups = _by_problem(records)
     markers, colours = _styles(records)
+    sizes = _mesh_sizes(records) if records else {}
     fig, axes = _panels(len(groups))
     for ax, (problem, rows) in zip(axes, groups.items()):
         pts = []
         for r in rows:
             t, e = float(r["solve_time"]), max(float(r["objective_rel_error"]), _ERROR_FLOOR)
             pts.append((t, e))
-            ax.scatter(t, e, marker=markers[str(r["method"])], color=colours[str(r["solver"])], zorder=3)
-            ax.annotate(f"N={r['N']}", (t, e), fontsize=6, xytext=(3, 3), textcoords="offset points")
+            ax.scatter(t, e, marker=markers[str(r["method"])], color=colours[str(r["solver"])],
+                       s=sizes[int(r["N"])], alpha=0.85, edgecolors="white", linewidths=0.5,
+                       zorder=3)
         front = pareto_front(pts)
         if len(front) > 1:
-            ax.step(*zip(*front), where="post", color="0.6", lw=1, zorder=1)
+            ax.step(*zip(*front), where="post", color="0.6", lw=1, zorder=1,
+                    label="non-dominated cases")
         ax.set(xscale="log", yscale="log", title=problem, xlabel="median solve time [s]",
-               ylabel="relative objective error")
-        _quiet_minor_ticks(ax)
+               ylabel="relative objective error [-]")
+        _log_ticks(ax)
         ax.grid(True, which="major", alpha=0.3)
     if not groups:
         axes[0].text(0.5, 0.5, "no successful case with a reference", ha="center", transform=axes[0].transAxes)
-    _legend(fig, markers, colours)
+    _legend(fig, markers, colours, sizes)
     return _save(fig, path)
 
 
@@ -219,6 +236,8 @@ def plot_time_vs_N(records: Iterable[Mapping[str, Any]], path: str | Path) -> Pa
     cmap = colormaps["tab10"]
     method_colours = {m: cmap(i % 10) for i, m in enumerate(markers)}
     dashes = {s: ("-", "--", ":", "-.")[i % 4] for i, s in enumerate(colours)}
+    from matplotlib.ticker import NullFormatter
+
     fig, axes = _panels(len(groups))
     for ax, (problem, rows) in zip(axes, groups.items()):
         lines: dict[tuple[str, str], list[tuple[int, float]]] = defaultdict(list)
@@ -230,8 +249,9 @@ def plot_time_vs_N(records: Iterable[Mapping[str, Any]], path: str | Path) -> Pa
                     ls=dashes[solver], lw=1)
         meshes = sorted({int(r["N"]) for r in rows})
         ax.set(xscale="log", yscale="log", title=problem, xlabel="N (intervals)", ylabel="median solve time [s]")
+        _log_ticks(ax)
         ax.set_xticks(meshes, [str(n) for n in meshes])
-        _quiet_minor_ticks(ax)
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.grid(True, which="major", alpha=0.3)
     if not groups:
         axes[0].text(0.5, 0.5, "no successful case", ha="center", transform=axes[0].transAxes)
@@ -243,23 +263,28 @@ def plot_time_vs_N(records: Iterable[Mapping[str, Any]], path: str | Path) -> Pa
     return _save(fig, path)
 
 
-def _quiet_minor_ticks(ax: Any) -> None:
-    # Log axes spanning less than a decade label all their minor ticks, which then overlap:
-    # label only 2 and 5 times a power of ten there, and no minor tick on wider axes.
-    from matplotlib.ticker import FuncFormatter
+def _log_ticks(ax: Any) -> None:
+    """At least two labelled ticks on each log axis of `ax`, and no minor-tick labels.
 
-    def formatter(limits: Any) -> FuncFormatter:
-        def label(value: float, pos: Any) -> str:
-            lo, hi = sorted(limits())
-            if value <= 0 or lo <= 0 or math.log10(hi / lo) >= 1.0:
-                return ""
-            mantissa = value / 10 ** math.floor(math.log10(value) + 1e-9)
-            return f"{value:g}" if round(mantissa) in (2, 5) else ""
+    An axis spanning less than three decades is labelled in plain numbers at 1 and 3 times
+    the powers of ten (1, 2, 5 under 1.5 decades; 1, 1.5, 2, 3, 5, 7 under 0.8); a wider
+    one keeps matplotlib's powers of ten.
+    """
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-        return FuncFormatter(label)
-
-    ax.xaxis.set_minor_formatter(formatter(ax.get_xlim))
-    ax.yaxis.set_minor_formatter(formatter(ax.get_ylim))
+    ax.autoscale_view()
+    for axis, limits in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())):
+        if axis.get_scale() != "log":
+            continue
+        lo, hi = sorted(limits)
+        axis.set_minor_formatter(NullFormatter())
+        if lo <= 0 or math.log10(hi / lo) >= 3.0:
+            continue
+        decades = math.log10(hi / lo)
+        subs = ((1.0, 3.0) if decades >= 1.5 else (1.0, 2.0, 5.0) if decades >= 0.8
+                else (1.0, 1.5, 2.0, 3.0, 5.0, 7.0))
+        axis.set_major_locator(LogLocator(base=10.0, subs=subs))
+        axis.set_major_formatter(FuncFormatter(lambda value, _pos: f"{value:.3g}"))
 
 
 def plot_success(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:

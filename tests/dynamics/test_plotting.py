@@ -30,7 +30,7 @@ def test_plot_rollouts_draws_one_line_per_rollout_and_the_nominal(ensemble, tmp_
     fig = plot_rollouts(noisy, names=["x", "th"], nominal=nominal)
     assert isinstance(fig, Figure)
     axes = fig.axes
-    assert len(axes) == 2 and axes[1].get_ylabel() == "th"
+    assert len(axes) == 2 and axes[1].get_ylabel() == "th [rad]"
     lines = axes[1].get_lines()
     assert len(lines) == 5
     np.testing.assert_allclose(lines[2].get_ydata(), noisy.x[2, :, 2])
@@ -67,7 +67,7 @@ def test_plot_controls_with_bounds():
     model = DoubleIntegrator()
     ro = rollout(model, np.zeros(4), np.column_stack([np.ones(K), -np.ones(K)]), 0.1, clip=True)
     fig = plot_controls(ro.t, ro.u[0], model.control_names, bounds=model.control_bounds)
-    assert [a.get_ylabel() for a in fig.axes] == ["ax", "ay"]
+    assert [a.get_ylabel() for a in fig.axes] == ["ax [m/s²]", "ay [m/s²]"]
     stairs = fig.axes[0].patches[0]
     np.testing.assert_allclose(stairs.get_data().values, 0.5)
     np.testing.assert_allclose(stairs.get_data().edges, ro.t)
