@@ -19,8 +19,8 @@ EXAMPLES = ("01_turtlebot_rollouts", "02_double_integrator_rollouts",
 
 def _title_and_text(path: Path) -> tuple[str, str]:
     doc = (runpy.run_path(str(path), run_name="ocpkit_docs").get("__doc__") or "").strip()
-    first, _, rest = doc.partition("\n")
-    return first.strip().rstrip("."), rest.strip()
+    first, _, rest = doc.partition("\n\n")  # the first paragraph is the title
+    return " ".join(first.split()).rstrip("."), rest.strip()
 
 
 def build_gallery(docs: Path) -> list[Path]:

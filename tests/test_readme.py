@@ -118,6 +118,17 @@ def test_readme_blocks_run_on_their_own_and_print_what_they_say(tmp_path, monkey
     assert (tmp_path / "p1_paths.png").stat().st_size > 10_000
 
 
+def test_docs_front_page_block_prints_what_it_says():
+    front = README.parent / "docs" / "index.md"
+    (block,) = re.findall(r"```python\n(.*?)```", front.read_text(), flags=re.S)
+    code = compile(block, str(front), "exec")
+    printed: list[str] = []
+    namespace = {"print": lambda *a, **k: printed.append(" ".join(map(str, a)))}
+    exec(code, namespace)  # noqa: S102
+    ((_, expected),) = expectations(block).items()
+    check_printed(expected, printed[0])
+
+
 def test_every_print_in_the_readme_says_what_it_prints():
     for block in python_blocks():
         for line in block.splitlines():
