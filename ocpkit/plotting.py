@@ -12,13 +12,13 @@ element has a legend entry, and legends sit outside the axes, where they hide no
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
+from ._plot_style import UNITS, axis_label, legend_outside
 from ._validation import check_name
 from .errors import DimensionError
 
@@ -31,26 +31,6 @@ __all__ = ["plot_rollouts", "plot_rollout_paths", "plot_controls", "plot_plan_pa
 
 _THIN = dict(lw=0.7, alpha=0.55, color="tab:blue")
 _BOLD = dict(lw=2.2, color="black")
-
-#: Units of the state and control names of ocpkit's models, for axis labels.
-UNITS: Mapping[str, str] = MappingProxyType({
-    "x": "m", "y": "m", "pos": "m", "vx": "m/s", "vy": "m/s", "vel": "m/s", "v": "m/s",
-    "th": "rad", "phi": "rad", "om": "rad/s", "ax": "m/s²", "ay": "m/s²",
-    "T1": "N", "T2": "N", "force": "N",
-})
-
-
-def _label(name: str, units: Mapping[str, str] | None) -> str:
-    """``"v [m/s]"``: `name` with its unit from `units`, else from `UNITS`, else bare."""
-    unit = (units or {}).get(name, UNITS.get(name))
-    return f"{name} [{unit}]" if unit else name
-
-
-def _legend_outside(ax: "Axes", fontsize: float | str = 8) -> None:
-    """The legend of `ax` to the right of it, outside the data area."""
-    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
-              fontsize=fontsize)
-
 
 def _axes_grid(n: int, ax: Any, width: float = 6.0, height: float = 2.0) -> tuple[Figure, list]:
     if ax is None:
@@ -113,10 +93,10 @@ def plot_rollouts(
         lines[0].set_label(f"rollouts ({rollout.n_rollouts})")
         if ref is not None:
             a.plot(rollout.t, ref[:, i], label="noise-free", **_BOLD)
-        a.set_ylabel(_label(name, units))
+        a.set_ylabel(axis_label(name, units))
         a.grid(True, alpha=0.3)
     axes[-1].set_xlabel("t [s]")
-    _legend_outside(axes[0])
+    legend_outside(axes[0])
     if title:
         fig.suptitle(title)
     return fig
@@ -160,9 +140,9 @@ def plot_rollout_paths(
             label="final states")
     if ref is not None:
         ax.plot(ref[:, i], ref[:, j], label="noise-free", **_BOLD)
-    _legend_outside(ax)
-    ax.set_xlabel(_label(x, units))
-    ax.set_ylabel(_label(y, units))
+    legend_outside(ax)
+    ax.set_xlabel(axis_label(x, units))
+    ax.set_ylabel(axis_label(y, units))
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
     if title:
@@ -227,9 +207,9 @@ def plot_controls(
         drawn = [b for b in (lo, hi) if b is not None and np.isfinite(b)]
         for k, b in enumerate(drawn):
             a.axhline(b, ls="--", lw=1.0, color="gray", label=bound_label if k == 0 else None)
-        a.set_ylabel(_label(name, units))
+        a.set_ylabel(axis_label(name, units))
         a.grid(True, alpha=0.3)
-        _legend_outside(a)
+        legend_outside(a)
     axes[-1].set_xlabel("t [s]")
     if title:
         fig.suptitle(title)
@@ -248,10 +228,10 @@ def _finish_plane(ax: "Axes", xy: tuple[str, str], title: str | None,
     """Equal axes labelled by the state names `xy` with units, a light grid, the legend
     outside the axes and the title."""
     ax.set_aspect("equal")
-    ax.set_xlabel(_label(xy[0], units))
-    ax.set_ylabel(_label(xy[1], units))
+    ax.set_xlabel(axis_label(xy[0], units))
+    ax.set_ylabel(axis_label(xy[1], units))
     ax.grid(True, alpha=0.3)
-    _legend_outside(ax)
+    legend_outside(ax)
     if title:
         ax.set_title(title)
 

@@ -18,6 +18,12 @@ def test_version_names_ocpkit_casadi_and_python(capsys):
     assert out.startswith(f"ocpkit {ocpkit.__version__} (casadi {ca.__version__}, Python 3.")
 
 
+def test_version_agrees_with_the_installed_metadata():
+    from importlib.metadata import version
+
+    assert version("ocpkit") == ocpkit.__version__
+
+
 @pytest.mark.parametrize(
     "argv, message",
     [
