@@ -27,10 +27,10 @@ DEMO_EXAMPLES = (
 
 
 def _examples_dir() -> Path:
-    """The example scripts: ``examples/`` of a checkout, else the copy a wheel ships."""
+    """The example scripts: the copy a wheel ships, else ``examples/`` of a checkout."""
     here = Path(__file__).resolve().parent
-    checkout = here.parent / "examples"
-    return checkout if checkout.is_dir() else here / "_examples"
+    packaged = here / "_examples"
+    return packaged if packaged.is_dir() else here.parent / "examples"
 
 
 # -- demo ---------------------------------------------------------------------------------
