@@ -302,6 +302,8 @@ class NLP:
     _calls: dict = field(default_factory=dict, repr=False)  # BufferedCall per instance
     _node_tau: np.ndarray | None = field(default=None, repr=False)
     _duals: Any = field(default=None, repr=False)
+    #: For `ocpkit.ocp.sampling`: where the collocation states sit (``()``: none).
+    sampling: Any = field(default=None, repr=False)
 
     def dual_layout(self) -> Any:
         """Where each multiplier sits (`ocpkit.ocp.duals.DualLayout`), computed once."""

@@ -22,6 +22,7 @@ from .guess import Guess, repair_guess, resolve_guess, straight_line_guess
 from .horizon import FixedTime, FreeTime, as_horizon
 from .nlp import NLP, NLPBuilder
 from .relations import Rows, check_symbols, parse_relations, stack_rows
+from .sampling import attach_sampling
 from .solution import Solution
 from .solvers import is_option_error, resolve_options, solver_preset
 from .transcription import ProblemSpec, Transcription
@@ -447,5 +448,7 @@ class OCP:
             res, stats, error = None, {}, msg
         solve_time = time.perf_counter() - t0
         nlp.n_solves += 1
-        return make_solution(self, nlp, res, stats, error, w0, (lbx, ubx, lbg, ubg), pv,
-                             solve_time, build_time)
+        sol = make_solution(self, nlp, res, stats, error, w0, (lbx, ubx, lbg, ubg), pv,
+                            solve_time, build_time)
+        attach_sampling(sol, nlp)  # what x_at needs, held by the solution itself
+        return sol

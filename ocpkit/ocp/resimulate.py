@@ -150,7 +150,7 @@ def resimulate(sol: "Solution", method: str = "cvodes", refine: int = 10) -> Res
     problem = sol._problem
     if problem is not None and problem[0].path is not None:
         spec, pv = problem
-        us = sol.u_at(np.minimum(t, sol.t[-1])).T
+        us = sol.u_at(np.minimum(t, sol.t[-1]))  # (K, nu)
         G = spec.path.map(xs.shape[0])
         g = np.asarray(G(xs.T, us.T, np.tile(pv.reshape(-1, 1), (1, xs.shape[0])) if pv.size else
                          ca.DM(0, xs.shape[0])))

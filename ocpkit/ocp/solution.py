@@ -17,19 +17,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._validation import check_name
 from ..errors import SolveError
+from .sampling import lagrange_basis, sample_controls, sample_states
 
 __all__ = ["Solution", "SolveStats", "Violation", "lagrange_basis"]
-
-
-def lagrange_basis(roots: NDArray[np.float64], s: ArrayLike) -> NDArray[np.float64]:
-    """Lagrange basis polynomials of `roots` at points `s`: shape (len(s), len(roots))."""
-    s = np.atleast_1d(np.asarray(s, dtype=float))
-    out = np.ones((s.size, roots.size))
-    for j, rj in enumerate(roots):
-        for m, rm in enumerate(roots):
-            if m != j:
-                out[:, j] *= (s - rm) / (rj - rm)
-    return out
 
 
 @dataclass
@@ -127,6 +117,10 @@ class Solution:
     params: dict[str, Any] = field(default_factory=dict)
     u_points: tuple | None = field(default=None, repr=False, compare=False)
     model: Any = field(default=None, repr=False, compare=False)
+    #: Collocation states, ``(roots (d+1,), values (N, d+1, nx))``, read from the iterate
+    #: by `ocpkit.ocp.sampling.attach_sampling` (None for shooting).
+    x_points: tuple | None = field(default=None, repr=False, compare=False)
+    _sampler: Any = field(default=None, repr=False, compare=False)  # shooting: the interval map
     # The raw iterate and multipliers, for warm starts of the same NLP.
     _w: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
     _lam_x: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
@@ -155,38 +149,36 @@ class Solution:
         return self.u[:, check_name(name, self.control_names, "control")]
 
     def x_at(self, t: ArrayLike) -> NDArray[np.float64]:
-        """States at times `t`, linearly interpolated between nodes.
+        """States at times `t`, on the transcription's own polynomial (`ocpkit.ocp.sampling`).
+
+        Collocation: the interval's collocation polynomial; shooting: the transcription's
+        integrator run from the interval's first node.
 
         Parameters
         ----------
-        t : float or array_like, shape (k,)
+        t : float or array_like, shape (K,)
+            Times in ``[0, tf]``.
 
         Returns
         -------
         ndarray
-            Shape (nx,) for a scalar `t`, (nx, k) for an array (scipy ``OdeSolution``'s rule).
+            Shape (nx,) for a scalar `t`, (K, nx) for an array (time-major, as ``x``).
+
+        Raises
+        ------
+        DimensionError
+            If a time is NaN or outside ``[0, tf]``.
         """
-        tt = np.asarray(t, dtype=float)
-        out = np.stack([np.interp(tt.ravel(), self.t, self.x[:, i]) for i in range(self.x.shape[1])])
-        return out[:, 0] if tt.ndim == 0 else out
+        return sample_states(self, t)
 
     def u_at(self, t: ArrayLike) -> NDArray[np.float64]:
         """Controls at times `t`: piecewise constant (right-continuous; the last at ``tf``),
         or the collocation polynomial of the interval when `u_points` is set.
 
-        Returns shape (nu,) for a scalar `t`, (nu, k) for an array.
+        Returns shape (nu,) for a scalar `t`, (K, nu) for an array; raises `DimensionError`
+        for NaN or times outside ``[0, tf]``.
         """
-        tt = np.asarray(t, dtype=float)
-        flat = tt.ravel()
-        k = np.clip(np.searchsorted(self.t, flat, side="right") - 1, 0, self.N - 1)
-        if self.u_points is None:
-            out = self.u[k].T
-        else:
-            roots, vals = self.u_points
-            s = (flat - self.t[k]) / (self.t[k + 1] - self.t[k])
-            basis = lagrange_basis(roots, s)  # (k, d)
-            out = np.einsum("kd,kdn->nk", basis, vals[k])
-        return out[:, 0] if tt.ndim == 0 else out
+        return sample_controls(self, t)
 
     def resimulate(self, method: str = "cvodes", refine: int = 10):
         """Integrate the plan's controls accurately and report its defect.
@@ -257,6 +249,8 @@ class Solution:
                 arrays[key] = getattr(self, key)
         if self.u_points is not None:
             arrays["u_roots"], arrays["u_values"] = self.u_points
+        if self.x_points is not None:
+            arrays["x_roots"], arrays["x_values"] = self.x_points
         np.savez(path, meta=json.dumps(meta), **arrays)
         return path
 
@@ -268,6 +262,8 @@ class Solution:
             extra = {k: data[k].copy() for k in ("_w", "_lam_x", "_lam_g") if k in data}
             if "u_roots" in data:
                 extra["u_points"] = (data["u_roots"].copy(), data["u_values"].copy())
+            if "x_roots" in data:
+                extra["x_points"] = (data["x_roots"].copy(), data["x_values"].copy())
             t, x, u = data["t"].copy(), data["x"].copy(), data["u"].copy()
         return cls(
             t=t, x=x, u=u, tf=float(meta["tf"]), cost=float(meta["cost"]),

@@ -223,7 +223,7 @@ def test_block_move_collocation_is_exact(degree, scheme):
     assert sol.cost == pytest.approx(12.0, abs=1e-6)
     # u* = 6 - 12 t, linear: collocated controls of degree >= 2 represent it.
     t = np.linspace(0, 1, 7)
-    np.testing.assert_allclose(sol.u_at(t)[0], 6 - 12 * t, atol=1e-5)
+    np.testing.assert_allclose(sol.u_at(t)[:, 0], 6 - 12 * t, atol=1e-5)
 
 
 def test_block_move_rk4_multiple_shooting():
@@ -261,4 +261,4 @@ def test_collocated_controls_survive_save_and_load(tmp_path):
     back = Solution.load(sol.save(tmp_path / "dc"))
     t = np.linspace(0, 1, 9)
     np.testing.assert_allclose(back.u_at(t), sol.u_at(t))
-    np.testing.assert_allclose(back.u_at(t)[0], 6 - 12 * t, atol=1e-5)
+    np.testing.assert_allclose(back.u_at(t)[:, 0], 6 - 12 * t, atol=1e-5)

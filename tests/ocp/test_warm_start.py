@@ -10,7 +10,7 @@ from .conftest import build_p1
 
 
 def _primal_only(sol, t):
-    return {"x": sol.x_at(t).T, "u": sol.u_at(t[:-1]).T, "tf": sol.tf}
+    return {"x": sol.x_at(t), "u": sol.u_at(t[:-1]), "tf": sol.tf}
 
 
 def test_transfer_onto_the_same_mesh_is_the_identity():
@@ -51,7 +51,7 @@ def test_other_mesh_warm_start_saves_iterations(method, coarse_N, fine_N):
     ocp = build_p1()
     coarse = ocp.solve(method(N=coarse_N))
     ref = ocp.solve(method(N=fine_N))
-    primal = ocp.solve(method(N=fine_N), guess=_primal_only(coarse, ref.t))
+    primal = ocp.solve(method(N=fine_N), guess=_primal_only(coarse, ref.t / ref.tf * coarse.tf))
     warm = ocp.solve(method(N=fine_N), guess=coarse)
     assert warm.success and primal.success
     # measured: 8 / 16, 4 / 11, 4 / 10 iterations
