@@ -1,6 +1,7 @@
 """The built-in benchmark problems: P1 (three alphas) and the P3 plan of the spec, and four
 problems with analytic or published optima (double-integrator minimum time, block move,
-Bryson-Denham, brachistochrone). Each builds its `OCP` through the public API only.
+Bryson-Denham, brachistochrone, and the boundary layers of the hyper-sensitive problem).
+Each builds its `OCP` through the public API only.
 
 Builders and guesses are module-level functions (or partials of them), so problems pickle
 into worker processes.
@@ -16,6 +17,7 @@ import casadi as ca
 import numpy as np
 
 from ..dynamics import Model
+from .hypersensitive import HYPERSENSITIVE_SOURCE, hypersensitive_ocp, hypersensitive_optimum
 from .problems import Problem, Reference
 from .reference import p1_guess, p1_ocp, p3_guess, p3_ocp
 
@@ -217,6 +219,13 @@ def builtin_problems() -> list[Problem]:
             ),
             features=("free-time", "minimum-time", "free-final-state", "nonlinear"),
             guess=_guess_brachistochrone,
+        ),
+        Problem(
+            name="hypersensitive",
+            description="x' = -x + u from 1.5 to 1 in 1000 s, J = int (x^2 + u^2) / 2: boundary layers at both ends",
+            build=partial(hypersensitive_ocp, 1000.0),
+            references=(Reference(hypersensitive_optimum(1000.0), HYPERSENSITIVE_SOURCE, tf=1000.0),),
+            features=("fixed-time", "boundary-layer", "needs-refinement", "linear", "quadratic-cost"),
         ),
     ]
     return library

@@ -64,6 +64,9 @@ def add_bench_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     parser.add_argument("--no-figures", action="store_true", help="write the tables only")
     parser.add_argument("--list", action="store_true", help="list problems, methods and solvers, then exit")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
+    parser.add_argument("--refine", type=float, default=None, metavar="TOL", help=(
+        "refine each case's mesh to relative state error TOL (N is the first mesh; the "
+        "table's final N the last)"))
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     return parser
 
@@ -142,6 +145,15 @@ def _print_listing(info: dict[str, Any]) -> None:
     print("Solvers: " + ", ".join(f"{s} ({'yes' if ok else 'plugin missing'})" for s, ok in info["solvers"].items()))
 
 
+def _with_refine(specs: list[dict[str, Any]], tol: float | None) -> list[dict[str, Any]]:
+    """`specs` with the ``--refine`` tolerance (part of each case's key and label)."""
+    if tol is None:
+        return specs
+    if not tol > 0 or tol == float("inf"):
+        raise ValueError(f"`--refine` must be a tolerance > 0, got {tol}")
+    return [{**s, "refine": tol} for s in specs]
+
+
 def run_bench(args: argparse.Namespace) -> int:
     """Run the study that `args` (from `add_bench_arguments`) describes; return the exit code.
 
@@ -161,7 +173,7 @@ def run_bench(args: argparse.Namespace) -> int:
         jobs = args.jobs if args.jobs is not None else max(1, min(2, os.cpu_count() or 1))
         study = Study(
             _load_problems(args.problem),
-            grid(args.method or default_methods(), args.N or DEFAULT_MESHES),
+            _with_refine(grid(args.method or default_methods(), args.N or DEFAULT_MESHES), args.refine),
             args.solver or ["ipopt"],
             repeats=args.repeats,
             timeout=args.timeout,

@@ -49,6 +49,7 @@ COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("reference", "reference_kind", "s"),
     ("tf", "tf", ".6g"),
     ("iter", "iterations", "d"),
+    ("final N", "final_N", "d"),
     ("vars", "n_variables", "d"),
     ("cons", "n_constraints", "d"),
     ("nnz J", "nnz_jacobian", "d"),

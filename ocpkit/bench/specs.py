@@ -142,5 +142,5 @@ def make_transcription(spec: Mapping[str, Any]) -> Any:
     cls = getattr(ocp, cls_name, None)
     if cls is None:
         raise NotImplementedError(f"ocpkit.ocp has no {cls_name} (method {spec['method']!r})")
-    kwargs = {k: v for k, v in spec.items() if k != "method"}
+    kwargs = {k: v for k, v in spec.items() if k not in ("method", "refine")}  # refine: a solve option
     return cls(**kwargs)

@@ -29,7 +29,7 @@ __all__ = ["RECORD_FIELDS", "run_case", "failure_record", "peak_rss_mb"]
 
 RECORD_FIELDS = (
     # the case
-    "key", "problem", "method", "N", "transcription", "solver", "solver_options", "repeats",
+    "key", "problem", "method", "N", "final_N", "mesh_rounds", "transcription", "solver", "solver_options", "repeats",
     # outcome
     "success", "status", "solver_status", "reason",
     # accuracy
@@ -177,9 +177,12 @@ def run_case(case: Any) -> dict[str, Any]:
         guess = case.problem.initial_guess(case.spec)
         phase = "solve"
         sols, walls = [], []
+        refine = case.spec.get("refine")  # `ocpkit bench --refine TOL`: mesh refinement
+        extra = {} if refine is None else {"refine": refine}
         for _ in range(case.repeats):
             t0 = time.perf_counter()
-            sol = ocp.solve(transcription, solver=case.solver, solver_options=case.options or None, guess=guess)
+            sol = ocp.solve(transcription, solver=case.solver, solver_options=case.options or None,
+                            guess=guess, **extra)
             walls.append(time.perf_counter() - t0)
             sols.append(sol)
             if not sols[0].success:
@@ -220,12 +223,20 @@ def _measure(case: Any, sols: list[Any], walls: list[float], record: dict[str, A
         **{k: stats.get(k) for k in _SIZE_FIELDS},
     )
     record.update(_accuracy(case.problem, case.spec, objective, tf))
+    history = getattr(getattr(first, "stats", None), "mesh_history", None)
+    record["final_N"] = int(first.N) if hasattr(first, "N") else None
+    if history:  # refined: every round's build and solve (and error estimate) counts
+        record["mesh_rounds"] = len(history)
+        record["build_time"] = float(sum(h["build_time"] for h in history))
     costs = [_number(s.cost) for s in sols]
     if all(c is not None for c in costs):
         record["objective_spread"] = max(costs) - min(costs)
     times = []
     for s, wall in zip(sols, walls):
         t = _number(_stats_dict(getattr(s, "stats", None)).get("solve_time"))
+        rounds = getattr(getattr(s, "stats", None), "mesh_history", None)
+        if rounds:
+            t = float(sum(h["solve_time"] + h["estimate_time"] for h in rounds))
         times.append(wall if t is None else t)
     arr = np.asarray(times)
     q1, q3 = np.percentile(arr, [25, 75])

@@ -3,6 +3,7 @@
 from .collocation import DirectCollocation
 from .horizon import FixedTime, FreeTime
 from .problem import OCP
+from .refine import Refinement
 from .shooting import MultipleShooting, SingleShooting
 from .solution import Solution, SolveStats, Violation
 from .solvers import SOLVERS
@@ -16,6 +17,7 @@ __all__ = [
     "MultipleShooting",
     "SingleShooting",
     "DirectCollocation",
+    "Refinement",
     "Solution",
     "SolveStats",
     "Violation",

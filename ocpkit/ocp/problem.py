@@ -21,6 +21,7 @@ from ..errors import OCPDefinitionError, OptionError
 from .guess import Guess, repair_guess, resolve_guess, straight_line_guess
 from .horizon import FixedTime, FreeTime, as_horizon
 from .nlp import NLP, NLPBuilder
+from .refine import Refinement
 from .relations import Rows, check_symbols, parse_relations, stack_rows
 from .sampling import attach_sampling
 from .solution import Solution
@@ -343,6 +344,7 @@ class OCP:
         guess: Solution | Mapping[str, Any] | None = None,
         *,
         jit: bool = False,
+        refine: float | Refinement | None = None,
     ) -> Solution:
         """Transcribe (once) and solve.
 
@@ -362,12 +364,19 @@ class OCP:
         jit : bool, optional
             Compile the NLP's functions with the system C compiler (cached on disk; falls
             back with a warning when no compiler is present).
+        refine : float or Refinement, optional
+            Refine the mesh until the relative state error between nodes is below this
+            tolerance (`ocpkit.ocp.refine`); ``sol.stats.mesh_history`` lists the rounds.
 
         Returns
         -------
         Solution
             Also when the solver fails (``success=False``).
         """
+        if refine is not None:
+            from .refine import solve_refined
+
+            return solve_refined(self, transcription, solver, solver_options, guess, jit, refine)
         n_before = self.n_builds
         nlp = self.build(transcription, solver, solver_options, jit=jit)
         build_time = nlp.build_time if self.n_builds > n_before else 0.0

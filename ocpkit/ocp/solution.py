@@ -44,6 +44,9 @@ class SolveStats:
     transcription : str
     resim : dict or None
         Re-simulation defect, filled by `Solution.resimulate`.
+    mesh_history : list of dict or None
+        With ``OCP.solve(..., refine=)``: one dict per round (``round, N, max_error,
+        iterations, build_time, solve_time, estimate_time, success, cost, warm``).
     """
 
     iterations: int = 0
@@ -57,6 +60,7 @@ class SolveStats:
     solver: str = ""
     transcription: str = ""
     resim: dict | None = None
+    mesh_history: list | None = None
 
 
 @dataclass(frozen=True)
@@ -222,6 +226,8 @@ class Solution:
         }
         if self.stats.resim is not None:
             out["resim"] = dict(self.stats.resim)
+        if self.stats.mesh_history is not None:
+            out["mesh_history"] = [dict(r) for r in self.stats.mesh_history]
         return out
 
     def __repr__(self) -> str:

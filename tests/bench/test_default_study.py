@@ -24,9 +24,11 @@ def test_default_study_gives_the_same_table_on_dask(tmp_path, capsys):
         on_dask = _bench(["--out", str(tmp_path / "dask"), "--scheduler", cluster.scheduler_address], capsys)
     assert local["cases"] == on_dask["cases"] >= 64
     assert table_rows(on_dask["records"], times=False) == table_rows(local["records"], times=False)
-    # every reference problem has a case within 1e-4 of its optimum
+    # every reference problem has a case within 1e-4 of its optimum (but the boundary-layer
+    # problem, which needs refinement: `--refine`, tests/bench/test_hypersensitive.py)
     best = {}
     for r in local["records"]:
         if r["success"] and r["objective_rel_error"] is not None:
             best[r["problem"]] = min(best.get(r["problem"], 1.0), r["objective_rel_error"])
-    assert len(best) == 8 and max(best.values()) < 1e-4, best
+    assert len(best) == 9 and best.pop("hypersensitive") > 1e-4
+    assert max(best.values()) < 1e-4, best

@@ -1,0 +1,223 @@
+"""Mesh refinement to a tolerance: `Refinement` and the loop behind ``OCP.solve(..., refine=)``.
+
+Each round solves on the current mesh, then estimates every interval's relative state
+error between its nodes: the plan's own states (`Solution.x_at`: the collocation
+polynomial, or the shooting integrator) against an accurate integration (CVODES,
+tolerances 1e-10) of the plan's controls started at the interval's first node, at
+`Refinement.points` points inside the interval, each state scaled by ``1 + max |x_i|`` over
+the nodes (the GPOPS-II scaling). Shooting plans also carry the error of their
+piecewise-constant controls: the same integration with the controls interpolated linearly
+between neighbouring intervals (what a smooth optimal control looks like) against the
+constant one. Intervals whose error exceeds the tolerance are split into equal parts, as
+many as the method's order says are needed (at least 2, at most `Refinement.max_split`);
+the next round starts from the previous solution, primal and dual (multipliers matched by
+label, `ocpkit.ocp.duals`), with the warm-start solver settings.
+
+The result is the last round's `Solution`, with ``stats.mesh_history`` (one dict per
+round). Not meeting the tolerance within `max_rounds` or `max_intervals` is
+``success=False`` with status ``"mesh_tolerance_not_met"``, not an exception.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._validation import check_int
+from ..errors import OCPDefinitionError
+
+if TYPE_CHECKING:
+    from .problem import OCP
+    from .solution import Solution
+    from .transcription import Transcription
+
+__all__ = ["Refinement", "as_refinement", "interval_errors", "refine_mesh", "solve_refined",
+           "NOT_MET"]
+
+#: The status of a refined solution whose tolerance was not met within the limits.
+NOT_MET = "mesh_tolerance_not_met"
+
+
+@dataclass(frozen=True)
+class Refinement:
+    """How to refine a mesh.
+
+    Parameters
+    ----------
+    tol : float
+        Tolerance on the relative state error between nodes, > 0 (``1e-6``, say).
+    max_rounds : int, optional
+        Solves at most, the first included (default 10).
+    max_intervals : int, optional
+        The largest mesh allowed (default 5000); a round that would need more stops.
+    max_split : int, optional
+        The most parts one interval is split into in one round (default 4).
+    points : int, optional
+        Check points per interval for the error estimate (default 8).
+    """
+
+    tol: float
+    max_rounds: int = 10
+    max_intervals: int = 5000
+    max_split: int = 4
+    points: int = 8
+
+    def __post_init__(self) -> None:
+        try:
+            tol = float(self.tol)
+        except (TypeError, ValueError):
+            raise OCPDefinitionError(f"`tol` must be a number, got {self.tol!r}") from None
+        if not math.isfinite(tol) or tol <= 0:
+            raise OCPDefinitionError(f"`tol` must be finite and > 0, got {self.tol!r}")
+        object.__setattr__(self, "tol", tol)
+        object.__setattr__(self, "max_rounds", check_int(self.max_rounds, "max_rounds", 1))
+        object.__setattr__(self, "max_intervals", check_int(self.max_intervals, "max_intervals", 1))
+        object.__setattr__(self, "max_split", check_int(self.max_split, "max_split", 2))
+        object.__setattr__(self, "points", check_int(self.points, "points", 1))
+
+
+def as_refinement(refine: float | Refinement) -> Refinement:
+    """The `refine` argument of `OCP.solve` as a `Refinement` (a float is its tolerance)."""
+    if isinstance(refine, Refinement):
+        return refine
+    if isinstance(refine, bool) or not isinstance(refine, (int, float)):
+        raise OCPDefinitionError(
+            f"`refine` must be a tolerance (a float such as 1e-6) or a Refinement, got {refine!r}")
+    return Refinement(float(refine))
+
+
+def _order(transcription: "Transcription") -> int:
+    """The power of the step length the estimated error shrinks with inside an interval."""
+    degree = getattr(transcription, "degree", None)
+    if degree is not None:
+        return int(degree) + 1
+    return 2  # shooting: piecewise-constant controls, state error O(h^2) inside an interval
+
+
+def _integrate(model: Any, points: int, roots: np.ndarray, x0: np.ndarray, c: np.ndarray,
+               h: np.ndarray) -> NDArray[np.float64]:
+    """States at ``s = j / points`` (j = 1..points) of every interval, (N, points, nx):
+    CVODES from `x0` (N, nx) with the control polynomial through `c` (N, d, nu) at `roots`."""
+    from .resimulate import _interval_map
+
+    N = x0.shape[0]
+    F = _interval_map(model, "cvodes", points, roots).map(N)
+    pm = np.tile(np.asarray(model.param_values, dtype=float).reshape(-1, 1), (1, N))
+    X = np.asarray(F(x0.T, c.reshape(N, -1).T, h.reshape(1, -1), pm), dtype=float)
+    return X.reshape(model.nx, points, N, order="F").transpose(2, 1, 0)
+
+
+def interval_errors(sol: "Solution", points: int = 8) -> NDArray[np.float64]:
+    """Estimated relative state error of each interval of `sol`, shape (N,).
+
+    See the module's docstring: the plan's states between its nodes against an accurate
+    integration of its controls, scaled by ``1 + max |x_i|``; for piecewise-constant
+    controls, also the change the controls' linear interpolation makes.
+    """
+    model = sol.model
+    if model is None:
+        raise OCPDefinitionError("`sol` has no model (a loaded solution): cannot estimate errors")
+    N = sol.N
+    h = np.diff(sol.t)
+    s = np.arange(1, points + 1) / points
+    t_in = np.minimum(sol.t[:-1, None] + s[None, :] * h[:, None], sol.tf)  # (N, points)
+    plan = sol.x_at(t_in.ravel()).reshape(N, points, model.nx)
+    if sol.u_points is not None:
+        roots, values = sol.u_points
+    else:
+        roots, values = np.array([0.5]), sol.u[:, None, :]
+    exact = _integrate(model, points, roots, sol.x[:-1], values, h)
+    scale = 1.0 + np.abs(sol.x).max(axis=0)
+    err = (np.abs(plan - exact) / scale).max(axis=(1, 2))
+    if sol.u_points is None:
+        u = sol.u
+        left = 0.5 * (np.vstack([u[:1], u[:-1]]) + u)
+        right = 0.5 * (u + np.vstack([u[1:], u[-1:]]))
+        smooth = _integrate(model, points, np.array([0.0, 1.0]), sol.x[:-1],
+                            np.stack([left, right], axis=1), h)
+        err = np.maximum(err, (np.abs(smooth - exact) / scale).max(axis=(1, 2)))
+    return np.where(np.isfinite(err), err, np.inf)
+
+
+def refine_mesh(mesh: NDArray[np.float64], errors: NDArray[np.float64], tol: float,
+                order: int, max_split: int) -> NDArray[np.float64]:
+    """Split the intervals of `mesh` (fractions, (N,)) whose `errors` exceed `tol`.
+
+    An interval with error ``e > tol`` becomes ``ceil((e / tol) ** (1 / order))`` equal
+    parts, clipped to ``[2, max_split]``; the others stay. Returns the new fractions.
+    """
+    parts = np.ones(mesh.size, dtype=int)
+    over = errors > tol
+    with np.errstate(over="ignore", divide="ignore"):
+        need = np.ceil((errors[over] / tol) ** (1.0 / order))
+    parts[over] = np.clip(np.nan_to_num(need, nan=max_split, posinf=max_split), 2, max_split)
+    return np.repeat(mesh / parts, parts)
+
+
+def _with_mesh(transcription: "Transcription", mesh: NDArray[np.float64]) -> "Transcription":
+    from .transcription import check_mesh
+
+    new = copy.copy(transcription)
+    new.N = int(mesh.size)
+    new.mesh = check_mesh(mesh / mesh.sum(), new.N)
+    return new
+
+
+def solve_refined(ocp: "OCP", transcription: "Transcription", solver: str,
+                  solver_options: Mapping[str, Any] | None, guess: Any, jit: bool,
+                  refine: float | Refinement) -> "Solution":
+    """`OCP.solve` with mesh refinement (see the module's docstring)."""
+    spec = as_refinement(refine)
+    if not hasattr(transcription, "mesh"):
+        raise OCPDefinitionError(f"`refine` needs a transcription with a mesh, got {transcription!r}")
+    tr, history = transcription, []
+    order = _order(transcription)
+    sol = None
+    status_note = None
+    for rnd in range(1, spec.max_rounds + 1):
+        sol = ocp.solve(tr, solver, solver_options, guess, jit=jit)
+        t0 = time.perf_counter()
+        errors = interval_errors(sol, spec.points) if sol.success else np.full(sol.N, np.inf)
+        estimate_time = time.perf_counter() - t0
+        worst = float(errors.max())
+        history.append({
+            "round": rnd, "N": sol.N, "max_error": worst, "iterations": sol.stats.iterations,
+            "build_time": sol.stats.build_time, "solve_time": sol.stats.solve_time,
+            "estimate_time": estimate_time, "success": bool(sol.success), "cost": sol.cost,
+            "warm": rnd > 1,
+        })
+        if not sol.success:
+            status_note = f"round {rnd} (N = {sol.N}) failed: {sol.message}"
+            break
+        if worst <= spec.tol:
+            break
+        if rnd == spec.max_rounds:
+            status_note = (f"mesh refinement did not reach the tolerance {spec.tol:g} within "
+                           f"`max_rounds` = {spec.max_rounds}: largest relative error "
+                           f"{worst:.3g} at N = {sol.N}")
+            break
+        mesh = refine_mesh(tr.mesh, errors, spec.tol, order, spec.max_split)
+        if mesh.size > spec.max_intervals:
+            status_note = (f"mesh refinement stopped at N = {sol.N} (largest relative error "
+                           f"{worst:.3g} > tolerance {spec.tol:g}): the next mesh needs "
+                           f"{mesh.size} intervals, more than `max_intervals` = "
+                           f"{spec.max_intervals}")
+            break
+        tr, guess = _with_mesh(tr, mesh), sol
+    sol.stats.mesh_history = history
+    if status_note is None:
+        sol.message = (f"{sol.message}; mesh refined to a relative error of {history[-1]['max_error']:.2g}"
+                       f" <= {spec.tol:g} in {len(history)} round(s), N = {sol.N}")
+    else:
+        if sol.success:
+            sol.status = NOT_MET
+        sol.success = False
+        sol.message = status_note
+    return sol
