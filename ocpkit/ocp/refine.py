@@ -114,6 +114,20 @@ def _integrate(model: Any, points: int, roots: np.ndarray, x0: np.ndarray, c: np
     return X.reshape(model.nx, points, N, order="F").transpose(2, 1, 0)
 
 
+def _node_controls(t: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Piecewise-constant controls (N, nu) as values at the N+1 nodes: the line through the
+    intervals' midpoints, extrapolated linearly at both ends (N = 1: constant)."""
+    if u.shape[0] == 1:
+        return np.vstack([u, u])
+    mid = 0.5 * (t[:-1] + t[1:])
+    out = np.empty((t.size, u.shape[1]))
+    for i in range(u.shape[1]):
+        out[:, i] = np.interp(t, mid, u[:, i])
+        out[0, i] = u[0, i] + (u[0, i] - u[1, i]) * (mid[0] - t[0]) / (mid[1] - mid[0])
+        out[-1, i] = u[-1, i] + (u[-1, i] - u[-2, i]) * (t[-1] - mid[-1]) / (mid[-1] - mid[-2])
+    return out
+
+
 def interval_errors(sol: "Solution", points: int = 8) -> NDArray[np.float64]:
     """Estimated relative state error of each interval of `sol`, shape (N,).
 
@@ -137,11 +151,9 @@ def interval_errors(sol: "Solution", points: int = 8) -> NDArray[np.float64]:
     scale = 1.0 + np.abs(sol.x).max(axis=0)
     err = (np.abs(plan - exact) / scale).max(axis=(1, 2))
     if sol.u_points is None:
-        u = sol.u
-        left = 0.5 * (np.vstack([u[:1], u[:-1]]) + u)
-        right = 0.5 * (u + np.vstack([u[1:], u[-1:]]))
+        nodes = _node_controls(sol.t, sol.u)
         smooth = _integrate(model, points, np.array([0.0, 1.0]), sol.x[:-1],
-                            np.stack([left, right], axis=1), h)
+                            np.stack([nodes[:-1], nodes[1:]], axis=1), h)
         err = np.maximum(err, (np.abs(smooth - exact) / scale).max(axis=(1, 2)))
     return np.where(np.isfinite(err), err, np.inf)
 
