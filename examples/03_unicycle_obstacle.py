@@ -24,6 +24,7 @@ from _common import output_dir, parse, parser, save_figure  # noqa: E402
 
 from ocpkit.bench.reference import P1_OBSTACLE, p1_guess, p1_ocp  # noqa: E402
 from ocpkit.ocp import MultipleShooting  # noqa: E402
+from ocpkit.ocp.verdict import verdict  # noqa: E402
 from ocpkit.plotting import plot_controls, plot_plan_paths  # noqa: E402
 
 CENTRE, RADIUS, ROBOT = P1_OBSTACLE[:2], P1_OBSTACLE[2], P1_OBSTACLE[3]
@@ -47,7 +48,7 @@ def main(argv: list[str] | None = None) -> dict:
     transcription = MultipleShooting(N=args.N, integrator="euler")
     rows, results = [], {}
     header = (f"{'alpha':>6} {'side':>6} {'tf [s]':>9} {'J':>10} {'spec tf':>8} {'max|om|':>8} "
-              f"{'v range':>13} {'clear.':>8} {'iter':>5} {'solve ms':>9}")
+              f"{'v range':>13} {'clear.':>8} {'iter':>5} {'solve ms':>9}  re-simulation")
     print(header)
     print("-" * len(header))
     for alpha in ALPHAS:
@@ -58,16 +59,23 @@ def main(argv: list[str] | None = None) -> dict:
             sol.raise_for_status()
             v, om = sol.control("v"), sol.control("om")
             spec_tf = SPEC[alpha][0 if side == "right" else 2]
+            v_ = verdict(sol)  # the plan's controls integrated accurately (CVODES)
             row = dict(alpha=alpha, side=side, tf=sol.tf, cost=sol.cost, spec_tf=spec_tf,
                        max_abs_om=float(np.abs(om).max()), v_min=float(v.min()),
                        v_max=float(v.max()), clearance=clearance(sol),
-                       iterations=sol.stats.iterations, solve_ms=1e3 * sol.stats.solve_time)
+                       iterations=sol.stats.iterations, solve_ms=1e3 * sol.stats.solve_time,
+                       accurate=v_.accurate, resim_final_error=v_.final_error,
+                       resim_path_violation=v_.path_violation)
             rows.append(row)
             results[(alpha, side)] = sol
             plans[f"{side} passage, tf = {sol.tf:.4f} s, J = {sol.cost:.4f}"] = sol
             print(f"{alpha:>6} {side:>6} {sol.tf:>9.4f} {sol.cost:>10.5f} {spec_tf:>8.4f} "
                   f"{row['max_abs_om']:>8.3f} {row['v_min']:>6.3f}-{row['v_max']:<6.3f} "
-                  f"{row['clearance']:>+8.1e} {row['iterations']:>5d} {row['solve_ms']:>9.2f}")
+                  f"{row['clearance']:>+8.1e} {row['iterations']:>5d} {row['solve_ms']:>9.2f}  "
+                  f"{'accurate' if v_.accurate else 'INACCURATE'}: misses the goal by "
+                  f"{v_.final_error:.3f}, "
+                  + (f"cuts {v_.path_violation:.3f} into the obstacle"
+                     if v_.path_relative > v_.path_tol else "clears the obstacle"))
         fig = plot_plan_paths(plans, heading="th", obstacles=[(*CENTRE, RADIUS)], footprint=ROBOT,
                               title=f"P1, alpha = {alpha}: both local optima")
         save_figure(fig, out, f"p1_alpha{alpha:g}_paths.png")
@@ -77,7 +85,10 @@ def main(argv: list[str] | None = None) -> dict:
                             title=f"P1, alpha = {alpha}: controls of the right passage")
         save_figure(fig, out, f"p1_alpha{alpha:g}_controls.png")
     print("\nThe homework's published table (tf 25.06 / 14.65 / 14.47) is the right (south-east)"
-          " passage;\nforward Euler makes the left passage slightly cheaper.")
+          " passage;\nforward Euler makes the left passage slightly cheaper. Re-simulated "
+          "accurately, these Euler N = 50 plans\nmiss the goal, and "
+          "the left passages cut into the obstacle between nodes (last column): for an accurate plan use\nDirectCollocation or `refine=` "
+          "(README, \"Accuracy on demand\").")
     print(f"figures saved in {out}")
     return {"rows": rows, "out": str(out)}
 

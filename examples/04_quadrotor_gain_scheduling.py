@@ -20,6 +20,14 @@ control for its linearization and its feedforward (its gain is never picked in t
 The nearest-node rule relies on that lockstep: with ``dt = h / 10`` or RK4 it locks onto
 the start hover's node and never leaves; ``--schedule time`` tracks in every setting.
 
+The homework's plan is inaccurate: forward Euler with N = 50 and the clearance imposed at
+the nodes only. Its controls, integrated accurately (CVODES), cut 0.81 (in the constraint's
+units, squared distance) into the obstacle between nodes and miss the goal by 0.09. The
+example prints that verdict (`ocpkit.ocp.verdict`) and, beside it, an accurate plan:
+Radau collocation, N = 100, degree 3, clearance at every collocation point, whose
+re-simulation keeps the clearance to 1e-3 of (1 + 9) and ends within 1e-5 of its final
+state. Tracking in the wind below uses the homework's plan, as the homework does.
+
 The plan has many local optima: the obstacle is enforced at the nodes only, and which pair
 of consecutive nodes straddles the circle picks one of them (costs 11.169 to 11.57 within a
 few tenths of a second of tf). The reference is the one the homework's SLSQP reaches from
@@ -43,7 +51,8 @@ from ocpkit.dynamics import WindField
 from ocpkit.bench.reference import (
     P3_GOAL, P3_OBSTACLE, P3_START, p3_guess, p3_line_guess, p3_ocp,
 )
-from ocpkit.ocp import MultipleShooting, Solution
+from ocpkit.ocp import DirectCollocation, MultipleShooting, Solution
+from ocpkit.ocp.verdict import verdict
 from ocpkit.plotting import plot_controls, plot_quadrotor_paths
 
 NAME = "04_quadrotor_gain_scheduling"
@@ -79,6 +88,15 @@ def solve_quadrotor_plan(
         raise ValueError(f"`guess` must be 'bump' or 'straight_line', got {guess!r}")
     return p3_ocp().solve(MultipleShooting(N=n, integrator="euler"), solver=solver,
                           solver_options=solver_options, guess=start)
+
+
+#: The accurate plan printed beside the homework's (see the module docstring).
+ACCURATE = DirectCollocation(N=100, degree=3, path_at_collocation=True)
+
+
+def solve_accurate_plan() -> Solution:
+    """The P3 plan on `ACCURATE` (Radau collocation, N = 100), from the bump guess."""
+    return p3_ocp().solve(ACCURATE, guess=p3_guess())
 
 
 def track_in_wind(
@@ -125,7 +143,12 @@ def main(argv: Sequence[str] | None = None) -> dict:
     open_loop, closed_loop, gs = track_in_wind(plan, args.schedule, wind)
     quad = plan.model
     clearance = np.hypot(plan.state("x") - CENTRE[0], plan.state("y") - CENTRE[1])
+    accurate = solve_accurate_plan()
+    verdicts = {"homework": verdict(plan), "accurate": verdict(accurate)}
     result = {
+        "verdicts": {k: v.as_dict() for k, v in verdicts.items()},
+        "accurate_plan": {"transcription": repr(ACCURATE), "tf": float(accurate.tf),
+                          "cost": float(accurate.cost), "success": bool(accurate.success)},
         "plan": {"tf": float(plan.tf), "cost": float(plan.cost), "success": bool(plan.success),
                  "iterations": int(plan.stats.iterations),
                  "solve_time": float(plan.stats.solve_time),
@@ -140,10 +163,11 @@ def main(argv: Sequence[str] | None = None) -> dict:
     }
 
     paths = plot_quadrotor_paths(
-        {"nominal plan": plan, "open loop in wind": open_loop,
+        {"nominal plan": plan, "accurate plan (collocation, N = 100)": accurate,
+         "open loop in wind": open_loop,
          f"GS-LQR ({args.schedule}) in wind": closed_loop},
         obstacle=(*CENTRE, DRAWN_RADIUS), margin=CLEARANCE, wind=wind,
-        half_length=quad.params["l"], every=10, goal=GOAL[[0, 2]], dashed=["nominal plan"],
+        half_length=quad.params["l"], every=10, goal=GOAL[[0, 2]], dashed=["nominal plan", "accurate plan (collocation, N = 100)"],
         title="P3: planar quadrotor, nominal plan and tracking in the wind")
     thrusts = plot_controls(closed_loop.t, closed_loop.u, quad.control_names,
                             bounds=quad.control_bounds,
@@ -159,6 +183,13 @@ def main(argv: Sequence[str] | None = None) -> dict:
           f"{plan.stats.iterations} iterations, {1e3 * plan.stats.solve_time:.1f} ms")
     print(f"  min clearance {clearance.min():.4f} (>= {CLEARANCE}), thrusts in "
           f"[{plan.u.min():.2f}, {plan.u.max():.2f}] N")
+    hw, acc = verdicts["homework"], verdicts["accurate"]
+    print(f"  the homework's plan (Euler, N = 50) is {'accurate' if hw.accurate else 'INACCURATE'}: "
+          f"re-simulated with CVODES it cuts {hw.path_violation:.2f} into the obstacle between "
+          f"nodes and misses its final state by {hw.final_error:.3f}")
+    print(f"accurate plan ({ACCURATE!r}): tf = {accurate.tf:.6f} s, cost = {accurate.cost:.6f}, "
+          f"{accurate.stats.iterations} iterations")
+    print(f"  {acc.summary()}")
     print(f"open loop in wind:   final error {ol['final_error']:.4f} (ref 8.58), "
           f"closest approach {ol['closest_approach']:.4f} (ref 1.84)")
     print(f"GS-LQR ({args.schedule}): final error {cl['final_error']:.4f} (ref 0.875), "

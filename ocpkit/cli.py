@@ -109,7 +109,11 @@ def solve_reference(problem: str, *, alpha: float = 1.0, N: int = 50, method: st
 
 def _print_solution(problem: str, sol) -> None:
     s = sol.summary()
-    print(f"{problem}: {'converged' if sol.success else 'FAILED'} ({sol.status})")
+    from .ocp.verdict import verdict
+
+    v = verdict(sol) if sol.stats.resim is not None else None
+    plan = "" if v is None else f"; plan {'accurate' if v.accurate else 'INACCURATE'} by re-simulation"
+    print(f"{problem}: {'converged' if sol.success else 'FAILED'} ({sol.status}){plan}")
     print(f"  {sol.stats.transcription} on {sol.stats.solver}")
     print(f"  tf          {s['tf']:.6f} s")
     print(f"  cost        {s['cost']:.8g}")
@@ -123,8 +127,15 @@ def _print_solution(problem: str, sol) -> None:
         print(f"  re-simulation ({r['method']}): node error {r['node_error']:.2e}, "
               f"final error {r['final_error']:.2e}"
               + ("" if mpv is None else f", path violation between nodes {mpv:.2e}"))
+        _print_verdict(v)
     if not sol.success:
         print(f"  {sol.message}")
+
+
+def _print_verdict(v) -> None:
+    print(f"  verdict     {v.summary()}")
+    for line in v.warnings:
+        print(f"  WARNING: {line}")
 
 
 def run_solve(args: argparse.Namespace) -> int:
@@ -139,6 +150,10 @@ def run_solve(args: argparse.Namespace) -> int:
         return 2
     if args.json:
         out: dict[str, Any] = {"problem": args.problem, **sol.summary()}
+        if sol.stats.resim is not None:
+            from .ocp.verdict import verdict
+
+            out["verdict"] = verdict(sol).as_dict()
         if args.problem == "unicycle":
             out.update(alpha=args.alpha, side=args.side)
         print(json.dumps(out))

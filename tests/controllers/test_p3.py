@@ -108,6 +108,14 @@ def test_example_main(ex, tmp_path, capsys):
     assert len(res["figures"]) == 2 and all(Path(f).is_file() for f in res["figures"])
     out = capsys.readouterr().out
     assert "K_0 =" in out and "GS-LQR (nearest): final error 0.875" in out
+    # The homework's plan is called inaccurate, with its numbers; the accurate one beside it.
+    hw, acc = res["verdicts"]["homework"], res["verdicts"]["accurate"]
+    assert not hw["accurate"] and hw["path_violation"] == pytest.approx(0.81, abs=0.02)
+    assert hw["final_error"] > 0.05
+    assert acc["accurate"] and acc["final_error"] < 1e-4 and acc["path_relative"] <= 1e-3
+    assert res["accurate_plan"]["success"]
+    assert "the homework's plan (Euler, N = 50) is INACCURATE" in out
+    assert "plan accurate by re-simulation" in out
 
 
 def test_nearest_schedule_stalls_off_lockstep_time_schedule_does_not(ex, plan):
