@@ -102,6 +102,26 @@ def sampling_numbers() -> dict[str, float]:
             "linear_error": float(np.abs(linear - res.x[:, 0]).max())}
 
 
+def mesh_figure(tf: float, refined, path: str) -> str:
+    """The README's figure: uniform N = 100 against the refined plan, both layers and all."""
+    from pathlib import Path
+
+    from ocpkit.bench.hypersensitive import hypersensitive_state
+    from ocpkit.plotting import plot_mesh
+
+    before = hypersensitive_ocp(tf).solve(DirectCollocation(N=100, degree=3), solver_options=QUIET)
+    ref = hypersensitive_optimum(tf)
+    fig = plot_mesh(
+        {f"uniform N = 100 (cost error {_rel_error(before.cost, ref):.0e})": before,
+         f"refined N = {refined.N} (cost error {_rel_error(refined.cost, ref):.0e})": refined},
+        "x", exact=lambda t: hypersensitive_state(t, tf),
+        xlims=[(0.0, 8.0), (0.0, tf), (tf - 8.0, tf)],
+        title=f"Hyper-sensitive problem, tf = {tf:g}: mesh refinement to 1e-6")
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    return str(path)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tf", type=float, default=1000.0)
@@ -111,6 +131,8 @@ def main() -> None:
     ap.add_argument("--step", type=int, default=100, help="resolution of the uniform N search")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--figure", default=None, metavar="PNG",
+                    help="also draw the meshes (uniform N=100 before, refined after) to PNG")
     args = ap.parse_args()
     ref = hypersensitive_optimum(args.tf)
 
@@ -136,6 +158,8 @@ def main() -> None:
         "interval_ratio": sol.N / N_uniform, "time_ratio": t_ref / t_uni,
         "sampling": sampling, "blas": T.blas_report(),
     }
+    if args.figure:
+        out["figure"] = mesh_figure(args.tf, sol, args.figure)
     if args.json:
         print(json.dumps(out, indent=1))
         return

@@ -14,12 +14,14 @@ cost is written here in a form that does not overflow for large ``tf``.
 from __future__ import annotations
 
 import math
+from typing import Any
 
-import casadi as ca  # noqa: F401  (the model's ode builds casadi expressions)
+import numpy as np
 
 from ..dynamics import Model
 
-__all__ = ["hypersensitive_ocp", "hypersensitive_optimum", "HYPERSENSITIVE_SOURCE"]
+__all__ = ["hypersensitive_ocp", "hypersensitive_optimum", "hypersensitive_state",
+           "HYPERSENSITIVE_SOURCE"]
 
 HYPERSENSITIVE_SOURCE = ("analytic (Patterson, Hager & Rao 2015, the dymos hyper-sensitive "
                          "example): J* = (A^2 (1+r) + c2^2 (1-r) e^2 - (1+r) c1^2 - (1-r) c2^2) / 2")
@@ -38,6 +40,17 @@ def hypersensitive_optimum(tf: float) -> float:
     c2 = (1.5 - e) / (1.0 - e * e)
     c1 = A * e
     return 0.5 * (A * A * (1 + r) + c2 * c2 * (1 - r) * e * e - (1 + r) * c1 * c1 - (1 - r) * c2 * c2)
+
+
+def hypersensitive_state(t: Any, tf: float) -> np.ndarray:
+    """The optimal state ``x*(t)`` for horizon `tf`, shape of `t`:
+    ``A exp(r (t - tf)) + c2 exp(-r t)`` (the stable form of ``c1 e^{rt} + c2 e^{-rt}``)."""
+    r = math.sqrt(2.0)
+    e = math.exp(-r * float(tf))
+    A = (1.0 - 1.5 * e) / (1.0 - e * e)
+    c2 = (1.5 - e) / (1.0 - e * e)
+    t = np.asarray(t, dtype=float)
+    return A * np.exp(r * (t - tf)) + c2 * np.exp(-r * t)
 
 
 def hypersensitive_ocp(tf: float = 1000.0):
