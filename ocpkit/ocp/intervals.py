@@ -52,7 +52,9 @@ def interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> 
         ode = h * model.f(x, u, spec.p_model, d0)
         quad = h * spec.L(x, u)
         dae = {"x": x, "p": ca.vertcat(u, h, spec.p), "ode": ode, "quad": quad}
-        opts = dict(CVODES_OPTIONS)
+        # The running cost's quadrature under error control too: without it CVODES steps for
+        # the states alone (x' = u: one step) and the cost is off by 12 % on one interval.
+        opts = dict(CVODES_OPTIONS, quad_err_con=True)
         I = ca.integrator("cvodes_interval", "cvodes", dae, 0.0, 1.0, opts)
         xm, um, hm = ca.MX.sym("x", nx), ca.MX.sym("u", model.nu), ca.MX.sym("h")
         pm = ca.MX.sym("p", spec.p.numel())
