@@ -9,7 +9,8 @@ the nodes (the GPOPS-II scaling). Shooting plans also carry the error of their
 piecewise-constant controls: the same integration with the controls interpolated linearly
 between neighbouring intervals (what a smooth optimal control looks like) against the
 constant one. Intervals whose error exceeds the tolerance are split into equal parts, as
-many as the method's order says are needed (at least 2, at most `Refinement.max_split`);
+many as the method's order says are needed (at least 2, at most `Refinement.max_split`),
+or (``strategy="degree"``) the collocation degree rises first;
 the next round starts from the previous solution, primal and dual (multipliers matched by
 label, `ocpkit.ocp.duals`), with the warm-start solver settings.
 
@@ -39,10 +40,12 @@ if TYPE_CHECKING:
     from .transcription import Transcription
 
 __all__ = ["Refinement", "as_refinement", "interval_errors", "refine_mesh", "solve_refined",
-           "NOT_MET"]
+           "NOT_MET", "STRATEGIES"]
 
 #: The status of a refined solution whose tolerance was not met within the limits.
 NOT_MET = "mesh_tolerance_not_met"
+#: How a round refines: split intervals, or raise the collocation degree first.
+STRATEGIES = ("split", "degree")
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,12 @@ class Refinement:
         The most parts one interval is split into in one round (default 4).
     points : int, optional
         Check points per interval for the error estimate (default 8).
+    strategy : {"split", "degree"}, optional
+        "split" (default): split the intervals over the tolerance. "degree": first raise
+        the collocation degree, one per round, up to `max_degree` (for the whole mesh:
+        `DirectCollocation` has one degree), then split. Shooting always splits.
+    max_degree : int, optional
+        The highest degree "degree" raises to (default 6, at most 9).
     """
 
     tol: float
@@ -68,6 +77,8 @@ class Refinement:
     max_intervals: int = 5000
     max_split: int = 4
     points: int = 8
+    strategy: str = "split"
+    max_degree: int = 6
 
     def __post_init__(self) -> None:
         try:
@@ -81,6 +92,13 @@ class Refinement:
         object.__setattr__(self, "max_intervals", check_int(self.max_intervals, "max_intervals", 1))
         object.__setattr__(self, "max_split", check_int(self.max_split, "max_split", 2))
         object.__setattr__(self, "points", check_int(self.points, "points", 1))
+        if self.strategy not in STRATEGIES:
+            raise OCPDefinitionError(
+                f"`strategy` must be one of {', '.join(map(repr, STRATEGIES))}, got {self.strategy!r}")
+        max_degree = check_int(self.max_degree, "max_degree", 1)
+        if max_degree > 9:
+            raise OCPDefinitionError(f"`max_degree` must be <= 9, got {max_degree}")
+        object.__setattr__(self, "max_degree", max_degree)
 
 
 def as_refinement(refine: float | Refinement) -> Refinement:
@@ -182,6 +200,12 @@ def _with_mesh(transcription: "Transcription", mesh: NDArray[np.float64]) -> "Tr
     return new
 
 
+def _with_degree(transcription: "Transcription", degree: int) -> "Transcription":
+    new = copy.copy(transcription)
+    new.degree = int(degree)
+    return new
+
+
 def solve_refined(ocp: "OCP", transcription: "Transcription", solver: str,
                   solver_options: Mapping[str, Any] | None, guess: Any, jit: bool,
                   refine: float | Refinement) -> "Solution":
@@ -190,7 +214,6 @@ def solve_refined(ocp: "OCP", transcription: "Transcription", solver: str,
     if not hasattr(transcription, "mesh"):
         raise OCPDefinitionError(f"`refine` needs a transcription with a mesh, got {transcription!r}")
     tr, history = transcription, []
-    order = _order(transcription)
     sol = None
     status_note = None
     for rnd in range(1, spec.max_rounds + 1):
@@ -203,7 +226,7 @@ def solve_refined(ocp: "OCP", transcription: "Transcription", solver: str,
             "round": rnd, "N": sol.N, "max_error": worst, "iterations": sol.stats.iterations,
             "build_time": sol.stats.build_time, "solve_time": sol.stats.solve_time,
             "estimate_time": estimate_time, "success": bool(sol.success), "cost": sol.cost,
-            "warm": rnd > 1,
+            "warm": rnd > 1, "degree": getattr(tr, "degree", None),
         })
         if not sol.success:
             status_note = f"round {rnd} (N = {sol.N}) failed: {sol.message}"
@@ -215,7 +238,11 @@ def solve_refined(ocp: "OCP", transcription: "Transcription", solver: str,
                            f"`max_rounds` = {spec.max_rounds}: largest relative error "
                            f"{worst:.3g} at N = {sol.N}")
             break
-        mesh = refine_mesh(tr.mesh, errors, spec.tol, order, spec.max_split)
+        degree = getattr(tr, "degree", None)
+        if spec.strategy == "degree" and degree is not None and degree < spec.max_degree:
+            tr, guess = _with_degree(tr, degree + 1), sol
+            continue
+        mesh = refine_mesh(tr.mesh, errors, spec.tol, _order(tr), spec.max_split)
         if mesh.size > spec.max_intervals:
             status_note = (f"mesh refinement stopped at N = {sol.N} (largest relative error "
                            f"{worst:.3g} > tolerance {spec.tol:g}): the next mesh needs "

@@ -46,7 +46,7 @@ class SolveStats:
         Re-simulation defect, filled by `Solution.resimulate`.
     mesh_history : list of dict or None
         With ``OCP.solve(..., refine=)``: one dict per round (``round, N, max_error,
-        iterations, build_time, solve_time, estimate_time, success, cost, warm``).
+        iterations, build_time, solve_time, estimate_time, success, cost, warm, degree``).
     """
 
     iterations: int = 0

@@ -76,6 +76,23 @@ def test_refinement_reaches_the_boundary_layer_optimum_with_a_graded_mesh():
     assert h[middle].min() > 5 * h[~middle].min()  # the cruise is coarse, the layers fine
 
 
+def test_degrees_rise_before_intervals_split():
+    ocp, optimum = hypersensitive_ocp(10.0), hypersensitive_optimum(10.0)
+    sol = ocp.solve(DirectCollocation(N=8, degree=2),
+                    refine=Refinement(1e-6, strategy="degree", max_degree=5))
+    assert sol.success
+    history = sol.stats.mesh_history
+    degrees = [h["degree"] for h in history]
+    assert degrees[:4] == [2, 3, 4, 5]  # one degree a round, on the same mesh ...
+    assert [h["N"] for h in history[:4]] == [8, 8, 8, 8]
+    assert all(h["max_error"] > 1e-6 for h in history[:-1]) and history[-1]["max_error"] <= 1e-6
+    errs = [h["max_error"] for h in history[:4]]
+    assert errs == sorted(errs, reverse=True)  # ... each lowering the error
+    assert abs(sol.cost - optimum) / optimum < 1e-6
+    if len(history) > 4:  # ... then splitting at the top degree
+        assert history[-1]["N"] > 8 and history[-1]["degree"] == 5
+
+
 def test_a_tolerance_out_of_reach_is_a_failed_solution_with_its_history():
     sol = hypersensitive_ocp(10.0).solve(DirectCollocation(N=3, degree=2),
                                          refine=Refinement(1e-13, max_rounds=2))
@@ -146,6 +163,8 @@ def test_refine_mesh_splits_by_the_order():
     ({"tol": 1e-6, "max_rounds": 0}, r"max_rounds"),
     ({"tol": 1e-6, "max_split": 1}, r"max_split"),
     ({"tol": 1e-6, "points": 0}, r"points"),
+    ({"tol": 1e-6, "strategy": "hp"}, r"`strategy` must be one of 'split', 'degree', got 'hp'"),
+    ({"tol": 1e-6, "max_degree": 12}, r"`max_degree` must be <= 9, got 12"),
 ])
 def test_refinement_settings_are_checked(kwargs, match):
     with pytest.raises(ValueError, match=match):  # OCPDefinitionError is a ValueError
