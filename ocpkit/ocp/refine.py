@@ -15,7 +15,8 @@ the next round starts from the previous solution, primal and dual (multipliers m
 label, `ocpkit.ocp.duals`), with the warm-start solver settings.
 
 The result is the last round's `Solution`, with ``stats.mesh_history`` (one dict per
-round). Not meeting the tolerance within `max_rounds` or `max_intervals` is
+round; ``stats.build_time`` and ``stats.solve_time`` are the last round's, the totals are
+sums over the history). Not meeting the tolerance within `max_rounds` or `max_intervals` is
 ``success=False`` with status ``"mesh_tolerance_not_met"``, not an exception.
 """
 

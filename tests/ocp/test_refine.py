@@ -182,3 +182,13 @@ def test_refinement_with_cvodes_intervals():
     sol = lq_ocp().solve(MultipleShooting(N=4, integrator="cvodes"), refine=1e-4)
     _assert_stopped_when_met(sol, 1e-4)
     assert abs(sol.cost - LQ_OPTIMUM) / LQ_OPTIMUM < 1e-2
+
+
+def test_mesh_history_survives_save_and_load(tmp_path):
+    from ocpkit.ocp import Solution
+
+    sol = hypersensitive_ocp(10.0).solve(DirectCollocation(N=4), refine=1e-6)
+    back = Solution.load(sol.save(tmp_path / "refined"))
+    assert back.stats.mesh_history == sol.stats.mesh_history
+    ts = np.linspace(0.0, 10.0, 41)
+    np.testing.assert_allclose(back.x_at(ts), sol.x_at(ts), rtol=0, atol=1e-15)
