@@ -8,7 +8,7 @@ import pytest
 
 from ocpkit.bench import get_problem
 from ocpkit.bench.cli import add_bench_arguments, run_bench
-from ocpkit.bench.hypersensitive import hypersensitive_ocp, hypersensitive_optimum
+from ocpkit.bench.hypersensitive import hypersensitive_optimum
 from ocpkit.ocp import DirectCollocation
 
 
