@@ -16,19 +16,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._validation import check_name
 from ..errors import SolveError
+from .sampling import lagrange_basis, sample_controls, sample_states
 
 __all__ = ["Solution", "SolveStats", "Violation", "lagrange_basis"]
-
-
-def lagrange_basis(roots: NDArray[np.float64], s: ArrayLike) -> NDArray[np.float64]:
-    """Lagrange basis polynomials of `roots` at points `s`: shape (len(s), len(roots))."""
-    s = np.atleast_1d(np.asarray(s, dtype=float))
-    out = np.ones((s.size, roots.size))
-    for j, rj in enumerate(roots):
-        for m, rm in enumerate(roots):
-            if m != j:
-                out[:, j] *= (s - rm) / (rj - rm)
-    return out
 
 
 @dataclass
@@ -53,6 +43,9 @@ class SolveStats:
     transcription : str
     resim : dict or None
         Re-simulation defect, filled by `Solution.resimulate`.
+    mesh_history : list of dict or None
+        With ``OCP.solve(..., refine=)``: one dict per round (``round, N, max_error,
+        iterations, build_time, solve_time, estimate_time, success, cost, warm, degree``).
     """
 
     iterations: int = 0
@@ -66,6 +59,7 @@ class SolveStats:
     solver: str = ""
     transcription: str = ""
     resim: dict | None = None
+    mesh_history: list | None = None
 
 
 @dataclass(frozen=True)
@@ -126,6 +120,10 @@ class Solution:
     params: dict[str, Any] = field(default_factory=dict)
     u_points: tuple | None = field(default=None, repr=False, compare=False)
     model: Any = field(default=None, repr=False, compare=False)
+    #: Collocation states, ``(roots (d+1,), values (N, d+1, nx))``, read from the iterate
+    #: by `ocpkit.ocp.sampling.attach_sampling` (None for shooting).
+    x_points: tuple | None = field(default=None, repr=False, compare=False)
+    _sampler: Any = field(default=None, repr=False, compare=False)  # shooting: the interval map
     # The raw iterate and multipliers, for warm starts of the same NLP.
     _w: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
     _lam_x: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
@@ -156,38 +154,36 @@ class Solution:
         return self.u[:, check_name(name, self.control_names, "control")]
 
     def x_at(self, t: ArrayLike) -> NDArray[np.float64]:
-        """States at times `t`, linearly interpolated between nodes.
+        """States at times `t`, on the transcription's own polynomial (`ocpkit.ocp.sampling`).
+
+        Collocation: the interval's collocation polynomial; shooting: the transcription's
+        integrator run from the interval's first node.
 
         Parameters
         ----------
-        t : float or array_like, shape (k,)
+        t : float or array_like, shape (K,)
+            Times in ``[0, tf]``.
 
         Returns
         -------
         ndarray
-            Shape (nx,) for a scalar `t`, (nx, k) for an array (scipy ``OdeSolution``'s rule).
+            Shape (nx,) for a scalar `t`, (K, nx) for an array (time-major, as ``x``).
+
+        Raises
+        ------
+        DimensionError
+            If a time is NaN or outside ``[0, tf]``.
         """
-        tt = np.asarray(t, dtype=float)
-        out = np.stack([np.interp(tt.ravel(), self.t, self.x[:, i]) for i in range(self.x.shape[1])])
-        return out[:, 0] if tt.ndim == 0 else out
+        return sample_states(self, t)
 
     def u_at(self, t: ArrayLike) -> NDArray[np.float64]:
         """Controls at times `t`: piecewise constant (right-continuous; the last at ``tf``),
         or the collocation polynomial of the interval when `u_points` is set.
 
-        Returns shape (nu,) for a scalar `t`, (nu, k) for an array.
+        Returns shape (nu,) for a scalar `t`, (K, nu) for an array; raises `DimensionError`
+        for NaN or times outside ``[0, tf]``.
         """
-        tt = np.asarray(t, dtype=float)
-        flat = tt.ravel()
-        k = np.clip(np.searchsorted(self.t, flat, side="right") - 1, 0, self.N - 1)
-        if self.u_points is None:
-            out = self.u[k].T
-        else:
-            roots, vals = self.u_points
-            s = (flat - self.t[k]) / (self.t[k + 1] - self.t[k])
-            basis = lagrange_basis(roots, s)  # (k, d)
-            out = np.einsum("kd,kdn->nk", basis, vals[k])
-        return out[:, 0] if tt.ndim == 0 else out
+        return sample_controls(self, t)
 
     def resimulate(self, method: str = "cvodes", refine: int = 10):
         """Integrate the plan's controls accurately and report its defect.
@@ -231,6 +227,8 @@ class Solution:
         }
         if self.stats.resim is not None:
             out["resim"] = dict(self.stats.resim)
+        if self.stats.mesh_history is not None:
+            out["mesh_history"] = [dict(r) for r in self.stats.mesh_history]
         return out
 
     def __repr__(self) -> str:

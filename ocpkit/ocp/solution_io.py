@@ -94,6 +94,8 @@ def save_solution(sol: "Solution", path: str | Path) -> Path:
             arrays[key] = getattr(sol, key)
     if sol.u_points is not None:
         arrays["u_roots"], arrays["u_values"] = sol.u_points
+    if sol.x_points is not None:
+        arrays["x_roots"], arrays["x_values"] = sol.x_points
     with open(path, "wb") as fh:  # a file object: numpy adds no suffix of its own
         np.savez(fh, meta=json.dumps(meta), **arrays)
     return path
@@ -128,6 +130,8 @@ def load_solution(cls: type, path: str | Path) -> "Solution":
         extra = {k: data[k].copy() for k in ("_w", "_lam_x", "_lam_g") if k in data}
         if "u_roots" in data:
             extra["u_points"] = (data["u_roots"].copy(), data["u_values"].copy())
+        if "x_roots" in data:
+            extra["x_points"] = (data["x_roots"].copy(), data["x_values"].copy())
         t, x, u = data["t"].copy(), data["x"].copy(), data["u"].copy()
     spec = meta.get("model")
     return cls(
