@@ -227,7 +227,7 @@ class OCP:
         vals = list(self._param_values.values())
         return np.concatenate(vals) if vals else np.zeros(0)
 
-    def _spec(self) -> ProblemSpec:
+    def _spec(self, measured_initial: bool = False) -> ProblemSpec:
         p = self._p_sym()
         x, u, xf, tf = self._x_sym, self._u_sym, self._xf_sym, self._tf_sym
         pg, plb, pub, peq = stack_rows(self._path)
@@ -245,7 +245,9 @@ class OCP:
             running=fun("L", [x, u, p], self._running), terminal=fun("M", [xf, tf, p], self._terminal),
             path=fun("G", [x, u, p], pg), path_lb=plb, path_ub=pub, path_eq=peq,
             final=fun("H", [xf, tf, p], fg), final_lb=flb, final_ub=fub, final_eq=feq,
-            initial_idx=tuple(sorted(self._initial)), final_idx=tuple(sorted(self._final)),
+            initial_idx=(tuple(range(self.model.nx)) if measured_initial
+                         else tuple(sorted(self._initial))),
+            final_idx=tuple(sorted(self._final)), path_at_initial=not measured_initial,
             bounded_idx=self._bounded_states(), free_time=self.horizon.free,
             tf_fixed=None if self.horizon.free else float(self.horizon.tf),
         )
@@ -258,11 +260,14 @@ class OCP:
                 self.horizon if not self.horizon.free else "free", self._bounded_states(), jit)
 
     def build(self, transcription: Transcription, solver: str = "ipopt",
-              solver_options: Mapping[str, Any] | None = None, *, jit: bool = False) -> NLP:
+              solver_options: Mapping[str, Any] | None = None, *, jit: bool = False,
+              measured_initial: bool = False) -> NLP:
         """Build (or fetch the cached) NLP for `transcription` and `solver`.
 
         With ``jit=True`` the NLP's functions are compiled by the system C compiler and
         cached on disk (`ocpkit.ocp.jit`); without a compiler this warns and falls back.
+        With ``measured_initial=True`` (`ocpkit.controllers.MPC`) every state is fixed at
+        node 0 (values set at solve time) and path constraints skip node 0.
         """
         if not isinstance(transcription, Transcription):
             raise TypeError(
@@ -271,7 +276,7 @@ class OCP:
             )
         try:  # the re-solve path: the same request as before, nothing to check again
             quick = (self._version, transcription.key(), solver, repr(solver_options),
-                     bool(jit), self._bounded_states())
+                     bool(jit), self._bounded_states(), bool(measured_initial))
             nlp = self._quick.get(quick)
         except TypeError:  # unhashable options: take the full path
             quick, nlp = None, None
@@ -286,14 +291,14 @@ class OCP:
                 f"{type(transcription).__name__} has none. Use MultipleShooting or "
                 f"DirectCollocation with {preset.name}, or solver='ipopt'."
             )
-        key = self._key(transcription, solver, options, bool(jit))
+        key = self._key(transcription, solver, options, bool(jit)) + (bool(measured_initial),)
         nlp = self._cache.get(key)
         if nlp is not None:
             if quick is not None:
                 self._quick[quick] = nlp
             return nlp
         t0 = time.perf_counter()
-        spec = self._spec()
+        spec = self._spec(bool(measured_initial))
         p = ca.MX.sym("p", spec.p.numel()) if transcription.needs_mx else spec.p
         builder = NLPBuilder(p)
         X, U, tf = transcription.transcribe(spec, builder, stagewise=preset.stagewise)

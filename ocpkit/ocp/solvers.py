@@ -22,7 +22,7 @@ from ._solver_options import IPOPT_OPTIONS, NLPSOL_OPTIONS
 
 __all__ = ["SolverPreset", "SOLVERS", "solver_preset", "resolve_options"]
 
-_QPSOLS = ("qpoases", "osqp")
+_QPSOLS = ("qpoases", "osqp", "qrqp")
 _GENERAL_CONIC = frozenset(
     {"error_on_fail", "print_time", "record_time", "verbose", "discrete", "print_problem",
      "print_info", "print_out", "print_in", "equality"}
@@ -121,6 +121,9 @@ SOLVERS: Mapping[str, SolverPreset] = {
 
 _QPSOL_DEFAULTS = {
     "qpoases": {"printLevel": "none", "error_on_fail": False},
+    # qrqp: CasADi's own active-set QP solver, the one `generate_c` can turn into C.
+    "qrqp": {"print_iter": False, "print_header": False, "print_info": False,
+             "error_on_fail": False},
     "osqp": {"error_on_fail": False, "osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9,
                                                 "max_iter": 10000, "polish": True}},
 }

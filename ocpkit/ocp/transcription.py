@@ -49,6 +49,9 @@ class ProblemSpec:
     free_time : bool
     tf_fixed : float or None
         The final time of a fixed horizon.
+    path_at_initial : bool
+        Whether path constraints hold at node 0 too (False for a measured initial state,
+        as `ocpkit.controllers.MPC` builds it).
     """
 
     model: Any
@@ -69,6 +72,7 @@ class ProblemSpec:
     bounded_idx: tuple[int, ...]
     free_time: bool
     tf_fixed: float | None
+    path_at_initial: bool = True
 
     def L(self, x, u):
         return self.running(x, u, self.p) if self.running is not None else ca.SX(0)
@@ -187,7 +191,7 @@ class Transcription:
                 values = ca.horzsplit(spec.path.map(N + 1)(X, U_nodes, nlp.p))
             else:
                 values = [spec.path(X[:, k], U_nodes[:, k], nlp.p) for k in range(N + 1)]
-            for k in range(N + 1):
+            for k in range(0 if spec.path_at_initial else 1, N + 1):
                 nlp.constrain(values[k], spec.path_lb, spec.path_ub,
                               equality=spec.path_eq, stage=k, prio=PRIO_PATH,
                               labels=[f"path constraint {i} at node {k}" for i in range(m)])
