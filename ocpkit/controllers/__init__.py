@@ -1,8 +1,9 @@
-"""How to track a plan: the Controller protocol, LQR, gain-scheduled LQR, closed-loop simulation."""
+"""How to track a plan: the Controller protocol, LQR, gain-scheduled LQR, MPC, closed-loop simulation."""
 
 from .base import Controller
 from .lqr import LQR
+from .mpc import MPC, MPCFailure
 from .scheduled import SCHEDULES, GainScheduledLQR
 from .simulate import Simulation, simulate
 
-__all__ = ["Controller", "LQR", "GainScheduledLQR", "SCHEDULES", "Simulation", "simulate"]
+__all__ = ["Controller", "LQR", "MPC", "MPCFailure", "GainScheduledLQR", "SCHEDULES", "Simulation", "simulate"]

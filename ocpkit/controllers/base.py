@@ -29,8 +29,12 @@ class Controller(Protocol):
     1. ``t`` is a float (the time), ``x`` an array of shape (nx,) or (R, nx).
     2. The return value has shape (nu,) for a single state and (R, nu) for a stack; row ``r``
        depends only on row ``r`` of ``x``.
-    3. A call does not change the controller (no hidden state between calls), so a
-       controller can be reused across simulations.
+    3. A call does not change the controller, so a controller can be reused across
+       simulations, unless the controller has a method ``reset()``: a *stateful*
+       controller (`MPC`: its warm start and held control) may keep state between calls,
+       and `simulate` and `ocpkit.dynamics.rollout` call ``reset()`` before every run.
+       A stateful controller follows one trajectory: given a stack of several states
+       (R, nx) it raises `DimensionError`, and `rollout` refuses it for ``n_rollouts > 1``.
     """
 
     def __call__(self, t: float, x: ArrayLike) -> NDArray[np.float64]: ...

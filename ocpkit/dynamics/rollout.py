@@ -296,6 +296,13 @@ def rollout(
             raise ValueError("`steps` is required when `controls` is callable")
         if vectorized is None:
             vectorized = bool(getattr(controls, "vectorized", True))
+        reset = getattr(controls, "reset", None)
+        if callable(reset):  # a stateful controller (the Controller protocol): a fresh run
+            if R > 1:
+                raise ValueError(
+                    f"a stateful controller (one with reset(), such as MPC) follows one "
+                    f"trajectory; `n_rollouts` must be 1 with it, got {R}")
+            reset()
         policy = _closed_loop(controls, bool(vectorized), model.nu)
         table, K = None, steps
     else:

@@ -94,6 +94,7 @@ def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: 
     st = SolveStats(
         iterations=int(stats.get("iter_count", 0)), solve_time=solve_time, build_time=build_time,
         max_violation=worst, solver=nlp.preset.name, transcription=repr(nlp.transcription), **sizes,
+        objective_scale=float(stats.get("objective_scale", 1.0)),
     )
     return Solution(
         t=t, x=x, u=u, tf=tf, cost=cost, success=success, status=status, message=message,

@@ -22,6 +22,7 @@ import casadi as ca
 import numpy as np
 
 from .fastcall import BufferedCall
+from .scaling import objective_scaling, wrap_call
 
 __all__ = ["NLPBuilder", "NLP", "VarBlock", "ConBlock"]
 
@@ -144,7 +145,10 @@ class NLPBuilder:
         opts = dict(options)
         if equality_flags:
             opts["equality"] = [bool(e) for e in maps.equality]
-        problem = {"x": w, "f": self.f, "g": g, "p": self.p}
+        # fatrop scales no objective: it solves ``s * f``, ``s`` a last parameter (`.scaling`).
+        scaling = objective_scaling(self.f, w, self.p, plugin)
+        problem = {"x": w, "f": self.f, "g": g, "p": self.p} if scaling is None else {
+            "x": w, "f": scaling.sym * self.f, "g": g, "p": ca.vertcat(self.p, scaling.sym)}
         solver = ca.nlpsol(name, plugin, problem, opts)
         source = problem
         if jit:
@@ -160,7 +164,7 @@ class NLPBuilder:
         traj = ca.Function(f"{name}_traj", [w, self.p], outs)
         picks = _selection(ca.vertcat(ca.vec(X), ca.vec(U), tf), w) if len(outs) == 3 else None
         return NLP(solver=solver, traj=traj, maps=maps, w=w, g=g, f=self.f, p=self.p,
-                   options=opts, source=source, picks=picks,
+                   options=opts, source=source, picks=picks, scaling=scaling,
                    control_roots=None if self.control_points is None else self.control_points[0])
 
 
@@ -297,6 +301,8 @@ class NLP:
     picks: np.ndarray | None = field(default=None, repr=False)
     #: What the solvers are built from: the symbolic problem, or a compiled library's path.
     source: Any = field(default=None, repr=False)
+    #: The objective scaling the solver needs from its caller (`ocpkit.ocp.scaling`), or None.
+    scaling: Any = field(default=None, repr=False)
     _warm: ca.Function | None = field(default=None, repr=False)
     _sizes: dict | None = field(default=None, repr=False)
     _calls: dict = field(default_factory=dict, repr=False)  # BufferedCall per instance
@@ -369,7 +375,7 @@ class NLP:
         solver = self.warm_solver() if warm else self.solver
         caller = self._calls.get(warm)
         if caller is None or caller.fn is not solver:
-            caller = self._calls[warm] = BufferedCall(solver)
+            caller = self._calls[warm] = wrap_call(BufferedCall(solver), self.scaling)
         return caller(inputs)
 
     def trajectory(self, w: np.ndarray, pv: np.ndarray) -> list[np.ndarray]:

@@ -54,6 +54,9 @@ class SolveStats:
     transcription : str
     resim : dict or None
         Re-simulation defect, filled by `Solution.resimulate`.
+    objective_scale : float
+        The factor the solver's objective was scaled by (fatrop: IPOPT's gradient-based
+        rule, `ocpkit.ocp.scaling`; 1 when unscaled or scaled inside the solver).
     """
 
     iterations: int = 0
@@ -67,6 +70,7 @@ class SolveStats:
     solver: str = ""
     transcription: str = ""
     resim: dict | None = None
+    objective_scale: float = 1.0
 
 
 @dataclass(frozen=True)

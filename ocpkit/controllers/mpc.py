@@ -1,0 +1,398 @@
+"""`MPC`: model predictive control, an OCP re-solved from the measured state at every sample.
+
+The NLP is built once (`OCP.build` with ``measured_initial=True``: every state fixed at
+node 0 to a value set per call, path constraints and state bounds not imposed there); a
+call sets the measured state, shifts the last plan one sampling step (states, controls and
+multipliers, `ocpkit.controllers.shift`) and runs a second solver instance made for warm
+starts (small initial barrier parameter, the iteration budget). A failed re-plan is data:
+the controller applies the previous plan, shifted, and records the failure.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import DimensionError, OptionError, SolveError
+from ..ocp.fastcall import BufferedCall
+from ..ocp.guess import resolve_guess, straight_line_guess
+from ..ocp.nlp import WARM_OPTIONS, _derivative_options
+from ..ocp.problem import OCP
+from ..ocp.scaling import wrap_call
+from ..ocp.solution import Solution, SolveStats
+from ..ocp.transcription import Transcription
+from .shift import Shifter
+
+__all__ = ["MPC", "MPCFailure", "ON_FAILURE"]
+
+#: What `MPC` applies when a re-plan fails.
+ON_FAILURE = ("shift", "iterate", "raise")
+# sqpmethod's and IPOPT's statuses for a spent iteration budget (accepted in real-time mode).
+_LIMITED = ("Maximum_Iterations_Exceeded", "SOLVER_RET_LIMITED")
+
+
+@dataclass(frozen=True)
+class MPCFailure:
+    """One failed re-plan.
+
+    Attributes
+    ----------
+    t : float
+        Time of the call [s].
+    status : str
+        The solver's status (or ``"exception"``, ``"non-finite"``).
+    message : str
+    applied : str
+        What was applied instead: ``"shifted plan"``, ``"iterate"`` or ``"initial guess"``.
+    """
+
+    t: float
+    status: str
+    message: str
+    applied: str
+
+
+def _budget_options(plugin: str, max_iter: int | None, max_time: float | None) -> dict:
+    out: dict[str, Any] = {}
+    if max_iter is not None:
+        if plugin == "sqpmethod":
+            out["max_iter"] = max_iter
+        else:
+            out[plugin] = {"max_iter": max_iter}
+    if max_time is not None:
+        if plugin != "ipopt":
+            raise OptionError(f"`max_time` needs solver='ipopt' (IPOPT's max_wall_time); "
+                              f"{plugin} has no time limit: use `max_iter`")
+        out.setdefault("ipopt", {})["max_wall_time"] = max_time
+    return out
+
+
+def _merge(base: dict, extra: Mapping) -> dict:
+    out = dict(base)
+    for k, v in extra.items():
+        out[k] = _merge(out.get(k, {}), v) if isinstance(v, Mapping) else v
+    return out
+
+
+class MPC:
+    """Receding-horizon control: ``u = mpc(t, x)`` re-solves `ocp` from state `x` at time `t`.
+
+    Parameters
+    ----------
+    ocp : OCP
+        The problem over one horizon. Its own initial state, if any, is ignored: each call
+        fixes the measured state, and path constraints and state bounds do not apply to it
+        (a plant state a little inside a margin must not make the step infeasible).
+    transcription : Transcription
+        ``MultipleShooting(N=20, integrator="rk4")``, say.
+    solver : {"ipopt", "fatrop", "sqpmethod"}
+    solver_options : dict, optional
+        As for `OCP.solve`; they apply to every call.
+    sampling_time : float, optional
+        Time between re-plans [s]. A call less than this after the last re-plan returns the
+        control held from it (zero-order hold), so `simulate` may step the plant more
+        finely. Default: the first interval of a fixed horizon, ``tf * mesh[0]``; required
+        for a free horizon.
+    max_iter : int, optional
+        Iteration budget of each warm re-plan (the first call of a run, cold, keeps the
+        solver's own limit). A re-plan that spends it without converging is a failure,
+        unless `real_time`.
+    max_time : float, optional
+        Wall-time budget of each warm re-plan [s] (IPOPT only: ``max_wall_time``).
+    real_time : bool, optional
+        Real-time iterations: one SQP step per re-plan, its iterate accepted (needs
+        ``solver="sqpmethod"``; an interior-point method cannot stop after one step at a
+        useful point).
+    on_failure : {"shift", "iterate", "raise"}
+        ``"shift"`` (default): apply the previous plan, shifted to the current time, and
+        record the failure in `failures`; ``"iterate"``: apply the solver's last iterate;
+        ``"raise"``: raise `SolveError`. With no previous plan (a failed first call),
+        ``"shift"`` applies the iterate if it is finite, else the initial guess.
+    time_parameter : str, optional
+        Name of a scalar OCP parameter set to the call's time `t` before each solve, for
+        time-varying references (``ocp.parameter("t0", 0.0)``; horizon time is relative).
+    guess : Solution or dict, optional
+        Initial guess of the first (cold) solve of a run; default: the straight line from
+        the measured state to the OCP's final state.
+    jit : bool, optional
+        Compile the NLP's functions (`OCP.build`).
+
+    Attributes
+    ----------
+    plan : Solution or None
+        The last re-plan's solution (times relative to its start, `plan_time`).
+    plan_time : float or None
+        Time at which `plan` starts [s].
+    stats : list of SolveStats
+        One per re-plan since the last `reset`.
+    failures : list of MPCFailure
+    step_times : ndarray, shape (n_replans,)
+        Wall time of each re-plan [s], from the measured state to the returned control.
+    nlp : ocpkit.ocp.nlp.NLP
+        The NLP built once.
+
+    Notes
+    -----
+    An MPC keeps state between calls (the warm start, the held control), so it is a
+    stateful `Controller`: `simulate` and `rollout` call `reset` before a run, and it takes
+    one state at a time (``vectorized = False``).
+
+    Examples
+    --------
+    >>> mpc = MPC(ocp, MultipleShooting(N=20, integrator="rk4"), solver="fatrop")  # doctest: +SKIP
+    >>> sim = simulate(model, mpc, x0, dt=0.01, steps=500)                        # doctest: +SKIP
+    """
+
+    #: One state at a time: the controller's state belongs to one trajectory.
+    vectorized = False
+
+    def __init__(
+        self,
+        ocp: OCP,
+        transcription: Transcription,
+        solver: str = "ipopt",
+        solver_options: Mapping[str, Any] | None = None,
+        *,
+        sampling_time: float | None = None,
+        max_iter: int | None = None,
+        max_time: float | None = None,
+        real_time: bool = False,
+        on_failure: str = "shift",
+        time_parameter: str | None = None,
+        guess: Solution | Mapping[str, Any] | None = None,
+        jit: bool = False,
+    ) -> None:
+        if not isinstance(ocp, OCP):
+            raise TypeError(f"`ocp` must be an ocpkit OCP, got {type(ocp).__name__}")
+        if on_failure not in ON_FAILURE:
+            raise ValueError(f"`on_failure` must be one of {ON_FAILURE}, got {on_failure!r}")
+        if max_iter is not None and (not isinstance(max_iter, int) or max_iter < 1):
+            raise ValueError(f"`max_iter` must be an integer >= 1, got {max_iter!r}")
+        if max_time is not None and not (np.isfinite(max_time) and max_time > 0):
+            raise ValueError(f"`max_time` must be > 0 [s], got {max_time!r}")
+        if real_time:
+            if solver != "sqpmethod":
+                raise OptionError(f"`real_time` needs solver='sqpmethod', got {solver!r}")
+            max_iter = 1 if max_iter is None else max_iter
+        if time_parameter is not None:
+            if time_parameter not in ocp.parameters:
+                raise OptionError(f"`time_parameter` {time_parameter!r} is not a parameter of "
+                                  f"the OCP (declared: {sorted(ocp.parameters)})")
+            if ocp.parameters[time_parameter].size != 1:
+                raise DimensionError(f"`time_parameter` {time_parameter!r} must be a scalar")
+        self.ocp, self.transcription, self.solver = ocp, transcription, solver
+        self.on_failure, self.real_time = on_failure, bool(real_time)
+        self.time_parameter, self.guess = time_parameter, guess
+        self.max_iter, self.max_time = max_iter, max_time
+        n_before = ocp.n_builds
+        nlp = ocp.build(transcription, solver, solver_options, jit=jit, measured_initial=True)
+        self.nlp = nlp
+        self.build_time = nlp.build_time if ocp.n_builds > n_before else 0.0
+        horizon = ocp.horizon
+        if sampling_time is None:
+            if horizon.free:
+                raise ValueError("`sampling_time` is required with a free horizon")
+            sampling_time = float(horizon.tf) * float(transcription.mesh[0])
+        if not (np.isfinite(sampling_time) and sampling_time > 0):
+            raise ValueError(f"`sampling_time` must be > 0 [s], got {sampling_time!r}")
+        self.sampling_time = float(sampling_time)
+        maps = nlp.maps
+        self._x0_cols = maps.x_idx[0]
+        self._u0_cols = maps.u_idx[0]
+        (rows,) = [r for kind, r, _ in maps.sources if kind == "initial"]
+        self._x0_rows = rows
+        self._nx, self._nu = ocp.model.nx, ocp.model.nu
+        t0 = time.perf_counter()
+        self._shifter = Shifter(nlp.dual_layout())
+        self._warm = self._warm_solver()
+        self._cold_call = wrap_call(BufferedCall(nlp.solver), nlp.scaling)
+        self._warm_call = wrap_call(BufferedCall(self._warm), nlp.scaling)
+        self.build_time += time.perf_counter() - t0
+        self._sizes = nlp.sizes()
+        self.reset()
+
+    # -- set-up ---------------------------------------------------------------------------
+    def _warm_solver(self) -> ca.Function:
+        """A second instance for warm re-plans: warm-start settings and the budget."""
+        nlp = self.nlp
+        plugin = nlp.preset.plugin
+        opts = _merge(nlp.options, {plugin: WARM_OPTIONS[plugin]} if plugin in WARM_OPTIONS else {})
+        opts = _merge(opts, _budget_options(plugin, self.max_iter, self.max_time))
+        if plugin == "ipopt":
+            opts.update(_derivative_options(nlp.solver))
+        return ca.nlpsol(nlp.solver.name() + "_mpc", plugin, nlp.source, opts)
+
+    def reset(self) -> None:
+        """Forget the warm start, the held control and the records of the last run."""
+        self._last: tuple | None = None  # (w, lam_x, lam_g, t, tf) of the last good plan
+        self._held: NDArray[np.float64] | None = None
+        self._t_replan: float | None = None
+        self._pending: tuple | None = None  # what `plan` is made from, lazily
+        self._plan: Solution | None = None
+        self.plan_time: float | None = None
+        self.stats: list[SolveStats] = []
+        self.failures: list[MPCFailure] = []
+        self._step_times: list[float] = []
+
+    @property
+    def step_times(self) -> NDArray[np.float64]:
+        return np.array(self._step_times)
+
+    def set_parameter(self, name: str, value: ArrayLike) -> None:
+        """Set an OCP parameter for the next re-plans (a wind estimate, say); builds nothing."""
+        self.ocp.set_parameter(name, value)
+
+    # -- the call -------------------------------------------------------------------------
+    def __call__(self, t: float, x: ArrayLike) -> NDArray[np.float64]:
+        """The control to apply at time `t` in state `x`.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : array_like, shape (nx,) or (1, nx)
+
+        Returns
+        -------
+        u : ndarray, shape (nu,) (or (1, nu) for a (1, nx) state)
+
+        Raises
+        ------
+        DimensionError
+            For a stack of several states: an MPC follows one trajectory.
+        """
+        X = np.asarray(x, dtype=float)
+        single = X.ndim == 1
+        if X.shape not in ((self._nx,), (1, self._nx)):
+            raise DimensionError(
+                f"`x` must have shape ({self._nx},): an MPC is stateful and follows one "
+                f"trajectory, got shape {X.shape} (simulate each trajectory on its own)")
+        X = X.reshape(self._nx)
+        t = float(t)
+        due = (self._t_replan is None
+               or t + 1e-9 * max(1.0, abs(t)) >= self._t_replan + self.sampling_time)
+        u = self._replan(t, X) if due else self._held.copy()
+        return u if single else u[None, :]
+
+    def _bounds(self, x: NDArray[np.float64]) -> tuple[np.ndarray, ...]:
+        ocp = self.ocp
+        lbx, ubx, lbg, ubg = self.nlp.maps.bounds(
+            (ocp._x_lb, ocp._x_ub), (ocp._u_lb, ocp._u_ub),
+            (ocp.horizon.lower, ocp.horizon.upper), dict.fromkeys(range(self._nx), 0.0),
+            ocp._final)
+        lbx[self._x0_cols], ubx[self._x0_cols] = -np.inf, np.inf
+        lbg[self._x0_rows], ubg[self._x0_rows] = x, x
+        return lbx, ubx, lbg, ubg
+
+    def _cold_start(self, x: NDArray[np.float64]) -> tuple[np.ndarray, dict]:
+        ocp, nlp = self.ocp, self.nlp
+        if self.guess is not None:
+            return ocp._start(nlp, self.guess)
+        m, tau = nlp.maps, nlp.node_tau
+        g = straight_line_guess(dict(enumerate(x.tolist())), ocp._final, (ocp._x_lb, ocp._x_ub),
+                                (ocp._u_lb, ocp._u_ub), float(ocp.horizon.guess))
+        g = ocp._repair_guess(resolve_guess(None, g, tau, self._nx, self._nu), nlp.spec, tau)
+        w0 = np.zeros(m.nw)
+        if m.x_idx.size:
+            w0[m.x_idx] = g.X(m.x_tau)
+        w0[m.u_idx] = g.U(m.u_tau)
+        w0[m.tf_idx] = g.tf
+        return w0, {}
+
+    def _replan(self, t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        t_start = time.perf_counter()
+        if self.time_parameter is not None:
+            self.ocp.set_parameter(self.time_parameter, t)
+        pv = self.ocp._p_value()
+        bounds = self._bounds(x)
+        lbx, ubx, lbg, ubg = bounds
+        shifted = None
+        if self._last is not None:
+            w, lam_x, lam_g, t_last, tf_last = self._last
+            cmap, rmap = self._shifter.maps(max(t - t_last, 0.0) / tf_last)
+            shifted = cmap(w)
+            w0, duals, caller = shifted.copy(), {"lam_x0": cmap(lam_x), "lam_g0": rmap(lam_g)}, self._warm_call
+        else:
+            w0, duals = self._cold_start(x)
+            caller = self._cold_call
+        w0[self._x0_cols] = x
+        error, res, stats = None, None, {}
+        t0 = time.perf_counter()
+        try:
+            res, stats = caller(dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv, **duals))
+        except RuntimeError as exc:
+            error = str(exc).strip().splitlines()[-1] if str(exc).strip() else "error"
+        solve_time = time.perf_counter() - t0
+        status = stats.get("return_status", "exception" if error else "unknown")
+        if not isinstance(status, str):
+            status = str(stats.get("unified_return_status", status))
+        finite = res is not None and bool(np.all(np.isfinite(res["x"])))
+        ok = finite and error is None and (
+            bool(stats.get("success", False))
+            or (self.real_time and (status in _LIMITED
+                                    or stats.get("unified_return_status") in _LIMITED)))
+        if finite and not np.isfinite(res["f"]).all():
+            ok = False
+        if ok:
+            w_new = res["x"]
+            tf = float(w_new[self.nlp.maps.tf_idx[-1]]) if self.ocp.horizon.free else float(
+                self.ocp.horizon.tf)
+            self._last = (w_new, res["lam_x"], res["lam_g"], t, tf)
+            u = w_new[self._u0_cols].copy()
+        else:
+            if not finite:
+                status = "non-finite" if error is None else status
+            message = error or f"{self.nlp.preset.name}: {status}"
+            if self.on_failure == "raise":
+                raise SolveError(f"MPC re-plan at t = {t:g} failed: {message}")
+            if self.on_failure == "shift" and shifted is not None:
+                u, applied = shifted[self._u0_cols].copy(), "shifted plan"
+            elif finite:
+                u, applied = res["x"][self._u0_cols].copy(), "iterate"
+            else:
+                u, applied = w0[self._u0_cols].copy(), "initial guess"
+            self.failures.append(MPCFailure(t, status, message, applied))
+        u = np.clip(u, self.ocp._u_lb, self.ocp._u_ub)
+        self._held, self._t_replan = u, t
+        self._pending = (res, stats, error, w0, bounds, pv, solve_time)
+        self._plan, self.plan_time = None, t
+        wall = time.perf_counter() - t_start
+        self._step_times.append(wall)
+        self.stats.append(self._solve_stats(res, stats, bounds, solve_time, ok))
+        return u.copy()
+
+    def _solve_stats(self, res, stats, bounds, solve_time, ok) -> SolveStats:
+        if res is not None:
+            lbx, ubx, lbg, ubg = bounds
+            w, g = res["x"], res["g"]
+            worst = max(float(np.maximum(lbx - w, w - ubx).max(initial=0.0)),
+                        float(np.maximum(lbg - g, g - ubg).max(initial=0.0)))
+        else:
+            worst = float("nan")
+        first = len(self.stats) == 0
+        return SolveStats(
+            iterations=int(stats.get("iter_count", 0)), solve_time=solve_time,
+            build_time=self.build_time if first else 0.0, max_violation=worst,
+            solver=self.nlp.preset.name, transcription=repr(self.transcription), **self._sizes,
+            objective_scale=float(stats.get("objective_scale", 1.0)))
+
+    @property
+    def plan(self) -> Solution | None:
+        """The last re-plan as a `Solution` (made on first access), None before any."""
+        if self._plan is None and self._pending is not None:
+            from ..ocp.diagnostics import make_solution
+
+            res, stats, error, w0, bounds, pv, solve_time = self._pending
+            self._plan = make_solution(self.ocp, self.nlp, res, stats, error, w0, bounds, pv,
+                                       solve_time, 0.0)
+        return self._plan
+
+    def __repr__(self) -> str:
+        return (f"MPC({self.transcription!r}, solver={self.solver!r}, "
+                f"sampling_time={self.sampling_time:g})")
