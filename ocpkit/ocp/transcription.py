@@ -191,10 +191,15 @@ class Transcription:
                 values = ca.horzsplit(spec.path.map(N + 1)(X, U_nodes, nlp.p))
             else:
                 values = [spec.path(X[:, k], U_nodes[:, k], nlp.p) for k in range(N + 1)]
-            for k in range(0 if spec.path_at_initial else 1, N + 1):
-                nlp.constrain(values[k], spec.path_lb, spec.path_ub,
-                              equality=spec.path_eq, stage=k, prio=PRIO_PATH,
-                              labels=[f"path constraint {i} at node {k}" for i in range(m)])
+            rows = [np.arange(m)] * (N + 1)
+            if not spec.path_at_initial:  # a measured x_0: only rows that involve u_0 hold there
+                rows[0] = np.unique(np.array(spec.path.sparsity_jac(1, 0).get_triplet()[0], int))
+            for k in range(N + 1):
+                r = rows[k]
+                v = values[k] if r.size == m else values[k][r.tolist()]
+                nlp.constrain(v, spec.path_lb[r], spec.path_ub[r],
+                              equality=spec.path_eq[r], stage=k, prio=PRIO_PATH,
+                              labels=[f"path constraint {i} at node {k}" for i in r.tolist()])
         if spec.final_idx:
             idx = list(spec.final_idx)
             nlp.constrain(X[idx, N], 0.0, 0.0, stage=N, prio=PRIO_FINAL,
