@@ -33,6 +33,8 @@ __all__ = ["MPC", "MPCFailure", "ON_FAILURE"]
 
 #: What `MPC` applies when a re-plan fails.
 ON_FAILURE = ("shift", "iterate", "raise")
+#: How `MPC` starts a re-plan from the last plan.
+WARM_STARTS = ("shift", "primal", "cold")
 # sqpmethod's and IPOPT's statuses for a spent iteration budget (accepted in real-time mode).
 _LIMITED = ("Maximum_Iterations_Exceeded", "SOLVER_RET_LIMITED")
 
@@ -117,9 +119,19 @@ class MPC:
     time_parameter : str, optional
         Name of a scalar OCP parameter set to the call's time `t` before each solve, for
         time-varying references (``ocp.parameter("t0", 0.0)``; horizon time is relative).
+    warm_start : {"shift", "primal", "cold"}
+        ``"shift"`` (default): start each re-plan from the last plan shifted by the elapsed
+        time, states, controls and multipliers, on the warm-start solver instance (small
+        initial barrier parameter, the budget); ``"primal"``: the shifted states and
+        controls only, as a cold start (what a shifted guess passed as a dict to
+        `OCP.solve` gives); ``"cold"``: every call from `guess` (for comparisons).
     guess : Solution or dict, optional
         Initial guess of the first (cold) solve of a run; default: the straight line from
         the measured state to the OCP's final state.
+    cold_solver : {"ipopt", "sqpmethod"}, optional
+        Solver of the cold solves (the first call of a run), when not `solver`: with
+        ``real_time=True``, ``"ipopt"`` gives the single SQP steps a converged start.
+        Needs the same NLP layout as `solver` (not fatrop with another).
     jit : bool, optional
         Compile the NLP's functions (`OCP.build`).
 
@@ -165,13 +177,17 @@ class MPC:
         real_time: bool = False,
         on_failure: str = "shift",
         time_parameter: str | None = None,
+        warm_start: str = "shift",
         guess: Solution | Mapping[str, Any] | None = None,
+        cold_solver: str | None = None,
         jit: bool = False,
     ) -> None:
         if not isinstance(ocp, OCP):
             raise TypeError(f"`ocp` must be an ocpkit OCP, got {type(ocp).__name__}")
         if on_failure not in ON_FAILURE:
             raise ValueError(f"`on_failure` must be one of {ON_FAILURE}, got {on_failure!r}")
+        if warm_start not in WARM_STARTS:
+            raise ValueError(f"`warm_start` must be one of {WARM_STARTS}, got {warm_start!r}")
         if max_iter is not None and (not isinstance(max_iter, int) or max_iter < 1):
             raise ValueError(f"`max_iter` must be an integer >= 1, got {max_iter!r}")
         if max_time is not None and not (np.isfinite(max_time) and max_time > 0):
@@ -190,6 +206,7 @@ class MPC:
         self.on_failure, self.real_time = on_failure, bool(real_time)
         self.time_parameter, self.guess = time_parameter, guess
         self.max_iter, self.max_time = max_iter, max_time
+        self.warm_start = warm_start
         n_before = ocp.n_builds
         nlp = ocp.build(transcription, solver, solver_options, jit=jit, measured_initial=True)
         self.nlp = nlp
@@ -211,7 +228,13 @@ class MPC:
         t0 = time.perf_counter()
         self._shifter = Shifter(nlp.dual_layout())
         self._warm = self._warm_solver()
-        self._cold_call = wrap_call(BufferedCall(nlp.solver), nlp.scaling)
+        cold = nlp
+        if cold_solver is not None and cold_solver != solver:
+            cold = ocp.build(transcription, cold_solver, None, jit=jit, measured_initial=True)
+            if cold.layout[2:] != nlp.layout[2:] or cold.preset.stagewise != nlp.preset.stagewise:
+                raise OptionError(f"`cold_solver` {cold_solver!r} lays the NLP out otherwise "
+                                  f"than {solver!r}; pick one of the same kind")
+        self._cold_call = wrap_call(BufferedCall(cold.solver), cold.scaling)
         self._warm_call = wrap_call(BufferedCall(self._warm), nlp.scaling)
         self.build_time += time.perf_counter() - t0
         self._sizes = nlp.sizes()
@@ -222,7 +245,9 @@ class MPC:
         """A second instance for warm re-plans: warm-start settings and the budget."""
         nlp = self.nlp
         plugin = nlp.preset.plugin
-        opts = _merge(nlp.options, {plugin: WARM_OPTIONS[plugin]} if plugin in WARM_OPTIONS else {})
+        # The warm-start settings under the user's options, the budget over them.
+        warm = {plugin: dict(WARM_OPTIONS[plugin])} if plugin in WARM_OPTIONS else {}
+        opts = _merge(warm, nlp.options)
         opts = _merge(opts, _budget_options(plugin, self.max_iter, self.max_time))
         if plugin == "ipopt":
             opts.update(_derivative_options(nlp.solver))
@@ -317,7 +342,11 @@ class MPC:
             w, lam_x, lam_g, t_last, tf_last = self._last
             cmap, rmap = self._shifter.maps(max(t - t_last, 0.0) / tf_last)
             shifted = cmap(w)
-            w0, duals, caller = shifted.copy(), {"lam_x0": cmap(lam_x), "lam_g0": rmap(lam_g)}, self._warm_call
+        if shifted is not None and self.warm_start == "shift":
+            w0, caller = shifted.copy(), self._warm_call
+            duals = {"lam_x0": cmap(lam_x), "lam_g0": rmap(lam_g)}
+        elif shifted is not None and self.warm_start == "primal":
+            w0, duals, caller = shifted.copy(), {}, self._cold_call
         else:
             w0, duals = self._cold_start(x)
             caller = self._cold_call
@@ -335,7 +364,7 @@ class MPC:
         finite = res is not None and bool(np.all(np.isfinite(res["x"])))
         ok = finite and error is None and (
             bool(stats.get("success", False))
-            or (self.real_time and (status in _LIMITED
+            or (self.real_time and caller is self._warm_call and (status in _LIMITED
                                     or stats.get("unified_return_status") in _LIMITED)))
         if finite and not np.isfinite(res["f"]).all():
             ok = False

@@ -1,0 +1,133 @@
+"""P3 as a model-predictive-control problem: regulate the quadrotor to (10, 7) around the obstacle.
+
+The set-up of PERFORMANCE.md's MPC comparison and of `examples/06_quadrotor_mpc.py`:
+N = 20 RK4 steps of 0.1 s (a 2 s horizon), cost ``(x - x_goal)' Q (x - x_goal) + (u -
+u_hover)' R (u - u_hover)`` with the homework's LQR weights ``Q = 100 diag(1, .1, 1, .1, .1,
+.1)``, ``R = I`` (gradients near 1e3: badly scaled for fatrop), thrusts in ``[0, 0.75 m g]``
+and the obstacle margin, tightened by `MARGIN_TIGHTENING` so that the plant, integrated
+finely between the nodes, keeps the 3 m of the plan.
+
+The homework's wind pushes a wind-blind MPC into states from which no 2 s plan clears the
+obstacle (IPOPT: ``Infeasible_Problem_Detected`` at t = 1.0 s, and the plans cold from
+there are infeasible too). The controller here therefore knows the wind where the vehicle
+is: the model carries the wind acceleration as two constant states ``wx, wy`` (the
+standard disturbance-state augmentation), and `WindAwareMPC` appends the wind measured at
+the current position to the plant state. (When OCP parameters can enter the dynamics, the
+wind becomes a parameter set by ``mpc.set_parameter`` instead.)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..dynamics import Model, PlanarQuadrotor, WindField
+from ..ocp import OCP, MultipleShooting
+from .reference import P3_GOAL, P3_OBSTACLE, P3_START
+
+__all__ = ["P3_START", "P3_GOAL", "MPC_Q", "MPC_R", "MPC_N", "MPC_HORIZON", "MARGIN_TIGHTENING",
+           "P3_MPC_GUESS", "wind_aware_quadrotor", "p3_mpc_ocp", "p3_mpc", "WindAwareMPC",
+           "run_p3_mpc"]
+
+MPC_Q = 100.0 * np.diag([1.0, 0.1, 1.0, 0.1, 0.1, 0.1])
+MPC_R = np.eye(2)
+MPC_N = 20
+MPC_HORIZON = 2.0
+#: Added to the 3 m obstacle margin in the MPC's constraint (a plan holds it at the nodes
+#: only; the plant between the nodes and in the wind).
+MARGIN_TIGHTENING = 0.1
+#: First guess of a run: down and round below the obstacle (the way gravity helps; the way
+#: over the top, IPOPT's choice from the straight line, needs full thrust in this wind).
+P3_MPC_GUESS = {"x": lambda t: [2.5 * t, 2.5, 5.0 - 1.5 * t, -1.5, 0.0, 0.0, 0.0, 0.0]}
+
+
+def wind_aware_quadrotor() -> Model:
+    """P3's planar quadrotor with the wind acceleration as two more, constant states.
+
+    States ``(x, vx, y, vy, phi, om, wx, wy)``, controls ``(T1, T2)``; ``wx' = wy' = 0``.
+    """
+    quad = PlanarQuadrotor()
+
+    def ode(x, u, p):
+        wind = {"wx": x["wx"], "wy": x["wy"]}
+        return ca.vertcat(PlanarQuadrotor._ode_expr(x, u, p, wind), 0.0, 0.0)
+
+    return Model(states=[*quad.state_names, "wx", "wy"], controls=list(quad.control_names),
+                 params=quad.params, ode=ode, control_bounds=quad.control_bounds,
+                 name="planar_quadrotor_wind")
+
+
+def p3_mpc_ocp(tightening: float = MARGIN_TIGHTENING,
+               horizon: float = MPC_HORIZON) -> OCP:
+    """The MPC's OCP on `wind_aware_quadrotor` (no initial state: the MPC measures it)."""
+    model = wind_aware_quadrotor()
+    hover = 0.5 * model.params["m"] * model.params["g"]
+    goal = ca.DM(P3_GOAL)
+    Q, R = ca.DM(MPC_Q), ca.DM(MPC_R)
+    names = PlanarQuadrotor().state_names
+    ocp = OCP(model, horizon=horizon)
+
+    def running(x, u):
+        e = ca.vertcat(*[x[n] for n in names]) - goal
+        du = ca.vertcat(u["T1"] - hover, u["T2"] - hover)
+        return ca.bilin(Q, e) + ca.bilin(R, du)
+
+    ocp.minimize(running=running)
+    cx, cy, r = P3_OBSTACLE
+    ocp.subject_to_path(lambda x, u: (x["x"] - cx) ** 2 + (x["y"] - cy) ** 2
+                        >= (r + tightening) ** 2)
+    return ocp
+
+
+class WindAwareMPC:
+    """A stateful controller of the plain quadrotor: `mpc` fed the plant state and the wind.
+
+    Parameters
+    ----------
+    mpc : ocpkit.controllers.MPC
+        On `p3_mpc_ocp`.
+    wind : WindField
+        Measured at the vehicle's position at each re-plan, held over the horizon.
+    """
+
+    vectorized = False
+
+    def __init__(self, mpc: Any, wind: WindField) -> None:
+        self.mpc, self.wind = mpc, wind
+
+    def reset(self) -> None:
+        self.mpc.reset()
+
+    def __call__(self, t: float, x: ArrayLike) -> NDArray[np.float64]:
+        x = np.asarray(x, dtype=float).reshape(-1)
+        w = np.asarray(self.wind.wind(x[0], x[2]), dtype=float).reshape(-1)
+        return self.mpc(t, np.concatenate([x, w]))
+
+
+def p3_mpc(solver: str = "ipopt", solver_options: Mapping[str, Any] | None = None,
+           wind: WindField | None = None, **kwargs: Any) -> WindAwareMPC:
+    """A `WindAwareMPC` on P3 (MultipleShooting(N=20, rk4), `P3_MPC_GUESS` unless given)."""
+    from ..controllers import MPC
+
+    kwargs.setdefault("guess", P3_MPC_GUESS)
+    mpc = MPC(p3_mpc_ocp(), MultipleShooting(N=MPC_N, integrator="rk4"), solver=solver,
+              solver_options=solver_options, **kwargs)
+    return WindAwareMPC(mpc, WindField.homework() if wind is None else wind)
+
+
+def run_p3_mpc(controller: Any, steps: int = 1000, dt: float = 0.01, substeps: int = 1,
+               wind: WindField | None = None):
+    """Simulate the plain quadrotor from P3's start in the homework's wind under `controller`.
+
+    The plant is RK4 with `steps` steps of `dt` (default 10 s at 0.01 s, ten plant steps per
+    re-plan), the wind added after each step as the homework does.
+    """
+    from ..controllers import simulate
+
+    wind = WindField.homework() if wind is None else wind
+    return simulate(PlanarQuadrotor(), controller, P3_START, dt=dt, steps=steps, method="rk4",
+                    substeps=substeps, disturbance=wind, disturbance_mode="after_step")
