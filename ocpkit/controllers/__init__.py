@@ -5,5 +5,7 @@ from .lqr import LQR
 from .mpc import MPC, MPCFailure
 from .scheduled import SCHEDULES, GainScheduledLQR
 from .simulate import Simulation, simulate
+from .tvlqr import TVLQR
 
-__all__ = ["Controller", "LQR", "MPC", "MPCFailure", "GainScheduledLQR", "SCHEDULES", "Simulation", "simulate"]
+__all__ = ["Controller", "LQR", "MPC", "MPCFailure", "GainScheduledLQR", "SCHEDULES", "Simulation",
+           "simulate", "TVLQR"]

@@ -17,7 +17,7 @@ from .._validation import as_matrix
 from ..dynamics.model import Model
 from ..errors import DimensionError, SolveError
 
-__all__ = ["Controller", "check_weights", "solve_care"]
+__all__ = ["Controller", "check_weights", "solve_care", "solve_dare"]
 
 
 @runtime_checkable
@@ -124,6 +124,44 @@ def solve_care(
         raise SolveError(
             "the Riccati equation has no stabilizing solution: closed-loop eigenvalues "
             f"{np.round(E, 6).tolist()}"
+        )
+    return K, S, E
+
+
+def solve_dare(
+    Ad: NDArray[np.float64], Bd: NDArray[np.float64], Q: NDArray[np.float64], R: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.complex128]]:
+    """Infinite-horizon discrete-time LQR gain by `control.dlqr`.
+
+    Parameters
+    ----------
+    Ad : ndarray, shape (nx, nx)
+    Bd : ndarray, shape (nx, nu)
+    Q : ndarray, shape (nx, nx)
+    R : ndarray, shape (nu, nu)
+
+    Returns
+    -------
+    K : ndarray, shape (nu, nx)
+        ``(R + Bd' S Bd)^-1 Bd' S Ad``.
+    S : ndarray, shape (nx, nx)
+    E : ndarray, shape (nx,)
+        Eigenvalues of ``Ad - Bd K``.
+
+    Raises
+    ------
+    SolveError
+        No stabilizing solution (a closed-loop eigenvalue on or outside the unit circle).
+    """
+    try:
+        K, S, E = control.dlqr(Ad, Bd, Q, R)
+    except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
+        raise SolveError(f"the discrete Riccati equation has no stabilizing solution: {exc}") from exc
+    K, S, E = np.asarray(K, dtype=float), np.asarray(S, dtype=float), np.asarray(E).reshape(-1)
+    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(S))) or np.max(np.abs(E)) >= 1:
+        raise SolveError(
+            "the discrete Riccati equation has no stabilizing solution: closed-loop "
+            f"eigenvalues {np.round(E, 6).tolist()}"
         )
     return K, S, E
 

@@ -1,4 +1,8 @@
-"""`LQR`: infinite-horizon LQR about one operating point of a model's AD linearization."""
+"""`LQR`: infinite-horizon LQR about one operating point of a model's AD linearization.
+
+Continuous time by default (`control.lqr`); with ``discrete=True`` the discrete-time LQR
+(`control.dlqr`) of the linearization's exact zero-order-hold discretization at a step `dt`.
+"""
 
 from __future__ import annotations
 
@@ -7,11 +11,13 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import as_vector
-from ..dynamics.model import Model
-from .base import as_states, check_model, check_weights, solve_care
+from scipy.linalg import expm
 
-__all__ = ["LQR"]
+from .._validation import as_vector, check_positive
+from ..dynamics.model import Model
+from .base import as_states, check_model, check_weights, solve_care, solve_dare
+
+__all__ = ["LQR", "zoh_discretize"]
 
 
 class LQR:
@@ -35,6 +41,13 @@ class LQR:
         Model parameters for the linearization; the model's values when omitted.
     saturate : bool, optional
         Clip the control to the model's control bounds (default True).
+    discrete : bool, optional
+        Discrete-time LQR (default False): the gain of `control.dlqr` on the exact
+        zero-order-hold discretization ``(Ad, Bd)`` of ``(A, B)`` at step `dt`; it minimizes
+        ``sum_k (dx_k' Q dx_k + du_k' R du_k)`` (weights per step) for a controller that
+        holds its control over each step of a sampled loop.
+    dt : float, optional
+        The sampling step [s]; required with ``discrete=True``.
 
     Attributes
     ----------
@@ -43,9 +56,12 @@ class LQR:
     S : ndarray, shape (nx, nx)
         Riccati solution; ``dx0' S dx0`` is the optimal cost of the linear problem.
     E : ndarray, shape (nx,)
-        Closed-loop eigenvalues of ``A - B K``.
+        Closed-loop eigenvalues of ``A - B K`` (discrete: of ``Ad - Bd K``, inside the unit
+        circle).
     A : ndarray, shape (nx, nx)
     B : ndarray, shape (nx, nu)
+    Ad, Bd : ndarray, shapes (nx, nx), (nx, nu), or None
+        The exact discretization (``discrete=True`` only).
 
     Raises
     ------
@@ -78,6 +94,8 @@ class LQR:
         *,
         params: ArrayLike | Mapping[str, float] | None = None,
         saturate: bool = True,
+        discrete: bool = False,
+        dt: float | None = None,
     ) -> None:
         self.model = check_model(model)
         self.x_ref = as_vector(x_ref, model.nx, "x_ref")
@@ -85,8 +103,19 @@ class LQR:
         self.Q, self.R = check_weights(Q, R, model.nx, model.nu)
         self.saturate = bool(saturate)
         self.u_lower, self.u_upper = model.control_bounds_arrays()
+        self.discrete = bool(discrete)
+        if self.discrete and dt is None:
+            raise ValueError("`dt` (the sampling step) is required with `discrete=True`")
+        if not self.discrete and dt is not None:
+            raise ValueError("`dt` only applies with `discrete=True`")
+        self.dt = None if dt is None else check_positive(dt, "dt")
         self.A, self.B = model.linearize(self.x_ref, self.u_ref, p=params)
-        self.K, self.S, self.E = solve_care(self.A, self.B, self.Q, self.R)
+        self.Ad = self.Bd = None
+        if self.discrete:
+            self.Ad, self.Bd = zoh_discretize(self.A, self.B, self.dt)
+            self.K, self.S, self.E = solve_dare(self.Ad, self.Bd, self.Q, self.R)
+        else:
+            self.K, self.S, self.E = solve_care(self.A, self.B, self.Q, self.R)
 
     def __call__(self, t: float, x: ArrayLike) -> NDArray[np.float64]:
         """The control at state `x`.
@@ -126,5 +155,28 @@ class LQR:
     def __repr__(self) -> str:
         return (
             f"LQR(model={self.model.name}, x_ref={self.x_ref.tolist()}, "
-            f"u_ref={self.u_ref.tolist()}, saturate={self.saturate})"
+            f"u_ref={self.u_ref.tolist()}, saturate={self.saturate}"
+            + (f", discrete=True, dt={self.dt:g})" if self.discrete else ")")
         )
+
+
+def zoh_discretize(A: NDArray[np.float64], B: NDArray[np.float64],
+                   dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Exact zero-order-hold discretization: ``Ad = e^{A dt}``, ``Bd = int_0^dt e^{A s} ds B``.
+
+    Parameters
+    ----------
+    A : ndarray, shape (nx, nx)
+    B : ndarray, shape (nx, nu)
+    dt : float
+
+    Returns
+    -------
+    Ad : ndarray, shape (nx, nx)
+    Bd : ndarray, shape (nx, nu)
+    """
+    nx, nu = B.shape
+    M = np.zeros((nx + nu, nx + nu))
+    M[:nx, :nx], M[:nx, nx:] = A, B
+    E = expm(M * dt)
+    return E[:nx, :nx], E[:nx, nx:]

@@ -17,6 +17,9 @@ from .base import as_states, check_model, check_weights, solve_care
 __all__ = ["GainScheduledLQR", "SCHEDULES"]
 
 SCHEDULES = ("nearest", "time")
+#: A node whose gain norm exceeds this many times the median node's is flagged: its
+#: linearization is close to uncontrollable (a unicycle at v close to 0: 1632 against 6.9).
+GAIN_OUTLIER_RATIO = 20.0
 
 
 def _plan_arrays(plan: Any, model: Model) -> tuple[NDArray, NDArray, NDArray]:
@@ -85,6 +88,9 @@ class GainScheduledLQR:
     riccati_ok : ndarray of bool, shape (N+1,)
         Whether node ``i`` has its own stabilizing solution. A node without one reuses the
         gain of the nearest node (by index) that has one, with a warning naming it.
+    gain_norms : ndarray, shape (N+1,)
+        Spectral norms of the gains. A node whose norm exceeds `GAIN_OUTLIER_RATIO` times
+        the median is near-singular (close to uncontrollable) and warned about by name.
     x_nominal : ndarray, shape (N+1, nx)
     u_nominal : ndarray, shape (N+1, nu)
         The plan's controls with the last one repeated at the final node.
@@ -93,11 +99,13 @@ class GainScheduledLQR:
     Notes
     -----
     The nearest-state rule ignores time, so near a hover it can lock onto one node: on the
-    P3 plan, simulating with ``dt = h / 10`` (or RK4) in the wind holds the vehicle at the
-    start hover, whose node regulates it back, and it never leaves (final error 10.3). It
-    works in the homework because the simulation steps in lockstep with the plan
-    (``dt = h``, Euler), so each step lands next to the following node. ``"time"`` does not
-    stall (final error 0.64 to 0.66 for Euler or RK4, ``dt = h`` or ``h / 10``).
+    P3 plan, simulating more finely than the plan (``dt = h / 10``, or RK4) in the wind holds
+    the vehicle at the start hover, whose node regulates it back, and it never leaves
+    (RK4 at dt = 0.01: final error 10.3, against 0.66 with ``schedule="time"``). It works
+    in the homework because the simulation steps in lockstep with the plan (``dt = h``,
+    Euler), so each step lands next to the following node. ``"time"`` does not stall
+    (final error 0.64 to 0.66 for Euler or RK4, ``dt = h`` or ``h / 10``); use it, or
+    `TVLQR`, whenever the simulation is not in lockstep with the plan.
     """
 
     #: Calls accept a stack of states (R, nx): `rollout` passes all rollouts at once.
@@ -126,6 +134,21 @@ class GainScheduledLQR:
         self.u_lower, self.u_upper = model.control_bounds_arrays()
         self.u_nominal = np.vstack([u, u[-1:]])
         self.gains, self.S, self.riccati_ok = self._design(params)
+        self.gain_norms = np.linalg.norm(self.gains, ord=2, axis=(1, 2))
+        self._flag_outliers()
+
+    def _flag_outliers(self) -> None:
+        median = float(np.median(self.gain_norms))
+        bad = np.flatnonzero(self.gain_norms > GAIN_OUTLIER_RATIO * median)
+        if bad.size:
+            shown = ", ".join(f"node {i} (t = {self.t_nominal[i]:.4g}): {self.gain_norms[i]:.4g}"
+                              for i in bad[:5])
+            warnings.warn(
+                f"GainScheduledLQR: near-singular gains, norm above {GAIN_OUTLIER_RATIO:g} "
+                f"times the median {median:.4g}: {shown}"
+                + (f" and {bad.size - 5} more" if bad.size > 5 else "")
+                + "; the linearization there is close to uncontrollable",
+                RuntimeWarning, stacklevel=3)
 
     def _design(self, params) -> tuple[NDArray, NDArray, NDArray]:
         n1, nx, nu = self.x_nominal.shape[0], self.model.nx, self.model.nu
