@@ -316,6 +316,13 @@ class OCP:
         self.n_builds += 1
         return nlp
 
+    def to_function(self, transcription: Transcription, solver: str = "sqpmethod",
+                    solver_options: Mapping[str, Any] | None = None, **kwargs: Any) -> ca.Function:
+        """The plan as a ``casadi.Function`` ``(x0, p) -> (u0, X, U, tf)``; see `ocpkit.ocp.export`."""
+        from .export import to_function
+
+        return to_function(self, transcription, solver, solver_options, **kwargs)
+
     # -- guesses --------------------------------------------------------------------------
     def default_guess(self) -> Guess:
         """The default guess: states on the straight line between the given boundary states,

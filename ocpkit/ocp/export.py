@@ -1,0 +1,175 @@
+"""Plans exported as CasADi functions and as C code that run without ocpkit.
+
+`to_function` wraps one built NLP (`OCP.build`) and its solver in a ``casadi.Function``:
+``(x0, p[, w0]) -> (u0, X, U, tf)``. The OCP's numbers (bounds, final state) are fixed
+at export; the initial state and the parameters are inputs, the initial guess an optional
+one (otherwise the guess of the OCP's default start at export). `generate_c` writes that
+function as self-contained C source for a solver CasADi can generate code for
+(``sqpmethod`` with CasADi's own QP solver ``qrqp``), to compile with any C compiler and
+call through ``casadi.external`` or from C.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+import numpy as np
+
+from ..errors import OptionError
+from .scaling import MAX_GRADIENT, MIN_SCALE
+
+if TYPE_CHECKING:
+    from .problem import OCP
+    from .transcription import Transcription
+
+__all__ = ["to_function", "generate_c", "CODEGEN_SOLVERS"]
+
+#: Solvers whose ``nlpsol`` CasADi turns into self-contained C.
+CODEGEN_SOLVERS = ("sqpmethod",)
+
+
+def to_function(
+    ocp: "OCP",
+    transcription: "Transcription",
+    solver: str = "sqpmethod",
+    solver_options: Mapping[str, Any] | None = None,
+    *,
+    name: str = "ocp_plan",
+    with_guess: bool = False,
+    measured_initial: bool | None = None,
+) -> ca.Function:
+    """The plan of `ocp` as a ``casadi.Function`` of the initial state and the parameters.
+
+    Parameters
+    ----------
+    ocp : OCP
+    transcription : Transcription
+    solver : {"sqpmethod", "ipopt", "fatrop"}
+    solver_options : dict, optional
+        As for `OCP.solve`.
+    name : str, optional
+        The function's name (and the C symbol's, in `generate_c`).
+    with_guess : bool, optional
+        Add an input ``w0``, shape (nw,): the solver's start (`OCP.build`'s variable
+        layout; ``sol._w`` of a solution of the same NLP is one). Default: the start
+        `OCP.solve` would take at export.
+    measured_initial : bool, optional
+        Build the NLP as `ocpkit.controllers.MPC` does (every state fixed at node 0, path
+        constraints on states not imposed there). Default: True unless the OCP fixes every
+        initial state.
+
+    Returns
+    -------
+    casadi.Function
+        Inputs ``x0`` (nx,), ``p`` (n_par,) [, ``w0`` (nw,)]; outputs ``u0`` (nu,),
+        ``X`` (nx, N+1), ``U`` (nu, N), ``tf`` (1,). Column-major like CasADi: ``X.T`` is
+        ``Solution.x``.
+    """
+    nx = ocp.model.nx
+    if measured_initial is None:
+        measured_initial = set(ocp._initial) != set(range(nx))
+    nlp = ocp.build(transcription, solver, solver_options, measured_initial=measured_initial)
+    maps = nlp.maps
+    initial = {i: ocp._initial.get(i, 0.0) for i in range(nx)} if measured_initial else ocp._initial
+    lbx, ubx, lbg, ubg = maps.bounds((ocp._x_lb, ocp._x_ub), (ocp._u_lb, ocp._u_ub),
+                                     (ocp.horizon.lower, ocp.horizon.upper), initial, ocp._final)
+    (rows, idx), = [(r, i) for kind, r, i in maps.sources if kind == "initial"] or [(None, None)]
+    x0 = ca.MX.sym("x0", nx)
+    p = ca.MX.sym("p", int(nlp.p.numel()))
+    sel = ca.DM(maps.ng, nx)
+    if rows is not None:
+        lbg[rows], ubg[rows] = 0.0, 0.0
+        for r, i in zip(rows.tolist(), idx.tolist()):
+            sel[r, i] = 1.0
+    if measured_initial:  # as MPC: no bounds on the measured state itself
+        lbx[maps.x_idx[0]], ubx[maps.x_idx[0]] = -np.inf, np.inf
+    start, _ = ocp._start(nlp, None) if not measured_initial else (_measured_start(ocp, nlp), {})
+    if with_guess:
+        w0 = ca.MX.sym("w0", maps.nw)
+        inputs, names = [x0, p, w0], ["x0", "p", "w0"]
+    else:
+        w0 = ca.DM(start)
+        inputs, names = [x0, p], ["x0", "p"]
+    if measured_initial:  # the measured state is the start at node 0
+        keep = np.ones(maps.nw)
+        keep[maps.x_idx[0]] = 0.0
+        put = ca.DM(maps.nw, nx)
+        for i, j in enumerate(maps.x_idx[0].tolist()):
+            put[j, i] = 1.0
+        w0 = w0 * ca.DM(keep) + ca.mtimes(put, x0)
+    p_solver = p
+    if nlp.scaling is not None:  # IPOPT's gradient rule at the start, as `ScaledCall` does
+        g = nlp.scaling.grad(w0, p)
+        s = ca.fmax(ca.fmin(1.0, MAX_GRADIENT / ca.fmax(ca.norm_inf(g), 1e-300)), MIN_SCALE)
+        p_solver = ca.vertcat(p, s)
+    res = nlp.solver(x0=w0, p=p_solver, lbx=ca.DM(lbx), ubx=ca.DM(ubx),
+                     lbg=ca.DM(lbg) + ca.mtimes(sel, x0), ubg=ca.DM(ubg) + ca.mtimes(sel, x0))
+    X, U, tf = nlp.traj(res["x"], p)[:3]
+    return ca.Function(name, inputs, [U[:, 0], X, U, tf], names, ["u0", "X", "U", "tf"])
+
+
+def _measured_start(ocp: "OCP", nlp) -> np.ndarray:
+    """The default start of a measured-initial NLP: the OCP's default guess."""
+    from .guess import resolve_guess
+
+    m, tau = nlp.maps, nlp.node_tau
+    g = resolve_guess(None, ocp.default_guess(), tau, ocp.model.nx, ocp.model.nu)
+    w0 = np.zeros(m.nw)
+    if m.x_idx.size:
+        w0[m.x_idx] = g.X(m.x_tau)
+    w0[m.u_idx] = g.U(m.u_tau)
+    w0[m.tf_idx] = g.tf
+    return w0
+
+
+def generate_c(
+    ocp: "OCP",
+    transcription: "Transcription",
+    directory: str | Path,
+    *,
+    name: str = "ocp_plan",
+    solver_options: Mapping[str, Any] | None = None,
+    with_guess: bool = False,
+    measured_initial: bool | None = None,
+    with_header: bool = True,
+) -> Path:
+    """Write the plan function (`to_function`, solver ``sqpmethod`` with ``qrqp``) as C.
+
+    Parameters
+    ----------
+    ocp : OCP
+    transcription : Transcription
+    directory : str or Path
+        Where ``<name>.c`` (and ``<name>.h``) go; created if missing.
+    name : str, optional
+    solver_options : dict, optional
+        sqpmethod options; ``qpsol`` must stay ``"qrqp"`` (the QP solvers qpOASES and OSQP
+        are libraries CasADi does not generate).
+    with_guess, measured_initial : bool, optional
+        As for `to_function`.
+    with_header : bool, optional
+        Also write ``<name>.h``.
+
+    Returns
+    -------
+    Path
+        The C file. Compile it as a shared library (``cc -shared -fPIC -O2 <name>.c -o
+        lib<name>.so -lm``) and load it with ``casadi.external(name, path)``, or link it
+        into a C program (CasADi's generated API: ``<name>(arg, res, iw, w, mem)``).
+    """
+    options = dict(solver_options or {})
+    qpsol = options.setdefault("qpsol", "qrqp")
+    if qpsol != "qrqp":
+        raise OptionError(f"`generate_c` needs qpsol='qrqp' (CasADi generates no code for "
+                          f"{qpsol!r}), got {qpsol!r}")
+    fn = to_function(ocp, transcription, "sqpmethod", options, name=name,
+                     with_guess=with_guess, measured_initial=measured_initial)
+    folder = Path(directory)
+    folder.mkdir(parents=True, exist_ok=True)
+    cg = ca.CodeGenerator(f"{name}.c", {"with_header": bool(with_header)})
+    cg.add(fn)
+    cg.generate(str(folder) + "/")
+    return folder / f"{name}.c"
