@@ -14,6 +14,7 @@ TESTED_ELSEWHERE = {
     "01_turtlebot_rollouts": "tests/dynamics/test_rollout_examples.py",
     "02_double_integrator_rollouts": "tests/dynamics/test_rollout_examples.py",
     "04_quadrotor_gain_scheduling": "tests/controllers/test_p3.py",
+    "06_quadrotor_mpc": "tests/controllers/test_mpc_example.py",
 }
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
@@ -22,6 +23,7 @@ from scipy.integrate import solve_ivp
 from .._validation import as_matrix, check_int
 from ..dynamics.model import Model
 from ..errors import SolveError
+from ..ocp.fastcall import BufferedCall
 from .base import as_states, check_model, check_weights
 from .scheduled import _plan_arrays
 
@@ -91,14 +93,25 @@ class TVLQR:
         self.grid = check_int(grid, "grid", 1)
         self.saturate = bool(saturate)
         self.u_lower, self.u_upper = model.control_bounds_arrays()
-        self._params = params
+        # The model's AD Jacobians called through a buffer: a backward integration evaluates
+        # them thousands of times (0.27 ms a call through `Model.linearize`'s checks).
+        pv, dv = model._pd(params, None)
+        self._pd = (np.asarray(pv, dtype=float).reshape(-1), np.asarray(dv, dtype=float).reshape(-1))
+        syms = [ca.SX.sym(n, model._jac.sparsity_in(i)) for i, n in enumerate("xupd")]
+        dense = ca.Function("tvlqr_jac", syms, [ca.densify(e) for e in model._jac(*syms)],
+                            list("xupd"), ["A", "B"])
+        self._jac = BufferedCall(dense)
         self.t_grid, self.S, self.gains = self._integrate(rtol, atol)
 
     def _linearization(self, t: float, k: int):
         tn, xn = self.t_nominal, self.x_nominal
         s = (t - tn[k]) / (tn[k + 1] - tn[k])
         x = (1 - s) * xn[k] + s * xn[k + 1]
-        return self.model.linearize(x, self.u_nominal[k], p=self._params)
+        names = self._jac.names_in
+        out, _ = self._jac(dict(zip(names, (x, self.u_nominal[k], *self._pd))))
+        nx, nu = self.model.nx, self.model.nu
+        A, B = (out[n] for n in self._jac.names_out)
+        return A.reshape(nx, nx, order="F"), B.reshape(nx, nu, order="F")
 
     def _integrate(self, rtol: float, atol: float):
         nx, N, G = self.model.nx, self.u_nominal.shape[0], self.grid
