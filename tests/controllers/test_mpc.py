@@ -227,3 +227,25 @@ def test_measured_initial_state_skips_state_path_rows_at_node_zero_only():
     mpc = MPC(ocp, MultipleShooting(N=4))
     u = mpc(0.0, np.array([1.0 - 1e-5]))  # a measured state just inside the constraint
     assert mpc.plan.success and u[0] > 0
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "fatrop"])
+def test_free_horizon_mpc_shrinks_its_horizon(solver):
+    from ocpkit.ocp import FreeTime
+
+    di = DoubleIntegrator(a_max=1.0)
+    ocp = OCP(di, horizon=FreeTime(guess=3.0, lower=0.2, upper=20.0))
+    ocp.final_state([0.0, 0.0, 0.0, 0.0])
+    ocp.minimize(running=lambda x, u: 0.1 * (u["ax"] ** 2 + u["ay"] ** 2),
+                 terminal=lambda xf, tf: tf)
+    with pytest.raises(ValueError, match="sampling_time"):
+        MPC(ocp, MultipleShooting(N=20, integrator="rk4"), solver=solver)
+    mpc = MPC(ocp, MultipleShooting(N=20, integrator="rk4"), solver=solver, sampling_time=0.1)
+    x, tfs = np.array([1.0, -0.5, 0.0, 0.0]), []
+    for k in range(8):
+        mpc(0.1 * k, x)
+        tfs.append(mpc.plan.tf)
+        x = mpc.plan.x_at(0.1)  # the plant follows the plan's own prediction
+    assert not mpc.failures
+    np.testing.assert_allclose(np.diff(tfs), -0.1, atol=0.015)  # time to go shrinks with time
+    assert np.median([s.iterations for s in mpc.stats[1:]]) < mpc.stats[0].iterations
