@@ -16,7 +16,8 @@ Targets (issue 15): median <= 0.5 ms on the fastest ocpkit path and <= 1.5 ms on
 95th percentile <= 3x the median, >= 5x the Opti loop and rockit, >= 10x do-mpc; final
 error below GS-LQR's 0.875 with the 3 m margin kept, no failed step.
 
-Run: ``python benchmarks/mpc.py [--repeats R] [--only NAME ...] [--json] [--plot PATH]``.
+Run: ``python benchmarks/mpc.py [--repeats R] [--only NAME ...] [--json] [--plot PATH]``
+(figure by default in ``out/benchmarks/mpc_step_times.png``).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import json  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -38,6 +40,7 @@ from ocpkit.bench.reference import P3_OBSTACLE  # noqa: E402
 from ocpkit.dynamics import WindField  # noqa: E402
 
 SAMPLE = 0.1
+REPO = Path(__file__).resolve().parent.parent
 WIND = WindField.homework()
 
 
@@ -101,6 +104,8 @@ def _policies(only):
 
     ocpkit = [
         ("ocpkit MPC + IPOPT", lambda: OcpkitPolicy("ocpkit MPC + IPOPT", "ipopt")),
+        ("ocpkit MPC + IPOPT, shifted primal only", lambda: OcpkitPolicy(
+            "ocpkit MPC + IPOPT, shifted primal only", "ipopt", warm_start="primal")),
         ("ocpkit MPC + fatrop", lambda: OcpkitPolicy("ocpkit MPC + fatrop", "fatrop")),
         ("ocpkit MPC + SQP-RTI (qrqp)", lambda: OcpkitPolicy(
             "ocpkit MPC + SQP-RTI (qrqp)", "sqpmethod", {"qpsol": "qrqp"}, real_time=True,
@@ -190,7 +195,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="closed-loop runs per approach")
     ap.add_argument("--only", nargs="*", default=None, help="approaches whose name contains any")
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--plot", default=None, help="save the step-time distribution figure here")
+    ap.add_argument("--plot", default=str(REPO / "out" / "benchmarks" / "mpc_step_times.png"),
+                    help="where the step-time distribution figure goes ('' for none)")
     args = ap.parse_args(argv)
     rows, skipped = {}, []
     for name, make in _policies(args.only):
@@ -220,7 +226,10 @@ def main(argv=None) -> int:
         for line in _targets(rows):
             print("target: " + line)
     if args.plot and rows:
+        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
         _plot(rows, args.plot)
+        if not args.json:
+            print(f"figure: {args.plot}")
     return 0
 
 

@@ -37,6 +37,11 @@ ON_FAILURE = ("shift", "iterate", "raise")
 WARM_STARTS = ("shift", "primal", "cold")
 # sqpmethod's and IPOPT's statuses for a spent iteration budget (accepted in real-time mode).
 _LIMITED = ("Maximum_Iterations_Exceeded", "SOLVER_RET_LIMITED")
+# Warm-start settings of the re-plans over `ocpkit.ocp.nlp.WARM_OPTIONS`. fatrop, which
+# takes no multipliers, with a barrier parameter of 1e-4 rather than 1e-6 on the P3 MPC in
+# wind: 648 iterations in 99 re-plans against 797, at most 27 a step against 68 (95th
+# percentile of the step time 6 ms against 18 ms), the median 5 iterations against 4.
+MPC_WARM_OPTIONS = {"fatrop": {"mu_init": 1e-4}}
 
 
 @dataclass(frozen=True)
@@ -79,6 +84,13 @@ def _merge(base: dict, extra: Mapping) -> dict:
     out = dict(base)
     for k, v in extra.items():
         out[k] = _merge(out.get(k, {}), v) if isinstance(v, Mapping) else v
+    return out
+
+
+def _active_only(lam: NDArray[np.float64], rtol: float = 1e-6) -> NDArray[np.float64]:
+    """`lam` with the multipliers below `rtol` of the largest set to zero."""
+    out = lam.copy()
+    out[np.abs(out) < rtol * max(1.0, float(np.abs(out).max(initial=0.0)))] = 0.0
     return out
 
 
@@ -235,6 +247,10 @@ class MPC:
                 raise OptionError(f"`cold_solver` {cold_solver!r} lays the NLP out otherwise "
                                   f"than {solver!r}; pick one of the same kind")
         self._cold_call = wrap_call(BufferedCall(cold.solver), cold.scaling)
+        # An interior point's multipliers of inactive constraints are tiny, not zero; an SQP
+        # active-set QP started from them takes every bound as active (the first warm step
+        # of P3 with real-time iterations: 26 ms against 0.6 ms).
+        self._sqp_after_ip = nlp.preset.plugin == "sqpmethod" and cold.preset.plugin != "sqpmethod"
         self._warm_call = wrap_call(BufferedCall(self._warm), nlp.scaling)
         self.build_time += time.perf_counter() - t0
         self._sizes = nlp.sizes()
@@ -246,7 +262,8 @@ class MPC:
         nlp = self.nlp
         plugin = nlp.preset.plugin
         # The warm-start settings under the user's options, the budget over them.
-        warm = {plugin: dict(WARM_OPTIONS[plugin])} if plugin in WARM_OPTIONS else {}
+        warm = {plugin: {**WARM_OPTIONS.get(plugin, {}), **MPC_WARM_OPTIONS.get(plugin, {})}}
+        warm = warm if warm[plugin] else {}
         opts = _merge(warm, nlp.options)
         opts = _merge(opts, _budget_options(plugin, self.max_iter, self.max_time))
         if plugin == "ipopt":
@@ -372,7 +389,10 @@ class MPC:
             w_new = res["x"]
             tf = float(w_new[self.nlp.maps.tf_idx[-1]]) if self.ocp.horizon.free else float(
                 self.ocp.horizon.tf)
-            self._last = (w_new, res["lam_x"], res["lam_g"], t, tf)
+            lam_x, lam_g = res["lam_x"], res["lam_g"]
+            if self._sqp_after_ip and caller is self._cold_call:
+                lam_x, lam_g = _active_only(lam_x), _active_only(lam_g)
+            self._last = (w_new, lam_x, lam_g, t, tf)
             u = w_new[self._u0_cols].copy()
         else:
             if not finite:

@@ -95,6 +95,7 @@ def simulate(
     controller : Controller, or array_like of shape (steps, nu)
         A feedback law ``u = controller(t, x)`` called with ``x`` of shape (nx,) (or with
         (1, nx) if it has a true attribute ``vectorized``); an array is applied open loop.
+        A stateful controller (one with ``reset()``, such as `MPC`) is reset first.
     x0 : array_like, shape (nx,)
     dt : float
         Step length, > 0.
