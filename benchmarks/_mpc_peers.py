@@ -4,10 +4,11 @@ Each is a policy ``step(xa) -> (u, ok)`` on the wind-aware state ``xa`` (8,) (th
 state and the wind measured there) solving the same problem as
 `ocpkit.bench.mpc_reference.p3_mpc_ocp`: N = 20 RK4 steps of 0.1 s, the same cost, thrust
 bounds and tightened obstacle margin, not imposed on the measured state (rockit:
-``include_first=False``; do-mpc imposes its nonlinear constraints at the first stage too,
-which is harmless here because the plants' states stay outside the tightened margin). Each
-warm-starts from its own last solution as its documentation suggests. A missing package
-raises ImportError, which the script reports as a skip.
+``include_first=False``), except by do-mpc, which imposes its nonlinear constraints at the
+first stage too: a plant state a little inside the tightened margin makes its step
+infeasible (the failed steps of its row). Each warm-starts from its own last solution as
+its documentation suggests. A missing package raises ImportError, which the script
+reports as a skip.
 """
 
 from __future__ import annotations
@@ -177,7 +178,6 @@ class DoMPCLoop:
     def step(self, xa):
         mpc = self.mpc
         if not self._started:
-            X, U = first_guess(xa)
             mpc.x0 = np.asarray(xa).reshape(-1, 1)
             mpc.set_initial_guess()
             self._started = True

@@ -12,87 +12,22 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
-import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import DimensionError, OptionError, SolveError
 from ..ocp.fastcall import BufferedCall
 from ..ocp.guess import resolve_guess, straight_line_guess
-from ..ocp.nlp import WARM_OPTIONS, _derivative_options
 from ..ocp.problem import OCP
 from ..ocp.scaling import wrap_call
 from ..ocp.solution import Solution, SolveStats
 from ..ocp.transcription import Transcription
+from .mpc_setup import LIMITED, ON_FAILURE, WARM_STARTS, MPCFailure, active_only, warm_solver
 from .shift import Shifter
 
 __all__ = ["MPC", "MPCFailure", "ON_FAILURE"]
-
-#: What `MPC` applies when a re-plan fails.
-ON_FAILURE = ("shift", "iterate", "raise")
-#: How `MPC` starts a re-plan from the last plan.
-WARM_STARTS = ("shift", "primal", "cold")
-# sqpmethod's and IPOPT's statuses for a spent iteration budget (accepted in real-time mode).
-_LIMITED = ("Maximum_Iterations_Exceeded", "SOLVER_RET_LIMITED")
-# Warm-start settings of the re-plans over `ocpkit.ocp.nlp.WARM_OPTIONS`. fatrop, which
-# takes no multipliers, with a barrier parameter of 1e-4 rather than 1e-6 on the P3 MPC in
-# wind: 648 iterations in 99 re-plans against 797, at most 27 a step against 68 (95th
-# percentile of the step time 6 ms against 18 ms), the median 5 iterations against 4.
-MPC_WARM_OPTIONS = {"fatrop": {"mu_init": 1e-4}}
-
-
-@dataclass(frozen=True)
-class MPCFailure:
-    """One failed re-plan.
-
-    Attributes
-    ----------
-    t : float
-        Time of the call [s].
-    status : str
-        The solver's status (or ``"exception"``, ``"non-finite"``).
-    message : str
-    applied : str
-        What was applied instead: ``"shifted plan"``, ``"iterate"`` or ``"initial guess"``.
-    """
-
-    t: float
-    status: str
-    message: str
-    applied: str
-
-
-def _budget_options(plugin: str, max_iter: int | None, max_time: float | None) -> dict:
-    out: dict[str, Any] = {}
-    if max_iter is not None:
-        if plugin == "sqpmethod":
-            out["max_iter"] = max_iter
-        else:
-            out[plugin] = {"max_iter": max_iter}
-    if max_time is not None:
-        if plugin != "ipopt":
-            raise OptionError(f"`max_time` needs solver='ipopt' (IPOPT's max_wall_time); "
-                              f"{plugin} has no time limit: use `max_iter`")
-        out.setdefault("ipopt", {})["max_wall_time"] = max_time
-    return out
-
-
-def _merge(base: dict, extra: Mapping) -> dict:
-    out = dict(base)
-    for k, v in extra.items():
-        out[k] = _merge(out.get(k, {}), v) if isinstance(v, Mapping) else v
-    return out
-
-
-def _active_only(lam: NDArray[np.float64], rtol: float = 1e-6) -> NDArray[np.float64]:
-    """`lam` with the multipliers below `rtol` of the largest set to zero."""
-    out = lam.copy()
-    out[np.abs(out) < rtol * max(1.0, float(np.abs(out).max(initial=0.0)))] = 0.0
-    return out
-
 
 class MPC:
     """Receding-horizon control: ``u = mpc(t, x)`` re-solves `ocp` from state `x` at time `t`.
@@ -239,7 +174,7 @@ class MPC:
         self._nx, self._nu = ocp.model.nx, ocp.model.nu
         t0 = time.perf_counter()
         self._shifter = Shifter(nlp.dual_layout())
-        self._warm = self._warm_solver()
+        self._warm = warm_solver(nlp, max_iter, max_time)
         cold = nlp
         if cold_solver is not None and cold_solver != solver:
             cold = ocp.build(transcription, cold_solver, None, jit=jit, measured_initial=True)
@@ -257,19 +192,6 @@ class MPC:
         self.reset()
 
     # -- set-up ---------------------------------------------------------------------------
-    def _warm_solver(self) -> ca.Function:
-        """A second instance for warm re-plans: warm-start settings and the budget."""
-        nlp = self.nlp
-        plugin = nlp.preset.plugin
-        # The warm-start settings under the user's options, the budget over them.
-        warm = {plugin: {**WARM_OPTIONS.get(plugin, {}), **MPC_WARM_OPTIONS.get(plugin, {})}}
-        warm = warm if warm[plugin] else {}
-        opts = _merge(warm, nlp.options)
-        opts = _merge(opts, _budget_options(plugin, self.max_iter, self.max_time))
-        if plugin == "ipopt":
-            opts.update(_derivative_options(nlp.solver))
-        return ca.nlpsol(nlp.solver.name() + "_mpc", plugin, nlp.source, opts)
-
     def reset(self) -> None:
         """Forget the warm start, the held control and the records of the last run."""
         self._last: tuple | None = None  # (w, lam_x, lam_g, t, tf) of the last good plan
@@ -381,8 +303,8 @@ class MPC:
         finite = res is not None and bool(np.all(np.isfinite(res["x"])))
         ok = finite and error is None and (
             bool(stats.get("success", False))
-            or (self.real_time and caller is self._warm_call and (status in _LIMITED
-                                    or stats.get("unified_return_status") in _LIMITED)))
+            or (self.real_time and caller is self._warm_call and (status in LIMITED
+                                    or stats.get("unified_return_status") in LIMITED)))
         if finite and not np.isfinite(res["f"]).all():
             ok = False
         if ok:
@@ -391,7 +313,7 @@ class MPC:
                 self.ocp.horizon.tf)
             lam_x, lam_g = res["lam_x"], res["lam_g"]
             if self._sqp_after_ip and caller is self._cold_call:
-                lam_x, lam_g = _active_only(lam_x), _active_only(lam_g)
+                lam_x, lam_g = active_only(lam_x), active_only(lam_g)
             self._last = (w_new, lam_x, lam_g, t, tf)
             u = w_new[self._u0_cols].copy()
         else:

@@ -1,0 +1,95 @@
+"""The solver instances and records behind `ocpkit.controllers.MPC`.
+
+The warm-start instance of a re-plan (`warm_solver`: warm-start settings, the iteration and
+time budgets), what a failed re-plan records (`MPCFailure`), and the choices MPC takes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import OptionError
+from ..ocp.nlp import NLP, WARM_OPTIONS, _derivative_options
+
+__all__ = ["MPCFailure", "ON_FAILURE", "WARM_STARTS", "LIMITED", "MPC_WARM_OPTIONS",
+           "warm_solver", "active_only"]
+
+#: What `MPC` applies when a re-plan fails.
+ON_FAILURE = ("shift", "iterate", "raise")
+#: How `MPC` starts a re-plan from the last plan.
+WARM_STARTS = ("shift", "primal", "cold")
+#: sqpmethod's and IPOPT's statuses for a spent iteration budget (accepted in real-time mode).
+LIMITED = ("Maximum_Iterations_Exceeded", "SOLVER_RET_LIMITED")
+# Warm-start settings of the re-plans over `ocpkit.ocp.nlp.WARM_OPTIONS`. fatrop, which
+# takes no multipliers, with a barrier parameter of 1e-4 rather than 1e-6 on the P3 MPC in
+# wind: 648 iterations in 99 re-plans against 797, at most 27 a step against 68 (95th
+# percentile of the step time 6 ms against 18 ms), the median 5 iterations against 4.
+MPC_WARM_OPTIONS = {"fatrop": {"mu_init": 1e-4}}
+
+
+@dataclass(frozen=True)
+class MPCFailure:
+    """One failed re-plan.
+
+    Attributes
+    ----------
+    t : float
+        Time of the call [s].
+    status : str
+        The solver's status (or ``"exception"``, ``"non-finite"``).
+    message : str
+    applied : str
+        What was applied instead: ``"shifted plan"``, ``"iterate"`` or ``"initial guess"``.
+    """
+
+    t: float
+    status: str
+    message: str
+    applied: str
+
+
+def _budget_options(plugin: str, max_iter: int | None, max_time: float | None) -> dict:
+    out: dict[str, Any] = {}
+    if max_iter is not None:
+        if plugin == "sqpmethod":
+            out["max_iter"] = max_iter
+        else:
+            out[plugin] = {"max_iter": max_iter}
+    if max_time is not None:
+        if plugin != "ipopt":
+            raise OptionError(f"`max_time` needs solver='ipopt' (IPOPT's max_wall_time); "
+                              f"{plugin} has no time limit: use `max_iter`")
+        out.setdefault("ipopt", {})["max_wall_time"] = max_time
+    return out
+
+
+def _merge(base: dict, extra: Mapping) -> dict:
+    out = dict(base)
+    for k, v in extra.items():
+        out[k] = _merge(out.get(k, {}), v) if isinstance(v, Mapping) else v
+    return out
+
+
+def active_only(lam: NDArray[np.float64], rtol: float = 1e-6) -> NDArray[np.float64]:
+    """`lam` with the multipliers below `rtol` of the largest set to zero."""
+    out = lam.copy()
+    out[np.abs(out) < rtol * max(1.0, float(np.abs(out).max(initial=0.0)))] = 0.0
+    return out
+
+
+def warm_solver(nlp: NLP, max_iter: int | None, max_time: float | None) -> ca.Function:
+    """A second instance of `nlp`'s solver for warm re-plans: warm-start settings under the
+    user's options, the budget over them (IPOPT reuses the first instance's derivatives)."""
+    plugin = nlp.preset.plugin
+    warm = {plugin: {**WARM_OPTIONS.get(plugin, {}), **MPC_WARM_OPTIONS.get(plugin, {})}}
+    opts = _merge(warm if warm[plugin] else {}, nlp.options)
+    opts = _merge(opts, _budget_options(plugin, max_iter, max_time))
+    if plugin == "ipopt":
+        opts.update(_derivative_options(nlp.solver))
+    return ca.nlpsol(nlp.solver.name() + "_mpc", plugin, nlp.source, opts)
