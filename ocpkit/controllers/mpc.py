@@ -46,7 +46,7 @@ class MPC:
     sampling_time : float, optional
         Time between re-plans [s]. A call less than this after the last re-plan returns the
         control held from it (zero-order hold), so `simulate` may step the plant more
-        finely. Default: the first interval of a fixed horizon, ``tf * mesh[0]``; required
+        finely; a call at an earlier time than the last re-plan re-plans. Default: the first interval of a fixed horizon, ``tf * mesh[0]``; required
         for a free horizon.
     max_iter : int, optional
         Iteration budget of each warm re-plan (the first call of a run, cold, keeps the
@@ -239,8 +239,9 @@ class MPC:
                 f"trajectory, got shape {X.shape} (simulate each trajectory on its own)")
         X = X.reshape(self._nx)
         t = float(t)
-        due = (self._t_replan is None
-               or t + 1e-9 * max(1.0, abs(t)) >= self._t_replan + self.sampling_time)
+        eps = 1e-9 * max(1.0, abs(t))
+        due = (self._t_replan is None or t < self._t_replan - eps  # time went back: re-plan
+               or t + eps >= self._t_replan + self.sampling_time)
         u = self._replan(t, X) if due else self._held.copy()
         return u if single else u[None, :]
 
