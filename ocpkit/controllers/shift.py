@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ShiftMap", "shift_map"]
+__all__ = ["ShiftMap", "Shifter", "shift_map"]
 
 
 @dataclass(frozen=True)
