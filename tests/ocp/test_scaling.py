@@ -68,3 +68,12 @@ def test_multipliers_come_back_unscaled():
     assert b.success and b.cost == pytest.approx(a.cost, rel=1e-7)
     scale = np.abs(b._lam_g).max()
     np.testing.assert_allclose(a._lam_g, b._lam_g, atol=1e-5 * scale)
+
+
+def test_exported_fatrop_function_scales_as_solve_does():
+    ocp = _ocp()
+    sol = ocp.solve(TR, solver="fatrop")
+    assert sol.stats.objective_scale < 1
+    out = ocp.to_function(TR, solver="fatrop")(x0=[*P3_START, 0.0, 0.0], p=ca.DM(0, 1))
+    np.testing.assert_allclose(np.array(out["X"]).T, sol.x, atol=1e-8, rtol=0)
+    np.testing.assert_allclose(np.array(out["U"]).T, sol.u, atol=1e-8, rtol=0)
