@@ -13,6 +13,9 @@ after tf they hold the goal hover):
 - TVLQR: the Riccati differential equation along the plan, with the homework's weights
   ``Q = 100 diag(1, .1, 1, .1, .1, .1)``, ``R = I``, and as terminal weight the goal
   hover's infinite-horizon LQR solution (so that the gain after tf is that LQR's);
+- dLQR (time): GS-LQR's time schedule with discrete-time gains, `LQR(discrete=True)` at
+  each plan node on the exact discretization at the plant's dt (weights ``Q dt``, ``R dt``,
+  the discrete counterpart of the continuous cost);
 - MPC: re-plans every 0.1 s over 2 s (N = 20 RK4 steps) with the obstacle margin (3 m plus
   0.1 m, `ocpkit.bench.mpc_reference`) and the thrust bounds in the problem, warm-started by
   the shifted last plan, knowing the wind where the vehicle is (held over the horizon).
@@ -71,6 +74,22 @@ class Timed:
         return u
 
 
+class ScheduledDLQR:
+    """One discrete-time LQR per plan node (`LQR(discrete=True)`), the node of the time."""
+
+    vectorized = True
+
+    def __init__(self, model, plan, Q: np.ndarray, R: np.ndarray, dt: float) -> None:
+        u = np.vstack([plan.u, plan.u[-1:]])  # the final node takes the last control
+        self.laws = [LQR(model, plan.x[i], u[i], Q * dt, R * dt, discrete=True, dt=dt)
+                     for i in range(plan.N + 1)]
+        self.t = plan.t
+
+    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
+        j = int(np.clip(np.searchsorted(self.t, t + 1e-9, side="right") - 1, 0, len(self.laws) - 1))
+        return self.laws[j](t, x)
+
+
 def _held_plan(plan, steps: int, dt: float) -> np.ndarray:
     """The plan's thrusts sampled every `dt`, the last one held after tf."""
     k = np.minimum((np.arange(steps) * dt / (plan.tf / plan.N)).astype(int), plan.N - 1)
@@ -99,6 +118,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
         "GS-LQR (nearest)": GainScheduledLQR(quad, plan, Q, R, schedule="nearest"),
         "GS-LQR (time)": GainScheduledLQR(quad, plan, Q, R, schedule="time"),
         "TVLQR": TVLQR(quad, plan, Q, R, Qf=LQR(quad, GOAL, [quad.hover_thrust] * 2, Q, R).S),
+        "dLQR (time)": ScheduledDLQR(quad, plan, Q, R, DT),
         f"MPC ({args.solver})": mpc,
     }
     sims, rows = {}, []

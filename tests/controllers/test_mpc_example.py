@@ -14,7 +14,7 @@ def test_mpc_example(import_example, tmp_path):
     # The homework's nearest-node rule locks onto the start when simulated finer than the plan.
     assert rows["GS-LQR (nearest)"]["final_error"] > 10.0
     assert rows["GS-LQR (time)"]["final_error"] == pytest.approx(0.636, abs=0.01)
-    assert rows["TVLQR"]["final_error"] < 1.0
+    assert rows["TVLQR"]["final_error"] < 1.0 and rows["dLQR (time)"]["final_error"] < 1.0
     assert rows["open loop"]["final_error"] > 8.0 and rows["open loop"]["closest_approach"] < 2.0
     assert res["mpc"]["median_iterations"] <= 5
     assert sorted(p.name for p in tmp_path.glob("*.png")) == ["mpc_step_times.png", "paths.png"]
