@@ -29,6 +29,14 @@ from .shift import Shifter
 
 __all__ = ["MPC", "MPCFailure", "ON_FAILURE"]
 
+def _violation(res: dict, bounds: tuple) -> float:
+    """Largest violation of a bound or constraint at the solver's returned point."""
+    lbx, ubx, lbg, ubg = bounds
+    w, g = res["x"], res["g"]
+    return max(float(np.maximum(lbx - w, w - ubx).max(initial=0.0)),
+               float(np.maximum(lbg - g, g - ubg).max(initial=0.0)))
+
+
 class MPC:
     """Receding-horizon control: ``u = mpc(t, x)`` re-solves `ocp` from state `x` at time `t`.
 
@@ -50,10 +58,14 @@ class MPC:
         for a free horizon.
     max_iter : int, optional
         Iteration budget of each warm re-plan (the first call of a run, cold, keeps the
-        solver's own limit). A re-plan that spends it without converging is a failure,
-        unless `real_time`.
+        solver's own limit). A re-plan that spends it without converging is applied (and
+        warm-starts the next) if its iterate violates no constraint by more than
+        `budget_tol`, and recorded in `limited`; otherwise it is a failure.
     max_time : float, optional
-        Wall-time budget of each warm re-plan [s] (IPOPT only: ``max_wall_time``).
+        Wall-time budget of each warm re-plan [s] (IPOPT only: ``max_wall_time``), with
+        the same rule.
+    budget_tol : float, optional
+        See `max_iter` (default 1e-6; real-time iterations accept every iterate).
     real_time : bool, optional
         Real-time iterations: one SQP step per re-plan, its iterate accepted (needs
         ``solver="sqpmethod"``; an interior-point method cannot stop after one step at a
@@ -91,6 +103,8 @@ class MPC:
     stats : list of SolveStats
         One per re-plan since the last `reset`.
     failures : list of MPCFailure
+    limited : list of float
+        Times of the re-plans stopped by the budget and applied.
     step_times : ndarray, shape (n_replans,)
         Wall time of each re-plan [s], from the measured state to the returned control.
     nlp : ocpkit.ocp.nlp.NLP
@@ -127,6 +141,7 @@ class MPC:
         warm_start: str = "shift",
         guess: Solution | Mapping[str, Any] | None = None,
         cold_solver: str | None = None,
+        budget_tol: float = 1e-6,
         jit: bool = False,
     ) -> None:
         if not isinstance(ocp, OCP):
@@ -154,6 +169,7 @@ class MPC:
         self.time_parameter, self.guess = time_parameter, guess
         self.max_iter, self.max_time = max_iter, max_time
         self.warm_start = warm_start
+        self.budget_tol = float(budget_tol)
         n_before = ocp.n_builds
         nlp = ocp.build(transcription, solver, solver_options, jit=jit, measured_initial=True)
         self.nlp = nlp
@@ -202,6 +218,7 @@ class MPC:
         self.plan_time: float | None = None
         self.stats: list[SolveStats] = []
         self.failures: list[MPCFailure] = []
+        self.limited: list[float] = []
         self._step_times: list[float] = []
 
     @property
@@ -301,13 +318,18 @@ class MPC:
         status = stats.get("return_status", "exception" if error else "unknown")
         if not isinstance(status, str):
             status = str(stats.get("unified_return_status", status))
-        finite = res is not None and bool(np.all(np.isfinite(res["x"])))
-        ok = finite and error is None and (
-            bool(stats.get("success", False))
-            or (self.real_time and caller is self._warm_call and (status in LIMITED
-                                    or stats.get("unified_return_status") in LIMITED)))
-        if finite and not np.isfinite(res["f"]).all():
-            ok = False
+        finite = (res is not None and bool(np.all(np.isfinite(res["x"])))
+                  and bool(np.all(np.isfinite(res["f"]))))
+        worst = _violation(res, bounds) if finite else float("nan")
+        converged = finite and error is None and bool(stats.get("success", False))
+        # A warm re-plan stopped by its budget: applied if its iterate is feasible (always
+        # in real-time mode), else a failure.
+        budget = (finite and error is None and not converged and caller is self._warm_call
+                  and (status in LIMITED or stats.get("unified_return_status") in LIMITED)
+                  and (self.real_time or worst <= self.budget_tol))
+        ok = converged or budget
+        if budget:
+            self.limited.append(t)
         if ok:
             w_new = res["x"]
             tf = float(w_new[self.nlp.maps.tf_idx[-1]]) if self.ocp.horizon.free else float(
@@ -336,17 +358,10 @@ class MPC:
         self._plan, self.plan_time = None, t
         wall = time.perf_counter() - t_start
         self._step_times.append(wall)
-        self.stats.append(self._solve_stats(res, stats, bounds, solve_time, ok))
+        self.stats.append(self._solve_stats(stats, solve_time, worst))
         return u.copy()
 
-    def _solve_stats(self, res, stats, bounds, solve_time, ok) -> SolveStats:
-        if res is not None:
-            lbx, ubx, lbg, ubg = bounds
-            w, g = res["x"], res["g"]
-            worst = max(float(np.maximum(lbx - w, w - ubx).max(initial=0.0)),
-                        float(np.maximum(lbg - g, g - ubg).max(initial=0.0)))
-        else:
-            worst = float("nan")
+    def _solve_stats(self, stats: dict, solve_time: float, worst: float) -> SolveStats:
         first = len(self.stats) == 0
         return SolveStats(
             iterations=int(stats.get("iter_count", 0)), solve_time=solve_time,

@@ -24,8 +24,9 @@ __all__ = ["MPCFailure", "ON_FAILURE", "WARM_STARTS", "LIMITED", "MPC_WARM_OPTIO
 ON_FAILURE = ("shift", "iterate", "raise")
 #: How `MPC` starts a re-plan from the last plan.
 WARM_STARTS = ("shift", "primal", "cold")
-#: sqpmethod's and IPOPT's statuses for a spent iteration budget (accepted in real-time mode).
-LIMITED = ("Maximum_Iterations_Exceeded", "SOLVER_RET_LIMITED")
+#: sqpmethod's, IPOPT's and fatrop's statuses for a spent iteration or time budget.
+LIMITED = ("Maximum_Iterations_Exceeded", "Maximum_WallTime_Exceeded",
+           "Maximum_CpuTime_Exceeded", "SOLVER_RET_LIMITED")
 # Warm-start settings of the re-plans over `ocpkit.ocp.nlp.WARM_OPTIONS`. fatrop, which
 # takes no multipliers, with a barrier parameter of 1e-4 rather than 1e-6 on the P3 MPC in
 # wind: 648 iterations in 99 re-plans against 797, at most 27 a step against 68 (95th

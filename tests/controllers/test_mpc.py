@@ -249,3 +249,28 @@ def test_free_horizon_mpc_shrinks_its_horizon(solver):
     assert not mpc.failures
     np.testing.assert_allclose(np.diff(tfs), -0.1, atol=0.015)  # time to go shrinks with time
     assert np.median([s.iterations for s in mpc.stats[1:]]) < mpc.stats[0].iterations
+
+
+def test_iteration_budget_bounds_each_warm_replan():
+    mpc = _p3_run(steps=15, max_iter=2)
+    its = [s.iterations for s in mpc.stats]
+    assert its[0] > 2  # the cold first solve keeps the solver's own limit
+    assert max(its[1:]) <= 2
+    # Every warm re-plan converged, or was applied as feasible (`limited`), or failed with
+    # the shifted plan applied; the last happens here: two IPOPT steps on P3 are not enough.
+    converged = sum(1 for s in mpc.stats[1:] if s.iterations < 2)
+    assert converged + len(mpc.limited) + len(mpc.failures) >= 14
+    assert mpc.failures and all(f.applied == "shifted plan" for f in mpc.failures)
+    assert {f.status for f in mpc.failures} == {"Maximum_Iterations_Exceeded"}
+    for t in mpc.limited:
+        assert mpc.stats[round(t / 0.1)].max_violation <= 1e-6
+
+
+def test_a_feasible_iterate_stopped_by_the_budget_is_applied():
+    di, ocp = _linear_mpc_ocp()  # linear constraints: one Newton step makes them hold
+    mpc = MPC(ocp, MultipleShooting(N=N, integrator="euler"), max_iter=1)
+    sim = simulate(di, mpc, [1.0, -0.5, 0.3, 0.8], dt=H, steps=10, method="euler", clip=False)
+    assert not mpc.failures and len(mpc.limited) >= 5
+    assert max(s.iterations for s in mpc.stats[1:]) <= 1
+    expected = -sim.x[:-1] @ _riccati_gain().T
+    assert np.abs(sim.u - expected).max() < 1e-3  # one interior-point step from the shift
