@@ -273,4 +273,4 @@ def test_a_feasible_iterate_stopped_by_the_budget_is_applied():
     assert not mpc.failures and len(mpc.limited) >= 5
     assert max(s.iterations for s in mpc.stats[1:]) <= 1
     expected = -sim.x[:-1] @ _riccati_gain().T
-    assert np.abs(sim.u - expected).max() < 1e-3  # one interior-point step from the shift
+    assert np.abs(sim.u - expected).max() < 1e-6  # one interior-point step from the shift
