@@ -101,6 +101,7 @@ class ScaledCall:
         return res, stats
 
 
-def wrap_call(caller: BufferedCall, scaling: ObjectiveScaling | None):
+def wrap_call(caller: BufferedCall,
+              scaling: ObjectiveScaling | None) -> "BufferedCall | ScaledCall":
     """`caller` itself, or a `ScaledCall` around it when the NLP's objective is scaled."""
     return caller if scaling is None else ScaledCall(caller, scaling)
