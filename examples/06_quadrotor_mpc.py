@@ -21,7 +21,8 @@ after tf they hold the goal hover):
   the shifted last plan, knowing the wind where the vehicle is (held over the horizon).
 
 Printed: a table of the final error, the closest approach to the obstacle's centre (the
-plan keeps 3 m) and the time per controller call; figures of the paths and of the MPC's
+plan keeps 3 m) and the median time per control update (a call of the trackers, a re-plan
+of the MPC); figures of the paths and of the MPC's
 step times. Reference from the homework: GS-LQR (lockstep Euler, dt = h) ends 0.875 from
 the goal with a closest approach of 2.671 m.
 
@@ -134,6 +135,8 @@ def main(argv: Sequence[str] | None = None) -> dict:
             "margin_kept": bool(dist.min() >= MARGIN),
             "median_call_ms": float("nan") if timed is None else 1e3 * float(np.median(timed.times)),
         })
+        if c is mpc:  # the MPC's work is in its re-plans, every 0.1 s; the calls between hold
+            rows[-1]["median_call_ms"] = 1e3 * float(np.median(mpc.mpc.step_times))
     m = mpc.mpc
     steps = 1e3 * m.step_times
     mpc_numbers = {"replans": int(steps.size), "failures": len(m.failures),
@@ -157,10 +160,10 @@ def main(argv: Sequence[str] | None = None) -> dict:
     print(f"plan: tf = {plan.tf:.4f} s, cost = {plan.cost:.4f}; plant: RK4, dt = {DT} s, "
           f"{STEPS * DT:g} s, homework wind")
     print(f"{'controller':<20} {'final error':>12} {'closest [m]':>12} {'margin 3 m':>11} "
-          f"{'ms / call':>10}")
+          f"{'ms / update':>12}")
     for r in rows:
         print(f"{r['controller']:<20} {r['final_error']:>12.4f} {r['closest_approach']:>12.4f} "
-              f"{'kept' if r['margin_kept'] else 'broken':>11} {r['median_call_ms']:>10.3f}")
+              f"{'kept' if r['margin_kept'] else 'broken':>11} {r['median_call_ms']:>12.3f}")
     print(f"MPC re-plans: {mpc_numbers['replans']}, failed {mpc_numbers['failures']}; "
           f"step time median {mpc_numbers['median_ms']:.3f} ms, 95th percentile "
           f"{mpc_numbers['p95_ms']:.3f} ms, max {mpc_numbers['max_ms']:.3f} ms "
