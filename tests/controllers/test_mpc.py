@@ -274,3 +274,29 @@ def test_a_feasible_iterate_stopped_by_the_budget_is_applied():
     assert max(s.iterations for s in mpc.stats[1:]) <= 1
     expected = -sim.x[:-1] @ _riccati_gain().T
     assert np.abs(sim.u - expected).max() < 1e-6  # one interior-point step from the shift
+
+
+@pytest.mark.parametrize("make", [
+    lambda n: __import__("ocpkit.ocp", fromlist=["x"]).DirectCollocation(N=n),
+    lambda n: __import__("ocpkit.ocp", fromlist=["x"]).SingleShooting(N=2 * n, integrator="rk4"),
+], ids=["collocation", "single shooting"])
+def test_mpc_with_other_transcriptions_converges_to_the_continuous_riccati_law(make):
+    """Fine transcriptions of the LQ problem: the first control tends to -K(0) x of the
+    continuous finite-horizon LQR (TVLQR on the LTI system, itself checked against the
+    Riccati solution in test_tvlqr.py), at first order in the step (the first control is
+    the held value over the first interval, not the value at t = 0)."""
+    from types import SimpleNamespace
+
+    from ocpkit.controllers import TVLQR
+
+    di, ocp = _linear_mpc_ocp()
+    rest = SimpleNamespace(t=np.linspace(0, H * N, 5), x=np.zeros((5, 4)), u=np.zeros((4, 2)))
+    x = np.array([1.0, -0.5, 0.3, 0.8])
+    u_ref = -TVLQR(di, rest, Q, R, Qf=QF).gain(0.0) @ x
+    errors = []
+    for n in (20, 80):
+        mpc = MPC(ocp, make(n), sampling_time=0.05)
+        errors.append(np.abs(mpc(0.0, x) - u_ref).max())
+        assert not mpc.failures
+    assert 3.0 < errors[0] / errors[1] < 5.0  # first order: 4x the intervals, 1/4 the error
+    assert errors[1] < 0.01 * np.abs(u_ref).max()
