@@ -82,7 +82,7 @@ class MPC:
         ``"shift"`` (default): start each re-plan from the last plan shifted by the elapsed
         time, states, controls and multipliers, on the warm-start solver instance (small
         initial barrier parameter, the budget); ``"primal"``: the shifted states and
-        controls only, as a cold start (what a shifted guess passed as a dict to
+        controls only, as a cold start on the first instance (no budget) (what a shifted guess passed as a dict to
         `OCP.solve` gives); ``"cold"``: every call from `guess` (for comparisons).
     guess : Solution or dict, optional
         Initial guess of the first (cold) solve of a run; default: the straight line from
@@ -185,8 +185,8 @@ class MPC:
         maps = nlp.maps
         self._x0_cols = maps.x_idx[0]
         self._u0_cols = maps.u_idx[0]
-        (rows,) = [r for kind, r, _ in maps.sources if kind == "initial"]
-        self._x0_rows = rows
+        ((rows, idx),) = [(r, i) for kind, r, i in maps.sources if kind == "initial"]
+        self._x0_rows, self._x0_idx = rows, idx
         self._nx, self._nu = ocp.model.nx, ocp.model.nu
         t0 = time.perf_counter()
         self._shifter = Shifter(nlp.dual_layout())
@@ -269,7 +269,7 @@ class MPC:
             (ocp.horizon.lower, ocp.horizon.upper), dict.fromkeys(range(self._nx), 0.0),
             ocp._final)
         lbx[self._x0_cols], ubx[self._x0_cols] = -np.inf, np.inf
-        lbg[self._x0_rows], ubg[self._x0_rows] = x, x
+        lbg[self._x0_rows], ubg[self._x0_rows] = x[self._x0_idx], x[self._x0_idx]
         return lbx, ubx, lbg, ubg
 
     def _cold_start(self, x: NDArray[np.float64]) -> tuple[np.ndarray, dict]:
