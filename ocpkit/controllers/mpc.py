@@ -82,8 +82,9 @@ class MPC:
         ``"shift"`` (default): start each re-plan from the last plan shifted by the elapsed
         time, states, controls and multipliers, on the warm-start solver instance (small
         initial barrier parameter, the budget); ``"primal"``: the shifted states and
-        controls only, as a cold start on the first instance (no budget) (what a shifted guess passed as a dict to
-        `OCP.solve` gives); ``"cold"``: every call from `guess` (for comparisons).
+        controls only, as a cold start on the first instance, without the budget (what a
+        shifted guess passed as a dict to `OCP.solve` gives); ``"cold"``: every call from
+        `guess` (for comparisons).
     guess : Solution or dict, optional
         Initial guess of the first (cold) solve of a run; default: the straight line from
         the measured state to the OCP's final state.
