@@ -1,4 +1,4 @@
-"""How to track a plan: the Controller protocol, LQR, gain-scheduled LQR, MPC, closed-loop simulation."""
+"""How to track a plan: the Controller protocol, LQR, gain-scheduled LQR, TVLQR, MPC, simulation."""
 
 from .base import Controller
 from .lqr import LQR

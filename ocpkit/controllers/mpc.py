@@ -54,8 +54,8 @@ class MPC:
     sampling_time : float, optional
         Time between re-plans [s]. A call less than this after the last re-plan returns the
         control held from it (zero-order hold), so `simulate` may step the plant more
-        finely; a call at an earlier time than the last re-plan re-plans. Default: the first interval of a fixed horizon, ``tf * mesh[0]``; required
-        for a free horizon.
+        finely; a call at an earlier time than the last re-plan re-plans. Default: the
+        first interval of a fixed horizon, ``tf * mesh[0]``; required for a free horizon.
     max_iter : int, optional
         Iteration budget of each warm re-plan (the first call of a run, cold, keeps the
         solver's own limit). A re-plan that spends it without converging is applied (and
