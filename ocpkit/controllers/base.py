@@ -17,7 +17,7 @@ from .._validation import as_matrix
 from ..dynamics.model import Model
 from ..errors import DimensionError, SolveError
 
-__all__ = ["Controller", "check_weights", "solve_care"]
+__all__ = ["Controller", "check_weights", "solve_care", "solve_dare"]
 
 
 @runtime_checkable
@@ -29,8 +29,12 @@ class Controller(Protocol):
     1. ``t`` is a float (the time), ``x`` an array of shape (nx,) or (R, nx).
     2. The return value has shape (nu,) for a single state and (R, nu) for a stack; row ``r``
        depends only on row ``r`` of ``x``.
-    3. A call does not change the controller (no hidden state between calls), so a
-       controller can be reused across simulations.
+    3. A call does not change the controller, so a controller can be reused across
+       simulations, unless the controller has a method ``reset()``: a *stateful*
+       controller (`MPC`: its warm start and held control) may keep state between calls,
+       and `simulate` and `ocpkit.dynamics.rollout` call ``reset()`` before every run.
+       A stateful controller follows one trajectory: given a stack of several states
+       (R, nx) it raises `DimensionError`, and `rollout` refuses it for ``n_rollouts > 1``.
     """
 
     def __call__(self, t: float, x: ArrayLike) -> NDArray[np.float64]: ...
@@ -120,6 +124,44 @@ def solve_care(
         raise SolveError(
             "the Riccati equation has no stabilizing solution: closed-loop eigenvalues "
             f"{np.round(E, 6).tolist()}"
+        )
+    return K, S, E
+
+
+def solve_dare(
+    Ad: NDArray[np.float64], Bd: NDArray[np.float64], Q: NDArray[np.float64], R: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.complex128]]:
+    """Infinite-horizon discrete-time LQR gain by `control.dlqr`.
+
+    Parameters
+    ----------
+    Ad : ndarray, shape (nx, nx)
+    Bd : ndarray, shape (nx, nu)
+    Q : ndarray, shape (nx, nx)
+    R : ndarray, shape (nu, nu)
+
+    Returns
+    -------
+    K : ndarray, shape (nu, nx)
+        ``(R + Bd' S Bd)^-1 Bd' S Ad``.
+    S : ndarray, shape (nx, nx)
+    E : ndarray, shape (nx,)
+        Eigenvalues of ``Ad - Bd K``.
+
+    Raises
+    ------
+    SolveError
+        No stabilizing solution (a closed-loop eigenvalue on or outside the unit circle).
+    """
+    try:
+        K, S, E = control.dlqr(Ad, Bd, Q, R)
+    except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
+        raise SolveError(f"the discrete Riccati equation has no stabilizing solution: {exc}") from exc
+    K, S, E = np.asarray(K, dtype=float), np.asarray(S, dtype=float), np.asarray(E).reshape(-1)
+    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(S))) or np.max(np.abs(E)) >= 1:
+        raise SolveError(
+            "the discrete Riccati equation has no stabilizing solution: closed-loop "
+            f"eigenvalues {np.round(E, 6).tolist()}"
         )
     return K, S, E
 

@@ -46,6 +46,9 @@ class SolveStats:
     mesh_history : list of dict or None
         With ``OCP.solve(..., refine=)``: one dict per round (``round, N, max_error,
         iterations, build_time, solve_time, estimate_time, success, cost, warm, degree``).
+    objective_scale : float
+        The factor the solver's objective was scaled by (fatrop: IPOPT's gradient-based
+        rule, `ocpkit.ocp.scaling`; 1 when unscaled or scaled inside the solver).
     """
 
     iterations: int = 0
@@ -60,6 +63,7 @@ class SolveStats:
     transcription: str = ""
     resim: dict | None = None
     mesh_history: list | None = None
+    objective_scale: float = 1.0
 
 
 @dataclass(frozen=True)
