@@ -20,6 +20,7 @@ from .transcription import ProblemSpec, Transcription
 __all__ = ["DirectCollocation", "collocation_coefficients", "SCHEMES"]
 
 SCHEMES = ("radau", "legendre")
+PATH_AT = ("points", "nodes", "nodes+points")
 MAX_DEGREE = 9
 
 
@@ -74,9 +75,16 @@ class DirectCollocation(Transcription):
         Collocation roots (default "radau", which includes the interval's end).
     mesh : array_like, shape (N,), optional
         Interval fractions of the horizon.
+    path_at : {"points", "nodes", "nodes+points"}
+        Where path constraints hold. "points" (default): at every collocation point with
+        the control collocated there, and at the nodes that are no point (node 0; with
+        Legendre roots also every interval's end) with the nearest point's control: where
+        the controls live, so a mixed state-control constraint holds wherever the
+        solution is defined. "nodes": at the nodes only, with the interval's average
+        control (as the shooting methods do; cheaper, but a mixed constraint may be
+        violated between nodes). "nodes+points": both.
     path_at_collocation : bool, optional
-        Also enforce path constraints at the collocation points (default False: at the
-        nodes only, as every transcription does).
+        Kept for old code: True means ``path_at="nodes+points"``.
     controls : {"collocated", "constant"}
         "collocated" (default): a control value at every collocation point, so controls are
         polynomials of degree d - 1 on each interval (a linear optimal control is exact for
@@ -93,7 +101,7 @@ class DirectCollocation(Transcription):
 
     def __init__(self, N: int, degree: int = 3, scheme: str = "radau",
                  mesh: ArrayLike | None = None, path_at_collocation: bool = False,
-                 controls: str = "collocated") -> None:
+                 controls: str = "collocated", path_at: str | None = None) -> None:
         super().__init__(N, mesh)
         self.degree = check_int(degree, "degree", 1)
         if self.degree > MAX_DEGREE:
@@ -102,17 +110,32 @@ class DirectCollocation(Transcription):
             raise OCPDefinitionError(
                 f"`scheme` must be one of {', '.join(map(repr, SCHEMES))}, got {scheme!r}")
         self.scheme = scheme
-        self.path_at_collocation = bool(path_at_collocation)
+        if path_at is None:
+            path_at = "nodes+points" if path_at_collocation else "points"
+        elif path_at not in PATH_AT:
+            raise OCPDefinitionError(
+                f"`path_at` must be one of {', '.join(map(repr, PATH_AT))}, got {path_at!r}")
+        elif path_at_collocation and path_at != "nodes+points":
+            raise OCPDefinitionError(
+                f"`path_at_collocation=True` contradicts `path_at={path_at!r}`: give one")
+        self.path_at = path_at
+        self.path_at_collocation = path_at != "nodes"
         if controls not in ("collocated", "constant"):
             raise OCPDefinitionError(
                 f"`controls` must be 'collocated' or 'constant', got {controls!r}")
         self.controls = controls
 
     def key(self) -> tuple:
-        return super().key() + (self.degree, self.scheme, self.path_at_collocation, self.controls)
+        return super().key() + (self.degree, self.scheme, self.path_at, self.controls)
+
+    @property
+    def path_at_nodes(self) -> bool:
+        """Whether the base class places path constraints at the nodes."""
+        return self.path_at != "points"
 
     def __repr__(self) -> str:
         extra = "" if self.controls == "collocated" else ", controls='constant'"
+        extra += "" if self.path_at == "points" else f", path_at={self.path_at!r}"
         return f"DirectCollocation(N={self.N}, degree={self.degree}, scheme={self.scheme!r}{extra})"
 
     def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list) -> tuple:
@@ -157,8 +180,21 @@ class DirectCollocation(Transcription):
                                   labels=[f"path constraint {i} at interval {k}, point {j}"
                                           for i in range(m)])
             x_end = sum(D[r] * xc[r] for r in range(d + 1))
+            if self.path_at == "points" and spec.path is not None:
+                # The nodes that are no collocation point, with the nearest point's control.
+                if k == 0:
+                    self._path_node_row(spec, nlp, xs[0], uc[1], 0, 0)
+                if abs(root[d] - 1.0) > 1e-12:  # Legendre: the interval's end is no point
+                    self._path_node_row(spec, nlp, x_end, uc[d], k, k + 1)
             nlp.constrain(xs[k + 1] - x_end, 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
                           labels=[f"continuity of {n} at interval {k}" for n in names])
         if Uc:
             nlp.control_points = (root[1:], ca.horzcat(*Uc))
         return ca.horzcat(*xs), ca.horzcat(*U), J
+
+    @staticmethod
+    def _path_node_row(spec: ProblemSpec, nlp: NLPBuilder, x, u, stage: int, node: int) -> None:
+        m = spec.path_lb.size
+        nlp.constrain(spec.path(x, u, nlp.p), spec.path_lb, spec.path_ub,
+                      equality=spec.path_eq, stage=stage, prio=PRIO_PATH,
+                      labels=[f"path constraint {i} at node {node}" for i in range(m)])

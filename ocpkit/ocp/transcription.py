@@ -112,6 +112,9 @@ class Transcription:
     state_bounds_as_constraints = False
     #: Whether the NLP can be laid out stage by stage (for fatrop).
     stagewise_capable = True
+    #: Whether `transcribe` places the path constraints at the nodes (a transcription that
+    #: places them itself, at its collocation points, says False).
+    path_at_nodes = True
 
     @property
     def needs_mx(self) -> bool:
@@ -180,7 +183,7 @@ class Transcription:
                 nlp.constrain(X[idx, k], -np.inf, np.inf, stage=k, prio=PRIO_PATH,
                               labels=[f"bound on state {names[i]} at node {k}" for i in idx],
                               source=("state_bounds", idx))
-        if spec.path is not None:
+        if spec.path is not None and self.path_at_nodes:
             m = spec.path_lb.size
             U_nodes = ca.horzcat(U, U[:, N - 1])  # the last node takes the last control
             if isinstance(X, ca.SX):  # every node in one symbolic call

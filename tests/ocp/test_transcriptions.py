@@ -127,9 +127,11 @@ P3_COMBOS = [
     (MultipleShooting(N=50, integrator="euler"), "fatrop"),
     (MultipleShooting(N=50, integrator="rk4"), "fatrop"),
     (SingleShooting(N=50, integrator="rk4"), "ipopt"),
-    (DirectCollocation(N=50, degree=3), "ipopt"),
-    (DirectCollocation(N=50, degree=3, scheme="legendre"), "ipopt"),
-    (DirectCollocation(N=50, degree=3), "fatrop"),
+    # The spec states the obstacle at the nodes: collocation compared on the same statement
+    # (its default, at the collocation points too, is stricter: tf 0.6 % longer).
+    (DirectCollocation(N=50, degree=3, path_at="nodes"), "ipopt"),
+    (DirectCollocation(N=50, degree=3, scheme="legendre", path_at="nodes"), "ipopt"),
+    (DirectCollocation(N=50, degree=3, path_at="nodes"), "fatrop"),
     (MultipleShooting(N=50, integrator="euler"), "sqpmethod"),
 ]
 
