@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike
 
 from .._validation import check_int
 from ..errors import OCPDefinitionError
+from .globals import Globals
 from .nlp import PRIO_AUX, PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
 from .transcription import ProblemSpec, Transcription
 
@@ -138,19 +139,19 @@ class DirectCollocation(Transcription):
         extra += "" if self.path_at == "points" else f", path_at={self.path_at!r}"
         return f"DirectCollocation(N={self.N}, degree={self.degree}, scheme={self.scheme!r}{extra})"
 
-    def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list) -> tuple:
+    def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list, gl: Globals) -> tuple:
         model, N, d = spec.model, self.N, self.degree
         nx = model.nx
         root, C, D, B = collocation_coefficients(d, self.scheme)
         hs = self.step_lengths(spec, Ts)
         tau = self.tau
-        f = model.f
-        d0 = ca.DM.zeros(model.nd)
+        f = spec.dynamics
         xs = [nlp.variable(nx, "x", k, tau=tau[k], label="state", node=k) for k in range(N + 1)]
         names = model.state_names
-        J = 0
+        J, Q = 0, []
         U, Uc = [], []
         for k in range(N):
+            vk = gl.v(k)
             tj = [tau[k] + root[j] * self.mesh[k] for j in range(d + 1)]
             if self.controls == "constant":
                 uk = nlp.variable(model.nu, "u", k, tau=tau[k], label="control", node=k)
@@ -166,16 +167,21 @@ class DirectCollocation(Transcription):
                 for j in range(1, d + 1)
             ]
             h = hs[k]
+            qk = 0
             for j in range(1, d + 1):
                 xp = sum(C[r, j] * xc[r] for r in range(d + 1))
-                nlp.constrain(h * f(xc[j], uc[j], spec.p_model, d0) - xp, 0.0, 0.0, stage=k,
+                t_j = gl.t(k) + root[j] * h
+                nlp.constrain(h * f(xc[j], uc[j], nlp.p, vk) - xp, 0.0, 0.0, stage=k,
                               prio=PRIO_PATH, equality=True,
                               labels=[f"collocation of {n} at interval {k}, point {j}" for n in names])
                 if spec.running is not None:
-                    J = J + B[j] * h * spec.running(xc[j], uc[j], nlp.p)
+                    J = J + B[j] * h * spec.running(xc[j], uc[j], t_j, nlp.p, vk)
+                if spec.integrand is not None:
+                    qk = qk + B[j] * h * spec.integrand(xc[j], uc[j], t_j, nlp.p, vk)
                 if self.path_at_collocation and spec.path is not None:
                     m = spec.path_lb.size
-                    nlp.constrain(spec.path(xc[j], uc[j], nlp.p), spec.path_lb, spec.path_ub,
+                    nlp.constrain(spec.path(xc[j], uc[j], t_j, nlp.p, vk), spec.path_lb,
+                                  spec.path_ub,
                                   equality=spec.path_eq, stage=k, prio=PRIO_PATH,
                                   labels=[f"path constraint {i} at interval {k}, point {j}"
                                           for i in range(m)])
@@ -183,18 +189,20 @@ class DirectCollocation(Transcription):
             if self.path_at == "points" and spec.path is not None:
                 # The nodes that are no collocation point, with the nearest point's control.
                 if k == 0:
-                    self._path_node_row(spec, nlp, xs[0], uc[1], 0, 0)
+                    self._path_node_row(spec, nlp, xs[0], uc[1], gl.t(0), vk, 0, 0)
                 if abs(root[d] - 1.0) > 1e-12:  # Legendre: the interval's end is no point
-                    self._path_node_row(spec, nlp, x_end, uc[d], k, k + 1)
+                    self._path_node_row(spec, nlp, x_end, uc[d], gl.t(k) + h, vk, k, k + 1)
+            Q.append(qk)
             nlp.constrain(xs[k + 1] - x_end, 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
                           labels=[f"continuity of {n} at interval {k}" for n in names])
         if Uc:
             nlp.control_points = (root[1:], ca.horzcat(*Uc))
-        return ca.horzcat(*xs), ca.horzcat(*U), J
+        return ca.horzcat(*xs), ca.horzcat(*U), J, (Q if spec.nE else None)
 
     @staticmethod
-    def _path_node_row(spec: ProblemSpec, nlp: NLPBuilder, x, u, stage: int, node: int) -> None:
+    def _path_node_row(spec: ProblemSpec, nlp: NLPBuilder, x, u, t, v, stage: int,
+                       node: int) -> None:
         m = spec.path_lb.size
-        nlp.constrain(spec.path(x, u, nlp.p), spec.path_lb, spec.path_ub,
+        nlp.constrain(spec.path(x, u, t, nlp.p, v), spec.path_lb, spec.path_ub,
                       equality=spec.path_eq, stage=stage, prio=PRIO_PATH,
                       labels=[f"path constraint {i} at node {node}" for i in range(m)])

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .globals import variable_values
 from .solution import Solution, SolveStats, Violation
 
 if TYPE_CHECKING:
@@ -100,5 +101,5 @@ def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: 
         stats=st, state_names=model.state_names, control_names=model.control_names,
         violations=found, params=ocp.parameters, model=model, u_points=u_points,
         _w=w, _lam_x=lam_x, _lam_g=lam_g, _layout=nlp.layout, _problem=(nlp.spec, pv),
-        _origin=ocp._origin, _nlp=weakref.ref(nlp),
+        _origin=ocp._origin, _nlp=weakref.ref(nlp), variables=variable_values(nlp, w),
     )

@@ -138,7 +138,7 @@ def resolve_guess(guess, default: Guess, node_tau: np.ndarray, nx: int, nu: int)
 
 
 def repair_guess(guess: Guess, g: ca.SX, symbols: tuple, pv: np.ndarray, lb: np.ndarray,
-                 ub: np.ndarray, node_tau: np.ndarray) -> Guess:
+                 ub: np.ndarray, node_tau: np.ndarray, *, with_tau: bool = False) -> Guess:
     """Project guess nodes that violate a path constraint onto its boundary.
 
     Each interior node that violates a path constraint takes minimum-norm Gauss-Newton
@@ -161,6 +161,9 @@ def repair_guess(guess: Guess, g: ca.SX, symbols: tuple, pv: np.ndarray, lb: np.
         Parameter values.
     lb, ub : ndarray
     node_tau : ndarray, shape (N+1,)
+    with_tau : bool, optional
+        The last entry of ``p`` is the node's position in [0, 1] (for constraints that
+        read the time): each node is checked with its own.
     """
     xs = guess.X(node_tau)
     us = guess.U(node_tau)
@@ -178,8 +181,9 @@ def repair_guess(guess: Guess, g: ca.SX, symbols: tuple, pv: np.ndarray, lb: np.
         tn = np.linalg.norm(tangent)
         # Steps perpendicular to the path keep the nodes' spacing along it.
         P = np.eye(nx) - np.outer(tangent, tangent) / tn**2 if tn > 0 else np.eye(nx)
+        pk = np.append(pv, node_tau[k]) if with_tau else pv
         for _ in range(100):
-            gv, J = jac(xk, uk, pv)
+            gv, J = jac(xk, uk, pk)
             gv, J = np.asarray(gv).ravel(), np.asarray(J)
             target = np.clip(gv, lb, ub)
             bad = np.abs(target - gv) > 1e-9

@@ -1,11 +1,11 @@
 """One interval of the dynamics and the running cost, for the shooting transcriptions.
 
-``Phi(x, u, h, p) -> (x_next, q)`` integrates the model over a step ``h`` with the control
-held, and the running cost with it (its quadrature ``q' = L(x, u)`` is integrated by the
+``Phi(x, u, h, t0, p, v) -> (x_next, q)`` integrates the model over a step ``h`` with the
+control held, and the running cost with it (its quadrature ``q' = L(x, u)`` is integrated by the
 same method, so forward Euler gives the left Riemann sum ``h L(x_k, u_k)`` of the reference
-problems). Fixed-step methods give an SX function; CVODES (adaptive, for stiff dynamics)
-an MX one, integrated on the normalized time ``s in [0, 1]`` so that ``h`` may be a
-decision variable.
+problems; the integrals of `OCP.integral` are integrated along). Fixed-step methods give an
+SX function; CVODES (adaptive, for stiff dynamics) an MX one, integrated on the
+normalized time ``s in [0, 1]`` so that ``h`` may be a decision variable.
 """
 
 from __future__ import annotations
@@ -33,7 +33,11 @@ def check_integrator(integrator: str) -> str:
 
 
 def interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> ca.Function:
-    """Build ``Phi(x, u, h, p) -> (x_next, q)`` for `spec`'s model and running cost.
+    """Build ``Phi(x, u, h, t0, p, v) -> (x_next, q)`` for `spec`'s model and running cost.
+
+    ``q``, shape (1 + nE, 1), is the interval's quadrature of the running cost and of the
+    integrals, by the same method as the states; ``t0`` is the interval's start time (each
+    stage of a step sees its own time).
 
     Parameters
     ----------
@@ -43,30 +47,39 @@ def interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> 
         Fixed steps per interval (ignored by CVODES, which adapts its own).
     """
     model = spec.model
-    nx = model.nx
-    d0 = ca.DM.zeros(model.nd)
+    nx, nv = model.nx, int(spec.v.numel())
     x = ca.SX.sym("x", nx)
     u = ca.SX.sym("u", model.nu)
-    h = ca.SX.sym("h")
+    h, t0 = ca.SX.sym("h"), ca.SX.sym("t0")
+    p, v = spec.p, spec.v
+    nq = 1 + spec.nE
     if integrator == "cvodes":
-        ode = h * model.f(x, u, spec.p_model, d0)
-        quad = h * spec.L(x, u)
-        dae = {"x": x, "p": ca.vertcat(u, h, spec.p), "ode": ode, "quad": quad}
+        s = ca.SX.sym("s")
+        t = t0 + s * h
+        ode = h * spec.dynamics(x, u, p, v)
+        quad = h * spec.quadrature(x, u, t, p, v)
+        dae = {"x": x, "t": s, "p": ca.vertcat(u, h, t0, p, v), "ode": ode, "quad": quad}
         opts = dict(CVODES_OPTIONS)
         I = ca.integrator("cvodes_interval", "cvodes", dae, 0.0, 1.0, opts)
-        xm, um, hm = ca.MX.sym("x", nx), ca.MX.sym("u", model.nu), ca.MX.sym("h")
-        pm = ca.MX.sym("p", spec.p.numel())
-        r = I(x0=xm, p=ca.vertcat(um, hm, pm))
-        return ca.Function("interval", [xm, um, hm, pm], [r["xf"], r["qf"]],
-                           ["x", "u", "h", "p"], ["x_next", "q"])
+        xm, um, hm, tm = ca.MX.sym("x", nx), ca.MX.sym("u", model.nu), ca.MX.sym("h"), ca.MX.sym("t0")
+        pm, vm = ca.MX.sym("p", p.numel()), ca.MX.sym("v", nv)
+        r = I(x0=xm, p=ca.vertcat(um, hm, tm, pm, vm))
+        return ca.Function("interval", [xm, um, hm, tm, pm, vm], [r["xf"], r["qf"]],
+                           ["x", "u", "h", "t0", "p", "v"], ["x_next", "q"])
 
-    def f_aug(z, u_, _p, d_):
+    timed = spec.uses_time
+
+    def f_aug(z, u_, _p, _d):
         xs = z[:nx]
-        return ca.vertcat(model.f(xs, u_, spec.p_model, d_), spec.L(xs, u_))
+        t = z[nx + nq] if timed else 0.0
+        out = [spec.dynamics(xs, u_, p, v), spec.quadrature(xs, u_, t, p, v)]
+        if timed:
+            out.append(1)
+        return ca.vertcat(*out)
 
-    z = ca.vertcat(x, 0)
+    z = ca.vertcat(x, ca.SX.zeros(nq), t0) if timed else ca.vertcat(x, ca.SX.zeros(nq))
     step = _STEPS[check_integrator(integrator)]
     for _ in range(substeps):
-        z = step(f_aug, z, u, h / substeps, None, d0)
-    return ca.Function("interval", [x, u, h, spec.p], [z[:nx], z[nx]], ["x", "u", "h", "p"],
-                       ["x_next", "q"])
+        z = step(f_aug, z, u, h / substeps, None, None)
+    return ca.Function("interval", [x, u, h, t0, p, v], [z[:nx], z[nx:nx + nq]],
+                       ["x", "u", "h", "t0", "p", "v"], ["x_next", "q"])

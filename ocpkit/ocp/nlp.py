@@ -55,7 +55,8 @@ WARM_OPTIONS = {
 @dataclass
 class VarBlock:
     sym: ca.SX
-    kind: str  # "x" (state-like), "u" (control), "tf" (final time)
+    kind: str  # "x" (state-like), "u" (control), "tf" (final time), "v" (design
+    # variable), "c" (a carried copy: the initial state or an integral, see `globals`)
     stage: int
     prio: int
     tau: float  # position in the horizon, in [0, 1], for guesses
@@ -102,7 +103,8 @@ class NLPBuilder:
         """Declare ``n`` decision variables; return their SX symbol, shape (n, 1)."""
         sym = self.sym.sym(f"{kind}{stage}", n)
         if prio is None:
-            prio = {"x": PRIO_STATE, "u": PRIO_CONTROL, "tf": PRIO_TIME}[kind]
+            prio = {"x": PRIO_STATE, "u": PRIO_CONTROL, "tf": PRIO_TIME, "v": PRIO_TIME,
+                    "c": PRIO_TIME}[kind]
         self.vars.append(VarBlock(sym, kind, stage, prio, float(tau), label, node))
         return sym
 
@@ -204,6 +206,7 @@ class _IndexMaps:
     u_idx: np.ndarray  # (K, nu)
     u_tau: np.ndarray  # (K,)
     tf_idx: np.ndarray  # (T,)
+    v_idx: np.ndarray  # (S, nv): the design variables, one row per carried copy
     var_labels: list[tuple[int, int, str, int, str]]  # (start, n, label, node, kind)
     lbg: np.ndarray
     ubg: np.ndarray
@@ -212,7 +215,8 @@ class _IndexMaps:
     sources: list[tuple[str, np.ndarray, np.ndarray]]  # (kind, rows, state indices)
 
     def bounds(self, x_bounds: tuple, u_bounds: tuple, tf_bounds: tuple,
-               initial: dict[int, float], final: dict[int, float]) -> tuple[np.ndarray, ...]:
+               initial: dict[int, float], final: dict[int, float],
+               v_bounds: tuple | None = None) -> tuple[np.ndarray, ...]:
         """The solver's ``lbx, ubx, lbg, ubg`` from an OCP's current numbers.
 
         Parameters
@@ -221,11 +225,15 @@ class _IndexMaps:
         tf_bounds : (float, float)
         initial, final : dict of state index to value
             The fixed boundary states.
+        v_bounds : (ndarray (nv,), ndarray (nv,)), optional
+            Bounds of the design variables.
         """
         lbx, ubx = np.full(self.nw, -np.inf), np.full(self.nw, np.inf)
         lbx[self.x_idx], ubx[self.x_idx] = x_bounds
         lbx[self.u_idx], ubx[self.u_idx] = u_bounds
         lbx[self.tf_idx], ubx[self.tf_idx] = tf_bounds
+        if self.v_idx.size:
+            lbx[self.v_idx], ubx[self.v_idx] = v_bounds
         lbg, ubg = self.lbg.copy(), self.ubg.copy()
         for kind, rows, idx in self.sources:
             if kind == "state_bounds":
@@ -239,7 +247,7 @@ class _IndexMaps:
     @classmethod
     def from_blocks(cls, blocks: list[VarBlock], cblocks: list[ConBlock], nx: int, nu: int):
         offset = 0
-        x_idx, x_tau, u_idx, u_tau, tf_idx, labels = [], [], [], [], [], []
+        x_idx, x_tau, u_idx, u_tau, tf_idx, v_idx, labels = [], [], [], [], [], [], []
         for b in blocks:
             n = int(b.sym.numel())
             idx = np.arange(offset, offset + n)
@@ -247,8 +255,10 @@ class _IndexMaps:
                 x_idx.append(idx), x_tau.append(b.tau)
             elif b.kind == "u":
                 u_idx.append(idx), u_tau.append(b.tau)
-            else:
+            elif b.kind == "tf":
                 tf_idx.extend(idx.tolist())
+            elif b.kind == "v":
+                v_idx.append(idx)
             labels.append((offset, n, b.label, b.node, b.kind))
             offset += n
         rows, lbg, ubg, eq, sources = [], [], [], [], []
@@ -266,6 +276,7 @@ class _IndexMaps:
             x_idx=np.array(x_idx, int).reshape(-1, nx), x_tau=np.array(x_tau, float),
             u_idx=np.array(u_idx, int).reshape(-1, nu), u_tau=np.array(u_tau, float),
             tf_idx=np.array(tf_idx, int), var_labels=labels,
+            v_idx=np.array(v_idx, int).reshape(len(v_idx), -1) if v_idx else np.zeros((0, 0), int),
             lbg=cat(lbg), ubg=cat(ubg), equality=cat(eq).astype(bool), row_labels=rows,
             sources=sources,
         )

@@ -18,12 +18,14 @@ from numpy.typing import ArrayLike, NDArray
 from .._validation import as_vector, check_name
 from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError, OptionError
+from .globals import fill_start
 from .guess import Guess, repair_guess, resolve_guess, straight_line_guess
 from .horizon import FixedTime, FreeTime, as_horizon
 from .nlp import NLP, NLPBuilder
-from .relations import Rows, check_symbols, parse_relations, stack_rows
+from .relations import Rows, parse_relations
 from .solution import Solution
 from .solvers import is_option_error, resolve_options, solver_preset
+from .statement import Terms, build_spec, call_user, scalar_expression
 from .transcription import ProblemSpec, Transcription
 
 __all__ = ["OCP"]
@@ -73,6 +75,7 @@ class OCP:
         self._terminal: ca.SX | None = None
         self._path: list[Rows] = []
         self._final_cons: list[Rows] = []
+        self._terms = Terms(model)  # time, design variables, integrals, boundary rows
         self._version = 0
         self._cache: dict[tuple, NLP] = {}
         self._quick: dict[tuple, NLP] = {}  # by the request as given, for re-solves
@@ -141,13 +144,17 @@ class OCP:
         Returns
         -------
         casadi.SX, shape (n, 1)
+
+        Notes
+        -----
+        A parameter named like one of the model's parameters replaces it in the dynamics:
+        `set_parameter` then changes the model's value without a rebuild.
         """
-        if not isinstance(name, str) or not name.isidentifier():
-            raise OCPDefinitionError(f"parameter `name` must be an identifier, got {name!r}")
-        if name in self._params:
-            raise OCPDefinitionError(f"parameter {name!r} is already declared")
+        self._terms.check_new_name(name, "parameter", self._params)
         arr = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
         vec = as_vector(arr, arr.size, f"parameter {name!r} value")
+        if name in self.model.param_names:  # replaces the model's parameter in the dynamics
+            self._terms.replace_parameter(name, vec.size)
         sym = ca.SX.sym(name, vec.size)
         self._params[name] = sym
         self._param_values[name] = vec
@@ -164,6 +171,62 @@ class OCP:
     def parameters(self) -> dict[str, NDArray[np.float64]]:
         """Current parameter values by name (copies)."""
         return {k: v.copy() for k, v in self._param_values.items()}
+
+    # -- time, design variables, integrals, boundary relations ---------------------------
+    @property
+    def t(self) -> ca.SX:
+        """The time, an SX scalar (0 at the horizon's start), for running costs, path
+        constraints and integrands: each node, collocation point or integrator stage sees
+        its own time; a free final time scales it. At the end use ``tf``."""
+        return self._terms.t
+
+    def variable(self, name: str, guess: ArrayLike = 0.0, lower: ArrayLike = -np.inf,
+                 upper: ArrayLike = np.inf) -> ca.SX:
+        """Declare a static decision variable, optimized with the trajectory.
+
+        Parameters
+        ----------
+        name : str
+            A new name; the name of a model parameter optimizes that parameter.
+        guess, lower, upper : float or array_like, shape (n,)
+            Its guess and bounds (numbers: changed without a rebuild is not offered; a
+            scalar applies to every entry).
+
+        Returns
+        -------
+        casadi.SX, shape (n, 1)
+            Usable wherever states are; its optimum is ``sol.variables[name]``.
+        """
+        sym = self._terms.add_variable(name, guess, lower, upper, self._params)
+        self._version += 1
+        return sym
+
+    def integral(self, integrand: Callable) -> ca.SX:
+        """The integral over the horizon of ``integrand(x, u)`` (may read `t`, parameters
+        and variables), by the transcription's own quadrature.
+
+        Returns
+        -------
+        casadi.SX, shape (1, 1)
+            A symbol for the terminal cost, final and boundary constraints.
+        """
+        out = call_user(integrand, self._views(), "integrand")
+        expr = scalar_expression(out, "integrand")
+        self._terms.check("integrand", expr, node=True)
+        sym = self._terms.add_integral(expr)
+        self._version += 1
+        return sym
+
+    def subject_to_boundary(self, constraint: Callable) -> None:
+        """Add a boundary constraint ``constraint(x0, xf, tf)`` (a relation), relating the
+        initial and the final state (a periodic orbit: ``x0["pos"] == xf["pos"]``)."""
+        names = self.model.state_names
+        x0 = Named(self._terms.x0, names, "state")
+        xf = Named(self._xf_sym, names, "state")
+        result = call_user(constraint, (x0, xf, self._tf_sym), "constraint")
+        rows = parse_relations(result, f"boundary constraint {len(self._terms.boundary)}")
+        self._terms.boundary.append(rows)
+        self._version += 1
 
     # -- cost and constraints -------------------------------------------------------------
     def _views(self):
@@ -228,27 +291,7 @@ class OCP:
         return np.concatenate(vals) if vals else np.zeros(0)
 
     def _spec(self) -> ProblemSpec:
-        p = self._p_sym()
-        x, u, xf, tf = self._x_sym, self._u_sym, self._xf_sym, self._tf_sym
-        pg, plb, pub, peq = stack_rows(self._path)
-        fg, flb, fub, feq = stack_rows(self._final_cons)
-        check_symbols("running cost", self._running, [x, u, p])
-        check_symbols("terminal cost", self._terminal, [xf, tf, p])
-        check_symbols("path constraint", pg, [x, u, p])
-        check_symbols("final constraint", fg, [xf, tf, p])
-
-        def fun(name, ins, expr):
-            return ca.Function(name, ins, [expr]) if expr is not None else None
-
-        return ProblemSpec(
-            model=self.model, p=p, p_model=ca.DM(self.model.param_values),
-            running=fun("L", [x, u, p], self._running), terminal=fun("M", [xf, tf, p], self._terminal),
-            path=fun("G", [x, u, p], pg), path_lb=plb, path_ub=pub, path_eq=peq,
-            final=fun("H", [xf, tf, p], fg), final_lb=flb, final_ub=fub, final_eq=feq,
-            initial_idx=tuple(sorted(self._initial)), final_idx=tuple(sorted(self._final)),
-            bounded_idx=self._bounded_states(), free_time=self.horizon.free,
-            tf_fixed=None if self.horizon.free else float(self.horizon.tf),
-        )
+        return build_spec(self)
 
     def _bounded_states(self) -> tuple[int, ...]:
         return tuple(int(i) for i in np.nonzero(np.isfinite(self._x_lb) | np.isfinite(self._x_ub))[0])
@@ -329,9 +372,12 @@ class OCP:
         """The default guess moved off violated path constraints (see `repair_guess`)."""
         if spec.path is None:
             return guess
-        return repair_guess(guess, spec.path(self._x_sym, self._u_sym, spec.p),
-                            (self._x_sym, self._u_sym, spec.p), self._p_value(),
-                            spec.path_lb, spec.path_ub, node_tau)
+        s, v = ca.SX.sym("s"), self._terms.v  # s: the node's fraction of the horizon
+        g = spec.path(self._x_sym, self._u_sym, s * guess.tf, spec.p, v)
+        g = ca.substitute(g, v, ca.DM(self._terms.variable_numbers()[0]))
+        return repair_guess(guess, g, (self._x_sym, self._u_sym, ca.vertcat(spec.p, s)),
+                            self._p_value(), spec.path_lb, spec.path_ub, node_tau,
+                            with_tau=True)
 
     # -- solving --------------------------------------------------------------------------
     def solve(
@@ -375,7 +421,8 @@ class OCP:
     def _numbers(self, nlp: NLP):
         return nlp.maps.bounds((self._x_lb, self._x_ub), (self._u_lb, self._u_ub),
                                (self.horizon.lower, self.horizon.upper),
-                               self._initial, self._final)
+                               self._initial, self._final,
+                               v_bounds=self._terms.variable_numbers()[1:])
 
     @property
     def _origin(self) -> tuple:
@@ -411,7 +458,8 @@ class OCP:
             # The default guess depends only on numbers of the statement: cache it per NLP.
             key = (tuple(sorted(self._initial.items())), tuple(sorted(self._final.items())),
                    self._x_lb.tobytes(), self._x_ub.tobytes(), self._u_lb.tobytes(),
-                   self._u_ub.tobytes(), self._p_value().tobytes(), self.horizon.guess)
+                   self._u_ub.tobytes(), self._p_value().tobytes(), self.horizon.guess,
+                   self._terms.variable_numbers()[0].tobytes())
             cached = nlp.default_start
             if cached is not None and cached[0] == key:
                 return cached[1].copy(), {}
@@ -424,6 +472,12 @@ class OCP:
         if m.u_idx.size:
             w0[m.u_idx] = g.U(m.u_tau)
         w0[m.tf_idx] = g.tf
+        if m.var_labels and any(b[4] in ("v", "c") for b in m.var_labels):
+            v0, layout = self._terms.variable_numbers()[0], self._terms.variable_layout()
+            prev = guess.variables if isinstance(guess, Solution) else None
+            if layout and prev and all(n in prev for n, _ in layout):
+                v0 = np.concatenate([np.ravel(prev[n]) for n, _ in layout])
+            fill_start(m, w0, v0, g.X(np.zeros(1))[0])
         if guess is None:
             nlp.default_start = (key, w0.copy())
             return w0, {}

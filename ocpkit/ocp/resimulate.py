@@ -108,6 +108,22 @@ def _interval_map(model, method: str, refine: int, roots: np.ndarray) -> ca.Func
     return ca.Function("resim", [x, c, h, p], [ca.horzcat(*xs)])
 
 
+def _model_parameters(sol: "Solution") -> tuple[np.ndarray, np.ndarray]:
+    """The model's parameter values the plan was solved with (OCP parameters or design
+    variables replace some), and the design variables, shape (nv,)."""
+    model, problem = sol.model, sol._problem
+    if problem is None or getattr(problem[0], "dynamics", None) is None:
+        return model.param_values, np.zeros(0)
+    spec, pv = problem
+    layout = spec.variable_layout
+    vv = (np.concatenate([np.ravel(sol.variables[n]) for n, _ in layout]) if layout
+          else np.zeros(0))
+    if isinstance(spec.p_model, ca.DM):
+        return np.asarray(spec.p_model, dtype=float).ravel(), vv
+    fn = ca.Function("p_model", [spec.p, spec.v], [spec.p_model])
+    return np.asarray(fn(pv, vv), dtype=float).ravel(), vv
+
+
 def resimulate(sol: "Solution", method: str = "cvodes", refine: int = 10) -> Resimulation:
     """Integrate `sol`'s controls from its initial state and measure the defect.
 
@@ -133,7 +149,7 @@ def resimulate(sol: "Solution", method: str = "cvodes", refine: int = 10) -> Res
     else:
         roots, values = np.array([0.5]), sol.u[:, None, :]
     F = _interval_map(model, method, refine, roots)
-    pm = model.param_values
+    pm, vv = _model_parameters(sol)
     x = sol.x[0].copy()
     fine_t, fine_x = [sol.t[0]], [x.copy()]
     node_err = 0.0
@@ -152,8 +168,7 @@ def resimulate(sol: "Solution", method: str = "cvodes", refine: int = 10) -> Res
         spec, pv = problem
         us = sol.u_at(np.minimum(t, sol.t[-1])).T
         G = spec.path.map(xs.shape[0])
-        g = np.asarray(G(xs.T, us.T, np.tile(pv.reshape(-1, 1), (1, xs.shape[0])) if pv.size else
-                         ca.DM(0, xs.shape[0])))
+        g = np.asarray(G(xs.T, us.T, t[None, :], pv, vv))
         lb, ub = spec.path_lb[:, None], spec.path_ub[:, None]
         viol = float(np.maximum(np.maximum(lb - g, g - ub), 0.0).max())
     return Resimulation(t, xs, node_err, final_err, viol, method, refine)

@@ -7,6 +7,7 @@ from numpy.typing import ArrayLike
 
 from .._validation import check_int
 from .intervals import check_integrator, interval_function
+from .globals import Globals
 from .nlp import PRIO_DYNAMICS, NLPBuilder
 from .transcription import ProblemSpec, Transcription
 
@@ -64,28 +65,33 @@ class MultipleShooting(_Shooting):
 
     name = "ms"
 
-    def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list) -> tuple:
+    def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list, gl: Globals) -> tuple:
         model, N, tau = spec.model, self.N, self.tau
         hs = self.step_lengths(spec, Ts)
         phi = interval_function(spec, self.integrator, self.substeps)
         xs = [nlp.variable(model.nx, "x", k, tau=tau[k], label="state", node=k) for k in range(N + 1)]
         us = [nlp.variable(model.nu, "u", k, tau=tau[k], label="control", node=k) for k in range(N)]
         names = model.state_names
+        Q = None
         if nlp.sym is ca.SX:  # all intervals in a few symbolic calls (the same expressions)
             x_next, q = phi.map(N)(ca.horzcat(*xs[:N]), ca.horzcat(*us),
-                                   ca.horzcat(*[ca.SX(h) for h in hs]), nlp.p)
+                                   ca.horzcat(*[ca.SX(h) for h in hs]), gl.T(range(N)), nlp.p,
+                                   gl.V(range(N)))
             defects = ca.horzsplit(ca.horzcat(*xs[1:]) - x_next)
-            J = ca.sum2(q)
+            J = ca.sum2(q[0, :])
+            if spec.nE:
+                Q = ca.horzsplit(q[1:, :])
         else:
-            defects, J = [], 0
+            defects, J, Q = [], 0, []
             for k in range(N):
-                x_k, q = phi(xs[k], us[k], hs[k], nlp.p)
+                x_k, q = phi(xs[k], us[k], hs[k], gl.t(k), nlp.p, gl.v(k))
                 defects.append(xs[k + 1] - x_k)
-                J = J + q
+                J = J + q[0]
+                Q.append(q[1:])
         for k in range(N):
             nlp.constrain(defects[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
                           labels=[f"continuity of {n} at interval {k}" for n in names])
-        return ca.horzcat(*xs), ca.horzcat(*us), J
+        return ca.horzcat(*xs), ca.horzcat(*us), J, (Q if spec.nE else None)
 
 
 class SingleShooting(_Shooting):
@@ -116,16 +122,17 @@ class SingleShooting(_Shooting):
     state_bounds_as_constraints = True
     stagewise_capable = False
 
-    def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list) -> tuple:
+    def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list, gl: Globals) -> tuple:
         model, N, tau = spec.model, self.N, self.tau
         hs = self.step_lengths(spec, Ts)
         phi = interval_function(spec, self.integrator, self.substeps)
         x = nlp.variable(model.nx, "x", 0, tau=0.0, label="state", node=0)
         xs = [x]
         us = [nlp.variable(model.nu, "u", k, tau=tau[k], label="control", node=k) for k in range(N)]
-        J = 0
+        J, Q = 0, []
         for k in range(N):
-            x, q = phi(x, us[k], hs[k], nlp.p)
+            x, q = phi(x, us[k], hs[k], gl.t(k), nlp.p, gl.v(k))
             xs.append(x)
-            J = J + q
-        return ca.horzcat(*xs), ca.horzcat(*us), J
+            J = J + q[0]
+            Q.append(q[1:])
+        return ca.horzcat(*xs), ca.horzcat(*us), J, (Q if spec.nE else None)

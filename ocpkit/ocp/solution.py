@@ -110,6 +110,8 @@ class Solution:
         For transcriptions whose controls are polynomials on each interval (collocation):
         the roots in [0, 1] and the control values there. `u_at` and `resimulate` use them;
         ``u`` then holds interval averages.
+    variables : dict of str to ndarray
+        The design variables' optimal values by name (`OCP.variable`), shape (n,) each.
     """
 
     t: NDArray[np.float64]
@@ -127,6 +129,7 @@ class Solution:
     params: dict[str, Any] = field(default_factory=dict)
     u_points: tuple | None = field(default=None, repr=False, compare=False)
     model: Any = field(default=None, repr=False, compare=False)
+    variables: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     # The raw iterate and multipliers, for warm starts of the same NLP.
     _w: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
     _lam_x: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)

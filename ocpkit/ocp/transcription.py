@@ -9,7 +9,7 @@ otherwise data (its constructor arguments).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import casadi as ca
@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._validation import check_int
 from ..errors import OCPDefinitionError
+from .globals import Globals
 from .nlp import PRIO_DYNAMICS, PRIO_FINAL, PRIO_INITIAL, PRIO_PATH, NLPBuilder
 
 __all__ = ["Transcription", "ProblemSpec", "check_mesh"]
@@ -32,16 +33,18 @@ class ProblemSpec:
     model : Model
     p : casadi.SX, shape (n_par, 1)
         The OCP's parameters.
-    p_model : casadi.DM
-        The model's parameter values.
+    p_model : casadi.DM or casadi.SX
+        The model's parameter values (an expression of ``p`` and ``v`` where an OCP
+        parameter or design variable replaces one).
     running : casadi.Function or None
-        ``L(x, u, p) -> scalar``.
+        ``L(x, u, t, p, v) -> scalar``.
     terminal : casadi.Function or None
-        ``M(xf, tf, p) -> scalar``.
+        ``M(xf, tf, x0, E, p, v) -> scalar``.
     path : casadi.Function or None
-        ``G(x, u, p) -> g`` with bounds `path_lb`, `path_ub` and flags `path_eq`.
+        ``G(x, u, t, p, v) -> g`` with bounds `path_lb`, `path_ub` and flags `path_eq`.
     final : casadi.Function or None
-        ``H(xf, tf, p) -> h`` with `final_lb`, `final_ub`, `final_eq`.
+        ``H(xf, tf, x0, E, p, v) -> h`` with `final_lb`, `final_ub`, `final_eq` (the
+        final and the boundary constraints).
     initial_idx, final_idx : tuple of int
         States fixed at the start and at the end (values are set at solve time).
     bounded_idx : tuple of int
@@ -49,6 +52,17 @@ class ProblemSpec:
     free_time : bool
     tf_fixed : float or None
         The final time of a fixed horizon.
+    v : casadi.SX, shape (nv, 1)
+        The design variables (`OCP.variable`).
+    dynamics : casadi.Function
+        ``F(x, u, p, v) -> xdot``: the model with its replaced parameters.
+    integrand : casadi.Function or None
+        ``Q(x, u, t, p, v) -> (nE,)``: the integrands of `OCP.integral`.
+    uses_time, uses_x0 : bool
+        Whether a running term reads ``t``; whether a final term reads ``x0`` (then a
+        stage-wise solver carries a copy of it).
+    variable_layout : tuple of (str, int)
+        Design variable names and sizes, in the order of ``v``.
     """
 
     model: Any
@@ -69,9 +83,31 @@ class ProblemSpec:
     bounded_idx: tuple[int, ...]
     free_time: bool
     tf_fixed: float | None
+    v: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
+    dynamics: ca.Function | None = None
+    integrand: ca.Function | None = None
+    uses_time: bool = False
+    uses_x0: bool = False
+    variable_layout: tuple = ()
+    n_boundary: int = 0  # the last rows of `final` are boundary constraints
 
-    def L(self, x, u):
-        return self.running(x, u, self.p) if self.running is not None else ca.SX(0)
+    @property
+    def nE(self) -> int:
+        """Number of integrals."""
+        return 0 if self.integrand is None else int(self.integrand.numel_out(0))
+
+    def L(self, x, u, t=0.0, p=None, v=None):
+        """The running cost at ``(x, u, t)`` (0 without one); `p`, `v` default to the symbols."""
+        if self.running is None:
+            return ca.SX(0)
+        return self.running(x, u, t, self.p if p is None else p, self.v if v is None else v)
+
+    def quadrature(self, x, u, t, p, v):
+        """``[L; integrands]`` at one point, shape (1 + nE, 1)."""
+        L = self.running(x, u, t, p, v) if self.running is not None else 0
+        if self.integrand is None:
+            return L
+        return ca.vertcat(L, self.integrand(x, u, t, p, v))
 
 
 def check_mesh(mesh: ArrayLike | None, N: int) -> NDArray[np.float64]:
@@ -96,11 +132,14 @@ class Transcription:
     1. It is a small value object: its constructor stores and checks its settings (``N``,
        ``mesh``, method settings) and `key` returns them as a hashable tuple; two equal keys
        give the same NLP, so an OCP caches one NLP per key.
-    2. It implements ``_transcribe(spec, nlp, tf, h)``, which declares the decision variables
-       (through ``nlp.variable``, tagged with their stage and their position ``tau`` in the
-       horizon), the dynamics constraints (stage ``k``, priority ``PRIO_DYNAMICS``), and
-       returns ``(X, U, J)``: the states at the N+1 nodes (SX, shape (nx, N+1)), the controls
-       of the N intervals (shape (nu, N)) and the running cost (a scalar).
+    2. It implements ``_transcribe(spec, nlp, Ts, gl)``, which declares the decision
+       variables (through ``nlp.variable``, tagged with their stage and their position
+       ``tau`` in the horizon), the dynamics constraints (stage ``k``, priority
+       ``PRIO_DYNAMICS``), and returns ``(X, U, J, Q)``: the states at the N+1 nodes (SX,
+       shape (nx, N+1)), the controls of the N intervals (shape (nu, N)), the running cost
+       (a scalar) and each interval's quadrature of the integrals (a list of N (nE, 1), or
+       None without integrals). `gl` (`ocpkit.ocp.globals.Globals`) gives the time at
+       each node and the design variables at each stage.
     3. Everything else (free final time, boundary conditions, path constraints at the
        nodes, terminal cost) is done by `transcribe` in this base class.
     """
@@ -161,7 +200,8 @@ class Transcription:
                 Ts = [T] * (N + 1)
         else:
             Ts = [None] * (N + 1)
-        X, U, J = self._transcribe(spec, nlp, Ts)
+        gl = Globals(self.tau, spec, nlp, Ts, stagewise)
+        X, U, J, Q = self._transcribe(spec, nlp, Ts, gl)
         if spec.free_time and stagewise:
             # Declared after the states' gap constraints: fatrop wants the stage's gap rows
             # in the order of the stage's states (x_k, then T_k).
@@ -170,6 +210,7 @@ class Transcription:
             for k in range(N):
                 nlp.constrain(gaps[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
                               labels=[f"final time continuity at interval {k}"])
+        x0, E, v_end = gl.close(nlp, X, Q)
         tf = Ts[-1] if spec.free_time else nlp.sym(spec.tf_fixed)
         names = spec.model.state_names
         if spec.initial_idx:
@@ -186,10 +227,13 @@ class Transcription:
         if spec.path is not None and self.path_at_nodes:
             m = spec.path_lb.size
             U_nodes = ca.horzcat(U, U[:, N - 1])  # the last node takes the last control
+            nodes = range(N + 1)
             if isinstance(X, ca.SX):  # every node in one symbolic call
-                values = ca.horzsplit(spec.path.map(N + 1)(X, U_nodes, nlp.p))
+                values = ca.horzsplit(spec.path.map(N + 1)(X, U_nodes, gl.T(nodes), nlp.p,
+                                                           gl.V(nodes)))
             else:
-                values = [spec.path(X[:, k], U_nodes[:, k], nlp.p) for k in range(N + 1)]
+                values = [spec.path(X[:, k], U_nodes[:, k], gl.t(k), nlp.p, gl.v(k))
+                          for k in nodes]
             for k in range(N + 1):
                 nlp.constrain(values[k], spec.path_lb, spec.path_ub,
                               equality=spec.path_eq, stage=k, prio=PRIO_PATH,
@@ -201,13 +245,15 @@ class Transcription:
                           source=("final", idx))
         tf_expr = tf
         if spec.final is not None:
-            m = spec.final_lb.size
-            nlp.constrain(spec.final(X[:, N], tf_expr, nlp.p), spec.final_lb, spec.final_ub,
+            m, nb = spec.final_lb.size, spec.n_boundary
+            nlp.constrain(spec.final(X[:, N], tf_expr, x0, E, nlp.p, v_end), spec.final_lb,
+                          spec.final_ub,
                           equality=spec.final_eq, stage=N, prio=PRIO_FINAL,
-                          labels=[f"final constraint {i}" for i in range(m)])
+                          labels=[f"final constraint {i}" for i in range(m - nb)]
+                          + [f"boundary constraint {i}" for i in range(nb)])
         nlp.add_objective(J)
         if spec.terminal is not None:
-            nlp.add_objective(spec.terminal(X[:, N], tf_expr, nlp.p))
+            nlp.add_objective(spec.terminal(X[:, N], tf_expr, x0, E, nlp.p, v_end))
         return X, U, tf_expr
 
     def step_lengths(self, spec: ProblemSpec, Ts: list) -> list:
@@ -219,5 +265,5 @@ class Transcription:
         return ca.horzsplit(ca.horzcat(*Ts[:-1]) * ca.DM(self.mesh).T)
 
     # -- the hook -------------------------------------------------------------------------
-    def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list) -> tuple:
+    def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list, gl: Globals) -> tuple:
         raise NotImplementedError
