@@ -107,6 +107,7 @@ class Globals:
                                       for i in range(nx)])
             nlp.constrain(self.x0c[0] - X[:, 0], 0.0, 0.0, stage=0, prio=PRIO_INITIAL,
                           labels=[f"initial state copy {i}" for i in range(nx)])
+            nlp.carried.extend((c, X[:, 0]) for c in self.x0c)
             x0 = self.x0c[N]
         else:
             x0 = X[:, 0]
@@ -119,21 +120,27 @@ class Globals:
                               labels=[f"integral {i} at interval {k}" for i in range(self.nE)])
             nlp.constrain(self.Es[0], 0.0, 0.0, stage=0, prio=PRIO_INITIAL,
                           labels=[f"integral {i} at the start" for i in range(self.nE)])
+            acc = ca.DM.zeros(self.nE)
+            for k in range(N + 1):  # the running sums, as start values
+                nlp.carried.append((self.Es[k], acc))
+                if k < N:
+                    acc = acc + Q[k]
             E = self.Es[N]
         else:
             E = sum(Q[1:], Q[0])
         return x0, E, self.vs[N]
 
 
-def fill_start(maps, w0: np.ndarray, v_guess: np.ndarray, x_start: np.ndarray) -> None:
-    """Place the globals' guesses in `w0`: design variables, x0 copies, integrals (0)."""
-    for start, n, label, _node, kind in maps.var_labels:
+def fill_start(nlp, w0: np.ndarray, v_guess: np.ndarray, pv: np.ndarray) -> None:
+    """Place the globals' guesses in `w0`: the design variables', then the carried copies
+    computed from the rest of the guess (x0 copies: the first state; integrals: the running
+    sums of the interval quadratures along the guess)."""
+    for start, n, _label, _node, kind in nlp.maps.var_labels:
         if kind == "v":
             w0[start:start + n] = v_guess
-        elif kind == "c" and label == X0_COPY:
-            w0[start:start + n] = x_start
-        elif kind == "c":
-            w0[start:start + n] = 0.0
+    if nlp.carried is not None:
+        idx, fn = nlp.carried
+        w0[idx] = np.asarray(fn(w0, pv), dtype=float).ravel()
 
 
 def variable_values(nlp, w: np.ndarray) -> dict[str, np.ndarray]:

@@ -95,6 +95,9 @@ class NLPBuilder:
         #: Control samples inside the intervals, ``(roots (d,), SX (nu, N*d))``, for
         #: transcriptions whose controls are not piecewise constant.
         self.control_points: tuple | None = None
+        #: Carried copies of globals and their values as expressions of the other
+        #: variables, ``[(variable, expression)]``: their start values follow the guess.
+        self.carried: list[tuple] = []
 
     def variable(
         self, n: int, kind: str, stage: int, *, tau: float = 0.0, label: str = "",
@@ -161,8 +164,17 @@ class NLPBuilder:
             outs.append(self.control_points[1])
         traj = ca.Function(f"{name}_traj", [w, self.p], outs)
         picks = _selection(ca.vertcat(ca.vec(X), ca.vec(U), tf), w) if len(outs) == 3 else None
+        carried = None
+        if self.carried:
+            offsets, at = {}, 0
+            for blk in blocks:
+                offsets[id(blk.sym)] = at
+                at += int(blk.sym.numel())
+            idx = np.concatenate([offsets[id(v)] + np.arange(v.numel()) for v, _ in self.carried])
+            carried = (idx, ca.Function(f"{name}_carried", [w, self.p],
+                                        [ca.vertcat(*[e for _, e in self.carried])]))
         return NLP(solver=solver, traj=traj, maps=maps, w=w, g=g, f=self.f, p=self.p,
-                   options=opts, source=source, picks=picks,
+                   options=opts, source=source, picks=picks, carried=carried,
                    control_roots=None if self.control_points is None else self.control_points[0])
 
 
@@ -306,6 +318,8 @@ class NLP:
     #: Indices of X, U and tf in the variables when they are plain variables (then
     #: unpacking a solution is indexing, not a function call).
     picks: np.ndarray | None = field(default=None, repr=False)
+    #: ``(indices, Function(w, p))``: start values of carried copies from the others.
+    carried: tuple | None = field(default=None, repr=False)
     #: What the solvers are built from: the symbolic problem, or a compiled library's path.
     source: Any = field(default=None, repr=False)
     _warm: ca.Function | None = field(default=None, repr=False)

@@ -477,7 +477,7 @@ class OCP:
             prev = guess.variables if isinstance(guess, Solution) else None
             if layout and prev and all(n in prev for n, _ in layout):
                 v0 = np.concatenate([np.ravel(prev[n]) for n, _ in layout])
-            fill_start(m, w0, v0, g.X(np.zeros(1))[0])
+            fill_start(nlp, w0, v0, self._p_value())
         if guess is None:
             nlp.default_start = (key, w0.copy())
             return w0, {}
