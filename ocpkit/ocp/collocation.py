@@ -170,7 +170,7 @@ class DirectCollocation(Transcription):
             qk = 0
             for j in range(1, d + 1):
                 xp = sum(C[r, j] * xc[r] for r in range(d + 1))
-                t_j = gl.t(k) + root[j] * h
+                t_j = gl.t(k) + root[j] * h if spec.uses_time else 0.0
                 nlp.constrain(h * f(xc[j], uc[j], nlp.p, vk) - xp, 0.0, 0.0, stage=k,
                               prio=PRIO_PATH, equality=True,
                               labels=[f"collocation of {n} at interval {k}, point {j}" for n in names])
@@ -191,7 +191,8 @@ class DirectCollocation(Transcription):
                 if k == 0:
                     self._path_node_row(spec, nlp, xs[0], uc[1], gl.t(0), vk, 0, 0)
                 if abs(root[d] - 1.0) > 1e-12:  # Legendre: the interval's end is no point
-                    self._path_node_row(spec, nlp, x_end, uc[d], gl.t(k) + h, vk, k, k + 1)
+                    t_end = gl.t(k) + h if spec.uses_time else 0.0  # in stage k's terms
+                    self._path_node_row(spec, nlp, x_end, uc[d], t_end, vk, k, k + 1)
             Q.append(qk)
             nlp.constrain(xs[k + 1] - x_end, 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
                           labels=[f"continuity of {n} at interval {k}" for n in names])

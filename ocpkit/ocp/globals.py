@@ -69,17 +69,24 @@ class Globals:
         return ca.horzcat(*[self.vs[k] for k in stages])
 
     def t(self, k: int):
-        """The time at node `k`: ``tau_k tf`` (a float for a fixed horizon)."""
+        """The time at node `k`: ``tau_k tf`` (a float for a fixed horizon; 0 when no term
+        reads the time, so that nothing is built for it)."""
+        if not self.spec.uses_time:
+            return 0.0
         if self.Ts[0] is None:
             return float(self.spec.tf_fixed) * float(self.tau[k])
         return self.Ts[k] * float(self.tau[k])
 
     def T(self, stages: range):
-        """Node times of `stages` as a row (DM for a fixed horizon)."""
-        vals = [self.t(k) for k in stages]
+        """Node times of `stages` as a row (DM for a fixed horizon or when unused)."""
+        ks = list(stages)
+        if not self.spec.uses_time:
+            return ca.DM.zeros(1, len(ks))
         if self.Ts[0] is None:
-            return ca.DM(vals).T
-        return ca.horzcat(*vals)
+            return ca.DM([self.t(k) for k in ks]).T
+        if self.Ts[0] is self.Ts[-1]:  # one final time: one product
+            return self.Ts[0] * ca.DM(self.tau[ks]).T
+        return ca.horzcat(*[self.t(k) for k in ks])
 
     # -- after the hook -------------------------------------------------------------------
     def close(self, nlp: NLPBuilder, X, Q: list | None) -> tuple:
