@@ -46,18 +46,20 @@ def step_function(model: "Model", method: str = "euler", substeps: int = 1) -> c
     Returns
     -------
     casadi.Function
-        An SX function with inputs x (nx,), u (nu,), h (scalar), p (np,), d (nd,).
+        An SX function (MX for a model whose ``f`` is MX) with inputs x (nx,), u (nu,),
+        h (scalar), p (np,), d (nd,).
     """
     if method not in _STEPS:
         raise OCPDefinitionError(
             f"`method` must be one of {', '.join(map(repr, METHODS))}, got {method!r}"
         )
     substeps = check_int(substeps, "substeps")
-    x = ca.SX.sym("x", model.nx)
-    u = ca.SX.sym("u", model.nu)
-    h = ca.SX.sym("h")
-    p = ca.SX.sym("p", model.np)
-    d = ca.SX.sym("d", model.nd)
+    sym = ca.SX if model.f.is_a("SXFunction") else ca.MX  # a DAE's f is MX
+    x = sym.sym("x", model.nx)
+    u = sym.sym("u", model.nu)
+    h = sym.sym("h")
+    p = sym.sym("p", model.np)
+    d = sym.sym("d", model.nd)
     step = _STEPS[method]
     xn = x
     for _ in range(substeps):

@@ -97,13 +97,24 @@ class Model:
         Default bounds of states.
     name : str, optional
         A name for the model, used in CasADi function names and reports.
+    algebraics : sequence of str, optional
+        Names of algebraic states ``z`` of a semi-explicit index-1 DAE; ``ode`` and ``alg``
+        read them from the state view (``x["z"]``).
+    alg : callable, optional
+        ``alg(x, u, p)`` (or with ``d``) returning the algebraic residual, shape (nz,):
+        ``0 = alg(x, z, u, p)``. Required with `algebraics`.
 
     Attributes
     ----------
-    nx, nu, np, nd : int
-        Numbers of states, controls, parameters and disturbances.
+    nx, nu, np, nd, nz : int
+        Numbers of states, controls, parameters, disturbances and algebraic states.
     f : casadi.Function
-        ``f(x, u, p, d) -> xdot``, an SX function.
+        ``f(x, u, p, d) -> xdot``: an SX function for an ODE; for a DAE an MX function
+        whose algebraic states are solved by Newton's method (``casadi.rootfinder``), so
+        that evaluation, linearization (by the implicit function theorem) and rollouts
+        see the reduced ODE.
+    f_z, g : casadi.Function
+        For a DAE: ``f_z(x, z, u, p, d) -> xdot`` and ``g(x, z, u, p, d) -> residual``.
     """
 
     def __init__(
@@ -117,8 +128,20 @@ class Model:
         control_bounds: Mapping[str, tuple[float, float]] | None = None,
         state_bounds: Mapping[str, tuple[float, float]] | None = None,
         name: str = "model",
+        algebraics: Sequence[str] = (),
+        alg: Callable[..., Any] | None = None,
     ) -> None:
         self.state_names = _check_names(states, "states")
+        self.algebraic_names = _check_names(algebraics, "algebraics")
+        clash = set(self.algebraic_names) & set(self.state_names)
+        if clash:
+            raise OCPDefinitionError(f"`algebraics` {sorted(clash)} are also states")
+        if self.algebraic_names and not callable(alg):
+            raise OCPDefinitionError("`alg` must be a function giving the algebraic residual "
+                                     f"(one per algebraic state), got {alg!r}")
+        if alg is not None and not self.algebraic_names:
+            raise OCPDefinitionError("`alg` needs `algebraics`: the names of the algebraic states")
+        self._alg = alg
         self.control_names = _check_names(controls, "controls")
         params = dict(params or {})
         self.param_names = _check_names(list(params), "params")
@@ -158,6 +181,11 @@ class Model:
         return out
 
     def _build(self) -> None:
+        if self.nz:
+            from .dae import build_dae
+
+            build_dae(self)
+            return
         x = ca.SX.sym("x", self.nx)
         u = ca.SX.sym("u", self.nu)
         p = ca.SX.sym("p", self.np)
@@ -198,6 +226,11 @@ class Model:
     def nx(self) -> int:
         """Number of states."""
         return len(self.state_names)
+
+    @property
+    def nz(self) -> int:
+        """Number of algebraic states (0 for an ODE)."""
+        return len(getattr(self, "algebraic_names", ()))
 
     @property
     def nu(self) -> int:
@@ -358,8 +391,9 @@ class Model:
         dt = check_positive(dt, "dt")
         check_int(substeps, "substeps")
         step = self.step_function(method, substeps)
-        x = ca.SX.sym("x", self.nx)
-        u = ca.SX.sym("u", self.nu)
+        sym = ca.SX if self.f.is_a("SXFunction") else ca.MX
+        x = sym.sym("x", self.nx)
+        u = sym.sym("u", self.nu)
         xn = step(x, u, dt, ca.DM(self.param_values), ca.DM.zeros(self.nd))
         return ca.Function(
             f"{self.name}_{method}", [x, u], [xn], ["x", "u"], ["x_next"]

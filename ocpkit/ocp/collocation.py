@@ -171,7 +171,17 @@ class DirectCollocation(Transcription):
             for j in range(1, d + 1):
                 xp = sum(C[r, j] * xc[r] for r in range(d + 1))
                 t_j = gl.t(k) + root[j] * h if spec.uses_time else 0.0
-                nlp.constrain(h * f(xc[j], uc[j], nlp.p, vk) - xp, 0.0, 0.0, stage=k,
+                if spec.nz:  # a DAE: algebraic states at the point, their equations there
+                    zj = nlp.variable(spec.nz, "z", k, tau=tj[j], label="algebraic state",
+                                      node=k, prio=PRIO_AUX)
+                    xdot = spec.dynamics_z(xc[j], zj, uc[j], nlp.p, vk)
+                    nlp.constrain(spec.alg(xc[j], zj, uc[j], nlp.p, vk), 0.0, 0.0, stage=k,
+                                  prio=PRIO_PATH, equality=True,
+                                  labels=[f"algebraic equation of {n} at interval {k}, point {j}"
+                                          for n in model.algebraic_names])
+                else:
+                    xdot = f(xc[j], uc[j], nlp.p, vk)
+                nlp.constrain(h * xdot - xp, 0.0, 0.0, stage=k,
                               prio=PRIO_PATH, equality=True,
                               labels=[f"collocation of {n} at interval {k}, point {j}" for n in names])
                 if spec.running is not None:

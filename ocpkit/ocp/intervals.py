@@ -83,3 +83,48 @@ def interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> 
         z = step(f_aug, z, u, h / substeps, None, None)
     return ca.Function("interval", [x, u, h, t0, p, v], [z[:nx], z[nx:nx + nq]],
                        ["x", "u", "h", "t0", "p", "v"], ["x_next", "q"])
+
+
+def dae_interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> ca.Function:
+    """``Phi(x, u, Z, h, t0, p, v) -> (x_next, q, res)`` for a semi-explicit DAE.
+
+    An implicit step solved by the NLP: the algebraic states of every integrator stage
+    (one per Euler step, four per RK4 step) are the input ``Z``, shape (nz * stages, 1),
+    and ``res``, of the same shape, their algebraic residuals at those stages, which the
+    transcription constrains to zero. Then every stage's derivative is the reduced ODE's.
+    """
+    if integrator not in ("euler", "rk4"):
+        raise OCPDefinitionError(
+            f"`integrator={integrator!r}` cannot hold a DAE here; use 'euler' or 'rk4' "
+            f"(each stage's algebraic states become NLP variables) or DirectCollocation")
+    model = spec.model
+    nx, nz, nv = model.nx, spec.nz, int(spec.v.numel())
+    stages = substeps * (1 if integrator == "euler" else 4)
+    x, u = ca.SX.sym("x", nx), ca.SX.sym("u", model.nu)
+    h, t0 = ca.SX.sym("h"), ca.SX.sym("t0")
+    Z = ca.SX.sym("Z", nz * stages)
+    p, v = spec.p, spec.v
+    nq = 1 + spec.nE
+    zs = iter(ca.vertsplit(Z, nz))
+    res = []
+
+    def F(w, u_):
+        xs, t = w[:nx], w[nx + nq]
+        zk = next(zs)
+        res.append(spec.alg(xs, zk, u_, p, v))
+        return ca.vertcat(spec.dynamics_z(xs, zk, u_, p, v), spec.quadrature(xs, u_, t, p, v), 1)
+
+    w = ca.vertcat(x, ca.SX.zeros(nq), t0)
+    hs = h / substeps
+    for _ in range(substeps):
+        if integrator == "euler":
+            w = w + hs * F(w, u)
+        else:
+            k1 = F(w, u)
+            k2 = F(w + hs / 2 * k1, u)
+            k3 = F(w + hs / 2 * k2, u)
+            k4 = F(w + hs * k3, u)
+            w = w + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("dae_interval", [x, u, Z, h, t0, p, v],
+                       [w[:nx], w[nx:nx + nq], ca.vertcat(*res)],
+                       ["x", "u", "Z", "h", "t0", "p", "v"], ["x_next", "q", "res"])

@@ -56,7 +56,8 @@ WARM_OPTIONS = {
 class VarBlock:
     sym: ca.SX
     kind: str  # "x" (state-like), "u" (control), "tf" (final time), "v" (design
-    # variable), "c" (a carried copy: the initial state or an integral, see `globals`)
+    # variable), "c" (a carried copy: the initial state or an integral, see `globals`),
+    # "z" (algebraic states of a DAE)
     stage: int
     prio: int
     tau: float  # position in the horizon, in [0, 1], for guesses
@@ -107,7 +108,7 @@ class NLPBuilder:
         sym = self.sym.sym(f"{kind}{stage}", n)
         if prio is None:
             prio = {"x": PRIO_STATE, "u": PRIO_CONTROL, "tf": PRIO_TIME, "v": PRIO_TIME,
-                    "c": PRIO_TIME}[kind]
+                    "c": PRIO_TIME, "z": PRIO_AUX}[kind]
         self.vars.append(VarBlock(sym, kind, stage, prio, float(tau), label, node))
         return sym
 

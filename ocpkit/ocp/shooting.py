@@ -6,9 +6,10 @@ import casadi as ca
 from numpy.typing import ArrayLike
 
 from .._validation import check_int
-from .intervals import check_integrator, interval_function
+from ..errors import OCPDefinitionError
+from .intervals import check_integrator, dae_interval_function, interval_function
 from .globals import Globals
-from .nlp import PRIO_DYNAMICS, NLPBuilder
+from .nlp import PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
 from .transcription import ProblemSpec, Transcription
 
 __all__ = ["MultipleShooting", "SingleShooting"]
@@ -31,6 +32,13 @@ class _Shooting(Transcription):
 
     def key(self) -> tuple:
         return super().key() + (self.integrator, self.substeps)
+
+    def check_spec(self, spec: ProblemSpec) -> None:
+        if spec.nz and self.integrator not in ("euler", "rk4"):
+            raise OCPDefinitionError(
+                f"{type(self).__name__}(integrator={self.integrator!r}) cannot hold a DAE "
+                f"(the model has algebraic states {list(spec.model.algebraic_names)}): use "
+                f"integrator='euler' or 'rk4', or DirectCollocation")
 
     def solver_defaults(self, solver: str) -> dict:
         # Exact Hessians through CVODES need second-order sensitivities at every iteration;
@@ -68,9 +76,11 @@ class MultipleShooting(_Shooting):
     def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list, gl: Globals) -> tuple:
         model, N, tau = spec.model, self.N, self.tau
         hs = self.step_lengths(spec, Ts)
-        phi = interval_function(spec, self.integrator, self.substeps)
         xs = [nlp.variable(model.nx, "x", k, tau=tau[k], label="state", node=k) for k in range(N + 1)]
         us = [nlp.variable(model.nu, "u", k, tau=tau[k], label="control", node=k) for k in range(N)]
+        if spec.nz:
+            return self._transcribe_dae(spec, nlp, gl, xs, us, hs)
+        phi = interval_function(spec, self.integrator, self.substeps)
         names = model.state_names
         Q = None
         if nlp.sym is ca.SX:  # all intervals in a few symbolic calls (the same expressions)
@@ -91,6 +101,27 @@ class MultipleShooting(_Shooting):
         for k in range(N):
             nlp.constrain(defects[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
                           labels=[f"continuity of {n} at interval {k}" for n in names])
+        return ca.horzcat(*xs), ca.horzcat(*us), J, (Q if spec.nE else None)
+
+    def _transcribe_dae(self, spec: ProblemSpec, nlp: NLPBuilder, gl: Globals, xs, us, hs):
+        """Multiple shooting of a DAE: each interval's stage algebraic states are variables
+        of its stage, with their algebraic residuals as rows (an implicit step)."""
+        model, N, tau = spec.model, self.N, self.tau
+        phi = dae_interval_function(spec, self.integrator, self.substeps)
+        nZ = int(phi.numel_in(2))
+        names, alg_names = model.state_names, model.algebraic_names
+        stages = nZ // spec.nz
+        J, Q = 0, []
+        for k in range(N):
+            Z = nlp.variable(nZ, "z", k, tau=tau[k], label="algebraic state", node=k)
+            x_k, q, res = phi(xs[k], us[k], Z, hs[k], gl.t(k), nlp.p, gl.v(k))
+            nlp.constrain(xs[k + 1] - x_k, 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
+                          labels=[f"continuity of {n} at interval {k}" for n in names])
+            nlp.constrain(res, 0.0, 0.0, stage=k, prio=PRIO_PATH,
+                          labels=[f"algebraic equation of {n} at interval {k}, stage {s}"
+                                  for s in range(stages) for n in alg_names])
+            J = J + q[0]
+            Q.append(q[1:])
         return ca.horzcat(*xs), ca.horzcat(*us), J, (Q if spec.nE else None)
 
 
@@ -121,6 +152,14 @@ class SingleShooting(_Shooting):
     default_integrator = "rk4"
     state_bounds_as_constraints = True
     stagewise_capable = False
+
+    def check_spec(self, spec: ProblemSpec) -> None:
+        if spec.nz:
+            raise OCPDefinitionError(
+                f"SingleShooting cannot hold a DAE (the model has algebraic states "
+                f"{list(spec.model.algebraic_names)}): its states are no variables, so the "
+                f"algebraic equations have nowhere to hold; use MultipleShooting or "
+                f"DirectCollocation")
 
     def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list, gl: Globals) -> tuple:
         model, N, tau = spec.model, self.N, self.tau

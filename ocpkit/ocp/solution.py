@@ -157,6 +157,12 @@ class Solution:
         """Control `name` on the intervals, shape (N,)."""
         return self.u[:, check_name(name, self.control_names, "control")]
 
+    def algebraic(self, name: str) -> NDArray[np.float64]:
+        """Algebraic state `name` of a DAE model at the nodes, shape (N+1,)."""
+        from .algebraic import algebraic_at_nodes
+
+        return algebraic_at_nodes(self, name)
+
     def x_at(self, t: ArrayLike) -> NDArray[np.float64]:
         """States at times `t`, linearly interpolated between nodes.
 

@@ -242,8 +242,16 @@ def build_spec(ocp):
         check_symbols(what, expr, end_in)
     pm = terms.model_parameters(ocp._params)
     d0 = ca.DM.zeros(model.nd)
-    dynamics = ca.Function("F", [x, u, p, v], [model.f(x, u, pm, d0)], ["x", "u", "p", "v"],
-                           ["xdot"])
+    dynamics = dynamics_z = alg = None
+    if model.nz:  # a DAE: the transcriptions place the algebraic states themselves
+        z = ca.SX.sym("z", model.nz)
+        dynamics_z = ca.Function("Fz", [x, z, u, p, v], [model.f_z(x, z, u, pm, d0)],
+                                 ["x", "z", "u", "p", "v"], ["xdot"])
+        alg = ca.Function("A", [x, z, u, p, v], [model.g(x, z, u, pm, d0)],
+                          ["x", "z", "u", "p", "v"], ["residual"])
+    else:
+        dynamics = ca.Function("F", [x, u, p, v], [model.f(x, u, pm, d0)],
+                               ["x", "u", "p", "v"], ["xdot"])
     uses_time = any(e is not None and ca.depends_on(e, t)
                     for e in (ocp._running, pg, integrand))
     uses_x0 = any(e is not None and e.numel() and ca.depends_on(e, x0)
@@ -262,5 +270,5 @@ def build_spec(ocp):
         tf_fixed=None if ocp.horizon.free else float(ocp.horizon.tf),
         v=v, dynamics=dynamics, integrand=fun("Q", node_in, integrand),
         uses_time=uses_time, uses_x0=uses_x0, variable_layout=terms.variable_layout(),
-        n_boundary=sum(r.size for r in terms.boundary),
+        n_boundary=sum(r.size for r in terms.boundary), dynamics_z=dynamics_z, alg=alg,
     )

@@ -90,6 +90,14 @@ class ProblemSpec:
     uses_x0: bool = False
     variable_layout: tuple = ()
     n_boundary: int = 0  # the last rows of `final` are boundary constraints
+    #: A DAE model's ``F(x, z, u, p, v) -> xdot`` and ``A(x, z, u, p, v) -> residual``.
+    dynamics_z: ca.Function | None = None
+    alg: ca.Function | None = None
+
+    @property
+    def nz(self) -> int:
+        """Number of algebraic states."""
+        return 0 if self.alg is None else int(self.alg.numel_out(0))
 
     @property
     def nE(self) -> int:
@@ -187,8 +195,13 @@ class Transcription:
         return hash(self.key())
 
     # -- the shared part ------------------------------------------------------------------
+    def check_spec(self, spec: ProblemSpec) -> None:
+        """Raise `OCPDefinitionError` if this transcription cannot hold `spec` (before
+        anything is built)."""
+
     def transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, *, stagewise: bool) -> tuple:
         """Build the NLP of `spec` into `nlp`; return ``(X, U, tf)`` as SX expressions."""
+        self.check_spec(spec)
         N = self.N
         if spec.free_time:
             if stagewise:

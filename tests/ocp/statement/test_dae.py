@@ -1,0 +1,115 @@
+"""DAEs: algebraic states at the collocation points, implicit steps in multiple shooting
+(issue 12, item 6).
+
+- ``x' = z, 0 = z - u`` equals the ODE ``x' = u`` (the same NLP optimum, to 1e-8);
+- the nonlinear index-1 DAE ``x' = z - x + u, 0 = exp(z) - 1 - x^2`` equals the reduced ODE
+  ``x' = log(1 + x^2) - x + u`` on the same discretization, by collocation and multiple
+  shooting (Euler and RK4, on IPOPT and fatrop).
+"""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from ocpkit.dynamics import Model
+from ocpkit.errors import DimensionError, OCPDefinitionError
+from ocpkit.ocp import OCP, DirectCollocation, MultipleShooting, SingleShooting
+
+from .conftest import TIGHT
+
+N = 12
+DAE_COMBOS = [
+    (lambda: MultipleShooting(N=N), "ipopt"),
+    (lambda: MultipleShooting(N=N, integrator="rk4"), "ipopt"),
+    (lambda: MultipleShooting(N=N, integrator="rk4", substeps=2), "ipopt"),
+    (lambda: DirectCollocation(N=N), "ipopt"),
+    (lambda: DirectCollocation(N=N, scheme="legendre"), "ipopt"),
+    (lambda: MultipleShooting(N=N), "fatrop"),
+    (lambda: DirectCollocation(N=N), "fatrop"),
+    (lambda: MultipleShooting(N=N, integrator="rk4"), "sqpmethod"),
+]
+IDS = ["ms-euler", "ms-rk4", "ms-rk4-2", "dc", "dc-legendre", "ms-fatrop", "dc-fatrop", "ms-sqp"]
+
+
+def _solve(model, make, solver):
+    ocp = OCP(model, horizon=2.0)
+    ocp.initial_state([1.0])
+    ocp.final_state([0.2])
+    ocp.minimize(running=lambda x, u: x["x"] ** 2 + u["u"] ** 2)
+    sol = ocp.solve(make(), solver, TIGHT[solver])
+    assert sol.success, sol.message
+    return sol
+
+
+def _ode(rhs):
+    return Model(["x"], ["u"], lambda x, u, p: [rhs(x["x"], u["u"])], name="ode")
+
+
+@pytest.mark.parametrize("make, solver", DAE_COMBOS, ids=IDS)
+def test_trivial_dae_equals_the_ode(make, solver):
+    dae = Model(["x"], ["u"], lambda x, u, p: [x["z"]], algebraics=["z"],
+                alg=lambda x, u, p: x["z"] - u["u"], name="dae")
+    sol = _solve(dae, make, solver)
+    ref = _solve(_ode(lambda x, u: u), make, solver)
+    tol = 1e-8 if solver != "fatrop" else 1e-7
+    assert sol.cost == pytest.approx(ref.cost, rel=tol)
+    np.testing.assert_allclose(sol.x, ref.x, atol=10 * tol)
+    z = sol.algebraic("z")
+    assert z.shape == (N + 1,)
+    np.testing.assert_allclose(z, sol.u_at(sol.t)[0], atol=1e-9)
+
+
+@pytest.mark.parametrize("make, solver", DAE_COMBOS, ids=IDS)
+def test_index1_dae_equals_the_reduced_ode(make, solver):
+    dae = Model(["x"], ["u"], lambda x, u, p: [x["z"] - x["x"] + u["u"]], algebraics=["z"],
+                alg=lambda x, u, p: ca.exp(x["z"]) - 1 - x["x"] ** 2, name="dae")
+    sol = _solve(dae, make, solver)
+    ref = _solve(_ode(lambda x, u: ca.log(1 + x ** 2) - x + u), make, solver)
+    tol = 1e-8 if solver != "fatrop" else 1e-7
+    assert sol.cost == pytest.approx(ref.cost, rel=tol)
+    np.testing.assert_allclose(sol.x, ref.x, atol=10 * tol)
+    np.testing.assert_allclose(sol.algebraic("z"), np.log(1 + sol.x[:, 0] ** 2), atol=1e-9)
+
+
+def _dae():
+    return Model(["x"], ["u"], lambda x, u, p: [x["z"]], algebraics=["z"],
+                 alg=lambda x, u, p: x["z"] - u["u"], name="dae")
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: SingleShooting(N=4), "SingleShooting cannot hold a DAE"),
+    (lambda: MultipleShooting(N=4, integrator="cvodes"), "cannot hold a DAE"),
+])
+def test_impossible_combinations_say_which_would_do(make, match):
+    ocp = OCP(_dae(), horizon=1.0)
+    ocp.initial_state([0.0])
+    ocp.minimize(running=lambda x, u: u["u"] ** 2)
+    with pytest.raises(OCPDefinitionError, match=match + ".*(MultipleShooting|DirectCollocation)"):
+        ocp.solve(make())
+
+
+def test_bad_dae_models_name_the_argument():
+    with pytest.raises(DimensionError, match="`alg` must return 1 residuals"):
+        Model(["x"], ["u"], lambda x, u, p: [x["z"]], algebraics=["z"],
+              alg=lambda x, u, p: [x["z"], u["u"]])
+    with pytest.raises(OCPDefinitionError, match="`alg` must be a function"):
+        Model(["x"], ["u"], lambda x, u, p: [u["u"]], algebraics=["z"])
+    with pytest.raises(OCPDefinitionError, match="`alg` needs `algebraics`"):
+        Model(["x"], ["u"], lambda x, u, p: [u["u"]], alg=lambda x, u, p: [u["u"]])
+    with pytest.raises(OCPDefinitionError, match="also states"):
+        Model(["x"], ["u"], lambda x, u, p: [u["u"]], algebraics=["x"], alg=lambda x, u, p: [0])
+
+
+def test_singular_algebraic_jacobian_at_the_guess_ends_with_a_named_result():
+    # 0 = z^2 - (1 + x^2): dg/dz = 2 z vanishes at the guess z = 0. The solve must end
+    # (success, or a failure naming its status), not hang.
+    dae = Model(["x"], ["u"], lambda x, u, p: [x["z"] - 2 + u["u"]], algebraics=["z"],
+                alg=lambda x, u, p: x["z"] ** 2 - 1 - x["x"] ** 2, name="dae")
+    ocp = OCP(dae, horizon=1.0)
+    ocp.initial_state([0.0])
+    ocp.minimize(running=lambda x, u: u["u"] ** 2)
+    sol = ocp.solve(MultipleShooting(N=8), solver_options={"max_iter": 200})
+    if sol.success:  # the root found may be either sign
+        assert np.all(np.isfinite(sol.x)) and np.isfinite(sol.cost)
+    else:
+        assert sol.status and "did not converge" in sol.message
