@@ -109,7 +109,8 @@ class Model:
     nx, nu, np, nd, nz : int
         Numbers of states, controls, parameters, disturbances and algebraic states.
     f : casadi.Function
-        ``f(x, u, p, d) -> xdot``: an SX function for an ODE; for a DAE an MX function
+        ``f(x, u, p, d) -> xdot``: an SX function for an ODE (an ``ode`` that builds MX is
+        expanded to SX where CasADi can, else kept MX: `is_mx`); for a DAE an MX function
         whose algebraic states are solved by Newton's method (``casadi.rootfinder``), so
         that evaluation, linearization (by the implicit function theorem) and rollouts
         see the reduced ODE.
@@ -190,7 +191,16 @@ class Model:
         u = ca.SX.sym("u", self.nu)
         p = ca.SX.sym("p", self.np)
         d = ca.SX.sym("d", self.nd)
-        xdot = self._call_ode(x, u, p, d)
+        try:
+            xdot = self._call_ode(x, u, p, d)
+            sx = isinstance(xdot, (ca.SX, ca.DM))
+        except (RuntimeError, NotImplementedError, TypeError):
+            sx = False  # an ode that builds MX (a linear solver plugin, an external function)
+        if not sx:
+            from .mx import build_mx
+
+            build_mx(self)
+            return
         self.f = ca.Function(
             f"{self.name}_ode", [x, u, p, d], [xdot], ["x", "u", "p", "d"], ["xdot"]
         )
@@ -226,6 +236,11 @@ class Model:
     def nx(self) -> int:
         """Number of states."""
         return len(self.state_names)
+
+    @property
+    def is_mx(self) -> bool:
+        """Whether `f` is an MX function (transcriptions then assemble in MX)."""
+        return not self.f.is_a("SXFunction")
 
     @property
     def nz(self) -> int:

@@ -53,8 +53,12 @@ def interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> 
     h, t0 = ca.SX.sym("h"), ca.SX.sym("t0")
     p, v = spec.p, spec.v
     nq = 1 + spec.nE
+    if spec.mx:  # the model has no SX form: the interval in MX, not expanded
+        x, u = ca.MX.sym("x", nx), ca.MX.sym("u", model.nu)
+        h, t0 = ca.MX.sym("h"), ca.MX.sym("t0")
+        p, v = ca.MX.sym("p", p.numel()), ca.MX.sym("v", nv)
     if integrator == "cvodes":
-        s = ca.SX.sym("s")
+        s = type(x).sym("s")
         t = t0 + s * h
         ode = h * spec.dynamics(x, u, p, v)
         quad = h * spec.quadrature(x, u, t, p, v)
@@ -68,6 +72,7 @@ def interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> 
                            ["x", "u", "h", "t0", "p", "v"], ["x_next", "q"])
 
     timed = spec.uses_time
+    sym = type(x)
 
     def f_aug(z, u_, _p, _d):
         xs = z[:nx]
@@ -77,7 +82,7 @@ def interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> 
             out.append(1)
         return ca.vertcat(*out)
 
-    z = ca.vertcat(x, ca.SX.zeros(nq), t0) if timed else ca.vertcat(x, ca.SX.zeros(nq))
+    z = ca.vertcat(x, sym.zeros(nq), t0) if timed else ca.vertcat(x, sym.zeros(nq))
     step = _STEPS[check_integrator(integrator)]
     for _ in range(substeps):
         z = step(f_aug, z, u, h / substeps, None, None)

@@ -337,7 +337,8 @@ class OCP:
             return nlp
         t0 = time.perf_counter()
         spec = self._spec()
-        p = ca.MX.sym("p", spec.p.numel()) if transcription.needs_mx else spec.p
+        mx = transcription.needs_mx or spec.mx
+        p = ca.MX.sym("p", spec.p.numel()) if mx else spec.p
         builder = NLPBuilder(p)
         X, U, tf = transcription.transcribe(spec, builder, stagewise=preset.stagewise)
         nlp = builder.finish(

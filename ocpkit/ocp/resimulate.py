@@ -69,9 +69,10 @@ def _interval_map(model, method: str, refine: int, roots: np.ndarray) -> ca.Func
     """
     nx, nu, d = model.nx, model.nu, roots.size
     d0 = ca.DM.zeros(model.nd)
-    x, h, s = ca.SX.sym("x", nx), ca.SX.sym("h"), ca.SX.sym("s")
-    c = ca.SX.sym("c", nu * d)
-    p = ca.SX.sym("p", model.np)
+    sym = ca.SX if model.f.is_a("SXFunction") else ca.MX  # an MX model: MX throughout
+    x, h, s = sym.sym("x", nx), sym.sym("h"), sym.sym("s")
+    c = sym.sym("c", nu * d)
+    p = sym.sym("p", model.np)
 
     def control(sv):
         out = 0

@@ -249,6 +249,12 @@ def build_spec(ocp):
                                  ["x", "z", "u", "p", "v"], ["xdot"])
         alg = ca.Function("A", [x, z, u, p, v], [model.g(x, z, u, pm, d0)],
                           ["x", "z", "u", "p", "v"], ["residual"])
+    elif model.is_mx:  # assembled without expansion: the dynamics as an MX function
+        PM = ca.Function("p_model", [p, v], [pm])
+        xm, um = ca.MX.sym("x", model.nx), ca.MX.sym("u", model.nu)
+        pmx, vmx = ca.MX.sym("p", p.numel()), ca.MX.sym("v", v.numel())
+        dynamics = ca.Function("F", [xm, um, pmx, vmx], [model.f(xm, um, PM(pmx, vmx), d0)],
+                               ["x", "u", "p", "v"], ["xdot"])
     else:
         dynamics = ca.Function("F", [x, u, p, v], [model.f(x, u, pm, d0)],
                                ["x", "u", "p", "v"], ["xdot"])

@@ -95,6 +95,11 @@ class ProblemSpec:
     alg: ca.Function | None = None
 
     @property
+    def mx(self) -> bool:
+        """Whether the dynamics are an MX function (the NLP is then assembled in MX)."""
+        return self.dynamics is not None and not self.dynamics.is_a("SXFunction")
+
+    @property
     def nz(self) -> int:
         """Number of algebraic states."""
         return 0 if self.alg is None else int(self.alg.numel_out(0))

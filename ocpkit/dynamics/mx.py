@@ -1,0 +1,34 @@
+"""Models whose ``ode`` builds MX: a linear solver plugin (``ca.solve(M(q), rhs, "lapacklu")``),
+an external `casadi.Function`, anything with no SX form.
+
+`build_mx` evaluates the ode on MX symbols, then expands the function to SX where every
+operation has an SX form (so the rest of ocpkit sees an ordinary SX model); otherwise the
+model's `f` stays MX and the transcriptions assemble the NLP in MX, without expansion.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import casadi as ca
+
+if TYPE_CHECKING:
+    from .model import Model
+
+__all__ = ["build_mx"]
+
+
+def build_mx(model: "Model") -> None:
+    """Set ``f`` and the Jacobians of `model` from its ode evaluated on MX symbols."""
+    x, u = ca.MX.sym("x", model.nx), ca.MX.sym("u", model.nu)
+    p, d = ca.MX.sym("p", model.np), ca.MX.sym("d", model.nd)
+    xdot = model._call_ode(x, u, p, d)
+    ins, names = [x, u, p, d], ["x", "u", "p", "d"]
+    f = ca.Function(f"{model.name}_ode", ins, [xdot], names, ["xdot"])
+    jac = ca.Function(f"{model.name}_jac", ins, [ca.jacobian(xdot, x), ca.jacobian(xdot, u)],
+                      names, ["A", "B"])
+    try:
+        f, jac = f.expand(), jac.expand()
+    except RuntimeError:  # an operation with no SX form: the model stays MX
+        pass
+    model.f, model._jac = f, jac
