@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from ..dynamics import Model
+from ._statement_problems import statement_problems
 from .problems import Problem, Reference
 from .reference import p1_guess, p1_ocp, p3_guess, p3_ocp
 
@@ -219,4 +220,5 @@ def builtin_problems() -> list[Problem]:
             guess=_guess_brachistochrone,
         ),
     ]
+    library.extend(statement_problems())  # an integral constraint and a DAE (issue 12)
     return library

@@ -17,6 +17,7 @@ def test_library_has_the_issue_problems_with_their_published_optima():
     expected = {
         "p1-alpha0.1": 5.00910, "p1-alpha1": 19.07290, "p1-alpha10": 149.59935, "p3-plan": 11.172333,
         "di-min-time": 2.0, "block-move": 12.0, "bryson-denham": 4.0 / 0.9, "brachistochrone": 1.8016031225,
+        "isoperimetric": -0.19938507545382425, "dae-index1": 0.6519681633127,
     }
     assert set(lib) == set(expected)
     for name, value in expected.items():
@@ -71,6 +72,8 @@ def _candidates():
         ("block-move", colloc + [{"method": "ms", "integrator": "rk4", "N": 200}]),
         ("bryson-denham", colloc + [{"method": "ms", "integrator": "rk4", "N": 200}]),
         ("brachistochrone", colloc + [{"method": "ms", "integrator": "rk4", "N": 50}]),
+        ("isoperimetric", colloc + [{"method": "ms", "integrator": "rk4", "N": 200}]),
+        ("dae-index1", colloc + [{"method": "ms", "integrator": "rk4", "N": 200}]),
     ]
 
 
