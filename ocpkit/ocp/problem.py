@@ -1,5 +1,8 @@
 """`OCP`: the transcription-agnostic problem statement, and the solve loop around a built NLP.
 
+Building and start points live in `session`; the terms beyond states and controls (time,
+design variables, integrals, boundary relations) in `statement`.
+
 The statement holds symbolic functions (cost, constraints) and numbers (boundary values,
 bounds, parameter values) apart: a change of numbers re-solves the NLP already built; a
 change of structure (a new constraint, another set of fixed states) builds a new one.
@@ -18,13 +21,13 @@ from numpy.typing import ArrayLike, NDArray
 from .._validation import as_vector, check_name
 from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError, OptionError
-from .globals import fill_start
-from .guess import Guess, repair_guess, resolve_guess, straight_line_guess
+from . import session
+from .guess import Guess, straight_line_guess
 from .horizon import FixedTime, FreeTime, as_horizon
-from .nlp import NLP, NLPBuilder
+from .nlp import NLP
 from .relations import Rows, parse_relations
 from .solution import Solution
-from .solvers import is_option_error, resolve_options, solver_preset
+from .solvers import is_option_error
 from .statement import Terms, build_spec, call_user, scalar_expression
 from .transcription import ProblemSpec, Transcription
 
@@ -307,53 +310,7 @@ class OCP:
         With ``jit=True`` the NLP's functions are compiled by the system C compiler and
         cached on disk (`ocpkit.ocp.jit`); without a compiler this warns and falls back.
         """
-        if not isinstance(transcription, Transcription):
-            raise TypeError(
-                f"`transcription` must be a Transcription such as MultipleShooting(N=50), "
-                f"got {type(transcription).__name__}"
-            )
-        try:  # the re-solve path: the same request as before, nothing to check again
-            quick = (self._version, transcription.key(), solver, repr(solver_options),
-                     bool(jit), self._bounded_states())
-            nlp = self._quick.get(quick)
-        except TypeError:  # unhashable options: take the full path
-            quick, nlp = None, None
-        if nlp is not None:
-            return nlp
-        preset = solver_preset(solver)
-        options = resolve_options(preset, solver_options,
-                                  suggested=transcription.solver_defaults(preset.name))
-        if preset.stagewise and not transcription.stagewise_capable:
-            raise OCPDefinitionError(
-                f"{preset.name} needs a stage-wise NLP (states as variables at every node); "
-                f"{type(transcription).__name__} has none. Use MultipleShooting or "
-                f"DirectCollocation with {preset.name}, or solver='ipopt'."
-            )
-        key = self._key(transcription, solver, options, bool(jit))
-        nlp = self._cache.get(key)
-        if nlp is not None:
-            if quick is not None:
-                self._quick[quick] = nlp
-            return nlp
-        t0 = time.perf_counter()
-        spec = self._spec()
-        mx = transcription.needs_mx or spec.mx
-        p = ca.MX.sym("p", spec.p.numel()) if mx else spec.p
-        builder = NLPBuilder(p)
-        X, U, tf = transcription.transcribe(spec, builder, stagewise=preset.stagewise)
-        nlp = builder.finish(
-            X, U, tf, plugin=preset.plugin, options=options, name=f"ocp_{transcription.name}",
-            nx=self.model.nx, nu=self.model.nu, equality_flags=preset.equality_flags,
-            jit=bool(jit),
-        )
-        nlp.key, nlp.spec, nlp.transcription, nlp.preset = key, spec, transcription, preset
-        nlp.warm_solver()  # built now, so that a warm start builds nothing
-        nlp.build_time = time.perf_counter() - t0
-        self._cache[key] = nlp
-        if quick is not None:
-            self._quick[quick] = nlp
-        self.n_builds += 1
-        return nlp
+        return session.build(self, transcription, solver, solver_options, jit=jit)
 
     # -- guesses --------------------------------------------------------------------------
     def default_guess(self) -> Guess:
@@ -371,14 +328,7 @@ class OCP:
 
     def _repair_guess(self, guess: Guess, spec: ProblemSpec, node_tau: np.ndarray) -> Guess:
         """The default guess moved off violated path constraints (see `repair_guess`)."""
-        if spec.path is None:
-            return guess
-        s, v = ca.SX.sym("s"), self._terms.v  # s: the node's fraction of the horizon
-        g = spec.path(self._x_sym, self._u_sym, s * guess.tf, spec.p, v)
-        g = ca.substitute(g, v, ca.DM(self._terms.variable_numbers()[0]))
-        return repair_guess(guess, g, (self._x_sym, self._u_sym, ca.vertcat(spec.p, s)),
-                            self._p_value(), spec.path_lb, spec.path_ub, node_tau,
-                            with_tau=True)
+        return session.repaired_guess(self, guess, spec, node_tau)
 
     # -- solving --------------------------------------------------------------------------
     def solve(
@@ -431,58 +381,12 @@ class OCP:
         return (id(self), self._version)
 
     def _other_mesh_duals(self, nlp: NLP, guess) -> dict:
-        """Multipliers of `guess` carried onto `nlp`'s mesh, if it solved this statement with
-        the same transcription family and solver layout (else none: a primal-only start)."""
-        if not (isinstance(guess, Solution) and guess._lam_g is not None
-                and guess._lam_x is not None and guess._origin == self._origin
-                and guess._nlp is not None):
-            return {}
-        old = guess._nlp()
-        if old is None or old.preset.stagewise != nlp.preset.stagewise:
-            return {}
-        k_old, k_new = old.transcription.key(), nlp.transcription.key()
-        if k_old[0] != k_new[0] or k_old[3:] != k_new[3:]:
-            return {}
-        from .duals import transfer_duals
-
-        lam_x, lam_g = transfer_duals(old.dual_layout(), guess._lam_x, guess._lam_g,
-                                      nlp.dual_layout())
-        return {"lam_x0": lam_x, "lam_g0": lam_g}
+        """Multipliers of `guess` carried onto `nlp`'s mesh (see `session.other_mesh_duals`)."""
+        return session.other_mesh_duals(self, nlp, guess)
 
     def _start(self, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
-        m = nlp.maps
-        if (isinstance(guess, Solution) and guess._layout == nlp.layout
-                and guess._w is not None and guess._lam_g is not None):
-            return guess._w.copy(), {"lam_x0": guess._lam_x, "lam_g0": guess._lam_g}
-        tau = nlp.node_tau
-        if guess is None:
-            # The default guess depends only on numbers of the statement: cache it per NLP.
-            key = (tuple(sorted(self._initial.items())), tuple(sorted(self._final.items())),
-                   self._x_lb.tobytes(), self._x_ub.tobytes(), self._u_lb.tobytes(),
-                   self._u_ub.tobytes(), self._p_value().tobytes(), self.horizon.guess,
-                   self._terms.variable_numbers()[0].tobytes())
-            cached = nlp.default_start
-            if cached is not None and cached[0] == key:
-                return cached[1].copy(), {}
-        g = resolve_guess(guess, self.default_guess(), tau, self.model.nx, self.model.nu)
-        if guess is None:
-            g = self._repair_guess(g, nlp.spec, tau)
-        w0 = np.zeros(m.nw)
-        if m.x_idx.size:
-            w0[m.x_idx] = g.X(m.x_tau)
-        if m.u_idx.size:
-            w0[m.u_idx] = g.U(m.u_tau)
-        w0[m.tf_idx] = g.tf
-        if m.var_labels and any(b[4] in ("v", "c") for b in m.var_labels):
-            v0, layout = self._terms.variable_numbers()[0], self._terms.variable_layout()
-            prev = guess.variables if isinstance(guess, Solution) else None
-            if layout and prev and all(n in prev for n, _ in layout):
-                v0 = np.concatenate([np.ravel(prev[n]) for n, _ in layout])
-            fill_start(nlp, w0, v0, self._p_value())
-        if guess is None:
-            nlp.default_start = (key, w0.copy())
-            return w0, {}
-        return w0, self._other_mesh_duals(nlp, guess)
+        return session.start(self, nlp, guess)
+
 
     def _solve_built(self, nlp: NLP, guess, build_time: float) -> Solution:
         from .diagnostics import make_solution

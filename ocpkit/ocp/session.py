@@ -1,0 +1,153 @@
+"""The session around an `OCP`'s statement: building (and caching) its NLPs, start points.
+
+`OCP.build`, `OCP._start` and `OCP._repair_guess` delegate here, so that `OCP` stays the
+statement's facade: one NLP per (statement version, transcription, solver, options), the
+re-solve path first (the same request as before, nothing checked again); start points from
+the default guess (cached per NLP), a user dict, or a previous solution (its primal and
+dual values as they are on the same NLP, interpolated onto another mesh).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+import numpy as np
+
+from ..errors import OCPDefinitionError
+from .globals import fill_start
+from .guess import Guess, repair_guess, resolve_guess
+from .nlp import NLP, NLPBuilder
+from .solution import Solution
+from .solvers import resolve_options, solver_preset
+from .transcription import ProblemSpec, Transcription
+
+if TYPE_CHECKING:
+    from .problem import OCP
+
+__all__ = ["build", "start", "other_mesh_duals", "repaired_guess"]
+
+
+def build(ocp: "OCP", transcription: Transcription, solver: str = "ipopt",
+          solver_options: Mapping[str, Any] | None = None, *, jit: bool = False) -> NLP:
+    """Build (or fetch the cached) NLP for `transcription` and `solver`.
+
+    With ``jit=True`` the NLP's functions are compiled by the system C compiler and
+    cached on disk (`ocpkit.ocp.jit`); without a compiler this warns and falls back.
+    """
+    if not isinstance(transcription, Transcription):
+        raise TypeError(
+            f"`transcription` must be a Transcription such as MultipleShooting(N=50), "
+            f"got {type(transcription).__name__}"
+        )
+    try:  # the re-solve path: the same request as before, nothing to check again
+        quick = (ocp._version, transcription.key(), solver, repr(solver_options),
+                 bool(jit), ocp._bounded_states())
+        nlp = ocp._quick.get(quick)
+    except TypeError:  # unhashable options: take the full path
+        quick, nlp = None, None
+    if nlp is not None:
+        return nlp
+    preset = solver_preset(solver)
+    options = resolve_options(preset, solver_options,
+                              suggested=transcription.solver_defaults(preset.name))
+    if preset.stagewise and not transcription.stagewise_capable:
+        raise OCPDefinitionError(
+            f"{preset.name} needs a stage-wise NLP (states as variables at every node); "
+            f"{type(transcription).__name__} has none. Use MultipleShooting or "
+            f"DirectCollocation with {preset.name}, or solver='ipopt'."
+        )
+    key = ocp._key(transcription, solver, options, bool(jit))
+    nlp = ocp._cache.get(key)
+    if nlp is not None:
+        if quick is not None:
+            ocp._quick[quick] = nlp
+        return nlp
+    t0 = time.perf_counter()
+    spec = ocp._spec()
+    mx = transcription.needs_mx or spec.mx
+    p = ca.MX.sym("p", spec.p.numel()) if mx else spec.p
+    builder = NLPBuilder(p)
+    X, U, tf = transcription.transcribe(spec, builder, stagewise=preset.stagewise)
+    nlp = builder.finish(
+        X, U, tf, plugin=preset.plugin, options=options, name=f"ocp_{transcription.name}",
+        nx=ocp.model.nx, nu=ocp.model.nu, equality_flags=preset.equality_flags,
+        jit=bool(jit),
+    )
+    nlp.key, nlp.spec, nlp.transcription, nlp.preset = key, spec, transcription, preset
+    nlp.warm_solver()  # built now, so that a warm start builds nothing
+    nlp.build_time = time.perf_counter() - t0
+    ocp._cache[key] = nlp
+    if quick is not None:
+        ocp._quick[quick] = nlp
+    ocp.n_builds += 1
+    return nlp
+
+
+def repaired_guess(ocp: "OCP", guess: Guess, spec: ProblemSpec, node_tau: np.ndarray) -> Guess:
+    """The default guess moved off violated path constraints (see `repair_guess`)."""
+    if spec.path is None:
+        return guess
+    s, v = ca.SX.sym("s"), ocp._terms.v  # s: the node's fraction of the horizon
+    g = spec.path(ocp._x_sym, ocp._u_sym, s * guess.tf, spec.p, v)
+    g = ca.substitute(g, v, ca.DM(ocp._terms.variable_numbers()[0]))
+    return repair_guess(guess, g, (ocp._x_sym, ocp._u_sym, ca.vertcat(spec.p, s)),
+                        ocp._p_value(), spec.path_lb, spec.path_ub, node_tau,
+                        with_tau=True)
+
+
+def other_mesh_duals(ocp: "OCP", nlp: NLP, guess) -> dict:
+    """Multipliers of `guess` carried onto `nlp`'s mesh, if it solved this statement with
+    the same transcription family and solver layout (else none: a primal-only start)."""
+    if not (isinstance(guess, Solution) and guess._lam_g is not None
+            and guess._lam_x is not None and guess._origin == ocp._origin
+            and guess._nlp is not None):
+        return {}
+    old = guess._nlp()
+    if old is None or old.preset.stagewise != nlp.preset.stagewise:
+        return {}
+    k_old, k_new = old.transcription.key(), nlp.transcription.key()
+    if k_old[0] != k_new[0] or k_old[3:] != k_new[3:]:
+        return {}
+    from .duals import transfer_duals
+
+    lam_x, lam_g = transfer_duals(old.dual_layout(), guess._lam_x, guess._lam_g,
+                                  nlp.dual_layout())
+    return {"lam_x0": lam_x, "lam_g0": lam_g}
+
+def start(ocp: "OCP", nlp: NLP, guess) -> tuple[np.ndarray, dict]:
+    m = nlp.maps
+    if (isinstance(guess, Solution) and guess._layout == nlp.layout
+            and guess._w is not None and guess._lam_g is not None):
+        return guess._w.copy(), {"lam_x0": guess._lam_x, "lam_g0": guess._lam_g}
+    tau = nlp.node_tau
+    if guess is None:
+        # The default guess depends only on numbers of the statement: cache it per NLP.
+        key = (tuple(sorted(ocp._initial.items())), tuple(sorted(ocp._final.items())),
+               ocp._x_lb.tobytes(), ocp._x_ub.tobytes(), ocp._u_lb.tobytes(),
+               ocp._u_ub.tobytes(), ocp._p_value().tobytes(), ocp.horizon.guess,
+               ocp._terms.variable_numbers()[0].tobytes())
+        cached = nlp.default_start
+        if cached is not None and cached[0] == key:
+            return cached[1].copy(), {}
+    g = resolve_guess(guess, ocp.default_guess(), tau, ocp.model.nx, ocp.model.nu)
+    if guess is None:
+        g = repaired_guess(ocp, g, nlp.spec, tau)
+    w0 = np.zeros(m.nw)
+    if m.x_idx.size:
+        w0[m.x_idx] = g.X(m.x_tau)
+    if m.u_idx.size:
+        w0[m.u_idx] = g.U(m.u_tau)
+    w0[m.tf_idx] = g.tf
+    if m.var_labels and any(b[4] in ("v", "c") for b in m.var_labels):
+        v0, layout = ocp._terms.variable_numbers()[0], ocp._terms.variable_layout()
+        prev = guess.variables if isinstance(guess, Solution) else None
+        if layout and prev and all(n in prev for n, _ in layout):
+            v0 = np.concatenate([np.ravel(prev[n]) for n, _ in layout])
+        fill_start(nlp, w0, v0, ocp._p_value())
+    if guess is None:
+        nlp.default_start = (key, w0.copy())
+        return w0, {}
+    return w0, other_mesh_duals(ocp, nlp, guess)
