@@ -63,7 +63,10 @@ def interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> 
         ode = h * spec.dynamics(x, u, p, v)
         quad = h * spec.quadrature(x, u, t, p, v)
         dae = {"x": x, "t": s, "p": ca.vertcat(u, h, t0, p, v), "ode": ode, "quad": quad}
-        opts = dict(CVODES_OPTIONS)
+        # The quadratures under error control too: else a cost or an integral that varies
+        # faster than the states (a function of time) is integrated on the states' steps
+        # (int_0^1 s ds came out as 0.77 with x' = 0).
+        opts = dict(CVODES_OPTIONS, quad_err_con=True)
         I = ca.integrator("cvodes_interval", "cvodes", dae, 0.0, 1.0, opts)
         xm, um, hm, tm = ca.MX.sym("x", nx), ca.MX.sym("u", model.nu), ca.MX.sym("h"), ca.MX.sym("t0")
         pm, vm = ca.MX.sym("p", p.numel()), ca.MX.sym("v", nv)
