@@ -77,13 +77,14 @@ class DirectCollocation(Transcription):
     mesh : array_like, shape (N,), optional
         Interval fractions of the horizon.
     path_at : {"points", "nodes", "nodes+points"}
-        Where path constraints hold. "points" (default): at every collocation point with
-        the control collocated there, and at the nodes that are no point (node 0; with
-        Legendre roots also every interval's end) with the nearest point's control: where
-        the controls live, so a mixed state-control constraint holds wherever the
-        solution is defined. "nodes": at the nodes only, with the interval's average
-        control (as the shooting methods do; cheaper, but a mixed constraint may be
-        violated between nodes). "nodes+points": both.
+        Where path constraints hold. "points" (default): at every collocation point, with
+        the control collocated there: where states and controls are both variables, so a
+        mixed state-control constraint holds wherever the solution is defined, and an
+        equality path constraint means what a DAE's algebraic equation means (Radau's
+        points include every node but the first, which the initial state fixes; Legendre's
+        include no node). "nodes": at the nodes only, with the interval's average control
+        (as the shooting methods do; cheaper, but a mixed constraint may be violated
+        between nodes). "nodes+points": both.
     path_at_collocation : bool, optional
         Kept for old code: True means ``path_at="nodes+points"``.
     controls : {"collocated", "constant"}
@@ -196,24 +197,9 @@ class DirectCollocation(Transcription):
                                   labels=[f"path constraint {i} at interval {k}, point {j}"
                                           for i in range(m)])
             x_end = sum(D[r] * xc[r] for r in range(d + 1))
-            if self.path_at == "points" and spec.path is not None:
-                # The nodes that are no collocation point, with the nearest point's control.
-                if k == 0:
-                    self._path_node_row(spec, nlp, xs[0], uc[1], gl.t(0), vk, 0, 0)
-                if abs(root[d] - 1.0) > 1e-12:  # Legendre: the interval's end is no point
-                    t_end = gl.t(k) + h if spec.uses_time else 0.0  # in stage k's terms
-                    self._path_node_row(spec, nlp, x_end, uc[d], t_end, vk, k, k + 1)
             Q.append(qk)
             nlp.constrain(xs[k + 1] - x_end, 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
                           labels=[f"continuity of {n} at interval {k}" for n in names])
         if Uc:
             nlp.control_points = (root[1:], ca.horzcat(*Uc))
         return ca.horzcat(*xs), ca.horzcat(*U), J, (Q if spec.nE else None)
-
-    @staticmethod
-    def _path_node_row(spec: ProblemSpec, nlp: NLPBuilder, x, u, t, v, stage: int,
-                       node: int) -> None:
-        m = spec.path_lb.size
-        nlp.constrain(spec.path(x, u, t, nlp.p, v), spec.path_lb, spec.path_ub,
-                      equality=spec.path_eq, stage=stage, prio=PRIO_PATH,
-                      labels=[f"path constraint {i} at node {node}" for i in range(m)])

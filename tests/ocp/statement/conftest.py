@@ -23,3 +23,16 @@ COMBO_IDS = ["ms-euler-ipopt", "ms-rk4-ipopt", "ss-rk4-ipopt", "dc-ipopt", "ms-e
 
 def combos():
     return pytest.mark.parametrize("make, method, solver", COMBOS, ids=COMBO_IDS)
+
+
+def assert_stagewise(nlp) -> None:
+    """Every constraint row reads variables of one stage or of two adjacent stages."""
+    import casadi as ca
+    import numpy as np
+
+    sp = ca.jacobian(nlp.g, nlp.w).sparsity()
+    stage_of = np.concatenate([[node] * n for _, n, _, node, _ in nlp.maps.var_labels])
+    rows, cols = (np.array(a) for a in sp.get_triplet())
+    for r in np.unique(rows):
+        stages = stage_of[cols[rows == r]]
+        assert stages.max() - stages.min() <= 1, nlp.maps.row_labels[r]

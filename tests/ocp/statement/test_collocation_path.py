@@ -69,5 +69,5 @@ def test_rows_per_placement():
     n = {p: ocp.build(DirectCollocation(N=10, degree=3, path_at=p)).maps.ng
          for p in ("points", "nodes", "nodes+points")}
     base = n["nodes"] - 11  # 11 node rows
-    assert n["points"] == base + 30 + 1  # every point, and node 0
+    assert n["points"] == base + 30  # every point
     assert n["nodes+points"] == base + 30 + 11

@@ -113,3 +113,25 @@ def test_singular_algebraic_jacobian_at_the_guess_ends_with_a_named_result():
         assert np.all(np.isfinite(sol.x)) and np.isfinite(sol.cost)
     else:
         assert sol.status and "did not converge" in sol.message
+
+
+@pytest.mark.parametrize("scheme", ["radau", "legendre"])
+def test_algebraic_state_as_a_control_means_the_dae_in_collocation(scheme):
+    # z written as a control with the algebraic equation as an equality path constraint:
+    # with path constraints at the collocation points this is the DAE's collocation.
+    dae = Model(["x"], ["u"], lambda x, u, p: [x["z"] - x["x"] + u["u"]], algebraics=["z"],
+                alg=lambda x, u, p: ca.exp(x["z"]) - 1 - x["x"] ** 2, name="dae")
+    as_control = Model(["x"], ["u", "z"], lambda x, u, p: [u["z"] - x["x"] + u["u"]], name="ctl")
+    ref = _solve(dae, lambda: DirectCollocation(N=N, scheme=scheme), "ipopt")
+    ocp = OCP(as_control, horizon=2.0)
+    ocp.initial_state([1.0])
+    ocp.final_state([0.2])
+    ocp.minimize(running=lambda x, u: x["x"] ** 2 + u["u"] ** 2)
+    ocp.subject_to_path(lambda x, u: ca.exp(u["z"]) - 1 - x["x"] ** 2 == 0)
+    sol = ocp.solve(DirectCollocation(N=N, scheme=scheme), "ipopt", TIGHT["ipopt"])
+    assert sol.success
+    assert sol.cost == pytest.approx(ref.cost, rel=1e-8)
+    np.testing.assert_allclose(sol.x, ref.x, atol=1e-8)
+    # at the nodes only (the old default) the equation holds for the average control only
+    nodes = ocp.solve(DirectCollocation(N=N, scheme=scheme, path_at="nodes"), "ipopt")
+    assert abs(nodes.cost - ref.cost) > 1e-6 * abs(ref.cost) or not nodes.success

@@ -37,11 +37,11 @@ GUARDS = [
      (187, 173, 674, 262), "dcd998065c7a9f34", "7ea4f8e51cc23348"),
     ("P3", lambda: DirectCollocation(N=20, path_at="nodes"), "ipopt",
      (607, 513, 2994, 702), "c2953ee1b20454da", "ebe9768e2d57f30d"),
-    # The collocation default since item 1: path rows at the 60 points and node 0.
+    # The collocation default since item 1: path rows at the 60 collocation points.
     ("P1", lambda: DirectCollocation(N=20), "ipopt",
-     (364, 307, 1568, 542), None, "f1397d3fad4a6361"),
+     (364, 306, 1566, 540), None, "f1397d3fad4a6361"),
     ("P1", lambda: DirectCollocation(N=20), "fatrop",
-     (384, 327, 1608, 542), None, "c7cce0e3f3b915d3"),
+     (384, 326, 1606, 540), None, "c7cce0e3f3b915d3"),
 ]
 
 
