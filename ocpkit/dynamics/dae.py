@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
-from ..errors import DimensionError
+from ..errors import DimensionError, OCPDefinitionError
 
 if TYPE_CHECKING:
     from .model import Model
@@ -43,8 +43,16 @@ def build_dae(model: "Model") -> None:
              Named(u, model.control_names, "control"), Named(p, model.param_names, "parameter")]
     if model.nd:
         views.append(Named(d, model.disturbance_names, "disturbance"))
-    xdot = _column(model._ode(*views), nx, "ode", "derivatives (one per state)")
-    res = _column(model._alg(*views), nz, "alg", "residuals (one per algebraic state)")
+    try:
+        xdot = _column(model._ode(*views), nx, "ode", "derivatives (one per state)")
+        res = _column(model._alg(*views), nz, "alg", "residuals (one per algebraic state)")
+    except (RuntimeError, NotImplementedError) as exc:
+        raise OCPDefinitionError(
+            f"a DAE's `ode` and `alg` must have an SX form (MX-only operations such as a "
+            f"linear-solver plugin are supported in ODE models only): {exc}") from None
+    if isinstance(xdot, ca.MX) or isinstance(res, ca.MX):
+        raise OCPDefinitionError("a DAE's `ode` and `alg` must have an SX form (got MX); "
+                                 "MX models are supported as ODEs")
     ins, names = [x, z, u, p, d], ["x", "z", "u", "p", "d"]
     model.f_z = ca.Function(f"{name}_ode_z", ins, [xdot], names, ["xdot"])
     model.g = ca.Function(f"{name}_alg", ins, [res], names, ["residual"])

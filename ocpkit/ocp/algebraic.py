@@ -27,6 +27,8 @@ def algebraic_at_nodes(sol: "Solution", name: str) -> NDArray[np.float64]:
             "`sol.algebraic` needs a solution of a DAE model (with `algebraics`)")
     i = check_name(name, model.algebraic_names, "algebraic state")
     pm, _ = _model_parameters(sol)
-    u = np.asarray(sol.u_at(sol.t), dtype=float).reshape(model.nu, -1)
+    u = np.asarray(sol.u_at(sol.t), dtype=float)
+    if u.shape != (model.nu, sol.t.size):  # `u_at` time-major: (K, nu)
+        u = u.reshape(sol.t.size, model.nu).T
     Z = model.z_of.map(sol.t.size)(sol.x.T, u, pm, np.zeros((model.nd, 1)))
     return np.asarray(Z, dtype=float).reshape(model.nz, -1)[i].copy()

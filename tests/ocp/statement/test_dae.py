@@ -56,7 +56,7 @@ def test_trivial_dae_equals_the_ode(make, solver):
     np.testing.assert_allclose(sol.x, ref.x, atol=10 * tol)
     z = sol.algebraic("z")
     assert z.shape == (N + 1,)
-    np.testing.assert_allclose(z, sol.u_at(sol.t)[0], atol=1e-9)
+    np.testing.assert_allclose(z, np.ravel(sol.u_at(sol.t)), atol=1e-9)  # nu = 1
 
 
 @pytest.mark.parametrize("make, solver", DAE_COMBOS, ids=IDS)
@@ -135,3 +135,12 @@ def test_algebraic_state_as_a_control_means_the_dae_in_collocation(scheme):
     # at the nodes only (the old default) the equation holds for the average control only
     nodes = ocp.solve(DirectCollocation(N=N, scheme=scheme, path_at="nodes"), "ipopt")
     assert abs(nodes.cost - ref.cost) > 1e-6 * abs(ref.cost) or not nodes.success
+
+
+def test_a_dae_with_an_mx_only_operation_is_refused_clearly():
+    def ode(x, u, p):
+        M = ca.vertcat(ca.horzcat(2.0, 0.0), ca.horzcat(0.0, 1.0))
+        return ca.solve(M, ca.vertcat(x["z"], u["u"]), "lapacklu")
+
+    with pytest.raises(OCPDefinitionError, match="must have an SX form"):
+        Model(["x", "y"], ["u"], ode, algebraics=["z"], alg=lambda x, u, p: x["z"] - u["u"])
