@@ -20,7 +20,7 @@ from .solution import Solution
 
 __all__ = ["Guess", "resolve_guess", "repair_guess", "straight_line_guess", "GUESS_KEYS"]
 
-GUESS_KEYS = ("x", "u", "tf")
+GUESS_KEYS = ("x", "u", "tf", "variables")
 TrajFn = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
 
@@ -30,6 +30,7 @@ class Guess:
     U: TrajFn  # tau (k,) -> (k, nu)
     tf: float
     source: Solution | None = None
+    variables: Mapping | None = None  # design variable guesses by name
 
 
 def _interp_rows(tau_nodes: np.ndarray, values: np.ndarray) -> TrajFn:
@@ -111,7 +112,8 @@ def resolve_guess(guess, default: Guess, node_tau: np.ndarray, nx: int, nu: int)
     Parameters
     ----------
     guess : None, Solution or dict
-        A dict may have any of ``"x"``, ``"u"``, ``"tf"``; keys left out use the default.
+        A dict may have any of ``"x"``, ``"u"``, ``"tf"``, ``"variables"`` (design
+        variable values by name); keys left out use the default.
     default : Guess
     node_tau : ndarray, shape (N+1,)
         The transcription's node positions.
@@ -134,7 +136,11 @@ def resolve_guess(guess, default: Guess, node_tau: np.ndarray, nx: int, nu: int)
             raise ValueError(f"`guess['tf']` must be > 0, got {tf}")
     X = _from_entry(guess["x"], nx, "x", tf, node_tau, False) if "x" in guess else default.X
     U = _from_entry(guess["u"], nu, "u", tf, node_tau, True) if "u" in guess else default.U
-    return Guess(X, U, tf)
+    variables = guess.get("variables")
+    if variables is not None and not isinstance(variables, Mapping):
+        raise TypeError(f"`guess['variables']` must be a dict of name to value, got "
+                        f"{type(variables).__name__}")
+    return Guess(X, U, tf, variables=variables)
 
 
 def repair_guess(guess: Guess, g: ca.SX, symbols: tuple, pv: np.ndarray, lb: np.ndarray,

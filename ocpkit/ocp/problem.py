@@ -354,7 +354,7 @@ class OCP:
             they are taken as they are; from another mesh (N or `mesh`) of the same method
             they are interpolated, the multipliers matched by constraint label
             (`ocpkit.ocp.duals`); from another method only the states, controls and tf
-            are. Or a dict with any of ``"x"``, ``"u"``, ``"tf"``.
+            are. Or a dict with any of ``"x"``, ``"u"``, ``"tf"``, ``"variables"``.
         jit : bool, optional
             Compile the NLP's functions with the system C compiler (cached on disk; falls
             back with a warning when no compiler is present).

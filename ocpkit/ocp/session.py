@@ -143,9 +143,9 @@ def start(ocp: "OCP", nlp: NLP, guess) -> tuple[np.ndarray, dict]:
     w0[m.tf_idx] = g.tf
     if m.var_labels and any(b[4] in ("v", "c") for b in m.var_labels):
         v0, layout = ocp._terms.variable_numbers()[0], ocp._terms.variable_layout()
-        prev = guess.variables if isinstance(guess, Solution) else None
-        if layout and prev and all(n in prev for n, _ in layout):
-            v0 = np.concatenate([np.ravel(prev[n]) for n, _ in layout])
+        prev = guess.variables if isinstance(guess, Solution) else g.variables
+        if layout and prev:
+            v0 = ocp._terms.guess_values(prev, v0)
         fill_start(nlp, w0, v0, ocp._p_value())
     if guess is None:
         nlp.default_start = (key, w0.copy())

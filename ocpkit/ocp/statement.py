@@ -162,6 +162,22 @@ class Terms:
             return np.zeros(0), np.zeros(0), np.zeros(0)
         return tuple(np.concatenate([getattr(d, k) for d in ds]) for k in ("guess", "lower", "upper"))
 
+    def guess_values(self, given: dict, default: np.ndarray) -> np.ndarray:
+        """`default` (nv,) with the entries named in `given` replaced (checked by name and size)."""
+        unknown = [n for n in given if n not in self.variables]
+        if unknown:
+            raise OCPDefinitionError(
+                f"`guess['variables']` names {unknown}, which are no design variables of this "
+                f"OCP ({list(self.variables)})")
+        out, i = default.copy(), 0
+        for name, d in self.variables.items():
+            n = int(d.sym.numel())
+            if name in given:
+                out[i:i + n] = _numbers(given[name], n, f"guess['variables'][{name!r}]",
+                                        allow_inf=False)
+            i += n
+        return out
+
     def variable_layout(self) -> tuple[tuple[str, int], ...]:
         """Names and sizes of the design variables, in the order of ``v``."""
         return tuple((d.name, int(d.sym.numel())) for d in self.variables.values())

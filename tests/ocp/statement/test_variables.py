@@ -139,3 +139,22 @@ def test_vector_variable():
     # solved: u = 1.75, xf = 1.75, c = (1.625, 1.875)
     np.testing.assert_allclose(sol.variables["c"], [1.625, 1.875], atol=1e-7)
     np.testing.assert_allclose(sol.u[:, 0], 1.75, atol=1e-7)
+
+
+def test_variable_guesses_from_a_dict_and_from_a_solution():
+    ocp = _ocp(weight=0.0)
+    tr = MultipleShooting(N=N, integrator="rk4")
+    nlp = ocp.build(tr)
+    w0, _ = ocp._start(nlp, {"variables": {"k": 2.5}})
+    assert w0[nlp.maps.v_idx[0]][0] == 2.5
+    sol = ocp.solve(tr, guess={"variables": {"k": 2.5}})
+    assert sol.success
+    again = ocp.solve(MultipleShooting(N=2 * N, integrator="rk4"), guess=sol)
+    assert again.success and again.stats.iterations <= sol.stats.iterations
+    w0, _ = ocp._start(ocp.build(MultipleShooting(N=2 * N, integrator="rk4")), sol)
+    assert w0[ocp.build(MultipleShooting(N=2 * N, integrator="rk4")).maps.v_idx[0]][0] == \
+        pytest.approx(sol.variables["k"][0])
+    with pytest.raises(OCPDefinitionError, match="no design variables"):
+        ocp.solve(tr, guess={"variables": {"kk": 1.0}})
+    with pytest.raises(OCPDefinitionError, match="must not be NaN"):
+        ocp.solve(tr, guess={"variables": {"k": float("nan")}})
