@@ -27,8 +27,12 @@ def build_mx(model: "Model") -> None:
     f = ca.Function(f"{model.name}_ode", ins, [xdot], names, ["xdot"])
     jac = ca.Function(f"{model.name}_jac", ins, [ca.jacobian(xdot, x), ca.jacobian(xdot, u)],
                       names, ["A", "B"])
+    model.f, model._jac = _expanded(f), _expanded(jac)
+
+
+def _expanded(fun: ca.Function) -> ca.Function:
+    """`fun` as an SX function if every operation has an SX form, else `fun` itself."""
     try:
-        f, jac = f.expand(), jac.expand()
-    except RuntimeError:  # an operation with no SX form: the model stays MX
-        pass
-    model.f, model._jac = f, jac
+        return fun.expand()
+    except RuntimeError:  # e.g. "eval_sx not defined for LapackLu": the model stays MX
+        return fun

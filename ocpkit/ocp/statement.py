@@ -107,6 +107,12 @@ class Terms:
 
     def add_variable(self, name: str, guess: ArrayLike, lower: ArrayLike, upper: ArrayLike,
                      taken: dict) -> ca.SX:
+        """Declare a design variable (see `OCP.variable`); `taken`: the OCP's parameters.
+
+        Returns
+        -------
+        casadi.SX, shape (n, 1)
+        """
         self.check_new_name(name, "variable", taken)
         sizes = {np.size(a) for a in (guess, lower, upper) if np.size(a) != 1}
         if len(sizes) > 1:
@@ -139,6 +145,7 @@ class Terms:
         self.replaced[name] = kind
 
     def add_integral(self, integrand: ca.SX) -> ca.SX:
+        """A new integral symbol E_i, shape (1, 1), for the SX scalar `integrand`."""
         sym = ca.SX.sym(f"E{len(self.integrals)}")
         self.integrals.append((sym, integrand))
         return sym
