@@ -84,3 +84,27 @@ def test_a_problem_without_time_builds_no_time():
     ocp.initial_state([0.0])
     ocp.minimize(running=lambda x, u: u["force"] ** 2 + x["pos"] ** 2)
     assert not ocp._spec().uses_time
+
+
+def test_resimulation_checks_a_time_varying_path_constraint_at_its_own_times():
+    sol = _ocp(3.0).solve(MultipleShooting(N=30, integrator="rk4"))
+    assert sol.success
+    viol = sol.resimulate("rk4").max_path_violation
+    # read at t = 0 the bound would be 0.6, which the plan exceeds by more than 0.15
+    assert viol is not None and viol < 0.02
+    assert sol.x[:, 0].max() > 0.6 + 0.15
+
+
+def test_declarations_rebuild_and_numbers_do_not():
+    ocp = _ocp(3.0)
+    tr = MultipleShooting(N=6)
+    ocp.solve(tr)
+    n = ocp.n_builds
+    ocp.variable("w", guess=0.0)
+    ocp.solve(tr)
+    assert ocp.n_builds == n + 1
+    ocp.parameter("gain", 1.0)
+    ocp.solve(tr)
+    ocp.set_parameter("gain", 2.0)
+    sol = ocp.solve(tr)
+    assert ocp.n_builds == n + 2 and sol.stats.build_time == 0
