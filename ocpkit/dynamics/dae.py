@@ -65,5 +65,7 @@ def build_dae(model: "Model") -> None:
     mins, mnames = [xm, um, pm, dm], ["x", "u", "p", "d"]
     model.f = ca.Function(f"{name}_ode", mins, [fx], mnames, ["xdot"])
     model.z_of = ca.Function(f"{name}_z", mins, [zs], mnames, ["z"])
+    #: ``root(z_start, [x; u; p; d]) -> z``: Newton from a given start (a plan's own z)
+    model.z_root = root
     model._jac = ca.Function(f"{name}_jac", mins, [ca.jacobian(fx, xm), ca.jacobian(fx, um)],
                              mnames, ["A", "B"])

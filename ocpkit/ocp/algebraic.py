@@ -18,17 +18,44 @@ __all__ = ["algebraic_at_nodes"]
 
 
 def algebraic_at_nodes(sol: "Solution", name: str) -> NDArray[np.float64]:
-    """Algebraic state `name` at the nodes, shape (N+1,): the root of the algebraic
-    equations at each node's state and control (Newton's method from 0), with the model
-    parameters the plan was solved with."""
+    """Algebraic state `name` at the nodes, shape (N+1,).
+
+    The root of the algebraic equations at each node's state and control, by Newton's
+    method started from the plan's own algebraic states nearest the node (from 0 when the
+    plan has none, a loaded solution), with the model parameters the plan was solved with.
+    """
     model = sol.model
     if model is None or not getattr(model, "nz", 0):
         raise OCPDefinitionError(
             "`sol.algebraic` needs a solution of a DAE model (with `algebraics`)")
     i = check_name(name, model.algebraic_names, "algebraic state")
     pm, _ = _model_parameters(sol)
+    K, nz = sol.t.size, model.nz
     u = np.asarray(sol.u_at(sol.t), dtype=float)
-    if u.shape != (model.nu, sol.t.size):  # `u_at` time-major: (K, nu)
-        u = u.reshape(sol.t.size, model.nu).T
-    Z = model.z_of.map(sol.t.size)(sol.x.T, u, pm, np.zeros((model.nd, 1)))
-    return np.asarray(Z, dtype=float).reshape(model.nz, -1)[i].copy()
+    if u.shape != (model.nu, K):  # `u_at` time-major: (K, nu)
+        u = u.reshape(K, model.nu).T
+    z0 = _starts(sol, K, nz)
+    args = np.vstack([sol.x.T, u, np.tile(np.reshape(pm, (-1, 1)), (1, K)), np.zeros((model.nd, K))])
+    Z = model.z_root.map(K)(z0, args)
+    return np.asarray(Z, dtype=float).reshape(nz, K)[i].copy()
+
+
+def _starts(sol: "Solution", K: int, nz: int) -> np.ndarray:
+    """Newton starts (nz, K): the plan's algebraic-state variables nearest each node (an
+    interval's stage block gives its first stage at the interval's start, its last at the
+    end; a collocation point its own)."""
+    nlp = sol._nlp() if sol._nlp is not None else None
+    if nlp is None or sol._w is None or not nlp.maps.z_blocks:
+        return np.zeros((nz, K))
+    tau = nlp.node_tau
+    taus, vals = [], []
+    for start, n, t in nlp.maps.z_blocks:
+        block = sol._w[start:start + n].reshape(-1, nz)
+        taus.append(t)
+        vals.append(block[0])
+        if block.shape[0] > 1:  # the stages of one shooting interval
+            k = int(np.searchsorted(tau, t + 1e-12)) - 1
+            taus.append(tau[min(k + 1, tau.size - 1)] - 1e-9)
+            vals.append(block[-1])
+    nearest = np.abs(np.array(taus)[None, :] - tau[:, None]).argmin(axis=1)
+    return np.array(vals)[nearest].T

@@ -220,6 +220,7 @@ class _IndexMaps:
     u_tau: np.ndarray  # (K,)
     tf_idx: np.ndarray  # (T,)
     v_idx: np.ndarray  # (S, nv): the design variables, one row per carried copy
+    z_blocks: list  # (start, n, tau): a DAE's algebraic-state blocks
     var_labels: list[tuple[int, int, str, int, str]]  # (start, n, label, node, kind)
     lbg: np.ndarray
     ubg: np.ndarray
@@ -261,6 +262,7 @@ class _IndexMaps:
     def from_blocks(cls, blocks: list[VarBlock], cblocks: list[ConBlock], nx: int, nu: int):
         offset = 0
         x_idx, x_tau, u_idx, u_tau, tf_idx, v_idx, labels = [], [], [], [], [], [], []
+        z_blocks: list = []
         for b in blocks:
             n = int(b.sym.numel())
             idx = np.arange(offset, offset + n)
@@ -272,6 +274,8 @@ class _IndexMaps:
                 tf_idx.extend(idx.tolist())
             elif b.kind == "v":
                 v_idx.append(idx)
+            elif b.kind == "z":
+                z_blocks.append((offset, n, b.tau))
             labels.append((offset, n, b.label, b.node, b.kind))
             offset += n
         rows, lbg, ubg, eq, sources = [], [], [], [], []
@@ -290,6 +294,7 @@ class _IndexMaps:
             u_idx=np.array(u_idx, int).reshape(-1, nu), u_tau=np.array(u_tau, float),
             tf_idx=np.array(tf_idx, int), var_labels=labels,
             v_idx=np.array(v_idx, int).reshape(len(v_idx), -1) if v_idx else np.zeros((0, 0), int),
+            z_blocks=z_blocks,
             lbg=cat(lbg), ubg=cat(ubg), equality=cat(eq).astype(bool), row_labels=rows,
             sources=sources,
         )

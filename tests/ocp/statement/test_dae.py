@@ -144,3 +144,23 @@ def test_a_dae_with_an_mx_only_operation_is_refused_clearly():
 
     with pytest.raises(OCPDefinitionError, match="must have an SX form"):
         Model(["x", "y"], ["u"], ode, algebraics=["z"], alg=lambda x, u, p: x["z"] - u["u"])
+
+
+@pytest.mark.parametrize("make", [lambda: MultipleShooting(N=N, integrator="rk4"),
+                                  lambda: DirectCollocation(N=N)], ids=["ms-rk4", "dc"])
+def test_algebraic_follows_the_plans_own_root(make):
+    # 0 = z^2 - (1 + x^2) has two roots; the plan is pushed onto the negative one (z <= 0),
+    # and sol.algebraic must report that root, not the one Newton finds from 0 or above.
+    dae = Model(["x"], ["u"], lambda x, u, p: [x["z"] + u["u"]], algebraics=["z"],
+                alg=lambda x, u, p: x["z"] ** 2 - 1 - x["x"] ** 2, name="two_roots")
+    ocp = OCP(dae, horizon=1.0)
+    ocp.initial_state([0.0])
+    ocp.minimize(running=lambda x, u: (u["u"] - 1.5) ** 2 + x["x"] ** 2)
+    sol = ocp.solve(make(), guess={"u": [1.5]})
+    assert sol.success
+    z = sol.algebraic("z")
+    np.testing.assert_allclose(np.abs(z), np.sqrt(1 + sol.x[:, 0] ** 2), atol=1e-9)
+    # the sign agrees with the plan's own variables at the first node
+    nlp = ocp.build(make())
+    start, n, _ = nlp.maps.z_blocks[0]
+    assert np.sign(z[0]) == np.sign(sol._w[start])
