@@ -9,15 +9,12 @@ theorem).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from ..errors import DimensionError, OCPDefinitionError
-
-if TYPE_CHECKING:
-    from .model import Model
 
 __all__ = ["build_dae"]
 
@@ -32,17 +29,16 @@ def _column(out: Any, n: int, what: str, meaning: str) -> ca.SX:
     return out
 
 
-def build_dae(model: "Model") -> None:
-    """Set ``f_z``, ``g``, ``f``, ``z_of`` and the Jacobians of a model with algebraic states."""
-    from .model import Named
-
+def build_dae(model: Any, named: Any) -> None:
+    """Set ``f_z``, ``g``, ``f``, ``z_of``, ``z_root`` and the Jacobians of `model` (a
+    `Model` with algebraic states); `named` is its `Named` view class."""
     nx, nz, name = model.nx, model.nz, model.name
     x, z = ca.SX.sym("x", nx), ca.SX.sym("z", nz)
     u, p, d = ca.SX.sym("u", model.nu), ca.SX.sym("p", model.np), ca.SX.sym("d", model.nd)
-    views = [Named(ca.vertcat(x, z), model.state_names + model.algebraic_names, "state"),
-             Named(u, model.control_names, "control"), Named(p, model.param_names, "parameter")]
+    views = [named(ca.vertcat(x, z), model.state_names + model.algebraic_names, "state"),
+             named(u, model.control_names, "control"), named(p, model.param_names, "parameter")]
     if model.nd:
-        views.append(Named(d, model.disturbance_names, "disturbance"))
+        views.append(named(d, model.disturbance_names, "disturbance"))
     try:
         xdot = _column(model._ode(*views), nx, "ode", "derivatives (one per state)")
         res = _column(model._alg(*views), nz, "alg", "residuals (one per algebraic state)")

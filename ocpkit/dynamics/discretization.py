@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 import casadi as ca
 
 from .._validation import check_int
 from ..errors import OCPDefinitionError
-
-if TYPE_CHECKING:
-    from .model import Model
 
 __all__ = ["METHODS", "step_function", "euler_step", "rk4_step"]
 
@@ -34,7 +31,7 @@ def rk4_step(f, x, u, h, p, d):
 _STEPS = {"euler": euler_step, "rk4": rk4_step}
 
 
-def step_function(model: "Model", method: str = "euler", substeps: int = 1) -> ca.Function:
+def step_function(model: Any, method: str = "euler", substeps: int = 1) -> ca.Function:
     """Build ``F(x, u, h, p, d) -> x_next`` for `model`: `substeps` steps of ``h/substeps``.
 
     Parameters

@@ -185,7 +185,7 @@ class Model:
         if self.nz:
             from .dae import build_dae
 
-            build_dae(self)
+            build_dae(self, Named)
             return
         x = ca.SX.sym("x", self.nx)
         u = ca.SX.sym("u", self.nu)

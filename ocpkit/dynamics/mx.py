@@ -8,17 +8,14 @@ model's `f` stays MX and the transcriptions assemble the NLP in MX, without expa
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 import casadi as ca
-
-if TYPE_CHECKING:
-    from .model import Model
 
 __all__ = ["build_mx"]
 
 
-def build_mx(model: "Model") -> None:
+def build_mx(model: Any) -> None:
     """Set ``f`` and the Jacobians of `model` from its ode evaluated on MX symbols."""
     x, u = ca.MX.sym("x", model.nx), ca.MX.sym("u", model.nu)
     p, d = ca.MX.sym("p", model.np), ca.MX.sym("d", model.nd)

@@ -1,8 +1,11 @@
-"""The algebraic states of a DAE plan at its nodes."""
+"""The algebraic states of a DAE plan at its nodes (`Solution.algebraic`).
+
+Imports nothing of `solution`, which calls it: `sol` is a `Solution`.
+"""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -11,13 +14,10 @@ from .._validation import check_name
 from ..errors import OCPDefinitionError
 from .resimulate import _model_parameters
 
-if TYPE_CHECKING:
-    from .solution import Solution
-
 __all__ = ["algebraic_at_nodes"]
 
 
-def algebraic_at_nodes(sol: "Solution", name: str) -> NDArray[np.float64]:
+def algebraic_at_nodes(sol: Any, name: str) -> NDArray[np.float64]:
     """Algebraic state `name` at the nodes, shape (N+1,).
 
     The root of the algebraic equations at each node's state and control, by Newton's
@@ -35,12 +35,13 @@ def algebraic_at_nodes(sol: "Solution", name: str) -> NDArray[np.float64]:
     if u.shape != (model.nu, K):  # `u_at` time-major: (K, nu)
         u = u.reshape(K, model.nu).T
     z0 = _starts(sol, K, nz)
-    args = np.vstack([sol.x.T, u, np.tile(np.reshape(pm, (-1, 1)), (1, K)), np.zeros((model.nd, K))])
+    pms = np.tile(np.reshape(pm, (-1, 1)), (1, K))
+    args = np.vstack([sol.x.T, u, pms, np.zeros((model.nd, K))])
     Z = model.z_root.map(K)(z0, args)
     return np.asarray(Z, dtype=float).reshape(nz, K)[i].copy()
 
 
-def _starts(sol: "Solution", K: int, nz: int) -> np.ndarray:
+def _starts(sol: Any, K: int, nz: int) -> np.ndarray:
     """Newton starts (nz, K): the plan's algebraic-state variables nearest each node (an
     interval's stage block gives its first stage at the interval's start, its last at the
     end; a collocation point its own)."""

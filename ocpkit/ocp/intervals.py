@@ -68,7 +68,8 @@ def interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> 
         # (int_0^1 s ds came out as 0.77 with x' = 0).
         opts = dict(CVODES_OPTIONS, quad_err_con=True)
         I = ca.integrator("cvodes_interval", "cvodes", dae, 0.0, 1.0, opts)
-        xm, um, hm, tm = ca.MX.sym("x", nx), ca.MX.sym("u", model.nu), ca.MX.sym("h"), ca.MX.sym("t0")
+        xm, um = ca.MX.sym("x", nx), ca.MX.sym("u", model.nu)
+        hm, tm = ca.MX.sym("h"), ca.MX.sym("t0")
         pm, vm = ca.MX.sym("p", p.numel()), ca.MX.sym("v", nv)
         r = I(x0=xm, p=ca.vertcat(um, hm, tm, pm, vm))
         return ca.Function("interval", [xm, um, hm, tm, pm, vm], [r["xf"], r["qf"]],

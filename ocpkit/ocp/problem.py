@@ -1,7 +1,7 @@
 """`OCP`: the transcription-agnostic problem statement, and the solve loop around a built NLP.
 
-Building and start points live in `session`; the terms beyond states and controls (time,
-design variables, integrals, boundary relations) in `statement`.
+Building and start points live in `ocpkit.ocp.session`; the terms beyond states and
+controls (time, design variables, integrals, boundary relations) in `statement`.
 
 The statement holds symbolic functions (cost, constraints) and numbers (boundary values,
 bounds, parameter values) apart: a change of numbers re-solves the NLP already built; a
@@ -21,7 +21,8 @@ from numpy.typing import ArrayLike, NDArray
 from .._validation import as_vector, check_name
 from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError, OptionError
-from . import session
+from .session import build as build_nlp
+from .session import other_mesh_duals, repaired_guess, start_point
 from .guess import Guess, straight_line_guess
 from .horizon import FixedTime, FreeTime, as_horizon
 from .nlp import NLP
@@ -310,7 +311,7 @@ class OCP:
         With ``jit=True`` the NLP's functions are compiled by the system C compiler and
         cached on disk (`ocpkit.ocp.jit`); without a compiler this warns and falls back.
         """
-        return session.build(self, transcription, solver, solver_options, jit=jit)
+        return build_nlp(self, transcription, solver, solver_options, jit=jit)
 
     # -- guesses --------------------------------------------------------------------------
     def default_guess(self) -> Guess:
@@ -328,7 +329,7 @@ class OCP:
 
     def _repair_guess(self, guess: Guess, spec: ProblemSpec, node_tau: np.ndarray) -> Guess:
         """The default guess moved off violated path constraints (see `repair_guess`)."""
-        return session.repaired_guess(self, guess, spec, node_tau)
+        return repaired_guess(self, guess, spec, node_tau)
 
     # -- solving --------------------------------------------------------------------------
     def solve(
@@ -381,11 +382,11 @@ class OCP:
         return (id(self), self._version)
 
     def _other_mesh_duals(self, nlp: NLP, guess) -> dict:
-        """Multipliers of `guess` carried onto `nlp`'s mesh (see `session.other_mesh_duals`)."""
-        return session.other_mesh_duals(self, nlp, guess)
+        """Multipliers of `guess` carried onto `nlp`'s mesh (`session.other_mesh_duals`)."""
+        return other_mesh_duals(self, nlp, guess)
 
     def _start(self, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
-        return session.start(self, nlp, guess)
+        return start_point(self, nlp, guess)
 
 
     def _solve_built(self, nlp: NLP, guess, build_time: float) -> Solution:

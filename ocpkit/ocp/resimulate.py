@@ -8,7 +8,7 @@ plan's states; path constraints are checked on the fine grid, between the nodes 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -17,9 +17,6 @@ from numpy.typing import NDArray
 from .._validation import check_int
 from ..errors import OCPDefinitionError
 from .intervals import CVODES_OPTIONS
-
-if TYPE_CHECKING:
-    from .solution import Solution
 
 __all__ = ["Resimulation", "resimulate", "RESIM_METHODS"]
 
@@ -109,7 +106,7 @@ def _interval_map(model, method: str, refine: int, roots: np.ndarray) -> ca.Func
     return ca.Function("resim", [x, c, h, p], [ca.horzcat(*xs)])
 
 
-def _model_parameters(sol: "Solution") -> tuple[np.ndarray, np.ndarray]:
+def _model_parameters(sol: Any) -> tuple[np.ndarray, np.ndarray]:
     """The model's parameter values the plan was solved with (OCP parameters or design
     variables replace some), and the design variables, shape (nv,)."""
     model, problem = sol.model, sol._problem
@@ -125,7 +122,7 @@ def _model_parameters(sol: "Solution") -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(fn(pv, vv), dtype=float).ravel(), vv
 
 
-def resimulate(sol: "Solution", method: str = "cvodes", refine: int = 10) -> Resimulation:
+def resimulate(sol: Any, method: str = "cvodes", refine: int = 10) -> Resimulation:
     """Integrate `sol`'s controls from its initial state and measure the defect.
 
     Parameters

@@ -4,14 +4,15 @@
 statement's facade: one NLP per (statement version, transcription, solver, options), the
 re-solve path first (the same request as before, nothing checked again); start points from
 the default guess (cached per NLP), a user dict, or a previous solution (its primal and
-dual values as they are on the same NLP, interpolated onto another mesh).
+dual values as they are on the same NLP, interpolated onto another mesh). ``ocp`` is an
+`OCP` throughout (this module imports nothing of `problem`, which calls it).
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -24,13 +25,10 @@ from .solution import Solution
 from .solvers import resolve_options, solver_preset
 from .transcription import ProblemSpec, Transcription
 
-if TYPE_CHECKING:
-    from .problem import OCP
-
-__all__ = ["build", "start", "other_mesh_duals", "repaired_guess"]
+__all__ = ["build", "start_point", "other_mesh_duals", "repaired_guess"]
 
 
-def build(ocp: "OCP", transcription: Transcription, solver: str = "ipopt",
+def build(ocp: Any, transcription: Transcription, solver: str = "ipopt",
           solver_options: Mapping[str, Any] | None = None, *, jit: bool = False) -> NLP:
     """Build (or fetch the cached) NLP for `transcription` and `solver`.
 
@@ -86,7 +84,7 @@ def build(ocp: "OCP", transcription: Transcription, solver: str = "ipopt",
     return nlp
 
 
-def repaired_guess(ocp: "OCP", guess: Guess, spec: ProblemSpec, node_tau: np.ndarray) -> Guess:
+def repaired_guess(ocp: Any, guess: Guess, spec: ProblemSpec, node_tau: np.ndarray) -> Guess:
     """The default guess moved off violated path constraints (see `repair_guess`)."""
     if spec.path is None:
         return guess
@@ -98,7 +96,7 @@ def repaired_guess(ocp: "OCP", guess: Guess, spec: ProblemSpec, node_tau: np.nda
                         with_tau=True)
 
 
-def other_mesh_duals(ocp: "OCP", nlp: NLP, guess) -> dict:
+def other_mesh_duals(ocp: Any, nlp: NLP, guess) -> dict:
     """Multipliers of `guess` carried onto `nlp`'s mesh, if it solved this statement with
     the same transcription family and solver layout (else none: a primal-only start)."""
     if not (isinstance(guess, Solution) and guess._lam_g is not None
@@ -117,7 +115,7 @@ def other_mesh_duals(ocp: "OCP", nlp: NLP, guess) -> dict:
                                   nlp.dual_layout())
     return {"lam_x0": lam_x, "lam_g0": lam_g}
 
-def start(ocp: "OCP", nlp: NLP, guess) -> tuple[np.ndarray, dict]:
+def start_point(ocp: Any, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
     m = nlp.maps
     if (isinstance(guess, Solution) and guess._layout == nlp.layout
             and guess._w is not None and guess._lam_g is not None):
