@@ -54,8 +54,10 @@ class ProblemSpec:
         The final time of a fixed horizon.
     v : casadi.SX, shape (nv, 1)
         The design variables (`OCP.variable`).
-    dynamics : casadi.Function
-        ``F(x, u, p, v) -> xdot``: the model with its replaced parameters.
+    dynamics : casadi.Function or None
+        ``F(x, u, p, v) -> xdot``: the model with its replaced parameters (SX, or MX for
+        a model with no SX form); None for a DAE, whose ``dynamics_z(x, z, u, p, v)`` and
+        ``alg(x, z, u, p, v)`` the transcriptions place with the algebraic states.
     integrand : casadi.Function or None
         ``Q(x, u, t, p, v) -> (nE,)``: the integrands of `OCP.integral`.
     uses_time, uses_x0 : bool
