@@ -164,3 +164,12 @@ def test_algebraic_follows_the_plans_own_root(make):
     nlp = ocp.build(make())
     start, n, _ = nlp.maps.z_blocks[0]
     assert np.sign(z[0]) == np.sign(sol._w[start])
+
+
+@pytest.mark.parametrize("method", ["cvodes", "rk4"])
+def test_a_dae_plan_resimulates_through_its_reduced_ode(method):
+    dae = Model(["x"], ["u"], lambda x, u, p: [x["z"] - x["x"] + u["u"]], algebraics=["z"],
+                alg=lambda x, u, p: ca.exp(x["z"]) - 1 - x["x"] ** 2, name="dae")
+    sol = _solve(dae, lambda: DirectCollocation(N=20), "ipopt")
+    # collocation of degree 3 is accurate to ~1e-9 here; a wrong z would show at 1e-2
+    assert sol.resimulate(method).node_error < 1e-7
