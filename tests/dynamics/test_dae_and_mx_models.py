@@ -75,3 +75,25 @@ def test_linearize_and_lqr_simulation_equal_the_twin(pair):
     b = simulate(twin, ctrl_twin, x0, 0.05, 200)
     np.testing.assert_allclose(a.x, b.x, atol=1e-9)
     assert np.abs(a.x[-1]).max() < 0.5 * np.abs(x0).max()  # the regulator regulates
+
+
+def test_gain_scheduled_tracking_of_a_dae_plan_equals_its_twin():
+    from ocpkit.controllers import GainScheduledLQR
+    from ocpkit.ocp import OCP, DirectCollocation
+
+    def plan(model):
+        ocp = OCP(model, horizon=2.0)
+        ocp.initial_state([1.0])
+        ocp.final_state([0.2])
+        ocp.minimize(running=lambda x, u: x["x"] ** 2 + u["u"] ** 2)
+        return ocp.solve(DirectCollocation(N=20))
+
+    model, twin = _dae(), _reduced()
+    p_dae, p_ode = plan(model), plan(twin)
+    assert p_dae.success and p_ode.success
+    ctrl = GainScheduledLQR(model, p_dae, Q=np.eye(1), R=np.eye(1))
+    ctrl_twin = GainScheduledLQR(twin, p_ode, Q=np.eye(1), R=np.eye(1))
+    a = simulate(model, ctrl, [1.1], 0.02, 100)
+    b = simulate(twin, ctrl_twin, [1.1], 0.02, 100)
+    np.testing.assert_allclose(a.x, b.x, atol=1e-7)
+    assert abs(a.x[-1, 0] - 0.2) < 0.05  # tracked to the plan's end from a perturbed start
