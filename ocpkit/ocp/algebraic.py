@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
@@ -14,7 +15,7 @@ from .._validation import check_name
 from ..errors import OCPDefinitionError
 from .resimulate import _model_parameters
 
-__all__ = ["algebraic_at_nodes"]
+__all__ = ["algebraic_at_nodes", "algebraic_start"]
 
 
 def algebraic_at_nodes(sol: Any, name: str) -> NDArray[np.float64]:
@@ -60,3 +61,26 @@ def _starts(sol: Any, K: int, nz: int) -> np.ndarray:
             vals.append(block[-1])
     nearest = np.abs(np.array(taus)[None, :] - tau[:, None]).argmin(axis=1)
     return np.array(vals)[nearest].T
+
+
+def algebraic_start(nlp: Any, w0: np.ndarray, guess: Any, pv: np.ndarray,
+                    v0: np.ndarray) -> None:
+    """Start a DAE's algebraic-state variables consistent with the guess: at each block's
+    time, the root of the algebraic equations at the guess's state and control (Newton
+    from 0; a block whose root is not found keeps 0)."""
+    spec = nlp.spec
+    model = spec.model
+    if isinstance(spec.p_model, ca.DM):
+        pm = np.asarray(spec.p_model, dtype=float).ravel()
+    else:
+        pm = np.asarray(ca.Function("p_model", [spec.p, spec.v], [spec.p_model])(pv, v0),
+                        dtype=float).ravel()
+    d0 = np.zeros(model.nd)
+    for start, n, tau in nlp.maps.z_blocks:
+        t = np.array([tau])
+        try:
+            z = np.asarray(model.z_of(guess.X(t)[0], guess.U(t)[0], pm, d0), dtype=float)
+        except RuntimeError:  # Newton failed from 0: leave this block at 0
+            continue
+        if np.all(np.isfinite(z)):
+            w0[start:start + n] = np.tile(z.ravel(), n // model.nz)

@@ -102,6 +102,8 @@ def dae_interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1)
     and ``res``, of the same shape, their algebraic residuals at those stages, which the
     transcription constrains to zero. Then every stage's derivative is the reduced ODE's.
     """
+    if integrator == "cvodes":
+        return idas_interval_function(spec)
     if integrator not in ("euler", "rk4"):
         raise OCPDefinitionError(
             f"`integrator={integrator!r}` cannot hold a DAE here; use 'euler' or 'rk4' "
@@ -136,4 +138,31 @@ def dae_interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1)
             w = w + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     return ca.Function("dae_interval", [x, u, Z, h, t0, p, v],
                        [w[:nx], w[nx:nx + nq], ca.vertcat(*res)],
+                       ["x", "u", "Z", "h", "t0", "p", "v"], ["x_next", "q", "res"])
+
+
+def idas_interval_function(spec: ProblemSpec) -> ca.Function:
+    """``Phi(x, u, Z, h, t0, p, v) -> (x_next, q, res)`` by IDAS (adaptive, for a DAE).
+
+    ``Z`` (nz,) is an NLP variable: the algebraic states at the interval's start, held
+    consistent by the NLP (``res``, their residual there, is constrained to zero) and the
+    start of IDAS's own consistent initialization; so the interval is an implicit step
+    with the signature of the fixed-step one.
+    """
+    model = spec.model
+    nx, nz, nv = model.nx, spec.nz, int(spec.v.numel())
+    x, z, u = ca.SX.sym("x", nx), ca.SX.sym("z", nz), ca.SX.sym("u", model.nu)
+    h, t0, s = ca.SX.sym("h"), ca.SX.sym("t0"), ca.SX.sym("s")
+    p, v = spec.p, spec.v
+    dae = {"x": x, "z": z, "t": s, "p": ca.vertcat(u, h, t0, p, v),
+           "ode": h * spec.dynamics_z(x, z, u, p, v), "alg": spec.alg(x, z, u, p, v),
+           "quad": h * spec.quadrature(x, u, t0 + s * h, p, v)}
+    I = ca.integrator("idas_interval", "idas", dae, 0.0, 1.0,
+                      dict(CVODES_OPTIONS, quad_err_con=True))
+    xm, um, Zm = ca.MX.sym("x", nx), ca.MX.sym("u", model.nu), ca.MX.sym("Z", nz)
+    hm, tm = ca.MX.sym("h"), ca.MX.sym("t0")
+    pm, vm = ca.MX.sym("p", p.numel()), ca.MX.sym("v", nv)
+    r = I(x0=xm, z0=Zm, p=ca.vertcat(um, hm, tm, pm, vm))
+    res = spec.alg(xm, Zm, um, pm, vm)
+    return ca.Function("idas_interval", [xm, um, Zm, hm, tm, pm, vm], [r["xf"], r["qf"], res],
                        ["x", "u", "Z", "h", "t0", "p", "v"], ["x_next", "q", "res"])

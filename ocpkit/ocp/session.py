@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import OCPDefinitionError
+from .algebraic import algebraic_start
 from .globals import fill_start
 from .guess import Guess, repair_guess, resolve_guess
 from .nlp import NLP, NLPBuilder
@@ -145,6 +146,8 @@ def start_point(ocp: Any, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
         if layout and prev:
             v0 = ocp._terms.guess_values(prev, v0)
         fill_start(nlp, w0, v0, ocp._p_value())
+    if m.z_blocks:  # a DAE: algebraic states consistent with the guess
+        algebraic_start(nlp, w0, g, ocp._p_value(), ocp._terms.variable_numbers()[0])
     if guess is None:
         nlp.default_start = (key, w0.copy())
         return w0, {}

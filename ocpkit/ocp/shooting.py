@@ -34,11 +34,11 @@ class _Shooting(Transcription):
         return super().key() + (self.integrator, self.substeps)
 
     def check_spec(self, spec: ProblemSpec) -> None:
-        if spec.nz and self.integrator not in ("euler", "rk4"):
+        if spec.nz and self.integrator not in ("euler", "rk4", "cvodes"):
             raise OCPDefinitionError(
                 f"{type(self).__name__}(integrator={self.integrator!r}) cannot hold a DAE "
                 f"(the model has algebraic states {list(spec.model.algebraic_names)}): use "
-                f"integrator='euler' or 'rk4', or DirectCollocation")
+                f"integrator='euler', 'rk4' or 'cvodes' (IDAS), or DirectCollocation")
 
     def solver_defaults(self, solver: str) -> dict:
         # Exact Hessians through CVODES need second-order sensitivities at every iteration;
@@ -105,7 +105,8 @@ class MultipleShooting(_Shooting):
 
     def _transcribe_dae(self, spec: ProblemSpec, nlp: NLPBuilder, gl: Globals, xs, us, hs):
         """Multiple shooting of a DAE: each interval's stage algebraic states are variables
-        of its stage, with their algebraic residuals as rows (an implicit step)."""
+        of its stage, with their algebraic residuals as rows (an implicit step); with
+        ``integrator="cvodes"`` IDAS integrates the DAE from the interval's start."""
         model, N, tau = spec.model, self.N, self.tau
         phi = dae_interval_function(spec, self.integrator, self.substeps)
         nZ = int(phi.numel_in(2))

@@ -78,7 +78,6 @@ def _dae():
 
 @pytest.mark.parametrize("make, match", [
     (lambda: SingleShooting(N=4), "SingleShooting cannot hold a DAE"),
-    (lambda: MultipleShooting(N=4, integrator="cvodes"), "cannot hold a DAE"),
 ])
 def test_impossible_combinations_say_which_would_do(make, match):
     ocp = OCP(_dae(), horizon=1.0)
@@ -173,3 +172,29 @@ def test_a_dae_plan_resimulates_through_its_reduced_ode(method):
     sol = _solve(dae, lambda: DirectCollocation(N=20), "ipopt")
     # collocation of degree 3 is accurate to ~1e-9 here; a wrong z would show at 1e-2
     assert sol.resimulate(method).node_error < 1e-7
+
+
+def test_index1_dae_by_idas_equals_the_reduced_ode_by_cvodes():
+    dae = Model(["x"], ["u"], lambda x, u, p: [x["z"] - x["x"] + u["u"]], algebraics=["z"],
+                alg=lambda x, u, p: ca.exp(x["z"]) - 1 - x["x"] ** 2, name="dae")
+    make = lambda: MultipleShooting(N=8, integrator="cvodes")  # noqa: E731
+    sol = _solve(dae, make, "ipopt")
+    ref = _solve(_ode(lambda x, u: ca.log(1 + x ** 2) - x + u), make, "ipopt")
+    assert sol.cost == pytest.approx(ref.cost, rel=1e-7)  # both adaptive, tolerances 1e-10
+    np.testing.assert_allclose(sol.x, ref.x, atol=1e-7)
+
+
+def test_algebraic_states_start_consistent_with_the_guess():
+    dae = Model(["x"], ["u"], lambda x, u, p: [x["z"] - x["x"] + u["u"]], algebraics=["z"],
+                alg=lambda x, u, p: ca.exp(x["z"]) - 1 - x["x"] ** 2, name="dae")
+    ocp = OCP(dae, horizon=2.0)
+    ocp.initial_state([1.0])
+    ocp.final_state([0.2])
+    ocp.minimize(running=lambda x, u: x["x"] ** 2 + u["u"] ** 2)
+    for tr in (MultipleShooting(N=4, integrator="rk4"), DirectCollocation(N=4)):
+        nlp = ocp.build(tr)
+        w0, _ = ocp._start(nlp, None)
+        g = ocp.default_guess()
+        for start, n, tau in nlp.maps.z_blocks:
+            x = g.X(np.array([tau]))[0, 0]
+            np.testing.assert_allclose(w0[start:start + n], np.log(1 + x ** 2), atol=1e-10)
