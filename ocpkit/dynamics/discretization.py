@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 import casadi as ca
 
 from .._validation import check_int
 from ..errors import OCPDefinitionError
-
-if TYPE_CHECKING:
-    from .model import Model
 
 __all__ = ["METHODS", "step_function", "euler_step", "rk4_step"]
 
@@ -34,7 +31,7 @@ def rk4_step(f, x, u, h, p, d):
 _STEPS = {"euler": euler_step, "rk4": rk4_step}
 
 
-def step_function(model: "Model", method: str = "euler", substeps: int = 1) -> ca.Function:
+def step_function(model: Any, method: str = "euler", substeps: int = 1) -> ca.Function:
     """Build ``F(x, u, h, p, d) -> x_next`` for `model`: `substeps` steps of ``h/substeps``.
 
     Parameters
@@ -46,18 +43,20 @@ def step_function(model: "Model", method: str = "euler", substeps: int = 1) -> c
     Returns
     -------
     casadi.Function
-        An SX function with inputs x (nx,), u (nu,), h (scalar), p (np,), d (nd,).
+        An SX function (MX for a model whose ``f`` is MX) with inputs x (nx,), u (nu,),
+        h (scalar), p (np,), d (nd,).
     """
     if method not in _STEPS:
         raise OCPDefinitionError(
             f"`method` must be one of {', '.join(map(repr, METHODS))}, got {method!r}"
         )
     substeps = check_int(substeps, "substeps")
-    x = ca.SX.sym("x", model.nx)
-    u = ca.SX.sym("u", model.nu)
-    h = ca.SX.sym("h")
-    p = ca.SX.sym("p", model.np)
-    d = ca.SX.sym("d", model.nd)
+    sym = ca.SX if model.f.is_a("SXFunction") else ca.MX  # a DAE's f is MX
+    x = sym.sym("x", model.nx)
+    u = sym.sym("u", model.nu)
+    h = sym.sym("h")
+    p = sym.sym("p", model.np)
+    d = sym.sym("d", model.nd)
     step = _STEPS[method]
     xn = x
     for _ in range(substeps):

@@ -20,7 +20,7 @@ from .solution import Solution
 
 __all__ = ["Guess", "resolve_guess", "repair_guess", "straight_line_guess", "GUESS_KEYS"]
 
-GUESS_KEYS = ("x", "u", "tf")
+GUESS_KEYS = ("x", "u", "tf", "variables")
 TrajFn = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
 
@@ -30,6 +30,7 @@ class Guess:
     U: TrajFn  # tau (k,) -> (k, nu)
     tf: float
     source: Solution | None = None
+    variables: Mapping | None = None  # design variable guesses by name
 
 
 def _interp_rows(tau_nodes: np.ndarray, values: np.ndarray) -> TrajFn:
@@ -111,7 +112,8 @@ def resolve_guess(guess, default: Guess, node_tau: np.ndarray, nx: int, nu: int)
     Parameters
     ----------
     guess : None, Solution or dict
-        A dict may have any of ``"x"``, ``"u"``, ``"tf"``; keys left out use the default.
+        A dict may have any of ``"x"``, ``"u"``, ``"tf"``, ``"variables"`` (design
+        variable values by name); keys left out use the default.
     default : Guess
     node_tau : ndarray, shape (N+1,)
         The transcription's node positions.
@@ -139,11 +141,15 @@ def resolve_guess(guess, default: Guess, node_tau: np.ndarray, nx: int, nu: int)
             raise ValueError(f"`guess['tf']` must be > 0, got {tf}")
     X = _from_entry(guess["x"], nx, "x", tf, node_tau, False) if "x" in guess else default.X
     U = _from_entry(guess["u"], nu, "u", tf, node_tau, True) if "u" in guess else default.U
-    return Guess(X, U, tf)
+    variables = guess.get("variables")
+    if variables is not None and not isinstance(variables, Mapping):
+        raise TypeError(f"`guess['variables']` must be a dict of name to value, got "
+                        f"{type(variables).__name__}")
+    return Guess(X, U, tf, variables=variables)
 
 
 def repair_guess(guess: Guess, g: ca.SX, symbols: tuple, pv: np.ndarray, lb: np.ndarray,
-                 ub: np.ndarray, node_tau: np.ndarray) -> Guess:
+                 ub: np.ndarray, node_tau: np.ndarray, *, with_tau: bool = False) -> Guess:
     """Project guess nodes that violate a path constraint onto its boundary.
 
     Each interior node that violates a path constraint takes minimum-norm Gauss-Newton
@@ -166,6 +172,9 @@ def repair_guess(guess: Guess, g: ca.SX, symbols: tuple, pv: np.ndarray, lb: np.
         Parameter values.
     lb, ub : ndarray
     node_tau : ndarray, shape (N+1,)
+    with_tau : bool, optional
+        The last entry of ``p`` is the node's position in [0, 1] (for constraints that
+        read the time): each node is checked with its own.
     """
     xs = guess.X(node_tau)
     us = guess.U(node_tau)
@@ -183,8 +192,9 @@ def repair_guess(guess: Guess, g: ca.SX, symbols: tuple, pv: np.ndarray, lb: np.
         tn = np.linalg.norm(tangent)
         # Steps perpendicular to the path keep the nodes' spacing along it.
         P = np.eye(nx) - np.outer(tangent, tangent) / tn**2 if tn > 0 else np.eye(nx)
+        pk = np.append(pv, node_tau[k]) if with_tau else pv
         for _ in range(100):
-            gv, J = jac(xk, uk, pv)
+            gv, J = jac(xk, uk, pk)
             gv, J = np.asarray(gv).ravel(), np.asarray(J)
             target = np.clip(gv, lb, ub)
             bad = np.abs(target - gv) > 1e-9

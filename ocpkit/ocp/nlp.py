@@ -56,7 +56,9 @@ WARM_OPTIONS = {
 @dataclass
 class VarBlock:
     sym: ca.SX
-    kind: str  # "x" (state-like), "u" (control), "tf" (final time)
+    kind: str  # "x" (state-like), "u" (control), "tf" (final time), "v" (design
+    # variable), "c" (a carried copy: the initial state or an integral, see `globals`),
+    # "z" (algebraic states of a DAE)
     stage: int
     prio: int
     tau: float  # position in the horizon, in [0, 1], for guesses
@@ -95,6 +97,9 @@ class NLPBuilder:
         #: Control samples inside the intervals, ``(roots (d,), SX (nu, N*d))``, for
         #: transcriptions whose controls are not piecewise constant.
         self.control_points: tuple | None = None
+        #: Carried copies of globals and their values as expressions of the other
+        #: variables, ``[(variable, expression)]``: their start values follow the guess.
+        self.carried: list[tuple] = []
 
     def variable(
         self, n: int, kind: str, stage: int, *, tau: float = 0.0, label: str = "",
@@ -103,7 +108,8 @@ class NLPBuilder:
         """Declare ``n`` decision variables; return their SX symbol, shape (n, 1)."""
         sym = self.sym.sym(f"{kind}{stage}", n)
         if prio is None:
-            prio = {"x": PRIO_STATE, "u": PRIO_CONTROL, "tf": PRIO_TIME}[kind]
+            prio = {"x": PRIO_STATE, "u": PRIO_CONTROL, "tf": PRIO_TIME, "v": PRIO_TIME,
+                    "c": PRIO_TIME, "z": PRIO_AUX}[kind]
         self.vars.append(VarBlock(sym, kind, stage, prio, float(tau), label, node))
         return sym
 
@@ -163,8 +169,17 @@ class NLPBuilder:
             outs.append(self.control_points[1])
         traj = ca.Function(f"{name}_traj", [w, self.p], outs)
         picks = _selection(ca.vertcat(ca.vec(X), ca.vec(U), tf), w) if len(outs) == 3 else None
+        carried = None
+        if self.carried:
+            offsets, at = {}, 0
+            for blk in blocks:
+                offsets[id(blk.sym)] = at
+                at += int(blk.sym.numel())
+            idx = np.concatenate([offsets[id(v)] + np.arange(v.numel()) for v, _ in self.carried])
+            carried = (idx, ca.Function(f"{name}_carried", [w, self.p],
+                                        [ca.vertcat(*[e for _, e in self.carried])]))
         return NLP(solver=solver, traj=traj, maps=maps, w=w, g=g, f=self.f, p=self.p,
-                   options=opts, source=source, picks=picks, scaling=scaling,
+                   options=opts, source=source, picks=picks, carried=carried, scaling=scaling,
                    control_roots=None if self.control_points is None else self.control_points[0])
 
 
@@ -208,6 +223,8 @@ class _IndexMaps:
     u_idx: np.ndarray  # (K, nu)
     u_tau: np.ndarray  # (K,)
     tf_idx: np.ndarray  # (T,)
+    v_idx: np.ndarray  # (S, nv): the design variables, one row per carried copy
+    z_blocks: list  # (start, n, tau): a DAE's algebraic-state blocks
     var_labels: list[tuple[int, int, str, int, str]]  # (start, n, label, node, kind)
     lbg: np.ndarray
     ubg: np.ndarray
@@ -216,7 +233,8 @@ class _IndexMaps:
     sources: list[tuple[str, np.ndarray, np.ndarray]]  # (kind, rows, state indices)
 
     def bounds(self, x_bounds: tuple, u_bounds: tuple, tf_bounds: tuple,
-               initial: dict[int, float], final: dict[int, float]) -> tuple[np.ndarray, ...]:
+               initial: dict[int, float], final: dict[int, float],
+               v_bounds: tuple | None = None) -> tuple[np.ndarray, ...]:
         """The solver's ``lbx, ubx, lbg, ubg`` from an OCP's current numbers.
 
         Parameters
@@ -225,11 +243,15 @@ class _IndexMaps:
         tf_bounds : (float, float)
         initial, final : dict of state index to value
             The fixed boundary states.
+        v_bounds : (ndarray (nv,), ndarray (nv,)), optional
+            Bounds of the design variables.
         """
         lbx, ubx = np.full(self.nw, -np.inf), np.full(self.nw, np.inf)
         lbx[self.x_idx], ubx[self.x_idx] = x_bounds
         lbx[self.u_idx], ubx[self.u_idx] = u_bounds
         lbx[self.tf_idx], ubx[self.tf_idx] = tf_bounds
+        if self.v_idx.size:
+            lbx[self.v_idx], ubx[self.v_idx] = v_bounds
         lbg, ubg = self.lbg.copy(), self.ubg.copy()
         for kind, rows, idx in self.sources:
             if kind == "state_bounds":
@@ -243,7 +265,8 @@ class _IndexMaps:
     @classmethod
     def from_blocks(cls, blocks: list[VarBlock], cblocks: list[ConBlock], nx: int, nu: int):
         offset = 0
-        x_idx, x_tau, u_idx, u_tau, tf_idx, labels = [], [], [], [], [], []
+        x_idx, x_tau, u_idx, u_tau, tf_idx, v_idx, labels = [], [], [], [], [], [], []
+        z_blocks: list = []
         for b in blocks:
             n = int(b.sym.numel())
             idx = np.arange(offset, offset + n)
@@ -251,8 +274,12 @@ class _IndexMaps:
                 x_idx.append(idx), x_tau.append(b.tau)
             elif b.kind == "u":
                 u_idx.append(idx), u_tau.append(b.tau)
-            else:
+            elif b.kind == "tf":
                 tf_idx.extend(idx.tolist())
+            elif b.kind == "v":
+                v_idx.append(idx)
+            elif b.kind == "z":
+                z_blocks.append((offset, n, b.tau))
             labels.append((offset, n, b.label, b.node, b.kind))
             offset += n
         rows, lbg, ubg, eq, sources = [], [], [], [], []
@@ -270,6 +297,8 @@ class _IndexMaps:
             x_idx=np.array(x_idx, int).reshape(-1, nx), x_tau=np.array(x_tau, float),
             u_idx=np.array(u_idx, int).reshape(-1, nu), u_tau=np.array(u_tau, float),
             tf_idx=np.array(tf_idx, int), var_labels=labels,
+            v_idx=np.array(v_idx, int).reshape(len(v_idx), -1) if v_idx else np.zeros((0, 0), int),
+            z_blocks=z_blocks,
             lbg=cat(lbg), ubg=cat(ubg), equality=cat(eq).astype(bool), row_labels=rows,
             sources=sources,
         )
@@ -299,6 +328,8 @@ class NLP:
     #: Indices of X, U and tf in the variables when they are plain variables (then
     #: unpacking a solution is indexing, not a function call).
     picks: np.ndarray | None = field(default=None, repr=False)
+    #: ``(indices, Function(w, p))``: start values of carried copies from the others.
+    carried: tuple | None = field(default=None, repr=False)
     #: What the solvers are built from: the symbolic problem, or a compiled library's path.
     source: Any = field(default=None, repr=False)
     #: The objective scaling the solver needs from its caller (`ocpkit.ocp.scaling`), or None.

@@ -1,5 +1,8 @@
 """`OCP`: the transcription-agnostic problem statement, and the solve loop around a built NLP.
 
+Building and start points live in `ocpkit.ocp.session`; the terms beyond states and
+controls (time, design variables, integrals, boundary relations) in `statement`.
+
 The statement holds symbolic functions (cost, constraints) and numbers (boundary values,
 bounds, parameter values) apart: a change of numbers re-solves the NLP already built; a
 change of structure (a new constraint, another set of fixed states) builds a new one.
@@ -18,14 +21,17 @@ from numpy.typing import ArrayLike, NDArray
 from .._validation import as_vector, check_name
 from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError, OptionError
-from .guess import Guess, repair_guess, resolve_guess, straight_line_guess
+from .session import build as build_nlp
+from .session import other_mesh_duals, repaired_guess, start_point
+from .guess import Guess, straight_line_guess
 from .horizon import FixedTime, FreeTime, as_horizon
-from .nlp import NLP, NLPBuilder
+from .nlp import NLP
 from .refine import Refinement
-from .relations import Rows, check_symbols, parse_relations, stack_rows
+from .relations import Rows, parse_relations
 from .sampling import attach_sampling
 from .solution import Solution
-from .solvers import is_option_error, resolve_options, solver_preset
+from .solvers import is_option_error
+from .statement import Terms, build_spec, call_user, scalar_expression
 from .transcription import ProblemSpec, Transcription
 
 __all__ = ["OCP"]
@@ -75,6 +81,7 @@ class OCP:
         self._terminal: ca.SX | None = None
         self._path: list[Rows] = []
         self._final_cons: list[Rows] = []
+        self._terms = Terms(model)  # time, design variables, integrals, boundary rows
         self._version = 0
         self._cache: dict[tuple, NLP] = {}
         self._quick: dict[tuple, NLP] = {}  # by the request as given, for re-solves
@@ -143,13 +150,17 @@ class OCP:
         Returns
         -------
         casadi.SX, shape (n, 1)
+
+        Notes
+        -----
+        A parameter named like one of the model's parameters replaces it in the dynamics:
+        `set_parameter` then changes the model's value without a rebuild.
         """
-        if not isinstance(name, str) or not name.isidentifier():
-            raise OCPDefinitionError(f"parameter `name` must be an identifier, got {name!r}")
-        if name in self._params:
-            raise OCPDefinitionError(f"parameter {name!r} is already declared")
+        self._terms.check_new_name(name, "parameter", self._params)
         arr = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
         vec = as_vector(arr, arr.size, f"parameter {name!r} value")
+        if name in self.model.param_names:  # replaces the model's parameter in the dynamics
+            self._terms.replace_parameter(name, vec.size)
         sym = ca.SX.sym(name, vec.size)
         self._params[name] = sym
         self._param_values[name] = vec
@@ -166,6 +177,62 @@ class OCP:
     def parameters(self) -> dict[str, NDArray[np.float64]]:
         """Current parameter values by name (copies)."""
         return {k: v.copy() for k, v in self._param_values.items()}
+
+    # -- time, design variables, integrals, boundary relations ---------------------------
+    @property
+    def t(self) -> ca.SX:
+        """The time, an SX scalar (0 at the horizon's start), for running costs, path
+        constraints and integrands: each node, collocation point or integrator stage sees
+        its own time; a free final time scales it. At the end use ``tf``."""
+        return self._terms.t
+
+    def variable(self, name: str, guess: ArrayLike = 0.0, lower: ArrayLike = -np.inf,
+                 upper: ArrayLike = np.inf) -> ca.SX:
+        """Declare a static decision variable, optimized with the trajectory.
+
+        Parameters
+        ----------
+        name : str
+            A new name; the name of a model parameter optimizes that parameter.
+        guess, lower, upper : float or array_like, shape (n,)
+            Its guess and bounds (numbers: changed without a rebuild is not offered; a
+            scalar applies to every entry).
+
+        Returns
+        -------
+        casadi.SX, shape (n, 1)
+            Usable wherever states are; its optimum is ``sol.variables[name]``.
+        """
+        sym = self._terms.add_variable(name, guess, lower, upper, self._params)
+        self._version += 1
+        return sym
+
+    def integral(self, integrand: Callable) -> ca.SX:
+        """The integral over the horizon of ``integrand(x, u)`` (may read `t`, parameters
+        and variables), by the transcription's own quadrature.
+
+        Returns
+        -------
+        casadi.SX, shape (1, 1)
+            A symbol for the terminal cost, final and boundary constraints.
+        """
+        out = call_user(integrand, self._views(), "integrand")
+        expr = scalar_expression(out, "integrand")
+        self._terms.check("integrand", expr, node=True)
+        sym = self._terms.add_integral(expr)
+        self._version += 1
+        return sym
+
+    def subject_to_boundary(self, constraint: Callable) -> None:
+        """Add a boundary constraint ``constraint(x0, xf, tf)`` (a relation), relating the
+        initial and the final state (a periodic orbit: ``x0["pos"] == xf["pos"]``)."""
+        names = self.model.state_names
+        x0 = Named(self._terms.x0, names, "state")
+        xf = Named(self._xf_sym, names, "state")
+        result = call_user(constraint, (x0, xf, self._tf_sym), "constraint")
+        rows = parse_relations(result, f"boundary constraint {len(self._terms.boundary)}")
+        self._terms.boundary.append(rows)
+        self._version += 1
 
     # -- cost and constraints -------------------------------------------------------------
     def _views(self):
@@ -230,29 +297,7 @@ class OCP:
         return np.concatenate(vals) if vals else np.zeros(0)
 
     def _spec(self, measured_initial: bool = False) -> ProblemSpec:
-        p = self._p_sym()
-        x, u, xf, tf = self._x_sym, self._u_sym, self._xf_sym, self._tf_sym
-        pg, plb, pub, peq = stack_rows(self._path)
-        fg, flb, fub, feq = stack_rows(self._final_cons)
-        check_symbols("running cost", self._running, [x, u, p])
-        check_symbols("terminal cost", self._terminal, [xf, tf, p])
-        check_symbols("path constraint", pg, [x, u, p])
-        check_symbols("final constraint", fg, [xf, tf, p])
-
-        def fun(name, ins, expr):
-            return ca.Function(name, ins, [expr]) if expr is not None else None
-
-        return ProblemSpec(
-            model=self.model, p=p, p_model=ca.DM(self.model.param_values),
-            running=fun("L", [x, u, p], self._running), terminal=fun("M", [xf, tf, p], self._terminal),
-            path=fun("G", [x, u, p], pg), path_lb=plb, path_ub=pub, path_eq=peq,
-            final=fun("H", [xf, tf, p], fg), final_lb=flb, final_ub=fub, final_eq=feq,
-            initial_idx=(tuple(range(self.model.nx)) if measured_initial
-                         else tuple(sorted(self._initial))),
-            final_idx=tuple(sorted(self._final)), path_at_initial=not measured_initial,
-            bounded_idx=self._bounded_states(), free_time=self.horizon.free,
-            tf_fixed=None if self.horizon.free else float(self.horizon.tf),
-        )
+        return build_spec(self, measured_initial)
 
     def _bounded_states(self) -> tuple[int, ...]:
         return tuple(int(i) for i in np.nonzero(np.isfinite(self._x_lb) | np.isfinite(self._x_ub))[0])
@@ -271,52 +316,8 @@ class OCP:
         With ``measured_initial=True`` (`ocpkit.controllers.MPC`) every state is fixed at
         node 0 (values set at solve time) and path constraints skip node 0.
         """
-        if not isinstance(transcription, Transcription):
-            raise TypeError(
-                f"`transcription` must be a Transcription such as MultipleShooting(N=50), "
-                f"got {type(transcription).__name__}"
-            )
-        try:  # the re-solve path: the same request as before, nothing to check again
-            quick = (self._version, transcription.key(), solver, repr(solver_options),
-                     bool(jit), self._bounded_states(), bool(measured_initial))
-            nlp = self._quick.get(quick)
-        except TypeError:  # unhashable options: take the full path
-            quick, nlp = None, None
-        if nlp is not None:
-            return nlp
-        preset = solver_preset(solver)
-        options = resolve_options(preset, solver_options,
-                                  suggested=transcription.solver_defaults(preset.name))
-        if preset.stagewise and not transcription.stagewise_capable:
-            raise OCPDefinitionError(
-                f"{preset.name} needs a stage-wise NLP (states as variables at every node); "
-                f"{type(transcription).__name__} has none. Use MultipleShooting or "
-                f"DirectCollocation with {preset.name}, or solver='ipopt'."
-            )
-        key = self._key(transcription, solver, options, bool(jit)) + (bool(measured_initial),)
-        nlp = self._cache.get(key)
-        if nlp is not None:
-            if quick is not None:
-                self._quick[quick] = nlp
-            return nlp
-        t0 = time.perf_counter()
-        spec = self._spec(bool(measured_initial))
-        p = ca.MX.sym("p", spec.p.numel()) if transcription.needs_mx else spec.p
-        builder = NLPBuilder(p)
-        X, U, tf = transcription.transcribe(spec, builder, stagewise=preset.stagewise)
-        nlp = builder.finish(
-            X, U, tf, plugin=preset.plugin, options=options, name=f"ocp_{transcription.name}",
-            nx=self.model.nx, nu=self.model.nu, equality_flags=preset.equality_flags,
-            jit=bool(jit),
-        )
-        nlp.key, nlp.spec, nlp.transcription, nlp.preset = key, spec, transcription, preset
-        nlp.warm_solver()  # built now, so that a warm start builds nothing
-        nlp.build_time = time.perf_counter() - t0
-        self._cache[key] = nlp
-        if quick is not None:
-            self._quick[quick] = nlp
-        self.n_builds += 1
-        return nlp
+        return build_nlp(self, transcription, solver, solver_options, jit=jit,
+                         measured_initial=measured_initial)
 
     def to_function(self, transcription: Transcription, solver: str = "sqpmethod",
                     solver_options: Mapping[str, Any] | None = None, **kwargs: Any) -> ca.Function:
@@ -341,11 +342,7 @@ class OCP:
 
     def _repair_guess(self, guess: Guess, spec: ProblemSpec, node_tau: np.ndarray) -> Guess:
         """The default guess moved off violated path constraints (see `repair_guess`)."""
-        if spec.path is None:
-            return guess
-        return repair_guess(guess, spec.path(self._x_sym, self._u_sym, spec.p),
-                            (self._x_sym, self._u_sym, spec.p), self._p_value(),
-                            spec.path_lb, spec.path_ub, node_tau)
+        return repaired_guess(self, guess, spec, node_tau)
 
     # -- solving --------------------------------------------------------------------------
     def solve(
@@ -372,7 +369,7 @@ class OCP:
             they are taken as they are; from another mesh (N or `mesh`) of the same method
             they are interpolated, the multipliers matched by constraint label
             (`ocpkit.ocp.duals`); from another method only the states, controls and tf
-            are. Or a dict with any of ``"x"``, ``"u"``, ``"tf"``.
+            are. Or a dict with any of ``"x"``, ``"u"``, ``"tf"``, ``"variables"``.
         jit : bool, optional
             Compile the NLP's functions with the system C compiler (cached on disk; falls
             back with a warning when no compiler is present).
@@ -397,7 +394,8 @@ class OCP:
     def _numbers(self, nlp: NLP):
         return nlp.maps.bounds((self._x_lb, self._x_ub), (self._u_lb, self._u_ub),
                                (self.horizon.lower, self.horizon.upper),
-                               self._initial, self._final)
+                               self._initial, self._final,
+                               v_bounds=self._terms.variable_numbers()[1:])
 
     @property
     def _origin(self) -> tuple:
@@ -405,51 +403,12 @@ class OCP:
         return (id(self), self._version)
 
     def _other_mesh_duals(self, nlp: NLP, guess) -> dict:
-        """Multipliers of `guess` carried onto `nlp`'s mesh, if it solved this statement with
-        the same transcription family and solver layout (else none: a primal-only start)."""
-        if not (isinstance(guess, Solution) and guess._lam_g is not None
-                and guess._lam_x is not None and guess._origin == self._origin
-                and guess._nlp is not None):
-            return {}
-        old = guess._nlp()
-        if old is None or old.preset.stagewise != nlp.preset.stagewise:
-            return {}
-        k_old, k_new = old.transcription.key(), nlp.transcription.key()
-        if k_old[0] != k_new[0] or k_old[3:] != k_new[3:]:
-            return {}
-        from .duals import transfer_duals
-
-        lam_x, lam_g = transfer_duals(old.dual_layout(), guess._lam_x, guess._lam_g,
-                                      nlp.dual_layout())
-        return {"lam_x0": lam_x, "lam_g0": lam_g}
+        """Multipliers of `guess` carried onto `nlp`'s mesh (`session.other_mesh_duals`)."""
+        return other_mesh_duals(self, nlp, guess)
 
     def _start(self, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
-        m = nlp.maps
-        if (isinstance(guess, Solution) and guess._layout == nlp.layout
-                and guess._w is not None and guess._lam_g is not None):
-            return guess._w.copy(), {"lam_x0": guess._lam_x, "lam_g0": guess._lam_g}
-        tau = nlp.node_tau
-        if guess is None:
-            # The default guess depends only on numbers of the statement: cache it per NLP.
-            key = (tuple(sorted(self._initial.items())), tuple(sorted(self._final.items())),
-                   self._x_lb.tobytes(), self._x_ub.tobytes(), self._u_lb.tobytes(),
-                   self._u_ub.tobytes(), self._p_value().tobytes(), self.horizon.guess)
-            cached = nlp.default_start
-            if cached is not None and cached[0] == key:
-                return cached[1].copy(), {}
-        g = resolve_guess(guess, self.default_guess(), tau, self.model.nx, self.model.nu)
-        if guess is None:
-            g = self._repair_guess(g, nlp.spec, tau)
-        w0 = np.zeros(m.nw)
-        if m.x_idx.size:
-            w0[m.x_idx] = g.X(m.x_tau)
-        if m.u_idx.size:
-            w0[m.u_idx] = g.U(m.u_tau)
-        w0[m.tf_idx] = g.tf
-        if guess is None:
-            nlp.default_start = (key, w0.copy())
-            return w0, {}
-        return w0, self._other_mesh_duals(nlp, guess)
+        return start_point(self, nlp, guess)
+
 
     def _solve_built(self, nlp: NLP, guess, build_time: float) -> Solution:
         from .diagnostics import make_solution

@@ -121,14 +121,14 @@ def _order(transcription: "Transcription") -> int:
 
 
 def _integrate(model: Any, points: int, roots: np.ndarray, x0: np.ndarray, c: np.ndarray,
-               h: np.ndarray) -> NDArray[np.float64]:
+               h: np.ndarray, param_values: np.ndarray) -> NDArray[np.float64]:
     """States at ``s = j / points`` (j = 1..points) of every interval, (N, points, nx):
     CVODES from `x0` (N, nx) with the control polynomial through `c` (N, d, nu) at `roots`."""
     from .resimulate import _interval_map
 
     N = x0.shape[0]
     F = _interval_map(model, "cvodes", points, roots).map(N)
-    pm = np.tile(np.asarray(model.param_values, dtype=float).reshape(-1, 1), (1, N))
+    pm = np.tile(np.asarray(param_values, dtype=float).reshape(-1, 1), (1, N))
     X = np.asarray(F(x0.T, c.reshape(N, -1).T, h.reshape(1, -1), pm), dtype=float)
     return X.reshape(model.nx, points, N, order="F").transpose(2, 1, 0)
 
@@ -166,13 +166,16 @@ def interval_errors(sol: "Solution", points: int = 8) -> NDArray[np.float64]:
         roots, values = sol.u_points
     else:
         roots, values = np.array([0.5]), sol.u[:, None, :]
-    exact = _integrate(model, points, roots, sol.x[:-1], values, h)
+    from .resimulate import _model_parameters
+
+    pm = _model_parameters(sol)[0]  # the model's parameters as solved (replaced ones included)
+    exact = _integrate(model, points, roots, sol.x[:-1], values, h, pm)
     scale = 1.0 + np.abs(sol.x).max(axis=0)
     err = (np.abs(plan - exact) / scale).max(axis=(1, 2))
     if sol.u_points is None:
         nodes = _node_controls(sol.t, sol.u)
         smooth = _integrate(model, points, np.array([0.0, 1.0]), sol.x[:-1],
-                            np.stack([nodes[:-1], nodes[1:]], axis=1), h)
+                            np.stack([nodes[:-1], nodes[1:]], axis=1), h, pm)
         err = np.maximum(err, (np.abs(smooth - exact) / scale).max(axis=(1, 2)))
     return np.where(np.isfinite(err), err, np.inf)
 

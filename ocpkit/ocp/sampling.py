@@ -144,12 +144,12 @@ def state_polynomial(sol: "Solution") -> tuple[np.ndarray, np.ndarray] | None:
 
 
 def _shooting_interval(sol: "Solution") -> ca.Function | None:
-    """``Phi(x, u, h, p) -> (x_next, q)`` of `sol`'s shooting transcription (built once per
+    """``Phi(x, u, h, t0, p, v) -> (x_next, q)`` of `sol`'s shooting transcription (built once per
     solution, on the first call), or None."""
     if isinstance(sol._sampler, ca.Function):
         return sol._sampler
-    if sol._sampler is None or sol._problem is None:
-        return None
+    if sol._sampler is None or sol._problem is None or sol._problem[0].nz:
+        return None  # a DAE's implicit steps are not re-run here: lines between the nodes
     from .intervals import interval_function
 
     integrator, substeps = sol._sampler
@@ -169,9 +169,13 @@ def sample_states(sol: "Solution", t: ArrayLike) -> NDArray[np.float64]:
         phi = _shooting_interval(sol)
         if phi is not None:
             h = flat - sol.t[k]
+            from .resimulate import _model_parameters
+
             pv = np.asarray(sol._problem[1], dtype=float).reshape(-1, 1)
+            vv = _model_parameters(sol)[1].reshape(-1, 1)
             K = flat.size
-            res = phi.map(K)(sol.x[k].T, sol.u[k].T, h.reshape(1, -1), np.tile(pv, (1, K)))
+            res = phi.map(K)(sol.x[k].T, sol.u[k].T, h.reshape(1, -1), sol.t[k].reshape(1, -1),
+                             np.tile(pv, (1, K)), np.tile(vv, (1, K)))
             out = np.asarray(res[0], dtype=float).T.reshape(K, sol.x.shape[1])
             at_node = s == 0.0  # exactly the node: its value, not a zero-length step
             out[at_node] = sol.x[k[at_node]]

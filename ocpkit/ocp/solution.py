@@ -107,6 +107,8 @@ class Solution:
         For transcriptions whose controls are polynomials on each interval (collocation):
         the roots in [0, 1] and the control values there. `u_at` and `resimulate` use them;
         ``u`` then holds interval averages.
+    variables : dict of str to ndarray
+        The design variables' optimal values by name (`OCP.variable`), shape (n,) each.
     """
 
     t: NDArray[np.float64]
@@ -128,6 +130,7 @@ class Solution:
     #: by `ocpkit.ocp.sampling.attach_sampling` (None for shooting).
     x_points: tuple | None = field(default=None, repr=False, compare=False)
     _sampler: Any = field(default=None, repr=False, compare=False)  # shooting: the interval map
+    variables: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     # The raw iterate and multipliers, for warm starts of the same NLP.
     _w: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
     _lam_x: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
@@ -156,6 +159,12 @@ class Solution:
     def control(self, name: str) -> NDArray[np.float64]:
         """Control `name` on the intervals, shape (N,)."""
         return self.u[:, check_name(name, self.control_names, "control")]
+
+    def algebraic(self, name: str) -> NDArray[np.float64]:
+        """Algebraic state `name` of a DAE model at the nodes, shape (N+1,)."""
+        from .algebraic import algebraic_at_nodes
+
+        return algebraic_at_nodes(self, name)
 
     def x_at(self, t: ArrayLike) -> NDArray[np.float64]:
         """States at times `t`, on the transcription's own polynomial (`ocpkit.ocp.sampling`).

@@ -119,8 +119,12 @@ def _relative_path_violation(sol: "Solution", res: Any) -> float:
     spec, pv = sol._problem
     K = res.t.size
     us = sol.u_at(np.minimum(res.t, sol.t[-1]))
+    from .resimulate import _model_parameters
+
+    vv = _model_parameters(sol)[1]
     p = np.tile(pv.reshape(-1, 1), (1, K)) if pv.size else ca.DM(0, K)
-    g = np.asarray(spec.path.map(K)(res.x.T, us.T, p), dtype=float)
+    v = np.tile(vv.reshape(-1, 1), (1, K)) if vv.size else ca.DM(0, K)
+    g = np.asarray(spec.path.map(K)(res.x.T, us.T, res.t[None, :], p, v), dtype=float)
     lb, ub = spec.path_lb[:, None], spec.path_ub[:, None]
     with np.errstate(invalid="ignore"):
         low = np.where(np.isfinite(lb), (lb - g) / (1.0 + np.abs(lb)), 0.0)
