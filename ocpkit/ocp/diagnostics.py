@@ -16,30 +16,52 @@ if TYPE_CHECKING:
 __all__ = ["make_solution", "violations"]
 
 VIOLATION_TOL = 1e-6
+#: The status of a solve whose cost, constraints or iterate is not finite (IPOPT's word).
+NAN_STATUS = "Invalid_Number_Detected"
 
 
 def violations(nlp: "NLP", w: np.ndarray, g: np.ndarray, bounds, tol: float = VIOLATION_TOL):
     """Constraints and bounds violated at ``(w, g)`` by more than `tol`, largest first.
 
+    A NaN or inf in the iterate `w` or in the constraint values `g` counts as an infinite
+    violation of that row (``max(0, nan)`` would otherwise read as satisfied), and is
+    named as such.
+
     Returns
     -------
     list of Violation, float
-        The violations and the largest violation (0 when everything holds).
+        The violations and the largest violation (0 when everything holds, inf when a
+        value is not finite).
     """
     lbx, ubx, lbg, ubg = bounds
-    vx = np.maximum(lbx - w, w - ubx)
-    vg = np.maximum(lbg - g, g - ubg)
+    with np.errstate(invalid="ignore"):
+        vx = np.maximum(lbx - w, w - ubx)
+        vg = np.maximum(lbg - g, g - ubg)
+    bad_x, bad_g = ~np.isfinite(w), ~np.isfinite(g)
+    if bad_x.any() or bad_g.any():
+        vx = np.where(bad_x, np.inf, np.nan_to_num(vx, nan=np.inf))
+        vg = np.where(bad_g, np.inf, np.nan_to_num(vg, nan=np.inf))
     worst = max(float(vx.max(initial=0.0)), float(vg.max(initial=0.0)))
     out = []
     if worst <= tol:  # the common case: nothing to name
         return out, worst
     model = nlp.spec.model
     for i in np.nonzero(vg > tol)[0]:
-        out.append(Violation(nlp.row_label(int(i)), float(vg[i])))
+        name = nlp.row_label(int(i))
+        if bad_g[i]:
+            name = f"{name} is {_word(g[i])}"
+        out.append(Violation(name, float(vg[i])))
     for i in np.nonzero(vx > tol)[0]:
-        out.append(Violation(nlp.var_label(int(i), model.state_names, model.control_names), float(vx[i])))
+        name = nlp.var_label(int(i), model.state_names, model.control_names)
+        if bad_x[i]:
+            name = f"{name}: the variable is {_word(w[i])}"
+        out.append(Violation(name, float(vx[i])))
     out.sort(key=lambda v: -v.amount)
     return out, worst
+
+
+def _word(value: float) -> str:
+    return "NaN" if np.isnan(value) else "inf"
 
 
 def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: str | None,
@@ -76,12 +98,25 @@ def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: 
         u_points = (nlp.control_roots.copy(), vals)
     t = tf * nlp.node_tau
     found, worst = violations(nlp, w, g, bounds) if res is not None else ([], float("nan"))
-    success = bool(stats.get("success", False)) and error is None
+    found = list(stats.get("nonfinite", ())) + found  # from the start-point guard
+    if found and not np.isfinite(found[0].amount):
+        worst = float("inf")
+    if res is not None and not np.isfinite(cost):
+        found.insert(0, Violation(f"the cost is {_word(cost)}", float("inf")))
+        worst = float("inf")
+    finite = res is not None and bool(np.isfinite(cost) and np.isfinite(worst))
+    success = bool(stats.get("success", False)) and error is None and finite
     status = stats.get("return_status", "exception" if error else "unknown")
     if not isinstance(status, str):  # fatrop returns a number; its unified status is a word
         status = str(stats.get("unified_return_status", status))
+    if res is not None and not finite:  # whatever the solver said
+        status = NAN_STATUS
     if error is not None:
         message = f"the solver raised an error: {error.strip().splitlines()[-1]}"
+    elif stats.get("guard"):
+        shown = "; ".join(str(v) for v in found[:8])
+        message = (f"{nlp.preset.name} was not started: NaN or inf at the start point"
+                   + (f"; {shown}" if found else ""))
     elif success:
         message = f"{nlp.preset.name} converged ({status}) in {stats.get('iter_count', 0)} iterations"
     else:

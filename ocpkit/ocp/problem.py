@@ -431,15 +431,20 @@ class OCP:
 
     def _solve_built(self, nlp: NLP, guess, build_time: float) -> Solution:
         from .diagnostics import make_solution
+        from .guard import check_start
 
         lbx, ubx, lbg, ubg = self._numbers(nlp)
         w0, duals = self._start(nlp, guess)
         pv = self._p_value()
         error = None
         t0 = time.perf_counter()
+        guarded = check_start(nlp, w0, pv, (lbx, ubx))
         try:
-            res, stats = nlp.call(dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv, **duals),
-                                  warm=bool(duals))
+            if guarded is not None:  # NaN or inf at the start point: no solver is started
+                res, stats = guarded
+            else:
+                res, stats = nlp.call(dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv,
+                                           **duals), warm=bool(duals))
         except RuntimeError as exc:
             msg = str(exc)
             if is_option_error(msg):
