@@ -18,6 +18,10 @@ __all__ = [
     "check_int",
     "check_options",
     "closest",
+    "check_bool",
+    "check_seed",
+    "check_bounds_pair",
+    "call_user",
 ]
 
 
@@ -84,6 +88,8 @@ def check_name(name: str, valid: Sequence[str], what: str) -> int:
 
 def check_positive(value: float, name: str, *, strict: bool = True) -> float:
     """Return `value` as a float if it is finite and positive (or >= 0)."""
+    if isinstance(value, (str, bytes, bool, np.bool_)):
+        raise ValueError(f"`{name}` must be a number, got {value!r}")
     try:
         v = float(value)
     except (TypeError, ValueError) as exc:
@@ -116,3 +122,90 @@ def check_options(given: dict, valid: Iterable[str], what: str) -> None:
                 if len(valid) <= 40
                 else f"unknown {what} {key!r}{extra}"
             )
+
+
+def check_bool(value: bool, name: str) -> bool:
+    """Return `value` if it is True or False (numpy's too), else raise `TypeError` naming it."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"`{name}` must be True or False, got {value!r}")
+    return bool(value)
+
+
+def check_seed(seed: int | None, name: str = "seed") -> int | None:
+    """Return `seed` if it is None or an integer >= 0 (what ``numpy.random.default_rng`` takes)."""
+    if seed is None:
+        return None
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"`{name}` must be an integer >= 0 or None, got {seed!r}")
+    if seed < 0:
+        raise ValueError(f"`{name}` must be an integer >= 0, got {seed}")
+    return int(seed)
+
+
+def check_bounds_pair(lower: object, upper: object, name: str,
+                      error: type[Exception] = OCPDefinitionError) -> tuple[float, float]:
+    """Return ``(lower, upper)`` as floats: numbers, not NaN, ``lower <= upper``, and not
+    both infinite on the same side (``(inf, inf)`` admits no value)."""
+    vals = []
+    for v in (lower, upper):
+        if isinstance(v, (str, bytes, bool, np.bool_)) or v is None:
+            raise error(f"`{name}` bounds must be numbers, got {lower!r}, {upper!r}")
+        try:
+            vals.append(float(v))
+        except (TypeError, ValueError):
+            raise error(f"`{name}` bounds must be numbers, got {lower!r}, {upper!r}") from None
+    lo, hi = vals
+    if np.isnan(lo) or np.isnan(hi):
+        raise error(f"`{name}` bounds must not be NaN, got ({lo}, {hi})")
+    if lo > hi:
+        raise error(f"`{name}`: lower bound {lo} > upper bound {hi}")
+    if lo == np.inf or hi == -np.inf:
+        raise error(f"`{name}` bounds ({lo}, {hi}) admit no finite value")
+    return lo, hi
+
+
+_CHAINED = ("truth value", "SXElem symbolic expression", "MXElem symbolic expression")
+
+
+def call_user(fn: object, args: tuple, name: str, signature: str) -> object:
+    """Call the user's function `fn(*args)`, turning the two classic mistakes into errors
+    that name the argument: a wrong number of parameters, and a chained comparison
+    (``-1 <= x <= 1``, which Python evaluates as ``(-1 <= x) and (x <= 1)``).
+
+    Parameters
+    ----------
+    fn : callable
+    args : tuple
+    name : str
+        The argument `fn` was given as (``"ode"``, ``"running"``).
+    signature : str
+        What `fn` should accept, for the message (``"(x, u, p)"``).
+    """
+    import inspect
+
+    if not callable(fn):
+        raise OCPDefinitionError(f"`{name}` must be a function {signature}, got {type(fn).__name__}")
+    try:
+        inspect.signature(fn).bind(*args)
+    except TypeError:
+        raise OCPDefinitionError(
+            f"`{name}` must accept {len(args)} arguments {signature}, got a function of "
+            f"signature {inspect.signature(fn)}"
+        ) from None
+    except ValueError:  # no signature (a builtin): let the call tell
+        pass
+    try:
+        return fn(*args)
+    except RuntimeError as exc:  # NotImplementedError too: casadi's "wrong arguments"
+        if isinstance(exc, NotImplementedError) and "Wrong number or type" in str(exc):
+            raise OCPDefinitionError(
+                f"`{name}` combines expressions casadi cannot combine (MX with the given SX "
+                f"views, or a nested list): {str(exc).splitlines()[0]}"
+            ) from None
+        if any(k in str(exc) for k in _CHAINED):
+            raise OCPDefinitionError(
+                f"`{name}` compares a symbolic expression in a way that needs its value: "
+                "a chained comparison such as `-1 <= x <= 1` or an `if` on an expression. "
+                "Write two relations, `[x >= -1, x <= 1]`, or use casadi.if_else"
+            ) from None
+        raise

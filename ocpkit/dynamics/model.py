@@ -15,7 +15,9 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import as_vector, check_int, check_name, check_positive
+from .._validation import (
+    as_vector, call_user, check_bounds_pair, check_int, check_name, check_positive,
+)
 from ..errors import DimensionError, OCPDefinitionError
 
 __all__ = ["Model", "Named"]
@@ -74,6 +76,85 @@ def _check_names(names: Sequence[str], what: str) -> tuple[str, ...]:
     return names
 
 
+def _check_disjoint(*groups: tuple[str, ...]) -> None:
+    seen: dict[str, str] = {}
+    for what, names in zip(("states", "controls", "params", "disturbances"), groups):
+        for n in names:
+            if n in seen:
+                raise OCPDefinitionError(
+                    f"the name {n!r} is in both `{seen[n]}` and `{what}`: names must be unique"
+                )
+            seen[n] = what
+
+
+def check_ode_output(out: Any, nx: int, symbols: list) -> ca.SX:
+    """What an ``ode`` returned, as an SX column (nx, 1), or an error naming `ode`.
+
+    Rejected: None or non-numeric values, a wrong length, MX expressions, symbols that
+    are not the model's (``x``, ``u``, ``p``, ``d`` in `symbols`), relations
+    (``u > 0``) and constant NaN or inf entries.
+    """
+    if out is None:
+        raise OCPDefinitionError(
+            "`ode` returned None: it must return the state derivative, shape "
+            f"({nx},) (did the function forget `return`?)"
+        )
+    if isinstance(out, (list, tuple)):
+        items = list(out)
+        for i, item in enumerate(items):
+            if not isinstance(item, (ca.SX, ca.DM, int, float, np.floating, np.integer)) or (
+                isinstance(item, (ca.SX, ca.DM)) and item.numel() != 1
+            ):
+                if isinstance(item, ca.MX):
+                    raise OCPDefinitionError(
+                        "`ode` must be built from the given SX views (x, u, p), "
+                        f"got an MX expression in entry {i}"
+                    )
+                raise OCPDefinitionError(
+                    f"`ode` entry {i} must be a scalar expression, got {type(item).__name__} "
+                    f"{item!r}"
+                )
+        out = ca.vertcat(*[ca.SX(float(v)) if not isinstance(v, (ca.SX, ca.DM)) else ca.SX(v)
+                           for v in items]) if items else ca.SX(0, 1)
+    if isinstance(out, ca.MX):
+        raise OCPDefinitionError("`ode` must be built from the given SX views (x, u, p), "
+                                 "got an MX expression")
+    if not isinstance(out, (ca.SX, ca.DM)):
+        try:
+            out = ca.DM(np.asarray(out, dtype=float))
+        except (TypeError, ValueError, NotImplementedError, RuntimeError):
+            raise OCPDefinitionError(
+                f"`ode` must return a casadi expression or a list of them, got "
+                f"{type(out).__name__} {out!r}"
+            ) from None
+    out = ca.SX(out)
+    if out.shape != (nx, 1):
+        if out.shape == (1, nx):
+            out = out.T
+        else:
+            raise DimensionError(
+                f"`ode` must return {nx} derivatives (one per state), got shape {out.shape}"
+            )
+    relations = (ca.OP_LE, ca.OP_LT, ca.OP_EQ, ca.OP_NE, ca.OP_NOT, ca.OP_AND, ca.OP_OR)
+    for i in range(nx):
+        e = out[i]
+        if any(e.is_op(op) for op in relations):
+            raise OCPDefinitionError(
+                f"`ode` entry {i} is a relation ({e}), not a derivative; use casadi.if_else "
+                "for a switch"
+            )
+        if e.is_constant() and not np.isfinite(float(ca.DM(e))):
+            raise OCPDefinitionError(f"`ode` entry {i} is the constant {float(ca.DM(e))}")
+    free = [str(v) for v in ca.symvar(out)
+            if not any(ca.depends_on(v, s) for s in symbols if s.numel())]
+    if free:
+        raise OCPDefinitionError(
+            f"`ode` uses symbols that are not the model's states, controls, parameters or "
+            f"disturbances: {free} (declare a parameter in `params`)"
+        )
+    return out
+
+
 class Model:
     """A continuous-time model ``xdot = f(x, u, p, d)`` with named entries.
 
@@ -119,10 +200,18 @@ class Model:
         name: str = "model",
     ) -> None:
         self.state_names = _check_names(states, "states")
+        if not self.state_names:
+            raise OCPDefinitionError("`states` must name at least one state, got none")
         self.control_names = _check_names(controls, "controls")
+        if params is not None and not isinstance(params, Mapping):
+            raise OCPDefinitionError(
+                f"`params` must be a mapping of names to values, got {type(params).__name__}"
+            )
         params = dict(params or {})
         self.param_names = _check_names(list(params), "params")
         self.disturbance_names = _check_names(disturbances, "disturbances")
+        _check_disjoint(self.state_names, self.control_names, self.param_names,
+                        self.disturbance_names)
         if not callable(ode):
             raise OCPDefinitionError(f"`ode` must be callable, got {type(ode).__name__}")
         if not str(name).isidentifier():
@@ -142,19 +231,18 @@ class Model:
         bounds: Mapping[str, tuple[float, float]] | None, names: Sequence[str], what: str
     ) -> dict[str, tuple[float, float]]:
         out: dict[str, tuple[float, float]] = {}
+        if bounds is not None and not isinstance(bounds, Mapping):
+            raise OCPDefinitionError(
+                f"`{what}_bounds` must be a mapping of {what} names to (lower, upper), "
+                f"got {type(bounds).__name__}"
+            )
         for key, pair in dict(bounds or {}).items():
             check_name(key, names, what)
-            try:
-                lo, hi = (float(v) for v in pair)
-            except (TypeError, ValueError):
+            if isinstance(pair, (str, bytes)) or not hasattr(pair, "__len__") or len(pair) != 2:
                 raise OCPDefinitionError(
                     f"`{what}_bounds[{key!r}]` must be a pair (lower, upper), got {pair!r}"
-                ) from None
-            if lo > hi:
-                raise OCPDefinitionError(
-                    f"`{what}_bounds[{key!r}]`: lower {lo} > upper {hi}"
                 )
-            out[key] = (lo, hi)
+            out[key] = check_bounds_pair(pair[0], pair[1], f"{what}_bounds[{key!r}]")
         return out
 
     def _build(self) -> None:
@@ -182,16 +270,9 @@ class Model:
         ]
         if self.nd:
             views.append(Named(d, self.disturbance_names, "disturbance"))
-        out = self._ode(*views)
-        if isinstance(out, (list, tuple)):
-            out = ca.vertcat(*out)
-        if not isinstance(out, (ca.SX, ca.MX, ca.DM)):
-            out = ca.DM(np.asarray(out, dtype=float))
-        if out.shape != (self.nx, 1):
-            raise DimensionError(
-                f"`ode` must return {self.nx} derivatives (one per state), got shape {out.shape}"
-            )
-        return out
+        sig = "(x, u, p, d)" if self.nd else "(x, u, p)"
+        return check_ode_output(call_user(self._ode, tuple(views), "ode", sig), self.nx,
+                                [x, u, p, d])
 
     # -- sizes and names ------------------------------------------------------------------
     @property

@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import check_int
+from .._validation import check_bool, check_int
 from ..errors import OCPDefinitionError
 from .nlp import PRIO_AUX, PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
 from .transcription import ProblemSpec, Transcription
@@ -98,12 +98,12 @@ class DirectCollocation(Transcription):
         self.degree = check_int(degree, "degree", 1)
         if self.degree > MAX_DEGREE:
             raise OCPDefinitionError(f"`degree` must be <= {MAX_DEGREE}, got {degree}")
-        if scheme not in SCHEMES:
+        if not isinstance(scheme, str) or scheme not in SCHEMES:
             raise OCPDefinitionError(
                 f"`scheme` must be one of {', '.join(map(repr, SCHEMES))}, got {scheme!r}")
         self.scheme = scheme
-        self.path_at_collocation = bool(path_at_collocation)
-        if controls not in ("collocated", "constant"):
+        self.path_at_collocation = check_bool(path_at_collocation, "path_at_collocation")
+        if not isinstance(controls, str) or controls not in ("collocated", "constant"):
             raise OCPDefinitionError(
                 f"`controls` must be 'collocated' or 'constant', got {controls!r}")
         self.controls = controls

@@ -24,6 +24,7 @@ class FixedTime:
 
     def __post_init__(self) -> None:
         _finite_positive(self.tf, "tf")
+        object.__setattr__(self, "tf", float(self.tf))
 
     free = False
 
@@ -63,7 +64,14 @@ class FreeTime:
 
     def __post_init__(self) -> None:
         _finite_positive(self.guess, "guess")
+        for name in ("lower", "upper"):
+            _number(getattr(self, name), name)
+        object.__setattr__(self, "guess", float(self.guess))
+        object.__setattr__(self, "lower", float(self.lower))
+        object.__setattr__(self, "upper", float(self.upper))
         lo, hi = float(self.lower), float(self.upper)
+        if math.isnan(hi):
+            raise OCPDefinitionError(f"FreeTime `upper` must not be NaN, got {self.upper!r}")
         if not math.isfinite(lo) or lo < 0:
             raise OCPDefinitionError(f"FreeTime `lower` must be finite and >= 0, got {self.lower!r}")
         if not hi > lo:
@@ -76,7 +84,18 @@ class FreeTime:
             )
 
 
+def _number(value: float, name: str) -> float:
+    """`value` as a float; strings and booleans are not numbers here."""
+    if isinstance(value, (str, bytes, bool)) or value is None:
+        raise OCPDefinitionError(f"`{name}` must be a number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise OCPDefinitionError(f"`{name}` must be a number, got {value!r}") from None
+
+
 def _finite_positive(value: float, name: str) -> None:
+    _number(value, name)
     try:
         v = float(value)
     except (TypeError, ValueError):

@@ -25,7 +25,7 @@ CVODES_OPTIONS = {"abstol": 1e-10, "reltol": 1e-10, "max_num_steps": 20000}
 
 
 def check_integrator(integrator: str) -> str:
-    if integrator not in INTEGRATORS:
+    if not isinstance(integrator, str) or integrator not in INTEGRATORS:
         raise OCPDefinitionError(
             f"`integrator` must be one of {', '.join(map(repr, INTEGRATORS))}, got {integrator!r}"
         )

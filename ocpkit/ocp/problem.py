@@ -15,12 +15,13 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import as_vector, check_name
+from .._validation import as_vector, call_user, check_bool, check_bounds_pair, check_name
 from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError, OptionError
 from .guess import Guess, repair_guess, resolve_guess, straight_line_guess
 from .horizon import FixedTime, FreeTime, as_horizon
 from .nlp import NLP, NLPBuilder
+from .checks import check_cost_term, parameter_value
 from .relations import Rows, check_symbols, parse_relations, stack_rows
 from .solution import Solution
 from .solvers import is_option_error, resolve_options, solver_preset
@@ -109,15 +110,7 @@ class OCP:
 
     @staticmethod
     def _pair(lower: float, upper: float, what: str) -> tuple[float, float]:
-        try:
-            lo, hi = float(lower), float(upper)
-        except (TypeError, ValueError):
-            raise OCPDefinitionError(f"`{what}` bounds must be numbers, got {lower!r}, {upper!r}") from None
-        if np.isnan(lo) or np.isnan(hi):
-            raise OCPDefinitionError(f"`{what}` bounds must not be NaN")
-        if lo > hi:
-            raise OCPDefinitionError(f"`{what}`: lower bound {lo} > upper bound {hi}")
-        return lo, hi
+        return check_bounds_pair(lower, upper, what)
 
     def bound_state(self, name: str, lower: float = -np.inf, upper: float = np.inf) -> None:
         """Bound state `name` at every node: ``lower <= x[name] <= upper``."""
@@ -146,8 +139,7 @@ class OCP:
             raise OCPDefinitionError(f"parameter `name` must be an identifier, got {name!r}")
         if name in self._params:
             raise OCPDefinitionError(f"parameter {name!r} is already declared")
-        arr = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
-        vec = as_vector(arr, arr.size, f"parameter {name!r} value")
+        vec = parameter_value(value, name)
         sym = ca.SX.sym(name, vec.size)
         self._params[name] = sym
         self._param_values[name] = vec
@@ -173,7 +165,7 @@ class OCP:
     def _scalar(self, fn: Callable, args: tuple, what: str) -> ca.SX:
         if not callable(fn):
             raise OCPDefinitionError(f"`{what}` must be a function, got {type(fn).__name__}")
-        out = fn(*args)
+        out = call_user(fn, args, what, "(x, u)" if what == "running" else "(xf, tf)")
         if isinstance(out, (int, float)) and not isinstance(out, bool):
             out = ca.SX(float(out))
         if not isinstance(out, (ca.SX, ca.DM)):
@@ -181,6 +173,7 @@ class OCP:
         out = ca.SX(out)
         if out.numel() != 1:
             raise OCPDefinitionError(f"`{what}` must return a scalar, got shape {out.shape}")
+        check_cost_term(out, what, args, self._p_sym())
         return out
 
     def minimize(self, running: Callable | None = None, terminal: Callable | None = None) -> None:
@@ -206,7 +199,9 @@ class OCP:
         """Add a path constraint ``constraint(x, u)`` (a relation), enforced at every node."""
         if not callable(constraint):
             raise OCPDefinitionError("`constraint` must be a function of (x, u) returning a relation")
-        rows = parse_relations(constraint(*self._views()), f"path constraint {len(self._path)}")
+        what = f"path constraint {len(self._path)}"
+        rows = parse_relations(call_user(constraint, self._views(), "constraint", "(x, u)"), what)
+        check_symbols(what, rows.g, [self._x_sym, self._u_sym, self._p_sym()])
         self._path.append(rows)
         self._version += 1
 
@@ -215,7 +210,10 @@ class OCP:
         if not callable(constraint):
             raise OCPDefinitionError("`constraint` must be a function of (xf, tf) returning a relation")
         xf = Named(self._xf_sym, self.model.state_names, "state")
-        rows = parse_relations(constraint(xf, self._tf_sym), f"final constraint {len(self._final_cons)}")
+        what = f"final constraint {len(self._final_cons)}"
+        rows = parse_relations(call_user(constraint, (xf, self._tf_sym), "constraint", "(xf, tf)"),
+                               what)
+        check_symbols(what, rows.g, [self._xf_sym, self._tf_sym, self._p_sym()])
         self._final_cons.append(rows)
         self._version += 1
 

@@ -101,6 +101,15 @@ def parse_relations(result, what: str) -> Rows:
     if not gs:
         return Rows(ca.SX(0, 1), np.zeros(0), np.zeros(0), np.zeros(0, bool))
     lb, ub = np.array(lbs, float), np.array(ubs, float)
+    nan = np.nonzero(np.isnan(lb) | np.isnan(ub))[0]
+    if nan.size:
+        raise OCPDefinitionError(f"{what} row {int(nan[0])} compares with NaN")
+    never = np.nonzero((lb == np.inf) | (ub == -np.inf))[0]
+    if never.size:
+        raise OCPDefinitionError(
+            f"{what} row {int(never[0])} asks an expression to equal or exceed an infinite "
+            f"bound ({lb[never[0]]}, {ub[never[0]]}), which no value meets"
+        )
     bad = np.nonzero(lb > ub)[0]
     if bad.size:
         raise OCPDefinitionError(f"{what} row {int(bad[0])} can never hold (lower > upper)")

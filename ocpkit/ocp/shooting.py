@@ -21,7 +21,8 @@ class _Shooting(Transcription):
     def __init__(self, N: int, integrator: str | None = None, substeps: int = 1,
                  mesh: ArrayLike | None = None) -> None:
         super().__init__(N, mesh)
-        self.integrator = check_integrator(integrator or self.default_integrator)
+        self.integrator = check_integrator(self.default_integrator if integrator is None
+                                           else integrator)
         self.substeps = check_int(substeps, "substeps", 1)
 
     @property

@@ -78,7 +78,12 @@ def check_mesh(mesh: ArrayLike | None, N: int) -> NDArray[np.float64]:
     """Interval fractions, shape (N,), positive and summing to 1 (uniform when None)."""
     if mesh is None:
         return np.full(N, 1.0 / N)
-    m = np.asarray(mesh, dtype=float)
+    if isinstance(mesh, (str, bytes)):
+        raise OCPDefinitionError(f"`mesh` must be {N} interval fractions, got {mesh!r}")
+    try:
+        m = np.asarray(mesh, dtype=float)
+    except (TypeError, ValueError):
+        raise OCPDefinitionError(f"`mesh` must be {N} numeric fractions, got {mesh!r}") from None
     if m.shape != (N,):
         raise OCPDefinitionError(f"`mesh` must have shape ({N},) (one fraction per interval), got {m.shape}")
     if not np.all(np.isfinite(m)) or np.any(m <= 0):
