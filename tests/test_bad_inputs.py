@@ -347,7 +347,8 @@ case(solve, (ms(N=3), "ipopt", {"ipopt.acceptable_iter": -1}), OptionError, r"`a
 case(solve, (ms(N=3), "ipopt", {"ipopt": {"bound_push": 0.0}}), OptionError, r"`bound_push`")
 case(solve, (ms(N=3), "ipopt", {"ipopt": {"warm_start_init_point": "maybe"}}), OptionError,
      r"`warm_start_init_point`")
-case(solve, (ms(N=3), "fatrop", {"max_iter": -1}), OptionError, r"`max_iter`")
+case(solve, (ms(N=3), "fatrop", {"fatrop.max_iter": -1}), OptionError, r"`max_iter`")
+case(solve, (ms(N=3), "fatrop", {"max_iter": 10}), OptionError, r"max_iter")
 case(solve, (ms(N=3), "fatrop", {"fatrop.tol": "small"}), OptionError, r"`tol`")
 case(solve, (ms(N=3), "fatrop", {"fatrop.print_level": "quiet"}), OptionError, r"`print_level`")
 case(solve, (ms(N=3), "fatrop", {"structure_detection": "magic"}), OptionError,
@@ -374,12 +375,12 @@ case(solve, (ms(N=3),), TypeError, r"`jit`", dict(jit=1))
 case(solve, (ms(N=3),), TypeError, r"`jit`", dict(jit=None))
 case(solve, (ms(N=3),), TypeError, r"`guess`", dict(guess="previous"))
 case(solve, (ms(N=3),), TypeError, r"`guess`", dict(guess=[1.0, 2.0]))
-case(solve, (ms(N=3),), OCPDefinitionError, r"`guess`", dict(guess={"y": 1.0}))
+case(solve, (ms(N=3),), OptionError, r"`guess`", dict(guess={"y": 1.0}))
 case(solve, (ms(N=3),), DimensionError, r"`guess", dict(guess={"x": [1.0, 2.0, 3.0]}))
 case(solve, (ms(N=3),), DimensionError, r"`guess", dict(guess={"x": [[NAN, 0.0]] * 4}))
 case(solve, (ms(N=3),), DimensionError, r"`guess", dict(guess={"u": "zeros"}))
 case(solve, (ms(N=3),), DimensionError, r"`guess", dict(guess={"tf": NAN}))
-case(solve, (ms(N=3),), DimensionError, r"`guess", dict(guess={"tf": -1.0}))
+case(solve, (ms(N=3),), ValueError, r"`guess", dict(guess={"tf": -1.0}))
 case(solve, (ms(N=3),), TypeError, r"colour", dict(colour="red"))
 
 

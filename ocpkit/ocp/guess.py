@@ -62,7 +62,11 @@ def _from_entry(value, n: int, name: str, tf: float, node_tau: np.ndarray, hold:
             return rows
         f(np.array([0.0]))  # fail early, naming the entry
         return f
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DimensionError(f"`guess[{name!r}]` must be numeric, an array or a function of t, "
+                             f"got {value!r}") from None
     if arr.ndim <= 1:
         vec = as_vector(arr, n, f"guess[{name!r}]")
         return lambda tau: np.tile(vec, (np.size(tau), 1))
@@ -119,6 +123,12 @@ def resolve_guess(guess, default: Guess, node_tau: np.ndarray, nx: int, nu: int)
     if guess is None:
         return default
     if isinstance(guess, Solution):
+        if guess.x.shape[1:] != (nx,) or guess.u.shape[1:] != (nu,):
+            raise DimensionError(
+                f"`guess` is a Solution of a model with {guess.x.shape[1]} states and "
+                f"{guess.u.shape[1]} controls ({', '.join(guess.state_names)}); this OCP's "
+                f"model has {nx} and {nu}"
+            )
         tf = float(guess.tf)
         tau_s = guess.t / tf if tf > 0 else np.linspace(0, 1, guess.x.shape[0])
         return Guess(_interp_rows(tau_s, guess.x), _hold_rows(tau_s[:-1], guess.u), tf, guess)

@@ -262,6 +262,7 @@ class OCP:
         With ``jit=True`` the NLP's functions are compiled by the system C compiler and
         cached on disk (`ocpkit.ocp.jit`); without a compiler this warns and falls back.
         """
+        check_bool(jit, "jit")
         if not isinstance(transcription, Transcription):
             raise TypeError(
                 f"`transcription` must be a Transcription such as MultipleShooting(N=50), "

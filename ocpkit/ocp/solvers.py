@@ -19,10 +19,11 @@ import casadi as ca
 from .._validation import check_options, closest
 from ..errors import OptionError
 from ._solver_options import IPOPT_OPTIONS, NLPSOL_OPTIONS
+from .option_values import check_option_values
 
 __all__ = ["SolverPreset", "SOLVERS", "solver_preset", "resolve_options"]
 
-_QPSOLS = ("qpoases", "osqp")
+_QPSOLS = ("qpoases", "osqp", "qrqp")
 _GENERAL_CONIC = frozenset(
     {"error_on_fail", "print_time", "record_time", "verbose", "discrete", "print_problem",
      "print_info", "print_out", "print_in", "equality"}
@@ -123,6 +124,8 @@ _QPSOL_DEFAULTS = {
     "qpoases": {"printLevel": "none", "error_on_fail": False},
     "osqp": {"error_on_fail": False, "osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9,
                                                 "max_iter": 10000, "polish": True}},
+    "qrqp": {"error_on_fail": False, "print_iter": False, "print_header": False,
+             "print_info": False},
 }
 
 
@@ -207,6 +210,7 @@ def resolve_options(
     if preset.plugin_options is not None and plugin in user:
         check_options(user[plugin], preset.plugin_options, f"{plugin} option")
     opts = _merge(dict(preset.defaults), user)
+    check_option_values(plugin, opts, user, preset.name)
     if plugin == "sqpmethod":
         qpsol = opts.get("qpsol")
         if qpsol not in _QPSOLS or not ca.has_conic(qpsol):
