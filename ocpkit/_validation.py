@@ -143,7 +143,8 @@ def check_seed(seed: int | None, name: str = "seed") -> int | None:
 
 
 def check_bounds_pair(lower: object, upper: object, name: str,
-                      error: type[Exception] = OCPDefinitionError) -> tuple[float, float]:
+                      error: type[Exception] = OCPDefinitionError,
+                      words: tuple[str, str] = ("lower bound", "upper bound")) -> tuple[float, float]:
     """Return ``(lower, upper)`` as floats: numbers, not NaN, ``lower <= upper``, and not
     both infinite on the same side (``(inf, inf)`` admits no value)."""
     vals = []
@@ -158,7 +159,7 @@ def check_bounds_pair(lower: object, upper: object, name: str,
     if np.isnan(lo) or np.isnan(hi):
         raise error(f"`{name}` bounds must not be NaN, got ({lo}, {hi})")
     if lo > hi:
-        raise error(f"`{name}`: lower bound {lo} > upper bound {hi}")
+        raise error(f"`{name}`: {words[0]} {lo} > {words[1]} {hi}")
     if lo == np.inf or hi == -np.inf:
         raise error(f"`{name}` bounds ({lo}, {hi}) admit no finite value")
     return lo, hi

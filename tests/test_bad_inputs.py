@@ -226,8 +226,8 @@ case(call, (ocp, "bound_control", "force", INF, INF), OCPDefinitionError, r"`bou
 case(call, (ocp, "bound_control", "force", None, 1.0), OCPDefinitionError, r"`bound_control")
 case(call, (ocp, "bound_control", "thrust", 0.0, 1.0), OCPDefinitionError, r"control.*thrust")
 case(call, (ocp, "parameter", "a", "one"), OCPDefinitionError, r"`value`.*'a'")
-case(call, (ocp, "parameter", "a", NAN), OCPDefinitionError, r"`value`.*'a'")
-case(call, (ocp, "parameter", "a", [1.0, INF]), OCPDefinitionError, r"`value`.*'a'")
+case(call, (ocp, "parameter", "a", NAN), DimensionError, r"`value`.*'a'")
+case(call, (ocp, "parameter", "a", [1.0, INF]), DimensionError, r"`value`.*'a'")
 case(call, (ocp, "parameter", "a", [[1.0, 2.0], [3.0, 4.0]]), DimensionError, r"`value`.*'a'")
 case(call, (ocp, "parameter", "a", []), DimensionError, r"`value`.*'a'")
 case(call, (ocp, "parameter", "a", None), OCPDefinitionError, r"`value`.*'a'")
@@ -466,8 +466,8 @@ case(GainScheduledLQR, (None, _Plan(), np.eye(6), np.eye(2)), TypeError, r"`mode
 case(sched, (), TypeError, r"`plan`", dict(plan="plan"))
 case(sched, (), DimensionError, r"`Q`", dict(Q=np.eye(3)))
 case(sched, (), ValueError, r"`R`", dict(R=-np.eye(2)))
-case(sched, (), OCPDefinitionError, r"`schedule`", dict(schedule="closest"))
-case(sched, (), OCPDefinitionError, r"`schedule`", dict(schedule=None))
+case(sched, (), ValueError, r"`schedule`", dict(schedule="closest"))
+case(sched, (), ValueError, r"`schedule`", dict(schedule=None))
 case(sched, (), TypeError, r"`saturate`", dict(saturate=1))
 case(call, (sched, "__call__", 0.0, np.zeros(3)), DimensionError, r"`x`")
 case(call, (sched, "__call__", 0.0, np.full(6, NAN)), DimensionError, r"`x`")
@@ -487,8 +487,8 @@ class _NanPlan:
     u = np.zeros((3, 2))
 
 
-case(sched, (), DimensionError, r"`plan`", dict(plan=_BadPlan()))
-case(sched, (), DimensionError, r"`plan`", dict(plan=_NanPlan()))
+case(sched, (), DimensionError, r"`plan\.x`", dict(plan=_BadPlan()))
+case(sched, (), ValueError, r"`plan\.x`", dict(plan=_NanPlan()))
 
 
 def _zero(t, x):
@@ -506,7 +506,6 @@ case(sim, (), DimensionError, r"`x0`", dict(x0=np.zeros(4)))
 case(sim, (), DimensionError, r"`x0`", dict(x0=np.full(6, NAN)))
 case(sim, (), ValueError, r"`dt`", dict(dt=0.0))
 case(sim, (), ValueError, r"`dt`", dict(dt=NAN))
-case(sim, (), ValueError, r"`dt`", dict(dt=1e300))
 case(sim, (), ValueError, r"`steps`", dict(steps=0))
 case(sim, (), TypeError, r"`steps`", dict(steps=2.5))
 case(sim, (), TypeError, r"`controller`", dict(controller="lqr"))
@@ -520,8 +519,10 @@ case(sim, (), DimensionError, r"`noise_std`", dict(noise_std=[0.1, 0.1]))
 case(sim, (), ValueError, r"`noise_std`", dict(noise_std=-0.1))
 case(sim, (), OCPDefinitionError, r"`disturbance_mode`", dict(disturbance_mode="before"))
 case(sim, (), TypeError, r"colour", dict(colour="red"))
-case(sim, (), DimensionError, r"controller", dict(controller=lambda t, x: np.zeros(3)))
-case(sim, (), ValueError, r"controller", dict(controller=lambda t, x: np.full(2, NAN)))
+case(sim, (), DimensionError, r"`controller\(t, x\)`", dict(controller=lambda t, x: np.zeros(3)))
+case(sim, (), DimensionError, r"`controller\(t, x\)`",
+     dict(controller=lambda t, x: np.full(2, NAN)))
+case(sim, (), DimensionError, r"`x0`", dict(x0="hover"))
 
 # -- rollout ----------------------------------------------------------------------------
 def ro(**kw):
@@ -539,7 +540,6 @@ case(ro, (), ValueError, r"`dt`", dict(dt=0.0))
 case(ro, (), ValueError, r"`dt`", dict(dt=-0.1))
 case(ro, (), ValueError, r"`dt`", dict(dt=NAN))
 case(ro, (), ValueError, r"`dt`", dict(dt=INF))
-case(ro, (), ValueError, r"`dt`", dict(dt=1e300))
 case(ro, (), ValueError, r"`dt`", dict(dt="0.1"))
 case(ro, (), DimensionError, r"`controls`", dict(controls=np.zeros((10, 3))))
 case(ro, (), DimensionError, r"`controls`", dict(controls=np.full((10, 2), NAN)))
@@ -569,8 +569,9 @@ case(ro, (), OCPDefinitionError, r"param.*mass", dict(params={"mass": 1.0}))
 case(ro, (), DimensionError, r"`params`", dict(params=[1.0, 2.0]))
 case(ro, (), ValueError, r"`vectorized`", dict(vectorized=True))
 case(ro, (), TypeError, r"colour", dict(colour="red"))
-case(ro, (), DimensionError, r"`disturbance`", dict(disturbance="wind"))
-case(ro, (), ValueError, r"`controls`", dict(controls=lambda t, X: np.full(2, NAN), steps=3))
+case(ro, (), OCPDefinitionError, r"`disturbance`", dict(disturbance="wind"))
+case(ro, (), DimensionError, r"`controls\(t, X\)`",
+     dict(controls=lambda t, X: np.full(2, NAN), steps=3))
 
 # -- WindField --------------------------------------------------------------------------
 case(WindField, ([0, 1], [0, 1], [[0, 0]], [[0, 0], [0, 0]]), DimensionError, r"`wx`")
@@ -597,8 +598,12 @@ case(call, (field, "wind", [0.5, 0.5], [0.5, 0.5, 0.5]), DimensionError, r"`px`"
 case(call, (field, "wind", 0.5, INF), ValueError, r"`py`")
 case(call, (field, "as_disturbance", Unicycle()), OCPDefinitionError, r"state")
 case(call, (field, "as_disturbance", "model"), TypeError, r"`model`")
-case(WindField.gaussian_process, (), TypeError, r"`seed`", dict(seed="abc"))
-case(WindField.gaussian_process, (), ValueError, r"`seed`", dict(seed=-1))
+case(WindField.gaussian_process, ([0, 1], [0, 1]), TypeError, r"`seed`", dict(seed="abc"))
+case(WindField.gaussian_process, ([0, 1], [0, 1]), ValueError, r"`seed`", dict(seed=-1))
+case(WindField.gaussian_process, ([0, 1], [0, 1]), ValueError, r"`length_scale`",
+     dict(length_scale=0.0))
+case(WindField.gaussian_process, ([0, 1], [0, 1]), ValueError, r"`variance`",
+     dict(variance=NAN))
 
 
 @pytest.mark.parametrize("fun, args, kwargs, exception, match", CASES)
@@ -609,3 +614,22 @@ def test_bad_input(fun, args, kwargs, exception, match):
 
 def test_the_table_is_large():
     assert len(CASES) >= 200
+
+
+@pytest.mark.parametrize("run", [
+    lambda: ro(model=di(), x0=np.zeros(4), dt=1e300, controls=np.ones((10, 2))),
+    lambda: sim(dt=1e300, controller=lambda t, x: np.ones(2)),
+], ids=["rollout", "simulate"])
+def test_an_overflowing_simulation_warns(run):
+    with pytest.warns(RuntimeWarning, match=r"not finite from step \d+.*`dt`"):
+        out = run()
+    assert not np.isfinite(out.x).all()
+
+
+def test_wind_at_a_nan_position_is_nan_inside_a_rollout():
+    f = field()
+    disturbance = f.as_disturbance(Model(["x", "y", "vx", "vy"], [], lambda x, u, p: [
+        x["vx"], x["vy"], 0, 0]))
+    out = disturbance(0.0, np.array([[0.5, 0.5, 0, 0], [NAN, 0.5, 0, 0]]))
+    np.testing.assert_allclose(out[0], [0.5, 0.0])
+    assert np.isnan(out[1]).all()

@@ -13,7 +13,10 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import as_matrix
+import math
+from collections.abc import Mapping
+
+from .._validation import as_matrix, as_vector, check_name
 from ..dynamics.model import Model
 from ..errors import DimensionError, SolveError
 
@@ -125,10 +128,41 @@ def solve_care(
 
 
 def as_states(x: ArrayLike, nx: int) -> tuple[NDArray[np.float64], bool]:
-    """Return `x` as a stack (R, nx) and whether it was a single state (nx,)."""
-    X = np.asarray(x, dtype=float)
+    """Return `x` as a stack (R, nx) and whether it was a single state (nx,).
+
+    A NaN or inf state is an error (a controller fed one would return NaN controls).
+    """
+    try:
+        X = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise DimensionError(f"`x` must be a numeric state of shape ({nx},), got {x!r}") from None
     if X.ndim == 1 and X.shape[0] == nx:
-        return X[None, :], True
-    if X.ndim == 2 and X.shape[1] == nx:
-        return X, False
-    raise DimensionError(f"`x` must have shape ({nx},) or (R, {nx}), got shape {X.shape}")
+        single, X = True, X[None, :]
+    elif X.ndim == 2 and X.shape[1] == nx:
+        single = False
+    else:
+        raise DimensionError(f"`x` must have shape ({nx},) or (R, {nx}), got shape {X.shape}")
+    if not np.isfinite(X).all():
+        raise DimensionError(f"`x` must be finite, got {X[~np.isfinite(X).all(axis=1)][0].tolist()}")
+    return X, single
+
+
+def check_time(t: float) -> float:
+    """Return the time `t` of a controller call as a float, if it is a finite number."""
+    try:
+        value = float(t)
+    except (TypeError, ValueError):
+        raise ValueError(f"`t` must be a number, got {t!r}") from None
+    if not math.isfinite(value):
+        raise ValueError(f"`t` must be finite, got {t!r}")
+    return value
+
+
+def check_params(params, model: Model):
+    """`params` for a linearization: None, a mapping by name, or a vector (np,)."""
+    if params is None or isinstance(params, Mapping):
+        if params:
+            for k in params:
+                check_name(k, model.param_names, "parameter")
+        return params
+    return as_vector(params, model.np, "params")

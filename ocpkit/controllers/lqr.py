@@ -7,9 +7,9 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import as_vector
+from .._validation import as_vector, check_bool
 from ..dynamics.model import Model
-from .base import as_states, check_model, check_weights, solve_care
+from .base import as_states, check_model, check_params, check_time, check_weights, solve_care
 
 __all__ = ["LQR"]
 
@@ -83,9 +83,9 @@ class LQR:
         self.x_ref = as_vector(x_ref, model.nx, "x_ref")
         self.u_ref = as_vector(u_ref, model.nu, "u_ref")
         self.Q, self.R = check_weights(Q, R, model.nx, model.nu)
-        self.saturate = bool(saturate)
+        self.saturate = check_bool(saturate, "saturate")
         self.u_lower, self.u_upper = model.control_bounds_arrays()
-        self.A, self.B = model.linearize(self.x_ref, self.u_ref, p=params)
+        self.A, self.B = model.linearize(self.x_ref, self.u_ref, p=check_params(params, model))
         self.K, self.S, self.E = solve_care(self.A, self.B, self.Q, self.R)
 
     def __call__(self, t: float, x: ArrayLike) -> NDArray[np.float64]:
@@ -101,6 +101,7 @@ class LQR:
         -------
         u : ndarray, shape (nu,) or (R, nu)
         """
+        check_time(t)
         X, single = as_states(x, self.model.nx)
         U = self.u_ref - (X - self.x_ref) @ self.K.T
         if self.saturate:

@@ -9,10 +9,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import as_matrix
+from .._validation import as_matrix, check_bool
 from ..dynamics.model import Model
 from ..errors import DimensionError, OCPDefinitionError, SolveError
-from .base import as_states, check_model, check_weights, solve_care
+from .base import as_states, check_model, check_params, check_time, check_weights, solve_care
 
 __all__ = ["GainScheduledLQR", "SCHEDULES"]
 
@@ -115,17 +115,17 @@ class GainScheduledLQR:
         params: ArrayLike | Mapping[str, float] | None = None,
     ) -> None:
         self.model = check_model(model)
-        if schedule not in SCHEDULES:
+        if not isinstance(schedule, str) or schedule not in SCHEDULES:
             raise ValueError(
                 f"`schedule` must be one of {', '.join(map(repr, SCHEDULES))}, got {schedule!r}"
             )
         self.t_nominal, self.x_nominal, u = _plan_arrays(plan, model)
         self.Q, self.R = check_weights(Q, R, model.nx, model.nu)
         self.schedule = schedule
-        self.saturate = bool(saturate)
+        self.saturate = check_bool(saturate, "saturate")
         self.u_lower, self.u_upper = model.control_bounds_arrays()
         self.u_nominal = np.vstack([u, u[-1:]])
-        self.gains, self.S, self.riccati_ok = self._design(params)
+        self.gains, self.S, self.riccati_ok = self._design(check_params(params, model))
 
     def _design(self, params) -> tuple[NDArray, NDArray, NDArray]:
         n1, nx, nu = self.x_nominal.shape[0], self.model.nx, self.model.nu
@@ -172,6 +172,7 @@ class GainScheduledLQR:
         -------
         int, or ndarray of int, shape (R,)
         """
+        t = check_time(t)
         X, single = as_states(x, self.model.nx)
         J = self._nodes(t, X)
         return int(J[0]) if single else J
@@ -198,6 +199,7 @@ class GainScheduledLQR:
         -------
         u : ndarray, shape (nu,) or (R, nu)
         """
+        t = check_time(t)
         X, single = as_states(x, self.model.nx)
         J = self._nodes(t, X)
         dX = X - self.x_nominal[J]

@@ -141,7 +141,10 @@ def simulate(
     """
     check_model(model)
     steps = check_int(steps, "steps", 1)
-    x0 = np.asarray(x0, dtype=float)
+    try:
+        x0 = np.asarray(x0, dtype=float)
+    except (TypeError, ValueError):
+        raise DimensionError(f"`x0` must be a numeric state of shape ({model.nx},), got {x0!r}") from None
     if x0.ndim != 1:
         raise DimensionError(
             f"`x0` must have shape ({model.nx},) (one trajectory), got shape {x0.shape}"
@@ -152,8 +155,26 @@ def simulate(
     elif controller is None:
         raise TypeError("`controller` must be a callable (t, x) -> u or an array (steps, nu)")
     else:
+        if isinstance(controller, (str, bytes)):
+            raise TypeError(
+                f"`controller` must be a callable (t, x) -> u or an array (steps, nu), got {controller!r}"
+            )
         controls, vectorized = controller, None
-    ro = rollout(
+    try:
+        ro = _rollout(model, x0, controls, dt, steps, method, substeps, noise_std, seed, rng,
+                      disturbance, disturbance_mode, disturbance_states, clip, params, vectorized)
+    except DimensionError as exc:  # rollout's words for what simulate calls `controller`
+        msg = str(exc)
+        if not msg.startswith("`controls"):
+            raise
+        raise DimensionError(msg.replace("`controls(t, X)`", "`controller(t, x)`")
+                             .replace("`controls`", "`controller`")) from None
+    return Simulation(ro.t, ro.x[0], ro.u[0], ro.state_names, ro.control_names)
+
+
+def _rollout(model, x0, controls, dt, steps, method, substeps, noise_std, seed, rng,
+             disturbance, disturbance_mode, disturbance_states, clip, params, vectorized):
+    return rollout(
         model,
         x0,
         controls,
@@ -171,4 +192,3 @@ def simulate(
         params=params,
         vectorized=vectorized,
     )
-    return Simulation(ro.t, ro.x[0], ro.u[0], ro.state_names, ro.control_names)

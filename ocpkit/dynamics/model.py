@@ -242,7 +242,8 @@ class Model:
                 raise OCPDefinitionError(
                     f"`{what}_bounds[{key!r}]` must be a pair (lower, upper), got {pair!r}"
                 )
-            out[key] = check_bounds_pair(pair[0], pair[1], f"{what}_bounds[{key!r}]")
+            out[key] = check_bounds_pair(pair[0], pair[1], f"{what}_bounds[{key!r}]",
+                                         words=("lower", "upper"))
         return out
 
     def _build(self) -> None:

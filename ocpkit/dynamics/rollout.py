@@ -15,6 +15,8 @@ then state. This is the order of the homework's per-rollout loop
 
 from __future__ import annotations
 
+import warnings
+
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Union
@@ -22,7 +24,7 @@ from typing import Any, Union
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import as_vector, check_int, check_name, check_positive
+from .._validation import as_vector, check_bool, check_int, check_name, check_positive, check_seed
 from ..errors import DimensionError
 from .disturbance import step_disturbance
 from .model import Model
@@ -91,6 +93,17 @@ def _params(model: Model, params: Any) -> NDArray[np.float64]:
     return as_vector(params, model.np, "params")
 
 
+def warn_nonfinite(xs: NDArray[np.float64], t: NDArray[np.float64], dt: float) -> None:
+    """Warn if the simulated states (K+1, nx, R) left the floats (overflow to inf, NaN)."""
+    if np.isfinite(xs).all():
+        return
+    k = int(np.argmax(~np.isfinite(xs).reshape(xs.shape[0], -1).all(axis=1)))
+    warnings.warn(
+        f"the simulated state is not finite from step {k} (t = {t[k]:.6g}) on: the model "
+        f"diverged or `dt` = {dt:g} is too long for it", RuntimeWarning, stacklevel=3,
+    )
+
+
 def _initial(model: Model, x0: ArrayLike, R: int) -> NDArray[np.float64]:
     try:
         arr = np.asarray(x0, dtype=float)
@@ -140,6 +153,7 @@ def _open_loop(model: Model, controls: ArrayLike, steps: int | None, R: int):
 def _noise(
     model: Model, R: int, K: int, noise_std: Any, noise: Any, seed: Any, rng: Any
 ) -> NDArray[np.float64] | None:
+    seed = check_seed(seed)
     if seed is not None and rng is not None:
         raise ValueError("give `seed` or `rng`, not both")
     if rng is not None and not isinstance(rng, (np.random.Generator, np.random.RandomState)):
@@ -306,8 +320,7 @@ def rollout(
     p = _params(model, params)
     W = _noise(model, R, K, noise_std, noise, seed, rng)
     dist = step_disturbance(disturbance, model, K, disturbance_mode, disturbance_states)
-    if not isinstance(clip, bool):
-        raise TypeError(f"`clip` must be True or False, got {clip!r}")
+    check_bool(clip, "clip")
     lo, hi = model.control_bounds_arrays() if clip else (None, None)
     step = batch_function(model.step_function(method, substeps), [True, True, False, False, True])
 
@@ -336,6 +349,7 @@ def rollout(
             X += W[:, k].T
         xs[k + 1] = X
         us[k] = U
+    warn_nonfinite(xs, t, dt)
     x_out = xs.transpose(2, 0, 1)  # views: (R, K+1, nx) and (R, K, nu)
     u_out = us.transpose(2, 0, 1)
     for a in (t, x_out, u_out):

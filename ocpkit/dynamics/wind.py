@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Union
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import check_name, check_positive
+from .._validation import check_name, check_positive, check_seed
 from ..errors import DimensionError
 
 if TYPE_CHECKING:
@@ -33,8 +33,28 @@ __all__ = ["WindField"]
 RandomSource = Union[np.random.Generator, np.random.RandomState]
 
 
+def _numeric(values: ArrayLike, name: str) -> NDArray[np.float64]:
+    if isinstance(values, (str, bytes)):
+        raise DimensionError(f"`{name}` must be numeric, got {values!r}")
+    try:
+        return np.array(values, dtype=float)
+    except (TypeError, ValueError):
+        raise DimensionError(f"`{name}` must be numeric, got {values!r}") from None
+
+
+def _points(values: ArrayLike, name: str) -> NDArray[np.float64]:
+    """Query coordinates: numbers, finite (a NaN position has no wind, not zero wind)."""
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"`{name}` must be numeric, got {values!r}") from None
+    if not np.isfinite(arr).all():
+        raise ValueError(f"`{name}` must be finite (a NaN or inf position has no wind)")
+    return arr
+
+
 def _axis(values: ArrayLike, name: str) -> NDArray[np.float64]:
-    arr = np.asarray(values, dtype=float)
+    arr = _numeric(values, name)
     if arr.ndim != 1 or arr.size < 2:
         raise DimensionError(f"`{name}` must be 1-D with at least 2 points, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)) or np.any(np.diff(arr) <= 0):
@@ -89,7 +109,7 @@ class WindField:
         shape = (self.xs.size, self.ys.size)
         grids = []
         for name, w in (("wx", wx), ("wy", wy)):
-            arr = np.array(w, dtype=float)
+            arr = _numeric(w, name)
             if arr.shape != shape:
                 hint = " (transpose it: arrays are indexed [x, y])" if arr.shape == shape[::-1] else ""
                 raise DimensionError(
@@ -122,7 +142,18 @@ class WindField:
         ndarray, shape S + (2,)
             ``[..., 0]`` is wx, ``[..., 1]`` is wy.
         """
-        px, py = np.broadcast_arrays(np.asarray(px, dtype=float), np.asarray(py, dtype=float))
+        return self._wind(_points(px, "px"), _points(py, "py"))
+
+    __call__ = wind
+
+    def _wind(self, px: NDArray[np.float64], py: NDArray[np.float64]) -> NDArray[np.float64]:
+        """`wind` without the checks; a NaN position gives NaN wind (not zero)."""
+        try:
+            px, py = np.broadcast_arrays(px, py)
+        except ValueError:
+            raise DimensionError(
+                f"`px` and `py` must broadcast to one shape, got shapes {px.shape} and {py.shape}"
+            ) from None
         i, fx, in_x = _interval(self.xs, px)
         j, fy, in_y = _interval(self.ys, py)
         w00 = (1 - fx) * (1 - fy)
@@ -137,9 +168,10 @@ class WindField:
                 + w11 * grid[i + 1, j + 1]
             )
             out[..., c] = np.where(inside, val, 0.0)
+        nan = np.isnan(px) | np.isnan(py)
+        if nan.any():
+            out[nan] = np.nan
         return out
-
-    __call__ = wind
 
     def as_disturbance(self, model: "Model"):
         """The field as a `rollout` disturbance for `model`: ``(t, X) -> (R, 2)``.
@@ -148,6 +180,8 @@ class WindField:
         attribute ``states`` (the `velocity` names) is the default ``disturbance_states``
         of ``disturbance_mode="after_step"``.
         """
+        if not hasattr(model, "state_names"):
+            raise TypeError(f"`model` must be an ocpkit Model, got {type(model).__name__}")
         ix = check_name(self.position[0], model.state_names, "state")
         iy = check_name(self.position[1], model.state_names, "state")
         for name in self.velocity:
@@ -155,7 +189,7 @@ class WindField:
         field = self
 
         def disturbance(t: float, X: NDArray[np.float64]) -> NDArray[np.float64]:
-            return field.wind(X[:, ix], X[:, iy])
+            return field._wind(X[:, ix], X[:, iy])
 
         disturbance.states = self.velocity  # type: ignore[attr-defined]
         return disturbance
@@ -199,7 +233,7 @@ class WindField:
         if seed is not None and rng is not None:
             raise ValueError("give `seed` or `rng`, not both")
         if rng is None:
-            rng = np.random.default_rng(seed)
+            rng = np.random.default_rng(check_seed(seed))
         elif not isinstance(rng, (np.random.Generator, np.random.RandomState)):
             raise TypeError(
                 "`rng` must be a numpy.random.Generator or numpy.random.RandomState, "

@@ -68,7 +68,5 @@ def parameter_value(value: ArrayLike, name: str) -> NDArray[np.float64]:
     if arr.size == 0:
         raise DimensionError(f"`value` of parameter {name!r} must not be empty")
     if not np.all(np.isfinite(arr)):
-        raise OCPDefinitionError(
-            f"`value` of parameter {name!r} must be finite, got {arr.tolist()}"
-        )
+        raise DimensionError(f"`value` of parameter {name!r} must be finite, got {arr.tolist()}")
     return arr

@@ -100,9 +100,8 @@ def test_undeclared_symbol_in_cost_is_rejected():
 
     ocp = build_p1()
     beta = ca.SX.sym("beta")
-    ocp.minimize(running=lambda x, u: beta * u["v"] ** 2)
     with pytest.raises(OCPDefinitionError, match="declare them with `ocp.parameter`"):
-        ocp.solve(MultipleShooting(N=10))
+        ocp.minimize(running=lambda x, u: beta * u["v"] ** 2)  # rejected where it is given
 
 
 def test_goal_inside_obstacle_is_infeasible_and_names_the_constraint():
