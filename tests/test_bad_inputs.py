@@ -8,8 +8,6 @@ the table with every new public argument.
 
 from __future__ import annotations
 
-import math
-
 import casadi as ca
 import numpy as np
 import pytest

@@ -30,9 +30,6 @@ def check_cost_term(expr: ca.SX, what: str, args: tuple, p: ca.SX) -> None:
 
 def _has_nonfinite_constant(expr: ca.SX) -> bool:
     """Whether the SX graph of `expr` holds a NaN or inf constant (``inf * u``, say)."""
-    f = ca.Function("c", [], [expr]) if not ca.symvar(expr) else None
-    if f is not None:
-        return False
     stack, seen = [expr], 0
     while stack and seen < 10000:  # a bounded walk: cost terms are small
         e = stack.pop()

@@ -18,10 +18,11 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import threading
+
 import casadi as ca
 import numpy as np
 
-from .fastcall import BufferedCall
 from .solution import Violation
 
 if TYPE_CHECKING:
@@ -36,70 +37,106 @@ _PUSH, _FRAC = 1e-2, 1e-2
 def pushed_start(w0: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> np.ndarray:
     """`w0` moved strictly inside ``[lbx, ubx]`` as IPOPT moves its start point, shape (nw,).
 
-    A fixed variable (``lbx == ubx``) is set to its value.
+    Each finite bound pushes by ``1e-2 max(1, |bound|)``, at most 1e-2 of the range; a
+    fixed variable (``lbx == ubx``) takes its value.
     """
-    w = np.clip(w0, lbx, ubx)
+    lo, hi = _push(lbx, ubx)
+    return np.clip(w0, lo, hi)
+
+
+class _Eval:
+    """One CasADi function evaluated into preallocated numpy buffers (no copies, no
+    statistics: a compiled function keeps none). Inputs are set by name, once for those
+    that do not change (the multipliers, all 1)."""
+
+    def __init__(self, fn: ca.Function, out: str | None) -> None:
+        self.fn = fn
+        self.buffer, self.run = fn.buffer()
+        self.ins = {fn.name_in(i): np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())}
+        for name, arr in self.ins.items():
+            if name.startswith("lam"):
+                arr[:] = 1.0
+        for i in range(fn.n_in()):
+            self.buffer.set_arg(i, memoryview(self.ins[fn.name_in(i)]))
+        self.outs = [np.empty(fn.nnz_out(i)) for i in range(fn.n_out())]
+        for i, o in enumerate(self.outs):
+            self.buffer.set_res(i, memoryview(o))
+        self.names = fn.name_out()
+        self.watch = fn.index_out(out) if out is not None else fn.n_out() - 1
+        #: The variable index (row) of every stored entry of the watched output.
+        self.rows = np.asarray(fn.sparsity_out(self.watch).row(), dtype=int)
+        self.lock = threading.Lock()
+
+    def __call__(self, w: np.ndarray, pv: np.ndarray) -> dict[str, np.ndarray]:
+        with self.lock:
+            self.ins["x"][:] = w
+            if pv.size:
+                self.ins["p"][:] = pv
+            self.run()
+            return {name: o.copy() for name, o in zip(self.names, self.outs)}
+
+    def finite(self, w: np.ndarray, pv: np.ndarray) -> bool:
+        """Whether every output at ``(w, pv)`` is finite (no copies: the fast path)."""
+        with self.lock:
+            self.ins["x"][:] = w
+            if pv.size:
+                self.ins["p"][:] = pv
+            self.run()
+            return all(np.isfinite(o).all() for o in self.outs)
+
+
+class _Guard:
+    """The functions and the bound push of one NLP, made once (kept in ``nlp._calls``)."""
+
+    def __init__(self, nlp: "NLP") -> None:
+        try:
+            grad = nlp.solver.get_function("nlp_grad")
+        except RuntimeError:  # a solver that made no such function: build it
+            lam = type(nlp.g).sym("lam_g", nlp.g.numel())
+            lam_f = type(nlp.g).sym("lam_f")
+            lag = lam_f * nlp.f + ca.dot(lam, nlp.g)
+            grad = ca.Function("guard_grad", [nlp.w, nlp.p, lam_f, lam],
+                               [nlp.f, nlp.g, ca.gradient(lag, nlp.w)],
+                               ["x", "p", "lam_f", "lam_g"], ["f", "g", "grad_gamma_x"])
+        self.grad = _Eval(grad, "grad_gamma_x")
+        self.hess = None
+        if nlp.preset is not None and nlp.preset.plugin == "fatrop":
+            try:
+                self.hess = _Eval(nlp.solver.get_function("nlp_hess_l"), None)
+            except RuntimeError:
+                self.hess = None
+        self._bounds_key: bytes | None = None
+        self._lo = self._hi = self._fixed_rows = None
+
+    def window(self, lbx: np.ndarray, ubx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``[lo, hi]``: the bounds pushed inward (`pushed_start`), recomputed when they change."""
+        key = lbx.tobytes() + ubx.tobytes()
+        if key != self._bounds_key:
+            self._lo, self._hi = _push(lbx, ubx)
+            fixed = lbx == ubx
+            self._fixed_rows = fixed[self.grad.rows]
+            self._bounds_key = key
+        return self._lo, self._hi
+
+
+def _push(lbx: np.ndarray, ubx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     lo_fin, hi_fin = np.isfinite(lbx), np.isfinite(ubx)
     with np.errstate(invalid="ignore"):
         push_lo = np.where(lo_fin, _PUSH * np.maximum(1.0, np.abs(lbx)), 0.0)
         push_hi = np.where(hi_fin, _PUSH * np.maximum(1.0, np.abs(ubx)), 0.0)
         span = np.where(lo_fin & hi_fin, ubx - lbx, np.inf)
-        push_lo = np.minimum(push_lo, _FRAC * span)
-        push_hi = np.minimum(push_hi, _FRAC * span)
-        w = np.where(lo_fin, np.maximum(w, lbx + push_lo), w)
-        w = np.where(hi_fin, np.minimum(w, ubx - push_hi), w)
+        lo = np.where(lo_fin, lbx + np.minimum(push_lo, _FRAC * span), -np.inf)
+        hi = np.where(hi_fin, ubx - np.minimum(push_hi, _FRAC * span), np.inf)
     fixed = lo_fin & hi_fin & (lbx == ubx)
-    w[fixed] = lbx[fixed]
-    return w
+    lo[fixed] = hi[fixed] = lbx[fixed]
+    return lo, hi
 
 
-def _calls(nlp: "NLP") -> tuple:
-    """The buffered ``nlp_grad`` (and for fatrop ``nlp_hess_l``) of `nlp`, made once."""
+def _guard(nlp: "NLP") -> _Guard:
     cached = nlp._calls.get("guard")
-    if cached is not None:
-        return cached
-    try:
-        grad = nlp.solver.get_function("nlp_grad")
-    except RuntimeError:  # a solver that made no such function: build it
-        lam = type(nlp.g).sym("lam_g", nlp.g.numel())
-        lag = nlp.f + ca.dot(lam, nlp.g)
-        grad = ca.Function("guard_grad", [nlp.w, nlp.p, type(nlp.g).sym("lam_f"), lam],
-                           [nlp.f, nlp.g, ca.gradient(lag, nlp.w)],
-                           ["x", "p", "lam_f", "lam_g"], ["f", "g", "grad_gamma_x"])
-    hess = None
-    if nlp.preset is not None and nlp.preset.plugin == "fatrop":
-        try:
-            hess = nlp.solver.get_function("nlp_hess_l")
-        except RuntimeError:
-            hess = None
-    cached = (_entry(grad, "grad_gamma_x"), _entry(hess, None) if hess is not None else None)
-    nlp._calls["guard"] = cached
+    if cached is None:
+        cached = nlp._calls["guard"] = _Guard(nlp)
     return cached
-
-
-class _Eval(BufferedCall):
-    """`BufferedCall` without the statistics (a compiled function keeps none)."""
-
-    def __call__(self, inputs):
-        args = self._arrays(inputs)
-        outs = [np.empty(n) for n in self.sizes_out]
-        with self._lock:
-            if self._buffer is None:
-                self._buffer, self._eval = self.fn.buffer()
-            for i, a in enumerate(args):
-                self._buffer.set_arg(i, memoryview(a))
-            for i, o in enumerate(outs):
-                self._buffer.set_res(i, memoryview(o))
-            self._eval()
-        return dict(zip(self.names_out, outs)), {}
-
-
-def _entry(fn: ca.Function, out: str | None) -> tuple:
-    """A buffered call of `fn` and, for its output `out` (default: the last), the variable
-    index (row) of every stored entry."""
-    i = fn.index_out(out) if out is not None else fn.n_out() - 1
-    sp = fn.sparsity_out(i)
-    return _Eval(fn), fn.name_out(i), np.asarray(sp.row(), dtype=int)
 
 
 def check_start(nlp: "NLP", w0: np.ndarray, pv: np.ndarray,
@@ -125,23 +162,28 @@ def check_start(nlp: "NLP", w0: np.ndarray, pv: np.ndarray,
         ``"nonfinite"``, the variables whose derivatives are not finite (`Violation` list).
     """
     lbx, ubx = bounds[0], bounds[1]
-    w = pushed_start(np.asarray(w0, dtype=float), lbx, ubx)
-    (grad, gname, grows), hess = _calls(nlp)
-    ng = nlp.maps.ng
-    ones = np.ones(ng)
-    outs, _ = grad({"x": w, "p": pv, "lam_f": np.ones(1), "lam_g": ones})
-    f, g, dl = outs["f"], outs["g"], outs[gname]
+    guard = _guard(nlp)
+    lo, hi = guard.window(lbx, ubx)
+    w = np.clip(np.asarray(w0, dtype=float), lo, hi)
+    pv = np.asarray(pv, dtype=float)
+    if guard.grad.finite(w, pv) and (guard.hess is None or guard.hess.finite(w, pv)):
+        return None  # the common case, in a few microseconds
+    outs = guard.grad(w, pv)
+    f, g, dl = outs["f"], outs["g"], outs["grad_gamma_x"]
+    values_ok = bool(np.isfinite(f).all() and np.isfinite(g).all())
     bad_grad = ~np.isfinite(dl)
+    if guard.hess is None:  # IPOPT and SQP never step in a fixed variable
+        bad_grad &= ~guard._fixed_rows
     bad_hess = np.zeros(0, dtype=bool)
-    if hess is not None and np.all(np.isfinite(f)) and np.all(np.isfinite(g)) and not bad_grad.any():
-        hcall, hname, hrows = hess
-        houts, _ = hcall({"x": w, "p": pv, "lam_f": np.ones(1), "lam_g": ones})
-        bad_hess = ~np.isfinite(houts[hname])
-    if np.all(np.isfinite(f)) and np.all(np.isfinite(g)) and not bad_grad.any() and not bad_hess.any():
+    if guard.hess is not None and values_ok and not bad_grad.any():
+        houts = guard.hess(w, pv)
+        bad_hess = ~np.isfinite(houts[guard.hess.names[guard.hess.watch]])
+    if values_ok and not bad_grad.any() and not bad_hess.any():
         return None
+    ng = nlp.maps.ng
     named = []
     if np.all(np.isfinite(f)) and np.all(np.isfinite(g)):  # else the values are named
-        rows = grows[bad_grad] if bad_grad.any() else hess[2][bad_hess]
+        rows = guard.grad.rows[bad_grad] if bad_grad.any() else guard.hess.rows[bad_hess]
         what = "gradient" if bad_grad.any() else "Hessian"
         model = nlp.spec.model
         for i in np.unique(rows)[:8]:

@@ -1,0 +1,124 @@
+"""NaN is never success: the issue's reproducers, for every solver, in a subprocess with a
+timeout (a hang fails the test instead of freezing CI), and the diagnostics on NaN values."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from ocpkit.dynamics import Model
+from ocpkit.ocp import OCP, MultipleShooting
+from ocpkit.ocp.diagnostics import violations
+from ocpkit.ocp.guard import check_start, pushed_start
+
+REPRODUCER = textwrap.dedent("""
+    import json, sys, time
+    import casadi as ca
+    from ocpkit.dynamics import Model
+    from ocpkit.ocp import OCP, MultipleShooting
+    solver, integrator = sys.argv[1], sys.argv[2]
+    m = Model(["pos", "vel"], ["force"],
+              ode=lambda x, u, p: ca.vertcat(x["vel"], ca.sqrt(-1 - x["pos"] ** 2)))
+    o = OCP(m, 2.0); o.initial_state([0, 0]); o.final_state([1, 0])
+    o.minimize(running=lambda x, u: u["force"] ** 2)
+    kw = {} if integrator == "default" else {"integrator": integrator}
+    o.build(MultipleShooting(N=3, **kw), solver=solver)
+    t0 = time.perf_counter()
+    s = o.solve(MultipleShooting(N=3, **kw), solver=solver)
+    print(json.dumps({"seconds": time.perf_counter() - t0, "success": s.success,
+                      "status": s.status, "max_violation": s.stats.max_violation,
+                      "violations": [v.name for v in s.violations], "message": s.message}))
+""")
+
+
+@pytest.mark.parametrize("integrator", ["default", "rk4"])
+@pytest.mark.parametrize("solver", ["ipopt", "fatrop", "sqpmethod"])
+def test_nan_dynamics_fail_fast_and_named(solver, integrator):
+    # fatrop with Euler used to spin forever (ignoring SIGINT), with RK4 it reported success
+    # after 0 iterations with NaN constraints.
+    proc = subprocess.run([sys.executable, "-c", REPRODUCER, solver, integrator],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["seconds"] < 2.0
+    assert out["success"] is False
+    assert out["status"] == "Invalid_Number_Detected"
+    assert out["max_violation"] == float("inf")
+    assert any("continuity of vel at interval 0 is NaN" in v for v in out["violations"])
+    assert "NaN or inf at the start point" in out["message"]
+
+
+def _p():
+    m = Model(["pos", "vel"], ["force"], ode=lambda x, u, p: ca.vertcat(x["vel"], u["force"]))
+    o = OCP(m, 2.0)
+    o.initial_state([0, 0])
+    o.final_state([1, 0])
+    o.minimize(running=lambda x, u: u["force"] ** 2)
+    return o
+
+
+def test_violations_count_nan_as_infinite_and_name_it():
+    o = _p()
+    sol = o.solve(MultipleShooting(N=4))
+    assert sol.success
+    nlp = o.build(MultipleShooting(N=4))
+    bounds = o._numbers(nlp)
+    w = sol._w.copy()
+    g = np.asarray(nlp.solver.get_function("nlp_g")(w, np.zeros(0))).ravel()
+    found, worst = violations(nlp, w, g, bounds)
+    assert worst < 1e-6 and found == []
+    g[2] = np.nan
+    w[0] = np.inf
+    found, worst = violations(nlp, w, g, bounds)
+    assert worst == np.inf
+    names = [v.name for v in found]
+    assert f"{nlp.row_label(2)} is NaN" in names
+    assert any(n.endswith("the variable is inf") for n in names)
+    assert all(v.amount == np.inf for v in found[:2])
+
+
+def test_nan_cost_is_not_success():
+    # A cost that is NaN everywhere except where the solver never looks: the guard names it.
+    m = Model(["pos", "vel"], ["force"], ode=lambda x, u, p: ca.vertcat(x["vel"], u["force"]))
+    o = OCP(m, 2.0)
+    o.initial_state([0, 0])
+    o.final_state([1, 0])
+    o.minimize(running=lambda x, u: ca.log(-1 - u["force"] ** 2))
+    for solver in ("ipopt", "sqpmethod", "fatrop"):
+        sol = o.solve(MultipleShooting(N=3), solver=solver)
+        assert not sol.success
+        assert sol.violations[0].name.startswith("the cost is NaN")
+        assert sol.stats.iterations == 0
+
+
+def test_the_start_point_is_moved_inside_the_bounds_as_ipopt_moves_it():
+    lbx = np.array([0.0, -np.inf, 0.0, 1.0])
+    ubx = np.array([np.inf, np.inf, 1e-3, 1.0])
+    w = pushed_start(np.array([0.0, 5.0, 0.0, 3.0]), lbx, ubx)
+    # 0 -> 0.01 (push 1e-2 * max(1, |0|)); free unchanged; a narrow range: a 1e-2
+    # fraction of it; a fixed variable takes its value.
+    np.testing.assert_allclose(w, [1e-2, 5.0, 1e-5, 1.0])
+
+
+def test_no_false_alarm_where_the_solver_pushes_off_a_bound():
+    # sqrt(v) has an infinite derivative at v = 0, the guess; IPOPT starts at v >= 0.01.
+    m = Model(["pos"], ["v"], ode=lambda x, u, p: ca.vertcat(ca.sqrt(u["v"])))
+    o = OCP(m, 1.0)
+    o.initial_state([0.0])
+    o.final_state([0.5])
+    o.bound_control("v", 0.0, 4.0)
+    o.minimize(running=lambda x, u: u["v"] ** 2)
+    nlp = o.build(MultipleShooting(N=5))
+    lbx, ubx, _, _ = o._numbers(nlp)
+    w0 = np.zeros(nlp.maps.nw)
+    assert check_start(nlp, w0, np.zeros(0), (lbx, ubx)) is None
+    sol = o.solve(MultipleShooting(N=5))
+    assert sol.success
+    # v = (0.5 / 1)^2 = 0.25 keeps pos' = 0.5 constant: the least-effort control.
+    np.testing.assert_allclose(sol.u[:, 0], 0.25, rtol=1e-5)
