@@ -1,18 +1,23 @@
 """Optional code generation: compile an NLP's functions with the system C compiler, cached on disk.
 
-`compiled_source` generates C code for every function a built solver needs
-(``Function.generate_dependencies``), compiles it into a shared library named by the hash
+`compiled_source` generates C code for every function a built solver needs (in memory,
+with ``casadi.CodeGenerator``), compiles it into a shared library named by the hash
 of that code, and returns the library's path, which ``casadi.nlpsol`` takes in place of
 the symbolic problem. The same problem, built again in another process, finds the library
 in the cache and compiles nothing. Without a compiler it warns and returns None, and the
 caller keeps the interpreted functions.
+
+The cache is private (a 0700 folder of this user; any other is refused with a warning),
+and a library is loaded only if its SHA-256 matches the one stored when it was built.
 """
 
 from __future__ import annotations
 
 import hashlib
+import hmac
 import os
 import shutil
+import stat
 import subprocess
 import tempfile
 import warnings
@@ -20,7 +25,8 @@ from pathlib import Path
 
 import casadi as ca
 
-__all__ = ["compiled_source", "jit_cache_dir", "find_compiler", "JIT_FLAGS"]
+__all__ = ["compiled_source", "jit_cache_dir", "private_cache_dir", "verified", "find_compiler",
+           "JIT_FLAGS"]
 
 JIT_FLAGS = ("-O1", "-fPIC", "-shared")  # -O2 compiles 2-3x longer for ~no gain here
 
@@ -39,6 +45,78 @@ def find_compiler() -> str | None:
     return None
 
 
+def private_cache_dir() -> Path | None:
+    """`jit_cache_dir`, created 0700 if missing; None (with a warning) unless it is a real
+    directory owned by this user that nobody else can read or write.
+
+    A library in the cache is loaded into the process, so a directory that someone else
+    could write to (group- or world-writable, another owner, a symlink) is a way to run
+    their code: it is refused, and the interpreted functions are used.
+    """
+    cache = jit_cache_dir()
+    try:
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        cache.mkdir(mode=0o700, exist_ok=True)
+        st = os.lstat(cache)
+    except OSError as exc:
+        _fallback(f"the cache folder {cache} cannot be created ({exc})")
+        return None
+    if stat.S_ISLNK(st.st_mode) or not stat.S_ISDIR(st.st_mode):
+        _fallback(f"the cache folder {cache} is not a plain directory")
+        return None
+    if st.st_uid != os.getuid():
+        _fallback(f"the cache folder {cache} is owned by uid {st.st_uid}, not by this user "
+                  f"(uid {os.getuid()})")
+        return None
+    if st.st_mode & 0o077:
+        _fallback(f"the cache folder {cache} is accessible to others (mode "
+                  f"{stat.S_IMODE(st.st_mode):04o}); `chmod 700` it or set $OCPKIT_JIT_CACHE")
+        return None
+    return cache
+
+
+def _fallback(why: str) -> None:
+    warnings.warn(f"jit=True: {why}; using interpreted functions", RuntimeWarning, stacklevel=4)
+
+
+def generated_code(solver: ca.Function, name: str) -> bytes:
+    """C code of every function `solver` calls (its oracle and the derivatives it made),
+    generated in memory: nothing is written, and the working directory is not changed."""
+    gen = ca.CodeGenerator(f"{name}.c")
+    gen.add(solver.oracle())
+    for fname in solver.get_function():
+        gen.add(solver.get_function(fname))
+    return gen.dump().encode()
+
+
+def _sha256_file(path: Path) -> str | None:
+    """The SHA-256 of a regular file owned by this user and writable by nobody else."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+    except OSError:
+        return None
+    with os.fdopen(fd, "rb") as f:
+        st = os.fstat(f.fileno())
+        if not stat.S_ISREG(st.st_mode) or st.st_uid != os.getuid() or st.st_mode & 0o022:
+            return None
+        h = hashlib.sha256()
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def verified(library: Path) -> bool:
+    """Whether `library` matches the hash stored beside it when it was built (a corrupt,
+    truncated or foreign file does not, and is never loaded)."""
+    stamp = library.with_name(library.name + ".sha256")
+    try:
+        expected = stamp.read_text().strip()
+    except OSError:
+        return False
+    actual = _sha256_file(library)
+    return actual is not None and len(expected) == 64 and hmac.compare_digest(actual, expected)
+
+
 def compiled_source(solver: ca.Function, name: str) -> str | None:
     """Compile `solver`'s functions (cached) and return the shared library's path.
 
@@ -52,34 +130,47 @@ def compiled_source(solver: ca.Function, name: str) -> str | None:
     Returns
     -------
     str or None
-        None (with a warning) when no compiler is found or compilation fails.
+        None (with a warning) when no compiler is found, compilation fails, or the cache
+        folder is not private (`private_cache_dir`).
+
+    Notes
+    -----
+    The library is named by the hash of its C code, compiled under a temporary name and
+    renamed into place; the SHA-256 of the compiled file is stored beside it
+    (``<library>.sha256``) and checked before the library is handed to CasADi, so a file
+    that is not the one built here (planted, truncated, corrupt) is rebuilt, never loaded.
     """
     compiler = find_compiler()
     if compiler is None:
         warnings.warn("jit=True: no C compiler found (set $CC); using interpreted functions",
                       RuntimeWarning, stacklevel=3)
         return None
-    cache = jit_cache_dir()
-    cache.mkdir(parents=True, exist_ok=True)
+    cache = private_cache_dir()
+    if cache is None:
+        return None
+    code = generated_code(solver, name)
+    digest = hashlib.sha256(code + " ".join(JIT_FLAGS).encode() + ca.__version__.encode())
+    target = cache / f"{name}_{digest.hexdigest()[:16]}.so"
+    if verified(target):
+        return str(target)
     with tempfile.TemporaryDirectory(dir=cache) as tmp:
         c_file = Path(tmp) / f"{name}.c"
-        cwd = os.getcwd()
-        try:
-            os.chdir(tmp)  # generate_dependencies writes next to the working directory
-            solver.generate_dependencies(c_file.name)
-        finally:
-            os.chdir(cwd)
-        code = c_file.read_bytes()
-        digest = hashlib.sha256(code + " ".join(JIT_FLAGS).encode() + ca.__version__.encode())
-        target = cache / f"{name}_{digest.hexdigest()[:16]}.so"
-        if target.exists():
-            return str(target)
+        c_file.write_bytes(code)
         tmp_so = Path(tmp) / target.name
         proc = subprocess.run([compiler, *JIT_FLAGS, str(c_file), "-o", str(tmp_so), "-lm"],
-                              capture_output=True, text=True)
+                              capture_output=True, text=True, cwd=tmp)
         if proc.returncode != 0:
             warnings.warn(f"jit=True: compilation failed ({proc.stderr.strip()[:300]}); "
                           "using interpreted functions", RuntimeWarning, stacklevel=3)
             return None
-        os.replace(tmp_so, target)  # atomic: a concurrent build sees all or nothing
+        os.chmod(tmp_so, 0o700)
+        stamp = Path(tmp) / (target.name + ".sha256")
+        stamp.write_text(_sha256_file(tmp_so) or "")
+        # atomic: a concurrent build sees all or nothing; a reader that sees a new stamp
+        # beside an old file (or the reverse) finds no match and rebuilds
+        os.replace(stamp, target.with_name(target.name + ".sha256"))
+        os.replace(tmp_so, target)
+    if not verified(target):  # replaced under us in between: do not load it
+        _fallback(f"the compiled library {target} changed after it was built")
+        return None
     return str(target)

@@ -15,6 +15,7 @@ fatrop. The vocabulary (variables, ``subject_to``, parameters) is Opti's.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -152,8 +153,12 @@ class NLPBuilder:
 
             library = compiled_source(solver, name)
             if library is not None:
-                source = library
-                solver = ca.nlpsol(name, plugin, library, opts)
+                try:
+                    solver, source = ca.nlpsol(name, plugin, library, opts), library
+                except RuntimeError as exc:  # a library without the functions, say
+                    warnings.warn(f"jit=True: the compiled library cannot be used "
+                                  f"({str(exc).strip().splitlines()[-1][:200]}); using "
+                                  "interpreted functions", RuntimeWarning, stacklevel=4)
         outs = [X, U, tf]
         if self.control_points is not None:
             outs.append(self.control_points[1])
