@@ -127,6 +127,18 @@ def _child_main(stream: Any, result_path: str) -> int:
     return 0
 
 
+def _kill_group(proc: subprocess.Popen, wait: bool = True) -> None:
+    """SIGKILL the worker's whole process group (it leads its own session), then reap it."""
+    import signal
+
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):  # the group is gone already
+        pass
+    if wait:
+        proc.wait()
+
+
 def _tail(path: Path) -> str:
     try:
         text = path.read_text(errors="replace")
@@ -201,6 +213,7 @@ def run_isolated(
                 stdout=log,
                 stderr=subprocess.STDOUT,
                 env=child_env,
+                start_new_session=True,  # its own process group: a kill takes its children
             )
             try:
                 proc.stdin.write(payload)
@@ -210,13 +223,12 @@ def run_isolated(
             try:
                 proc.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+                _kill_group(proc)
                 raise CaseTimeout(f"time limit of {timeout:g} s exceeded; worker killed") from None
             except BaseException:
-                proc.kill()
-                proc.wait()
+                _kill_group(proc)
                 raise
+            _kill_group(proc, wait=False)  # what the case left running (a solver's helper)
         if not result_path.exists():
             tail = _tail(log_path)
             raise WorkerCrashed(

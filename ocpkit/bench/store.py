@@ -2,21 +2,33 @@
 
 Each line is one case record with its ``key`` (a stable hash of the case spec). A record
 is flushed as soon as its case finishes, so a study that is killed loses only the cases
-that were running; re-running the study reads the file and skips the keys it holds. A line
-cut short by a kill is ignored on reading (and the next record starts on a new line). When
+that were running; re-running the study reads the file and skips the keys it holds. When
 a key appears twice (a failed case retried) the last record wins.
+
+A line cut short by a kill, or a record that is not an object with a string ``key``, is
+skipped on reading with a `StoreWarning` naming its line; `ResultStore.repair` (run by
+`Study.run` before it writes) moves such lines aside, to ``<file>.rejected``. A study
+holds an advisory lock (``fcntl.flock`` on ``<file>.lock``) while it runs, so a second
+study on the same file waits for the first, then finds its cases done.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
-from collections.abc import Iterable, Mapping
+import tempfile
+import warnings
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
-__all__ = ["ResultStore", "to_jsonable"]
+__all__ = ["ResultStore", "StoreWarning", "to_jsonable"]
+
+
+class StoreWarning(UserWarning):
+    """A line of a result file that is not a record (cut short, or malformed) was skipped."""
 
 RESULTS_NAME = "results.jsonl"
 
@@ -52,24 +64,97 @@ class ResultStore:
             path = path / RESULTS_NAME
         self.path = path
 
-    def load(self) -> dict[str, dict[str, Any]]:
-        """Records by key, in file order (the last record of a key wins)."""
+    def _scan(self) -> tuple[dict[str, dict[str, Any]], list[tuple[int, str, str]]]:
+        """Records by key and the rejected lines ``(line number, text, why)``."""
         out: dict[str, dict[str, Any]] = {}
+        bad: list[tuple[int, str, str]] = []
         if not self.path.exists():
-            return out
-        with open(self.path, encoding="utf-8") as fh:
-            for line in fh:
-                line = line.strip()
+            return out, bad
+        with open(self.path, encoding="utf-8", errors="replace") as fh:
+            for number, raw in enumerate(fh, start=1):
+                line = raw.strip()
                 if not line:
                     continue
                 try:
                     record = json.loads(line)
                 except json.JSONDecodeError:
-                    continue  # a line cut short when the study was killed
-                if isinstance(record, dict) and "key" in record:
-                    out.pop(record["key"], None)
-                    out[record["key"]] = record
+                    bad.append((number, line, "not a whole JSON line (cut short by a kill?)"))
+                    continue
+                if not isinstance(record, dict) or not isinstance(record.get("key"), str):
+                    bad.append((number, line, "not a record: an object with a string 'key'"))
+                    continue
+                out.pop(record["key"], None)
+                out[record["key"]] = record
+        return out, bad
+
+    def load(self) -> dict[str, dict[str, Any]]:
+        """Records by key, in file order (the last record of a key wins).
+
+        Lines that are not records are skipped, each with a `StoreWarning`.
+        """
+        out, bad = self._scan()
+        for number, line, why in bad:
+            shown = line if len(line) <= 60 else line[:57] + "..."
+            warnings.warn(f"{self.path}, line {number}: skipped, {why}: {shown}",
+                          StoreWarning, stacklevel=2)
         return out
+
+    def repair(self) -> int:
+        """Move the lines that are not records to ``<file>.rejected``; return how many.
+
+        The file is rewritten atomically (a temporary file renamed over it), so a kill
+        during the repair leaves the old file or the new one. Call it with the lock held.
+        """
+        _, bad = self._scan()
+        if not bad:
+            return 0
+        drop = {number for number, _, _ in bad}
+        rejected = self.path.with_name(self.path.name + ".rejected")
+        with open(rejected, "a", encoding="utf-8") as fh:
+            for number, line, why in bad:
+                fh.write(json.dumps({"line": number, "why": why, "text": line}) + "\n")
+        with open(self.path, encoding="utf-8", errors="replace") as src:
+            keep = [raw if raw.endswith("\n") else raw + "\n"
+                    for number, raw in enumerate(src, start=1)
+                    if number not in drop and raw.strip()]
+        fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=self.path.name, suffix=".tmp")
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.writelines(keep)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, self.path)
+        warnings.warn(f"{self.path}: {len(bad)} line(s) that were not records moved to "
+                      f"{rejected}", StoreWarning, stacklevel=2)
+        return len(bad)
+
+    @contextlib.contextmanager
+    def locked(self, progress: TextIO | None = None) -> Iterator["ResultStore"]:
+        """Hold the file's advisory lock (``<file>.lock``): one study writes at a time.
+
+        If another process holds it, a line saying so goes to `progress` and this waits.
+        """
+        import fcntl
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        lock_path = self.path.with_name(self.path.name + ".lock")
+        with open(lock_path, "a+") as fh:
+            try:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                fh.seek(0)
+                holder = fh.read().strip() or "another process"
+                if progress is not None:
+                    print(f"{self.path} is in use by another study ({holder}); waiting for it "
+                          "to finish", file=progress, flush=True)
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+            try:
+                fh.seek(0)
+                fh.truncate()
+                fh.write(f"pid {os.getpid()}\n")
+                fh.flush()
+                yield self
+            finally:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
 
     def records(self) -> list[dict[str, Any]]:
         """All records, one per key."""

@@ -262,6 +262,14 @@ class Study:
             One record per case of the study that the file holds, in `cases` order.
         """
         store = out if isinstance(out, ResultStore) else ResultStore(out)
+        with store.locked(progress):
+            store.repair()
+            self._run_pending(store, jobs, scheduler, executor, progress, retry_failed, runner)
+        return self.results(store)
+
+    def _run_pending(self, store: ResultStore, jobs: int, scheduler: Any, executor: Any,
+                     progress: TextIO | None, retry_failed: bool,
+                     runner: Callable[[Case], dict[str, Any]]) -> None:
         todo = self.pending(store, retry_failed)
         total = len(self.cases())
         bar = Progress(len(todo), total - len(todo), progress)
@@ -283,7 +291,6 @@ class Study:
             finally:
                 if own:
                     ex.shutdown(cancel=interrupted)
-        return self.results(store)
 
     def results(self, out: str | Path | ResultStore) -> list[dict[str, Any]]:
         """The study's records held by a result file, in `cases` order."""

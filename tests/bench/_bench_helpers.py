@@ -40,3 +40,23 @@ def slow_runner(case):
     record = run_case(case)
     time.sleep(0.4)
     return record
+
+
+def quick_runner(case):
+    """A record for `case` without solving anything, after a pause (for lock tests)."""
+    from ocpkit.bench.worker import failure_record
+
+    time.sleep(0.15)
+    record = failure_record(case, "error", "quick_runner: no solve")
+    record["runner_pid"] = os.getpid()
+    return record
+
+
+def spawn_and_hang(pid_file):
+    """Start a grandchild that sleeps, write its pid, then hang past any time limit."""
+    import subprocess
+
+    child = subprocess.Popen(["sleep", "120"])
+    with open(pid_file, "w") as fh:
+        fh.write(str(child.pid))
+    time.sleep(600)
