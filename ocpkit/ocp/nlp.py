@@ -23,6 +23,7 @@ import casadi as ca
 import numpy as np
 
 from .fastcall import BufferedCall
+from .quiet import build_nlpsol, no_banner
 
 __all__ = ["NLPBuilder", "NLP", "VarBlock", "ConBlock"]
 
@@ -146,7 +147,7 @@ class NLPBuilder:
         if equality_flags:
             opts["equality"] = [bool(e) for e in maps.equality]
         problem = {"x": w, "f": self.f, "g": g, "p": self.p}
-        solver = ca.nlpsol(name, plugin, problem, opts)
+        solver = build_nlpsol(name, plugin, problem, opts)
         source = problem
         if jit:
             from .jit import compiled_source
@@ -154,7 +155,7 @@ class NLPBuilder:
             library = compiled_source(solver, name)
             if library is not None:
                 try:
-                    solver, source = ca.nlpsol(name, plugin, library, opts), library
+                    solver, source = build_nlpsol(name, plugin, library, opts), library
                 except RuntimeError as exc:  # a library without the functions, say
                     warnings.warn(f"jit=True: the compiled library cannot be used "
                                   f"({str(exc).strip().splitlines()[-1][:200]}); using "
@@ -351,7 +352,7 @@ class NLP:
             opts[plugin] = inner
             if plugin == "ipopt":  # reuse the derivative functions the main instance made
                 opts.update(_derivative_options(self.solver))
-            self._warm = ca.nlpsol(self.solver.name() + "_warm", plugin, self.source, opts)
+            self._warm = build_nlpsol(self.solver.name() + "_warm", plugin, self.source, opts)
         return self._warm
 
     def call(self, inputs: dict[str, np.ndarray], *, warm: bool = False) -> tuple[dict, dict]:
@@ -375,6 +376,8 @@ class NLP:
         caller = self._calls.get(warm)
         if caller is None or caller.fn is not solver:
             caller = self._calls[warm] = BufferedCall(solver)
+            with no_banner(self.preset is not None and self.preset.plugin == "sqpmethod"):
+                return caller(inputs)  # the first call makes the call memory (and qpOASES)
         return caller(inputs)
 
     def trajectory(self, w: np.ndarray, pv: np.ndarray) -> list[np.ndarray]:
