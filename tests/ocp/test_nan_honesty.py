@@ -122,3 +122,29 @@ def test_no_false_alarm_where_the_solver_pushes_off_a_bound():
     assert sol.success
     # v = (0.5 / 1)^2 = 0.25 keeps pos' = 0.5 constant: the least-effort control.
     np.testing.assert_allclose(sol.u[:, 0], 0.25, rtol=1e-5)
+
+
+MID_SOLVE = textwrap.dedent("""
+    import casadi as ca
+    from ocpkit.dynamics import Model
+    from ocpkit.ocp import OCP, MultipleShooting
+    m = Model(["pos", "vel"], ["force"], ode=lambda x, u, p: ca.vertcat(x["vel"], u["force"]))
+    o = OCP(m, 2.0); o.initial_state([0, 0]); o.final_state([0.5, 0])
+    # finite at the start; the optimum pushes pos to 1, where the gradient of sqrt is inf
+    o.minimize(running=lambda x, u: 0.01 * u["force"] ** 2 - 100 * x["pos"]
+               - ca.sqrt(1 - x["pos"] ** 2))
+    s = o.solve(MultipleShooting(N=10), solver="fatrop")
+    print(s.success)
+""")
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "fatrop hangs when its Hessian turns NaN mid-solve: its inertia correction "
+    "(IpSearchDirImpl::compute_search_dir) has no bound, ignores max_iter and signals, and "
+    "CasADi's fatrop interface calls no iteration callback; the start-point guard cannot see "
+    "it coming. Not fixed yet (a process-level watchdog would be needed)."))
+def test_fatrop_nan_hessian_mid_solve_returns():
+    proc = subprocess.run([sys.executable, "-c", MID_SOLVE], capture_output=True, text=True,
+                          timeout=10)
+    assert proc.stdout.strip().splitlines()[-1] == "False"
