@@ -21,6 +21,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from .store import atomic_write
 from .worker import RECORD_FIELDS
 
 __all__ = [
@@ -99,8 +100,7 @@ def markdown_table(records: Iterable[Mapping[str, Any]], times: bool = True) -> 
 def write_csv(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
     """Every field of every record as CSV (lists and dicts JSON-encoded)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="", encoding="utf-8") as fh:
+    with atomic_write(path, newline="") as fh:  # two studies writing at once: one whole file
         writer = csv.writer(fh)
         writer.writerow(RECORD_FIELDS)
         for r in _sorted(records):
@@ -322,5 +322,6 @@ def write_report(
         lines += ["", "## Failures", ""]
         lines += [f"- {r['problem']} {r['method']} N={r['N']} {r['solver']}: {r.get('status')}: "
                   f"{str(r.get('reason') or '')[:300]}" for r in failures]
-    paths["markdown"].write_text("\n".join(lines) + "\n", encoding="utf-8")
+    with atomic_write(paths["markdown"]) as fh:
+        fh.write("\n".join(lines) + "\n")
     return paths

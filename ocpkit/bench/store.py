@@ -24,7 +24,7 @@ from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any, TextIO
 
-__all__ = ["ResultStore", "StoreWarning", "to_jsonable"]
+__all__ = ["ResultStore", "StoreWarning", "to_jsonable", "atomic_write"]
 
 
 class StoreWarning(UserWarning):
@@ -46,6 +46,24 @@ def to_jsonable(value: Any) -> Any:
     if isinstance(value, float):
         return value if math.isfinite(value) else None
     return str(value)
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | os.PathLike[str], newline: str | None = None) -> Iterator[TextIO]:
+    """Open a temporary file beside `path` for writing text; rename it over `path` when the
+    block ends without an error. Readers (and a concurrent writer) see the old file or the
+    new one, never a mix."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline=newline) as fh:
+            yield fh
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
 
 
 class ResultStore:

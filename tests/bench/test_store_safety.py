@@ -113,3 +113,19 @@ def test_the_lock_is_released_after_a_study(tmp_path):
         assert lock.read_text().strip() == f"pid {os.getpid()}"
     with open(lock) as fh:  # free again
         fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+
+def test_atomic_write_leaves_the_old_file_on_error(tmp_path):
+    from ocpkit.bench.store import atomic_write
+
+    path = tmp_path / "results.md"
+    path.write_text("old\n")
+    with pytest.raises(RuntimeError):
+        with atomic_write(path) as fh:
+            fh.write("half of the new")
+            raise RuntimeError("killed")
+    assert path.read_text() == "old\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["results.md"]
+    with atomic_write(path) as fh:
+        fh.write("new\n")
+    assert path.read_text() == "new\n"
