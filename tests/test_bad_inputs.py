@@ -8,6 +8,8 @@ the table with every new public argument.
 
 from __future__ import annotations
 
+import re
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -631,3 +633,23 @@ def test_wind_at_a_nan_position_is_nan_inside_a_rollout():
     out = disturbance(0.0, np.array([[0.5, 0.5, 0, 0], [NAN, 0.5, 0, 0]]))
     np.testing.assert_allclose(out[0], [0.5, 0.0])
     assert np.isnan(out[1]).all()
+
+
+# -- the command line (values the parser lets through; the parser's own checks are tested
+#    with the CLI) ---------------------------------------------------------------------
+@pytest.mark.parametrize("extra, match", [
+    (["--alpha", "nan"], r"parameter 'alpha' must be finite"),
+    (["--alpha", "inf"], r"parameter 'alpha' must be finite"),
+    (["--N", "0"], r"`N` must be >= 1"),
+    (["--N", "-3"], r"`N` must be >= 1"),
+    (["--solver", "snopt"], r"unknown `solver` 'snopt'"),
+    (["--method", "dc", "--degree", "0"], r"`degree` must be >= 1"),
+    (["--method", "dc", "--degree", "99"], r"`degree` must be <= 9"),
+    (["--method", "ss", "--solver", "fatrop"], r"fatrop needs a stage-wise NLP"),
+])
+def test_cli_bad_values_exit_2_naming_the_argument(extra, match, capsys):
+    from ocpkit.cli import main
+
+    assert main(["solve", "unicycle", "--no-resim", *extra]) == 2
+    err = capsys.readouterr().err
+    assert re.search(match, err), err
