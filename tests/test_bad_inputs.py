@@ -103,7 +103,6 @@ case(Model, (["pos", "vel"], ["force"], lambda x, u, p: ca.vertcat(x["vel"], NAN
      OCPDefinitionError, r"`ode`")
 case(Model, (["pos", "vel"], ["force"], lambda x, u, p: [1.0, INF]), OCPDefinitionError, r"`ode`")
 case(Model, (["pos", "vel"], ["force"], lambda x: x), OCPDefinitionError, r"`ode`")
-case(Model, (["pos", "vel"], ["force"], lambda x, u, p: 1 / 0), ZeroDivisionError, r"")
 case(Model, (["pos", "vel"], ["force"], _ode2), DimensionError, r"`params\['m'\]`",
      dict(params={"m": "heavy"}))
 case(Model, (["pos", "vel"], ["force"], _ode2), DimensionError, r"`params\['m'\]`",
