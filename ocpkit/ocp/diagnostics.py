@@ -60,6 +60,15 @@ def violations(nlp: "NLP", w: np.ndarray, g: np.ndarray, bounds, tol: float = VI
     return out, worst
 
 
+def _trajectory(nlp: "NLP", w: np.ndarray, pv: np.ndarray) -> list[np.ndarray]:
+    """`NLP.trajectory`, or NaN trajectories when it cannot be evaluated at `w` (an
+    integrator that fails on a NaN state): the solution then reports, not raises."""
+    try:
+        return nlp.trajectory(w, pv)
+    except RuntimeError:
+        return [np.full(nlp.traj.size_out(i), np.nan) for i in range(nlp.traj.n_out())]
+
+
 def _word(value: float) -> str:
     return "NaN" if np.isnan(value) else "inf"
 
@@ -87,7 +96,7 @@ def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: 
         u = vals[nX:nX + model.nu * N].reshape(N, model.nu)
         tf = float(vals[-1])
     else:
-        outs = nlp.trajectory(w, pv)
+        outs = _trajectory(nlp, w, pv)
         x = np.asarray(outs[0]).T.reshape(N + 1, model.nx)
         u = np.asarray(outs[1]).T.reshape(N, model.nu)
         tf = float(outs[2].reshape(-1)[0])
@@ -98,11 +107,11 @@ def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: 
         u_points = (nlp.control_roots.copy(), vals)
     t = tf * nlp.node_tau
     found, worst = violations(nlp, w, g, bounds) if res is not None else ([], float("nan"))
-    found = list(stats.get("nonfinite", ())) + found  # from the start-point guard
-    if found and not np.isfinite(found[0].amount):
-        worst = float("inf")
     if res is not None and not np.isfinite(cost):
         found.insert(0, Violation(f"the cost is {_word(cost)}", float("inf")))
+        worst = float("inf")
+    found = list(stats.get("nonfinite", ())) + found  # from the start-point guard
+    if found and not np.isfinite(found[0].amount):
         worst = float("inf")
     finite = res is not None and bool(np.isfinite(cost) and np.isfinite(worst))
     success = bool(stats.get("success", False)) and error is None and finite

@@ -166,9 +166,12 @@ def check_start(nlp: "NLP", w0: np.ndarray, pv: np.ndarray,
     lo, hi = guard.window(lbx, ubx)
     w = np.clip(np.asarray(w0, dtype=float), lo, hi)
     pv = np.asarray(pv, dtype=float)
-    if guard.grad.finite(w, pv) and (guard.hess is None or guard.hess.finite(w, pv)):
-        return None  # the common case, in a few microseconds
-    outs = guard.grad(w, pv)
+    try:
+        if guard.grad.finite(w, pv) and (guard.hess is None or guard.hess.finite(w, pv)):
+            return None  # the common case, in a few microseconds
+        outs = guard.grad(w, pv)
+    except RuntimeError as exc:  # an integrator that fails on NaN (CVODES), say
+        return _unevaluable(nlp, w, exc)
     f, g, dl = outs["f"], outs["g"], outs["grad_gamma_x"]
     values_ok = bool(np.isfinite(f).all() and np.isfinite(g).all())
     bad_grad = ~np.isfinite(dl)
@@ -192,6 +195,19 @@ def check_start(nlp: "NLP", w0: np.ndarray, pv: np.ndarray,
             named.append(Violation(f"{what} of the Lagrangian in {label} is not finite",
                                    float("inf")))
     result = {"x": w, "f": f, "g": g, "lam_x": np.zeros(nlp.maps.nw), "lam_g": np.zeros(ng)}
+    stats = {"success": False, "return_status": "Invalid_Number_Detected", "iter_count": 0,
+             "nonfinite": named, "guard": True}
+    return result, stats
+
+
+def _unevaluable(nlp: "NLP", w: np.ndarray, exc: RuntimeError) -> tuple[dict, dict]:
+    """The guard's result when the NLP's functions raise at the start point."""
+    lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
+    reason = lines[-1] if lines else type(exc).__name__
+    named = [Violation(f"the cost and constraints cannot be evaluated at the start point "
+                       f"({reason[:200]})", float("inf"))]
+    result = {"x": w, "f": np.full(1, np.nan), "g": np.full(nlp.maps.ng, np.nan),
+              "lam_x": np.zeros(nlp.maps.nw), "lam_g": np.zeros(nlp.maps.ng)}
     stats = {"success": False, "return_status": "Invalid_Number_Detected", "iter_count": 0,
              "nonfinite": named, "guard": True}
     return result, stats

@@ -148,3 +148,23 @@ def test_fatrop_nan_hessian_mid_solve_returns():
     proc = subprocess.run([sys.executable, "-c", MID_SOLVE], capture_output=True, text=True,
                           timeout=10)
     assert proc.stdout.strip().splitlines()[-1] == "False"
+
+
+@pytest.mark.parametrize("transcription, solver", [
+    (lambda: MultipleShooting(N=3, integrator="cvodes"), "fatrop"),
+    (lambda: MultipleShooting(N=3, integrator="cvodes"), "ipopt"),
+    (lambda: __import__("ocpkit.ocp", fromlist=["SingleShooting"]).SingleShooting(
+        N=3, integrator="cvodes"), "ipopt"),
+], ids=["ms-cvodes-fatrop", "ms-cvodes-ipopt", "ss-cvodes-ipopt"])
+def test_an_integrator_that_fails_on_nan_is_reported_not_raised(transcription, solver):
+    m = Model(["pos", "vel"], ["force"],
+              ode=lambda x, u, p: ca.vertcat(x["vel"], ca.sqrt(-1 - x["pos"] ** 2)))
+    o = OCP(m, 2.0)
+    o.initial_state([0, 0])
+    o.final_state([1, 0])
+    o.minimize(running=lambda x, u: u["force"] ** 2)
+    sol = o.solve(transcription(), solver=solver)
+    assert not sol.success and sol.status == "Invalid_Number_Detected"
+    assert sol.violations[0].name.startswith("the cost and constraints cannot be evaluated")
+    assert "CV_FIRST_RHSFUNC_ERR" in sol.violations[0].name
+    assert sol.stats.iterations == 0
