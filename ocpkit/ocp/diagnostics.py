@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .sanitize import restore_nonfinite
 from .solution import Solution, SolveStats, Violation
 
 if TYPE_CHECKING:
@@ -82,6 +83,8 @@ def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: 
         w = np.asarray(res["x"]).ravel()
         g = np.asarray(res["g"]).ravel()
         cost = float(np.asarray(res["f"]).reshape(-1)[0])
+        if nlp.preset is not None and nlp.preset.plugin == "fatrop":  # its NaN sentinel
+            g, cost = restore_nonfinite(g), float(restore_nonfinite(np.array([cost]))[0])
         lam_x = np.asarray(res["lam_x"]).ravel()
         lam_g = np.asarray(res["lam_g"]).ravel()
     else:

@@ -23,6 +23,7 @@ import threading
 import casadi as ca
 import numpy as np
 
+from .sanitize import SENTINEL, restore_nonfinite
 from .solution import Violation
 
 if TYPE_CHECKING:
@@ -82,7 +83,8 @@ class _Eval:
             if pv.size:
                 self.ins["p"][:] = pv
             self.run()
-            return all(np.isfinite(o).all() for o in self.outs)
+            return all(np.isfinite(o).all() and not (np.abs(o) >= SENTINEL).any()
+                       for o in self.outs)
 
 
 class _Guard:
@@ -172,7 +174,8 @@ def check_start(nlp: "NLP", w0: np.ndarray, pv: np.ndarray,
         outs = guard.grad(w, pv)
     except RuntimeError as exc:  # an integrator that fails on NaN (CVODES), say
         return _unevaluable(nlp, w, exc)
-    f, g, dl = outs["f"], outs["g"], outs["grad_gamma_x"]
+    f, g = restore_nonfinite(outs["f"]), restore_nonfinite(outs["g"])  # fatrop's sentinel
+    dl = outs["grad_gamma_x"]
     values_ok = bool(np.isfinite(f).all() and np.isfinite(g).all())
     bad_grad = ~np.isfinite(dl)
     if guard.hess is None:  # IPOPT and SQP never step in a fixed variable

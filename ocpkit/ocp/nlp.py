@@ -24,6 +24,7 @@ import numpy as np
 
 from .fastcall import BufferedCall
 from .quiet import build_nlpsol, no_banner
+from .sanitize import sanitized_problem
 
 __all__ = ["NLPBuilder", "NLP", "VarBlock", "ConBlock"]
 
@@ -147,6 +148,8 @@ class NLPBuilder:
         if equality_flags:
             opts["equality"] = [bool(e) for e in maps.equality]
         problem = {"x": w, "f": self.f, "g": g, "p": self.p}
+        if plugin == "fatrop":  # a NaN cost at a trial point is rejected (see sanitize.py)
+            problem = sanitized_problem(problem)
         solver = build_nlpsol(name, plugin, problem, opts)
         source = problem
         if jit:

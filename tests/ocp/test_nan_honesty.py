@@ -124,15 +124,44 @@ def test_no_false_alarm_where_the_solver_pushes_off_a_bound():
     np.testing.assert_allclose(sol.u[:, 0], 0.25, rtol=1e-5)
 
 
-MID_SOLVE = textwrap.dedent("""
+COST_NAN_MID_SOLVE = textwrap.dedent("""
+    import json, time
     import casadi as ca
     from ocpkit.dynamics import Model
     from ocpkit.ocp import OCP, MultipleShooting
     m = Model(["pos", "vel"], ["force"], ode=lambda x, u, p: ca.vertcat(x["vel"], u["force"]))
     o = OCP(m, 2.0); o.initial_state([0, 0]); o.final_state([0.5, 0])
-    # finite at the start; the optimum pushes pos to 1, where the gradient of sqrt is inf
+    # finite at the start; the optimum pushes pos past 1, where sqrt(1 - pos^2) is NaN
     o.minimize(running=lambda x, u: 0.01 * u["force"] ** 2 - 100 * x["pos"]
                - ca.sqrt(1 - x["pos"] ** 2))
+    o.build(MultipleShooting(N=10), solver="fatrop")
+    t0 = time.perf_counter()
+    s = o.solve(MultipleShooting(N=10), solver="fatrop")
+    print(json.dumps({"seconds": time.perf_counter() - t0, "success": s.success,
+                      "status": s.status, "violations": [v.name for v in s.violations]}))
+""")
+
+
+def test_fatrop_with_a_nan_cost_mid_solve_returns_and_says_so():
+    # It used to spin forever in fatrop's inertia correction (see ocpkit/ocp/sanitize.py).
+    proc = subprocess.run([sys.executable, "-c", COST_NAN_MID_SOLVE], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["seconds"] < 2.0
+    assert out["success"] is False and out["status"] == "Invalid_Number_Detected"
+    assert out["violations"][0] == "the cost is NaN"
+
+
+MID_SOLVE = textwrap.dedent("""
+    import casadi as ca
+    from ocpkit.dynamics import Model
+    from ocpkit.ocp import OCP, MultipleShooting
+    m = Model(["pos", "vel"], ["force"],
+              ode=lambda x, u, p: ca.vertcat(x["vel"], u["force"] + 0.1 * ca.sqrt(1.5 - x["pos"] ** 2)))
+    o = OCP(m, 2.0); o.initial_state([0, 0]); o.final_state([0.5, 0])
+    # finite at the start; the steps push pos past sqrt(1.5), where the dynamics are NaN
+    o.minimize(running=lambda x, u: 0.01 * u["force"] ** 2 - 100 * x["pos"])
     s = o.solve(MultipleShooting(N=10), solver="fatrop")
     print(s.success)
 """)
@@ -140,11 +169,11 @@ MID_SOLVE = textwrap.dedent("""
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "fatrop hangs when its Hessian turns NaN mid-solve: its inertia correction "
+    "fatrop hangs when its dynamics turn NaN mid-solve: its inertia correction "
     "(IpSearchDirImpl::compute_search_dir) has no bound, ignores max_iter and signals, and "
-    "CasADi's fatrop interface calls no iteration callback; the start-point guard cannot see "
-    "it coming. Not fixed yet (a process-level watchdog would be needed)."))
-def test_fatrop_nan_hessian_mid_solve_returns():
+    "CasADi's fatrop interface calls no iteration callback; only the cost is sanitized "
+    "(ocpkit/ocp/sanitize.py). Not fixed yet."))
+def test_fatrop_nan_dynamics_mid_solve_returns():
     proc = subprocess.run([sys.executable, "-c", MID_SOLVE], capture_output=True, text=True,
                           timeout=10)
     assert proc.stdout.strip().splitlines()[-1] == "False"
