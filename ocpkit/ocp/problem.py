@@ -18,10 +18,10 @@ from numpy.typing import ArrayLike, NDArray
 from .._validation import as_vector, call_user, check_bool, check_bounds_pair, check_name
 from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError, OptionError
+from .checks import check_cost_term, parameter_value
 from .guess import Guess, repair_guess, resolve_guess, straight_line_guess
 from .horizon import FixedTime, FreeTime, as_horizon
 from .nlp import NLP, NLPBuilder
-from .checks import check_cost_term, parameter_value
 from .relations import Rows, check_symbols, parse_relations, stack_rows
 from .solution import Solution
 from .solvers import is_option_error, resolve_options, solver_preset
