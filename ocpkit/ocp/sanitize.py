@@ -15,10 +15,12 @@ diagnostics name it; the start-point guard treats it as NaN too. P1 (N = 50): ab
 more solve time (``benchmarks/unicycle.py``).
 
 Not covered: NaN in the constraints (the dynamics) mid-solve, and NaN in the derivatives
-only. Sanitizing the constraint rows the same way made P1's fatrop solve 20 to 45 % slower
-and its build 3 times longer, and fatrop raised at once on some problems, so it is not
-done; such a problem can still hang fatrop (`tests/ocp/test_nan_honesty.py` keeps the
-case as a strict xfail).
+only. Sanitizing every constraint row the same way made P1's fatrop solve 20 to 45 %
+slower and its build 3 times longer, and fatrop raised at once on some problems (its
+structure detection); sanitizing only ``F`` in the gap rows ``x_next - F(x, u)`` ended 8 of
+9 test problems that hang, but cost 10 to 19 % of P1's solve time. Neither is done; such a
+problem can still hang fatrop (`tests/ocp/test_nan_honesty.py` keeps the case as a strict
+xfail).
 """
 
 from __future__ import annotations
