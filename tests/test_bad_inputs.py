@@ -620,7 +620,8 @@ def test_the_table_is_large():
     lambda: sim(dt=1e300, controller=lambda t, x: np.ones(2)),
 ], ids=["rollout", "simulate"])
 def test_an_overflowing_simulation_warns(run):
-    with pytest.warns(RuntimeWarning, match=r"not finite from step \d+.*`dt`"):
+    with np.errstate(over="ignore", invalid="ignore"), \
+            pytest.warns(RuntimeWarning, match=r"not finite from step \d+.*`dt`"):
         out = run()
     assert not np.isfinite(out.x).all()
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ocpkit.bench import ResultStore
-from ocpkit.bench.store import to_jsonable
+from ocpkit.bench.store import StoreWarning, to_jsonable
 
 
 def test_append_and_load_round_trip(tmp_path):
@@ -25,11 +25,13 @@ def test_a_line_cut_by_a_kill_is_skipped_and_the_next_record_starts_a_new_line(t
     store.append({"key": "a", "v": 1})
     with open(store.path, "a") as fh:
         fh.write('{"key": "b", "v"')  # killed mid-write
-    assert list(store.load()) == ["a"]
+    with pytest.warns(StoreWarning, match="line 2: skipped"):
+        assert list(store.load()) == ["a"]
     store.append({"key": "c", "v": 3})
     lines = store.path.read_text().splitlines()
     assert lines[-1] == '{"key": "c", "v": 3}'
-    assert list(store.load()) == ["a", "c"]
+    with pytest.warns(StoreWarning, match="line 2: skipped"):
+        assert list(store.load()) == ["a", "c"]
 
 
 def test_last_record_of_a_key_wins(tmp_path):
