@@ -31,7 +31,7 @@ def check_cost_term(expr: ca.SX, what: str, args: tuple, p: ca.SX) -> None:
 def _has_nonfinite_constant(expr: ca.SX) -> bool:
     """Whether the SX graph of `expr` holds a NaN or inf constant (``inf * u``, say)."""
     stack, seen = [expr], 0
-    while stack and seen < 10000:  # a bounded walk: cost terms are small
+    while stack and seen < 2000:  # a bounded walk (the start-point guard catches the rest)
         e = stack.pop()
         seen += 1
         if e.is_constant():

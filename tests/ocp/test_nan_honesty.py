@@ -197,3 +197,24 @@ def test_an_integrator_that_fails_on_nan_is_reported_not_raised(transcription, s
     assert sol.violations[0].name.startswith("the cost and constraints cannot be evaluated")
     assert "CV_FIRST_RHSFUNC_ERR" in sol.violations[0].name
     assert sol.stats.iterations == 0
+
+
+def test_the_sanitized_cost_equals_the_cost_where_it_is_finite():
+    from ocpkit.ocp.sanitize import SENTINEL, restore_nonfinite, sanitized_problem
+
+    w = ca.SX.sym("w", 3)
+    f = ca.sqrt(1 - w[0] ** 2) + w[1] ** 2 * w[2] + ca.log(w[2])
+    g = ca.vertcat(w[0] + w[1], w[2] - w[0] ** 2)
+    san = sanitized_problem({"x": w, "f": f, "g": g, "p": ca.SX(0, 1)})
+    raw_fn = ca.Function("raw", [w], [f, ca.gradient(f, w), ca.hessian(f, w)[0]])
+    san_fn = ca.Function("san", [w], [san["f"], ca.gradient(san["f"], w),
+                                      ca.hessian(san["f"], w)[0]])
+    rng = np.random.default_rng(11)
+    for point in rng.uniform([-0.9, -2.0, 0.1], [0.9, 2.0, 3.0], size=(20, 3)):
+        for a, b in zip(raw_fn(point), san_fn(point)):
+            np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-14, atol=0)
+    assert san["g"] is g  # constraints untouched
+    # where the cost is NaN the sanitized cost is the sentinel, which reads as NaN again
+    value = float(san_fn([1.5, 0.0, 1.0])[0])
+    assert value == SENTINEL
+    assert np.isnan(restore_nonfinite(np.array([value, 1.0]))).tolist() == [True, False]
