@@ -12,6 +12,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from scipy.linalg import expm
+from .._validation import as_vector, check_bool
+from ..dynamics.model import Model
+from .base import as_states, check_model, check_params, check_time, check_weights, solve_care
 
 from .._validation import as_vector, check_positive
 from ..dynamics.model import Model
@@ -101,7 +104,7 @@ class LQR:
         self.x_ref = as_vector(x_ref, model.nx, "x_ref")
         self.u_ref = as_vector(u_ref, model.nu, "u_ref")
         self.Q, self.R = check_weights(Q, R, model.nx, model.nu)
-        self.saturate = bool(saturate)
+        self.saturate = check_bool(saturate, "saturate")
         self.u_lower, self.u_upper = model.control_bounds_arrays()
         self.discrete = bool(discrete)
         if self.discrete and dt is None:
@@ -109,7 +112,7 @@ class LQR:
         if not self.discrete and dt is not None:
             raise ValueError("`dt` only applies with `discrete=True`")
         self.dt = None if dt is None else check_positive(dt, "dt")
-        self.A, self.B = model.linearize(self.x_ref, self.u_ref, p=params)
+        self.A, self.B = model.linearize(self.x_ref, self.u_ref, p=check_params(params, model))
         self.Ad = self.Bd = None
         if self.discrete:
             self.Ad, self.Bd = zoh_discretize(self.A, self.B, self.dt)
@@ -130,6 +133,7 @@ class LQR:
         -------
         u : ndarray, shape (nu,) or (R, nu)
         """
+        check_time(t)
         X, single = as_states(x, self.model.nx)
         U = self.u_ref - (X - self.x_ref) @ self.K.T
         if self.saturate:

@@ -12,6 +12,8 @@ from typing import Any
 
 import casadi as ca
 
+from ..errors import OCPDefinitionError
+
 __all__ = ["build_mx"]
 
 
@@ -21,6 +23,12 @@ def build_mx(model: Any) -> None:
     p, d = ca.MX.sym("p", model.np), ca.MX.sym("d", model.nd)
     xdot = model._call_ode(x, u, p, d)
     ins, names = [x, u, p, d], ["x", "u", "p", "d"]
+    free = [str(s) for s in ca.symvar(xdot) if not any(ca.depends_on(s, a) for a in ins if a.numel())]
+    if free:
+        raise OCPDefinitionError(
+            f"`ode` uses symbols that are not the model's states, controls, parameters or "
+            f"disturbances: {free} (declare them as `params`, or build the ode from the given "
+            f"views x, u, p)")
     f = ca.Function(f"{model.name}_ode", ins, [xdot], names, ["xdot"])
     jac = ca.Function(f"{model.name}_jac", ins, [ca.jacobian(xdot, x), ca.jacobian(xdot, u)],
                       names, ["A", "B"])

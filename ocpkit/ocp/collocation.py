@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import check_int
+from .._validation import check_bool, check_int
 from ..errors import OCPDefinitionError
 from .globals import Globals
 from .nlp import PRIO_AUX, PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
@@ -108,10 +108,11 @@ class DirectCollocation(Transcription):
         self.degree = check_int(degree, "degree", 1)
         if self.degree > MAX_DEGREE:
             raise OCPDefinitionError(f"`degree` must be <= {MAX_DEGREE}, got {degree}")
-        if scheme not in SCHEMES:
+        if not isinstance(scheme, str) or scheme not in SCHEMES:
             raise OCPDefinitionError(
                 f"`scheme` must be one of {', '.join(map(repr, SCHEMES))}, got {scheme!r}")
         self.scheme = scheme
+        path_at_collocation = check_bool(path_at_collocation, "path_at_collocation")
         if path_at is None:
             path_at = "nodes+points" if path_at_collocation else "points"
         elif path_at not in PATH_AT:
@@ -122,7 +123,7 @@ class DirectCollocation(Transcription):
                 f"`path_at_collocation=True` contradicts `path_at={path_at!r}`: give one")
         self.path_at = path_at
         self.path_at_collocation = path_at != "nodes"
-        if controls not in ("collocated", "constant"):
+        if not isinstance(controls, str) or controls not in ("collocated", "constant"):
             raise OCPDefinitionError(
                 f"`controls` must be 'collocated' or 'constant', got {controls!r}")
         self.controls = controls

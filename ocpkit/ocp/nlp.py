@@ -15,6 +15,7 @@ fatrop. The vocabulary (variables, ``subject_to``, parameters) is Opti's.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -22,6 +23,8 @@ import casadi as ca
 import numpy as np
 
 from .fastcall import BufferedCall
+from .quiet import build_nlpsol, no_banner
+from .sanitize import sanitized_problem
 from .scaling import objective_scaling, wrap_call
 
 __all__ = ["NLPBuilder", "NLP", "VarBlock", "ConBlock"]
@@ -151,19 +154,27 @@ class NLPBuilder:
         opts = dict(options)
         if equality_flags:
             opts["equality"] = [bool(e) for e in maps.equality]
+        problem = {"x": w, "f": self.f, "g": g, "p": self.p}
+        if plugin == "fatrop":  # a NaN cost at a trial point is rejected (see sanitize.py)
+            problem = sanitized_problem(problem)
         # fatrop scales no objective: it solves ``s * f``, ``s`` a last parameter (`.scaling`).
         scaling = objective_scaling(self.f, w, self.p, plugin)
-        problem = {"x": w, "f": self.f, "g": g, "p": self.p} if scaling is None else {
-            "x": w, "f": scaling.sym * self.f, "g": g, "p": ca.vertcat(self.p, scaling.sym)}
-        solver = ca.nlpsol(name, plugin, problem, opts)
+        if scaling is not None:
+            problem = {**problem, "f": scaling.sym * problem["f"],
+                       "p": ca.vertcat(self.p, scaling.sym)}
+        solver = build_nlpsol(name, plugin, problem, opts)
         source = problem
         if jit:
             from .jit import compiled_source
 
             library = compiled_source(solver, name)
             if library is not None:
-                source = library
-                solver = ca.nlpsol(name, plugin, library, opts)
+                try:
+                    solver, source = build_nlpsol(name, plugin, library, opts), library
+                except RuntimeError as exc:  # a library without the functions, say
+                    warnings.warn(f"jit=True: the compiled library cannot be used "
+                                  f"({str(exc).strip().splitlines()[-1][:200]}); using "
+                                  "interpreted functions", RuntimeWarning, stacklevel=4)
         outs = [X, U, tf]
         if self.control_points is not None:
             outs.append(self.control_points[1])
@@ -385,7 +396,7 @@ class NLP:
             opts[plugin] = inner
             if plugin == "ipopt":  # reuse the derivative functions the main instance made
                 opts.update(_derivative_options(self.solver))
-            self._warm = ca.nlpsol(self.solver.name() + "_warm", plugin, self.source, opts)
+            self._warm = build_nlpsol(self.solver.name() + "_warm", plugin, self.source, opts)
         return self._warm
 
     def call(self, inputs: dict[str, np.ndarray], *, warm: bool = False) -> tuple[dict, dict]:
@@ -409,6 +420,8 @@ class NLP:
         caller = self._calls.get(warm)
         if caller is None or caller.fn is not solver:
             caller = self._calls[warm] = wrap_call(BufferedCall(solver), self.scaling)
+            with no_banner(self.preset is not None and self.preset.plugin == "sqpmethod"):
+                return caller(inputs)  # the first call makes the call memory (and qpOASES)
         return caller(inputs)
 
     def trajectory(self, w: np.ndarray, pv: np.ndarray) -> list[np.ndarray]:

@@ -18,16 +18,18 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import as_vector, check_name
+from .._validation import as_vector, check_bool, check_bounds_pair, check_name
+from .._validation import call_user as call_checked
 from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError, OptionError
+from .checks import check_cost_term, parameter_value
 from .session import build as build_nlp
 from .session import other_mesh_duals, repaired_guess, start_point
 from .guess import Guess, straight_line_guess
 from .horizon import FixedTime, FreeTime, as_horizon
 from .nlp import NLP
 from .refine import Refinement
-from .relations import Rows, parse_relations
+from .relations import Rows, check_symbols, parse_relations
 from .sampling import attach_sampling
 from .solution import Solution
 from .solvers import is_option_error
@@ -118,15 +120,7 @@ class OCP:
 
     @staticmethod
     def _pair(lower: float, upper: float, what: str) -> tuple[float, float]:
-        try:
-            lo, hi = float(lower), float(upper)
-        except (TypeError, ValueError):
-            raise OCPDefinitionError(f"`{what}` bounds must be numbers, got {lower!r}, {upper!r}") from None
-        if np.isnan(lo) or np.isnan(hi):
-            raise OCPDefinitionError(f"`{what}` bounds must not be NaN")
-        if lo > hi:
-            raise OCPDefinitionError(f"`{what}`: lower bound {lo} > upper bound {hi}")
-        return lo, hi
+        return check_bounds_pair(lower, upper, what)
 
     def bound_state(self, name: str, lower: float = -np.inf, upper: float = np.inf) -> None:
         """Bound state `name` at every node: ``lower <= x[name] <= upper``."""
@@ -157,8 +151,7 @@ class OCP:
         `set_parameter` then changes the model's value without a rebuild.
         """
         self._terms.check_new_name(name, "parameter", self._params)
-        arr = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
-        vec = as_vector(arr, arr.size, f"parameter {name!r} value")
+        vec = parameter_value(value, name)
         if name in self.model.param_names:  # replaces the model's parameter in the dynamics
             self._terms.replace_parameter(name, vec.size)
         sym = ca.SX.sym(name, vec.size)
@@ -242,7 +235,8 @@ class OCP:
     def _scalar(self, fn: Callable, args: tuple, what: str) -> ca.SX:
         if not callable(fn):
             raise OCPDefinitionError(f"`{what}` must be a function, got {type(fn).__name__}")
-        out = fn(*args)
+        node = what == "running"
+        out = call_checked(fn, args, what, "(x, u)" if node else "(xf, tf)")
         if isinstance(out, (int, float)) and not isinstance(out, bool):
             out = ca.SX(float(out))
         if not isinstance(out, (ca.SX, ca.DM)):
@@ -250,7 +244,16 @@ class OCP:
         out = ca.SX(out)
         if out.numel() != 1:
             raise OCPDefinitionError(f"`{what}` must return a scalar, got shape {out.shape}")
+        self._terms.check(f"{what} cost", out, node=node)  # ocp.t at the end: use tf
+        check_cost_term(out, what, args, self._known_symbols(node))
         return out
+
+    def _known_symbols(self, node: bool) -> ca.SX:
+        """The symbols a term may read besides its arguments: parameters, design variables,
+        and the time (at a node) or the integrals and x0 (at the end)."""
+        tm = self._terms
+        extra = [self._p_sym(), tm.v] + ([tm.t] if node else [tm.E, tm.x0])
+        return ca.vertcat(*[e for e in extra if e.numel()])
 
     def minimize(self, running: Callable | None = None, terminal: Callable | None = None) -> None:
         """Set the objective ``integral of running(x, u) dt + terminal(xf, tf)``.
@@ -275,7 +278,11 @@ class OCP:
         """Add a path constraint ``constraint(x, u)`` (a relation), enforced at every node."""
         if not callable(constraint):
             raise OCPDefinitionError("`constraint` must be a function of (x, u) returning a relation")
-        rows = parse_relations(constraint(*self._views()), f"path constraint {len(self._path)}")
+        what = f"path constraint {len(self._path)}"
+        rows = parse_relations(call_checked(constraint, self._views(), "constraint", "(x, u)"),
+                               what)
+        self._terms.check(what, rows.g, node=True)
+        check_symbols(what, rows.g, [self._x_sym, self._u_sym, self._known_symbols(True)])
         self._path.append(rows)
         self._version += 1
 
@@ -284,7 +291,11 @@ class OCP:
         if not callable(constraint):
             raise OCPDefinitionError("`constraint` must be a function of (xf, tf) returning a relation")
         xf = Named(self._xf_sym, self.model.state_names, "state")
-        rows = parse_relations(constraint(xf, self._tf_sym), f"final constraint {len(self._final_cons)}")
+        what = f"final constraint {len(self._final_cons)}"
+        rows = parse_relations(call_checked(constraint, (xf, self._tf_sym), "constraint",
+                                            "(xf, tf)"), what)
+        self._terms.check(what, rows.g, node=False)
+        check_symbols(what, rows.g, [self._xf_sym, self._tf_sym, self._known_symbols(False)])
         self._final_cons.append(rows)
         self._version += 1
 
@@ -316,6 +327,7 @@ class OCP:
         With ``measured_initial=True`` (`ocpkit.controllers.MPC`) every state is fixed at
         node 0 (values set at solve time) and path constraints skip node 0.
         """
+        check_bool(jit, "jit")
         return build_nlp(self, transcription, solver, solver_options, jit=jit,
                          measured_initial=measured_initial)
 
@@ -412,15 +424,20 @@ class OCP:
 
     def _solve_built(self, nlp: NLP, guess, build_time: float) -> Solution:
         from .diagnostics import make_solution
+        from .guard import check_start
 
         lbx, ubx, lbg, ubg = self._numbers(nlp)
         w0, duals = self._start(nlp, guess)
         pv = self._p_value()
         error = None
         t0 = time.perf_counter()
+        guarded = check_start(nlp, w0, pv, (lbx, ubx))
         try:
-            res, stats = nlp.call(dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv, **duals),
-                                  warm=bool(duals))
+            if guarded is not None:  # NaN or inf at the start point: no solver is started
+                res, stats = guarded
+            else:
+                res, stats = nlp.call(dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv,
+                                           **duals), warm=bool(duals))
         except RuntimeError as exc:
             msg = str(exc)
             if is_option_error(msg):

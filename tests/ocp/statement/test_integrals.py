@@ -121,8 +121,7 @@ def test_integral_of_a_vector_names_the_argument():
 def test_integral_in_a_running_cost_is_refused():
     ocp = OCP(_integrator(), horizon=1.0)
     E = ocp.integral(lambda x, u: u["u"] ** 2)
-    ocp.minimize(running=lambda x, u: E * x["y"])
     with pytest.raises(OCPDefinitionError, match="integrals have a value at the end only"):
-        ocp.solve(MultipleShooting(N=4))
+        ocp.minimize(running=lambda x, u: E * x["y"])  # refused where it is stated
     with pytest.raises(OCPDefinitionError, match="integrals have a value at the end only"):
         ocp.integral(lambda x, u: E)

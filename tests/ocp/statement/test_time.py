@@ -67,16 +67,15 @@ def test_tracking_sin_free_time_equals_opti(make, method, solver):
 
 def test_time_in_the_terminal_cost_says_use_tf():
     ocp = _ocp(3.0)
-    ocp.minimize(running=lambda x, u: u["force"] ** 2, terminal=lambda xf, tf: ocp.t * xf["pos"])
-    with pytest.raises(OCPDefinitionError, match="`ocp.t`.*`tf`"):
-        ocp.solve(MultipleShooting(N=4))
+    with pytest.raises(OCPDefinitionError, match="`ocp.t`.*`tf`"):  # refused where stated
+        ocp.minimize(running=lambda x, u: u["force"] ** 2,
+                     terminal=lambda xf, tf: ocp.t * xf["pos"])
 
 
 def test_time_in_a_final_constraint_says_use_tf():
     ocp = _ocp(3.0)
-    ocp.subject_to_final(lambda xf, tf: xf["pos"] <= ocp.t)
-    with pytest.raises(OCPDefinitionError, match="`ocp.t`.*`tf`"):
-        ocp.solve(MultipleShooting(N=4))
+    with pytest.raises(OCPDefinitionError, match="`ocp.t`.*`tf`"):  # refused where stated
+        ocp.subject_to_final(lambda xf, tf: xf["pos"] <= ocp.t)
 
 
 def test_a_problem_without_time_builds_no_time():

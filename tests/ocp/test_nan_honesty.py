@@ -1,0 +1,220 @@
+"""NaN is never success: the issue's reproducers, for every solver, in a subprocess with a
+timeout (a hang fails the test instead of freezing CI), and the diagnostics on NaN values."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from ocpkit.dynamics import Model
+from ocpkit.ocp import OCP, MultipleShooting
+from ocpkit.ocp.diagnostics import violations
+from ocpkit.ocp.guard import check_start, pushed_start
+
+REPRODUCER = textwrap.dedent("""
+    import json, sys, time
+    import casadi as ca
+    from ocpkit.dynamics import Model
+    from ocpkit.ocp import OCP, MultipleShooting
+    solver, integrator = sys.argv[1], sys.argv[2]
+    m = Model(["pos", "vel"], ["force"],
+              ode=lambda x, u, p: ca.vertcat(x["vel"], ca.sqrt(-1 - x["pos"] ** 2)))
+    o = OCP(m, 2.0); o.initial_state([0, 0]); o.final_state([1, 0])
+    o.minimize(running=lambda x, u: u["force"] ** 2)
+    kw = {} if integrator == "default" else {"integrator": integrator}
+    o.build(MultipleShooting(N=3, **kw), solver=solver)
+    t0 = time.perf_counter()
+    s = o.solve(MultipleShooting(N=3, **kw), solver=solver)
+    print(json.dumps({"seconds": time.perf_counter() - t0, "success": s.success,
+                      "status": s.status, "max_violation": s.stats.max_violation,
+                      "violations": [v.name for v in s.violations], "message": s.message}))
+""")
+
+
+@pytest.mark.parametrize("integrator", ["default", "rk4"])
+@pytest.mark.parametrize("solver", ["ipopt", "fatrop", "sqpmethod"])
+def test_nan_dynamics_fail_fast_and_named(solver, integrator):
+    # fatrop with Euler used to spin forever (ignoring SIGINT), with RK4 it reported success
+    # after 0 iterations with NaN constraints.
+    proc = subprocess.run([sys.executable, "-c", REPRODUCER, solver, integrator],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["seconds"] < 2.0
+    assert out["success"] is False
+    assert out["status"] == "Invalid_Number_Detected"
+    assert out["max_violation"] == float("inf")
+    assert any("continuity of vel at interval 0 is NaN" in v for v in out["violations"])
+    assert "NaN or inf at the start point" in out["message"]
+
+
+def _p():
+    m = Model(["pos", "vel"], ["force"], ode=lambda x, u, p: ca.vertcat(x["vel"], u["force"]))
+    o = OCP(m, 2.0)
+    o.initial_state([0, 0])
+    o.final_state([1, 0])
+    o.minimize(running=lambda x, u: u["force"] ** 2)
+    return o
+
+
+def test_violations_count_nan_as_infinite_and_name_it():
+    o = _p()
+    sol = o.solve(MultipleShooting(N=4))
+    assert sol.success
+    nlp = o.build(MultipleShooting(N=4))
+    bounds = o._numbers(nlp)
+    w = sol._w.copy()
+    g = np.asarray(nlp.solver.get_function("nlp_g")(w, np.zeros(0))).ravel()
+    found, worst = violations(nlp, w, g, bounds)
+    assert worst < 1e-6 and found == []
+    g[2] = np.nan
+    w[0] = np.inf
+    found, worst = violations(nlp, w, g, bounds)
+    assert worst == np.inf
+    names = [v.name for v in found]
+    assert f"{nlp.row_label(2)} is NaN" in names
+    assert any(n.endswith("the variable is inf") for n in names)
+    assert all(v.amount == np.inf for v in found[:2])
+
+
+def test_nan_cost_is_not_success():
+    # A cost that is NaN everywhere except where the solver never looks: the guard names it.
+    m = Model(["pos", "vel"], ["force"], ode=lambda x, u, p: ca.vertcat(x["vel"], u["force"]))
+    o = OCP(m, 2.0)
+    o.initial_state([0, 0])
+    o.final_state([1, 0])
+    o.minimize(running=lambda x, u: ca.log(-1 - u["force"] ** 2))
+    for solver in ("ipopt", "sqpmethod", "fatrop"):
+        sol = o.solve(MultipleShooting(N=3), solver=solver)
+        assert not sol.success
+        assert sol.violations[0].name.startswith("the cost is NaN")
+        assert sol.stats.iterations == 0
+
+
+def test_the_start_point_is_moved_inside_the_bounds_as_ipopt_moves_it():
+    lbx = np.array([0.0, -np.inf, 0.0, 1.0])
+    ubx = np.array([np.inf, np.inf, 1e-3, 1.0])
+    w = pushed_start(np.array([0.0, 5.0, 0.0, 3.0]), lbx, ubx)
+    # 0 -> 0.01 (push 1e-2 * max(1, |0|)); free unchanged; a narrow range: a 1e-2
+    # fraction of it; a fixed variable takes its value.
+    np.testing.assert_allclose(w, [1e-2, 5.0, 1e-5, 1.0])
+
+
+def test_no_false_alarm_where_the_solver_pushes_off_a_bound():
+    # sqrt(v) has an infinite derivative at v = 0, the guess; IPOPT starts at v >= 0.01.
+    m = Model(["pos"], ["v"], ode=lambda x, u, p: ca.vertcat(ca.sqrt(u["v"])))
+    o = OCP(m, 1.0)
+    o.initial_state([0.0])
+    o.final_state([0.5])
+    o.bound_control("v", 0.0, 4.0)
+    o.minimize(running=lambda x, u: u["v"] ** 2)
+    nlp = o.build(MultipleShooting(N=5))
+    lbx, ubx, _, _ = o._numbers(nlp)
+    w0 = np.zeros(nlp.maps.nw)
+    assert check_start(nlp, w0, np.zeros(0), (lbx, ubx)) is None
+    sol = o.solve(MultipleShooting(N=5))
+    assert sol.success
+    # v = (0.5 / 1)^2 = 0.25 keeps pos' = 0.5 constant: the least-effort control.
+    np.testing.assert_allclose(sol.u[:, 0], 0.25, rtol=1e-5)
+
+
+COST_NAN_MID_SOLVE = textwrap.dedent("""
+    import json, time
+    import casadi as ca
+    from ocpkit.dynamics import Model
+    from ocpkit.ocp import OCP, MultipleShooting
+    m = Model(["pos", "vel"], ["force"], ode=lambda x, u, p: ca.vertcat(x["vel"], u["force"]))
+    o = OCP(m, 2.0); o.initial_state([0, 0]); o.final_state([0.5, 0])
+    # finite at the start; the optimum pushes pos past 1, where sqrt(1 - pos^2) is NaN
+    o.minimize(running=lambda x, u: 0.01 * u["force"] ** 2 - 100 * x["pos"]
+               - ca.sqrt(1 - x["pos"] ** 2))
+    o.build(MultipleShooting(N=10), solver="fatrop")
+    t0 = time.perf_counter()
+    s = o.solve(MultipleShooting(N=10), solver="fatrop")
+    print(json.dumps({"seconds": time.perf_counter() - t0, "success": s.success,
+                      "status": s.status, "violations": [v.name for v in s.violations]}))
+""")
+
+
+def test_fatrop_with_a_nan_cost_mid_solve_returns_and_says_so():
+    # It used to spin forever in fatrop's inertia correction (see ocpkit/ocp/sanitize.py).
+    proc = subprocess.run([sys.executable, "-c", COST_NAN_MID_SOLVE], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["seconds"] < 2.0
+    assert out["success"] is False and out["status"] == "Invalid_Number_Detected"
+    assert out["violations"][0] == "the cost is NaN"
+
+
+MID_SOLVE = textwrap.dedent("""
+    import casadi as ca
+    from ocpkit.dynamics import Model
+    from ocpkit.ocp import OCP, MultipleShooting
+    m = Model(["pos", "vel"], ["force"],
+              ode=lambda x, u, p: ca.vertcat(x["vel"], u["force"] + 0.1 * ca.sqrt(1.5 - x["pos"] ** 2)))
+    o = OCP(m, 2.0); o.initial_state([0, 0]); o.final_state([0.5, 0])
+    # finite at the start; the steps push pos past sqrt(1.5), where the dynamics are NaN
+    o.minimize(running=lambda x, u: 0.01 * u["force"] ** 2 - 100 * x["pos"])
+    s = o.solve(MultipleShooting(N=10), solver="fatrop")
+    print(s.success)
+""")
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "fatrop hangs when its dynamics turn NaN mid-solve: its inertia correction "
+    "(IpSearchDirImpl::compute_search_dir) has no bound, ignores max_iter and signals, and "
+    "CasADi's fatrop interface calls no iteration callback; only the cost is sanitized "
+    "(ocpkit/ocp/sanitize.py). Not fixed yet."))
+def test_fatrop_nan_dynamics_mid_solve_returns():
+    proc = subprocess.run([sys.executable, "-c", MID_SOLVE], capture_output=True, text=True,
+                          timeout=10)
+    assert proc.stdout.strip().splitlines()[-1] == "False"
+
+
+@pytest.mark.parametrize("transcription, solver", [
+    (lambda: MultipleShooting(N=3, integrator="cvodes"), "fatrop"),
+    (lambda: MultipleShooting(N=3, integrator="cvodes"), "ipopt"),
+    (lambda: __import__("ocpkit.ocp", fromlist=["SingleShooting"]).SingleShooting(
+        N=3, integrator="cvodes"), "ipopt"),
+], ids=["ms-cvodes-fatrop", "ms-cvodes-ipopt", "ss-cvodes-ipopt"])
+def test_an_integrator_that_fails_on_nan_is_reported_not_raised(transcription, solver):
+    m = Model(["pos", "vel"], ["force"],
+              ode=lambda x, u, p: ca.vertcat(x["vel"], ca.sqrt(-1 - x["pos"] ** 2)))
+    o = OCP(m, 2.0)
+    o.initial_state([0, 0])
+    o.final_state([1, 0])
+    o.minimize(running=lambda x, u: u["force"] ** 2)
+    sol = o.solve(transcription(), solver=solver)
+    assert not sol.success and sol.status == "Invalid_Number_Detected"
+    assert sol.violations[0].name.startswith("the cost and constraints cannot be evaluated")
+    assert "CV_FIRST_RHSFUNC_ERR" in sol.violations[0].name
+    assert sol.stats.iterations == 0
+
+
+def test_the_sanitized_cost_equals_the_cost_where_it_is_finite():
+    from ocpkit.ocp.sanitize import SENTINEL, restore_nonfinite, sanitized_problem
+
+    w = ca.SX.sym("w", 3)
+    f = ca.sqrt(1 - w[0] ** 2) + w[1] ** 2 * w[2] + ca.log(w[2])
+    g = ca.vertcat(w[0] + w[1], w[2] - w[0] ** 2)
+    san = sanitized_problem({"x": w, "f": f, "g": g, "p": ca.SX(0, 1)})
+    raw_fn = ca.Function("raw", [w], [f, ca.gradient(f, w), ca.hessian(f, w)[0]])
+    san_fn = ca.Function("san", [w], [san["f"], ca.gradient(san["f"], w),
+                                      ca.hessian(san["f"], w)[0]])
+    rng = np.random.default_rng(11)
+    for point in rng.uniform([-0.9, -2.0, 0.1], [0.9, 2.0, 3.0], size=(20, 3)):
+        for a, b in zip(raw_fn(point), san_fn(point)):
+            np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-14, atol=0)
+    assert san["g"] is g  # constraints untouched
+    # where the cost is NaN the sanitized cost is the sentinel, which reads as NaN again
+    value = float(san_fn([1.5, 0.0, 1.0])[0])
+    assert value == SENTINEL
+    assert np.isnan(restore_nonfinite(np.array([value, 1.0]))).tolist() == [True, False]
