@@ -109,7 +109,7 @@ def dae_interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1)
             f"`integrator={integrator!r}` cannot hold a DAE here; use 'euler' or 'rk4' "
             f"(each stage's algebraic states become NLP variables) or DirectCollocation")
     model = spec.model
-    nx, nz, nv = model.nx, spec.nz, int(spec.v.numel())
+    nx, nz = model.nx, spec.nz
     stages = substeps * (1 if integrator == "euler" else 4)
     x, u = ca.SX.sym("x", nx), ca.SX.sym("u", model.nu)
     h, t0 = ca.SX.sym("h"), ca.SX.sym("t0")

@@ -127,8 +127,6 @@ _QPSOL_DEFAULTS = {
              "error_on_fail": False},
     "osqp": {"error_on_fail": False, "osqp": {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9,
                                                 "max_iter": 10000, "polish": True}},
-    "qrqp": {"error_on_fail": False, "print_iter": False, "print_header": False,
-             "print_info": False},
 }
 
 
