@@ -3,6 +3,7 @@
 from .collocation import DirectCollocation
 from .horizon import FixedTime, FreeTime
 from .problem import OCP
+from .phases import Trajectory, TrajectorySolution
 from .refine import Refinement
 from .shooting import MultipleShooting, SingleShooting
 from .solution import Solution, SolveStats, Violation
@@ -11,6 +12,8 @@ from .transcription import Transcription
 
 __all__ = [
     "OCP",
+    "Trajectory",
+    "TrajectorySolution",
     "FixedTime",
     "FreeTime",
     "Transcription",

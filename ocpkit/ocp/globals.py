@@ -41,6 +41,7 @@ class Globals:
         self.N, self.tau, self.spec, self.Ts, self.stagewise = N, tau, spec, Ts, stagewise
         nv, nx, nE = int(spec.v.numel()), spec.model.nx, spec.nE
         self.nv, self.nE = nv, nE
+        self.t0 = getattr(nlp, "t0", None)  # a phase's start time (`ocpkit.ocp.phases`)
         if nv and stagewise:
             self.vs = [nlp.variable(nv, "v", k, tau=tau[k], label="design variable", node=k,
                                     prio=PRIO_TIME) for k in range(N + 1)]
@@ -69,19 +70,24 @@ class Globals:
         return ca.horzcat(*[self.vs[k] for k in stages])
 
     def t(self, k: int):
-        """The time at node `k`: ``tau_k tf`` (a float for a fixed horizon; 0 when no term
-        reads the time, so that nothing is built for it)."""
+        """The time at node `k`: ``t0 + tau_k tf`` (``t0`` a phase's start time, else 0; a
+        float for a fixed horizon; 0 when no term reads the time, so that nothing is built
+        for it)."""
         if not self.spec.uses_time:
             return 0.0
         if self.Ts[0] is None:
-            return float(self.spec.tf_fixed) * float(self.tau[k])
-        return self.Ts[k] * float(self.tau[k])
+            local = float(self.spec.tf_fixed) * float(self.tau[k])
+        else:
+            local = self.Ts[k] * float(self.tau[k])
+        return local if self.t0 is None else self.t0 + local
 
     def T(self, stages: range):
         """Node times of `stages` as a row (DM for a fixed horizon or when unused)."""
         ks = list(stages)
         if not self.spec.uses_time:
             return ca.DM.zeros(1, len(ks))
+        if self.t0 is not None:
+            return ca.horzcat(*[self.t(k) for k in ks])
         if self.Ts[0] is None:
             return ca.DM([self.t(k) for k in ks]).T
         if self.Ts[0] is self.Ts[-1]:  # one final time: one product

@@ -100,6 +100,9 @@ class NLPBuilder:
         #: Carried copies of globals and their values as expressions of the other
         #: variables, ``[(variable, expression)]``: their start values follow the guess.
         self.carried: list[tuple] = []
+        #: The horizon's start time (physical time of node 0): None (0) for a single OCP,
+        #: a symbol for a phase of a `Trajectory` (`ocpkit.ocp.phases`).
+        self.t0: ca.SX | None = None
 
     def variable(
         self, n: int, kind: str, stage: int, *, tau: float = 0.0, label: str = "",

@@ -1,0 +1,102 @@
+"""`TrajectorySolution`: the result of `Trajectory.solve`, one `Solution` per phase."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._validation import check_name
+from ..errors import SolveError
+from .solution import Solution, Violation
+
+__all__ = ["TrajectorySolution", "TrajectoryStats"]
+
+
+@dataclass
+class TrajectoryStats:
+    """Numbers of one trajectory solve (the NLP of all phases together)."""
+
+    iterations: int
+    solve_time: float
+    build_time: float
+    max_violation: float
+    solver: str
+    n_variables: int
+    n_constraints: int
+    nnz_jacobian: int
+    nnz_hessian: int
+
+
+@dataclass
+class TrajectorySolution:
+    """The solution of a `Trajectory`: the phases' `Solution` objects in physical time.
+
+    Attributes
+    ----------
+    phases : list of Solution
+        One per phase; ``phases[i].t`` (N_i+1,) starts at the phase's start time.
+    success : bool
+    status, message : str
+    cost : float
+        The trajectory's objective, the sum of the phases' costs.
+    t : ndarray, shape (M,)
+        All node times, a junction node once (twice when ``continuity=False``).
+    x : ndarray, shape (M, n)
+        The states that every phase has (`state_names`), at those times.
+    state_names : tuple of str
+    start_times : ndarray, shape (n_phases,)
+    violations : list of Violation
+        Named by phase: "phase 1 (glide): continuity of state v at the junction".
+    stats : TrajectoryStats
+    """
+
+    phases: list[Solution]
+    success: bool
+    status: str
+    message: str
+    cost: float
+    t: NDArray[np.float64]
+    x: NDArray[np.float64]
+    state_names: tuple[str, ...]
+    start_times: NDArray[np.float64]
+    violations: list[Violation]
+    stats: TrajectoryStats
+    _w: np.ndarray | None = field(default=None, repr=False)
+    _lam_x: np.ndarray | None = field(default=None, repr=False)
+    _lam_g: np.ndarray | None = field(default=None, repr=False)
+    _key: Any = field(default=None, repr=False)
+
+    def state(self, name: str) -> NDArray[np.float64]:
+        """One state over the whole trajectory, shape (M,)."""
+        return self.x[:, check_name(name, self.state_names, "state")]
+
+    @property
+    def tf(self) -> float:
+        """The trajectory's final time (the end of the last phase)."""
+        return float(self.phases[-1].t[-1])
+
+    def raise_for_status(self) -> "TrajectorySolution":
+        """Raise `SolveError` if the solve failed; return the solution otherwise."""
+        if not self.success:
+            raise SolveError(self.message)
+        return self
+
+    def __repr__(self) -> str:
+        return (f"TrajectorySolution(success={self.success}, status={self.status!r}, "
+                f"cost={self.cost:.6g}, phases={len(self.phases)}, tf={self.tf:.6g})")
+
+
+def join_phases(phases: list[Solution], continuity: bool) -> tuple:
+    """``(t, x, names)``: the phases' nodes in one array, junction nodes once when
+    `continuity` (the later phase's first node dropped)."""
+    names = [n for n in phases[0].state_names if all(n in s.state_names for s in phases)]
+    ts, xs = [], []
+    for i, s in enumerate(phases):
+        cols = [list(s.state_names).index(n) for n in names]
+        start = 1 if (i > 0 and continuity) else 0
+        ts.append(s.t[start:])
+        xs.append(s.x[start:, cols])
+    return np.concatenate(ts), np.concatenate(xs, axis=0), tuple(names)
