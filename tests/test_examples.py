@@ -20,7 +20,7 @@ TESTED_ELSEWHERE = {
 
 def test_every_example_has_a_test():
     names = {p.stem for p in EXAMPLES.glob("[0-9][0-9]_*.py")}
-    untested = names - set(TESTED_ELSEWHERE) - {"03_unicycle_obstacle"}
+    untested = names - set(TESTED_ELSEWHERE) - {"03_unicycle_obstacle", "05_multiphase_rocket"}
     assert not untested, f"examples without a test: {sorted(untested)}"
     root = Path(__file__).resolve().parents[1]
     for name, where in TESTED_ELSEWHERE.items():
@@ -42,3 +42,18 @@ def test_p1_example_reproduces_the_spec(import_example, tmp_path, capsys):
     assert rows[(1.0, "right")]["max_abs_om"] == pytest.approx(0.78, abs=0.01)
     assert len(list(tmp_path.glob("*.png"))) == 6
     assert "right (south-east)" in capsys.readouterr().out
+
+
+def test_multiphase_rocket_example(import_example, tmp_path, capsys):
+    ex = import_example("05_multiphase_rocket")
+    res = ex.main(["--out", str(tmp_path)])
+    assert res["apex"] == pytest.approx(1000.0, abs=1e-6)
+    assert res["apex_resimulated"] == pytest.approx(1000.0, abs=0.05)  # the coast's RK4 holds
+    # m' = -F / ve with F constant on each interval: propellant = mean(F) t_cut / ve
+    assert res["propellant"] == pytest.approx(res["mean_thrust"] * res["cutoff_time"] / ex.VE,
+                                              rel=1e-8)
+    assert res["propellant"] == pytest.approx(9.28, abs=0.02)
+    assert 9.2 < res["cutoff_time"] < 9.6 and res["mean_thrust"] > 1950.0
+    assert res["max_brake"] < 0.01  # braking only wastes propellant
+    assert (tmp_path / "rocket_burn_coast.png").is_file()
+    assert "engine cut-off at t = " in capsys.readouterr().out

@@ -11,15 +11,20 @@ trajectory of one phase builds exactly the plain OCP's NLP.
 
 Examples
 --------
->>> from ocpkit.dynamics import DoubleIntegrator
+>>> from ocpkit.dynamics import Model
 >>> from ocpkit.ocp import OCP, FreeTime, MultipleShooting, Trajectory
->>> a = OCP(DoubleIntegrator(), horizon=FreeTime(guess=1.0))
->>> a.initial_state([0.0, 0.0]); a.final_state(p=0.25); a.minimize(terminal=lambda xf, tf: tf)
->>> b = OCP(DoubleIntegrator(), horizon=FreeTime(guess=1.0))
->>> b.final_state([1.0, 0.0]); b.minimize(terminal=lambda xf, tf: tf)
->>> tsol = Trajectory([a, b]).solve(MultipleShooting(N=10))
->>> round(tsol.tf, 4)
-2.0
+>>> def phase():
+...     di = Model(states=["x", "v"], controls=["u"], ode=lambda x, u, p: [x["v"], u["u"]],
+...                control_bounds={"u": (-1.0, 1.0)})
+...     ocp = OCP(di, horizon=FreeTime(guess=1.0))
+...     ocp.minimize(terminal=lambda xf, tf: tf)
+...     return ocp
+>>> speed_up, brake = phase(), phase()
+>>> speed_up.initial_state([0.0, 0.0]); speed_up.final_state(x=0.5)
+>>> brake.final_state([1.0, 0.0])
+>>> tsol = Trajectory([speed_up, brake]).solve(MultipleShooting(N=10, integrator="rk4"))
+>>> print(f"{tsol.tf:.4f} {tsol.start_times[1]:.4f}")
+2.0000 1.0000
 """
 
 from __future__ import annotations
