@@ -18,6 +18,7 @@ import numpy as np
 
 from ..dynamics import Model
 from .hypersensitive import HYPERSENSITIVE_SOURCE, hypersensitive_ocp, hypersensitive_optimum
+from ._phase_problems import phase_problems
 from ._statement_problems import statement_problems
 from .problems import Problem, Reference
 from .reference import p1_guess, p1_ocp, p3_guess, p3_ocp
@@ -230,4 +231,5 @@ def builtin_problems() -> list[Problem]:
         ),
     ]
     library.extend(statement_problems())  # an integral constraint and a DAE (issue 12)
+    library.extend(phase_problems())  # a Trajectory of two phases (issue 13)
     return library

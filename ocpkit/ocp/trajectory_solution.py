@@ -78,6 +78,23 @@ class TrajectorySolution:
         """The trajectory's final time (the end of the last phase)."""
         return float(self.phases[-1].t[-1])
 
+    def resimulate(self, method: str = "cvodes", refine: int = 10) -> dict[str, Any]:
+        """Re-simulate each phase's plan (`Solution.resimulate`) and report the worst defect.
+
+        Returns
+        -------
+        dict
+            ``node_error``, ``final_error`` and ``max_path_violation`` (None without path
+            constraints): the largest over the phases; ``phases``: each phase's
+            `Resimulation`.
+        """
+        runs = [s.resimulate(method, refine) for s in self.phases]
+        paths = [r.max_path_violation for r in runs if r.max_path_violation is not None]
+        return {"method": method, "refine": refine,
+                "node_error": max(float(r.node_error) for r in runs),
+                "final_error": max(float(r.final_error) for r in runs),
+                "max_path_violation": max(paths) if paths else None, "phases": runs}
+
     def raise_for_status(self) -> "TrajectorySolution":
         """Raise `SolveError` if the solve failed; return the solution otherwise."""
         if not self.success:

@@ -6,7 +6,7 @@ import pytest
 
 from ocpkit import ocp as ocp_module
 from ocpkit.bench import Problem, Reference, get_problem, make_transcription, normalize_spec, problems, resolve_problems
-from ocpkit.ocp import OCP
+from ocpkit.ocp import OCP, Trajectory
 
 EULER50 = normalize_spec({"method": "ms", "integrator": "euler", "N": 50})
 RK4_50 = normalize_spec({"method": "ms", "integrator": "rk4", "N": 50})
@@ -19,6 +19,7 @@ def test_library_has_the_issue_problems_with_their_published_optima():
         "di-min-time": 2.0, "block-move": 12.0, "bryson-denham": 4.0 / 0.9, "brachistochrone": 1.8016031225,
         "hypersensitive": 1.6730970388562794,
         "isoperimetric": -0.19938507545382425, "dae-index1": 0.6519681633127,
+        "brachistochrone-2phase": 1.8016031225,
     }
     assert set(lib) == set(expected)
     for name, value in expected.items():
@@ -57,7 +58,8 @@ def test_user_problem_and_lookup_errors():
 
 @pytest.mark.parametrize("name", sorted(problems()))
 def test_every_problem_builds_an_ocp_through_the_public_api(name):
-    assert isinstance(problems()[name].build(), OCP)
+    built = problems()[name].build()
+    assert isinstance(built, Trajectory if "phases" in problems()[name].features else OCP)
 
 
 def _candidates():
@@ -75,6 +77,7 @@ def _candidates():
         ("brachistochrone", colloc + [{"method": "ms", "integrator": "rk4", "N": 50}]),
         ("isoperimetric", colloc + [{"method": "ms", "integrator": "rk4", "N": 200}]),
         ("dae-index1", colloc + [{"method": "ms", "integrator": "rk4", "N": 200}]),
+        ("brachistochrone-2phase", colloc + [{"method": "ms", "integrator": "rk4", "N": 50}]),
     ]
 
 

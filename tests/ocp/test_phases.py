@@ -302,3 +302,15 @@ def test_link_relation_holds():
     assert x_start[1] == pytest.approx(x_end[1] - 0.2, abs=1e-6)  # the speed drop is taken
     assert tsol.t.shape == (22,)  # both junction nodes kept without continuity
     assert isinstance(tsol, TrajectorySolution)
+
+
+def test_bench_harness_runs_the_two_phase_problem():
+    from ocpkit.bench import Case, problems, run_case
+
+    problem = problems()["brachistochrone-2phase"]
+    case = Case.make(problem, {"method": "ms", "integrator": "rk4", "N": 30})
+    record = run_case(case)
+    assert record["success"], record["reason"]
+    assert record["objective_rel_error"] < 1e-4
+    assert record["tf_error"] < 2e-4
+    assert record["resim_defect"] is not None and record["resim_defect"] < 1e-3
