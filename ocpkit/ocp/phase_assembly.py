@@ -61,6 +61,8 @@ class BuiltTrajectory:
     jc_from: np.ndarray
     param_names: list[str]
     key: tuple = field(default=())
+    #: ``(numbers key, w0)``: the default start of the last solve without a guess.
+    default_start: tuple | None = field(default=None, repr=False)
 
 
 def _check_stagewise_time(ocps, prefixes) -> None:

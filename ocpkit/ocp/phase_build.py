@@ -17,6 +17,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import OCPDefinitionError
+from .fastcall import BufferedCall
 from .nlp import NLP, NLPBuilder, _IndexMaps, _selection
 
 __all__ = ["PhaseBuild", "build_phase"]
@@ -43,8 +44,8 @@ class PhaseBuild:
         The first stage's variables ``(kind, start, n, prio)`` in order (junction gap rows).
     v_last, v_first : (int, int) or None
         ``(start, n)`` of the design variables at the phase's first and last stage.
-    cost : casadi.Function
-        ``(w, p, t0) -> f_i``, the phase's share of the objective.
+    cost : BufferedCall
+        ``{"w", "p", "t0"} -> {"f"}``, the phase's share of the objective.
     """
 
     view: NLP
@@ -56,7 +57,7 @@ class PhaseBuild:
     stage0: list
     v_first: tuple | None
     v_last: tuple | None
-    cost: ca.Function
+    cost: BufferedCall
 
 
 def build_phase(ocp, transcription, preset, prefix: str, t0: ca.SX | None) -> PhaseBuild:
@@ -125,6 +126,7 @@ def build_phase(ocp, transcription, preset, prefix: str, t0: ca.SX | None) -> Ph
                else builder.control_points[0])
     view.spec, view.transcription, view.preset = spec, transcription, preset
     t0_in = t0 if t0 is not None else ca.SX.sym("t0_unused")
-    cost = ca.Function("phase_cost", [w, spec.p, t0_in], [builder.f])
+    cost = BufferedCall(ca.Function("phase_cost", [w, spec.p, t0_in], [ca.SX(builder.f)],
+                                    ["w", "p", "t0"], ["f"]))
     return PhaseBuild(view=view, X=X, U=U, tf=tf, t0=t0, split=split, stage0=stage0,
                       v_first=v_first, v_last=v_last, cost=cost)

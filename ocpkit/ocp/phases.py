@@ -42,6 +42,7 @@ from ..dynamics.model import Named
 from ..errors import OCPDefinitionError, OptionError
 from .diagnostics import VIOLATION_TOL, make_solution
 from .phase_assembly import BuiltTrajectory, assemble
+from .phase_guess import linked_guesses
 from .problem import OCP
 from .relations import Rows, parse_relations
 from .solution import Solution, Violation
@@ -222,13 +223,21 @@ def _phase_guesses(traj: Trajectory, guess) -> list:
         if len(phases) != n:
             raise OCPDefinitionError(
                 f"`guess` has {len(phases)} phases, the trajectory {n}")
-        return list(phases)
+        return linked_guesses(traj.phases, list(phases))
     if not isinstance(guess, (list, tuple)) or len(guess) != n:
         raise OCPDefinitionError(
             f"`guess` must be a TrajectorySolution or a list of {n} guesses (one per phase), "
             f"got {type(guess).__name__}"
             + (f" of length {len(guess)}" if isinstance(guess, (list, tuple)) else ""))
-    return list(guess)
+    return linked_guesses(traj.phases, list(guess))
+
+
+def _start_key(traj: Trajectory) -> tuple:
+    """The numbers a default start depends on (as `session.start_point` keys one OCP's)."""
+    return tuple((tuple(sorted(o._initial.items())), tuple(sorted(o._final.items())),
+                  o._x_lb.tobytes(), o._x_ub.tobytes(), o._u_lb.tobytes(), o._u_ub.tobytes(),
+                  o._p_value().tobytes(), o.horizon.guess,
+                  o._terms.variable_numbers()[0].tobytes()) for o in traj.phases)
 
 
 def _solve_built(traj: Trajectory, built: BuiltTrajectory, guess,
@@ -236,20 +245,26 @@ def _solve_built(traj: Trajectory, built: BuiltTrajectory, guess,
     nlp = built.nlp
     nw, ng = nlp.maps.nw, nlp.maps.ng
     pv = _parameter_values(traj, built)
-    guesses = _phase_guesses(traj, guess)
+    start_key = _start_key(traj) if guess is None else None
+    cached = built.default_start if guess is None else None
+    reuse = cached is not None and cached[0] == start_key
+    guesses = [None] * len(traj.phases) if reuse else _phase_guesses(traj, guess)
     lbx, ubx = np.full(nw, -np.inf), np.full(nw, np.inf)
     lbg, ubg = np.zeros(ng), np.zeros(ng)
-    w0 = np.zeros(nw)
+    w0 = cached[1].copy() if reuse else np.zeros(nw)
     local = []
     for o, P, sl, rmap, gs in zip(traj.phases, built.phases, built.var_slices, built.row_maps,
                                   guesses):
         bounds = o._numbers(P.view)
         lbx[sl], ubx[sl] = bounds[0], bounds[1]
         lbg[rmap], ubg[rmap] = bounds[2], bounds[3]
-        w0[sl], _ = o._start(P.view, gs)
+        if not reuse:
+            w0[sl], _ = o._start(P.view, gs)
         local.append(bounds)
     lbg[built.junction_rows], ubg[built.junction_rows] = built.junction_lb, built.junction_ub
     w0[built.jc_idx] = w0[built.jc_from]
+    if guess is None:  # the default start depends on numbers only: keep it per build
+        built.default_start = (start_key, w0.copy())
     duals = {}
     if (isinstance(guess, TrajectorySolution) and guess._key == built.key
             and guess._w is not None and guess._lam_g is not None):
@@ -285,7 +300,8 @@ def _make(traj, built, res, stats, error, w0, local, bounds, solve_time,
         pv_k = o._p_value()
         sub = None
         if res is not None:
-            cost_k = float(P.cost(w[sl], pv_k, start))
+            outs, _ = P.cost({"w": w[sl], "p": pv_k, "t0": np.array([start])})
+            cost_k = float(outs["f"][0])
             sub = {"x": w[sl], "g": g[rmap], "f": np.array([cost_k]),
                    "lam_x": lam_x[sl], "lam_g": lam_g[rmap]}
         sol = make_solution(o, P.view, sub, stats, error, w0[sl], local[k], pv_k,
