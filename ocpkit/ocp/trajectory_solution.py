@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -94,6 +96,61 @@ class TrajectorySolution:
                 "node_error": max(float(r.node_error) for r in runs),
                 "final_error": max(float(r.final_error) for r in runs),
                 "max_path_violation": max(paths) if paths else None, "phases": runs}
+
+    def save(self, path: str | Path) -> Path:
+        """Save to a folder: one ``phase_<k>.npz`` per phase (`Solution.save`) and
+        ``trajectory.json`` (verdict, cost, start times, statistics); `load` reads it.
+
+        Parameters
+        ----------
+        path : str or Path
+            The folder (created if missing).
+
+        Returns
+        -------
+        Path
+            The folder.
+        """
+        folder = Path(path)
+        folder.mkdir(parents=True, exist_ok=True)
+        for k, s in enumerate(self.phases):
+            s.save(folder / f"phase_{k}.npz")
+        meta = {"format": "ocpkit-trajectory-1", "success": self.success,
+                "status": str(self.status), "message": self.message, "cost": self.cost,
+                "start_times": self.start_times.tolist(), "n_phases": len(self.phases),
+                "continuity": self.t.size == sum(s.t.size for s in self.phases)
+                - len(self.phases) + 1,
+                "violations": [[v.name, v.amount] for v in self.violations],
+                "stats": asdict(self.stats)}
+        (folder / "trajectory.json").write_text(json.dumps(meta, indent=1))
+        return folder
+
+    @classmethod
+    def load(cls, path: str | Path) -> "TrajectorySolution":
+        """Read a trajectory solution written by `save`.
+
+        Raises
+        ------
+        FileNotFoundError
+            No ``trajectory.json`` in the folder `path`.
+        ValueError
+            The file was not written by `save`.
+        """
+        folder = Path(path)
+        meta_file = folder / "trajectory.json"
+        if not meta_file.is_file():
+            raise FileNotFoundError(f"`path` {str(folder)!r} holds no trajectory.json")
+        meta = json.loads(meta_file.read_text())
+        if not isinstance(meta, dict) or meta.get("format") != "ocpkit-trajectory-1":
+            raise ValueError(f"`path` {str(folder)!r}: trajectory.json was not written by "
+                             f"TrajectorySolution.save")
+        phases = [Solution.load(folder / f"phase_{k}.npz") for k in range(meta["n_phases"])]
+        t, x, names = join_phases(phases, bool(meta["continuity"]))
+        return cls(phases=phases, success=bool(meta["success"]), status=meta["status"],
+                   message=meta["message"], cost=float(meta["cost"]), t=t, x=x,
+                   state_names=names, start_times=np.array(meta["start_times"], float),
+                   violations=[Violation(n, float(a)) for n, a in meta["violations"]],
+                   stats=TrajectoryStats(**meta["stats"]))
 
     def raise_for_status(self) -> "TrajectorySolution":
         """Raise `SolveError` if the solve failed; return the solution otherwise."""

@@ -314,3 +314,41 @@ def test_bench_harness_runs_the_two_phase_problem():
     assert record["objective_rel_error"] < 1e-4
     assert record["tf_error"] < 2e-4
     assert record["resim_defect"] is not None and record["resim_defect"] < 1e-3
+
+
+def test_save_load_round_trip(tmp_path):
+    a, b = _min_time_phases(0.5)
+    tsol = Trajectory([a, b], names=["up", "down"]).solve(
+        MultipleShooting(N=8, integrator="rk4"), solver_options=QUIET)
+    folder = tsol.save(tmp_path / "run")
+    back = TrajectorySolution.load(folder)
+    assert back.success and back.cost == tsol.cost and back.status == tsol.status
+    np.testing.assert_array_equal(back.t, tsol.t)
+    np.testing.assert_array_equal(back.x, tsol.x)
+    np.testing.assert_array_equal(back.start_times, tsol.start_times)
+    np.testing.assert_array_equal(back.phases[1].u, tsol.phases[1].u)
+    assert back.stats == tsol.stats
+    with pytest.raises(FileNotFoundError, match="`path`"):
+        TrajectorySolution.load(tmp_path / "nothing")
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "trajectory.json").write_text("{}")
+    with pytest.raises(ValueError, match="not written by"):
+        TrajectorySolution.load(tmp_path / "bad")
+
+
+def test_plot_trajectory_marks_the_junctions():
+    from ocpkit.phase_plots import plot_trajectory
+
+    a, b = _min_time_phases(0.5)
+    tsol = Trajectory([a, b]).solve(MultipleShooting(N=8, integrator="rk4"),
+                                    solver_options=QUIET)
+    fig = plot_trajectory(tsol, phase_names=["up", "down"], units={"x": "m", "u": "m/s²"})
+    axes = fig.axes
+    assert [ax.get_ylabel() for ax in axes] == ["x [m]", "v [m/s]", "u [m/s²]"]
+    assert axes[-1].get_xlabel() == "time t [s]"
+    labels = axes[0].get_legend_handles_labels()[1]
+    assert labels[:2] == ["up", "down"] and labels[2].startswith("junction up → down (t = 1")
+    lines = [ln for ln in axes[1].get_lines() if ln.get_linestyle() == "--"]
+    assert len(lines) == 1 and lines[0].get_xdata()[0] == pytest.approx(1.0, abs=1e-6)
+    with pytest.raises(OCPDefinitionError, match="`states`"):
+        plot_trajectory(tsol, states=["w"])
