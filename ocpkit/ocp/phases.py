@@ -45,6 +45,7 @@ from .phase_assembly import BuiltTrajectory, assemble
 from .phase_guess import linked_guesses
 from .problem import OCP
 from .relations import Rows, parse_relations
+from .sampling import attach_sampling
 from .solution import Solution, Violation
 from .solvers import is_option_error
 from .transcription import Transcription
@@ -309,6 +310,7 @@ def _make(traj, built, res, stats, error, w0, local, bounds, solve_time,
         sol.violations = [v if v.name.startswith(prefixes[k])
                           else Violation(prefixes[k] + v.name, v.amount) for v in sol.violations]
         sol.t = sol.t + start
+        attach_sampling(sol, P.view)  # x_at: collocation polynomials, shooting integrators
         starts.append(start)
         start = start + sol.tf
         phases.append(sol)

@@ -77,6 +77,12 @@ def test_min_time_double_integrator_mixed_transcriptions():
     np.testing.assert_allclose(tsol.phases[0].x[-1], tsol.phases[1].x[0], atol=1e-8)
     np.testing.assert_allclose(tsol.phases[0].u, 1.0, atol=1e-5)
     np.testing.assert_allclose(tsol.phases[1].u, -1.0, atol=1e-5)
+    # x_at in physical time: the collocation polynomial (exact for x = t^2 / 2) in phase 0,
+    # the RK4 integrator (exact for a quadratic) in phase 1: x = 1 - (2 - t)^2 / 2
+    t0, t1 = tsol.phases[0].t[-1], tsol.tf
+    assert tsol.phases[0].x_at(0.55)[0] == pytest.approx(0.55 ** 2 / 2, abs=1e-6)
+    assert tsol.phases[1].x_at(1.55)[0] == pytest.approx(1 - (t1 - 1.55) ** 2 / 2, abs=1e-6)
+    assert t0 == pytest.approx(1.0, abs=1e-6)
 
 
 def _brachistochrone_phases():
