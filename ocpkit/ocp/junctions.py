@@ -32,13 +32,17 @@ def _layout_entries(layout) -> list[str]:
 
 
 def junction_rows(Pi, Pj, wi: ca.SX, wj: ca.SX, *, continuity: bool, stagewise: bool,
-                  prefix: str, owners: dict) -> tuple:
+                  prefix: str, owners: dict, fixed: tuple = ({}, {})) -> tuple:
     """The junction rows between phase builds `Pi` and `Pj` (`ocpkit.ocp.phase_build`).
 
     Parameters
     ----------
     wi, wj : casadi.SX
         The two phases' variables.
+    fixed : (dict, dict)
+        Phase i's fixed final states and phase j's fixed initial states by name: a state
+        fixed to the same value on both sides needs no continuity row (it would be a
+        linearly dependent equality).
     owners : dict of str to (PhaseBuild, SX)
         For each design-variable entry name, the earliest phase that has it and its
         variables (phase i's own entries included).
@@ -60,6 +64,9 @@ def junction_rows(Pi, Pj, wi: ca.SX, wj: ca.SX, *, continuity: bool, stagewise: 
     entries_j = _layout_entries(sj.variable_layout)
     entries_i = _layout_entries(si.variable_layout)
     rows, labels, jc_parts, jc_src = [], [], [], []
+    end_i, start_j = fixed
+    joined = [n for n in names_j if n in names_i and continuity
+              and not (n in end_i and n in start_j and end_i[n] == start_j[n])]
 
     def shared(e: str, k: int):
         """Row for design-variable entry `e` (index `k` in phase j's v), or None."""
@@ -81,7 +88,7 @@ def junction_rows(Pi, Pj, wi: ca.SX, wj: ca.SX, *, continuity: bool, stagewise: 
     if not stagewise:
         if continuity:
             for a, name in enumerate(names_j):
-                if name in names_i:
+                if name in joined:
                     rows.append(x0_j[a] - xf_i[names_i.index(name)])
                     labels.append(f"{prefix}continuity of state {name} at the junction")
         if Pj.v_first is not None:
@@ -98,7 +105,7 @@ def junction_rows(Pi, Pj, wi: ca.SX, wj: ca.SX, *, continuity: bool, stagewise: 
             for k in range(n):
                 nxt = wj[start + k]
                 other, what = None, None
-                if kind == "x" and continuity and names_j[k] in names_i:
+                if kind == "x" and names_j[k] in joined:
                     other = xf_i[names_i.index(names_j[k])]
                     what = f"continuity of state {names_j[k]} at the junction"
                 elif kind == "v":

@@ -65,6 +65,10 @@ class BuiltTrajectory:
     default_start: tuple | None = field(default=None, repr=False)
 
 
+def _named(ocp, values: dict) -> dict:
+    return {ocp.model.state_names[i]: v for i, v in values.items()}
+
+
 def _check_stagewise_time(ocps, prefixes) -> None:
     for j, o in enumerate(ocps):
         if j == 0 or not o._spec().uses_time:
@@ -116,7 +120,8 @@ def assemble(traj, transcriptions, solver: str, solver_options) -> BuiltTrajecto
             Q = builds[i + 1]
             rows, lb, ub, labels, jc, jc_src = junction_rows(
                 P, Q, P.view.w, Q.view.w, continuity=traj.continuity,
-                stagewise=preset.stagewise, prefix=prefixes[i + 1], owners=owners)
+                stagewise=preset.stagewise, prefix=prefixes[i + 1], owners=owners,
+                fixed=(_named(ocps[i], ocps[i]._final), _named(ocps[i + 1], ocps[i + 1]._initial)))
             link_rows = [lk for lk in traj._links if lk.j == i + 1]
             if link_rows and preset.stagewise:
                 raise OCPDefinitionError(

@@ -358,3 +358,17 @@ def test_plot_trajectory_marks_the_junctions():
     assert len(lines) == 1 and lines[0].get_xdata()[0] == pytest.approx(1.0, abs=1e-6)
     with pytest.raises(OCPDefinitionError, match="`states`"):
         plot_trajectory(tsol, states=["w"])
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "fatrop"])
+def test_state_fixed_on_both_sides_of_a_junction_is_not_joined_twice(solver):
+    a, b = _min_time_phases(0.5)
+    b.initial_state(x=0.5)  # also phase 0's final x: no dependent continuity row
+    traj = Trajectory([a, b])
+    tr = MultipleShooting(N=10, integrator="rk4")
+    built = traj.build(tr, solver)
+    labels = built.junction_labels
+    assert not any("continuity of state x" in lab for lab in labels)
+    assert any("continuity of state v" in lab for lab in labels)
+    tsol = traj.solve(tr, solver, {"print_time": False, f"{solver}.print_level": 0})
+    assert tsol.success and tsol.cost == pytest.approx(2.0, abs=1e-6)
