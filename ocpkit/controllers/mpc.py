@@ -22,6 +22,7 @@ from ..ocp.fastcall import BufferedCall
 from ..ocp.guess import resolve_guess, straight_line_guess
 from ..ocp.problem import OCP
 from ..ocp.scaling import wrap_call
+from ..ocp.session import build as build_nlp
 from ..ocp.solution import Solution, SolveStats
 from ..ocp.transcription import Transcription
 from .mpc_setup import LIMITED, ON_FAILURE, WARM_STARTS, MPCFailure, active_only, warm_solver
@@ -77,7 +78,9 @@ class MPC:
         ``"shift"`` applies the iterate if it is finite, else the initial guess.
     time_parameter : str, optional
         Name of a scalar OCP parameter set to the call's time `t` before each solve, for
-        time-varying references (``ocp.parameter("t0", 0.0)``; horizon time is relative).
+        time-varying references (``ocp.parameter("t0", 0.0)``; then `ocp.t` is relative
+        to the plan's start). Without it `ocp.t` is absolute time: each plan starts at
+        the call's `t` (a number given at each solve, nothing rebuilt).
     warm_start : {"shift", "primal", "cold"}
         ``"shift"`` (default): start each re-plan from the last plan shifted by the elapsed
         time, states, controls and multipliers, on the warm-start solver instance (small
@@ -179,7 +182,10 @@ class MPC:
         self.warm_start = warm_start
         self.budget_tol = float(budget_tol)
         n_before = ocp.n_builds
-        nlp = ocp.build(transcription, solver, solver_options, jit=jit, measured_initial=True)
+        # `ocp.t` is absolute time: the horizon starts at the call's t (a number per solve)
+        self._start_time = time_parameter is None and ocp._spec(True).uses_time
+        nlp = build_nlp(ocp, transcription, solver, solver_options, jit=jit,
+                        measured_initial=True, start_time=self._start_time)
         self.nlp = nlp
         self.build_time = nlp.build_time if ocp.n_builds > n_before else 0.0
         horizon = ocp.horizon
@@ -201,7 +207,8 @@ class MPC:
         self._warm = warm_solver(nlp, max_iter, max_time)
         cold = nlp
         if cold_solver is not None and cold_solver != solver:
-            cold = ocp.build(transcription, cold_solver, None, jit=jit, measured_initial=True)
+            cold = build_nlp(ocp, transcription, cold_solver, None, jit=jit,
+                             measured_initial=True, start_time=self._start_time)
             if cold.layout[2:] != nlp.layout[2:] or cold.preset.stagewise != nlp.preset.stagewise:
                 raise OptionError(f"`cold_solver` {cold_solver!r} lays the NLP out otherwise "
                                   f"than {solver!r}; pick one of the same kind")
@@ -300,6 +307,8 @@ class MPC:
         if self.time_parameter is not None:
             self.ocp.set_parameter(self.time_parameter, t)
         pv = self.ocp._p_value()
+        if self._start_time:
+            pv = np.append(pv, float(t))
         bounds = self._bounds(x)
         lbx, ubx, lbg, ubg = bounds
         shifted = None
@@ -386,6 +395,8 @@ class MPC:
             res, stats, error, w0, bounds, pv, solve_time = self._pending
             self._plan = make_solution(self.ocp, self.nlp, res, stats, error, w0, bounds, pv,
                                        solve_time, 0.0)
+            if self._start_time:  # the statement's functions take the OCP's parameters
+                self._plan._problem = (self.nlp.spec, pv[:-1])
         return self._plan
 
     def __repr__(self) -> str:

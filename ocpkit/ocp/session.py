@@ -31,13 +31,15 @@ __all__ = ["build", "start_point", "other_mesh_duals", "repaired_guess"]
 
 def build(ocp: Any, transcription: Transcription, solver: str = "ipopt",
           solver_options: Mapping[str, Any] | None = None, *, jit: bool = False,
-          measured_initial: bool = False) -> NLP:
+          measured_initial: bool = False, start_time: bool = False) -> NLP:
     """Build (or fetch the cached) NLP for `transcription` and `solver`.
 
     With ``jit=True`` the NLP's functions are compiled by the system C compiler and
     cached on disk (`ocpkit.ocp.jit`); without a compiler this warns and falls back.
     With ``measured_initial=True`` (`ocpkit.controllers.MPC`) every state is fixed at
     node 0 (values set at solve time) and state path constraints skip node 0.
+    With ``start_time=True`` (`ocpkit.controllers.MPC`) `ocp.t` is ``t0 + time in the
+    horizon``, ``t0`` a last entry of the NLP's parameters (a number at each solve).
     """
     if not isinstance(transcription, Transcription):
         raise TypeError(
@@ -46,7 +48,7 @@ def build(ocp: Any, transcription: Transcription, solver: str = "ipopt",
         )
     try:  # the re-solve path: the same request as before, nothing to check again
         quick = (ocp._version, transcription.key(), solver, repr(solver_options),
-                 bool(jit), ocp._bounded_states(), bool(measured_initial))
+                 bool(jit), ocp._bounded_states(), bool(measured_initial), bool(start_time))
         nlp = ocp._quick.get(quick)
     except TypeError:  # unhashable options: take the full path
         quick, nlp = None, None
@@ -62,6 +64,8 @@ def build(ocp: Any, transcription: Transcription, solver: str = "ipopt",
             f"DirectCollocation with {preset.name}, or solver='ipopt'."
         )
     key = ocp._key(transcription, solver, options, bool(jit)) + (bool(measured_initial),)
+    if start_time:
+        key = key + ("start time",)
     nlp = ocp._cache.get(key)
     if nlp is not None:
         if quick is not None:
@@ -72,7 +76,11 @@ def build(ocp: Any, transcription: Transcription, solver: str = "ipopt",
     mx = transcription.needs_mx or spec.mx
     p = ca.MX.sym("p", spec.p.numel()) if mx else spec.p
     builder = NLPBuilder(p)
+    if start_time:  # a symbol in the expressions, then the last parameter (`globals.t`)
+        builder.t0 = (ca.MX if mx else ca.SX).sym("t0")
     X, U, tf = transcription.transcribe(spec, builder, stagewise=preset.stagewise)
+    if start_time:
+        builder.p = ca.vertcat(p, builder.t0)
     nlp = builder.finish(
         X, U, tf, plugin=preset.plugin, options=options, name=f"ocp_{transcription.name}",
         nx=ocp.model.nx, nu=ocp.model.nu, equality_flags=preset.equality_flags,

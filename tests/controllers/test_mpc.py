@@ -300,3 +300,44 @@ def test_mpc_with_other_transcriptions_converges_to_the_continuous_riccati_law(m
         assert not mpc.failures
     assert 3.0 < errors[0] / errors[1] < 5.0  # first order: 4x the intervals, 1/4 the error
     assert errors[1] < 0.01 * np.abs(u_ref).max()
+
+
+def _tracking_ocp(with_parameter: bool):
+    di = DoubleIntegrator(a_max=1e3)
+    ocp = OCP(di, horizon=1.0)
+    t = ocp.t
+    if with_parameter:  # the user's clock: ocp.t relative, t0 + ocp.t absolute
+        t = ocp.parameter("t0", 0.0) + t
+    ocp.minimize(running=lambda x, u: (x["x"] - ca.sin(t)) ** 2 + 0.01 * u["ax"] ** 2
+                 + x["y"] ** 2 + 0.01 * u["ay"] ** 2)
+    return ocp
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "fatrop"])
+def test_ocp_t_is_absolute_time_in_an_mpc(solver):
+    """`ocp.t` inside an MPC is the call's time plus the time in the plan: the same
+    controls as a user's `time_parameter` clock, with nothing rebuilt between calls."""
+    tr = MultipleShooting(N=10, integrator="rk4")
+    absolute = _tracking_ocp(False)
+    mpc = MPC(absolute, tr, solver)
+    ref = MPC(_tracking_ocp(True), tr, solver, time_parameter="t0")
+    builds = absolute.n_builds
+    x = np.array([0.1, 0.0, 0.2, 0.0])
+    for t in (0.0, 0.4, 1.3, 2.9):
+        np.testing.assert_allclose(mpc(t, x), ref(t, x), rtol=0, atol=1e-7)
+        assert mpc.plan.success and mpc.plan_time == t
+    assert absolute.n_builds == builds
+    assert mpc.nlp.p.numel() == 1  # the start time, a number at each solve
+    # the reference moves with the call time: at t = 2.9, sin falls, so the plan brakes
+    assert mpc(2.9, x)[0] < mpc(0.0, x)[0]
+
+
+def test_mpc_tracks_a_time_varying_reference_in_absolute_time():
+    from ocpkit.controllers import simulate
+
+    ocp = _tracking_ocp(False)
+    mpc = MPC(ocp, MultipleShooting(N=10, integrator="rk4"))
+    sim = simulate(ocp.model, mpc, np.zeros(4), dt=0.1, steps=60)
+    err = sim.x[:, 0] - np.sin(sim.t)
+    assert np.all(np.isfinite(err))
+    assert np.abs(err[sim.t >= 2.0]).max() < 0.03  # measured 0.021 after the transient
