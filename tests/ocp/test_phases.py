@@ -195,8 +195,9 @@ def test_two_phases_against_opti(shared):
             Trajectory([a, b]).build(tr, "fatrop")
 
 
-@pytest.mark.parametrize("shared", [False, True], ids=["plain", "shared-variable"])
-def test_fatrop_reaches_ipopt_optimum(shared):
+@pytest.mark.parametrize("shared, mixed", [(False, False), (True, False), (False, True)],
+                         ids=["plain", "shared-variable", "collocation-then-shooting"])
+def test_fatrop_reaches_ipopt_optimum(shared, mixed):
     a, b = _min_time_phases(0.5)
     if shared:  # a speed limit k, one design variable carried across the junction
         ks = [o.variable("k", guess=0.8, lower=0.3, upper=2.0) for o in (a, b)]
@@ -204,6 +205,8 @@ def test_fatrop_reaches_ipopt_optimum(shared):
             o.subject_to_path(lambda x, u, k=k: x["v"] <= k)
         a.minimize(terminal=lambda xf, tf: tf + 0.5 * ks[0])
     tr = MultipleShooting(N=10, integrator="rk4")
+    if mixed:
+        tr = [DirectCollocation(N=8), tr]
     ref = Trajectory([a, b]).solve(tr, solver_options=QUIET)
     fat = Trajectory([a, b]).solve(tr, "fatrop", {"fatrop.print_level": 0, "print_time": False})
     assert ref.success and fat.success
@@ -372,3 +375,23 @@ def test_state_fixed_on_both_sides_of_a_junction_is_not_joined_twice(solver):
     assert any("continuity of state v" in lab for lab in labels)
     tsol = traj.solve(tr, solver, {"print_time": False, f"{solver}.print_level": 0})
     assert tsol.success and tsol.cost == pytest.approx(2.0, abs=1e-6)
+
+
+def test_what_fatrop_cannot_lay_out_is_refused_with_the_reason():
+    a, b = _min_time_phases(0.5)
+    tr = MultipleShooting(N=4)
+    traj = Trajectory([a, b])
+    traj.link(0, 1, lambda xf, x0: x0["v"] <= xf["v"])
+    with pytest.raises(OCPDefinitionError, match="link.*stage-wise"):
+        traj.build(tr, "fatrop")
+    assert traj.build(tr, "ipopt").nlp.maps.ng > 0  # IPOPT takes it
+    a, b = _min_time_phases(0.5)
+    c = OCP(_di(), horizon=1.0)
+    c.final_state([1.0, 0.0])
+    c.minimize(running=lambda x, u: u["u"] ** 2)
+    b._final.clear()
+    for o in (a, c):  # shared by phases 0 and 2, not by phase 1 between them
+        o.variable("k", guess=1.0, lower=0.5, upper=2.0)
+    with pytest.raises(OCPDefinitionError, match="design variable 'k'.*stage-wise"):
+        Trajectory([a, b, c]).build(tr, "fatrop")
+    assert Trajectory([a, b, c]).build(tr, "ipopt").nlp.maps.nw > 0
