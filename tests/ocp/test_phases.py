@@ -85,22 +85,11 @@ def test_min_time_double_integrator_mixed_transcriptions():
     assert t0 == pytest.approx(1.0, abs=1e-6)
 
 
-def _brachistochrone_phases():
-    lib = {p.name: p for p in builtin_problems()}
-    first, second = lib["brachistochrone"].build(), lib["brachistochrone"].build()
-    first._final.clear()  # phase 0 ends anywhere: the junction is free in space and time
-    first.horizon = FreeTime(guess=1.0, lower=0.05, upper=10.0)
-    second._initial.clear()
-    second.horizon = FreeTime(guess=1.0, lower=0.05, upper=10.0)
-    first._version += 1
-    second._version += 1
-    return first, second
-
-
 def test_brachistochrone_in_two_phases_reaches_the_single_phase_optimum():
-    first, second = _brachistochrone_phases()
+    # the bench library's brachistochrone, split at a point free in space and time
+    traj = {p.name: p for p in builtin_problems()}["brachistochrone-2phase"].build()
     tr = [MultipleShooting(N=20, integrator="rk4"), DirectCollocation(N=15)]
-    tsol = Trajectory([first, second]).solve(tr, solver_options=QUIET)
+    tsol = traj.solve(tr, solver_options=QUIET)
     tsol.raise_for_status()
     assert tsol.tf == pytest.approx(1.8016031225, abs=2e-5)
     assert tsol.cost == pytest.approx(tsol.tf, abs=1e-10)
