@@ -24,8 +24,7 @@ import numpy as np
 
 from .fastcall import BufferedCall
 from .quiet import build_nlpsol, no_banner
-from .sanitize import sanitized_problem
-from .scaling import objective_scaling, wrap_call
+from .scaling import solver_problem, wrap_call
 
 __all__ = ["NLPBuilder", "NLP", "VarBlock", "ConBlock"]
 
@@ -157,14 +156,7 @@ class NLPBuilder:
         opts = dict(options)
         if equality_flags:
             opts["equality"] = [bool(e) for e in maps.equality]
-        problem = {"x": w, "f": self.f, "g": g, "p": self.p}
-        if plugin == "fatrop":  # a NaN cost at a trial point is rejected (see sanitize.py)
-            problem = sanitized_problem(problem)
-        # fatrop scales no objective: it solves ``s * f``, ``s`` a last parameter (`.scaling`).
-        scaling = objective_scaling(self.f, w, self.p, plugin)
-        if scaling is not None:
-            problem = {**problem, "f": scaling.sym * problem["f"],
-                       "p": ca.vertcat(self.p, scaling.sym)}
+        problem, scaling = solver_problem(w, self.f, g, self.p, plugin)
         solver = build_nlpsol(name, plugin, problem, opts)
         source = problem
         if jit:

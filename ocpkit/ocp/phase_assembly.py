@@ -21,7 +21,8 @@ from ..errors import OCPDefinitionError
 from .junctions import junction_rows
 from .nlp import NLP
 from .phase_build import PhaseBuild, build_phase
-from .scaling import objective_scaling
+from .quiet import build_nlpsol
+from .scaling import solver_problem
 from .solvers import resolve_options, solver_preset
 
 __all__ = ["BuiltTrajectory", "assemble"]
@@ -202,14 +203,13 @@ def assemble(traj, transcriptions, solver: str, solver_options) -> BuiltTrajecto
 
 def _solver(w, f, g, p, preset, options: dict, eq: np.ndarray) -> NLP:
     """The ``nlpsol`` of the assembled problem and its warm instance, as `NLPBuilder.finish`
-    makes them (objective scaling for fatrop, equality flags where the solver takes them)."""
+    makes them (`solver_problem`: fatrop's NaN-safe, scaled cost; equality flags where the
+    solver takes them)."""
     opts = dict(options)
     if preset.equality_flags:
         opts["equality"] = [bool(e) for e in eq]
-    scaling = objective_scaling(f, w, p, preset.plugin)
-    problem = {"x": w, "f": f, "g": g, "p": p} if scaling is None else {
-        "x": w, "f": scaling.sym * f, "g": g, "p": ca.vertcat(p, scaling.sym)}
-    solver = ca.nlpsol("trajectory", preset.plugin, problem, opts)
+    problem, scaling = solver_problem(w, f, g, p, preset.plugin)
+    solver = build_nlpsol("trajectory", preset.plugin, problem, opts)
     maps = SimpleNamespace(nw=int(w.numel()), ng=int(g.numel()))
     nlp = NLP(solver=solver, traj=None, maps=maps, w=w, g=g, f=f, p=p, options=opts,
               source=problem, scaling=scaling)

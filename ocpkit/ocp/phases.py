@@ -29,7 +29,6 @@ Examples
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -39,15 +38,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..dynamics.model import Named
-from ..errors import OCPDefinitionError, OptionError
+from ..errors import OCPDefinitionError
 from .diagnostics import VIOLATION_TOL, make_solution
 from .phase_assembly import BuiltTrajectory, assemble
 from .phase_guess import linked_guesses
 from .problem import OCP
+from .session import call_solver
 from .relations import Rows, parse_relations
 from .sampling import attach_sampling
 from .solution import Solution, Violation
-from .solvers import is_option_error
 from .transcription import Transcription
 from .trajectory_solution import TrajectorySolution, TrajectoryStats, join_phases
 
@@ -270,18 +269,7 @@ def _solve_built(traj: Trajectory, built: BuiltTrajectory, guess,
     if (isinstance(guess, TrajectorySolution) and guess._key == built.key
             and guess._w is not None and guess._lam_g is not None):
         w0, duals = guess._w.copy(), {"lam_x0": guess._lam_x, "lam_g0": guess._lam_g}
-    error = None
-    t0 = time.perf_counter()
-    try:
-        res, stats = nlp.call(dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv, **duals),
-                              warm=bool(duals))
-    except RuntimeError as exc:
-        msg = str(exc)
-        if is_option_error(msg):
-            raise OptionError(f"the solver rejected an option: {msg.splitlines()[-1]}") from None
-        res, stats, error = None, {}, msg
-    solve_time = time.perf_counter() - t0
-    nlp.n_solves += 1
+    res, stats, error, solve_time = call_solver(nlp, w0, pv, (lbx, ubx, lbg, ubg), duals)
     return _make(traj, built, res, stats, error, w0, local, (lbx, ubx, lbg, ubg),
                  solve_time, build_time)
 

@@ -10,7 +10,6 @@ change of structure (a new constraint, another set of fixed states) builds a new
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -21,10 +20,10 @@ from numpy.typing import ArrayLike, NDArray
 from .._validation import as_vector, check_bool, check_bounds_pair, check_name
 from .._validation import call_user as call_checked
 from ..dynamics.model import Model, Named
-from ..errors import OCPDefinitionError, OptionError
+from ..errors import OCPDefinitionError
 from .checks import check_cost_term, parameter_value
 from .session import build as build_nlp
-from .session import other_mesh_duals, repaired_guess, start_point
+from .session import call_solver, other_mesh_duals, repaired_guess, start_point
 from .guess import Guess, straight_line_guess
 from .horizon import FixedTime, FreeTime, as_horizon
 from .nlp import NLP
@@ -32,7 +31,6 @@ from .refine import Refinement
 from .relations import Rows, check_symbols, parse_relations
 from .sampling import attach_sampling
 from .solution import Solution
-from .solvers import is_option_error
 from .statement import Terms, build_spec, call_user, scalar_expression
 from .transcription import ProblemSpec, Transcription
 
@@ -424,28 +422,12 @@ class OCP:
 
     def _solve_built(self, nlp: NLP, guess, build_time: float) -> Solution:
         from .diagnostics import make_solution
-        from .guard import check_start
 
-        lbx, ubx, lbg, ubg = self._numbers(nlp)
+        bounds = self._numbers(nlp)
         w0, duals = self._start(nlp, guess)
         pv = self._p_value()
-        error = None
-        t0 = time.perf_counter()
-        guarded = check_start(nlp, w0, pv, (lbx, ubx))
-        try:
-            if guarded is not None:  # NaN or inf at the start point: no solver is started
-                res, stats = guarded
-            else:
-                res, stats = nlp.call(dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv,
-                                           **duals), warm=bool(duals))
-        except RuntimeError as exc:
-            msg = str(exc)
-            if is_option_error(msg):
-                raise OptionError(f"the solver rejected an option: {msg.splitlines()[-1]}") from None
-            res, stats, error = None, {}, msg
-        solve_time = time.perf_counter() - t0
-        nlp.n_solves += 1
-        sol = make_solution(self, nlp, res, stats, error, w0, (lbx, ubx, lbg, ubg), pv,
+        res, stats, error, solve_time = call_solver(nlp, w0, pv, bounds, duals)
+        sol = make_solution(self, nlp, res, stats, error, w0, bounds, pv,
                             solve_time, build_time)
         attach_sampling(sol, nlp)  # what x_at needs, held by the solution itself
         return sol

@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from .fastcall import BufferedCall
+from .sanitize import sanitized_problem
 
 __all__ = ["ObjectiveScaling", "objective_scaling", "SCALED_PLUGINS", "MAX_GRADIENT"]
 
@@ -105,3 +106,19 @@ def wrap_call(caller: BufferedCall,
               scaling: ObjectiveScaling | None) -> "BufferedCall | ScaledCall":
     """`caller` itself, or a `ScaledCall` around it when the NLP's objective is scaled."""
     return caller if scaling is None else ScaledCall(caller, scaling)
+
+
+def solver_problem(w, f, g, p, plugin: str) -> tuple[dict, "ObjectiveScaling | None"]:
+    """The problem ``{"x", "f", "g", "p"}`` that ``nlpsol`` gets for `plugin`, and its scaling.
+
+    For fatrop the cost is NaN-safe (`ocpkit.ocp.sanitize`) and scaled by a last parameter
+    (`objective_scaling`); other plugins get the problem as it is. `NLPBuilder.finish` and
+    the trajectory assembly (`ocpkit.ocp.phase_assembly`) both build their solvers from it.
+    """
+    problem = {"x": w, "f": f, "g": g, "p": p}
+    if plugin == "fatrop":  # a NaN cost at a trial point is rejected (see sanitize.py)
+        problem = sanitized_problem(problem)
+    scaling = objective_scaling(f, w, p, plugin)
+    if scaling is not None:  # fatrop scales no objective: it solves ``s * f``
+        problem = {**problem, "f": scaling.sym * problem["f"], "p": ca.vertcat(p, scaling.sym)}
+    return problem, scaling

@@ -163,3 +163,47 @@ def start_point(ocp: Any, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
         nlp.default_start = (key, w0.copy())
         return w0, {}
     return w0, other_mesh_duals(ocp, nlp, guess)
+
+
+def call_solver(nlp: NLP, w0: np.ndarray, pv: np.ndarray, bounds: tuple,
+                duals: dict) -> tuple[dict | None, dict, str | None, float]:
+    """Run `nlp`'s solver from `w0`, unless the start point is not finite.
+
+    Parameters
+    ----------
+    nlp : NLP
+    w0 : ndarray, shape (nw,)
+    pv : ndarray, shape (np,)
+    bounds : tuple of ndarray
+        ``lbx, ubx, lbg, ubg``.
+    duals : dict
+        ``lam_x0``, ``lam_g0`` for a warm start (then the warm instance runs), or empty.
+
+    Returns
+    -------
+    res, stats, error, solve_time
+        The solver's outputs (None when it raised), its statistics, the message of an
+        error it raised (else None) and the wall time [s]. A NaN or inf at the start point
+        (`ocpkit.ocp.guard.check_start`) starts no solver and returns its named result.
+    """
+    from ..errors import OptionError
+    from .guard import check_start
+    from .solvers import is_option_error
+
+    lbx, ubx, lbg, ubg = bounds
+    error = None
+    t0 = time.perf_counter()
+    guarded = check_start(nlp, w0, pv, (lbx, ubx))
+    try:
+        if guarded is not None:  # NaN or inf at the start point: no solver is started
+            res, stats = guarded
+        else:
+            res, stats = nlp.call(dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv,
+                                       **duals), warm=bool(duals))
+    except RuntimeError as exc:
+        msg = str(exc)
+        if is_option_error(msg):
+            raise OptionError(f"the solver rejected an option: {msg.splitlines()[-1]}") from None
+        res, stats, error = None, {}, msg
+    nlp.n_solves += 1
+    return res, stats, error, time.perf_counter() - t0
