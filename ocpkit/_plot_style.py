@@ -1,5 +1,5 @@
-"""Labels and legends shared by ocpkit's figures: units of the models' names, legends
-placed outside the data area."""
+"""Labels, legends and plane axes shared by ocpkit's figures: units of the models' names,
+legends placed outside the data area, equal axes for paths in the plane."""
 
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
-__all__ = ["UNITS", "axis_label", "legend_outside"]
+__all__ = ["UNITS", "axis_label", "finish_plane", "legend_outside", "plane_axes"]
 
 #: Units of the state and control names of ocpkit's models, for axis labels.
 UNITS: Mapping[str, str] = MappingProxyType({
@@ -30,3 +31,25 @@ def legend_outside(ax: "Axes", fontsize: float | str = 8) -> None:
     """The legend of `ax` to the right of it, outside the data area."""
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
               fontsize=fontsize)
+
+
+def plane_axes(ax: "Axes | None", figsize: tuple[float, float]) -> tuple[Figure, "Axes"]:
+    """`ax` and its figure, or a new figure of `figsize` with one axes."""
+    if ax is None:
+        from matplotlib.figure import Figure
+
+        ax = Figure(figsize=figsize, layout="constrained").add_subplot()
+    return ax.figure, ax
+
+
+def finish_plane(ax: "Axes", xy: tuple[str, str], title: str | None,
+                 units: Mapping[str, str] | None = None) -> None:
+    """Equal axes labelled by the state names `xy` with units, a light grid, the legend
+    outside the axes and the title."""
+    ax.set_aspect("equal")
+    ax.set_xlabel(axis_label(xy[0], units))
+    ax.set_ylabel(axis_label(xy[1], units))
+    ax.grid(True, alpha=0.3)
+    legend_outside(ax)
+    if title:
+        ax.set_title(title)
