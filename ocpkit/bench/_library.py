@@ -19,7 +19,7 @@ import numpy as np
 from ..dynamics import Model
 from .hypersensitive import HYPERSENSITIVE_SOURCE, hypersensitive_ocp, hypersensitive_optimum
 from ._statement_problems import statement_problems
-from .problems import Problem, Reference
+from .problem import Problem, Reference
 from .reference import p1_guess, p1_ocp, p3_guess, p3_ocp
 
 __all__ = ["builtin_problems", "EULER_N50"]

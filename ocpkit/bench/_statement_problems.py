@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 
 from ..dynamics import Model
-from .problems import Problem, Reference
+from .problem import Problem, Reference
 
 __all__ = ["statement_problems", "ARC_LENGTH", "arc_area"]
 

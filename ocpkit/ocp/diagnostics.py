@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import weakref
-from typing import TYPE_CHECKING
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -13,9 +14,27 @@ from .solution import Solution, SolveStats, Violation
 
 if TYPE_CHECKING:
     from .nlp import NLP
-    from .problem import OCP
 
-__all__ = ["make_solution", "violations"]
+__all__ = ["make_solution", "violations", "SolvedStatement"]
+
+
+class SolvedStatement(Protocol):
+    """What `make_solution` reads of the statement that was solved (an `OCP` is one).
+
+    Structural, so that this module knows nothing of `ocpkit.ocp.problem`.
+    """
+
+    @property
+    def model(self) -> Any:
+        """The `Model` whose states and controls the solution names."""
+
+    @property
+    def parameters(self) -> Mapping[str, np.ndarray]:
+        """The parameter values the solve used, by name."""
+
+    @property
+    def _origin(self) -> tuple:
+        """Which statement was solved (`OCP._origin`), for warm starts."""
 
 VIOLATION_TOL = 1e-6
 #: The status of a solve whose cost, constraints or iterate is not finite (IPOPT's word).
@@ -75,8 +94,8 @@ def _word(value: float) -> str:
     return "NaN" if np.isnan(value) else "inf"
 
 
-def make_solution(ocp: "OCP", nlp: "NLP", res: dict | None, stats: dict, error: str | None,
-                  w0: np.ndarray, bounds, pv: np.ndarray, solve_time: float,
+def make_solution(ocp: SolvedStatement, nlp: "NLP", res: dict | None, stats: dict,
+                  error: str | None, w0: np.ndarray, bounds, pv: np.ndarray, solve_time: float,
                   build_time: float) -> Solution:
     """Assemble the `Solution` of one solve (also of a failed or crashed one)."""
     model = ocp.model

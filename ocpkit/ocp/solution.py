@@ -287,16 +287,4 @@ class Solution:
         """
         from .solution_io import load_solution
 
-        return load_solution(cls, path)
-
-
-def _parse_layout(text: str | None) -> tuple | None:
-    """Read back a layout tuple written by `Solution.save` (literals only)."""
-    if text is None:
-        return None
-    import ast
-
-    try:
-        return ast.literal_eval(text)
-    except (ValueError, SyntaxError):
-        return None
+        return load_solution(cls, path, stats_type=SolveStats, violation_type=Violation)

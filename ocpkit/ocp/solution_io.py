@@ -101,10 +101,13 @@ def save_solution(sol: "Solution", path: str | Path) -> Path:
     return path
 
 
-def load_solution(cls: type, path: str | Path) -> "Solution":
-    """Read a solution written by `save_solution` (see `Solution.load`)."""
-    from .solution import SolveStats, Violation, _parse_layout
+def load_solution(cls: type, path: str | Path, *, stats_type: type,
+                  violation_type: type) -> "Solution":
+    """Read a solution written by `save_solution` (see `Solution.load`).
 
+    `cls`, `stats_type` and `violation_type` are `Solution`, `SolveStats` and `Violation`,
+    given by `Solution.load`, so that this module does not import `solution` back.
+    """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"`path` {str(path)!r} is not a file")
@@ -137,9 +140,21 @@ def load_solution(cls: type, path: str | Path) -> "Solution":
     return cls(
         t=t, x=x, u=u, tf=float(meta["tf"]), cost=float(meta["cost"]),
         success=bool(meta["success"]), status=meta["status"], message=meta["message"],
-        stats=SolveStats(**meta["stats"]), state_names=tuple(meta["state_names"]),
+        stats=stats_type(**meta["stats"]), state_names=tuple(meta["state_names"]),
         control_names=tuple(meta["control_names"]),
-        violations=[Violation(n, float(a)) for n, a in meta["violations"]],
+        violations=[violation_type(n, float(a)) for n, a in meta["violations"]],
         params=meta["params"], model=model_from_spec(spec), _model_spec=spec,
         _layout=_parse_layout(meta.get("layout")), **extra,
     )
+
+
+def _parse_layout(text: str | None) -> tuple | None:
+    """Read back a layout tuple written by `Solution.save` (literals only)."""
+    if text is None:
+        return None
+    import ast
+
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return None
