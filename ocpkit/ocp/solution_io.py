@@ -12,7 +12,7 @@ import json
 import zipfile
 from dataclasses import asdict
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, get_args, get_type_hints
 
 import numpy as np
 
@@ -101,13 +101,18 @@ def save_solution(sol: "Solution", path: str | Path) -> Path:
     return path
 
 
-def load_solution(cls: type, path: str | Path, *, stats_type: type,
-                  violation_type: type) -> "Solution":
+def load_solution(cls: type, path: str | Path, *, stats_type: type | None = None,
+                  violation_type: type | None = None) -> "Solution":
     """Read a solution written by `save_solution` (see `Solution.load`).
 
     `cls`, `stats_type` and `violation_type` are `Solution`, `SolveStats` and `Violation`,
-    given by `Solution.load`, so that this module does not import `solution` back.
+    given by `Solution.load`, so that this module does not import `solution` back; left
+    out, the last two are the types of `cls`'s ``stats`` and ``violations`` fields.
     """
+    if stats_type is None or violation_type is None:
+        hints = get_type_hints(cls)
+        stats_type = stats_type or hints["stats"]
+        violation_type = violation_type or get_args(hints["violations"])[0]
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"`path` {str(path)!r} is not a file")

@@ -64,6 +64,24 @@ def test_loaded_p1_resimulates_as_the_original(p1_sol, tmp_path):
     assert 1e-3 < b.node_error < 0.2  # Euler's plan against CVODES: a few centimetres
 
 
+def test_load_solution_without_the_types_reads_them_from_the_class(p1_sol, tmp_path):
+    """`load_solution(Solution, path)` (no types passed) reads the same as `Solution.load`."""
+    from ocpkit.ocp.solution import SolveStats, Violation
+    from ocpkit.ocp.solution_io import load_solution
+
+    import dataclasses
+
+    named = [Violation("dynamics gap at node 3", 0.25), Violation("bound of v", 1e-3)]
+    sol = dataclasses.replace(p1_sol, violations=named)
+    path = sol.save(tmp_path / "p1")
+    a, b = load_solution(Solution, path), Solution.load(path)
+    assert type(a.stats) is SolveStats and a.stats == b.stats == p1_sol.stats
+    assert [type(v) for v in a.violations] == [Violation, Violation]
+    assert a.violations == b.violations == named
+    np.testing.assert_array_equal(a.x, p1_sol.x)
+    assert a.cost == p1_sol.cost
+
+
 def test_loaded_collocation_plan_keeps_its_control_polynomials(tmp_path):
     from ocpkit.bench.reference import p1_guess, p1_ocp
 
