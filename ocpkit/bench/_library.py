@@ -18,6 +18,7 @@ import numpy as np
 
 from ..dynamics import Model
 from .hypersensitive import HYPERSENSITIVE_SOURCE, hypersensitive_ocp, hypersensitive_optimum
+from ._models import brachistochrone_model
 from ._phase_problems import phase_problems
 from ._statement_problems import statement_problems
 from .problem import Problem, Reference
@@ -100,24 +101,10 @@ def _build_bryson_denham(limit: float) -> Any:
     return ocp
 
 
-def _brachistochrone_model() -> Model:
-    return Model(
-        states=["x", "y", "v"],
-        controls=["theta"],
-        params={"g": 9.80665},
-        ode=lambda x, u, p: ca.vertcat(
-            x["v"] * ca.sin(u["theta"]),
-            -x["v"] * ca.cos(u["theta"]),
-            p["g"] * ca.cos(u["theta"]),
-        ),
-        name="brachistochrone",
-    )
-
-
 def _build_brachistochrone() -> Any:
     from ..ocp import OCP, FreeTime
 
-    ocp = OCP(_brachistochrone_model(), horizon=FreeTime(guess=2.0, lower=0.1, upper=10.0))
+    ocp = OCP(brachistochrone_model(), horizon=FreeTime(guess=2.0, lower=0.1, upper=10.0))
     ocp.initial_state([0.0, 10.0, 0.0])
     ocp.final_state(x=10.0, y=5.0)
     ocp.bound_control("theta", 0.01, np.pi - 0.01)

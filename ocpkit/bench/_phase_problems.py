@@ -20,11 +20,11 @@ __all__ = ["phase_problems"]
 
 def _build_brachistochrone_2phase() -> Any:
     from ..ocp import OCP, FreeTime, Trajectory
-    from ._library import _brachistochrone_model
+    from ._models import brachistochrone_model
 
     phases = []
     for k in range(2):
-        ocp = OCP(_brachistochrone_model(), horizon=FreeTime(guess=1.0, lower=0.05, upper=10.0))
+        ocp = OCP(brachistochrone_model(), horizon=FreeTime(guess=1.0, lower=0.05, upper=10.0))
         ocp.bound_control("theta", 0.01, np.pi - 0.01)
         ocp.minimize(terminal=lambda xf, tf: tf)
         phases.append(ocp)
