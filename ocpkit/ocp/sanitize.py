@@ -14,13 +14,21 @@ stage alone: one condition on the whole sum would couple every stage in the Hess
 diagnostics name it; the start-point guard treats it as NaN too. P1 (N = 50): about 4 %
 more solve time (``benchmarks/unicycle.py``).
 
-Not covered: NaN in the constraints (the dynamics) mid-solve, and NaN in the derivatives
-only. Sanitizing every constraint row the same way made P1's fatrop solve 20 to 45 %
-slower and its build 3 times longer, and fatrop raised at once on some problems (its
-structure detection); sanitizing only ``F`` in the gap rows ``x_next - F(x, u)`` ended 8 of
-9 test problems that hang, but cost 10 to 19 % of P1's solve time. Neither is done; such a
-problem can still hang fatrop (`tests/ocp/test_nan_honesty.py` keeps the case as a strict
-xfail).
+NaN in the constraints (the dynamics) mid-solve: fatrop's backtracking line search rejects a
+trial point whose constraints cannot be evaluated, but its soft restoration step
+(``IpLinesearch::try_soft_resto_step``) does not check, accepted such a point and then
+spun in the inertia correction. ocpkit turns that step off by default
+(``soft_rest_pd_error_reduction_factor = 0``, `ocpkit.ocp.solvers`; fatrop then goes
+straight to its regular restoration phase; P1, P3: same iterations and optimum, solve
+time within 2 %), and such a solve now ends with ``success=False`` in well under a second.
+Sanitizing the constraint rows instead was measured too expensive: every row made P1's
+fatrop solve 20 to 45 % slower and its build 3 times longer, ``F`` in the gap rows alone
+10 to 19 %.
+
+Not covered: NaN or inf in the derivatives only (finite values): at a point where, say,
+``sqrt(0)`` is evaluated, the Jacobian is infinite, fatrop's inertia correction has no
+bound, and it can still hang; the slow test ``test_fatrop_inf_derivative_hang`` in
+`tests/ocp/test_nan_honesty.py` keeps such a case.
 """
 
 from __future__ import annotations

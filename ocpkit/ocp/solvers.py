@@ -93,7 +93,10 @@ SOLVERS: Mapping[str, SolverPreset] = {
             "print_time": False,
             "error_on_fail": False,
             "structure_detection": "auto",
-            "fatrop": {"print_level": 0, "tol": 1e-8, "max_iter": 3000},
+            # No soft restoration: its trial step skips the evaluation check, so a point
+            # with NaN dynamics can be accepted and fatrop then spins forever (sanitize.py).
+            "fatrop": {"print_level": 0, "tol": 1e-8, "max_iter": 3000,
+                       "soft_rest_pd_error_reduction_factor": 0.0},
         },
         plugin_options=None,
         stagewise=True,

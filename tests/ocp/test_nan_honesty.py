@@ -154,28 +154,89 @@ def test_fatrop_with_a_nan_cost_mid_solve_returns_and_says_so():
 
 
 MID_SOLVE = textwrap.dedent("""
+    import json, sys, time
+    import casadi as ca
+    from ocpkit.dynamics import Model
+    from ocpkit.ocp import OCP, MultipleShooting
+    extra = json.loads(sys.argv[1])
+    # finite at the start; the steps push pos past the domain, where the dynamics are NaN
+    CASES = [
+        ("euler", 10, lambda x, u: u["force"] + 0.1 * ca.sqrt(1.5 - x["pos"] ** 2)),
+        ("euler", 20, lambda x, u: u["force"] + 0.1 * ca.sqrt(1.5 - x["pos"] ** 2)),
+        ("euler", 10, lambda x, u: u["force"] + 0.1 * (1.3 - x["pos"]) ** 0.5),
+        ("euler", 10, lambda x, u: u["force"] + ca.acos(x["pos"] - 0.2)),
+        ("rk4", 10, lambda x, u: u["force"] + 0.1 * ca.sqrt(1.5 - x["pos"] ** 2)),
+        ("rk4", 5, lambda x, u: u["force"] + 0.1 * ca.sqrt(1.5 - x["pos"] ** 2)),
+        ("rk4", 10, lambda x, u: u["force"] + ca.acos(x["pos"] - 0.2)),
+    ]
+    for integrator, N, acc in CASES[:int(sys.argv[2])]:
+        m = Model(["pos", "vel"], ["force"], ode=lambda x, u, p: ca.vertcat(x["vel"], acc(x, u)))
+        o = OCP(m, 2.0); o.initial_state([0, 0]); o.final_state([0.5, 0])
+        o.minimize(running=lambda x, u: 0.01 * u["force"] ** 2 - 100 * x["pos"])
+        tr = MultipleShooting(N=N, integrator=integrator)
+        o.build(tr, solver="fatrop", solver_options=extra)
+        t0 = time.perf_counter()
+        s = o.solve(tr, solver="fatrop", solver_options=extra)
+        print(json.dumps({"case": f"{integrator} N={N}", "seconds": time.perf_counter() - t0,
+                          "success": s.success, "status": s.status,
+                          "max_violation": s.stats.max_violation,
+                          "violations": [v.name for v in s.violations]}), flush=True)
+""")
+
+
+def test_fatrop_nan_dynamics_mid_solve_returns():
+    # Each case used to spin forever in fatrop's inertia correction: its soft restoration
+    # step accepts a trial point without checking that it could be evaluated, NaN dynamics
+    # included. With that step off (ocpkit's default) the line search backtracks instead.
+    proc = subprocess.run([sys.executable, "-c", MID_SOLVE, "{}", "7"], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    outs = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    assert len(outs) == 7
+    for out in outs:
+        assert out["seconds"] < 2.0, out
+        assert out["success"] is False, out
+        if out["status"] == "Invalid_Number_Detected":  # a NaN iterate: named
+            assert out["max_violation"] == float("inf"), out
+            assert any(v.endswith(" is NaN") for v in out["violations"]), out
+    # the reproducer of the old strict xfail: fatrop stops on a NaN iterate, which is named
+    assert outs[0]["status"] == "Invalid_Number_Detected"
+    assert any(v.startswith("continuity of vel at interval") and v.endswith(" is NaN")
+               for v in outs[0]["violations"])
+
+
+@pytest.mark.slow
+def test_fatrop_soft_restoration_is_what_hangs():
+    # The cause, kept as evidence: with fatrop's soft restoration back on (fatrop's own
+    # default), the first case spins forever and the subprocess times out.
+    extra = '{"fatrop.soft_rest_pd_error_reduction_factor": 0.9999}'
+    with pytest.raises(subprocess.TimeoutExpired):
+        subprocess.run([sys.executable, "-c", MID_SOLVE, extra, "1"], capture_output=True,
+                       text=True, timeout=10)
+
+
+INF_DERIVATIVE = textwrap.dedent("""
     import casadi as ca
     from ocpkit.dynamics import Model
     from ocpkit.ocp import OCP, MultipleShooting
     m = Model(["pos", "vel"], ["force"],
-              ode=lambda x, u, p: ca.vertcat(x["vel"], u["force"] + 0.1 * ca.sqrt(1.5 - x["pos"] ** 2)))
+              ode=lambda x, u, p: ca.vertcat(x["vel"], u["force"] + 0.1 * (1.3 - x["pos"]) ** 0.5))
     o = OCP(m, 2.0); o.initial_state([0, 0]); o.final_state([0.5, 0])
-    # finite at the start; the steps push pos past sqrt(1.5), where the dynamics are NaN
     o.minimize(running=lambda x, u: 0.01 * u["force"] ** 2 - 100 * x["pos"])
-    s = o.solve(MultipleShooting(N=10), solver="fatrop")
+    # about iteration 92 an RK4 stage lands on pos = 1.3: finite values, infinite Jacobian
+    s = o.solve(MultipleShooting(N=10, integrator="rk4"), solver="fatrop")
     print(s.success)
 """)
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "fatrop hangs when its dynamics turn NaN mid-solve: its inertia correction "
-    "(IpSearchDirImpl::compute_search_dir) has no bound, ignores max_iter and signals, and "
-    "CasADi's fatrop interface calls no iteration callback; only the cost is sanitized "
-    "(ocpkit/ocp/sanitize.py). Not fixed yet."))
-def test_fatrop_nan_dynamics_mid_solve_returns():
-    proc = subprocess.run([sys.executable, "-c", MID_SOLVE], capture_output=True, text=True,
-                          timeout=10)
+@pytest.mark.xfail(strict=True, raises=subprocess.TimeoutExpired, reason=(
+    "fatrop hangs where the values are finite but a derivative is not: its inertia "
+    "correction (IpSearchDirImpl::compute_search_dir) has no bound and CasADi's fatrop "
+    "interface stops on no failed Jacobian or Hessian evaluation (ocpkit/ocp/sanitize.py)"))
+def test_fatrop_inf_derivative_hang():
+    proc = subprocess.run([sys.executable, "-c", INF_DERIVATIVE], capture_output=True,
+                          text=True, timeout=10)
     assert proc.stdout.strip().splitlines()[-1] == "False"
 
 
