@@ -24,6 +24,7 @@ import numpy as np
 
 from .fastcall import BufferedCall
 from .quiet import build_nlpsol, no_banner
+from .repeatable import fresh_instance, needs_fresh_instance
 from .sanitize import sanitized_problem
 from .scaling import objective_scaling, wrap_call
 
@@ -418,6 +419,9 @@ class NLP:
         """
         solver = self.warm_solver() if warm else self.solver
         caller = self._calls.get(warm)
+        if self.preset is not None and needs_fresh_instance(self.preset.plugin, self.options):
+            solver = fresh_instance(solver, self.source, self.options)  # see repeatable.py
+            caller = None
         if caller is None or caller.fn is not solver:
             caller = self._calls[warm] = wrap_call(BufferedCall(solver), self.scaling)
             with no_banner(self.preset is not None and self.preset.plugin == "sqpmethod"):
