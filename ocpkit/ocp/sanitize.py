@@ -19,8 +19,9 @@ trial point whose constraints cannot be evaluated, but its soft restoration step
 (``IpLinesearch::try_soft_resto_step``) does not check, accepted such a point and then
 spun in the inertia correction. ocpkit turns that step off by default
 (``soft_rest_pd_error_reduction_factor = 0``, `ocpkit.ocp.solvers`; fatrop then goes
-straight to its regular restoration phase; P1, P3: same iterations and optimum, solve
-time within 2 %), and such a solve now ends with ``success=False`` in well under a second.
+straight to its regular restoration phase; P1 at N = 50 and 200, P3 at N = 50: same
+iterations and optimum, solve time within 2 %, ``benchmarks/fatrop_soft_resto.py``), and
+such a solve now ends with ``success=False`` in well under a second.
 Sanitizing the constraint rows instead was measured too expensive: every row made P1's
 fatrop solve 20 to 45 % slower and its build 3 times longer, ``F`` in the gap rows alone
 10 to 19 %.
