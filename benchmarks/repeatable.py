@@ -24,7 +24,7 @@ from unittest import mock  # noqa: E402
 import _baselines as B  # noqa: E402
 import _runners as R  # noqa: E402
 
-from ocpkit.ocp import nlp as nlp_module  # noqa: E402
+from ocpkit.ocp import built as nlp_module  # noqa: E402
 from ocpkit.ocp.repeatable import fresh_instance  # noqa: E402
 
 

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import OptionError
-from ..ocp.nlp import NLP, WARM_OPTIONS, _derivative_options
+from ..ocp.built import NLP, WARM_OPTIONS, _derivative_options
 
 __all__ = ["MPCFailure", "ON_FAILURE", "WARM_STARTS", "LIMITED", "MPC_WARM_OPTIONS",
            "warm_solver", "active_only"]
@@ -27,7 +27,7 @@ WARM_STARTS = ("shift", "primal", "cold")
 #: sqpmethod's, IPOPT's and fatrop's statuses for a spent iteration or time budget.
 LIMITED = ("Maximum_Iterations_Exceeded", "Maximum_WallTime_Exceeded",
            "Maximum_CpuTime_Exceeded", "SOLVER_RET_LIMITED")
-# Warm-start settings of the re-plans over `ocpkit.ocp.nlp.WARM_OPTIONS`. fatrop, which
+# Warm-start settings of the re-plans over `ocpkit.ocp.built.WARM_OPTIONS`. fatrop, which
 # takes no multipliers, with a barrier parameter of 1e-4 rather than 1e-6 on the P3 MPC in
 # wind: 648 iterations in 99 re-plans against 797, at most 27 a step against 68 (95th
 # percentile of the step time 6 ms against 18 ms), the median 5 iterations against 4.

@@ -103,7 +103,7 @@ def assemble(traj, transcriptions, solver: str, solver_options) -> BuiltTrajecto
     for P in builds:
         for e in _layout_entries(P.view.spec.variable_layout):
             owners.setdefault(e, (P, P.view.w))
-    w_parts, g_parts, lbs, ubs = [], [], [], []
+    w_parts, g_parts = [], []
     var_slices, row_maps = [], []
     j_rows, j_lb, j_ub, j_labels, jc_idx, jc_from = [], [], [], [], [], []
     at_w = at_g = 0
