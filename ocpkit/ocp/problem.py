@@ -31,7 +31,7 @@ from .refine import Refinement
 from .relations import Rows, check_symbols, parse_relations
 from .sampling import attach_sampling
 from .solution import Solution
-from .statement import Terms, build_spec, call_user, scalar_expression
+from .statement import Terms, build_spec, scalar_expression
 from .transcription import ProblemSpec, Transcription
 
 __all__ = ["OCP"]
@@ -207,7 +207,7 @@ class OCP:
         casadi.SX, shape (1, 1)
             A symbol for the terminal cost, final and boundary constraints.
         """
-        out = call_user(integrand, self._views(), "integrand")
+        out = call_checked(integrand, self._views(), "integrand", "(x, u)")
         expr = scalar_expression(out, "integrand")
         self._terms.check("integrand", expr, node=True)
         sym = self._terms.add_integral(expr)
@@ -220,7 +220,7 @@ class OCP:
         names = self.model.state_names
         x0 = Named(self._terms.x0, names, "state")
         xf = Named(self._xf_sym, names, "state")
-        result = call_user(constraint, (x0, xf, self._tf_sym), "constraint")
+        result = call_checked(constraint, (x0, xf, self._tf_sym), "constraint", "(x0, xf, tf)")
         rows = parse_relations(result, f"boundary constraint {len(self._terms.boundary)}")
         self._terms.boundary.append(rows)
         self._version += 1
@@ -234,14 +234,8 @@ class OCP:
         if not callable(fn):
             raise OCPDefinitionError(f"`{what}` must be a function, got {type(fn).__name__}")
         node = what == "running"
-        out = call_checked(fn, args, what, "(x, u)" if node else "(xf, tf)")
-        if isinstance(out, (int, float)) and not isinstance(out, bool):
-            out = ca.SX(float(out))
-        if not isinstance(out, (ca.SX, ca.DM)):
-            raise OCPDefinitionError(f"`{what}` must return a scalar expression, got {type(out).__name__}")
-        out = ca.SX(out)
-        if out.numel() != 1:
-            raise OCPDefinitionError(f"`{what}` must return a scalar, got shape {out.shape}")
+        out = scalar_expression(call_checked(fn, args, what, "(x, u)" if node else "(xf, tf)"),
+                                what)
         self._terms.check(f"{what} cost", out, node=node)  # ocp.t at the end: use tf
         check_cost_term(out, what, args, self._known_symbols(node))
         return out
