@@ -40,6 +40,7 @@ from numpy.typing import ArrayLike
 from ..dynamics.model import Named
 from ..errors import OCPDefinitionError
 from .diagnostics import VIOLATION_TOL, make_solution
+from .sanitize import restore_nonfinite
 from .phase_assembly import BuiltTrajectory, assemble
 from .phase_guess import linked_guesses
 from .problem import OCP
@@ -303,16 +304,25 @@ def _make(traj, built, res, stats, error, w0, local, bounds, solve_time,
         start = start + sol.tf
         phases.append(sol)
     found = [v for s in phases for v in s.violations]
+    junction_found: list[Violation] = []
     if res is not None:
         jr = built.junction_rows
         lbg, ubg = bounds[2][jr], bounds[3][jr]
-        amount = np.maximum(lbg - g[jr], g[jr] - ubg)
+        with np.errstate(invalid="ignore"):
+            amount = np.maximum(lbg - g[jr], g[jr] - ubg)
+        amount = np.where(np.isfinite(g[jr]), amount, np.inf)  # a NaN row is never satisfied
         for r in np.nonzero(amount > VIOLATION_TOL)[0]:
-            found.append(Violation(built.junction_labels[int(r)], float(amount[r])))
+            junction_found.append(Violation(built.junction_labels[int(r)], float(amount[r])))
+    found += junction_found
     found.sort(key=lambda v: -v.amount)
     worst = max([s.stats.max_violation for s in phases] + [v.amount for v in found] + [0.0])
-    success = all(s.success for s in phases)
-    status = phases[0].status
+    cost = (float(restore_nonfinite(np.asarray(res["f"], dtype=float).reshape(-1))[0])
+            if res is not None else float("nan"))
+    # As for one OCP (`make_solution`): a NaN or inf anywhere, a junction row or the summed
+    # cost included, is never success, whatever the solver said.
+    finite = bool(np.isfinite(cost)) and all(np.isfinite(v.amount) for v in junction_found)
+    success = all(s.success for s in phases) and finite
+    status = phases[0].status if finite else "Invalid_Number_Detected"
     name = built.nlp.preset.name
     if error is not None:
         message = phases[0].message
@@ -322,7 +332,6 @@ def _make(traj, built, res, stats, error, w0, local, bounds, solve_time,
         shown = "; ".join(str(v) for v in found[:8])
         message = (f"{name} did not converge: {status} after {stats.get('iter_count', 0)} "
                    f"iterations" + (f"; violated: {shown}" if found else ""))
-    cost = float(np.asarray(res["f"]).reshape(-1)[0]) if res is not None else float("nan")
     t, x, names = join_phases(phases, traj.continuity)
     sizes = built.nlp.sizes()
     st = TrajectoryStats(iterations=int(stats.get("iter_count", 0)), solve_time=solve_time,

@@ -384,3 +384,27 @@ def test_what_fatrop_cannot_lay_out_is_refused_with_the_reason():
     with pytest.raises(OCPDefinitionError, match="design variable 'k'.*stage-wise"):
         Trajectory([a, b, c]).build(tr, "fatrop")
     assert Trajectory([a, b, c]).build(tr, "ipopt").nlp.maps.nw > 0
+
+
+def test_a_nan_junction_row_is_never_success(monkeypatch):
+    """The solver's word and finite phases are not enough: a NaN junction row fails, named."""
+    import ocpkit.ocp.phases as phases_mod
+
+    a, b = _min_time_phases()
+    traj = Trajectory([a, b])
+    real = phases_mod.call_solver
+
+    def nan_junctions(nlp, w0, pv, bounds, duals):
+        res, stats, error, t = real(nlp, w0, pv, bounds, duals)
+        res = dict(res)
+        g = np.asarray(res["g"], dtype=float).ravel().copy()
+        g[traj.build(MultipleShooting(N=6)).junction_rows] = np.nan
+        res["g"] = g
+        return res, stats, error, t
+
+    assert traj.solve(MultipleShooting(N=6)).success  # the same problem, untouched
+    monkeypatch.setattr(phases_mod, "call_solver", nan_junctions)
+    tsol = traj.solve(MultipleShooting(N=6))
+    assert not tsol.success and tsol.status == "Invalid_Number_Detected"
+    assert tsol.violations and tsol.violations[0].amount == np.inf
+    assert "continuity" in tsol.violations[0].name
