@@ -21,6 +21,7 @@ from ..errors import DimensionError, OptionError, SolveError
 from ..ocp.fastcall import BufferedCall
 from ..ocp.guess import resolve_guess, straight_line_guess
 from ..ocp.problem import OCP
+from ..ocp.sanitize import restore_nonfinite
 from ..ocp.scaling import wrap_call
 from ..ocp.session import build as build_nlp
 from ..ocp.solution import Solution, SolveStats
@@ -335,8 +336,10 @@ class MPC:
         status = stats.get("return_status", "exception" if error else "unknown")
         if not isinstance(status, str):
             status = str(stats.get("unified_return_status", status))
-        finite = (res is not None and bool(np.all(np.isfinite(res["x"])))
-                  and bool(np.all(np.isfinite(res["f"]))))
+        # A NaN or inf anywhere (fatrop's NaN-safe cost sentinel included) is never success.
+        finite = res is not None and all(
+            bool(np.all(np.isfinite(restore_nonfinite(np.asarray(res[k], dtype=float)))))
+            for k in ("x", "f", "g"))
         worst = _violation(res, bounds) if finite else float("nan")
         converged = finite and error is None and bool(stats.get("success", False))
         # A warm re-plan stopped by its budget: applied if its iterate is feasible (always
