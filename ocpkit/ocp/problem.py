@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._validation import as_vector, check_bool, check_bounds_pair, check_name
-from .._validation import call_user as call_checked
+from .._validation import call_user
 from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError
 from .checks import check_cost_term, parameter_value
@@ -207,7 +207,7 @@ class OCP:
         casadi.SX, shape (1, 1)
             A symbol for the terminal cost, final and boundary constraints.
         """
-        out = call_checked(integrand, self._views(), "integrand", "(x, u)")
+        out = call_user(integrand, self._views(), "integrand", "(x, u)")
         expr = scalar_expression(out, "integrand")
         self._terms.check("integrand", expr, node=True)
         sym = self._terms.add_integral(expr)
@@ -220,7 +220,7 @@ class OCP:
         names = self.model.state_names
         x0 = Named(self._terms.x0, names, "state")
         xf = Named(self._xf_sym, names, "state")
-        result = call_checked(constraint, (x0, xf, self._tf_sym), "constraint", "(x0, xf, tf)")
+        result = call_user(constraint, (x0, xf, self._tf_sym), "constraint", "(x0, xf, tf)")
         rows = parse_relations(result, f"boundary constraint {len(self._terms.boundary)}")
         self._terms.boundary.append(rows)
         self._version += 1
@@ -234,7 +234,7 @@ class OCP:
         if not callable(fn):
             raise OCPDefinitionError(f"`{what}` must be a function, got {type(fn).__name__}")
         node = what == "running"
-        out = scalar_expression(call_checked(fn, args, what, "(x, u)" if node else "(xf, tf)"),
+        out = scalar_expression(call_user(fn, args, what, "(x, u)" if node else "(xf, tf)"),
                                 what)
         self._terms.check(f"{what} cost", out, node=node)  # ocp.t at the end: use tf
         check_cost_term(out, what, args, self._known_symbols(node))
@@ -271,7 +271,7 @@ class OCP:
         if not callable(constraint):
             raise OCPDefinitionError("`constraint` must be a function of (x, u) returning a relation")
         what = f"path constraint {len(self._path)}"
-        rows = parse_relations(call_checked(constraint, self._views(), "constraint", "(x, u)"),
+        rows = parse_relations(call_user(constraint, self._views(), "constraint", "(x, u)"),
                                what)
         self._terms.check(what, rows.g, node=True)
         check_symbols(what, rows.g, [self._x_sym, self._u_sym, self._known_symbols(True)])
@@ -284,7 +284,7 @@ class OCP:
             raise OCPDefinitionError("`constraint` must be a function of (xf, tf) returning a relation")
         xf = Named(self._xf_sym, self.model.state_names, "state")
         what = f"final constraint {len(self._final_cons)}"
-        rows = parse_relations(call_checked(constraint, (xf, self._tf_sym), "constraint",
+        rows = parse_relations(call_user(constraint, (xf, self._tf_sym), "constraint",
                                             "(xf, tf)"), what)
         self._terms.check(what, rows.g, node=False)
         check_symbols(what, rows.g, [self._xf_sym, self._tf_sym, self._known_symbols(False)])

@@ -21,7 +21,6 @@ The transcriptions see them through the `ProblemSpec` functions, whose signature
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
@@ -224,13 +223,6 @@ class Terms:
             raise OCPDefinitionError(
                 f"the {what} uses `ocp.t`: at the end the time is the final time; use the "
                 f"`tf` argument instead")
-
-
-def call_user(fn: Callable, args: tuple, what: str):
-    """Call a user function, naming the argument when it is not callable."""
-    if not callable(fn):
-        raise OCPDefinitionError(f"`{what}` must be a function, got {type(fn).__name__}")
-    return fn(*args)
 
 
 def build_spec(ocp, measured_initial: bool = False):
