@@ -26,6 +26,7 @@ from ..ocp.scaling import wrap_call
 from ..ocp.session import build as build_nlp
 from ..ocp.solution import Solution, SolveStats
 from ..ocp.transcription import Transcription
+from .base import as_states, check_time
 from .mpc_setup import LIMITED, ON_FAILURE, WARM_STARTS, MPCFailure, active_only, warm_solver
 from .shift import Shifter
 
@@ -264,14 +265,13 @@ class MPC:
         DimensionError
             For a stack of several states: an MPC follows one trajectory.
         """
-        X = np.asarray(x, dtype=float)
-        single = X.ndim == 1
-        if X.shape not in ((self._nx,), (1, self._nx)):
+        X, single = as_states(x, self._nx)  # numeric, finite, (nx,) or (R, nx)
+        if X.shape[0] != 1:
             raise DimensionError(
                 f"`x` must have shape ({self._nx},): an MPC is stateful and follows one "
-                f"trajectory, got shape {X.shape} (simulate each trajectory on its own)")
+                f"trajectory, got shape {np.shape(x)} (simulate each trajectory on its own)")
         X = X.reshape(self._nx)
-        t = float(t)
+        t = check_time(t)
         eps = 1e-9 * max(1.0, abs(t))
         due = (self._t_replan is None or t < self._t_replan - eps  # time went back: re-plan
                or t + eps >= self._t_replan + self.sampling_time)

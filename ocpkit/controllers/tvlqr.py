@@ -24,7 +24,7 @@ from .._validation import as_matrix, check_int
 from ..dynamics.model import Model
 from ..errors import SolveError
 from ..ocp.fastcall import BufferedCall
-from .base import as_states, check_model, check_weights
+from .base import as_states, check_model, check_time, check_weights
 from .scheduled import _plan_arrays
 
 __all__ = ["TVLQR"]
@@ -179,6 +179,7 @@ class TVLQR:
         -------
         u : ndarray, shape (nu,) or (R, nu)
         """
+        t = check_time(t)
         X, single = as_states(x, self.model.nx)
         xs, us = self.nominal(t)
         U = us - (X - xs) @ self.gain(t).T

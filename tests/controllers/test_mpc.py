@@ -341,3 +341,17 @@ def test_mpc_tracks_a_time_varying_reference_in_absolute_time():
     err = sim.x[:, 0] - np.sin(sim.t)
     assert np.all(np.isfinite(err))
     assert np.abs(err[sim.t >= 2.0]).max() < 0.03  # measured 0.021 after the transient
+
+
+@pytest.mark.parametrize("t, x, error, match", [
+    (float("nan"), [1.0, 0.0, 0.0, 0.0], ValueError, "`t` must be finite"),
+    ("soon", [1.0, 0.0, 0.0, 0.0], ValueError, "`t` must be a number"),
+    (0.0, [np.nan, 0.0, 0.0, 0.0], DimensionError, "`x` must be finite"),
+    (0.0, [1.0, 0.0], DimensionError, r"`x` must have shape \(4,\)"),
+])
+def test_a_bad_measurement_is_refused_before_any_replan(t, x, error, match):
+    _, ocp = _linear_mpc_ocp()
+    mpc = MPC(ocp, MultipleShooting(N=N))
+    with pytest.raises(error, match=match):
+        mpc(t, x)
+    assert not mpc.stats  # no solver ran

@@ -132,3 +132,12 @@ def test_gain_scheduled_lqr_flags_near_singular_gains():
         gs = GainScheduledLQR(m, plan, np.diag([1.0, 0.0]), np.eye(1))
     assert gs.gain_norms[3] == pytest.approx((1 + np.sqrt(1 + 0.005 ** 2)) / 0.005, rel=1e-6)
     assert np.median(gs.gain_norms) == pytest.approx(1 + np.sqrt(2), rel=1e-6)
+
+
+@pytest.mark.parametrize("t, match", [(float("nan"), "`t` must be finite"),
+                                      ("soon", "`t` must be a number")])
+def test_tvlqr_refuses_a_time_that_is_no_finite_number(t, match):
+    model = _lti()[0]
+    tv = TVLQR(model, _rest_plan(2.0, 10), np.eye(4), np.eye(2))
+    with pytest.raises(ValueError, match=match):
+        tv(t, np.zeros(4))
