@@ -42,6 +42,9 @@ class Resimulation:
     method : str
     refine : int
         Points per interval of the fine grid.
+    max_path_relative : float or None
+        The same violation of each row over ``1 + |bound|`` (what `ocpkit.ocp.verdict`
+        judges), or None.
     """
 
     t: NDArray[np.float64]
@@ -51,11 +54,13 @@ class Resimulation:
     max_path_violation: float | None
     method: str
     refine: int
+    max_path_relative: float | None = None
 
     def as_dict(self) -> dict:
         """The defect numbers (no arrays) as a JSON-ready dict."""
         return {"method": self.method, "refine": self.refine, "node_error": self.node_error,
-                "final_error": self.final_error, "max_path_violation": self.max_path_violation}
+                "final_error": self.final_error, "max_path_violation": self.max_path_violation,
+                "max_path_relative": self.max_path_relative}
 
     def __repr__(self) -> str:
         from .._repr import time_span
@@ -175,7 +180,7 @@ def resimulate(sol: Any, method: str = "cvodes", refine: int = 10) -> Resimulati
         node_err = max(node_err, float(np.abs(x - sol.x[k + 1]).max()))
     t, xs = np.array(fine_t), np.array(fine_x)
     final_err = float(np.abs(xs[-1] - sol.x[-1]).max())
-    viol = None
+    viol = relative = None
     problem = sol._problem
     if problem is not None and problem[0].path is not None:
         spec, pv = problem
@@ -184,4 +189,8 @@ def resimulate(sol: Any, method: str = "cvodes", refine: int = 10) -> Resimulati
         g = np.asarray(G(xs.T, us.T, t[None, :], pv, vv))
         lb, ub = spec.path_lb[:, None], spec.path_ub[:, None]
         viol = float(np.maximum(np.maximum(lb - g, g - ub), 0.0).max())
-    return Resimulation(t, xs, node_err, final_err, viol, method, refine)
+        with np.errstate(invalid="ignore"):
+            low = np.where(np.isfinite(lb), (lb - g) / (1.0 + np.abs(lb)), 0.0)
+            high = np.where(np.isfinite(ub), (g - ub) / (1.0 + np.abs(ub)), 0.0)
+        relative = float(np.maximum(np.maximum(low, high), 0.0).max())
+    return Resimulation(t, xs, node_err, final_err, viol, method, refine, relative)

@@ -91,11 +91,12 @@ def verdict(sol: "Solution", path_tol: float = PATH_TOL, final_tol: float = FINA
     from .resimulate import resimulate
 
     resim = sol.stats.resim
-    res = resimulate(sol, resim["method"] if resim is not None else method,
-                     resim["refine"] if resim is not None else 10)
-    resim = sol.stats.resim = res.as_dict()
+    if resim is None or "max_path_relative" not in resim:  # (a dict from an older file)
+        res = resimulate(sol, resim["method"] if resim is not None else method,
+                         resim["refine"] if resim is not None else 10)
+        resim = sol.stats.resim = res.as_dict()
     path = resim.get("max_path_violation")
-    relative = None if path is None else _relative_path_violation(sol, res)
+    relative = None if path is None else resim["max_path_relative"]
     warnings = []
     if relative is not None and relative > path_tol:
         warnings.append(f"the accurate re-simulation violates a path constraint by {path:.3g} "
@@ -109,24 +110,3 @@ def verdict(sol: "Solution", path_tol: float = PATH_TOL, final_tol: float = FINA
                    path_violation=None if path is None else float(path),
                    path_relative=relative, path_tol=float(path_tol),
                    final_tol=float(final_tol), warnings=tuple(warnings))
-
-
-def _relative_path_violation(sol: "Solution", res: Any) -> float:
-    """Largest path-constraint violation of the re-simulated states `res` over ``1 + |bound|``."""
-    import casadi as ca
-    import numpy as np
-
-    spec, pv = sol._problem
-    K = res.t.size
-    us = sol.u_at(np.minimum(res.t, sol.t[-1]))
-    from .resimulate import _model_parameters
-
-    vv = _model_parameters(sol)[1]
-    p = np.tile(pv.reshape(-1, 1), (1, K)) if pv.size else ca.DM(0, K)
-    v = np.tile(vv.reshape(-1, 1), (1, K)) if vv.size else ca.DM(0, K)
-    g = np.asarray(spec.path.map(K)(res.x.T, us.T, res.t[None, :], p, v), dtype=float)
-    lb, ub = spec.path_lb[:, None], spec.path_ub[:, None]
-    with np.errstate(invalid="ignore"):
-        low = np.where(np.isfinite(lb), (lb - g) / (1.0 + np.abs(lb)), 0.0)
-        high = np.where(np.isfinite(ub), (g - ub) / (1.0 + np.abs(ub)), 0.0)
-    return float(np.maximum(np.maximum(low, high), 0.0).max())
