@@ -44,7 +44,7 @@ from .sanitize import restore_nonfinite
 from .phase_assembly import BuiltTrajectory, assemble
 from .phase_guess import linked_guesses
 from .problem import OCP
-from .session import call_solver
+from .session import call_solver, default_start_key
 from .relations import Rows, parse_relations
 from .sampling import attach_sampling
 from .solution import Solution, Violation
@@ -235,10 +235,7 @@ def _phase_guesses(traj: Trajectory, guess) -> list:
 
 def _start_key(traj: Trajectory) -> tuple:
     """The numbers a default start depends on (as `session.start_point` keys one OCP's)."""
-    return tuple((tuple(sorted(o._initial.items())), tuple(sorted(o._final.items())),
-                  o._x_lb.tobytes(), o._x_ub.tobytes(), o._u_lb.tobytes(), o._u_ub.tobytes(),
-                  o._p_value().tobytes(), o.horizon.guess,
-                  o._terms.variable_numbers()[0].tobytes()) for o in traj.phases)
+    return tuple(default_start_key(o) for o in traj.phases)
 
 
 def _solve_built(traj: Trajectory, built: BuiltTrajectory, guess,

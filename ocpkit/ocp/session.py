@@ -96,6 +96,15 @@ def build(ocp: Any, transcription: Transcription, solver: str = "ipopt",
     return nlp
 
 
+def default_start_key(ocp: Any) -> tuple:
+    """The numbers of `ocp`'s statement its default start point depends on (the cache key of
+    ``nlp.default_start``): boundary values, bounds, parameters, the tf and variable guesses."""
+    return (tuple(sorted(ocp._initial.items())), tuple(sorted(ocp._final.items())),
+            ocp._x_lb.tobytes(), ocp._x_ub.tobytes(), ocp._u_lb.tobytes(),
+            ocp._u_ub.tobytes(), ocp._p_value().tobytes(), ocp.horizon.guess,
+            ocp._terms.variable_numbers()[0].tobytes())
+
+
 def repaired_guess(ocp: Any, guess: Guess, spec: ProblemSpec, node_tau: np.ndarray) -> Guess:
     """The default guess moved off violated path constraints (see `repair_guess`)."""
     if spec.path is None:
@@ -135,10 +144,7 @@ def start_point(ocp: Any, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
     tau = nlp.node_tau
     if guess is None:
         # The default guess depends only on numbers of the statement: cache it per NLP.
-        key = (tuple(sorted(ocp._initial.items())), tuple(sorted(ocp._final.items())),
-               ocp._x_lb.tobytes(), ocp._x_ub.tobytes(), ocp._u_lb.tobytes(),
-               ocp._u_ub.tobytes(), ocp._p_value().tobytes(), ocp.horizon.guess,
-               ocp._terms.variable_numbers()[0].tobytes())
+        key = default_start_key(ocp)
         cached = nlp.default_start
         if cached is not None and cached[0] == key:
             return cached[1].copy(), {}
