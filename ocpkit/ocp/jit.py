@@ -46,8 +46,9 @@ def find_compiler() -> str | None:
 
 
 def private_cache_dir() -> Path | None:
-    """`jit_cache_dir`, created 0700 if missing; None (with a warning) unless it is a real
-    directory owned by this user that nobody else can read or write.
+    """`jit_cache_dir`, created 0700 if missing (an existing one only readable by others is
+    made 0700); None (with a warning) unless it is a real directory owned by this user
+    that nobody else can write to.
 
     A library in the cache is loaded into the process, so a directory that someone else
     could write to (group- or world-writable, another owner, a symlink) is a way to run
@@ -68,10 +69,19 @@ def private_cache_dir() -> Path | None:
         _fallback(f"the cache folder {cache} is owned by uid {st.st_uid}, not by this user "
                   f"(uid {os.getuid()})")
         return None
-    if st.st_mode & 0o077:
-        _fallback(f"the cache folder {cache} is accessible to others (mode "
+    if st.st_mode & 0o022:
+        _fallback(f"the cache folder {cache} is writable by others (mode "
                   f"{stat.S_IMODE(st.st_mode):04o}); `chmod 700` it or set $OCPKIT_JIT_CACHE")
         return None
+    if st.st_mode & 0o077:
+        # Readable by others but writable by this user only (0755: what earlier versions
+        # created): nobody else could have planted a file; make it private.
+        try:
+            os.chmod(cache, 0o700)
+        except OSError as exc:
+            _fallback(f"the cache folder {cache} is readable by others (mode "
+                      f"{stat.S_IMODE(st.st_mode):04o}) and cannot be made private ({exc})")
+            return None
     return cache
 
 

@@ -4,6 +4,7 @@ never loaded; a cache folder others can write to is refused."""
 from __future__ import annotations
 
 import os
+import stat
 import subprocess
 import warnings
 
@@ -89,14 +90,27 @@ def test_a_truncated_library_is_rebuilt(cache):
     np.testing.assert_allclose(sol.x, reference.x, atol=1e-12)
 
 
-@pytest.mark.parametrize("mode", [0o775, 0o757, 0o750])
-def test_a_folder_others_can_access_is_refused(cache, mode):
+@pytest.mark.parametrize("mode", [0o775, 0o757, 0o770, 0o702])
+def test_a_folder_others_can_write_is_refused(cache, mode):
     cache.mkdir(mode=0o700)
     os.chmod(cache, mode)
-    with pytest.warns(RuntimeWarning, match=r"accessible to others.*interpreted"):
+    with pytest.warns(RuntimeWarning, match=r"writable by others.*interpreted"):
         sol = build_p1(1.0).solve(MultipleShooting(N=N), jit=True)
     assert sol.success
     assert not list(cache.glob("*.so"))
+    assert stat.S_IMODE(os.stat(cache).st_mode) == mode  # left as found
+
+
+@pytest.mark.parametrize("mode", [0o755, 0o750, 0o744])
+def test_a_folder_others_can_only_read_is_made_private(cache, mode):
+    cache.mkdir(mode=0o700)
+    os.chmod(cache, mode)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sol = build_p1(1.0).solve(MultipleShooting(N=N), jit=True)
+    assert sol.success
+    assert stat.S_IMODE(os.stat(cache).st_mode) == 0o700
+    assert jitmod.verified(_library(cache))
 
 
 def test_a_foreign_owned_folder_is_refused(cache, monkeypatch):
