@@ -1,7 +1,8 @@
 """The P3 MPC of benchmarks/mpc.py written with other tools: plain Opti, rockit, do-mpc.
 
-Each is a policy ``step(xa) -> (u, ok)`` on the wind-aware state ``xa`` (8,) (the plant
-state and the wind measured there) solving the same problem as
+Each is a policy ``step(x, w) -> (u, ok)`` on the plant state ``x`` (6,) and the wind ``w``
+(2,) measured there (a parameter of each tool's problem, held over the horizon), solving
+the same problem as
 `ocpkit.bench.mpc_reference.p3_mpc_ocp`: N = 20 RK4 steps of 0.1 s, the same cost, thrust
 bounds and tightened obstacle margin, not imposed on the measured state (rockit:
 ``include_first=False``), except by do-mpc, which imposes its nonlinear constraints at the
@@ -29,33 +30,32 @@ CX, CY, RADIUS = P3_OBSTACLE[0], P3_OBSTACLE[1], P3_OBSTACLE[2] + MARGIN_TIGHTEN
 _IPOPT = {"print_level": 0, "sb": "yes", "tol": 1e-8}
 
 
-def ode(x, u):
-    """The wind-aware quadrotor, ``x = (x, vx, y, vy, phi, om, wx, wy)``."""
+def ode(x, u, w):
+    """The quadrotor, ``x = (x, vx, y, vy, phi, om)``, in the wind ``w = (wx, wy)``."""
     T = u[0] + u[1]
     return ca.vertcat(
-        x[1], (-T * ca.sin(x[4]) - P["Cd_v"] * x[1]) / P["m"] + x[6],
-        x[3], (T * ca.cos(x[4]) - P["Cd_v"] * x[3]) / P["m"] - P["g"] + x[7],
-        x[5], ((u[1] - u[0]) * P["l"] - P["Cd_phi"] * x[5]) / P["Iyy"], 0, 0)
+        x[1], (-T * ca.sin(x[4]) - P["Cd_v"] * x[1]) / P["m"] + w[0],
+        x[3], (T * ca.cos(x[4]) - P["Cd_v"] * x[3]) / P["m"] - P["g"] + w[1],
+        x[5], ((u[1] - u[0]) * P["l"] - P["Cd_phi"] * x[5]) / P["Iyy"])
 
 
-def rk4(x, u, h=H):
-    k1 = ode(x, u)
-    k2 = ode(x + h / 2 * k1, u)
-    k3 = ode(x + h / 2 * k2, u)
-    k4 = ode(x + h * k3, u)
+def rk4(x, u, w, h=H):
+    k1 = ode(x, u, w)
+    k2 = ode(x + h / 2 * k1, u, w)
+    k3 = ode(x + h / 2 * k2, u, w)
+    k4 = ode(x + h * k3, u, w)
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
 def stage_cost(x, u):
-    e = x[:6] - ca.DM(P3_GOAL)
+    e = x - ca.DM(P3_GOAL)
     du = u - HOVER
     return ca.bilin(ca.DM(MPC_Q), e) + ca.bilin(ca.DM(MPC_R), du)
 
 
-def first_guess(xa):
+def first_guess():
     t = np.linspace(0, MPC_HORIZON, MPC_N + 1)
     X = np.array([P3_MPC_GUESS["x"](ti) for ti in t]).T
-    X[6:, :] = np.reshape(xa[6:], (2, 1))
     return X, np.full((2, MPC_N), HOVER)
 
 
@@ -66,28 +66,30 @@ class OptiLoop:
 
     def __init__(self) -> None:
         opti = ca.Opti()
-        X, U, x0 = opti.variable(8, MPC_N + 1), opti.variable(2, MPC_N), opti.parameter(8)
+        X, U, x0 = opti.variable(6, MPC_N + 1), opti.variable(2, MPC_N), opti.parameter(6)
+        w = opti.parameter(2)
         J = 0
         for k in range(MPC_N):
-            opti.subject_to(X[:, k + 1] == rk4(X[:, k], U[:, k]))
+            opti.subject_to(X[:, k + 1] == rk4(X[:, k], U[:, k], w))
             J += H * stage_cost(X[:, k], U[:, k])  # the Riemann sum ocpkit's RK4 quadrature approximates
         opti.subject_to(X[:, 0] == x0)
         opti.subject_to(opti.bounded(0, U, T_MAX))
         opti.subject_to((X[0, 1:] - CX) ** 2 + (X[2, 1:] - CY) ** 2 >= RADIUS ** 2)
         opti.minimize(J)
         opti.solver("ipopt", {"expand": True, "print_time": False}, dict(_IPOPT))
-        self.opti, self.X, self.U, self.x0 = opti, X, U, x0
+        self.opti, self.X, self.U, self.x0, self.w = opti, X, U, x0, w
         self.reset()
 
     def reset(self) -> None:
         self._sol = None
 
-    def step(self, xa):
+    def step(self, x, w):
         opti = self.opti
-        opti.set_value(self.x0, xa)
+        opti.set_value(self.x0, x)
+        opti.set_value(self.w, w)
         if self._sol is None:
-            X, U = first_guess(xa)
-            X[:, 0] = xa
+            X, U = first_guess()
+            X[:, 0] = x
             opti.set_initial(self.X, X)
             opti.set_initial(self.U, U)
         else:
@@ -110,32 +112,34 @@ class RockitLoop:
         from rockit import MultipleShooting, Ocp
 
         ocp = Ocp(T=MPC_HORIZON)
-        x = ocp.state(8)
+        x = ocp.state(6)
         u = ocp.control(2)
-        x0 = ocp.parameter(8)
-        ocp.set_der(x, ode(x, u))
+        x0 = ocp.parameter(6)
+        w = ocp.parameter(2)
+        ocp.set_der(x, ode(x, u, w))
         ocp.add_objective(ocp.integral(stage_cost(x, u)))
         ocp.subject_to(0 <= (u <= T_MAX))
         ocp.subject_to((x[0] - CX) ** 2 + (x[2] - CY) ** 2 >= RADIUS ** 2, include_first=False)
         ocp.subject_to(ocp.at_t0(x) == x0)
         ocp.method(MultipleShooting(N=MPC_N, M=1, intg="rk"))
         ocp.solver("ipopt", {"expand": True, "print_time": False, "ipopt": dict(_IPOPT)})
-        ocp.set_value(x0, np.zeros(8))
+        ocp.set_value(x0, np.zeros(6))
+        ocp.set_value(w, np.zeros(2))
         Xs, Us = ocp.sample(x, grid="control")[1], ocp.sample(u, grid="control-")[1]
-        self.fn = ocp.to_function("rockit_mpc", [x0, Xs, Us], [Us[:, 0], Xs, Us])
+        self.fn = ocp.to_function("rockit_mpc", [x0, w, Xs, Us], [Us[:, 0], Xs, Us])
         self.reset()
 
     def reset(self) -> None:
         self._X = self._U = None
 
-    def step(self, xa):
+    def step(self, x, w):
         if self._X is None:
-            X, U = first_guess(xa)
+            X, U = first_guess()
         else:  # shift one interval, hold the last
             X = np.hstack([self._X[:, 1:], self._X[:, -1:]])
             U = np.hstack([self._U[:, 1:], self._U[:, -1:]])
-        X[:, 0] = xa
-        u0, X, U = self.fn(xa, X, U)
+        X[:, 0] = x
+        u0, X, U = self.fn(x, w, X, U)
         X, U = np.asarray(X), np.asarray(U)
         ok = bool(np.all(np.isfinite(X)))
         if ok:
@@ -152,9 +156,10 @@ class DoMPCLoop:
         import do_mpc
 
         model = do_mpc.model.Model("discrete")
-        xs = model.set_variable("_x", "x", (8, 1))
+        xs = model.set_variable("_x", "x", (6, 1))
         us = model.set_variable("_u", "u", (2, 1))
-        model.set_rhs("x", rk4(xs, us))
+        ws = model.set_variable("_tvp", "w", (2, 1))  # set at each step (tvp_fun)
+        model.set_rhs("x", rk4(xs, us, ws))
         model.set_expression("dist2", (xs[0] - CX) ** 2 + (xs[2] - CY) ** 2)
         model.set_expression("cost", stage_cost(xs, us))
         model.setup()
@@ -168,6 +173,14 @@ class DoMPCLoop:
         mpc.bounds["lower", "_u", "u"] = np.zeros(2)
         mpc.bounds["upper", "_u", "u"] = np.full(2, T_MAX)
         mpc.set_nl_cons("obstacle", RADIUS ** 2 - model.aux["dist2"], ub=0.0)
+        tvp = mpc.get_tvp_template()
+        self._wind = np.zeros(2)
+
+        def tvp_fun(t_now):
+            tvp["_tvp", :, "w"] = self._wind.reshape(-1, 1)
+            return tvp
+
+        mpc.set_tvp_fun(tvp_fun)
         mpc.setup()
         self.mpc = mpc
         self.reset()
@@ -175,11 +188,12 @@ class DoMPCLoop:
     def reset(self) -> None:
         self._started = False
 
-    def step(self, xa):
+    def step(self, x, w):
         mpc = self.mpc
+        self._wind[:] = w
         if not self._started:
-            mpc.x0 = np.asarray(xa).reshape(-1, 1)
+            mpc.x0 = np.asarray(x).reshape(-1, 1)
             mpc.set_initial_guess()
             self._started = True
-        u = mpc.make_step(np.asarray(xa).reshape(-1, 1))
+        u = mpc.make_step(np.asarray(x).reshape(-1, 1))
         return np.asarray(u).ravel(), bool(mpc.solver_stats["success"])

@@ -4,7 +4,7 @@ The closed loop of `examples/06_quadrotor_mpc.py`: the planar quadrotor regulate
 (10, 7) around the obstacle, N = 20 RK4 steps of 0.1 s, a re-plan every 0.1 s for 10 s
 (100 steps), the plant integrated by RK4 at dt = 0.01 s in the homework's wind, every
 controller fed the plant state and the wind measured where the vehicle is
-(`ocpkit.bench.mpc_reference`). Each approach runs the whole loop `--repeats` times; a
+(`ocpkit.bench.mpc_reference`; the wind a parameter of each tool's problem). Each approach runs the whole loop `--repeats` times; a
 step's time is the wall time from the measured state to the returned control; reported
 per approach: the median, 95th percentile and max of all steps (the first, cold step
 included, also shown alone), failed steps, final error and closest approach. Ratios are
@@ -62,9 +62,9 @@ class Sampled:
 
     def __call__(self, t, x):
         if self._u is None or t >= self._next - 1e-9:
-            xa = np.concatenate([x, np.asarray(WIND.wind(x[0], x[2])).reshape(-1)])
+            w = np.asarray(WIND.wind(x[0], x[2]), dtype=float).reshape(-1)
             t0 = time.perf_counter()
-            u, ok = self.policy.step(t, xa)
+            u, ok = self.policy.step(t, x, w)
             self.times.append(time.perf_counter() - t0)
             if not ok:
                 self.failed.append(round(t, 6))
@@ -73,7 +73,7 @@ class Sampled:
 
 
 class OcpkitPolicy:
-    """ocpkit's MPC (the wind already in the state: the inner `MPC`, no wrapper)."""
+    """ocpkit's MPC, its wind parameters set before each call (timed with the call)."""
 
     def __init__(self, name, solver, options=None, **kwargs) -> None:
         self.name = name
@@ -82,9 +82,11 @@ class OcpkitPolicy:
     def reset(self) -> None:
         self.mpc.reset()
 
-    def step(self, t, xa):
+    def step(self, t, x, w):
         n = len(self.mpc.failures)
-        u = self.mpc(t, xa)
+        self.mpc.set_parameter("wx", w[0])
+        self.mpc.set_parameter("wy", w[1])
+        u = self.mpc(t, x)
         return u, len(self.mpc.failures) == n
 
 
@@ -95,8 +97,8 @@ class PeerPolicy:
     def reset(self) -> None:
         self.peer.reset()
 
-    def step(self, t, xa):
-        return self.peer.step(xa)
+    def step(self, t, x, w):
+        return self.peer.step(x, w)
 
 
 def _policies(only):
@@ -106,7 +108,11 @@ def _policies(only):
         ("ocpkit MPC + IPOPT", lambda: OcpkitPolicy("ocpkit MPC + IPOPT", "ipopt")),
         ("ocpkit MPC + IPOPT, shifted primal only", lambda: OcpkitPolicy(
             "ocpkit MPC + IPOPT, shifted primal only", "ipopt", warm_start="primal")),
+        ("ocpkit MPC + IPOPT, jit", lambda: OcpkitPolicy("ocpkit MPC + IPOPT, jit", "ipopt",
+                                                         jit=True)),
         ("ocpkit MPC + fatrop", lambda: OcpkitPolicy("ocpkit MPC + fatrop", "fatrop")),
+        ("ocpkit MPC + fatrop, jit", lambda: OcpkitPolicy("ocpkit MPC + fatrop, jit", "fatrop",
+                                                          jit=True)),
         ("ocpkit MPC + SQP-RTI (qrqp)", lambda: OcpkitPolicy(
             "ocpkit MPC + SQP-RTI (qrqp)", "sqpmethod", {"qpsol": "qrqp"}, real_time=True,
             cold_solver="ipopt")),

@@ -10,10 +10,10 @@ finely between the nodes, keeps the 3 m of the plan.
 The homework's wind pushes a wind-blind MPC into states from which no 2 s plan clears the
 obstacle (IPOPT: ``Infeasible_Problem_Detected`` at t = 1.0 s, and the plans cold from
 there are infeasible too). The controller here therefore knows the wind where the vehicle
-is: the model carries the wind acceleration as two constant states ``wx, wy`` (the
-standard disturbance-state augmentation), and `WindAwareMPC` appends the wind measured at
-the current position to the plant state. (When OCP parameters can enter the dynamics, the
-wind becomes a parameter set by ``mpc.set_parameter`` instead.)
+is: the model takes the wind acceleration as two parameters ``wx, wy``, which the OCP
+declares (``ocp.parameter``, replacing the model's), and `WindAwareMPC` sets them to the
+wind measured at the current position before each call (``mpc.set_parameter``: nothing is
+rebuilt), held over the horizon.
 """
 
 from __future__ import annotations
@@ -42,37 +42,39 @@ MPC_HORIZON = 2.0
 MARGIN_TIGHTENING = 0.1
 #: First guess of a run: down and round below the obstacle (the way gravity helps; the way
 #: over the top, IPOPT's choice from the straight line, needs full thrust in this wind).
-P3_MPC_GUESS = {"x": lambda t: [2.5 * t, 2.5, 5.0 - 1.5 * t, -1.5, 0.0, 0.0, 0.0, 0.0]}
+P3_MPC_GUESS = {"x": lambda t: [2.5 * t, 2.5, 5.0 - 1.5 * t, -1.5, 0.0, 0.0]}
 
 
 def wind_aware_quadrotor() -> Model:
-    """P3's planar quadrotor with the wind acceleration as two more, constant states.
+    """P3's planar quadrotor with the wind acceleration as two more parameters, ``wx, wy``.
 
-    States ``(x, vx, y, vy, phi, om, wx, wy)``, controls ``(T1, T2)``; ``wx' = wy' = 0``.
+    States ``(x, vx, y, vy, phi, om)``, controls ``(T1, T2)``, parameters those of
+    `PlanarQuadrotor` and ``wx = wy = 0`` [m/s^2].
     """
     quad = PlanarQuadrotor()
 
     def ode(x, u, p):
-        wind = {"wx": x["wx"], "wy": x["wy"]}
-        return ca.vertcat(PlanarQuadrotor._ode_expr(x, u, p, wind), 0.0, 0.0)
+        return PlanarQuadrotor._ode_expr(x, u, p, {"wx": p["wx"], "wy": p["wy"]})
 
-    return Model(states=[*quad.state_names, "wx", "wy"], controls=list(quad.control_names),
-                 params=quad.params, ode=ode, control_bounds=quad.control_bounds,
-                 name="planar_quadrotor_wind")
+    return Model(states=list(quad.state_names), controls=list(quad.control_names),
+                 params={**quad.params, "wx": 0.0, "wy": 0.0}, ode=ode,
+                 control_bounds=quad.control_bounds, name="planar_quadrotor_wind")
 
 
 def p3_mpc_ocp(tightening: float = MARGIN_TIGHTENING,
                horizon: float = MPC_HORIZON) -> OCP:
-    """The MPC's OCP on `wind_aware_quadrotor` (no initial state: the MPC measures it)."""
+    """The MPC's OCP on `wind_aware_quadrotor` (no initial state: the MPC measures it), with
+    the wind as parameters ``wx, wy`` (zero until set)."""
     model = wind_aware_quadrotor()
     hover = 0.5 * model.params["m"] * model.params["g"]
     goal = ca.DM(P3_GOAL)
     Q, R = ca.DM(MPC_Q), ca.DM(MPC_R)
-    names = PlanarQuadrotor().state_names
     ocp = OCP(model, horizon=horizon)
+    ocp.parameter("wx", 0.0)
+    ocp.parameter("wy", 0.0)
 
     def running(x, u):
-        e = ca.vertcat(*[x[n] for n in names]) - goal
+        e = ca.vertcat(*[x[n] for n in model.state_names]) - goal
         du = ca.vertcat(u["T1"] - hover, u["T2"] - hover)
         return ca.bilin(Q, e) + ca.bilin(R, du)
 
@@ -84,7 +86,8 @@ def p3_mpc_ocp(tightening: float = MARGIN_TIGHTENING,
 
 
 class WindAwareMPC:
-    """A stateful controller of the plain quadrotor: `mpc` fed the plant state and the wind.
+    """A stateful controller of the quadrotor: `mpc` fed the plant state, its wind
+    parameters set to the wind measured where the vehicle is.
 
     Parameters
     ----------
@@ -104,8 +107,10 @@ class WindAwareMPC:
 
     def __call__(self, t: float, x: ArrayLike) -> NDArray[np.float64]:
         x = np.asarray(x, dtype=float).reshape(-1)
-        w = np.asarray(self.wind.wind(x[0], x[2]), dtype=float).reshape(-1)
-        return self.mpc(t, np.concatenate([x, w]))
+        wx, wy = np.asarray(self.wind.wind(x[0], x[2]), dtype=float).reshape(-1)
+        self.mpc.set_parameter("wx", wx)
+        self.mpc.set_parameter("wy", wy)
+        return self.mpc(t, x)
 
 
 def p3_mpc(solver: str = "ipopt", solver_options: Mapping[str, Any] | None = None,

@@ -18,6 +18,7 @@ from ..errors import OptionError
 from ..ocp.built import NLP, WARM_OPTIONS, _derivative_options
 
 __all__ = ["MPCFailure", "ON_FAILURE", "WARM_STARTS", "LIMITED", "MPC_WARM_OPTIONS",
+           "IPOPT_WARM_MU_PER_TOL",
            "warm_solver", "active_only"]
 
 #: What `MPC` applies when a re-plan fails.
@@ -32,6 +33,12 @@ LIMITED = ("Maximum_Iterations_Exceeded", "Maximum_WallTime_Exceeded",
 # wind: 648 iterations in 99 re-plans against 797, at most 27 a step against 68 (95th
 # percentile of the step time 6 ms against 18 ms), the median 5 iterations against 4.
 MPC_WARM_OPTIONS = {"fatrop": {"mu_init": 1e-4}}
+# IPOPT re-plans start at the barrier parameter they end at, a tenth of the tolerance
+# (1e-9 at the default 1e-8), rather than `WARM_OPTIONS`' 1e-6: the barrier problem need not
+# be solved at 1e-6 first. P3 MPC in wind, 99 re-plans: median 2 iterations against 3
+# (never fewer than 3 at 1e-6, 1e-7 or 1e-8), median step 1.48 ms against 1.75 with jit;
+# the same closed loop (final error 0.162, closest approach 3.092 m), no failed step.
+IPOPT_WARM_MU_PER_TOL = 0.1
 
 
 @dataclass(frozen=True)
@@ -89,6 +96,9 @@ def warm_solver(nlp: NLP, max_iter: int | None, max_time: float | None) -> ca.Fu
     user's options, the budget over them (IPOPT reuses the first instance's derivatives)."""
     plugin = nlp.preset.plugin
     warm = {plugin: {**WARM_OPTIONS.get(plugin, {}), **MPC_WARM_OPTIONS.get(plugin, {})}}
+    if plugin == "ipopt":
+        tol = float(nlp.options.get("ipopt", {}).get("tol", 1e-8))
+        warm[plugin]["mu_init"] = IPOPT_WARM_MU_PER_TOL * tol
     opts = _merge(warm if warm[plugin] else {}, nlp.options)
     opts = _merge(opts, _budget_options(plugin, max_iter, max_time))
     if plugin == "ipopt":

@@ -13,7 +13,7 @@ TR = MultipleShooting(N=20, integrator="rk4")
 
 def _ocp(weight=1.0):
     ocp = p3_mpc_ocp()
-    ocp.initial_state([*P3_START, 0.0, 0.0])
+    ocp.initial_state(P3_START)
     if weight != 1.0:
         running = ocp._running
         ocp._running = running * weight  # the same problem, the cost times `weight`
@@ -74,6 +74,6 @@ def test_exported_fatrop_function_scales_as_solve_does():
     ocp = _ocp()
     sol = ocp.solve(TR, solver="fatrop")
     assert sol.stats.objective_scale < 1
-    out = ocp.to_function(TR, solver="fatrop")(x0=[*P3_START, 0.0, 0.0], p=ca.DM(0, 1))
+    out = ocp.to_function(TR, solver="fatrop")(x0=P3_START, p=[0.0, 0.0])  # wx, wy
     np.testing.assert_allclose(np.array(out["X"]).T, sol.x, atol=1e-8, rtol=0)
     np.testing.assert_allclose(np.array(out["U"]).T, sol.u, atol=1e-8, rtol=0)
