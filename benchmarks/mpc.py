@@ -156,12 +156,13 @@ def _targets(rows: dict) -> list[str]:
     if not ours:
         return out
     fastest = min(ours.values(), key=lambda r: r["median_ms"])
-    ipopt = ours.get("ocpkit MPC + IPOPT")
+    ipopts = [r for k, r in ours.items() if "IPOPT" in k and "primal" not in k]
+    ipopt = min(ipopts, key=lambda r: r["median_ms"]) if ipopts else None
     check = lambda ok: "met" if ok else "NOT met"  # noqa: E731
     out.append(f"fastest path {fastest['name']}: median {fastest['median_ms']:.3f} ms "
                f"(target <= 0.5): {check(fastest['median_ms'] <= 0.5)}")
     if ipopt:
-        out.append(f"IPOPT median {ipopt['median_ms']:.3f} ms (target <= 1.5): "
+        out.append(f"IPOPT ({ipopt['name']}) median {ipopt['median_ms']:.3f} ms (target <= 1.5): "
                    f"{check(ipopt['median_ms'] <= 1.5)}")
     for r in ours.values():
         out.append(f"{r['name']}: p95 / median = {r['p95_ms'] / r['median_ms']:.2f} "

@@ -18,7 +18,8 @@ after tf they hold the goal hover):
   the discrete counterpart of the continuous cost);
 - MPC: re-plans every 0.1 s over 2 s (N = 20 RK4 steps) with the obstacle margin (3 m plus
   0.1 m, `ocpkit.bench.mpc_reference`) and the thrust bounds in the problem, warm-started by
-  the shifted last plan, knowing the wind where the vehicle is (held over the horizon).
+  the shifted last plan, knowing the wind where the vehicle is: two OCP parameters set
+  before each re-plan (``mpc.set_parameter``, nothing rebuilt), held over the horizon.
 
 Printed: a table of the final error, the closest approach to the obstacle's centre (the
 plan keeps 3 m) and the median time per control update (a call of the trackers, a re-plan
@@ -26,7 +27,9 @@ of the MPC); figures of the paths and of the MPC's
 step times. Reference from the homework: GS-LQR (lockstep Euler, dt = h) ends 0.875 from
 the goal with a closest approach of 2.671 m.
 
-Run: ``python examples/06_quadrotor_mpc.py [--out DIR] [--solver ipopt|fatrop|sqpmethod]``.
+Run: ``python examples/06_quadrotor_mpc.py [--out DIR] [--solver ipopt|fatrop|sqpmethod]
+[--jit]`` (``--jit`` compiles the MPC's functions with the C compiler: what a real-time user
+runs, see ``benchmarks/mpc.py``).
 """
 
 from __future__ import annotations
@@ -102,6 +105,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--solver", choices=["ipopt", "fatrop", "sqpmethod"], default="ipopt",
                    help="MPC solver (sqpmethod: real-time iterations with qrqp)")
+    p.add_argument("--jit", action="store_true", help="compile the MPC's functions (needs cc)")
     args = parse(p, argv)
     folder = output_dir(NAME, args.out)
     wind = WindField.homework()
@@ -111,9 +115,9 @@ def main(argv: Sequence[str] | None = None) -> dict:
 
     if args.solver == "sqpmethod":
         mpc = p3_mpc("sqpmethod", {"qpsol": "qrqp"}, wind=wind, real_time=True,
-                     cold_solver="ipopt")
+                     cold_solver="ipopt", jit=args.jit)
     else:
-        mpc = p3_mpc(args.solver, wind=wind)
+        mpc = p3_mpc(args.solver, wind=wind, jit=args.jit)
     controllers = {
         "open loop": None,
         "GS-LQR (nearest)": GainScheduledLQR(quad, plan, Q, R, schedule="nearest"),

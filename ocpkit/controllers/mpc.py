@@ -18,27 +18,19 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import DimensionError, OptionError, SolveError
-from ..ocp.fastcall import BufferedCall
+from ..ocp.fastcall import PinnedCall
 from ..ocp.guess import resolve_guess, straight_line_guess
 from ..ocp.problem import OCP
-from ..ocp.sanitize import restore_nonfinite
 from ..ocp.scaling import wrap_call
 from ..ocp.session import build as build_nlp
 from ..ocp.solution import Solution, SolveStats
 from ..ocp.transcription import Transcription
 from .base import as_states, check_time
-from .mpc_setup import LIMITED, ON_FAILURE, WARM_STARTS, MPCFailure, active_only, warm_solver
+from .mpc_setup import (LIMITED, ON_FAILURE, WARM_STARTS, MeasuredBounds, MPCFailure,
+                        active_only, finite_result, warm_solver, worst_violation)
 from .shift import Shifter
 
 __all__ = ["MPC", "MPCFailure", "ON_FAILURE"]
-
-def _violation(res: dict, bounds: tuple) -> float:
-    """Largest violation of a bound or constraint at the solver's returned point."""
-    lbx, ubx, lbg, ubg = bounds
-    w, g = res["x"], res["g"]
-    return max(float(np.maximum(lbx - w, w - ubx).max(initial=0.0)),
-               float(np.maximum(lbg - g, g - ubg).max(initial=0.0)))
-
 
 class MPC:
     """Receding-horizon control: ``u = mpc(t, x)`` re-solves `ocp` from state `x` at time `t`.
@@ -214,14 +206,17 @@ class MPC:
             if cold.layout[2:] != nlp.layout[2:] or cold.preset.stagewise != nlp.preset.stagewise:
                 raise OptionError(f"`cold_solver` {cold_solver!r} lays the NLP out otherwise "
                                   f"than {solver!r}; pick one of the same kind")
-        self._cold_call = wrap_call(BufferedCall(cold.solver), cold.scaling)
+        self._cold_call = wrap_call(PinnedCall(cold.solver), cold.scaling)
         # An interior point's multipliers of inactive constraints are tiny, not zero; an SQP
         # active-set QP started from them takes every bound as active (the first warm step
         # of P3 with real-time iterations: 26 ms against 0.6 ms).
         self._sqp_after_ip = nlp.preset.plugin == "sqpmethod" and cold.preset.plugin != "sqpmethod"
-        self._warm_call = wrap_call(BufferedCall(self._warm), nlp.scaling)
+        self._warm_call = wrap_call(PinnedCall(self._warm), nlp.scaling)
         self.build_time += time.perf_counter() - t0
         self._sizes = nlp.sizes()
+        self._transcription_repr = repr(transcription)
+        self._bounds = MeasuredBounds(ocp, maps.bounds, self._x0_cols, self._x0_rows,
+                                      self._x0_idx)
         self.reset()
 
     # -- set-up ---------------------------------------------------------------------------
@@ -278,16 +273,6 @@ class MPC:
         u = self._replan(t, X) if due else self._held.copy()
         return u if single else u[None, :]
 
-    def _bounds(self, x: NDArray[np.float64]) -> tuple[np.ndarray, ...]:
-        ocp = self.ocp
-        lbx, ubx, lbg, ubg = self.nlp.maps.bounds(
-            (ocp._x_lb, ocp._x_ub), (ocp._u_lb, ocp._u_ub),
-            (ocp.horizon.lower, ocp.horizon.upper), dict.fromkeys(range(self._nx), 0.0),
-            ocp._final)
-        lbx[self._x0_cols], ubx[self._x0_cols] = -np.inf, np.inf
-        lbg[self._x0_rows], ubg[self._x0_rows] = x[self._x0_idx], x[self._x0_idx]
-        return lbx, ubx, lbg, ubg
-
     def _cold_start(self, x: NDArray[np.float64]) -> tuple[np.ndarray, dict]:
         ocp, nlp = self.ocp, self.nlp
         if self.guess is not None:
@@ -337,10 +322,8 @@ class MPC:
         if not isinstance(status, str):
             status = str(stats.get("unified_return_status", status))
         # A NaN or inf anywhere (fatrop's NaN-safe cost sentinel included) is never success.
-        finite = res is not None and all(
-            bool(np.all(np.isfinite(restore_nonfinite(np.asarray(res[k], dtype=float)))))
-            for k in ("x", "f", "g"))
-        worst = _violation(res, bounds) if finite else float("nan")
+        finite = res is not None and finite_result(res)
+        worst = worst_violation(res, bounds) if finite else float("nan")
         converged = finite and error is None and bool(stats.get("success", False))
         # A warm re-plan stopped by its budget: applied if its iterate is feasible (always
         # in real-time mode), else a failure.
@@ -386,7 +369,7 @@ class MPC:
         return SolveStats(
             iterations=int(stats.get("iter_count", 0)), solve_time=solve_time,
             build_time=self.build_time if first else 0.0, max_violation=worst,
-            solver=self.nlp.preset.name, transcription=repr(self.transcription), **self._sizes,
+            solver=self.nlp.preset.name, transcription=self._transcription_repr, **self._sizes,
             objective_scale=float(stats.get("objective_scale", 1.0)))
 
     @property

@@ -1,7 +1,9 @@
 """The solver instances and records behind `ocpkit.controllers.MPC`.
 
 The warm-start instance of a re-plan (`warm_solver`: warm-start settings, the iteration and
-time budgets), what a failed re-plan records (`MPCFailure`), and the choices MPC takes.
+time budgets), the bounds with the measured state (`MeasuredBounds`), the checks of a
+re-plan's result (`finite_result`, `worst_violation`), what a failed re-plan records
+(`MPCFailure`), and the choices MPC takes.
 """
 
 from __future__ import annotations
@@ -16,10 +18,11 @@ from numpy.typing import NDArray
 
 from ..errors import OptionError
 from ..ocp.built import NLP, WARM_OPTIONS, _derivative_options
+from ..ocp.sanitize import SENTINEL
 
 __all__ = ["MPCFailure", "ON_FAILURE", "WARM_STARTS", "LIMITED", "MPC_WARM_OPTIONS",
-           "IPOPT_WARM_MU_PER_TOL",
-           "warm_solver", "active_only"]
+           "IPOPT_WARM_MU_PER_TOL", "MeasuredBounds", "warm_solver", "active_only",
+           "finite_result", "worst_violation"]
 
 #: What `MPC` applies when a re-plan fails.
 ON_FAILURE = ("shift", "iterate", "raise")
@@ -104,3 +107,60 @@ def warm_solver(nlp: NLP, max_iter: int | None, max_time: float | None) -> ca.Fu
     if plugin == "ipopt":
         opts.update(_derivative_options(nlp.solver))
     return ca.nlpsol(nlp.solver.name() + "_mpc", plugin, nlp.source, opts)
+
+
+def finite_result(res: dict) -> bool:
+    """Whether a solver result's iterate, cost and constraints are finite, fatrop's NaN-safe
+    cost sentinel (`ocpkit.ocp.sanitize`) counting as NaN."""
+    return all(bool(np.all(np.abs(res[k]) < 0.5 * SENTINEL)) for k in ("x", "f", "g"))
+
+
+def worst_violation(res: dict, bounds: tuple) -> float:
+    """Largest violation of a bound or constraint at the solver's returned point."""
+    lbx, ubx, lbg, ubg = bounds
+    w, g = res["x"], res["g"]
+    return max(float(np.maximum(lbx - w, w - ubx).max(initial=0.0)),
+               float(np.maximum(lbg - g, g - ubg).max(initial=0.0)))
+
+
+class MeasuredBounds:
+    """The solver's ``lbx, ubx, lbg, ubg`` of an MPC re-plan from the measured state.
+
+    The OCP's own numbers (state and control bounds, the horizon's, final states) are
+    assembled by `assemble` (``NLP.maps.bounds``) again only when they changed since the last
+    call; node 0's states are left free and fixed by their initial rows to the measurement.
+
+    Parameters
+    ----------
+    ocp : OCP
+    assemble : callable
+        ``NLPMaps.bounds``.
+    x0_cols : ndarray of int, shape (nx,)
+        Node 0's state variables.
+    x0_rows, x0_idx : ndarray of int
+        The initial-state rows and the state each fixes.
+    """
+
+    def __init__(self, ocp: Any, assemble: Any, x0_cols: NDArray[np.int64],
+                 x0_rows: NDArray[np.int64], x0_idx: NDArray[np.int64]) -> None:
+        self.ocp, self.assemble = ocp, assemble
+        self.x0_cols, self.x0_rows, self.x0_idx = x0_cols, x0_rows, x0_idx
+        self._cache: tuple | None = None  # (key, lbx, ubx, lbg, ubg)
+
+    def __call__(self, x: NDArray[np.float64]) -> tuple[np.ndarray, ...]:
+        """Bounds for the measured state `x`, shape (nx,); fresh ``lbg, ubg`` per call."""
+        ocp = self.ocp
+        key = (ocp._x_lb.tobytes(), ocp._x_ub.tobytes(), ocp._u_lb.tobytes(),
+               ocp._u_ub.tobytes(), ocp.horizon.lower, ocp.horizon.upper,
+               tuple(ocp._final.items()))
+        if self._cache is None or self._cache[0] != key:
+            lbx, ubx, lbg, ubg = self.assemble(
+                (ocp._x_lb, ocp._x_ub), (ocp._u_lb, ocp._u_ub),
+                (ocp.horizon.lower, ocp.horizon.upper),
+                dict.fromkeys(range(ocp.model.nx), 0.0), ocp._final)
+            lbx[self.x0_cols], ubx[self.x0_cols] = -np.inf, np.inf
+            self._cache = (key, lbx, ubx, lbg, ubg)
+        _, lbx, ubx, lbg, ubg = self._cache
+        lbg, ubg = lbg.copy(), ubg.copy()  # each plan keeps its own
+        lbg[self.x0_rows], ubg[self.x0_rows] = x[self.x0_idx], x[self.x0_idx]
+        return lbx, ubx, lbg, ubg

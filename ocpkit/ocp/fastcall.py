@@ -20,7 +20,7 @@ from collections.abc import Mapping
 import casadi as ca
 import numpy as np
 
-__all__ = ["BufferedCall"]
+__all__ = ["BufferedCall", "PinnedCall"]
 
 
 class BufferedCall:
@@ -104,4 +104,44 @@ class BufferedCall:
                 buf.set_res(i, memoryview(o))
             self._eval()
             stats = buf.stats()
+        return dict(zip(self.names_out, outs)), stats
+
+
+class PinnedCall(BufferedCall):
+    """A `BufferedCall` whose buffer is bound once to arrays it owns: a call copies the
+    inputs into them and the outputs out of them, with no binding per call.
+
+    For a function called many times in a loop (an MPC re-plan): on the P3 MPC's solver
+    (8 inputs, 6 outputs) a call costs about 15 microseconds less than `BufferedCall`'s.
+    Same interface and results; inputs may be any array_like of the right size.
+    """
+
+    def __init__(self, fn: ca.Function) -> None:
+        super().__init__(fn)
+        self._in = tuple(np.zeros(n) for n in self.sizes_in)
+        self._out = tuple(np.zeros(n) for n in self.sizes_out)
+        self._buffer, self._eval = fn.buffer()
+        for i, a in enumerate(self._in):
+            self._buffer.set_arg(i, memoryview(a))
+        for i, o in enumerate(self._out):
+            self._buffer.set_res(i, memoryview(o))
+
+    def __call__(self, inputs: Mapping[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict]:
+        """Evaluate once (see `BufferedCall.__call__`)."""
+        if not set(inputs) <= set(self.names_in):
+            self._arrays(inputs)  # raises, naming the unknown inputs
+        with self._lock:
+            for name, n, a in zip(self.names_in, self.sizes_in, self._in):
+                value = inputs.get(name)
+                if value is None:
+                    a.fill(0.0)
+                    continue
+                v = np.asarray(value, dtype=float).reshape(-1)
+                if v.size != n:
+                    raise ValueError(f"input {name!r} of {self.fn.name()!r} has {v.size} "
+                                     f"values, expected {n}")
+                a[:] = v
+            self._eval()
+            stats = self._buffer.stats()
+            outs = [o.copy() for o in self._out]
         return dict(zip(self.names_out, outs)), stats

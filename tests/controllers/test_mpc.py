@@ -355,3 +355,23 @@ def test_a_bad_measurement_is_refused_before_any_replan(t, x, error, match):
     with pytest.raises(error, match=match):
         mpc(t, x)
     assert not mpc.stats  # no solver ran
+
+
+def test_bounds_changed_between_calls_apply_to_the_next_replan():
+    """The MPC assembles its bounds once and again only when the OCP's numbers change."""
+    di, ocp = _linear_mpc_ocp()
+    mpc = MPC(ocp, MultipleShooting(N=N, integrator="euler"), solver="ipopt")
+    x = np.array([1.0, -0.5, 0.3, 0.8])
+    free = mpc(0.0, x)
+    assert np.abs(free - (-_riccati_gain() @ x)).max() < 1e-6
+    assert np.abs(free).max() > 0.5
+    ocp.bound_control("ax", -0.2, 0.2)
+    ocp.bound_control("ay", -0.2, 0.2)
+    mpc.reset()
+    held = mpc(0.0, x)
+    assert np.abs(held).max() == pytest.approx(0.2, abs=1e-7)  # the new bound is active
+    assert mpc.plan.u.min() >= -0.2 - 1e-7 and mpc.plan.u.max() <= 0.2 + 1e-7
+    ocp.bound_control("ax", -1e3, 1e3)
+    ocp.bound_control("ay", -1e3, 1e3)
+    mpc.reset()
+    np.testing.assert_allclose(mpc(0.0, x), free, atol=1e-8)  # and back

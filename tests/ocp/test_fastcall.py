@@ -1,4 +1,5 @@
-"""`BufferedCall`: the same numbers as a plain CasADi call, fresh outputs, clear errors."""
+"""`BufferedCall` and `PinnedCall`: the same numbers as a plain CasADi call, fresh outputs,
+clear errors."""
 
 import threading
 
@@ -6,7 +7,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ocpkit.ocp.fastcall import BufferedCall
+from ocpkit.ocp.fastcall import BufferedCall, PinnedCall
+
+CALLS = pytest.mark.parametrize("Call", [BufferedCall, PinnedCall])
 
 
 @pytest.fixture(scope="module")
@@ -24,8 +27,9 @@ INPUTS = dict(x0=np.array([0.3, 0.2, 0.1]), p=np.array([2.0, -1.0]), lbx=np.full
               ubx=np.full(3, 5.0), lbg=np.array([1.0, -np.inf]), ubg=np.array([1.0, 0.5]))
 
 
-def test_matches_plain_call(solver):
-    out, stats = BufferedCall(solver)(INPUTS)
+@CALLS
+def test_matches_plain_call(solver, Call):
+    out, stats = Call(solver)(INPUTS)
     ref = solver(**INPUTS)
     assert stats["success"] and stats["iter_count"] == solver.stats()["iter_count"]
     for name in solver.name_out():
@@ -34,8 +38,9 @@ def test_matches_plain_call(solver):
     assert out["g"][0] == pytest.approx(1.0, abs=1e-9)
 
 
-def test_outputs_are_fresh_and_inputs_untouched(solver):
-    call = BufferedCall(solver)
+@CALLS
+def test_outputs_are_fresh_and_inputs_untouched(solver, Call):
+    call = Call(solver)
     before = {k: v.copy() for k, v in INPUTS.items()}
     first, _ = call(INPUTS)
     second, _ = call({**INPUTS, "p": np.array([0.0, 0.0])})
@@ -45,9 +50,10 @@ def test_outputs_are_fresh_and_inputs_untouched(solver):
         np.testing.assert_array_equal(INPUTS[k], v)
 
 
-def test_threads_are_serialized(solver):
+@CALLS
+def test_threads_are_serialized(solver, Call):
     # plain concurrent calls of one IPOPT instance crash; through the buffer they queue
-    call = BufferedCall(solver)
+    call = Call(solver)
     expected, _ = call(INPUTS)
     results = []
 
@@ -65,9 +71,22 @@ def test_threads_are_serialized(solver):
         np.testing.assert_allclose(x, expected["x"], rtol=0, atol=1e-12)
 
 
-def test_bad_inputs_are_named(solver):
-    call = BufferedCall(solver)
+@CALLS
+def test_bad_inputs_are_named(solver, Call):
+    call = Call(solver)
     with pytest.raises(ValueError, match="'lbx'.*2 values, expected 3"):
         call({**INPUTS, "lbx": np.zeros(2)})
     with pytest.raises(ValueError, match="unknown inputs.*'x_0'"):
         call({**INPUTS, "x_0": np.zeros(3)})
+
+
+def test_a_missing_input_is_zero_again_after_a_given_one(solver):
+    """PinnedCall keeps its arrays between calls: an input left out must not keep the last
+    call's value."""
+    call = PinnedCall(solver)
+    with_p, _ = call(INPUTS)
+    without = {k: v for k, v in INPUTS.items() if k != "p"}
+    got, _ = call(without)
+    ref, _ = BufferedCall(solver)(without)
+    np.testing.assert_array_equal(got["x"], ref["x"])
+    assert not np.allclose(got["x"], with_p["x"])
