@@ -332,7 +332,8 @@ def _make(traj, built, res, stats, error, w0, local, bounds, solve_time,
     t, x, names = join_phases(phases, traj.continuity)
     sizes = built.nlp.sizes()
     st = TrajectoryStats(iterations=int(stats.get("iter_count", 0)), solve_time=solve_time,
-                         build_time=build_time, max_violation=worst, solver=name, **sizes)
+                         build_time=build_time, max_violation=worst, solver=name, **sizes,
+                         objective_scale=float(stats.get("objective_scale", 1.0)))
     return TrajectorySolution(
         phases=phases, success=success, status=status, message=message, cost=cost, t=t, x=x,
         state_names=names, start_times=np.array(starts), violations=found, stats=st,

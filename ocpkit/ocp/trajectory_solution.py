@@ -19,7 +19,12 @@ __all__ = ["TrajectorySolution", "TrajectoryStats"]
 
 @dataclass
 class TrajectoryStats:
-    """Numbers of one trajectory solve (the NLP of all phases together)."""
+    """Numbers of one trajectory solve (the NLP of all phases together).
+
+    ``objective_scale`` is the factor the solver's objective was scaled by (fatrop: IPOPT's
+    gradient-based rule, `ocpkit.ocp.scaling`; 1 when unscaled or scaled inside the solver),
+    as in `SolveStats`.
+    """
 
     iterations: int
     solve_time: float
@@ -30,6 +35,7 @@ class TrajectoryStats:
     n_constraints: int
     nnz_jacobian: int
     nnz_hessian: int
+    objective_scale: float = 1.0
 
 
 @dataclass

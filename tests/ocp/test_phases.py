@@ -207,6 +207,21 @@ def test_fatrop_reaches_ipopt_optimum(shared, mixed):
         assert fat.phases[1].variables["k"][0] == pytest.approx(k, abs=1e-6)
 
 
+def test_fatrop_trajectory_reports_its_objective_scale():
+    """A cost in the thousands: fatrop's objective is scaled (IPOPT's rule), reported in the
+    trajectory's stats, and the optimum, unscaled, is IPOPT's."""
+    a, b = _min_time_phases(0.5)
+    for o in (a, b):
+        o.minimize(terminal=lambda xf, tf: 1e4 * tf)
+    tr = MultipleShooting(N=10, integrator="rk4")
+    ref = Trajectory([a, b]).solve(tr, solver_options=QUIET)
+    fat = Trajectory([a, b]).solve(tr, "fatrop", {"fatrop.print_level": 0, "print_time": False})
+    assert ref.success and fat.success
+    assert ref.stats.objective_scale == 1.0  # IPOPT scales inside
+    assert fat.stats.objective_scale == pytest.approx(1e-2, rel=1e-9)  # 100 / |grad f| = 1e4
+    assert fat.cost == pytest.approx(ref.cost, rel=1e-7) and fat.cost > 1e4
+
+
 # -- build once, re-solve, warm starts ----------------------------------------------------
 def test_parameters_shared_and_resolved_without_rebuild():
     def phase(x_end):
