@@ -26,6 +26,7 @@ from ..ocp.session import build as build_nlp
 from ..ocp.solution import Solution, SolveStats
 from ..ocp.transcription import Transcription
 from .base import as_states, check_time
+from .rti import CONVEXIFY, RealTimeIteration
 from .mpc_setup import (LIMITED, ON_FAILURE, WARM_STARTS, MeasuredBounds, MPCFailure,
                         active_only, finite_result, warm_solver, worst_violation)
 from .shift import Shifter
@@ -62,9 +63,11 @@ class MPC:
     budget_tol : float, optional
         See `max_iter` (default 1e-6; real-time iterations accept every iterate).
     real_time : bool, optional
-        Real-time iterations: one SQP step per re-plan, its iterate accepted (needs
-        ``solver="sqpmethod"``; an interior-point method cannot stop after one step at a
-        useful point).
+        Real-time iterations: one SQP step per re-plan (`max_iter` steps if given), the full
+        step accepted (needs ``solver="sqpmethod"``; an interior-point method cannot stop
+        after one step at a useful point). The step is one CasADi function,
+        `ocpkit.controllers.rti.RealTimeIteration` (QP solver ``solver_options["qpsol"]``;
+        compiled whole with `jit` and qrqp), not sqpmethod's loop.
     on_failure : {"shift", "iterate", "raise"}
         ``"shift"`` (default): apply the previous plan, shifted to the current time, and
         record the failure in `failures`; ``"iterate"``: apply the solver's last iterate;
@@ -162,6 +165,9 @@ class MPC:
         if real_time:
             if solver != "sqpmethod":
                 raise OptionError(f"`real_time` needs solver='sqpmethod', got {solver!r}")
+            if max_time is not None:
+                raise OptionError("`max_time` needs solver='ipopt' (IPOPT's max_wall_time); "
+                                  "real-time iterations take `max_iter` steps")
             max_iter = 1 if max_iter is None else max_iter
         if time_parameter is not None:
             if time_parameter not in ocp.parameters:
@@ -198,7 +204,7 @@ class MPC:
         self._nx, self._nu = ocp.model.nx, ocp.model.nu
         t0 = time.perf_counter()
         self._shifter = Shifter(nlp.dual_layout())
-        self._warm = warm_solver(nlp, max_iter, max_time)
+        self._warm, self._warm_call = self._warm_caller(nlp, max_iter, max_time, jit)
         cold = nlp
         if cold_solver is not None and cold_solver != solver:
             cold = build_nlp(ocp, transcription, cold_solver, None, jit=jit,
@@ -211,13 +217,26 @@ class MPC:
         # active-set QP started from them takes every bound as active (the first warm step
         # of P3 with real-time iterations: 26 ms against 0.6 ms).
         self._sqp_after_ip = nlp.preset.plugin == "sqpmethod" and cold.preset.plugin != "sqpmethod"
-        self._warm_call = wrap_call(PinnedCall(self._warm), nlp.scaling)
         self.build_time += time.perf_counter() - t0
         self._sizes = nlp.sizes()
         self._transcription_repr = repr(transcription)
         self._bounds = MeasuredBounds(ocp, maps.bounds, self._x0_cols, self._x0_rows,
                                       self._x0_idx)
         self.reset()
+
+    def _warm_caller(self, nlp, max_iter, max_time, jit) -> tuple:
+        """``(solver, caller)`` of the warm re-plans: real-time iterations as one function
+        (`RealTimeIteration`: the solver is None), else a second instance of the solver."""
+        opts = nlp.options
+        if self.real_time and opts.get("convexify_strategy", "regularize") in CONVEXIFY:
+            rti = RealTimeIteration(
+                nlp.w, nlp.p, nlp.f, nlp.g, qpsol=opts.get("qpsol", "qpoases"),
+                qpsol_options=opts.get("qpsol_options"),
+                convexify=opts.get("convexify_strategy", "regularize"),
+                margin=float(opts.get("convexify_margin", 1e-7)), steps=max_iter, jit=jit)
+            return None, rti
+        warm = warm_solver(nlp, max_iter, max_time)
+        return warm, wrap_call(PinnedCall(warm), nlp.scaling)
 
     # -- set-up ---------------------------------------------------------------------------
     def reset(self) -> None:

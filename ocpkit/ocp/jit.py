@@ -25,7 +25,7 @@ from pathlib import Path
 
 import casadi as ca
 
-__all__ = ["compiled_source", "jit_cache_dir", "private_cache_dir", "verified", "find_compiler",
+__all__ = ["compiled_source", "compiled_functions", "jit_cache_dir", "private_cache_dir", "verified", "find_compiler",
            "JIT_FLAGS"]
 
 JIT_FLAGS = ("-O1", "-fPIC", "-shared")  # -O2 compiles 2-3x longer for ~no gain here
@@ -92,10 +92,14 @@ def _fallback(why: str) -> None:
 def generated_code(solver: ca.Function, name: str) -> bytes:
     """C code of every function `solver` calls (its oracle and the derivatives it made),
     generated in memory: nothing is written, and the working directory is not changed."""
+    return _code([solver.oracle(), *(solver.get_function(f) for f in solver.get_function())],
+                 name)
+
+
+def _code(functions: list[ca.Function], name: str) -> bytes:
     gen = ca.CodeGenerator(f"{name}.c")
-    gen.add(solver.oracle())
-    for fname in solver.get_function():
-        gen.add(solver.get_function(fname))
+    for fn in functions:
+        gen.add(fn)
     return gen.dump().encode()
 
 
@@ -150,15 +154,30 @@ def compiled_source(solver: ca.Function, name: str) -> str | None:
     (``<library>.sha256``) and checked before the library is handed to CasADi, so a file
     that is not the one built here (planted, truncated, corrupt) is rebuilt, never loaded.
     """
+    return _compiled(lambda: generated_code(solver, name), name)
+
+
+def compiled_functions(functions: list[ca.Function], name: str) -> str | None:
+    """Compile `functions` into one shared library (cached as `compiled_source` does) and
+    return its path, for ``casadi.external(fn.name(), path)``; None (with a warning) when
+    that is not possible, the C code of a function that cannot generate it included."""
+    return _compiled(lambda: _code(functions, name), name)
+
+
+def _compiled(make_code, name: str) -> str | None:
     compiler = find_compiler()
     if compiler is None:
         warnings.warn("jit=True: no C compiler found (set $CC); using interpreted functions",
-                      RuntimeWarning, stacklevel=3)
+                      RuntimeWarning, stacklevel=4)
         return None
     cache = private_cache_dir()
     if cache is None:
         return None
-    code = generated_code(solver, name)
+    try:
+        code = make_code()
+    except RuntimeError as exc:  # a plugin without code generation (qpOASES, say)
+        _fallback(f"no C code for it ({str(exc).strip().splitlines()[-1][:200]})")
+        return None
     digest = hashlib.sha256(code + " ".join(JIT_FLAGS).encode() + ca.__version__.encode())
     target = cache / f"{name}_{digest.hexdigest()[:16]}.so"
     if verified(target):
@@ -171,7 +190,7 @@ def compiled_source(solver: ca.Function, name: str) -> str | None:
                               capture_output=True, text=True, cwd=tmp)
         if proc.returncode != 0:
             warnings.warn(f"jit=True: compilation failed ({proc.stderr.strip()[:300]}); "
-                          "using interpreted functions", RuntimeWarning, stacklevel=3)
+                          "using interpreted functions", RuntimeWarning, stacklevel=4)
             return None
         os.chmod(tmp_so, 0o700)
         stamp = Path(tmp) / (target.name + ".sha256")

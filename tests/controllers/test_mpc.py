@@ -45,6 +45,7 @@ def _riccati_gain():
     ("fatrop", None, False),
     ("sqpmethod", None, False),
     ("sqpmethod", {"qpsol": "qrqp"}, True),  # one SQP step solves a linear-quadratic problem
+    ("sqpmethod", None, True),  # the same step with qpOASES
 ])
 def test_mpc_on_a_linear_system_is_the_finite_horizon_riccati_law(solver, options, real_time):
     di, ocp = _linear_mpc_ocp()
