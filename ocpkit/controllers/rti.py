@@ -24,7 +24,6 @@ step. A QP that fails leaves its linearized constraints violated; the step repor
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Mapping
 from typing import Any
 
@@ -32,6 +31,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import OptionError
+from ..ocp.fastcall import PinnedCall
 
 __all__ = ["RealTimeIteration", "RTI_STATUS", "QP_FAILED", "CONVEXIFY", "CODEGEN_QPSOLS"]
 
@@ -134,15 +134,7 @@ class RealTimeIteration:
             if library is not None:
                 fn = ca.external("rti_step", library)
         self.fn = fn
-        self._sizes = tuple(int(fn.nnz_in(i)) for i in range(fn.n_in()))
-        self._in = tuple(np.zeros(n) for n in self._sizes)
-        self._out = tuple(np.zeros(int(fn.nnz_out(i))) for i in range(fn.n_out()))
-        self._buffer, self._eval = fn.buffer()
-        for i, a in enumerate(self._in):
-            self._buffer.set_arg(i, memoryview(a))
-        for i, o in enumerate(self._out):
-            self._buffer.set_res(i, memoryview(o))
-        self._lock = threading.Lock()
+        self._call = PinnedCall(fn, stats=False)
 
     def __call__(self, inputs: Mapping[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict]:
         """Take the steps from ``inputs["x0"]`` with the multipliers ``lam_x0, lam_g0``.
@@ -156,23 +148,19 @@ class RealTimeIteration:
             (`RTI_STATUS`, or `QP_FAILED` when a QP left its constraints violated by more
             than `qp_tol`), ``unified_return_status``, ``iter_count``.
         """
-        unknown = set(inputs) - set(_INPUTS)
-        if unknown:
-            raise ValueError(f"unknown inputs {sorted(unknown)} for a real-time iteration "
-                             f"(expected some of {list(_INPUTS)})")
-        status, k = RTI_STATUS, 0
-        with self._lock:
-            for name, n, a in zip(_INPUTS, self._sizes, self._in):
-                v = inputs.get(name)
-                a[:] = 0.0 if v is None else np.asarray(v, dtype=float).reshape(n)
+        status, k, call = RTI_STATUS, 0, self._call
+        x, lam_x, lam_g, worst = (call.arrays_out[i] for i in (0, 1, 2, 5))
+        with call.lock:
+            call.load(inputs)
             for k in range(1, self.steps + 1):
-                self._eval()
-                if not self._out[5][0] <= self.qp_tol:  # NaN included
+                call.run()
+                if not worst[0] <= self.qp_tol:  # NaN included
                     status = QP_FAILED
                     break
                 if k < self.steps:  # the next step starts where this one ended
-                    self._in[0][:], self._in[2][:], self._in[3][:] = self._out[:3]
-            res = {name: o.copy() for name, o in zip(_OUTPUTS, self._out)}
+                    for i, out in ((0, x), (2, lam_x), (3, lam_g)):
+                        call.arrays_in[i][:] = out
+            res = {name: o.copy() for name, o in zip(_OUTPUTS, call.arrays_out)}
         stats = {"success": False, "return_status": status, "iter_count": k,
                  "unified_return_status": "SOLVER_RET_LIMITED" if status == RTI_STATUS
                  else "SOLVER_RET_UNKNOWN"}

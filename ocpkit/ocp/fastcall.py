@@ -114,34 +114,58 @@ class PinnedCall(BufferedCall):
     For a function called many times in a loop (an MPC re-plan): on the P3 MPC's solver
     (8 inputs, 6 outputs) a call costs about 15 microseconds less than `BufferedCall`'s.
     Same interface and results; inputs may be any array_like of the right size.
+
+    Parameters
+    ----------
+    fn : casadi.Function
+    stats : bool
+        Return ``fn``'s statistics (False for a function that keeps none, an external one).
+
+    Attributes
+    ----------
+    arrays_in, arrays_out : tuple of ndarray
+        The bound arrays, one per input and output, shape (nnz,): `load` fills the first,
+        `run` writes the second (a caller may read them, or copy outputs into inputs,
+        between runs; while holding `lock` if threads share the call).
+    lock : threading.Lock
     """
 
-    def __init__(self, fn: ca.Function) -> None:
+    def __init__(self, fn: ca.Function, stats: bool = True) -> None:
         super().__init__(fn)
-        self._in = tuple(np.zeros(n) for n in self.sizes_in)
-        self._out = tuple(np.zeros(n) for n in self.sizes_out)
+        self.arrays_in = tuple(np.zeros(n) for n in self.sizes_in)
+        self.arrays_out = tuple(np.zeros(n) for n in self.sizes_out)
+        self._stats = bool(stats)
         self._buffer, self._eval = fn.buffer()
-        for i, a in enumerate(self._in):
+        for i, a in enumerate(self.arrays_in):
             self._buffer.set_arg(i, memoryview(a))
-        for i, o in enumerate(self._out):
+        for i, o in enumerate(self.arrays_out):
             self._buffer.set_res(i, memoryview(o))
+        self.lock = self._lock
+
+    def load(self, inputs: Mapping[str, np.ndarray]) -> None:
+        """Copy `inputs` (by name; a missing one is zero) into `arrays_in`."""
+        if not set(inputs) <= set(self.names_in):
+            self._arrays(inputs)  # raises, naming the unknown inputs
+        for name, n, a in zip(self.names_in, self.sizes_in, self.arrays_in):
+            value = inputs.get(name)
+            if value is None:
+                a.fill(0.0)
+                continue
+            v = np.asarray(value, dtype=float).reshape(-1)
+            if v.size != n:
+                raise ValueError(f"input {name!r} of {self.fn.name()!r} has {v.size} "
+                                 f"values, expected {n}")
+            a[:] = v
+
+    def run(self) -> dict:
+        """Evaluate on `arrays_in` into `arrays_out`; return the statistics ({} without)."""
+        self._eval()
+        return self._buffer.stats() if self._stats else {}
 
     def __call__(self, inputs: Mapping[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict]:
         """Evaluate once (see `BufferedCall.__call__`)."""
-        if not set(inputs) <= set(self.names_in):
-            self._arrays(inputs)  # raises, naming the unknown inputs
         with self._lock:
-            for name, n, a in zip(self.names_in, self.sizes_in, self._in):
-                value = inputs.get(name)
-                if value is None:
-                    a.fill(0.0)
-                    continue
-                v = np.asarray(value, dtype=float).reshape(-1)
-                if v.size != n:
-                    raise ValueError(f"input {name!r} of {self.fn.name()!r} has {v.size} "
-                                     f"values, expected {n}")
-                a[:] = v
-            self._eval()
-            stats = self._buffer.stats()
-            outs = [o.copy() for o in self._out]
+            self.load(inputs)
+            stats = self.run()
+            outs = [o.copy() for o in self.arrays_out]
         return dict(zip(self.names_out, outs)), stats
