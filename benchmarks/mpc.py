@@ -193,7 +193,8 @@ def _plot(rows: dict, path: str) -> None:
     ax.boxplot([rows[n]["_times"] * 1e3 for n in names], orientation="horizontal", whis=(5, 95),
                tick_labels=names, showfliers=True)
     ax.set(xscale="log", xlabel="step time [ms]",
-           title="P3 MPC in wind, N = 20: per-step times (box: quartiles, whiskers: 5-95 %)")
+           title="P3 MPC in wind, N = 20: per-step times\n(box: quartiles, line: median, "
+                 "whiskers: 5-95 %, circles: steps outside them)")
     fig.savefig(path, dpi=120)
 
 
