@@ -26,9 +26,9 @@ from ..ocp.session import build as build_nlp
 from ..ocp.solution import Solution, SolveStats
 from ..ocp.transcription import Transcription
 from .base import as_states, check_time
-from .rti import CONVEXIFY, RealTimeIteration
 from .mpc_setup import (LIMITED, ON_FAILURE, WARM_STARTS, MeasuredBounds, MPCFailure,
                         active_only, finite_result, warm_solver, worst_violation)
+from .rti import CONVEXIFY, RealTimeIteration
 from .shift import Shifter
 
 __all__ = ["MPC", "MPCFailure", "ON_FAILURE"]
@@ -224,7 +224,8 @@ class MPC:
                                       self._x0_idx)
         self.reset()
 
-    def _warm_caller(self, nlp, max_iter, max_time, jit) -> tuple:
+    def _warm_caller(self, nlp: Any, max_iter: int | None, max_time: float | None,
+                     jit: bool) -> tuple:
         """``(solver, caller)`` of the warm re-plans: real-time iterations as one function
         (`RealTimeIteration`: the solver is None), else a second instance of the solver."""
         opts = nlp.options

@@ -7,19 +7,22 @@ about as much time again as the step's QP on the P3 MPC. `RealTimeIteration` bui
 step alone, as one function of the NLP's numbers:
 
 1. at the start point ``w``: the Hessian of the Lagrangian ``f + lam_g' g``, convexified
-   as ``sqpmethod``'s ``convexify_strategy="regularize"`` does (a multiple of the identity
-   that lifts the Gershgorin lower bound of its eigenvalues to `margin`), the gradient of
-   the cost, the constraints and their Jacobian;
+   for ``convexify_strategy="regularize"`` (the default; sqpmethod's option of that name)
+   by the least multiple of the identity that lifts the Gershgorin lower bound of its
+   eigenvalues to `margin`, the gradient of the cost, the constraints and their Jacobian;
 2. the QP ``min 1/2 d'H d + grad' d`` subject to ``lbg <= g + J d <= ubg`` and ``lbx <= w + d
    <= ubx``, by the NLP's QP solver (``qpsol``, qrqp say), warm-started with the multipliers;
 3. the full step ``w + d``, the QP's multipliers, and the cost and constraints there.
 
 With ``jit=True`` the whole function is compiled, the QP solver included when CasADi
 generates its C code (qrqp); with another QP solver (qpOASES, OSQP) the derivatives are
-compiled and the QP solver is called from the library. The step is the one ``sqpmethod`` takes (the same ``d`` to
-round-off on the P3 MPC), without the line search: a real-time iteration takes the full
-step. A QP that fails leaves its linearized constraints violated; the step reports it
-(``qp_violation``) and `MPC` treats it as a failed re-plan.
+compiled and the QP solver is called from the library. Where the Hessian needs no
+regularization the step is sqpmethod's full step; there is no line search: a real-time
+iteration takes the full step. A QP that fails leaves its linearized constraints violated;
+the step reports it (``qp_violation``) and `MPC` treats it as a failed re-plan.
+
+P3 MPC in wind (``benchmarks/mpc.py``): 0.28 ms a re-plan compiled, against 0.38 ms with
+sqpmethod's loop compiled.
 """
 
 from __future__ import annotations

@@ -25,8 +25,8 @@ from pathlib import Path
 
 import casadi as ca
 
-__all__ = ["compiled_source", "compiled_functions", "jit_cache_dir", "private_cache_dir", "verified", "find_compiler",
-           "JIT_FLAGS"]
+__all__ = ["compiled_source", "compiled_functions", "jit_cache_dir", "private_cache_dir",
+           "verified", "find_compiler", "JIT_FLAGS"]
 
 JIT_FLAGS = ("-O1", "-fPIC", "-shared")  # -O2 compiles 2-3x longer for ~no gain here
 

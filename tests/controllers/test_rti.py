@@ -99,7 +99,8 @@ def test_an_infeasible_qp_is_reported():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res, stats = rti(_inputs(bounds, x0=(-4.5, 0.0, -5.0)))
-    assert stats["return_status"] == QP_FAILED and stats["unified_return_status"] != "SOLVER_RET_LIMITED"
+    assert stats["return_status"] == QP_FAILED
+    assert stats["unified_return_status"] != "SOLVER_RET_LIMITED"
     assert res["qp_violation"][0] > 1e-6
 
 
