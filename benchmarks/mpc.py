@@ -5,7 +5,8 @@ The closed loop of `examples/06_quadrotor_mpc.py`: the planar quadrotor regulate
 (100 steps), the plant integrated by RK4 at dt = 0.01 s in the homework's wind, every
 controller fed the plant state and the wind measured where the vehicle is
 (`ocpkit.bench.mpc_reference`; the wind a parameter of each tool's problem). Each approach
-runs the whole loop `--repeats` times; a step's time is the wall time from the measured state to the returned control; reported
+runs the whole loop `--repeats` times; a step's time is the wall time from the measured
+state to the returned control (ocpkit's: setting the wind parameters included); reported
 per approach: the median, 95th percentile and max of all steps (the first, cold step
 included, also shown alone), failed steps, final error and closest approach. Ratios are
 medians against the plain `casadi.Opti` loop of the same run, which always runs; rockit
