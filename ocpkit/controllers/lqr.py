@@ -104,7 +104,7 @@ class LQR:
         self.Q, self.R = check_weights(Q, R, model.nx, model.nu)
         self.saturate = check_bool(saturate, "saturate")
         self.u_lower, self.u_upper = model.control_bounds_arrays()
-        self.discrete = bool(discrete)
+        self.discrete = check_bool(discrete, "discrete")
         if self.discrete and dt is None:
             raise ValueError("`dt` (the sampling step) is required with `discrete=True`")
         if not self.discrete and dt is not None:

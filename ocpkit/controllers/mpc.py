@@ -28,6 +28,7 @@ from ..ocp.solution import Solution, SolveStats
 from ..ocp.transcription import Transcription
 from .base import as_states, check_time
 from .mpc_setup import LIMITED, ON_FAILURE, WARM_STARTS, MPCFailure, active_only, warm_solver
+from .mpc_setup import check_arguments
 from .shift import Shifter
 
 __all__ = ["MPC", "MPCFailure", "ON_FAILURE"]
@@ -157,6 +158,7 @@ class MPC:
         budget_tol: float = 1e-6,
         jit: bool = False,
     ) -> None:
+        check_arguments(ocp, sampling_time, max_iter, max_time, real_time, budget_tol, jit)
         if not isinstance(ocp, OCP):
             raise TypeError(f"`ocp` must be an ocpkit OCP, got {type(ocp).__name__}")
         if on_failure not in ON_FAILURE:

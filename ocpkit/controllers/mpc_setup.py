@@ -14,12 +14,13 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import OptionError
+from .._validation import check_bool, check_int, check_positive
+from ..errors import OCPDefinitionError, OptionError
 from ..ocp.built import NLP, WARM_OPTIONS, _derivative_options
 
 __all__ = ["MPCFailure", "ON_FAILURE", "WARM_STARTS", "LIMITED", "MPC_WARM_OPTIONS",
            "IPOPT_WARM_MU_PER_TOL",
-           "warm_solver", "active_only"]
+           "warm_solver", "active_only", "check_arguments"]
 
 #: What `MPC` applies when a re-plan fails.
 ON_FAILURE = ("shift", "iterate", "raise")
@@ -60,6 +61,40 @@ class MPCFailure:
     status: str
     message: str
     applied: str
+
+
+def check_arguments(ocp: Any, sampling_time: Any, max_iter: Any, max_time: Any,
+                    real_time: Any, budget_tol: Any, jit: Any) -> None:
+    """Check the arguments of `MPC` that the NLP build does not, before anything is built.
+
+    Raises
+    ------
+    TypeError
+        `ocp` is no OCP; `max_iter` is no integer; `real_time` or `jit` is no bool.
+    ValueError
+        `sampling_time` or `max_time` is not a finite number > 0, `max_iter` < 1, or
+        `budget_tol` is not a finite number >= 0.
+    OCPDefinitionError
+        The OCP has design variables (`OCP.variable`): the re-plans do not bound or start them.
+    """
+    from ..ocp.problem import OCP
+
+    if not isinstance(ocp, OCP):
+        raise TypeError(f"`ocp` must be an ocpkit OCP, got {type(ocp).__name__}")
+    if sampling_time is not None:
+        check_positive(sampling_time, "sampling_time")
+    if max_iter is not None:
+        check_int(max_iter, "max_iter", 1)
+    if max_time is not None:
+        check_positive(max_time, "max_time")
+    check_bool(real_time, "real_time")
+    check_positive(budget_tol, "budget_tol", strict=False)
+    check_bool(jit, "jit")
+    if ocp._terms.variables:
+        names = ", ".join(map(repr, ocp._terms.variables))
+        raise OCPDefinitionError(
+            f"`ocp` has design variables ({names}, `OCP.variable`): MPC does not support "
+            f"them; make each a parameter (`OCP.parameter`) set between calls instead")
 
 
 def _budget_options(plugin: str, max_iter: int | None, max_time: float | None) -> dict:

@@ -20,14 +20,27 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
-from .._validation import as_matrix, check_int
+from .._validation import as_matrix, check_bool, check_int, check_positive
 from ..dynamics.model import Model
 from ..errors import SolveError
 from ..ocp.fastcall import BufferedCall
-from .base import as_states, check_model, check_time, check_weights
+from .base import as_states, check_model, check_params, check_time, check_weights
 from .scheduled import _plan_arrays
 
 __all__ = ["TVLQR"]
+
+
+def _check_terminal_weight(Qf: ArrayLike, nx: int) -> NDArray[np.float64]:
+    """`Qf` as a symmetric positive semidefinite (nx, nx) matrix, errors naming `Qf`."""
+    Qf = as_matrix(Qf, (nx, nx), "Qf")
+    scale = max(1.0, float(np.abs(Qf).max()))
+    asym = float(np.abs(Qf - Qf.T).max())
+    if asym > 1e-10 * scale:
+        raise ValueError(f"`Qf` must be symmetric, got max |Qf - Qf.T| = {asym:.3g}")
+    q_min = float(np.linalg.eigvalsh(Qf).min())
+    if q_min < -1e-10 * scale:
+        raise ValueError(f"`Qf` must be positive semidefinite, got smallest eigenvalue {q_min:.3g}")
+    return Qf
 
 
 class TVLQR:
@@ -88,14 +101,14 @@ class TVLQR:
         self.model = check_model(model)
         self.t_nominal, self.x_nominal, self.u_nominal = _plan_arrays(plan, model)
         self.Q, self.R = check_weights(Q, R, model.nx, model.nu)
-        self.Qf = self.Q.copy() if Qf is None else check_weights(
-            as_matrix(Qf, (model.nx, model.nx), "Qf"), self.R, model.nx, model.nu)[0]
+        self.Qf = self.Q.copy() if Qf is None else _check_terminal_weight(Qf, model.nx)
         self.grid = check_int(grid, "grid", 1)
-        self.saturate = bool(saturate)
+        self.saturate = check_bool(saturate, "saturate")
+        rtol, atol = check_positive(rtol, "rtol"), check_positive(atol, "atol")
         self.u_lower, self.u_upper = model.control_bounds_arrays()
         # The model's AD Jacobians called through a buffer: a backward integration evaluates
         # them thousands of times (0.27 ms a call through `Model.linearize`'s checks).
-        pv, dv = model._pd(params, None)
+        pv, dv = model._pd(check_params(params, model), None)
         self._pd = (np.asarray(pv, dtype=float).reshape(-1), np.asarray(dv, dtype=float).reshape(-1))
         syms = [ca.SX.sym(n, model._jac.sparsity_in(i)) for i, n in enumerate("xupd")]
         dense = ca.Function("tvlqr_jac", syms, [ca.densify(e) for e in model._jac(*syms)],
@@ -153,7 +166,7 @@ class TVLQR:
     def gain(self, t: float) -> NDArray[np.float64]:
         """``K(t)``, shape (nu, nx), interpolated on the grid (held outside the plan)."""
         tg = self.t_grid
-        t = min(max(float(t), tg[0]), tg[-1])
+        t = min(max(check_time(t), tg[0]), tg[-1])
         i = int(np.clip(np.searchsorted(tg, t, side="right") - 1, 0, tg.size - 2))
         a = (t - tg[i]) / (tg[i + 1] - tg[i])
         return (1 - a) * self.gains[i] + a * self.gains[i + 1]
@@ -161,7 +174,7 @@ class TVLQR:
     def nominal(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(x*(t), u*(t))``: states linear between nodes, controls held, ends held."""
         tn = self.t_nominal
-        t = min(max(float(t), tn[0]), tn[-1])
+        t = min(max(check_time(t), tn[0]), tn[-1])
         tol = 1e-9 * max(1.0, abs(tn[-1]))
         k = int(np.clip(np.searchsorted(tn, t + tol, side="right") - 1, 0, self.N - 1))
         x = np.array([np.interp(t, tn, self.x_nominal[:, i]) for i in range(self.model.nx)])

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
+from .._validation import check_bool
 from ..errors import OptionError
 from .scaling import MAX_GRADIENT, MIN_SCALE
 
@@ -68,6 +69,7 @@ def to_function(
         ``X`` (nx, N+1), ``U`` (nu, N), ``tf`` (1,). Column-major like CasADi: ``X.T`` is
         ``Solution.x``.
     """
+    _check_export(ocp, name, with_guess, measured_initial)
     nx = ocp.model.nx
     if measured_initial is None:
         measured_initial = set(ocp._initial) != set(range(nx))
@@ -109,6 +111,20 @@ def to_function(
                      lbg=ca.DM(lbg) + ca.mtimes(sel, x0), ubg=ca.DM(ubg) + ca.mtimes(sel, x0))
     X, U, tf = nlp.traj(res["x"], p)[:3]
     return ca.Function(name, inputs, [U[:, 0], X, U, tf], names, ["u0", "X", "U", "tf"])
+
+
+def _check_export(ocp: Any, name: Any, with_guess: Any, measured_initial: Any) -> None:
+    """The arguments `to_function` and `generate_c` share, checked before anything is built."""
+    from .problem import OCP
+
+    if not isinstance(ocp, OCP):
+        raise TypeError(f"`ocp` must be an ocpkit OCP, got {type(ocp).__name__}")
+    if not isinstance(name, str) or not name.isidentifier() or not name.isascii():
+        raise ValueError(f"`name` must be a C identifier (letters, digits, '_'; not starting "
+                         f"with a digit), got {name!r}")
+    check_bool(with_guess, "with_guess")
+    if measured_initial is not None:
+        check_bool(measured_initial, "measured_initial")
 
 
 def _measured_start(ocp: "OCP", nlp) -> np.ndarray:
@@ -160,6 +176,14 @@ def generate_c(
         lib<name>.so -lm``) and load it with ``casadi.external(name, path)``, or link it
         into a C program (CasADi's generated API: ``<name>(arg, res, iw, w, mem)``).
     """
+    _check_export(ocp, name, with_guess, measured_initial)
+    check_bool(with_header, "with_header")
+    if not isinstance(directory, (str, Path)):
+        raise TypeError(f"`directory` must be a str or a Path, got {type(directory).__name__}")
+    if Path(directory).exists() and not Path(directory).is_dir():
+        raise ValueError(f"`directory` {str(directory)!r} exists and is not a folder")
+    if solver_options is not None and not isinstance(solver_options, Mapping):
+        raise OptionError(f"`solver_options` must be a dict, got {type(solver_options).__name__}")
     options = dict(solver_options or {})
     qpsol = options.setdefault("qpsol", "qrqp")
     if qpsol != "qrqp":

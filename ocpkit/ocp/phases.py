@@ -37,6 +37,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._validation import call_user
 from ..dynamics.model import Named
 from ..errors import OCPDefinitionError
 from .diagnostics import VIOLATION_TOL, make_solution
@@ -93,7 +94,7 @@ class Trajectory:
         if not isinstance(continuity, (bool, np.bool_)):
             raise OCPDefinitionError(f"`continuity` must be True or False, got {continuity!r}")
         if names is not None:
-            names = list(names)
+            names = [names] if isinstance(names, str) else list(names)
             if len(names) != len(phases) or not all(isinstance(n, str) for n in names):
                 raise OCPDefinitionError(
                     f"`names` must be {len(phases)} strings (one per phase), got {names!r}")
@@ -126,7 +127,8 @@ class Trajectory:
                 f"`relation` must be a function of (xf, x0), got {type(relation).__name__}")
         mi, mj = self.phases[i].model, self.phases[j].model
         xf, x0 = ca.SX.sym("xf", mi.nx), ca.SX.sym("x0", mj.nx)
-        out = relation(Named(xf, mi.state_names, "state"), Named(x0, mj.state_names, "state"))
+        out = call_user(relation, (Named(xf, mi.state_names, "state"),
+                                   Named(x0, mj.state_names, "state")), "relation", "(xf, x0)")
         rows = parse_relations(out, f"`relation` of link {len(self._links)}")
         self._links.append(_Link(int(i), int(j), len(self._links), rows, xf, x0))
 

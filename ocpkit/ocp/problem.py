@@ -210,6 +210,7 @@ class OCP:
         out = call_user(integrand, self._views(), "integrand", "(x, u)")
         expr = scalar_expression(out, "integrand")
         self._terms.check("integrand", expr, node=True)
+        check_cost_term(expr, "integrand", self._views(), self._known_symbols(True))
         sym = self._terms.add_integral(expr)
         self._version += 1
         return sym

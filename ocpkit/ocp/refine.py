@@ -82,6 +82,8 @@ class Refinement:
     max_degree: int = 6
 
     def __post_init__(self) -> None:
+        if isinstance(self.tol, (bool, np.bool_, str, bytes)):
+            raise OCPDefinitionError(f"`tol` must be a number, got {self.tol!r}")
         try:
             tol = float(self.tol)
         except (TypeError, ValueError):

@@ -125,6 +125,12 @@ class Terms:
             i = int(bad[0])
             raise OCPDefinitionError(
                 f"variable {name!r}: `lower` {lo[i]} > `upper` {hi[i]} (entry {i})")
+        empty = np.nonzero((lo == np.inf) | (hi == -np.inf))[0]
+        if empty.size:
+            i = int(empty[0])
+            raise OCPDefinitionError(
+                f"variable {name!r}: `lower` {lo[i]}, `upper` {hi[i]} admit no finite value "
+                f"(entry {i})")
         g = _numbers(guess, n, f"variable {name!r} guess", allow_inf=False)
         sym = ca.SX.sym(name, n)
         self.variables[name] = DesignVariable(name, sym, np.clip(g, lo, hi), lo, hi)
