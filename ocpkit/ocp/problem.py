@@ -222,7 +222,10 @@ class OCP:
         x0 = Named(self._terms.x0, names, "state")
         xf = Named(self._xf_sym, names, "state")
         result = call_user(constraint, (x0, xf, self._tf_sym), "constraint", "(x0, xf, tf)")
-        rows = parse_relations(result, f"boundary constraint {len(self._terms.boundary)}")
+        what = f"boundary constraint {len(self._terms.boundary)}"
+        rows = parse_relations(result, what)
+        self._terms.check(what, rows.g, node=False)  # as subject_to_final: ocp.t, symbols
+        check_symbols(what, rows.g, [self._xf_sym, self._tf_sym, self._known_symbols(False)])
         self._terms.boundary.append(rows)
         self._version += 1
 
