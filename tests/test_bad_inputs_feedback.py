@@ -10,6 +10,9 @@ and the message must name the argument (``match`` is a regex on the message).
 
 from __future__ import annotations
 
+import os
+import tempfile
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -361,7 +364,10 @@ case(call, (regulator, "to_function", ms(3)), TypeError, r"`measured_initial`",
      dict(measured_initial="no"))
 
 
-def gen(ocp=regulator, transcription=None, directory="unused", **kw):
+_NEVER_WRITTEN = os.path.join(tempfile.gettempdir(), "ocpkit-bad-inputs-never-written")
+
+
+def gen(ocp=regulator, transcription=None, directory=_NEVER_WRITTEN, **kw):
     """`generate_c`; every row raises before the folder is made."""
     return generate_c(ocp() if callable(ocp) else ocp, transcription or ms(3), directory, **kw)
 
