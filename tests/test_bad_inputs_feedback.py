@@ -17,10 +17,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ocpkit.controllers import LQR, MPC, TVLQR
-from ocpkit.dynamics import Model, PlanarQuadrotor
+from ocpkit.controllers import LQR, MPC, TVLQR, simulate
+from ocpkit.dynamics import Model, PlanarQuadrotor, rollout
 from ocpkit.errors import DimensionError, OCPDefinitionError, OptionError
-from ocpkit.ocp import OCP, DirectCollocation, FreeTime, MultipleShooting, Trajectory
+from ocpkit.ocp import (OCP, DirectCollocation, FreeTime, MultipleShooting, SingleShooting,
+                        Trajectory)
 from ocpkit.ocp.export import generate_c
 from ocpkit.ocp.refine import Refinement
 
@@ -155,6 +156,16 @@ case(call, (lambda: mpc(ocp=with_parameter()), "set_parameter", "w", [NAN, 0.0])
      DimensionError, r"parameter 'w'.*finite")
 case(call, (lambda: mpc(ocp=with_parameter()), "set_parameter", "w", "calm"), DimensionError,
      r"parameter 'w'")
+
+# -- MPC as a stateful controller in rollout and simulate ---------------------------------
+case(lambda: rollout(cart(), X2, mpc(), 0.1, steps=3, n_rollouts=2), (), ValueError,
+     r"stateful.*`n_rollouts`")
+case(lambda: rollout(cart(), np.zeros((2, 2)), mpc(), 0.1, steps=3), (), DimensionError, r"`x0`")
+case(lambda: simulate(cart(), mpc(), [1.0, 0.0, 0.0], 0.1, 3), (), DimensionError, r"`x0`")
+case(lambda: simulate(PlanarQuadrotor(), mpc(), np.zeros(6), 0.1, 3), (), DimensionError,
+     r"`x`.*\(2,\)")
+case(mpc, (), OCPDefinitionError, r"fatrop.*stage-wise",
+     dict(transcription=SingleShooting(N=4), solver="fatrop"))
 
 # -- TVLQR --------------------------------------------------------------------------------
 
@@ -302,6 +313,16 @@ case(call, (traj, "solve", ms(3)), DimensionError, r"`guess\['x'\]`",
      dict(guess=[{"x": np.zeros((9, 9))}, None]))
 case(call, (traj, "solve", ms(3)), OptionError, r"`guess`.*xs", dict(guess=[{"xs": 1}, None]))
 case(call, (traj, "build", ms(3)), OptionError, r"`solver`", dict(solver="snopt"))
+
+
+def _guess_of_one_phase():
+    one = phase()
+    one.initial_state([0.0, 0.0])
+    one.final_state([1.0, 0.0])
+    return traj().solve(ms(3), guess=Trajectory([one]).solve(ms(3)))
+
+
+case(_guess_of_one_phase, (), OCPDefinitionError, r"`guess` has 1 phases.*2")
 
 # -- Refinement and OCP.solve(refine=...) --------------------------------------------------
 case(Refinement, (0.0,), OCPDefinitionError, r"`tol`")
@@ -455,6 +476,26 @@ case(_variable, ("k",), OCPDefinitionError, r"`lower`.*`upper`.*no finite value"
 case(_variable, ("k",), OCPDefinitionError, r"`guess`, `lower` and `upper`",
      dict(guess=[0.0, 0.0], lower=[0.0, 0.0, 0.0]))
 case(_variable, ("k",), OCPDefinitionError, r"'k' lower", dict(guess=[]))
+case(_variable, ("k",), OCPDefinitionError, r"'k' guess.*vector", dict(guess=np.zeros((2, 2))))
+case(_variable, ("k",), OCPDefinitionError, r"'k' guess.*numeric", dict(guess=True))
+case(_variable, ("k",), OCPDefinitionError, r"'k' lower.*numeric", dict(lower=False))
+
+
+def _solve_with_variable_guess(value):
+    o = fixed()
+    o.variable("k", guess=1.0)
+    return o.solve(ms(3), guess={"variables": value})
+
+
+case(_solve_with_variable_guess, ({"kk": 1.0},), OCPDefinitionError,
+     r"`guess\['variables'\]`.*kk")
+case(_solve_with_variable_guess, ({"k": [1.0, 2.0]},), OCPDefinitionError,
+     r"`guess\['variables'\]\['k'\]`.*\(1,\)")
+case(_solve_with_variable_guess, ({"k": True},), OCPDefinitionError,
+     r"`guess\['variables'\]\['k'\]`.*numeric")
+case(_solve_with_variable_guess, ({"k": NAN},), OCPDefinitionError,
+     r"`guess\['variables'\]\['k'\]`.*NaN")
+case(_solve_with_variable_guess, (1.0,), TypeError, r"`guess\['variables'\]`.*dict")
 case(call, (regulator, "parameter", "force", 1.0), OCPDefinitionError,
      r"parameter `name`.*control 'force'")
 case(call, (regulator, "parameter", "pos", 1.0), OCPDefinitionError,

@@ -45,10 +45,15 @@ class DesignVariable:
 
 
 def _numbers(value: ArrayLike, n: int | None, what: str, *, allow_inf: bool) -> np.ndarray:
+    if isinstance(value, (bool, np.bool_)):
+        raise OCPDefinitionError(f"`{what}` must be numeric, got {value!r}")
     try:
-        arr = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
+        arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise OCPDefinitionError(f"`{what}` must be numeric, got {value!r}") from None
+    if arr.ndim > 2 or (arr.ndim == 2 and 1 not in arr.shape):
+        raise OCPDefinitionError(f"`{what}` must be a scalar or a vector, got shape {arr.shape}")
+    arr = np.atleast_1d(arr).ravel()
     if n is not None and arr.size == 1 and n > 1:
         arr = np.full(n, float(arr[0]))
     if n is not None and arr.size != n:
