@@ -324,6 +324,55 @@ def _guess_of_one_phase():
 
 case(_guess_of_one_phase, (), OCPDefinitionError, r"`guess` has 1 phases.*2")
 
+
+def three(declare=None):
+    """Three free-time phases; `declare(k, ocp)` adds to phase k."""
+    ps = [phase() for _ in range(3)]
+    ps[0].initial_state([0.0, 0.0])
+    ps[2].final_state([1.0, 0.0])
+    for k, o in enumerate(ps):
+        if declare is not None:
+            declare(k, o)
+    return Trajectory(ps)
+
+
+def _solve_three(declare=None, link=None, solver="fatrop", transcription=None):
+    t = three(declare)
+    if link is not None:
+        t.link(*link)
+    return t.solve(transcription or ms(3), solver=solver)
+
+
+def _parameter_sizes(k, o):
+    o.parameter("w", [0.0] * (k + 1))
+
+
+def _parameter_values(k, o):
+    o.parameter("w", float(k))
+
+
+def _variable_in_0_and_2(k, o):
+    if k != 1:
+        o.variable("k", guess=1.0)
+
+
+def _time_in_phase_1(k, o):
+    if k == 1:
+        o.subject_to_path(lambda x, u: o.t <= 10.0)
+
+
+case(_solve_three, (), OCPDefinitionError, r"phase 0: .*fatrop needs a stage-wise NLP",
+     dict(transcription=SingleShooting(N=3)))
+case(_solve_three, (None, (0, 2, lambda xf, x0: xf["pos"] <= x0["pos"])), OCPDefinitionError,
+     r"`link` relation.*stage-wise")
+case(_solve_three, (_parameter_sizes,), OCPDefinitionError, r"parameter 'w'.*one size",
+     dict(solver="ipopt"))
+case(_solve_three, (_parameter_values,), OCPDefinitionError,
+     r"parameter 'w'.*`Trajectory.set_parameter`", dict(solver="ipopt"))
+case(_solve_three, (_variable_in_0_and_2,), OCPDefinitionError,
+     r"design variable 'k'.*stage-wise")
+case(_solve_three, (_time_in_phase_1,), OCPDefinitionError, r"phase 1: uses `ocp.t`.*stage-wise")
+
 # -- Refinement and OCP.solve(refine=...) --------------------------------------------------
 case(Refinement, (0.0,), OCPDefinitionError, r"`tol`")
 case(Refinement, (-1e-6,), OCPDefinitionError, r"`tol`")
