@@ -115,9 +115,9 @@ def to_function(
 
 def _check_export(ocp: Any, name: Any, with_guess: Any, measured_initial: Any) -> None:
     """The arguments `to_function` and `generate_c` share, checked before anything is built."""
-    from .problem import OCP
-
-    if not isinstance(ocp, OCP):
+    # By class, not `isinstance`: `problem` imports this module (no import circle).
+    if not any(c.__module__ == f"{__package__}.problem" and c.__name__ == "OCP"
+               for c in type(ocp).__mro__):
         raise TypeError(f"`ocp` must be an ocpkit OCP, got {type(ocp).__name__}")
     if not isinstance(name, str) or not name.isidentifier() or not name.isascii():
         raise ValueError(f"`name` must be a C identifier (letters, digits, '_'; not starting "
