@@ -27,7 +27,8 @@ from ..ocp.solution import Solution, SolveStats
 from ..ocp.transcription import Transcription
 from .base import as_states, check_time
 from .mpc_setup import (LIMITED, ON_FAILURE, WARM_STARTS, MeasuredBounds, MPCFailure,
-                        active_only, finite_result, warm_solver, worst_violation)
+                        active_only, check_arguments, finite_result, warm_solver,
+                        worst_violation)
 from .rti import CONVEXIFY, RealTimeIteration
 from .shift import Shifter
 
@@ -152,16 +153,11 @@ class MPC:
         budget_tol: float = 1e-6,
         jit: bool = False,
     ) -> None:
-        if not isinstance(ocp, OCP):
-            raise TypeError(f"`ocp` must be an ocpkit OCP, got {type(ocp).__name__}")
+        check_arguments(ocp, sampling_time, max_iter, max_time, real_time, budget_tol, jit)
         if on_failure not in ON_FAILURE:
             raise ValueError(f"`on_failure` must be one of {ON_FAILURE}, got {on_failure!r}")
         if warm_start not in WARM_STARTS:
             raise ValueError(f"`warm_start` must be one of {WARM_STARTS}, got {warm_start!r}")
-        if max_iter is not None and (not isinstance(max_iter, int) or max_iter < 1):
-            raise ValueError(f"`max_iter` must be an integer >= 1, got {max_iter!r}")
-        if max_time is not None and not (np.isfinite(max_time) and max_time > 0):
-            raise ValueError(f"`max_time` must be > 0 [s], got {max_time!r}")
         if real_time:
             if solver != "sqpmethod":
                 raise OptionError(f"`real_time` needs solver='sqpmethod', got {solver!r}")

@@ -45,10 +45,15 @@ class DesignVariable:
 
 
 def _numbers(value: ArrayLike, n: int | None, what: str, *, allow_inf: bool) -> np.ndarray:
+    if isinstance(value, (bool, np.bool_)):
+        raise OCPDefinitionError(f"`{what}` must be numeric, got {value!r}")
     try:
-        arr = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
+        arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise OCPDefinitionError(f"`{what}` must be numeric, got {value!r}") from None
+    if arr.ndim > 2 or (arr.ndim == 2 and 1 not in arr.shape):
+        raise OCPDefinitionError(f"`{what}` must be a scalar or a vector, got shape {arr.shape}")
+    arr = np.atleast_1d(arr).ravel()
     if n is not None and arr.size == 1 and n > 1:
         arr = np.full(n, float(arr[0]))
     if n is not None and arr.size != n:
@@ -125,6 +130,12 @@ class Terms:
             i = int(bad[0])
             raise OCPDefinitionError(
                 f"variable {name!r}: `lower` {lo[i]} > `upper` {hi[i]} (entry {i})")
+        empty = np.nonzero((lo == np.inf) | (hi == -np.inf))[0]
+        if empty.size:
+            i = int(empty[0])
+            raise OCPDefinitionError(
+                f"variable {name!r}: `lower` {lo[i]}, `upper` {hi[i]} admit no finite value "
+                f"(entry {i})")
         g = _numbers(guess, n, f"variable {name!r} guess", allow_inf=False)
         sym = ca.SX.sym(name, n)
         self.variables[name] = DesignVariable(name, sym, np.clip(g, lo, hi), lo, hi)
