@@ -73,13 +73,6 @@ def with_parameter(name="w", value=(0.0, 0.0)):
     return o
 
 
-def with_variable():
-    o = regulator()
-    k = o.variable("k", guess=1.0, lower=0.5, upper=2.0)
-    o.minimize(running=lambda x, u: (x["pos"] - k) ** 2 + u["force"] ** 2)
-    return o
-
-
 X2 = [1.0, 0.0]
 
 # -- MPC: constructor -------------------------------------------------------------------
@@ -127,7 +120,6 @@ case(mpc, (), ValueError, r"`budget_tol`", dict(budget_tol=NAN))
 case(mpc, (), ValueError, r"`budget_tol`", dict(budget_tol="small"))
 case(mpc, (), TypeError, r"`jit`", dict(jit="yes"))
 case(mpc, (), TypeError, r"`jit`", dict(jit=None))
-case(mpc, (), OCPDefinitionError, r"`ocp`.*design variables.*'k'", dict(ocp=with_variable()))
 
 # -- MPC: the guess is used at the first call --------------------------------------------
 case(call, (lambda: mpc(guess="straight"), "__call__", 0.0, X2), TypeError, r"`guess`")

@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import DimensionError, OptionError, SolveError
 from ..ocp.fastcall import PinnedCall
+from ..ocp.globals import fill_start
 from ..ocp.guess import resolve_guess, straight_line_guess
 from ..ocp.problem import OCP
 from ..ocp.scaling import wrap_call
@@ -42,7 +43,9 @@ class MPC:
     ocp : OCP
         The problem over one horizon. Its own initial state, if any, is ignored: each call
         fixes the measured state, and path constraints and state bounds do not apply to it
-        (a plant state a little inside a margin must not make the step infeasible).
+        (a plant state a little inside a margin must not make the step infeasible). Design
+        variables (`OCP.variable`) are optimized again at every re-plan, from the last
+        plan's values.
     transcription : Transcription
         ``MultipleShooting(N=20, integrator="rk4")``, say.
     solver : {"ipopt", "fatrop", "sqpmethod"}
@@ -289,7 +292,11 @@ class MPC:
         u = self._replan(t, X) if due else self._held.copy()
         return u if single else u[None, :]
 
-    def _cold_start(self, x: NDArray[np.float64]) -> tuple[np.ndarray, dict]:
+    def _cold_start(self, x: NDArray[np.float64],
+                    pv: NDArray[np.float64]) -> tuple[np.ndarray, dict]:
+        """Start of a cold re-plan from state `x`: `guess`, else the straight line to the
+        final state, with the design variables at their guesses and the carried copies
+        (`ocpkit.ocp.globals.fill_start`) computed from it with the parameters `pv`."""
         ocp, nlp = self.ocp, self.nlp
         if self.guess is not None:
             return ocp._start(nlp, self.guess)
@@ -302,6 +309,8 @@ class MPC:
             w0[m.x_idx] = g.X(m.x_tau)
         w0[m.u_idx] = g.U(m.u_tau)
         w0[m.tf_idx] = g.tf
+        w0[self._x0_cols] = x
+        fill_start(nlp, w0, ocp._terms.variable_numbers()[0], pv)
         return w0, {}
 
     def _replan(self, t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -324,7 +333,7 @@ class MPC:
         elif shifted is not None and self.warm_start == "primal":
             w0, duals, caller = shifted.copy(), {}, self._cold_call
         else:
-            w0, duals = self._cold_start(x)
+            w0, duals = self._cold_start(x, pv)
             caller = self._cold_call
         w0[self._x0_cols] = x
         error, res, stats = None, None, {}

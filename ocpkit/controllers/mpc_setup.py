@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._validation import check_bool, check_int, check_positive
-from ..errors import OCPDefinitionError, OptionError
+from ..errors import OptionError
 from ..ocp.built import NLP, WARM_OPTIONS, _derivative_options
 from ..ocp.sanitize import SENTINEL
 
@@ -77,8 +77,6 @@ def check_arguments(ocp: Any, sampling_time: Any, max_iter: Any, max_time: Any,
     ValueError
         `sampling_time` or `max_time` is not a finite number > 0, `max_iter` < 1, or
         `budget_tol` is not a finite number >= 0.
-    OCPDefinitionError
-        The OCP has design variables (`OCP.variable`): the re-plans do not bound or start them.
     """
     from ..ocp.problem import OCP
 
@@ -93,11 +91,6 @@ def check_arguments(ocp: Any, sampling_time: Any, max_iter: Any, max_time: Any,
     check_bool(real_time, "real_time")
     check_positive(budget_tol, "budget_tol", strict=False)
     check_bool(jit, "jit")
-    if ocp._terms.variables:
-        names = ", ".join(map(repr, ocp._terms.variables))
-        raise OCPDefinitionError(
-            f"`ocp` has design variables ({names}, `OCP.variable`): MPC does not support "
-            f"them; make each a parameter (`OCP.parameter`) set between calls instead")
 
 
 def _budget_options(plugin: str, max_iter: int | None, max_time: float | None) -> dict:
@@ -192,7 +185,8 @@ class MeasuredBounds:
             lbx, ubx, lbg, ubg = self.assemble(
                 (ocp._x_lb, ocp._x_ub), (ocp._u_lb, ocp._u_ub),
                 (ocp.horizon.lower, ocp.horizon.upper),
-                dict.fromkeys(range(ocp.model.nx), 0.0), ocp._final)
+                dict.fromkeys(range(ocp.model.nx), 0.0), ocp._final,
+                v_bounds=ocp._terms.variable_numbers()[1:])
             lbx[self.x0_cols], ubx[self.x0_cols] = -np.inf, np.inf
             self._cache = (key, lbx, ubx, lbg, ubg)
         _, lbx, ubx, lbg, ubg = self._cache

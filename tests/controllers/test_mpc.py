@@ -376,3 +376,35 @@ def test_bounds_changed_between_calls_apply_to_the_next_replan():
     ocp.bound_control("ay", -1e3, 1e3)
     mpc.reset()
     np.testing.assert_allclose(mpc(0.0, x), free, atol=1e-8)  # and back
+
+
+def _cart_with_variable(x0=None):
+    """A cart held near a set point k that is itself optimized (k in [0.5, 2], preferring 1.5)."""
+    cart = Model(["pos", "vel"], ["force"], lambda x, u, p: ca.vertcat(x["vel"], u["force"]),
+                 control_bounds={"force": (-1.0, 1.0)})
+    ocp = OCP(cart, horizon=1.0)
+    k = ocp.variable("k", guess=1.0, lower=0.5, upper=2.0)
+    ocp.minimize(running=lambda x, u: (x["pos"] - k) ** 2 + x["vel"] ** 2 + 0.1 * u["force"] ** 2,
+                 terminal=lambda xf, tf: 0.5 * (k - 1.5) ** 2)
+    if x0 is not None:
+        ocp.initial_state(x0)
+    return cart, ocp
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "fatrop", "sqpmethod"])
+def test_mpc_optimizes_a_design_variable_as_ocp_solve_does(solver):
+    tr = MultipleShooting(N=10, integrator="rk4")
+    x0 = np.array([0.2, 0.0])
+    cart, ocp = _cart_with_variable()
+    mpc = MPC(ocp, tr, solver=solver)
+    u = mpc(0.0, x0)
+    ref = _cart_with_variable(x0)[1].solve(tr, solver)
+    assert mpc.plan.success and ref.success
+    np.testing.assert_allclose(u, ref.u[0], atol=1e-6)
+    k = mpc.plan.variables["k"][0]
+    assert k == pytest.approx(ref.variables["k"][0], abs=1e-6)
+    assert 0.5 < k < 1.5  # between the set point it tracks from and the one it prefers
+    sim = simulate(cart, mpc, x0, dt=0.1, steps=8, method="rk4")
+    assert not mpc.failures and len(mpc.stats) == 8
+    ks = mpc.plan.variables["k"][0]
+    assert 0.5 <= ks <= 2.0 and sim.final[0] > x0[0]  # moving towards k, within its bounds
