@@ -206,5 +206,6 @@ def check_params(params, model: Model):
         if params:
             for k in params:
                 check_name(k, model.param_names, "parameter")
+            params = {k: float(as_vector(v, 1, f"params[{k!r}]")[0]) for k, v in params.items()}
         return params
     return as_vector(params, model.np, "params")
