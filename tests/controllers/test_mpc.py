@@ -106,6 +106,29 @@ def test_a_failed_replan_applies_the_shifted_plan_and_is_recorded():
     assert mpc.plan.success and len(mpc.failures) == 2
 
 
+def test_an_infeasible_real_time_step_applies_the_shifted_plan_and_is_recorded():
+    di = DoubleIntegrator(a_max=1.0)
+    ocp = OCP(di, horizon=1.0)
+    cap = ocp.parameter("x_max", 10.0)
+    ocp.minimize(running=lambda x, u: (x["x"] - 1.0) ** 2 + 0.1 * (u["ax"] ** 2 + u["ay"] ** 2))
+    ocp.subject_to_path(lambda x, u: x["x"] <= cap)
+    mpc = MPC(ocp, MultipleShooting(N=10), solver="sqpmethod", solver_options={"qpsol": "qrqp"},
+              real_time=True)
+    x = np.array([0.0, 0.0, 0.5, 0.0])
+    mpc(0.0, x)
+    previous = mpc.plan
+    assert previous.success and not mpc.failures
+    mpc.set_parameter("x_max", -5.0)  # the linearized constraints cannot hold: the QP fails
+    u = mpc(0.1, x)
+    assert len(mpc.failures) == 1
+    f = mpc.failures[0]
+    assert f.t == 0.1 and f.applied == "shifted plan" and f.status == "QP_Failed"
+    np.testing.assert_allclose(u, previous.u[1], atol=1e-12)  # the old plan one step on
+    mpc.set_parameter("x_max", 10.0)
+    mpc(0.2, x)
+    assert len(mpc.failures) == 1 and mpc.stats[-1].max_violation < 1e-6
+
+
 def test_on_failure_raise_and_iterate():
     di = DoubleIntegrator(a_max=1.0)
     ocp = OCP(di, horizon=1.0)
