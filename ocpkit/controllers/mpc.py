@@ -4,8 +4,11 @@ The NLP is built once (`OCP.build` with ``measured_initial=True``: every state f
 node 0 to a value set per call, path constraints and state bounds not imposed there); a
 call sets the measured state, shifts the last plan one sampling step (states, controls and
 multipliers, `ocpkit.controllers.shift`) and runs a second solver instance made for warm
-starts (small initial barrier parameter, the iteration budget). A failed re-plan is data:
-the controller applies the previous plan, shifted, and records the failure.
+starts (small initial barrier parameter, the iteration budget), or with ``real_time=True``
+one SQP step as one function (`ocpkit.controllers.rti`). A failed re-plan is data: the
+controller applies the previous plan, shifted, and records the failure. The solver is
+called through buffers bound once (`ocpkit.ocp.fastcall.PinnedCall`), and the bounds are
+assembled again only when the OCP's numbers change (`mpc_setup.MeasuredBounds`).
 """
 
 from __future__ import annotations
