@@ -116,19 +116,8 @@ def solve_care(
         The Riccati equation has no stabilizing solution (``(A, B)`` not stabilizable, or
         ``(Q, A)`` with an unobservable mode on the imaginary axis).
     """
-    try:
-        K, S, E = control.lqr(A, B, Q, R)
-    except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
-        raise SolveError(f"the Riccati equation has no stabilizing solution: {exc}") from exc
-    K = np.asarray(K, dtype=float)
-    S = np.asarray(S, dtype=float)
-    E = np.asarray(E).reshape(-1)
-    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(S))) or np.max(E.real) >= 0:
-        raise SolveError(
-            "the Riccati equation has no stabilizing solution: closed-loop eigenvalues "
-            f"{np.round(E, 6).tolist()}"
-        )
-    return K, S, E
+    return _stabilizing_gain(control.lqr, (A, B, Q, R), "the Riccati equation",
+                             lambda E: not np.max(E.real) >= 0)
 
 
 def solve_dare(
@@ -156,16 +145,22 @@ def solve_dare(
     SolveError
         No stabilizing solution (a closed-loop eigenvalue on or outside the unit circle).
     """
+    return _stabilizing_gain(control.dlqr, (Ad, Bd, Q, R), "the discrete Riccati equation",
+                             lambda E: not np.max(np.abs(E)) >= 1)
+
+
+def _stabilizing_gain(solve, args: tuple, what: str, stable) -> tuple:
+    """``K, S, E`` from python-control's `solve` (``lqr`` or ``dlqr``) on `args`, or
+    `SolveError` naming `what` when it fails, returns non-finite numbers, or its closed
+    loop is not `stable` (a predicate on the eigenvalues ``E``)."""
     try:
-        K, S, E = control.dlqr(Ad, Bd, Q, R)
+        K, S, E = solve(*args)
     except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
-        raise SolveError(f"the discrete Riccati equation has no stabilizing solution: {exc}") from exc
+        raise SolveError(f"{what} has no stabilizing solution: {exc}") from exc
     K, S, E = np.asarray(K, dtype=float), np.asarray(S, dtype=float), np.asarray(E).reshape(-1)
-    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(S))) or np.max(np.abs(E)) >= 1:
-        raise SolveError(
-            "the discrete Riccati equation has no stabilizing solution: closed-loop "
-            f"eigenvalues {np.round(E, 6).tolist()}"
-        )
+    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(S))) or not stable(E):
+        raise SolveError(f"{what} has no stabilizing solution: closed-loop eigenvalues "
+                         f"{np.round(E, 6).tolist()}")
     return K, S, E
 
 
