@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from .._validation import check_bool, check_int, check_positive
 from ..errors import OptionError
 from ..ocp.built import NLP, WARM_OPTIONS, _derivative_options
-from ..ocp.sanitize import SENTINEL
+from ..ocp.sanitize import all_finite
 
 __all__ = ["MPCFailure", "ON_FAILURE", "WARM_STARTS", "LIMITED", "MPC_WARM_OPTIONS",
            "IPOPT_WARM_MU_PER_TOL", "MeasuredBounds", "warm_solver", "active_only",
@@ -140,7 +140,7 @@ def warm_solver(nlp: NLP, max_iter: int | None, max_time: float | None) -> ca.Fu
 def finite_result(res: dict) -> bool:
     """Whether a solver result's iterate, cost and constraints are finite, fatrop's NaN-safe
     cost sentinel (`ocpkit.ocp.sanitize`) counting as NaN."""
-    return all(bool(np.all(np.abs(res[k]) < 0.5 * SENTINEL)) for k in ("x", "f", "g"))
+    return all(all_finite(res[k]) for k in ("x", "f", "g"))
 
 
 def worst_violation(res: dict, bounds: tuple) -> float:

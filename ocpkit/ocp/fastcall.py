@@ -135,6 +135,7 @@ class PinnedCall(BufferedCall):
         self.arrays_in = tuple(np.zeros(n) for n in self.sizes_in)
         self.arrays_out = tuple(np.zeros(n) for n in self.sizes_out)
         self._stats = bool(stats)
+        self._known = frozenset(self.names_in)
         self._buffer, self._eval = fn.buffer()
         for i, a in enumerate(self.arrays_in):
             self._buffer.set_arg(i, memoryview(a))
@@ -144,7 +145,7 @@ class PinnedCall(BufferedCall):
 
     def load(self, inputs: Mapping[str, np.ndarray]) -> None:
         """Copy `inputs` (by name; a missing one is zero) into `arrays_in`."""
-        if not set(inputs) <= set(self.names_in):
+        if not self._known.issuperset(inputs):
             self._arrays(inputs)  # raises, naming the unknown inputs
         for name, n, a in zip(self.names_in, self.sizes_in, self.arrays_in):
             value = inputs.get(name)

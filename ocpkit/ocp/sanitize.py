@@ -39,7 +39,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-__all__ = ["SENTINEL", "sanitized_problem", "restore_nonfinite"]
+__all__ = ["SENTINEL", "sanitized_problem", "restore_nonfinite", "all_finite"]
 
 #: The value a NaN or inf cost or constraint takes in fatrop's NLP (IPOPT and fatrop treat
 #: bounds beyond 1e19 as infinite, so no real value comes near it).
@@ -75,8 +75,18 @@ def sanitized_problem(problem: dict) -> dict:
     return {**problem, "f": f}
 
 
+#: Values at or beyond this are the sentinel (0.5: a sentinel scaled and unscaled again).
+_SENTINEL_FROM = 0.5 * SENTINEL
+
+
 def restore_nonfinite(values: np.ndarray) -> np.ndarray:
     """`values` with the sentinel (and anything beyond it) turned back into NaN (a copy)."""
     out = np.array(values, dtype=float, copy=True)
-    out[np.abs(out) >= 0.5 * SENTINEL] = np.nan  # 0.5: a sentinel scaled and unscaled again
+    out[np.abs(out) >= _SENTINEL_FROM] = np.nan
     return out
+
+
+def all_finite(values: np.ndarray) -> bool:
+    """Whether every entry of `values` is finite once the sentinel counts as NaN (what
+    `restore_nonfinite` would leave finite), without the copy."""
+    return bool(np.all(np.abs(values) < _SENTINEL_FROM))
