@@ -33,7 +33,7 @@ import numpy as np  # noqa: E402
 
 from ocpkit.bench.reference import p1_ocp  # noqa: E402
 from ocpkit.ocp import MultipleShooting  # noqa: E402
-from ocpkit.ocp.nlp import NLPBuilder  # noqa: E402
+from ocpkit.ocp.nlp.builder import NLPBuilder  # noqa: E402
 
 
 def problem(N: int) -> tuple[dict, list[bool], float]:

@@ -1,7 +1,7 @@
 """fatrop and the objective scale: iterations with ocpkit's rule against forced scales.
 
 ocpkit scales fatrop's objective by IPOPT's gradient-based rule, ``s = min(1, 100 /
-||grad f(x0)||_inf)`` (`ocpkit.ocp.scaling`). This script measures what that buys, and what a
+||grad f(x0)||_inf)`` (`ocpkit.ocp.solvers.scaling`). This script measures what that buys, and what a
 "well-scaled" cost (the same problem with a smaller forced ``s``) would give, in iterations:
 
 1. the P3 MPC problem solved cold from P3's start (`ocpkit.bench.mpc_reference`, N = 20
@@ -32,7 +32,7 @@ import warnings  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-import ocpkit.ocp.scaling as scaling  # noqa: E402
+import ocpkit.ocp.solvers.scaling as scaling  # noqa: E402
 from ocpkit.bench.mpc_reference import P3_START, p3_mpc_ocp  # noqa: E402
 from ocpkit.bench.problems import problems  # noqa: E402
 from ocpkit.ocp import DirectCollocation, MultipleShooting  # noqa: E402

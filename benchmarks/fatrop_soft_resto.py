@@ -2,7 +2,7 @@
 
 fatrop's soft restoration step accepts a trial point without checking that it could be
 evaluated; with NaN dynamics that point made fatrop spin forever, so ocpkit sets
-``soft_rest_pd_error_reduction_factor = 0`` (`ocpkit.ocp.sanitize`). This script solves P1
+``soft_rest_pd_error_reduction_factor = 0`` (`ocpkit.ocp.solvers.sanitize`). This script solves P1
 (N = 50 and 200) and P3 (N = 50) with fatrop ``--repeats`` times with the step off (the
 default) and on (fatrop's own default, 0.9999), interleaved so that machine load hits both
 alike, and reports iterations, costs, median solve times and the ratio off / on.

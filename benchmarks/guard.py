@@ -1,6 +1,6 @@
 """The NaN guard's cost: P1 (N = 50) re-solves with the start-point guard and without it.
 
-The guard (`ocpkit.ocp.guard.check_start`) evaluates the cost, the constraints and the
+The guard (`ocpkit.ocp.session.guard.check_start`) evaluates the cost, the constraints and the
 gradient of the Lagrangian (and for fatrop its Hessian) at the start point before every
 solve. This script times, in one run and interleaved so that machine load hits both alike,
 ``--repeats`` cold re-solves (default guess) and warm re-solves (previous solution as
@@ -22,7 +22,7 @@ import time  # noqa: E402
 import _baselines as B  # noqa: E402
 import _runners as R  # noqa: E402
 
-from ocpkit.ocp import guard  # noqa: E402
+from ocpkit.ocp.session import guard  # noqa: E402
 
 N = 50
 

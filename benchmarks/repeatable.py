@@ -1,6 +1,6 @@
 """The cost of a repeatable sqpmethod: a fresh qpOASES instance per solve, against one kept.
 
-`ocpkit.ocp.repeatable` gives every sqpmethod + qpOASES solve a new solver instance, so
+`ocpkit.ocp.solvers.repeatable` gives every sqpmethod + qpOASES solve a new solver instance, so
 that qpOASES starts cold and identical calls give identical results. This script solves P1
 (``MultipleShooting(N)``, default guess) ``--repeats`` times with fresh instances and with
 one instance kept (the old behaviour), interleaved so that machine load hits both alike, and
@@ -24,8 +24,8 @@ from unittest import mock  # noqa: E402
 import _baselines as B  # noqa: E402
 import _runners as R  # noqa: E402
 
-from ocpkit.ocp import built as nlp_module  # noqa: E402
-from ocpkit.ocp.repeatable import fresh_instance  # noqa: E402
+from ocpkit.ocp.nlp import built as nlp_module  # noqa: E402
+from ocpkit.ocp.solvers.repeatable import fresh_instance  # noqa: E402
 
 
 def _timed(fn) -> tuple[float, object]:

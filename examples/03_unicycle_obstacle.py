@@ -24,7 +24,7 @@ from _common import output_dir, parse, parser, save_figure  # noqa: E402
 
 from ocpkit.bench.reference import P1_OBSTACLE, p1_guess, p1_ocp  # noqa: E402
 from ocpkit.ocp import MultipleShooting  # noqa: E402
-from ocpkit.ocp.verdict import verdict  # noqa: E402
+from ocpkit.ocp.solution.verdict import verdict  # noqa: E402
 from ocpkit.plotting import plot_controls, plot_plan_paths  # noqa: E402
 
 CENTRE, RADIUS, ROBOT = P1_OBSTACLE[:2], P1_OBSTACLE[2], P1_OBSTACLE[3]

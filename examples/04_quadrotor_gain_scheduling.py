@@ -23,7 +23,7 @@ the start hover's node and never leaves; ``--schedule time`` tracks in every set
 The homework's plan is inaccurate: forward Euler with N = 50 and the clearance imposed at
 the nodes only. Its controls, integrated accurately (CVODES), cut 0.81 (in the constraint's
 units, squared distance) into the obstacle between nodes and miss the goal by 0.09. The
-example prints that verdict (`ocpkit.ocp.verdict`) and, beside it, an accurate plan:
+example prints that verdict (`ocpkit.ocp.solution.verdict`) and, beside it, an accurate plan:
 Radau collocation, N = 100, degree 3, clearance at every collocation point, whose
 re-simulation keeps the clearance to 1e-3 of (1 + 9) and ends within 1e-5 of its final
 state. Tracking in the wind below uses the homework's plan, as the homework does.
@@ -52,7 +52,7 @@ from ocpkit.bench.reference import (
     P3_GOAL, P3_OBSTACLE, P3_START, p3_guess, p3_line_guess, p3_ocp,
 )
 from ocpkit.ocp import DirectCollocation, MultipleShooting, Solution
-from ocpkit.ocp.verdict import verdict
+from ocpkit.ocp.solution.verdict import verdict
 from ocpkit.plotting import plot_controls, plot_quadrotor_paths
 
 NAME = "04_quadrotor_gain_scheduling"

@@ -85,7 +85,7 @@ def check_bench_cases(specs: Sequence[Mapping[str, Any]], solvers: Sequence[str]
     import casadi as ca
 
     from .bench.specs import make_transcription, method_label
-    from .ocp.solvers import solver_preset
+    from .ocp.solvers.registry import solver_preset
 
     for spec in specs:
         try:

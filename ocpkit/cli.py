@@ -115,7 +115,7 @@ def solve_reference(problem: str, *, alpha: float = 1.0, N: int = 50, method: st
 
 def _print_solution(problem: str, sol) -> None:
     s = sol.summary()
-    from .ocp.verdict import verdict
+    from .ocp.solution.verdict import verdict
 
     v = verdict(sol) if sol.stats.resim is not None else None
     plan = "" if v is None else f"; plan {'accurate' if v.accurate else 'INACCURATE'} by re-simulation"
@@ -159,7 +159,7 @@ def run_solve(args: argparse.Namespace) -> int:
     if args.json:
         out: dict[str, Any] = {"problem": args.problem, **sol.summary()}
         if sol.stats.resim is not None:
-            from .ocp.verdict import verdict
+            from .ocp.solution.verdict import verdict
 
             out["verdict"] = verdict(sol).as_dict()
         if args.problem == "unicycle":

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .problems import Problem, Reference
+from .problem import Problem, Reference
 
 __all__ = ["phase_problems"]
 

@@ -7,7 +7,7 @@ multipliers, `ocpkit.controllers.shift`) and runs a second solver instance made 
 starts (small initial barrier parameter, the iteration budget), or with ``real_time=True``
 one SQP step as one function (`ocpkit.controllers.rti`). A failed re-plan is data: the
 controller applies the previous plan, shifted, and records the failure. The solver is
-called through buffers bound once (`ocpkit.ocp.fastcall.PinnedCall`), and the bounds are
+called through buffers bound once (`ocpkit._casadi.fastcall.PinnedCall`), and the bounds are
 assembled again only when the OCP's numbers change (`mpc_setup.MeasuredBounds`).
 """
 
@@ -21,14 +21,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import DimensionError, OptionError, SolveError
-from ..ocp.fastcall import PinnedCall
-from ..ocp.globals import fill_start
-from ..ocp.guess import resolve_guess, straight_line_guess
+from .._casadi.fastcall import PinnedCall
+from ..ocp.transcriptions.globals import fill_start
+from ..ocp.session.guess import resolve_guess, straight_line_guess
 from ..ocp.problem import OCP
-from ..ocp.scaling import wrap_call
-from ..ocp.session import build as build_nlp
-from ..ocp.solution import Solution, SolveStats
-from ..ocp.transcription import Transcription
+from ..ocp.solvers.scaling import wrap_call
+from ..ocp.session.core import build as build_nlp
+from ..ocp.solution.solution import Solution, SolveStats
+from ..ocp.transcriptions.base import Transcription
 from .base import as_states, check_time
 from .mpc_setup import (LIMITED, ON_FAILURE, WARM_STARTS, MeasuredBounds, MPCFailure,
                         active_only, check_arguments, finite_result, warm_solver,
@@ -115,7 +115,7 @@ class MPC:
         Times of the re-plans stopped by the budget and applied.
     step_times : ndarray, shape (n_replans,)
         Wall time of each re-plan [s], from the measured state to the returned control.
-    nlp : ocpkit.ocp.nlp.NLP
+    nlp : ocpkit.ocp.nlp.builder.NLP
         The NLP built once.
 
     Notes
@@ -299,7 +299,7 @@ class MPC:
                     pv: NDArray[np.float64]) -> tuple[np.ndarray, dict]:
         """Start of a cold re-plan from state `x`: `guess`, else the straight line to the
         final state, with the design variables at their guesses and the carried copies
-        (`ocpkit.ocp.globals.fill_start`) computed from it with the parameters `pv`."""
+        (`ocpkit.ocp.transcriptions.globals.fill_start`) computed from it with the parameters `pv`."""
         ocp, nlp = self.ocp, self.nlp
         if self.guess is not None:
             return ocp._start(nlp, self.guess)
@@ -404,7 +404,7 @@ class MPC:
     def plan(self) -> Solution | None:
         """The last re-plan as a `Solution` (made on first access), None before any."""
         if self._plan is None and self._pending is not None:
-            from ..ocp.diagnostics import make_solution
+            from ..ocp.session.diagnostics import make_solution
 
             res, stats, error, w0, bounds, pv, solve_time = self._pending
             self._plan = make_solution(self.ocp, self.nlp, res, stats, error, w0, bounds, pv,

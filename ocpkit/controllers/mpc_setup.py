@@ -18,8 +18,8 @@ from numpy.typing import NDArray
 
 from .._validation import check_bool, check_int, check_positive
 from ..errors import OptionError
-from ..ocp.built import NLP, WARM_OPTIONS, _derivative_options
-from ..ocp.sanitize import all_finite
+from ..ocp.nlp.built import NLP, WARM_OPTIONS, _derivative_options
+from ..ocp.solvers.sanitize import all_finite
 
 __all__ = ["MPCFailure", "ON_FAILURE", "WARM_STARTS", "LIMITED", "MPC_WARM_OPTIONS",
            "IPOPT_WARM_MU_PER_TOL", "MeasuredBounds", "warm_solver", "active_only",
@@ -32,7 +32,7 @@ WARM_STARTS = ("shift", "primal", "cold")
 #: sqpmethod's, IPOPT's and fatrop's statuses for a spent iteration or time budget.
 LIMITED = ("Maximum_Iterations_Exceeded", "Maximum_WallTime_Exceeded",
            "Maximum_CpuTime_Exceeded", "SOLVER_RET_LIMITED")
-# Warm-start settings of the re-plans over `ocpkit.ocp.built.WARM_OPTIONS`. fatrop, which
+# Warm-start settings of the re-plans over `ocpkit.ocp.nlp.built.WARM_OPTIONS`. fatrop, which
 # takes no multipliers, with a barrier parameter of 1e-4 rather than 1e-6 on the P3 MPC in
 # wind: 648 iterations in 99 re-plans against 797, at most 27 a step against 68 (95th
 # percentile of the step time 6 ms against 18 ms), the median 5 iterations against 4.
@@ -139,7 +139,7 @@ def warm_solver(nlp: NLP, max_iter: int | None, max_time: float | None) -> ca.Fu
 
 def finite_result(res: dict) -> bool:
     """Whether a solver result's iterate, cost and constraints are finite, fatrop's NaN-safe
-    cost sentinel (`ocpkit.ocp.sanitize`) counting as NaN."""
+    cost sentinel (`ocpkit.ocp.solvers.sanitize`) counting as NaN."""
     return all(all_finite(res[k]) for k in ("x", "f", "g"))
 
 

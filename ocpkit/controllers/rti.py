@@ -34,7 +34,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import OptionError
-from ..ocp.fastcall import PinnedCall
+from .._casadi.fastcall import PinnedCall
 
 __all__ = ["RealTimeIteration", "RTI_STATUS", "QP_FAILED", "CONVEXIFY", "CODEGEN_QPSOLS"]
 
@@ -78,7 +78,7 @@ class RealTimeIteration:
     steps : int
         SQP steps per call (each re-linearizes; 1 for real-time iterations).
     jit : bool
-        Compile the step (`ocpkit.ocp.jit.compiled_functions`); falls back, with a warning,
+        Compile the step (`ocpkit._casadi.jit.compiled_functions`); falls back, with a warning,
         to the interpreted function.
     qp_tol : float
         Largest violation of the QP's linearized constraints and bounds at its solution for
@@ -110,7 +110,7 @@ class RealTimeIteration:
         fg = ca.Function("rti_fg", [w, p], [f, g])
         whole = jit and qpsol in CODEGEN_QPSOLS  # else compile the derivatives only
         if jit and not whole:
-            from ..ocp.jit import compiled_functions
+            from .._casadi.jit import compiled_functions
 
             library = compiled_functions([data, fg], "rti_data")
             if library is not None:
@@ -131,7 +131,7 @@ class RealTimeIteration:
                          [W + d, sol["lam_x"], sol["lam_a"], fn_new, g_new, worst],
                          list(_INPUTS), list(_OUTPUTS))
         if whole:
-            from ..ocp.jit import compiled_functions
+            from .._casadi.jit import compiled_functions
 
             library = compiled_functions([fn], "rti_step")
             if library is not None:

@@ -1,7 +1,7 @@
 """Shifting a plan forward in time: the warm start of a re-plan one sampling step later.
 
 Every variable and constraint row of an ocpkit NLP has a family and a position in the
-horizon (`ocpkit.ocp.duals.DualLayout`). Shifting by a fraction ``s`` of the horizon gives
+horizon (`ocpkit.ocp.nlp.duals.DualLayout`). Shifting by a fraction ``s`` of the horizon gives
 each entry the old value of its own family at ``tau + s``: an exact index shift when ``s``
 is a whole number of intervals, linear interpolation otherwise; past the end of the
 horizon the last value is held (the tail extrapolated by a constant). Families with a
@@ -97,7 +97,7 @@ class Shifter:
 
     Parameters
     ----------
-    layout : ocpkit.ocp.duals.DualLayout
+    layout : ocpkit.ocp.nlp.duals.DualLayout
     """
 
     def __init__(self, layout) -> None:

@@ -23,7 +23,7 @@ from scipy.integrate import solve_ivp
 from .._validation import as_matrix, check_bool, check_int, check_positive
 from ..dynamics.model import Model
 from ..errors import SolveError
-from ..ocp.fastcall import BufferedCall
+from .._casadi.fastcall import BufferedCall
 from .base import as_states, check_model, check_params, check_time, check_weights
 from .scheduled import _plan_arrays
 

@@ -1,14 +1,14 @@
 """What we want and how it becomes an NLP: problems, transcriptions, solvers, solutions."""
 
-from .collocation import DirectCollocation
-from .horizon import FixedTime, FreeTime
+from .transcriptions.collocation import DirectCollocation
+from .statement.horizon import FixedTime, FreeTime
 from .problem import OCP
-from .phases import Trajectory, TrajectorySolution
+from .phases.trajectory import Trajectory, TrajectorySolution
 from .refine import Refinement
-from .shooting import MultipleShooting, SingleShooting
-from .solution import Solution, SolveStats, Violation
-from .solvers import SOLVERS
-from .transcription import Transcription
+from .transcriptions.shooting import MultipleShooting, SingleShooting
+from .solution.solution import Solution, SolveStats, Violation
+from .solvers.registry import SOLVERS
+from .transcriptions.base import Transcription
 
 __all__ = [
     "OCP",

@@ -20,11 +20,10 @@ import numpy as np
 
 from .._validation import check_bool
 from ..errors import OptionError
-from .scaling import MAX_GRADIENT, MIN_SCALE
+from .solvers.scaling import MAX_GRADIENT, MIN_SCALE
 
 if TYPE_CHECKING:
-    from .problem import OCP
-    from .transcription import Transcription
+    from .transcriptions.base import Transcription
 
 __all__ = ["to_function", "generate_c", "CODEGEN_SOLVERS"]
 
@@ -33,7 +32,7 @@ CODEGEN_SOLVERS = ("sqpmethod",)
 
 
 def to_function(
-    ocp: "OCP",
+    ocp: Any,
     transcription: "Transcription",
     solver: str = "sqpmethod",
     solver_options: Mapping[str, Any] | None = None,
@@ -127,9 +126,9 @@ def _check_export(ocp: Any, name: Any, with_guess: Any, measured_initial: Any) -
         check_bool(measured_initial, "measured_initial")
 
 
-def _measured_start(ocp: "OCP", nlp) -> np.ndarray:
+def _measured_start(ocp: Any, nlp) -> np.ndarray:
     """The default start of a measured-initial NLP: the OCP's default guess."""
-    from .guess import resolve_guess
+    from .session.guess import resolve_guess
 
     m, tau = nlp.maps, nlp.node_tau
     g = resolve_guess(None, ocp.default_guess(), tau, ocp.model.nx, ocp.model.nu)
@@ -142,7 +141,7 @@ def _measured_start(ocp: "OCP", nlp) -> np.ndarray:
 
 
 def generate_c(
-    ocp: "OCP",
+    ocp: Any,
     transcription: "Transcription",
     directory: str | Path,
     *,

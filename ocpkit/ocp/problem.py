@@ -1,6 +1,6 @@
 """`OCP`: the transcription-agnostic problem statement, and the solve loop around a built NLP.
 
-Building and start points live in `ocpkit.ocp.session`; the terms beyond states and
+Building and start points live in `ocpkit.ocp.session.core`; the terms beyond states and
 controls (time, design variables, integrals, boundary relations) in `statement`.
 
 The statement holds symbolic functions (cost, constraints) and numbers (boundary values,
@@ -21,18 +21,19 @@ from .._validation import as_vector, check_bool, check_bounds_pair, check_name
 from .._validation import call_user
 from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError
-from .checks import check_cost_term, parameter_value
-from .session import build as build_nlp
-from .session import call_solver, other_mesh_duals, repaired_guess, start_point
-from .guess import Guess, straight_line_guess
-from .horizon import FixedTime, FreeTime, as_horizon
-from .nlp import NLP
+from .statement.checks import check_cost_term, parameter_value
+from .session.core import build as build_nlp
+from .session.core import call_solver, other_mesh_duals, repaired_guess, start_point
+from .session.guess import Guess, straight_line_guess
+from .statement.horizon import FixedTime, FreeTime, as_horizon
+from .nlp.builder import NLP
 from .refine import Refinement
-from .relations import Rows, check_symbols, parse_relations
-from .sampling import attach_sampling
-from .solution import Solution
-from .statement import Terms, build_spec, scalar_expression
-from .transcription import ProblemSpec, Transcription
+from .statement.relations import Rows, check_symbols, parse_relations
+from .solution.sampling import attach_sampling
+from .solution.solution import Solution
+from .statement.terms import Terms, build_spec, scalar_expression
+from .statement.spec import ProblemSpec
+from .transcriptions.base import Transcription
 
 __all__ = ["OCP"]
 
@@ -319,7 +320,7 @@ class OCP:
         """Build (or fetch the cached) NLP for `transcription` and `solver`.
 
         With ``jit=True`` the NLP's functions are compiled by the system C compiler and
-        cached on disk (`ocpkit.ocp.jit`); without a compiler this warns and falls back.
+        cached on disk (`ocpkit._casadi.jit`); without a compiler this warns and falls back.
         With ``measured_initial=True`` (`ocpkit.controllers.MPC`) every state is fixed at
         node 0 (values set at solve time) and path constraints skip node 0.
         """
@@ -342,7 +343,7 @@ class OCP:
         A straight line through a point where a path constraint's gradient vanishes (the
         centre of a circular obstacle, say) leaves the solver without a side to push the
         path to; `solve` therefore moves violating nodes off the constraints, perpendicular
-        to the line in a fixed direction (`ocpkit.ocp.guess.repair_guess`), so the result
+        to the line in a fixed direction (`ocpkit.ocp.session.guess.repair_guess`), so the result
         never depends on round-off.
         """
         return straight_line_guess(self._initial, self._final, (self._x_lb, self._x_ub),
@@ -371,12 +372,12 @@ class OCP:
             ``MultipleShooting(N=50)``, say.
         solver : {"ipopt", "fatrop", "sqpmethod"}
         solver_options : dict, optional
-            Options checked against the solver's option names (see `ocpkit.ocp.solvers`).
+            Options checked against the solver's option names (see `ocpkit.ocp.solvers.registry`).
         guess : Solution or dict, optional
             A previous solution: a warm start, primal and dual values. From the same NLP
             they are taken as they are; from another mesh (N or `mesh`) of the same method
             they are interpolated, the multipliers matched by constraint label
-            (`ocpkit.ocp.duals`); from another method only the states, controls and tf
+            (`ocpkit.ocp.nlp.duals`); from another method only the states, controls and tf
             are. Or a dict with any of ``"x"``, ``"u"``, ``"tf"``, ``"variables"``.
         jit : bool, optional
             Compile the NLP's functions with the system C compiler (cached on disk; falls
@@ -419,7 +420,7 @@ class OCP:
 
 
     def _solve_built(self, nlp: NLP, guess, build_time: float) -> Solution:
-        from .diagnostics import make_solution
+        from .session.diagnostics import make_solution
 
         bounds = self._numbers(nlp)
         w0, duals = self._start(nlp, guess)

@@ -12,7 +12,7 @@ constant one. Intervals whose error exceeds the tolerance are split into equal p
 many as the method's order says are needed (at least 2, at most `Refinement.max_split`),
 or (``strategy="degree"``) the collocation degree rises first;
 the next round starts from the previous solution, primal and dual (multipliers matched by
-label, `ocpkit.ocp.duals`), with the warm-start solver settings.
+label, `ocpkit.ocp.nlp.duals`), with the warm-start solver settings.
 
 The result is the last round's `Solution`, with ``stats.mesh_history`` (one dict per
 round; ``stats.build_time`` and ``stats.solve_time`` are the last round's, the totals are
@@ -36,9 +36,8 @@ from .._validation import check_int
 from ..errors import OCPDefinitionError
 
 if TYPE_CHECKING:
-    from .problem import OCP
-    from .solution import Solution
-    from .transcription import Transcription
+    from .solution.solution import Solution
+    from .transcriptions.base import Transcription
 
 __all__ = ["Refinement", "as_refinement", "interval_errors", "refine_mesh", "solve_refined",
            "NOT_MET", "STRATEGIES"]
@@ -126,7 +125,7 @@ def _integrate(model: Any, points: int, roots: np.ndarray, x0: np.ndarray, c: np
                h: np.ndarray, param_values: np.ndarray) -> NDArray[np.float64]:
     """States at ``s = j / points`` (j = 1..points) of every interval, (N, points, nx):
     CVODES from `x0` (N, nx) with the control polynomial through `c` (N, d, nu) at `roots`."""
-    from .resimulate import _interval_map
+    from .solution.resimulate import _interval_map
 
     N = x0.shape[0]
     F = _interval_map(model, "cvodes", points, roots).map(N)
@@ -168,7 +167,7 @@ def interval_errors(sol: "Solution", points: int = 8) -> NDArray[np.float64]:
         roots, values = sol.u_points
     else:
         roots, values = np.array([0.5]), sol.u[:, None, :]
-    from .resimulate import _model_parameters
+    from .solution.resimulate import _model_parameters
 
     pm = _model_parameters(sol)[0]  # the model's parameters as solved (replaced ones included)
     exact = _integrate(model, points, roots, sol.x[:-1], values, h, pm)
@@ -198,7 +197,7 @@ def refine_mesh(mesh: NDArray[np.float64], errors: NDArray[np.float64], tol: flo
 
 
 def _with_mesh(transcription: "Transcription", mesh: NDArray[np.float64]) -> "Transcription":
-    from .transcription import check_mesh
+    from .transcriptions.base import check_mesh
 
     new = copy.copy(transcription)
     new.N = int(mesh.size)
@@ -212,7 +211,7 @@ def _with_degree(transcription: "Transcription", degree: int) -> "Transcription"
     return new
 
 
-def solve_refined(ocp: "OCP", transcription: "Transcription", solver: str,
+def solve_refined(ocp: Any, transcription: "Transcription", solver: str,
                   solver_options: Mapping[str, Any] | None, guess: Any, jit: bool,
                   refine: float | Refinement) -> "Solution":
     """`OCP.solve` with mesh refinement (see the module's docstring)."""

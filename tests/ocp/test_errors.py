@@ -138,7 +138,7 @@ def test_iteration_limit_is_a_failed_solution_with_bounds_named():
 
 
 def test_violated_control_bound_is_named():
-    from ocpkit.ocp.diagnostics import violations
+    from ocpkit.ocp.session.diagnostics import violations
 
     ocp = build_p1()
     tr = MultipleShooting(N=10)

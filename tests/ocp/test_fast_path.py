@@ -6,7 +6,7 @@ import pytest
 
 from ocpkit.bench.reference import p1_guess
 from ocpkit.ocp import MultipleShooting
-from ocpkit.ocp import jit as jitmod
+from ocpkit._casadi import jit as jitmod
 
 from .conftest import build_p1
 

@@ -7,7 +7,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ocpkit.ocp.fastcall import BufferedCall, PinnedCall
+from ocpkit._casadi.fastcall import BufferedCall, PinnedCall
 
 CALLS = pytest.mark.parametrize("Call", [BufferedCall, PinnedCall])
 

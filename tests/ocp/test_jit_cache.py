@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from ocpkit.ocp import MultipleShooting
-from ocpkit.ocp import jit as jitmod
+from ocpkit._casadi import jit as jitmod
 
 from .conftest import build_p1
 

@@ -14,8 +14,8 @@ import pytest
 
 from ocpkit.dynamics import Model
 from ocpkit.ocp import OCP, MultipleShooting
-from ocpkit.ocp.diagnostics import violations
-from ocpkit.ocp.guard import check_start, pushed_start
+from ocpkit.ocp.session.diagnostics import violations
+from ocpkit.ocp.session.guard import check_start, pushed_start
 
 REPRODUCER = textwrap.dedent("""
     import json, sys, time
@@ -261,7 +261,7 @@ def test_an_integrator_that_fails_on_nan_is_reported_not_raised(transcription, s
 
 
 def test_the_sanitized_cost_equals_the_cost_where_it_is_finite():
-    from ocpkit.ocp.sanitize import SENTINEL, restore_nonfinite, sanitized_problem
+    from ocpkit.ocp.solvers.sanitize import SENTINEL, restore_nonfinite, sanitized_problem
 
     w = ca.SX.sym("w", 3)
     f = ca.sqrt(1 - w[0] ** 2) + w[1] ** 2 * w[2] + ca.log(w[2])

@@ -403,7 +403,7 @@ def test_what_fatrop_cannot_lay_out_is_refused_with_the_reason():
 
 def test_a_nan_junction_row_is_never_success(monkeypatch):
     """The solver's word and finite phases are not enough: a NaN junction row fails, named."""
-    import ocpkit.ocp.phases as phases_mod
+    import ocpkit.ocp.phases.trajectory as phases_mod
 
     a, b = _min_time_phases()
     traj = Trajectory([a, b])

@@ -8,7 +8,7 @@ import pytest
 from ocpkit.dynamics import Model
 from ocpkit.errors import DimensionError
 from ocpkit.ocp import OCP, DirectCollocation, MultipleShooting, SingleShooting, Solution
-from ocpkit.ocp.collocation import collocation_coefficients
+from ocpkit.ocp.transcriptions.collocation import collocation_coefficients
 
 
 def lq_ocp():

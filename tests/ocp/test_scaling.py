@@ -6,7 +6,7 @@ import pytest
 
 from ocpkit.bench.mpc_reference import P3_START, p3_mpc_ocp
 from ocpkit.ocp import MultipleShooting
-from ocpkit.ocp.scaling import MAX_GRADIENT
+from ocpkit.ocp.solvers.scaling import MAX_GRADIENT
 
 TR = MultipleShooting(N=20, integrator="rk4")
 

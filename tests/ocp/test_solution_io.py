@@ -66,8 +66,8 @@ def test_loaded_p1_resimulates_as_the_original(p1_sol, tmp_path):
 
 def test_load_solution_without_the_types_reads_them_from_the_class(p1_sol, tmp_path):
     """`load_solution(Solution, path)` (no types passed) reads the same as `Solution.load`."""
-    from ocpkit.ocp.solution import SolveStats, Violation
-    from ocpkit.ocp.solution_io import load_solution
+    from ocpkit.ocp.solution.solution import SolveStats, Violation
+    from ocpkit.ocp.solution.io import load_solution
 
     import dataclasses
 

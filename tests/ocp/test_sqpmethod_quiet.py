@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ocpkit.ocp import MultipleShooting
-from ocpkit.ocp.quiet import strip_banner
+from ocpkit.ocp.solvers.quiet import strip_banner
 
 from .conftest import build_p1
 
@@ -71,7 +71,7 @@ def test_sqpmethod_with_its_default_qpoases_repeats_itself_exactly():
 
 
 def test_a_fresh_sqpmethod_instance_reuses_the_derivatives():
-    from ocpkit.ocp.repeatable import fresh_instance, needs_fresh_instance
+    from ocpkit.ocp.solvers.repeatable import fresh_instance, needs_fresh_instance
 
     nlp = build_p1(1.0).build(MultipleShooting(N=5), solver="sqpmethod")
     assert needs_fresh_instance("sqpmethod", nlp.options)

@@ -9,7 +9,7 @@ from ocpkit.bench.hypersensitive import hypersensitive_ocp
 from ocpkit.bench.reference import p3_guess, p3_ocp
 from ocpkit.cli import main
 from ocpkit.ocp import DirectCollocation, MultipleShooting
-from ocpkit.ocp.verdict import verdict
+from ocpkit.ocp.solution.verdict import verdict
 
 
 def test_the_euler_p3_plan_is_inaccurate():

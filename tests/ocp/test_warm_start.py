@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ocpkit.ocp import DirectCollocation, MultipleShooting
-from ocpkit.ocp.duals import transfer_duals
+from ocpkit.ocp.nlp.duals import transfer_duals
 
 from .conftest import build_p1
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ocpkit.ocp.collocation import collocation_coefficients
+from ocpkit.ocp.transcriptions.collocation import collocation_coefficients
 
 
 def solve(f, L, nx, nu, N, method, tf, *, x0=None, xf=None, path=None, final=None,

@@ -19,7 +19,7 @@ def _digest(items) -> str:
 
 # (problem, transcription, solver) -> ((nw, ng, nnz_jac, nnz_hess), row digest, var digest)
 # fatrop's Hessian has more (structural) nonzeros than the statement's since its cost is
-# NaN-safe (issue 11, `ocpkit.ocp.sanitize`): each cost term is wrapped in an if_else, which
+# NaN-safe (issue 11, `ocpkit.ocp.solvers.sanitize`): each cost term is wrapped in an if_else, which
 # CasADi's sparsity takes as nonlinear in the term (v x om pairs); the values are the same.
 # Frozen before that change: P1 MS 182, P1 DC 462, P3 MS 262, P1 DC points 540.
 GUARDS = [

@@ -1,0 +1,224 @@
+"""`NLP`: a built nonlinear program, the solver call and what a solution is read back with.
+
+`NLPBuilder.finish` (`ocpkit.ocp.nlp.builder`) returns one: the CasADi ``nlpsol`` built once, its
+warm-start instance (made on demand with `WARM_OPTIONS`), the trajectory map and the index
+maps that turn an OCP's current numbers into the solver's inputs, so a re-solve with new
+values builds nothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..._casadi.fastcall import BufferedCall
+from ..solvers.quiet import build_nlpsol, no_banner
+from ..solvers.repeatable import fresh_instance, needs_fresh_instance
+from ..solvers.scaling import wrap_call
+
+__all__ = ["NLP", "WARM_OPTIONS"]
+
+# Settings for a warm start from a nearby solution. IPOPT: start at the given point and
+# multipliers, pushed only slightly off the bounds, with a small barrier parameter. fatrop
+# (which takes no multipliers from CasADi): a small barrier parameter. 1e-6, two decades
+# above the tolerance, was the best of 1e-4 ... 1e-8 on P1 (alpha 1 -> 0.5 ... 3) and the P3
+# plan (weight 1 -> 0.7 ... 2), never worse and reaching the same optimum as a cold solve;
+# P1 after alpha 1 -> 1.2: IPOPT 3 iterations (14 cold), fatrop 5 (11 at its default).
+WARM_OPTIONS = {
+    "ipopt": {
+        "warm_start_init_point": "yes",
+        "mu_init": 1e-6,
+        "warm_start_bound_push": 1e-6,
+        "warm_start_bound_frac": 1e-6,
+        "warm_start_slack_bound_push": 1e-6,
+        "warm_start_slack_bound_frac": 1e-6,
+        "warm_start_mult_bound_push": 1e-6,
+    },
+    "fatrop": {"mu_init": 1e-6},
+}
+
+_DERIVATIVES = {"nlp_grad_f": "grad_f", "nlp_jac_g": "jac_g", "nlp_hess_l": "hess_lag"}
+
+
+def _derivative_options(solver: ca.Function) -> dict[str, ca.Function]:
+    """The derivative functions `solver` generated, as options for another IPOPT instance.
+
+    A second instance of the same NLP would otherwise differentiate and build them again
+    (P1 at N = 50: 12 ms, against 5 ms with them given).
+    """
+    out = {}
+    for name, option in _DERIVATIVES.items():
+        try:
+            out[option] = solver.get_function(name)
+        except RuntimeError:  # not generated (a quasi-Newton Hessian has no hess_l)
+            continue
+    return out
+
+
+@dataclass
+class NLP:
+    """A built NLP: the solver, the trajectory map and the index maps. Built once, solved often."""
+
+    solver: ca.Function
+    traj: ca.Function
+    maps: Any  # the index maps (`ocpkit.ocp.nlp.builder._IndexMaps`)
+    w: ca.SX
+    g: ca.SX
+    f: ca.SX
+    p: ca.SX
+    build_time: float = 0.0
+    n_solves: int = 0
+    control_roots: np.ndarray | None = None
+    # Set by `OCP.build`: the cache key, the problem, the transcription and solver preset.
+    key: tuple | None = None
+    spec: Any = field(default=None, repr=False)
+    transcription: Any = None
+    preset: Any = None
+    default_start: tuple | None = field(default=None, repr=False)
+    options: dict = field(default_factory=dict, repr=False)
+    #: Indices of X, U and tf in the variables when they are plain variables (then
+    #: unpacking a solution is indexing, not a function call).
+    picks: np.ndarray | None = field(default=None, repr=False)
+    #: ``(indices, Function(w, p))``: start values of carried copies from the others.
+    carried: tuple | None = field(default=None, repr=False)
+    #: What the solvers are built from: the symbolic problem, or a compiled library's path.
+    source: Any = field(default=None, repr=False)
+    #: The objective scaling the solver needs from its caller (`ocpkit.ocp.solvers.scaling`), or None.
+    scaling: Any = field(default=None, repr=False)
+    _warm: ca.Function | None = field(default=None, repr=False)
+    _sizes: dict | None = field(default=None, repr=False)
+    _calls: dict = field(default_factory=dict, repr=False)  # BufferedCall per instance
+    _node_tau: np.ndarray | None = field(default=None, repr=False)
+    _duals: Any = field(default=None, repr=False)
+    #: For `ocpkit.ocp.solution.sampling`: where the collocation states sit (``()``: none).
+    sampling: Any = field(default=None, repr=False)
+
+    def dual_layout(self) -> Any:
+        """Where each multiplier sits (`ocpkit.ocp.nlp.duals.DualLayout`), computed once."""
+        if self._duals is None:
+            from .duals import dual_layout
+
+            self._duals = dual_layout(self.maps, self.node_tau)
+        return self._duals
+
+    @property
+    def node_tau(self) -> np.ndarray:
+        """The transcription's node positions in [0, 1], shape (N+1,), computed once."""
+        if self._node_tau is None:
+            tau = np.array(self.transcription.tau, dtype=float)
+            tau.setflags(write=False)
+            self._node_tau = tau
+        return self._node_tau
+
+    @property
+    def layout(self) -> tuple:
+        """What a warm start must match: transcription and sizes (the variable order is the
+        same for every solver of equal size, so IPOPT's multipliers can start SQP)."""
+        return (self.transcription.key(), self.preset.stagewise, self.maps.nw, self.maps.ng)
+
+    def warm_solver(self) -> ca.Function:
+        """The solver for warm starts from a nearby solution (`OCP.build` builds it).
+
+        An interior-point method restarted at a solution with its default initial barrier
+        parameter first walks away from it; the warm instance starts with a small one
+        (and, for IPOPT, from the given multipliers, which IPOPT ignores unless
+        ``warm_start_init_point`` is set). These options are fixed when a solver is
+        created, hence a second instance. SQP takes the multipliers as they are.
+        """
+        warm = WARM_OPTIONS.get(self.preset.plugin)
+        if warm is None:
+            return self.solver
+        if self._warm is None:
+            plugin = self.preset.plugin
+            opts = dict(self.options)
+            inner = dict(warm)
+            inner.update(opts.get(plugin, {}))
+            opts[plugin] = inner
+            if plugin == "ipopt":  # reuse the derivative functions the main instance made
+                opts.update(_derivative_options(self.solver))
+            self._warm = build_nlpsol(self.solver.name() + "_warm", plugin, self.source, opts)
+        return self._warm
+
+    def call(self, inputs: dict[str, np.ndarray], *, warm: bool = False) -> tuple[dict, dict]:
+        """Run the solver (the warm instance if `warm`) on numpy inputs, without conversions.
+
+        Parameters
+        ----------
+        inputs : dict of str to ndarray
+            ``x0, p, lbx, ubx, lbg, ubg`` and optionally ``lam_x0, lam_g0``.
+        warm : bool
+            Use `warm_solver`.
+
+        Returns
+        -------
+        outputs : dict of str to ndarray
+            ``x (nw,), f (1,), g (ng,), lam_x (nw,), lam_g (ng,), lam_p (np,)``.
+        stats : dict
+            The solver's statistics of this call.
+        """
+        solver = self.warm_solver() if warm else self.solver
+        caller = self._calls.get(warm)
+        if self.preset is not None and needs_fresh_instance(self.preset.plugin, self.options):
+            solver = fresh_instance(solver, self.source, self.options)  # see repeatable.py
+            caller = None
+        if caller is None or caller.fn is not solver:
+            caller = self._calls[warm] = wrap_call(BufferedCall(solver), self.scaling)
+            with no_banner(self.preset is not None and self.preset.plugin == "sqpmethod"):
+                return caller(inputs)  # the first call makes the call memory (and qpOASES)
+        return caller(inputs)
+
+    def trajectory(self, w: np.ndarray, pv: np.ndarray) -> list[np.ndarray]:
+        """`traj` evaluated at the variables `w` (nw,) and parameters `pv` (np,): ``X (nx, N+1),
+        U (nu, N), tf (1, 1)`` and, for interpolated controls, their samples (nu, N*d)."""
+        caller = self._calls.get("traj")
+        if caller is None:
+            dense = all(self.traj.sparsity_out(i).is_dense() for i in range(self.traj.n_out()))
+            caller = self._calls["traj"] = BufferedCall(self.traj) if dense else False
+        if caller is False:  # structural zeros: the plain call keeps the shapes right
+            return [np.asarray(v, dtype=float) for v in self.traj(w, pv)]
+        outs, _ = caller(dict(zip(self.traj.name_in(), (w, pv))))
+        return [outs[name].reshape(self.traj.size_out(i), order="F")
+                for i, name in enumerate(self.traj.name_out())]
+
+    def sizes(self) -> dict[str, int]:
+        """Numbers of variables, constraints and Jacobian / Hessian nonzeros (computed once)."""
+        if self._sizes is None:
+            jac = self._nnz("nlp_jac_g")
+            hess = self._nnz("nlp_hess_l")
+            if jac is None:
+                jac = int(ca.jacobian(self.g, self.w).nnz())
+            if hess is None:
+                lam = type(self.g).sym("lam", self.g.numel())
+                hess = int(ca.triu(ca.hessian(self.f + ca.dot(lam, self.g), self.w)[0]).nnz())
+            self._sizes = {
+                "n_variables": self.maps.nw, "n_constraints": self.maps.ng,
+                "nnz_jacobian": jac, "nnz_hessian": hess,
+            }
+        return self._sizes
+
+    def _nnz(self, fname: str) -> int | None:
+        try:
+            fun = self.solver.get_function(fname)
+        except RuntimeError:  # not every plugin builds this function
+            return None
+        sp = fun.sparsity_out(fun.n_out() - 1)
+        return int(ca.triu(ca.DM.ones(sp)).nnz()) if fname == "nlp_hess_l" else int(sp.nnz())
+
+    def row_label(self, i: int) -> str:
+        return self.maps.row_labels[i]
+
+    def var_label(self, i: int, state_names, control_names) -> str:
+        for start, n, label, node, kind in self.maps.var_labels:
+            if start <= i < start + n:
+                j = i - start
+                if kind == "x" and n == len(state_names):
+                    return f"bound on {label} {state_names[j]} at node {node}"
+                if kind == "u" and n == len(control_names):
+                    return f"bound on control {control_names[j]} at node {node}"
+                if kind == "tf":
+                    return "bound on final time"
+                return f"bound on {label} {j} at node {node}"
+        return f"bound on variable {i}"

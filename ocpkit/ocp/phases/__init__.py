@@ -1,0 +1,1 @@
+"""Phases: a `Trajectory` of OCPs joined in time, its one NLP and its `TrajectorySolution`."""

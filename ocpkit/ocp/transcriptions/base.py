@@ -1,0 +1,198 @@
+"""The `Transcription` strategy base: what every transcription shares.
+
+A transcription turns a `ProblemSpec` (the OCP's functions, with no numbers) into an NLP
+through `NLPBuilder`. The base class does the parts that do not depend on the method: the
+time grid, a free final time, boundary conditions, path constraints at the nodes, the
+terminal cost. A concrete transcription implements one hook, `_transcribe`, and is
+otherwise data (its constructor arguments).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..._validation import check_int
+from ...errors import OCPDefinitionError
+from ..statement.spec import ProblemSpec
+from .globals import Globals
+from ..nlp.builder import PRIO_DYNAMICS, PRIO_FINAL, PRIO_INITIAL, PRIO_PATH, NLPBuilder
+
+__all__ = ["Transcription", "check_mesh"]
+
+
+def check_mesh(mesh: ArrayLike | None, N: int) -> NDArray[np.float64]:
+    """Interval fractions, shape (N,), positive and summing to 1 (uniform when None)."""
+    if mesh is None:
+        return np.full(N, 1.0 / N)
+    if isinstance(mesh, (str, bytes)):
+        raise OCPDefinitionError(f"`mesh` must be {N} interval fractions, got {mesh!r}")
+    try:
+        m = np.asarray(mesh, dtype=float)
+    except (TypeError, ValueError):
+        raise OCPDefinitionError(f"`mesh` must be {N} numeric fractions, got {mesh!r}") from None
+    if m.shape != (N,):
+        raise OCPDefinitionError(f"`mesh` must have shape ({N},) (one fraction per interval), got {m.shape}")
+    if not np.all(np.isfinite(m)) or np.any(m <= 0):
+        raise OCPDefinitionError("`mesh` fractions must be finite and > 0")
+    if abs(m.sum() - 1.0) > 1e-9:
+        raise OCPDefinitionError(f"`mesh` fractions must sum to 1, got {m.sum():.12g}")
+    return m
+
+
+class Transcription:
+    """Base class of transcriptions.
+
+    Contract of a concrete transcription:
+
+    1. It is a small value object: its constructor stores and checks its settings (``N``,
+       ``mesh``, method settings) and `key` returns them as a hashable tuple; two equal keys
+       give the same NLP, so an OCP caches one NLP per key.
+    2. It implements ``_transcribe(spec, nlp, Ts, gl)``, which declares the decision
+       variables (through ``nlp.variable``, tagged with their stage and their position
+       ``tau`` in the horizon), the dynamics constraints (stage ``k``, priority
+       ``PRIO_DYNAMICS``), and returns ``(X, U, J, Q)``: the states at the N+1 nodes (SX,
+       shape (nx, N+1)), the controls of the N intervals (shape (nu, N)), the running cost
+       (a scalar) and each interval's quadrature of the integrals (a list of N (nE, 1), or
+       None without integrals). `gl` (`ocpkit.ocp.transcriptions.globals.Globals`) gives the time at
+       each node and the design variables at each stage.
+    3. Everything else (free final time, boundary conditions, path constraints at the
+       nodes, terminal cost) is done by `transcribe` in this base class.
+    """
+
+    name = "transcription"
+
+    #: Whether node states are expressions, not variables, so that state bounds must be
+    #: constraint rows (single shooting).
+    state_bounds_as_constraints = False
+    #: Whether the NLP can be laid out stage by stage (for fatrop).
+    stagewise_capable = True
+    #: Whether `transcribe` places the path constraints at the nodes (a transcription that
+    #: places them itself, at its collocation points, says False).
+    path_at_nodes = True
+
+    @property
+    def needs_mx(self) -> bool:
+        """Whether the NLP must be assembled in MX (it calls a function with no SX form)."""
+        return False
+
+    def __init__(self, N: int, mesh: ArrayLike | None = None) -> None:
+        self.N = check_int(N, "N", 1)
+        self.mesh = check_mesh(mesh, self.N)
+
+    def solver_defaults(self, solver: str) -> dict:
+        """Solver options this transcription suggests (the user's options override them)."""
+        return {}
+
+    def key(self) -> tuple:
+        """Hashable settings that determine the NLP."""
+        return (type(self).__name__, self.N, tuple(self.mesh.tolist()))
+
+    @property
+    def tau(self) -> NDArray[np.float64]:
+        """Node positions as fractions of the horizon, shape (N+1,)."""
+        return np.concatenate([[0.0], np.cumsum(self.mesh)])
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(N={self.N})"
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Transcription) and self.key() == other.key()
+
+    def __hash__(self) -> int:
+        return hash(self.key())
+
+    # -- the shared part ------------------------------------------------------------------
+    def check_spec(self, spec: ProblemSpec) -> None:
+        """Raise `OCPDefinitionError` if this transcription cannot hold `spec` (before
+        anything is built)."""
+
+    def transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, *, stagewise: bool) -> tuple:
+        """Build the NLP of `spec` into `nlp`; return ``(X, U, tf)`` as SX expressions."""
+        self.check_spec(spec)
+        N = self.N
+        if spec.free_time:
+            if stagewise:
+                # fatrop: the final time as a state with zero dynamics, T_{k+1} = T_k.
+                Ts = [nlp.variable(1, "tf", k, tau=self.tau[k], label="final time", node=k)
+                      for k in range(N + 1)]
+            else:
+                T = nlp.variable(1, "tf", 0, label="final time")
+                Ts = [T] * (N + 1)
+        else:
+            Ts = [None] * (N + 1)
+        gl = Globals(self.tau, spec, nlp, Ts, stagewise)
+        X, U, J, Q = self._transcribe(spec, nlp, Ts, gl)
+        if spec.free_time and stagewise:
+            # Declared after the states' gap constraints: fatrop wants the stage's gap rows
+            # in the order of the stage's states (x_k, then T_k).
+            T_row = ca.horzcat(*Ts)
+            gaps = ca.horzsplit(T_row[:, 1:] - T_row[:, :-1])
+            for k in range(N):
+                nlp.constrain(gaps[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
+                              labels=[f"final time continuity at interval {k}"])
+        x0, E, v_end = gl.close(nlp, X, Q)
+        tf = Ts[-1] if spec.free_time else nlp.sym(spec.tf_fixed)
+        names = spec.model.state_names
+        if spec.initial_idx:
+            idx = list(spec.initial_idx)
+            nlp.constrain(X[idx, 0], 0.0, 0.0, stage=0, prio=PRIO_INITIAL,
+                          labels=[f"initial state {names[i]}" for i in idx],
+                          source=("initial", idx))
+        if self.state_bounds_as_constraints and spec.bounded_idx:
+            idx = list(spec.bounded_idx)
+            for k in range(1, N + 1):
+                nlp.constrain(X[idx, k], -np.inf, np.inf, stage=k, prio=PRIO_PATH,
+                              labels=[f"bound on state {names[i]} at node {k}" for i in idx],
+                              source=("state_bounds", idx))
+        if spec.path is not None and self.path_at_nodes:
+            m = spec.path_lb.size
+            U_nodes = ca.horzcat(U, U[:, N - 1])  # the last node takes the last control
+            nodes = range(N + 1)
+            if isinstance(X, ca.SX):  # every node in one symbolic call
+                values = ca.horzsplit(spec.path.map(N + 1)(X, U_nodes, gl.T(nodes), nlp.p,
+                                                           gl.V(nodes)))
+            else:
+                values = [spec.path(X[:, k], U_nodes[:, k], gl.t(k), nlp.p, gl.v(k))
+                          for k in nodes]
+            rows = [np.arange(m)] * (N + 1)
+            if not spec.path_at_initial:  # a measured x_0: only rows that involve u_0 hold there
+                rows[0] = np.unique(np.array(spec.path.sparsity_jac(1, 0).get_triplet()[0], int))
+            for k in range(N + 1):
+                r = rows[k]
+                v = values[k] if r.size == m else values[k][r.tolist()]
+                nlp.constrain(v, spec.path_lb[r], spec.path_ub[r],
+                              equality=spec.path_eq[r], stage=k, prio=PRIO_PATH,
+                              labels=[f"path constraint {i} at node {k}" for i in r.tolist()])
+        if spec.final_idx:
+            idx = list(spec.final_idx)
+            nlp.constrain(X[idx, N], 0.0, 0.0, stage=N, prio=PRIO_FINAL,
+                          labels=[f"final state {names[i]}" for i in idx],
+                          source=("final", idx))
+        tf_expr = tf
+        if spec.final is not None:
+            m, nb = spec.final_lb.size, spec.n_boundary
+            nlp.constrain(spec.final(X[:, N], tf_expr, x0, E, nlp.p, v_end), spec.final_lb,
+                          spec.final_ub,
+                          equality=spec.final_eq, stage=N, prio=PRIO_FINAL,
+                          labels=[f"final constraint {i}" for i in range(m - nb)]
+                          + [f"boundary constraint {i}" for i in range(nb)])
+        nlp.add_objective(J)
+        if spec.terminal is not None:
+            nlp.add_objective(spec.terminal(X[:, N], tf_expr, x0, E, nlp.p, v_end))
+        return X, U, tf_expr
+
+    def step_lengths(self, spec: ProblemSpec, Ts: list) -> list:
+        """Interval lengths ``h_k`` as SX (free time) or floats."""
+        if Ts[0] is None:
+            return [float(spec.tf_fixed) * m for m in self.mesh]
+        if Ts[0] is Ts[-1]:  # one final time for the whole horizon: one product
+            return ca.horzsplit(Ts[0] * ca.DM(self.mesh).T)
+        return ca.horzsplit(ca.horzcat(*Ts[:-1]) * ca.DM(self.mesh).T)
+
+    # -- the hook -------------------------------------------------------------------------
+    def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list, gl: Globals) -> tuple:
+        raise NotImplementedError

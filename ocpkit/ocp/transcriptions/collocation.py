@@ -1,0 +1,207 @@
+"""`DirectCollocation`: Lagrange-polynomial collocation on every interval.
+
+On interval k the state is the polynomial through ``x_k`` and ``d`` collocation states
+``x_{k,1..d}`` at the roots of the Radau or Legendre polynomial of degree ``d``; the model's
+dynamics hold at those roots, the polynomial's end value is ``x_{k+1}`` (continuity), and
+the running cost is the collocation quadrature. Controls are piecewise constant.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..._validation import check_bool, check_int
+from ...errors import OCPDefinitionError
+from .globals import Globals
+from ..nlp.builder import PRIO_AUX, PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
+from ..statement.spec import ProblemSpec
+from .base import Transcription
+
+__all__ = ["DirectCollocation", "collocation_coefficients", "SCHEMES"]
+
+SCHEMES = ("radau", "legendre")
+PATH_AT = ("points", "nodes", "nodes+points")
+MAX_DEGREE = 9
+
+
+def collocation_coefficients(degree: int, scheme: str) -> tuple[np.ndarray, ...]:
+    """Roots and coefficients of collocation on the unit interval.
+
+    Returns
+    -------
+    tau : ndarray, shape (d+1,)
+        0 followed by the d collocation roots.
+    C : ndarray, shape (d+1, d+1)
+        ``C[r, j]``: derivative at ``tau_j`` of the Lagrange basis polynomial of ``tau_r``.
+    D : ndarray, shape (d+1,)
+        Basis polynomials at 1 (continuity).
+    B : ndarray, shape (d+1,)
+        Quadrature weights: ``B[0] = 0`` and ``B[j]`` the integral over [0, 1] of the
+        Lagrange basis polynomial of root j on the d roots alone (the Gauss or Radau rule).
+    """
+    tau = np.append(0.0, ca.collocation_points(degree, scheme))
+    d = degree
+    C = np.zeros((d + 1, d + 1))
+    D = np.zeros(d + 1)
+    B = np.zeros(d + 1)
+    for r in range(d + 1):
+        basis = np.poly1d([1.0])
+        for j in range(d + 1):
+            if j != r:
+                basis *= np.poly1d([1.0, -tau[j]]) / (tau[r] - tau[j])
+        D[r] = basis(1.0)
+        deriv = np.polyder(basis)
+        C[r] = [deriv(t) for t in tau]
+    for r in range(1, d + 1):
+        basis = np.poly1d([1.0])
+        for j in range(1, d + 1):
+            if j != r:
+                basis *= np.poly1d([1.0, -tau[j]]) / (tau[r] - tau[j])
+        B[r] = np.polyint(basis)(1.0)
+    return tau, C, D, B
+
+
+class DirectCollocation(Transcription):
+    """Direct collocation with Lagrange polynomials of degree `degree` on each interval.
+
+    Parameters
+    ----------
+    N : int
+        Number of intervals, >= 1.
+    degree : int, optional
+        Collocation points per interval, 1 to 9 (default 3). Radau of degree d is exact
+        for polynomials of degree 2d - 2 and converges at order 2d - 1; Legendre at 2d.
+    scheme : {"radau", "legendre"}
+        Collocation roots (default "radau", which includes the interval's end).
+    mesh : array_like, shape (N,), optional
+        Interval fractions of the horizon.
+    path_at : {"points", "nodes", "nodes+points"}
+        Where path constraints hold. "points" (default): at every collocation point, with
+        the control collocated there: where states and controls are both variables, so a
+        mixed state-control constraint holds wherever the solution is defined, and an
+        equality path constraint means what a DAE's algebraic equation means (Radau's
+        points include every node but the first, which the initial state fixes; Legendre's
+        include no node). "nodes": at the nodes only, with the interval's average control
+        (as the shooting methods do; cheaper, but a mixed constraint may be violated
+        between nodes). "nodes+points": both.
+    path_at_collocation : bool, optional
+        Kept for old code: True means ``path_at="nodes+points"``.
+    controls : {"collocated", "constant"}
+        "collocated" (default): a control value at every collocation point, so controls are
+        polynomials of degree d - 1 on each interval (a linear optimal control is exact for
+        d >= 2); "constant": one value per interval, as the shooting methods.
+
+    Notes
+    -----
+    `Solution.u` holds one row per interval; with collocated controls it is their
+    quadrature average over the interval (a convex combination, so it respects the
+    bounds).
+    """
+
+    name = "dc"
+
+    def __init__(self, N: int, degree: int = 3, scheme: str = "radau",
+                 mesh: ArrayLike | None = None, path_at_collocation: bool = False,
+                 controls: str = "collocated", path_at: str | None = None) -> None:
+        super().__init__(N, mesh)
+        self.degree = check_int(degree, "degree", 1)
+        if self.degree > MAX_DEGREE:
+            raise OCPDefinitionError(f"`degree` must be <= {MAX_DEGREE}, got {degree}")
+        if not isinstance(scheme, str) or scheme not in SCHEMES:
+            raise OCPDefinitionError(
+                f"`scheme` must be one of {', '.join(map(repr, SCHEMES))}, got {scheme!r}")
+        self.scheme = scheme
+        path_at_collocation = check_bool(path_at_collocation, "path_at_collocation")
+        if path_at is None:
+            path_at = "nodes+points" if path_at_collocation else "points"
+        elif path_at not in PATH_AT:
+            raise OCPDefinitionError(
+                f"`path_at` must be one of {', '.join(map(repr, PATH_AT))}, got {path_at!r}")
+        elif path_at_collocation and path_at != "nodes+points":
+            raise OCPDefinitionError(
+                f"`path_at_collocation=True` contradicts `path_at={path_at!r}`: give one")
+        self.path_at = path_at
+        self.path_at_collocation = path_at != "nodes"
+        if not isinstance(controls, str) or controls not in ("collocated", "constant"):
+            raise OCPDefinitionError(
+                f"`controls` must be 'collocated' or 'constant', got {controls!r}")
+        self.controls = controls
+
+    def key(self) -> tuple:
+        return super().key() + (self.degree, self.scheme, self.path_at, self.controls)
+
+    @property
+    def path_at_nodes(self) -> bool:
+        """Whether the base class places path constraints at the nodes."""
+        return self.path_at != "points"
+
+    def __repr__(self) -> str:
+        extra = "" if self.controls == "collocated" else ", controls='constant'"
+        extra += "" if self.path_at == "points" else f", path_at={self.path_at!r}"
+        return f"DirectCollocation(N={self.N}, degree={self.degree}, scheme={self.scheme!r}{extra})"
+
+    def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list, gl: Globals) -> tuple:
+        model, N, d = spec.model, self.N, self.degree
+        nx = model.nx
+        root, C, D, B = collocation_coefficients(d, self.scheme)
+        hs = self.step_lengths(spec, Ts)
+        tau = self.tau
+        f = spec.dynamics
+        xs = [nlp.variable(nx, "x", k, tau=tau[k], label="state", node=k) for k in range(N + 1)]
+        names = model.state_names
+        J, Q = 0, []
+        U, Uc = [], []
+        for k in range(N):
+            vk = gl.v(k)
+            tj = [tau[k] + root[j] * self.mesh[k] for j in range(d + 1)]
+            if self.controls == "constant":
+                uk = nlp.variable(model.nu, "u", k, tau=tau[k], label="control", node=k)
+                uc = [uk] * (d + 1)
+                U.append(uk)
+            else:
+                uc = [None] + [nlp.variable(model.nu, "u", k, tau=tj[j], label="control", node=k)
+                               for j in range(1, d + 1)]
+                U.append(sum(B[j] * uc[j] for j in range(1, d + 1)))
+                Uc.extend(uc[1:])
+            xc = [xs[k]] + [
+                nlp.variable(nx, "x", k, tau=tj[j], label="collocation state", node=k, prio=PRIO_AUX)
+                for j in range(1, d + 1)
+            ]
+            h = hs[k]
+            qk = 0
+            for j in range(1, d + 1):
+                xp = sum(C[r, j] * xc[r] for r in range(d + 1))
+                t_j = gl.t(k) + root[j] * h if spec.uses_time else 0.0
+                if spec.nz:  # a DAE: algebraic states at the point, their equations there
+                    zj = nlp.variable(spec.nz, "z", k, tau=tj[j], label="algebraic state",
+                                      node=k, prio=PRIO_AUX)
+                    xdot = spec.dynamics_z(xc[j], zj, uc[j], nlp.p, vk)
+                    nlp.constrain(spec.alg(xc[j], zj, uc[j], nlp.p, vk), 0.0, 0.0, stage=k,
+                                  prio=PRIO_PATH, equality=True,
+                                  labels=[f"algebraic equation of {n} at interval {k}, point {j}"
+                                          for n in model.algebraic_names])
+                else:
+                    xdot = f(xc[j], uc[j], nlp.p, vk)
+                nlp.constrain(h * xdot - xp, 0.0, 0.0, stage=k,
+                              prio=PRIO_PATH, equality=True,
+                              labels=[f"collocation of {n} at interval {k}, point {j}" for n in names])
+                if spec.running is not None:
+                    J = J + B[j] * h * spec.running(xc[j], uc[j], t_j, nlp.p, vk)
+                if spec.integrand is not None:
+                    qk = qk + B[j] * h * spec.integrand(xc[j], uc[j], t_j, nlp.p, vk)
+                if self.path_at_collocation and spec.path is not None:
+                    m = spec.path_lb.size
+                    nlp.constrain(spec.path(xc[j], uc[j], t_j, nlp.p, vk), spec.path_lb,
+                                  spec.path_ub,
+                                  equality=spec.path_eq, stage=k, prio=PRIO_PATH,
+                                  labels=[f"path constraint {i} at interval {k}, point {j}"
+                                          for i in range(m)])
+            x_end = sum(D[r] * xc[r] for r in range(d + 1))
+            Q.append(qk)
+            nlp.constrain(xs[k + 1] - x_end, 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
+                          labels=[f"continuity of {n} at interval {k}" for n in names])
+        if Uc:
+            nlp.control_points = (root[1:], ca.horzcat(*Uc))
+        return ca.horzcat(*xs), ca.horzcat(*U), J, (Q if spec.nE else None)

@@ -1,0 +1,180 @@
+"""Shooting transcriptions: `MultipleShooting` and `SingleShooting`."""
+
+from __future__ import annotations
+
+import casadi as ca
+from numpy.typing import ArrayLike
+
+from ..._validation import check_int
+from ...errors import OCPDefinitionError
+from .intervals import check_integrator, dae_interval_function, interval_function
+from .globals import Globals
+from ..nlp.builder import PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
+from ..statement.spec import ProblemSpec
+from .base import Transcription
+
+__all__ = ["MultipleShooting", "SingleShooting"]
+
+
+class _Shooting(Transcription):
+    """Shared settings of the shooting methods: an integrator over each interval."""
+
+    default_integrator = "euler"
+
+    def __init__(self, N: int, integrator: str | None = None, substeps: int = 1,
+                 mesh: ArrayLike | None = None) -> None:
+        super().__init__(N, mesh)
+        self.integrator = check_integrator(self.default_integrator if integrator is None
+                                           else integrator)
+        self.substeps = check_int(substeps, "substeps", 1)
+
+    @property
+    def needs_mx(self) -> bool:
+        return self.integrator == "cvodes"
+
+    def key(self) -> tuple:
+        return super().key() + (self.integrator, self.substeps)
+
+    def check_spec(self, spec: ProblemSpec) -> None:
+        if spec.nz and self.integrator not in ("euler", "rk4", "cvodes"):
+            raise OCPDefinitionError(
+                f"{type(self).__name__}(integrator={self.integrator!r}) cannot hold a DAE "
+                f"(the model has algebraic states {list(spec.model.algebraic_names)}): use "
+                f"integrator='euler', 'rk4' or 'cvodes' (IDAS), or DirectCollocation")
+
+    def solver_defaults(self, solver: str) -> dict:
+        # Exact Hessians through CVODES need second-order sensitivities at every iteration;
+        # a quasi-Newton Hessian took P1 from 23 s to 7 s (single shooting), 2.8 s to 1.6 s
+        # (multiple shooting) for a few more iterations.
+        if self.integrator == "cvodes" and solver in ("ipopt", "sqpmethod"):
+            return {"hessian_approximation": "limited-memory"}
+        return {}
+
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}(N={self.N}, integrator={self.integrator!r}, "
+                f"substeps={self.substeps})")
+
+
+class MultipleShooting(_Shooting):
+    """Multiple shooting: states at the N+1 nodes and piecewise-constant controls are variables.
+
+    Continuity ``x_{k+1} = F(x_k, u_k, h_k)`` comes from the integrator; ``h_k = tf mesh_k``
+    (``tf / N`` on a uniform mesh), so a free final time enters every interval.
+
+    Parameters
+    ----------
+    N : int
+        Number of intervals, >= 1.
+    integrator : {"euler", "rk4", "cvodes"}
+        Integrator over each interval (default "euler", as the reference problems).
+    substeps : int, optional
+        Fixed integrator steps per interval (default 1).
+    mesh : array_like, shape (N,), optional
+        Interval fractions of the horizon, positive, summing to 1 (default uniform).
+    """
+
+    name = "ms"
+
+    def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list, gl: Globals) -> tuple:
+        model, N, tau = spec.model, self.N, self.tau
+        hs = self.step_lengths(spec, Ts)
+        xs = [nlp.variable(model.nx, "x", k, tau=tau[k], label="state", node=k) for k in range(N + 1)]
+        us = [nlp.variable(model.nu, "u", k, tau=tau[k], label="control", node=k) for k in range(N)]
+        if spec.nz:
+            return self._transcribe_dae(spec, nlp, gl, xs, us, hs)
+        phi = interval_function(spec, self.integrator, self.substeps)
+        names = model.state_names
+        Q = None
+        if nlp.sym is ca.SX:  # all intervals in a few symbolic calls (the same expressions)
+            x_next, q = phi.map(N)(ca.horzcat(*xs[:N]), ca.horzcat(*us),
+                                   ca.horzcat(*[ca.SX(h) for h in hs]), gl.T(range(N)), nlp.p,
+                                   gl.V(range(N)))
+            defects = ca.horzsplit(ca.horzcat(*xs[1:]) - x_next)
+            J = ca.sum2(q[0, :])
+            if spec.nE:
+                Q = ca.horzsplit(q[1:, :])
+        else:
+            defects, J, Q = [], 0, []
+            for k in range(N):
+                x_k, q = phi(xs[k], us[k], hs[k], gl.t(k), nlp.p, gl.v(k))
+                defects.append(xs[k + 1] - x_k)
+                J = J + q[0]
+                Q.append(q[1:])
+        for k in range(N):
+            nlp.constrain(defects[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
+                          labels=[f"continuity of {n} at interval {k}" for n in names])
+        return ca.horzcat(*xs), ca.horzcat(*us), J, (Q if spec.nE else None)
+
+    def _transcribe_dae(self, spec: ProblemSpec, nlp: NLPBuilder, gl: Globals, xs, us, hs):
+        """Multiple shooting of a DAE: each interval's stage algebraic states are variables
+        of its stage, with their algebraic residuals as rows (an implicit step); with
+        ``integrator="cvodes"`` IDAS integrates the DAE from the interval's start."""
+        model, N, tau = spec.model, self.N, self.tau
+        phi = dae_interval_function(spec, self.integrator, self.substeps)
+        nZ = int(phi.numel_in(2))
+        names, alg_names = model.state_names, model.algebraic_names
+        stages = nZ // spec.nz
+        J, Q = 0, []
+        for k in range(N):
+            Z = nlp.variable(nZ, "z", k, tau=tau[k], label="algebraic state", node=k)
+            x_k, q, res = phi(xs[k], us[k], Z, hs[k], gl.t(k), nlp.p, gl.v(k))
+            nlp.constrain(xs[k + 1] - x_k, 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
+                          labels=[f"continuity of {n} at interval {k}" for n in names])
+            nlp.constrain(res, 0.0, 0.0, stage=k, prio=PRIO_PATH,
+                          labels=[f"algebraic equation of {n} at interval {k}, stage {s}"
+                                  for s in range(stages) for n in alg_names])
+            J = J + q[0]
+            Q.append(q[1:])
+        return ca.horzcat(*xs), ca.horzcat(*us), J, (Q if spec.nE else None)
+
+
+class SingleShooting(_Shooting):
+    """Single shooting: only the controls (the initial state, and tf) are variables.
+
+    States come from integrating forward from ``x_0``; path constraints and state bounds are
+    constraint rows at every node. Cheap in variables, but every state depends on every
+    earlier control, so the Jacobian is dense and unstable dynamics make it ill-conditioned.
+
+    Parameters
+    ----------
+    N : int
+        Number of intervals, >= 1.
+    integrator : {"rk4", "euler", "cvodes"}
+        Integrator over each interval (default "rk4").
+    substeps : int, optional
+        Fixed integrator steps per interval (default 1).
+    mesh : array_like, shape (N,), optional
+        Interval fractions of the horizon.
+
+    Notes
+    -----
+    Not stage-wise (no state variables at the nodes), so it cannot run on fatrop.
+    """
+
+    name = "ss"
+    default_integrator = "rk4"
+    state_bounds_as_constraints = True
+    stagewise_capable = False
+
+    def check_spec(self, spec: ProblemSpec) -> None:
+        if spec.nz:
+            raise OCPDefinitionError(
+                f"SingleShooting cannot hold a DAE (the model has algebraic states "
+                f"{list(spec.model.algebraic_names)}): its states are no variables, so the "
+                f"algebraic equations have nowhere to hold; use MultipleShooting or "
+                f"DirectCollocation")
+
+    def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list, gl: Globals) -> tuple:
+        model, N, tau = spec.model, self.N, self.tau
+        hs = self.step_lengths(spec, Ts)
+        phi = interval_function(spec, self.integrator, self.substeps)
+        x = nlp.variable(model.nx, "x", 0, tau=0.0, label="state", node=0)
+        xs = [x]
+        us = [nlp.variable(model.nu, "u", k, tau=tau[k], label="control", node=k) for k in range(N)]
+        J, Q = 0, []
+        for k in range(N):
+            x, q = phi(x, us[k], hs[k], gl.t(k), nlp.p, gl.v(k))
+            xs.append(x)
+            J = J + q[0]
+            Q.append(q[1:])
+        return ca.horzcat(*xs), ca.horzcat(*us), J, (Q if spec.nE else None)
