@@ -1,8 +1,9 @@
-"""P1 build and solve times of whichever ocpkit is importable: for A/B runs across commits.
+"""P1 and P3 build and solve times of whichever ocpkit is importable: for A/B runs across commits.
 
 Medians of ``--repeats`` fresh builds (a new OCP each, so nothing is cached) and of
-``--repeats`` re-solves of one built NLP, for multiple shooting (Euler, N = 50) on IPOPT and
-fatrop and collocation (N = 50) on IPOPT. Compare two commits on a loaded machine by running
+``--repeats`` re-solves of one built NLP: P1 with multiple shooting (Euler, N = 50) on IPOPT
+and fatrop and collocation (N = 50) on IPOPT; P3 with multiple shooting (Euler, N = 50) on
+IPOPT and fatrop. The integrator is named, so a change of the default does not change the case. Compare two commits on a loaded machine by running
 this script alternately against each (``PYTHONPATH=<other tree> python
 benchmarks/build_solve.py``), several rounds, and comparing medians of the same round.
 
@@ -20,26 +21,28 @@ import json  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
 
-from ocpkit.bench.reference import p1_ocp  # noqa: E402
+from ocpkit.bench.reference import p1_ocp, p3_ocp  # noqa: E402
 from ocpkit.ocp import DirectCollocation, MultipleShooting  # noqa: E402
 
 CASES = {
-    "ms-euler-ipopt": (lambda: MultipleShooting(N=50), "ipopt"),
-    "ms-euler-fatrop": (lambda: MultipleShooting(N=50), "fatrop"),
-    "dc-ipopt": (lambda: DirectCollocation(N=50, path_at="nodes"), "ipopt"),
+    "p1-ms-euler-ipopt": (p1_ocp, lambda: MultipleShooting(N=50, integrator="euler"), "ipopt"),
+    "p1-ms-euler-fatrop": (p1_ocp, lambda: MultipleShooting(N=50, integrator="euler"), "fatrop"),
+    "p1-dc-ipopt": (p1_ocp, lambda: DirectCollocation(N=50, path_at="nodes"), "ipopt"),
+    "p3-ms-euler-ipopt": (p3_ocp, lambda: MultipleShooting(N=50, integrator="euler"), "ipopt"),
+    "p3-ms-euler-fatrop": (p3_ocp, lambda: MultipleShooting(N=50, integrator="euler"), "fatrop"),
 }
 
 
 def measure(repeats: int) -> dict:
     out = {}
-    for name, (make, solver) in CASES.items():
+    for name, (problem, make, solver) in CASES.items():
         try:
             make()
         except TypeError:  # a tree before `path_at`: its default is the nodes
             make = (lambda: DirectCollocation(N=50))  # noqa: E731
         builds, solves = [], []
         for _ in range(repeats):
-            ocp = p1_ocp()
+            ocp = problem()
             t0 = time.perf_counter()
             ocp.build(make(), solver)
             builds.append(time.perf_counter() - t0)
@@ -63,7 +66,7 @@ def main() -> None:
         print(json.dumps(res))
         return
     for name, r in res.items():
-        print(f"{name:18s} build {1e3 * r['build_s']:8.2f} ms  solve {1e3 * r['solve_s']:8.2f} ms  "
+        print(f"{name:20s} build {1e3 * r['build_s']:8.2f} ms  solve {1e3 * r['solve_s']:8.2f} ms  "
               f"cost {r['cost']:.6f}")
 
 
