@@ -95,7 +95,7 @@ def check_bench_cases(specs: Sequence[Mapping[str, Any]], solvers: Sequence[str]
         except (ValueError, TypeError) as exc:
             raise type(exc)(f"`--method {method_label(spec)}`: {exc}") from None
     for name in solvers:
-        solver_preset(name)
-        if not ca.has_nlpsol(name):
+        spec = solver_preset(name)
+        if not spec.available():
             raise OCPDefinitionError(
-                f"`--solver {name}`: this CasADi ({ca.__version__}) has no {name} plugin")
+                f"`--solver {name}`: this CasADi ({ca.__version__}) has no {spec.plugin} plugin")

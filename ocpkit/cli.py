@@ -201,8 +201,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="dc only: collocation degree, 1 to 9 (default 3)")
     solve.add_argument("--scheme", choices=["radau", "legendre"], default=None,
                        help="dc only: collocation points (default radau)")
+    from .ocp.solvers.registry import SOLVERS
+
     solve.add_argument("--solver", default="ipopt",
-                       help="ipopt, fatrop or sqpmethod (default ipopt)")
+                       help=f"{', '.join(SOLVERS)} (default ipopt)")
     solve.add_argument("--side", choices=["right", "left"], default=None,
                        help="unicycle only: pass the obstacle right (south-east) or left "
                             "(default right)")

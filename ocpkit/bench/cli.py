@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ..ocp.solvers.registry import SOLVERS
 from .problems import Problem, problems
 from .specs import METHODS, grid, method_label
 from .study import Study
@@ -25,7 +26,6 @@ __all__ = ["add_bench_arguments", "run_bench", "default_methods", "DEFAULT_MESHE
 
 DEFAULT_MESHES = (20, 50, 100)
 _DEFAULT_METHODS = ("ms-euler", "ms-rk4", "ss-rk4", "dc-radau3")
-_SOLVER_NAMES = ("ipopt", "fatrop", "sqpmethod")
 
 
 def default_methods() -> list[str]:
@@ -50,7 +50,7 @@ def add_bench_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     parser.add_argument("--N", nargs="+", type=int, metavar="N", dest="N",
                         help=f"mesh sizes (intervals); default: {' '.join(map(str, DEFAULT_MESHES))}")
     parser.add_argument("--solver", nargs="+", metavar="S",
-                        help="solvers: ipopt, fatrop, sqpmethod; default: ipopt")
+                        help=f"solvers: {', '.join(SOLVERS)}; default: ipopt")
     parser.add_argument("--repeats", type=int, default=3, metavar="R", help="solves per case (default 3)")
     parser.add_argument("--jobs", type=int, default=None, metavar="J",
                         help="cases at once on local processes (default: min(2, CPU count))")
@@ -98,8 +98,6 @@ def _ref_label(items: Any) -> str:
 
 
 def _listing() -> dict[str, Any]:
-    import casadi as ca
-
     from .. import ocp
 
     return {
@@ -122,7 +120,7 @@ def _listing() -> dict[str, Any]:
         },
         "method_labels": "ms[-INTEGRATOR][xSUBSTEPS] ss[-INTEGRATOR][xSUBSTEPS] dc[-SCHEME][DEGREE]",
         "default_methods": default_methods(),
-        "solvers": {s: bool(ca.has_nlpsol(s)) for s in _SOLVER_NAMES},
+        "solvers": {name: s.available() for name, s in SOLVERS.items()},
     }
 
 

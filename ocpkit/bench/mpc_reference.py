@@ -1,11 +1,12 @@
 """P3 as a model-predictive-control problem: regulate the quadrotor to (10, 7) around the obstacle.
 
-The set-up of PERFORMANCE.md's MPC comparison and of `examples/06_quadrotor_mpc.py`:
-N = 20 RK4 steps of 0.1 s (a 2 s horizon), cost ``(x - x_goal)' Q (x - x_goal) + (u -
-u_hover)' R (u - u_hover)`` with the homework's LQR weights ``Q = 100 diag(1, .1, 1, .1, .1,
-.1)``, ``R = I`` (gradients near 1e3: badly scaled for fatrop), thrusts in ``[0, 0.75 m g]``
-and the obstacle margin, tightened by `MARGIN_TIGHTENING` so that the plant, integrated
-finely between the nodes, keeps the 3 m of the plan.
+The set-up of the MPC benchmarks (IPOPT, fatrop and SQP re-plans compared on one closed
+loop) and of `examples/06_quadrotor_mpc.py`: N = 20 RK4 steps of 0.1 s (a 2 s horizon), cost
+``(x - x_goal)' Q (x - x_goal) + (u - u_hover)' R (u - u_hover)`` with the homework's LQR
+weights ``Q = 100 diag(1, .1, 1, .1, .1, .1)``, ``R = I`` (gradients near 1e3: badly scaled
+for fatrop), thrusts in ``[0, 0.75 m g]`` and the obstacle margin, tightened by
+`MARGIN_TIGHTENING` so that the plant, integrated finely between the nodes, keeps the 3 m
+of the plan.
 
 The homework's wind pushes a wind-blind MPC into states from which no 2 s plan clears the
 obstacle (IPOPT: ``Infeasible_Problem_Detected`` at t = 1.0 s, and the plans cold from

@@ -25,12 +25,14 @@ from .._casadi.fastcall import PinnedCall
 from ..ocp.transcriptions.globals import fill_start
 from ..ocp.session.guess import resolve_guess, straight_line_guess
 from ..ocp.problem import OCP
+from ..ocp.solvers.base import Solver
+from ..ocp.solvers.registry import solver_choices, solver_preset
 from ..ocp.solvers.scaling import wrap_call
 from ..ocp.session.core import build as build_nlp
 from ..ocp.solution.solution import Solution, SolveStats
 from ..ocp.transcriptions.base import Transcription
 from .base import as_states, check_time
-from .mpc_setup import (LIMITED, ON_FAILURE, WARM_STARTS, MeasuredBounds, MPCFailure,
+from .mpc_setup import (ON_FAILURE, WARM_STARTS, MeasuredBounds, MPCFailure,
                         active_only, check_arguments, finite_result, warm_solver,
                         worst_violation)
 from .rti import CONVEXIFY, RealTimeIteration
@@ -51,7 +53,8 @@ class MPC:
         plan's values.
     transcription : Transcription
         ``MultipleShooting(N=20, integrator="rk4")``, say.
-    solver : {"ipopt", "fatrop", "sqpmethod"}
+    solver : {"ipopt", "fatrop", "sqpmethod"} or Solver
+        A registered name or a `Solver` object (as for `OCP.solve`).
     solver_options : dict, optional
         As for `OCP.solve`; they apply to every call.
     sampling_time : float, optional
@@ -95,7 +98,7 @@ class MPC:
     guess : Solution or dict, optional
         Initial guess of the first (cold) solve of a run; default: the straight line from
         the measured state to the OCP's final state.
-    cold_solver : {"ipopt", "sqpmethod"}, optional
+    cold_solver : {"ipopt", "sqpmethod"} or Solver, optional
         Solver of the cold solves (the first call of a run), when not `solver`: with
         ``real_time=True``, ``"ipopt"`` gives the single SQP steps a converged start.
         Needs the same NLP layout as `solver` (not fatrop with another).
@@ -144,7 +147,7 @@ class MPC:
         self,
         ocp: OCP,
         transcription: Transcription,
-        solver: str = "ipopt",
+        solver: str | Solver = "ipopt",
         solver_options: Mapping[str, Any] | None = None,
         *,
         sampling_time: float | None = None,
@@ -155,7 +158,7 @@ class MPC:
         time_parameter: str | None = None,
         warm_start: str = "shift",
         guess: Solution | Mapping[str, Any] | None = None,
-        cold_solver: str | None = None,
+        cold_solver: str | Solver | None = None,
         budget_tol: float = 1e-6,
         jit: bool = False,
     ) -> None:
@@ -164,12 +167,15 @@ class MPC:
             raise ValueError(f"`on_failure` must be one of {ON_FAILURE}, got {on_failure!r}")
         if warm_start not in WARM_STARTS:
             raise ValueError(f"`warm_start` must be one of {WARM_STARTS}, got {warm_start!r}")
+        spec = solver_preset(solver)
+        cold_spec = solver_preset(cold_solver) if cold_solver is not None else spec
         if real_time:
-            if solver != "sqpmethod":
-                raise OptionError(f"`real_time` needs solver='sqpmethod', got {solver!r}")
+            if not spec.real_time:
+                raise OptionError(f"`real_time` needs {solver_choices('real_time')}, "
+                                  f"got {spec.name!r}")
             if max_time is not None:
-                raise OptionError("`max_time` needs solver='ipopt' (IPOPT's max_wall_time); "
-                                  "real-time iterations take `max_iter` steps")
+                raise OptionError(f"`max_time` needs {solver_choices('time_option')} (a "
+                                  f"wall-time limit); real-time iterations take `max_iter` steps")
             max_iter = 1 if max_iter is None else max_iter
         if time_parameter is not None:
             if time_parameter not in ocp.parameters:
@@ -208,17 +214,17 @@ class MPC:
         self._shifter = Shifter(nlp.dual_layout())
         self._warm, self._warm_call = self._warm_caller(nlp, max_iter, max_time, jit)
         cold = nlp
-        if cold_solver is not None and cold_solver != solver:
-            cold = build_nlp(ocp, transcription, cold_solver, None, jit=jit,
+        if cold_spec is not spec:
+            cold = build_nlp(ocp, transcription, cold_spec, None, jit=jit,
                              measured_initial=True, start_time=self._start_time)
             if cold.layout[2:] != nlp.layout[2:] or cold.preset.stagewise != nlp.preset.stagewise:
-                raise OptionError(f"`cold_solver` {cold_solver!r} lays the NLP out otherwise "
-                                  f"than {solver!r}; pick one of the same kind")
+                raise OptionError(f"`cold_solver` {cold_spec.name!r} lays the NLP out otherwise "
+                                  f"than {spec.name!r}; pick one of the same kind")
         self._cold_call = wrap_call(PinnedCall(cold.solver), cold.scaling)
         # An interior point's multipliers of inactive constraints are tiny, not zero; an SQP
         # active-set QP started from them takes every bound as active (the first warm step
         # of P3 with real-time iterations: 26 ms against 0.6 ms).
-        self._sqp_after_ip = nlp.preset.plugin == "sqpmethod" and cold.preset.plugin != "sqpmethod"
+        self._sqp_after_ip = nlp.preset.active_set and not cold.preset.active_set
         self.build_time += time.perf_counter() - t0
         self._sizes = nlp.sizes()
         self._transcription_repr = repr(transcription)
@@ -346,9 +352,7 @@ class MPC:
         except RuntimeError as exc:
             error = str(exc).strip().splitlines()[-1] if str(exc).strip() else "error"
         solve_time = time.perf_counter() - t0
-        status = stats.get("return_status", "exception" if error else "unknown")
-        if not isinstance(status, str):
-            status = str(stats.get("unified_return_status", status))
+        status = self.nlp.preset.status(stats, "exception" if error else "unknown")
         # A NaN or inf anywhere (fatrop's NaN-safe cost sentinel included) is never success.
         finite = res is not None and finite_result(res)
         worst = worst_violation(res, bounds) if finite else float("nan")
@@ -356,7 +360,7 @@ class MPC:
         # A warm re-plan stopped by its budget: applied if its iterate is feasible (always
         # in real-time mode), else a failure.
         budget = (finite and error is None and not converged and caller is self._warm_call
-                  and (status in LIMITED or stats.get("unified_return_status") in LIMITED)
+                  and self.nlp.preset.is_limited(stats)
                   and (self.real_time or worst <= self.budget_tol))
         ok = converged or budget
         if budget:
@@ -414,5 +418,5 @@ class MPC:
         return self._plan
 
     def __repr__(self) -> str:
-        return (f"MPC({self.transcription!r}, solver={self.solver!r}, "
+        return (f"MPC({self.transcription!r}, solver={self.nlp.preset.name!r}, "
                 f"sampling_time={self.sampling_time:g})")

@@ -17,34 +17,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._validation import check_bool, check_int, check_positive
-from ..errors import OptionError
-from ..ocp.nlp.built import NLP, WARM_OPTIONS, _derivative_options
+from ..ocp.nlp.built import NLP
+from ..ocp.solvers.base import derivative_options
+from ..ocp.solvers.registry import budget_options
 from ..ocp.solvers.sanitize import all_finite
 
-__all__ = ["MPCFailure", "ON_FAILURE", "WARM_STARTS", "LIMITED", "MPC_WARM_OPTIONS",
-           "IPOPT_WARM_MU_PER_TOL", "MeasuredBounds", "warm_solver", "active_only",
-           "finite_result", "worst_violation", "check_arguments"]
+__all__ = ["MPCFailure", "ON_FAILURE", "WARM_STARTS", "MeasuredBounds", "warm_solver",
+           "active_only", "finite_result", "worst_violation", "check_arguments"]
 
 #: What `MPC` applies when a re-plan fails.
 ON_FAILURE = ("shift", "iterate", "raise")
 #: How `MPC` starts a re-plan from the last plan.
 WARM_STARTS = ("shift", "primal", "cold")
-#: sqpmethod's, IPOPT's and fatrop's statuses for a spent iteration or time budget.
-LIMITED = ("Maximum_Iterations_Exceeded", "Maximum_WallTime_Exceeded",
-           "Maximum_CpuTime_Exceeded", "SOLVER_RET_LIMITED")
-# Warm-start settings of the re-plans over `ocpkit.ocp.nlp.built.WARM_OPTIONS`. fatrop, which
-# takes no multipliers, with a barrier parameter of 1e-4 rather than 1e-6 on the P3 MPC in
-# wind: 648 iterations in 99 re-plans against 797, at most 27 a step against 68 (95th
-# percentile of the step time 6 ms against 18 ms), the median 5 iterations against 4.
-MPC_WARM_OPTIONS = {"fatrop": {"mu_init": 1e-4}}
-# IPOPT re-plans start at the barrier parameter they end at, a tenth of the tolerance
-# (1e-9 at the default 1e-8), rather than `WARM_OPTIONS`' 1e-6: the barrier problem need not
-# be solved at 1e-6 first. P3 MPC in wind, 99 re-plans: median 2 iterations against 3
-# (never fewer than 3 at 1e-6, 1e-7 or 1e-8), median step 1.48 ms against 1.75 with jit;
-# the same closed loop (final error 0.162, closest approach 3.092 m), no failed step.
-IPOPT_WARM_MU_PER_TOL = 0.1
-
-
 @dataclass(frozen=True)
 class MPCFailure:
     """One failed re-plan.
@@ -93,21 +77,6 @@ def check_arguments(ocp: Any, sampling_time: Any, max_iter: Any, max_time: Any,
     check_bool(jit, "jit")
 
 
-def _budget_options(plugin: str, max_iter: int | None, max_time: float | None) -> dict:
-    out: dict[str, Any] = {}
-    if max_iter is not None:
-        if plugin == "sqpmethod":
-            out["max_iter"] = max_iter
-        else:
-            out[plugin] = {"max_iter": max_iter}
-    if max_time is not None:
-        if plugin != "ipopt":
-            raise OptionError(f"`max_time` needs solver='ipopt' (IPOPT's max_wall_time); "
-                              f"{plugin} has no time limit: use `max_iter`")
-        out.setdefault("ipopt", {})["max_wall_time"] = max_time
-    return out
-
-
 def _merge(base: dict, extra: Mapping) -> dict:
     out = dict(base)
     for k, v in extra.items():
@@ -123,17 +92,20 @@ def active_only(lam: NDArray[np.float64], rtol: float = 1e-6) -> NDArray[np.floa
 
 
 def warm_solver(nlp: NLP, max_iter: int | None, max_time: float | None) -> ca.Function:
-    """A second instance of `nlp`'s solver for warm re-plans: warm-start settings under the
-    user's options, the budget over them (IPOPT reuses the first instance's derivatives)."""
-    plugin = nlp.preset.plugin
-    warm = {plugin: {**WARM_OPTIONS.get(plugin, {}), **MPC_WARM_OPTIONS.get(plugin, {})}}
-    if plugin == "ipopt":
-        tol = float(nlp.options.get("ipopt", {}).get("tol", 1e-8))
-        warm[plugin]["mu_init"] = IPOPT_WARM_MU_PER_TOL * tol
+    """A second instance of `nlp`'s solver for warm re-plans: the solver's warm-start and
+    re-plan settings (`Solver.warm_options`, `Solver.mpc_warm_options`, the barrier
+    parameter `Solver.mpc_mu_per_tol` times its tolerance) under the user's options, the
+    budget over them (`Solver.iteration_option`, `Solver.time_option`), with the first
+    instance's derivative functions where the solver takes them (`Solver.warm_derivatives`)."""
+    spec = nlp.preset
+    plugin = spec.plugin
+    warm = {plugin: {**spec.warm_options, **spec.mpc_warm_options}}
+    if spec.mpc_mu_per_tol is not None:
+        tol = float(nlp.options.get(plugin, {}).get("tol", 1e-8))
+        warm[plugin]["mu_init"] = spec.mpc_mu_per_tol * tol
     opts = _merge(warm if warm[plugin] else {}, nlp.options)
-    opts = _merge(opts, _budget_options(plugin, max_iter, max_time))
-    if plugin == "ipopt":
-        opts.update(_derivative_options(nlp.solver))
+    opts = _merge(opts, budget_options(spec, max_iter, max_time))
+    opts.update(derivative_options(nlp.solver, spec.warm_derivatives))
     return ca.nlpsol(nlp.solver.name() + "_mpc", plugin, nlp.source, opts)
 
 

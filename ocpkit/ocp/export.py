@@ -20,6 +20,8 @@ import numpy as np
 
 from .._validation import check_bool
 from ..errors import OptionError
+from .solvers.base import Solver
+from .solvers.registry import CODEGEN_SOLVER, SOLVERS, registered
 from .solvers.scaling import MAX_GRADIENT, MIN_SCALE
 
 if TYPE_CHECKING:
@@ -27,14 +29,14 @@ if TYPE_CHECKING:
 
 __all__ = ["to_function", "generate_c", "CODEGEN_SOLVERS"]
 
-#: Solvers whose ``nlpsol`` CasADi turns into self-contained C.
-CODEGEN_SOLVERS = ("sqpmethod",)
+#: Solvers whose ``nlpsol`` CasADi turns into self-contained C (`Solver.codegen_options`).
+CODEGEN_SOLVERS = registered("codegen_options")
 
 
 def to_function(
     ocp: Any,
     transcription: "Transcription",
-    solver: str = "sqpmethod",
+    solver: str | Solver = CODEGEN_SOLVER,
     solver_options: Mapping[str, Any] | None = None,
     *,
     name: str = "ocp_plan",
@@ -47,7 +49,8 @@ def to_function(
     ----------
     ocp : OCP
     transcription : Transcription
-    solver : {"sqpmethod", "ipopt", "fatrop"}
+    solver : {"sqpmethod", "ipopt", "fatrop"} or Solver
+        A registered name or a `Solver`.
     solver_options : dict, optional
         As for `OCP.solve`.
     name : str, optional
@@ -151,7 +154,8 @@ def generate_c(
     measured_initial: bool | None = None,
     with_header: bool = True,
 ) -> Path:
-    """Write the plan function (`to_function`, solver ``sqpmethod`` with ``qrqp``) as C.
+    """Write the plan function (`to_function`, solver ``sqpmethod`` with ``qrqp``: the
+    first registered solver with `Solver.codegen_options`, under them) as C.
 
     Parameters
     ----------
@@ -184,11 +188,12 @@ def generate_c(
     if solver_options is not None and not isinstance(solver_options, Mapping):
         raise OptionError(f"`solver_options` must be a dict, got {type(solver_options).__name__}")
     options = dict(solver_options or {})
-    qpsol = options.setdefault("qpsol", "qrqp")
-    if qpsol != "qrqp":
-        raise OptionError(f"`generate_c` needs qpsol='qrqp' (CasADi generates no code for "
-                          f"{qpsol!r}), got {qpsol!r}")
-    fn = to_function(ocp, transcription, "sqpmethod", options, name=name,
+    for key, needed in SOLVERS[CODEGEN_SOLVER].codegen_options.items():
+        got = options.setdefault(key, needed)
+        if got != needed:
+            raise OptionError(f"`generate_c` needs {key}={needed!r} (CasADi generates no code "
+                              f"for {got!r}), got {got!r}")
+    fn = to_function(ocp, transcription, CODEGEN_SOLVER, options, name=name,
                      with_guess=with_guess, measured_initial=measured_initial)
     folder = Path(directory)
     folder.mkdir(parents=True, exist_ok=True)

@@ -31,6 +31,8 @@ from .refine import Refinement
 from .statement.relations import Rows, check_symbols, parse_relations
 from .solution.sampling import attach_sampling
 from .solution.solution import Solution
+from .solvers.base import Solver
+from .solvers.registry import CODEGEN_SOLVER
 from .statement.terms import Terms, build_spec, scalar_expression
 from .statement.spec import ProblemSpec
 from .transcriptions.base import Transcription
@@ -310,11 +312,11 @@ class OCP:
     def _bounded_states(self) -> tuple[int, ...]:
         return tuple(int(i) for i in np.nonzero(np.isfinite(self._x_lb) | np.isfinite(self._x_ub))[0])
 
-    def _key(self, transcription: Transcription, solver: str, options: dict, jit: bool) -> tuple:
+    def _key(self, transcription: Transcription, solver: Solver, options: dict, jit: bool) -> tuple:
         return (self._version, transcription.key(), solver, repr(sorted(options.items())),
                 self.horizon if not self.horizon.free else "free", self._bounded_states(), jit)
 
-    def build(self, transcription: Transcription, solver: str = "ipopt",
+    def build(self, transcription: Transcription, solver: str | Solver = "ipopt",
               solver_options: Mapping[str, Any] | None = None, *, jit: bool = False,
               measured_initial: bool = False) -> NLP:
         """Build (or fetch the cached) NLP for `transcription` and `solver`.
@@ -328,7 +330,7 @@ class OCP:
         return build_nlp(self, transcription, solver, solver_options, jit=jit,
                          measured_initial=measured_initial)
 
-    def to_function(self, transcription: Transcription, solver: str = "sqpmethod",
+    def to_function(self, transcription: Transcription, solver: str | Solver = CODEGEN_SOLVER,
                     solver_options: Mapping[str, Any] | None = None, **kwargs: Any) -> ca.Function:
         """The plan as a ``casadi.Function`` ``(x0, p) -> (u0, X, U, tf)``; see `ocpkit.ocp.export`."""
         from .export import to_function
@@ -357,7 +359,7 @@ class OCP:
     def solve(
         self,
         transcription: Transcription,
-        solver: str = "ipopt",
+        solver: str | Solver = "ipopt",
         solver_options: Mapping[str, Any] | None = None,
         guess: Solution | Mapping[str, Any] | None = None,
         *,
@@ -370,7 +372,9 @@ class OCP:
         ----------
         transcription : Transcription
             ``MultipleShooting(N=50)``, say.
-        solver : {"ipopt", "fatrop", "sqpmethod"}
+        solver : {"ipopt", "fatrop", "sqpmethod"} or Solver
+            A registered name (`ocpkit.ocp.SOLVERS`) or a `Solver` object of one's own
+            (`ocpkit.ocp.solvers.base`), used without registering it.
         solver_options : dict, optional
             Options checked against the solver's option names (see `ocpkit.ocp.solvers.registry`).
         guess : Solution or dict, optional

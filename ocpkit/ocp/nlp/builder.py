@@ -8,7 +8,7 @@ current numbers (bounds, boundary values, guesses) into the solver's inputs, so 
 with new values builds nothing.
 
 Why not ``casadi.Opti``: Opti assembles in MX and adds per-solve overhead (about 15 ms for
-P1 against about 5 ms for a direct ``nlpsol`` call, see PERFORMANCE.md); SX assembly here is
+P1 against about 5 ms for a direct ``nlpsol`` call); SX assembly here is
 expanded by construction, keeps a name for every constraint row, and lays out stages for
 fatrop. The vocabulary (variables, ``subject_to``, parameters) is Opti's.
 """
@@ -23,6 +23,7 @@ import casadi as ca
 import numpy as np
 
 from .built import NLP
+from ..solvers.base import Solver
 from ..solvers.quiet import build_nlpsol
 from ..solvers.scaling import solver_problem
 
@@ -122,10 +123,12 @@ class NLPBuilder:
         self.f = self.f + expr
 
     def finish(
-        self, X: ca.SX, U: ca.SX, tf: ca.SX, *, plugin: str, options: dict, name: str,
-        nx: int, nu: int, equality_flags: bool = False, jit: bool = False,
+        self, X: ca.SX, U: ca.SX, tf: ca.SX, *, solver: Solver, options: dict, name: str,
+        nx: int, nu: int, jit: bool = False,
     ) -> "NLP":
-        """Order everything by stage, build the ``nlpsol`` and the index maps."""
+        """Order everything by stage, build the ``nlpsol`` of `solver` (a `Solver`: its
+        plugin, equality flags, NaN-safe and scaled cost) and the index maps."""
+        spec = solver
         order = sorted(range(len(self.vars)), key=lambda i: (self.vars[i].stage, self.vars[i].prio, i))
         blocks = [self.vars[i] for i in order]
         corder = sorted(range(len(self.cons)), key=lambda i: (self.cons[i].stage, self.cons[i].prio, i))
@@ -134,10 +137,10 @@ class NLPBuilder:
         g = ca.vertcat(*[c.expr for c in cblocks]) if cblocks else self.sym(0, 1)
         maps = _IndexMaps.from_blocks(blocks, cblocks, nx, nu)
         opts = dict(options)
-        if equality_flags:
+        if spec.equality_flags:
             opts["equality"] = [bool(e) for e in maps.equality]
-        problem, scaling = solver_problem(w, self.f, g, self.p, plugin)
-        solver = build_nlpsol(name, plugin, problem, opts)
+        problem, scaling = solver_problem(w, self.f, g, self.p, spec)
+        solver = build_nlpsol(name, spec, problem, opts)
         source = problem
         if jit:
             from ..._casadi.jit import compiled_source
@@ -145,7 +148,7 @@ class NLPBuilder:
             library = compiled_source(solver, name)
             if library is not None:
                 try:
-                    solver, source = build_nlpsol(name, plugin, library, opts), library
+                    solver, source = build_nlpsol(name, spec, library, opts), library
                 except RuntimeError as exc:  # a library without the functions, say
                     warnings.warn(f"jit=True: the compiled library cannot be used "
                                   f"({str(exc).strip().splitlines()[-1][:200]}); using "

@@ -1,7 +1,7 @@
 """`NLP`: a built nonlinear program, the solver call and what a solution is read back with.
 
 `NLPBuilder.finish` (`ocpkit.ocp.nlp.builder`) returns one: the CasADi ``nlpsol`` built once, its
-warm-start instance (made on demand with `WARM_OPTIONS`), the trajectory map and the index
+warm-start instance (made on demand with `Solver.warm_options`), the trajectory map and the index
 maps that turn an OCP's current numbers into the solver's inputs, so a re-solve with new
 values builds nothing.
 """
@@ -15,47 +15,12 @@ import casadi as ca
 import numpy as np
 
 from ..._casadi.fastcall import BufferedCall
+from ..solvers.base import derivative_options
 from ..solvers.quiet import build_nlpsol, no_banner
 from ..solvers.repeatable import fresh_instance, needs_fresh_instance
 from ..solvers.scaling import wrap_call
 
-__all__ = ["NLP", "WARM_OPTIONS"]
-
-# Settings for a warm start from a nearby solution. IPOPT: start at the given point and
-# multipliers, pushed only slightly off the bounds, with a small barrier parameter. fatrop
-# (which takes no multipliers from CasADi): a small barrier parameter. 1e-6, two decades
-# above the tolerance, was the best of 1e-4 ... 1e-8 on P1 (alpha 1 -> 0.5 ... 3) and the P3
-# plan (weight 1 -> 0.7 ... 2), never worse and reaching the same optimum as a cold solve;
-# P1 after alpha 1 -> 1.2: IPOPT 3 iterations (14 cold), fatrop 5 (11 at its default).
-WARM_OPTIONS = {
-    "ipopt": {
-        "warm_start_init_point": "yes",
-        "mu_init": 1e-6,
-        "warm_start_bound_push": 1e-6,
-        "warm_start_bound_frac": 1e-6,
-        "warm_start_slack_bound_push": 1e-6,
-        "warm_start_slack_bound_frac": 1e-6,
-        "warm_start_mult_bound_push": 1e-6,
-    },
-    "fatrop": {"mu_init": 1e-6},
-}
-
-_DERIVATIVES = {"nlp_grad_f": "grad_f", "nlp_jac_g": "jac_g", "nlp_hess_l": "hess_lag"}
-
-
-def _derivative_options(solver: ca.Function) -> dict[str, ca.Function]:
-    """The derivative functions `solver` generated, as options for another IPOPT instance.
-
-    A second instance of the same NLP would otherwise differentiate and build them again
-    (P1 at N = 50: 12 ms, against 5 ms with them given).
-    """
-    out = {}
-    for name, option in _DERIVATIVES.items():
-        try:
-            out[option] = solver.get_function(name)
-        except RuntimeError:  # not generated (a quasi-Newton Hessian has no hess_l)
-            continue
-    return out
+__all__ = ["NLP"]
 
 
 @dataclass
@@ -126,20 +91,21 @@ class NLP:
         parameter first walks away from it; the warm instance starts with a small one
         (and, for IPOPT, from the given multipliers, which IPOPT ignores unless
         ``warm_start_init_point`` is set). These options are fixed when a solver is
-        created, hence a second instance. SQP takes the multipliers as they are.
+        created, hence a second instance (`Solver.warm_options`; none: SQP takes the
+        multipliers as they are).
         """
-        warm = WARM_OPTIONS.get(self.preset.plugin)
-        if warm is None:
+        spec = self.preset
+        if not spec.warm_options:
             return self.solver
         if self._warm is None:
-            plugin = self.preset.plugin
+            plugin = spec.plugin
             opts = dict(self.options)
-            inner = dict(warm)
+            inner = dict(spec.warm_options)
             inner.update(opts.get(plugin, {}))
             opts[plugin] = inner
-            if plugin == "ipopt":  # reuse the derivative functions the main instance made
-                opts.update(_derivative_options(self.solver))
-            self._warm = build_nlpsol(self.solver.name() + "_warm", plugin, self.source, opts)
+            # reuse the derivative functions the main instance made
+            opts.update(derivative_options(self.solver, spec.warm_derivatives))
+            self._warm = build_nlpsol(self.solver.name() + "_warm", spec, self.source, opts)
         return self._warm
 
     def call(self, inputs: dict[str, np.ndarray], *, warm: bool = False) -> tuple[dict, dict]:
@@ -161,12 +127,12 @@ class NLP:
         """
         solver = self.warm_solver() if warm else self.solver
         caller = self._calls.get(warm)
-        if self.preset is not None and needs_fresh_instance(self.preset.plugin, self.options):
-            solver = fresh_instance(solver, self.source, self.options)  # see repeatable.py
-            caller = None
+        if self.preset is not None and needs_fresh_instance(self.preset, self.options):
+            solver = fresh_instance(solver, self.source, self.options, self.preset)
+            caller = None  # see repeatable.py
         if caller is None or caller.fn is not solver:
             caller = self._calls[warm] = wrap_call(BufferedCall(solver), self.scaling)
-            with no_banner(self.preset is not None and self.preset.plugin == "sqpmethod"):
+            with no_banner(self.preset is not None and self.preset.banner):
                 return caller(inputs)  # the first call makes the call memory (and qpOASES)
         return caller(inputs)
 

@@ -81,13 +81,13 @@ def _check_stagewise_time(ocps, prefixes) -> None:
                 f"cannot be laid out stage-wise (fatrop); use solver='ipopt'")
 
 
-def assemble(traj, transcriptions, solver: str, solver_options) -> BuiltTrajectory:
+def assemble(traj, transcriptions, solver, solver_options) -> BuiltTrajectory:
     """Build the trajectory's NLP (see the module docstring)."""
     t_start = time.perf_counter()
     preset = solver_preset(solver)
     suggested: dict = {}
     for tr in transcriptions:
-        suggested.update(tr.solver_defaults(preset.name))
+        suggested.update(tr.solver_defaults(preset))
     options = resolve_options(preset, solver_options, suggested=suggested)
     ocps, prefixes = traj.phases, traj._prefixes()
     if preset.stagewise:
@@ -208,8 +208,8 @@ def _solver(w, f, g, p, preset, options: dict, eq: np.ndarray) -> NLP:
     opts = dict(options)
     if preset.equality_flags:
         opts["equality"] = [bool(e) for e in eq]
-    problem, scaling = solver_problem(w, f, g, p, preset.plugin)
-    solver = build_nlpsol("trajectory", preset.plugin, problem, opts)
+    problem, scaling = solver_problem(w, f, g, p, preset)
+    solver = build_nlpsol("trajectory", preset, problem, opts)
     maps = SimpleNamespace(nw=int(w.numel()), ng=int(g.numel()))
     nlp = NLP(solver=solver, traj=None, maps=maps, w=w, g=g, f=f, p=p, options=opts,
               source=problem, scaling=scaling)

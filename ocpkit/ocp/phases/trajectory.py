@@ -41,6 +41,7 @@ from ..._validation import call_user
 from ...dynamics.model import Named
 from ...errors import OCPDefinitionError
 from ..session.diagnostics import VIOLATION_TOL, make_solution
+from ..solvers.base import Solver
 from ..solvers.sanitize import restore_nonfinite
 from .assembly import BuiltTrajectory, assemble
 from .guess import linked_guesses
@@ -162,7 +163,7 @@ class Trajectory:
         return list(transcription)
 
     def build(self, transcription: Transcription | Sequence[Transcription],
-              solver: str = "ipopt",
+              solver: str | Solver = "ipopt",
               solver_options: Mapping[str, Any] | None = None) -> BuiltTrajectory:
         """Build (or fetch the cached) NLP of all phases."""
         trs = self._transcriptions(transcription)
@@ -180,7 +181,7 @@ class Trajectory:
 
     # -- solving --------------------------------------------------------------------------
     def solve(self, transcription: Transcription | Sequence[Transcription],
-              solver: str = "ipopt", solver_options: Mapping[str, Any] | None = None,
+              solver: str | Solver = "ipopt", solver_options: Mapping[str, Any] | None = None,
               guess: TrajectorySolution | Sequence[Any] | None = None) -> TrajectorySolution:
         """Transcribe (once) and solve all phases as one NLP.
 
@@ -188,7 +189,8 @@ class Trajectory:
         ----------
         transcription : Transcription or list of Transcription
             One for every phase, or one per phase.
-        solver : {"ipopt", "fatrop", "sqpmethod"}
+        solver : {"ipopt", "fatrop", "sqpmethod"} or Solver
+            A registered name (`ocpkit.ocp.SOLVERS`) or a `Solver` object.
         solver_options : dict, optional
         guess : TrajectorySolution or list, optional
             A previous solution of this trajectory (primal and dual values: a warm start)

@@ -23,6 +23,7 @@ from ..transcriptions.globals import fill_start
 from .guess import Guess, repair_guess, resolve_guess
 from ..nlp.builder import NLP, NLPBuilder
 from ..solution.solution import Solution
+from ..solvers.base import Solver
 from ..solvers.registry import resolve_options, solver_preset
 from ..statement.spec import ProblemSpec
 from ..transcriptions.base import Transcription
@@ -30,10 +31,11 @@ from ..transcriptions.base import Transcription
 __all__ = ["build", "start_point", "other_mesh_duals", "repaired_guess"]
 
 
-def build(ocp: Any, transcription: Transcription, solver: str = "ipopt",
+def build(ocp: Any, transcription: Transcription, solver: str | Solver = "ipopt",
           solver_options: Mapping[str, Any] | None = None, *, jit: bool = False,
           measured_initial: bool = False, start_time: bool = False) -> NLP:
-    """Build (or fetch the cached) NLP for `transcription` and `solver`.
+    """Build (or fetch the cached) NLP for `transcription` and `solver` (a registered name
+    or a `Solver`).
 
     With ``jit=True`` the NLP's functions are compiled by the system C compiler and
     cached on disk (`ocpkit._casadi.jit`); without a compiler this warns and falls back.
@@ -57,14 +59,14 @@ def build(ocp: Any, transcription: Transcription, solver: str = "ipopt",
         return nlp
     preset = solver_preset(solver)
     options = resolve_options(preset, solver_options,
-                              suggested=transcription.solver_defaults(preset.name))
+                              suggested=transcription.solver_defaults(preset))
     if preset.stagewise and not transcription.stagewise_capable:
         raise OCPDefinitionError(
             f"{preset.name} needs a stage-wise NLP (states as variables at every node); "
             f"{type(transcription).__name__} has none. Use MultipleShooting or "
             f"DirectCollocation with {preset.name}, or solver='ipopt'."
         )
-    key = ocp._key(transcription, solver, options, bool(jit)) + (bool(measured_initial),)
+    key = ocp._key(transcription, preset, options, bool(jit)) + (bool(measured_initial),)
     if start_time:
         key = key + ("start time",)
     nlp = ocp._cache.get(key)
@@ -83,9 +85,8 @@ def build(ocp: Any, transcription: Transcription, solver: str = "ipopt",
     if start_time:
         builder.p = ca.vertcat(p, builder.t0)
     nlp = builder.finish(
-        X, U, tf, plugin=preset.plugin, options=options, name=f"ocp_{transcription.name}",
-        nx=ocp.model.nx, nu=ocp.model.nu, equality_flags=preset.equality_flags,
-        jit=bool(jit),
+        X, U, tf, solver=preset, options=options, name=f"ocp_{transcription.name}",
+        nx=ocp.model.nx, nu=ocp.model.nu, jit=bool(jit),
     )
     nlp.key, nlp.spec, nlp.transcription, nlp.preset = key, spec, transcription, preset
     nlp.warm_solver()  # built now, so that a warm start builds nothing

@@ -103,7 +103,7 @@ def make_solution(ocp: SolvedStatement, nlp: "NLP", res: dict | None, stats: dic
         w = np.asarray(res["x"]).ravel()
         g = np.asarray(res["g"]).ravel()
         cost = float(np.asarray(res["f"]).reshape(-1)[0])
-        if nlp.preset is not None and nlp.preset.plugin == "fatrop":  # its NaN sentinel
+        if nlp.preset is not None and nlp.preset.nan_sentinel:  # its NaN-safe cost
             g, cost = restore_nonfinite(g), float(restore_nonfinite(np.array([cost]))[0])
         lam_x = np.asarray(res["lam_x"]).ravel()
         lam_g = np.asarray(res["lam_g"]).ravel()
@@ -138,9 +138,8 @@ def make_solution(ocp: SolvedStatement, nlp: "NLP", res: dict | None, stats: dic
         worst = float("inf")
     finite = res is not None and bool(np.isfinite(cost) and np.isfinite(worst))
     success = bool(stats.get("success", False)) and error is None and finite
-    status = stats.get("return_status", "exception" if error else "unknown")
-    if not isinstance(status, str):  # fatrop returns a number; its unified status is a word
-        status = str(stats.get("unified_return_status", status))
+    # a solver that returns a number (fatrop) has its unified status, a word
+    status = nlp.preset.status(stats, "exception" if error else "unknown")
     if res is not None and not finite:  # whatever the solver said
         status = NAN_STATUS
     if error is not None:

@@ -107,7 +107,7 @@ class _Guard:
                                ["x", "p", "lam_f", "lam_g"], ["f", "g", "grad_gamma_x"])
         self.grad = _Eval(grad, "grad_gamma_x")
         self.hess = None
-        if nlp.preset is not None and nlp.preset.plugin == "fatrop":
+        if nlp.preset is not None and nlp.preset.guard_hessian:  # `Solver.guard_hessian`
             try:
                 self.hess = _Eval(nlp.solver.get_function("nlp_hess_l"), None)
             except RuntimeError:

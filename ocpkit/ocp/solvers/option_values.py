@@ -11,7 +11,8 @@ wrong one raises `OptionError` naming the option and what it takes, instead of a
 - IPOPT's options: IPOPT itself, on a one-variable problem built with the user's IPOPT
   options and its output captured: IPOPT's documented range or list of settings is the
   message.
-- fatrop's options (not listed by CasADi): the same rules for limits and tolerances.
+- Options of a plugin CasADi does not list (fatrop's): the same rules for limits and
+  tolerances.
 """
 
 from __future__ import annotations
@@ -24,14 +25,17 @@ import re
 import sys
 import tempfile
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
 
 from ...errors import OptionError
 
-__all__ = ["check_option_values"]
+if TYPE_CHECKING:
+    from .base import Solver
+
+__all__ = ["check_option_values", "ipopt_reason"]
 
 _INTEGER = (int, np.integer)
 _REAL = (int, float, np.integer, np.floating)
@@ -118,7 +122,7 @@ def _ipopt_try(options: Mapping[str, Any]) -> tuple[str | None, str]:
     return error, buffer.getvalue() + text
 
 
-def _ipopt_reason(options: Mapping[str, Any]) -> str | None:
+def ipopt_reason(options: Mapping[str, Any]) -> str | None:
     """Why IPOPT rejects `options` (its own words, naming the option), or None."""
     for name, value in options.items():
         if not isinstance(value, (str, bool, np.bool_) + _REAL):
@@ -141,32 +145,32 @@ def _ipopt_reason(options: Mapping[str, Any]) -> str | None:
     return error.strip().splitlines()[-1]
 
 
-def check_option_values(plugin: str, opts: Mapping[str, Any], user: Mapping[str, Any],
-                        solver: str) -> None:
+def check_option_values(solver: "Solver", opts: Mapping[str, Any],
+                        user: Mapping[str, Any]) -> None:
     """Raise `OptionError` for a value of the user's options that the solver cannot take.
 
     Parameters
     ----------
-    plugin : str
-        The ``nlpsol`` plugin.
+    solver : Solver
+        The solver (its plugin, its name for messages and its own value check,
+        `Solver.check_values`).
     opts : mapping
         The merged options (defaults and the user's), as given to ``casadi.nlpsol``.
     user : mapping
         The user's options alone, in the same nested form (only these are checked, so a
         default is never blamed).
-    solver : str
-        The solver's name, for messages.
     """
+    plugin = solver.plugin
     for name, value in user.items():
         if name == plugin:
             continue
-        _check_casadi(plugin, name, value, solver)
+        _check_casadi(plugin, name, value, solver.name)
     inner = user.get(plugin)
     if not inner:
         return
     for name, value in inner.items():
-        _range_rule(name, value, solver)
-    if plugin == "ipopt":
-        reason = _ipopt_reason(inner)
+        _range_rule(name, value, solver.name)
+    if solver.check_values is not None:
+        reason = solver.check_values(inner)
         if reason is not None:
-            raise OptionError(f"{solver} {reason}")
+            raise OptionError(f"{solver.name} {reason}")

@@ -2,7 +2,7 @@
 
 qpOASES prints its copyright notice (ten lines, through CasADi to ``sys.stdout``) every
 time a QP solver object is created, whatever its ``printLevel``: sqpmethod creates them
-when it is built and again for each new call memory (the first call through a buffer).
+(`Solver.banner`) when it is built and again for each new call memory (the first call through a buffer).
 `no_banner` captures what is printed meanwhile and passes on everything else, so a user
 who asks for output (``print_header=True``, say) still gets it.
 """
@@ -14,9 +14,12 @@ import io
 import re
 import sys
 from collections.abc import Iterator
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
+
+if TYPE_CHECKING:
+    from .base import Solver
 
 __all__ = ["build_nlpsol", "no_banner", "strip_banner"]
 
@@ -48,7 +51,8 @@ def no_banner(active: bool = True) -> Iterator[None]:
             sys.stdout.write(rest)
 
 
-def build_nlpsol(name: str, plugin: str, source: Any, options: dict) -> ca.Function:
-    """``casadi.nlpsol(name, plugin, source, options)``, quiet about qpOASES's banner."""
-    with no_banner(plugin == "sqpmethod"):
-        return ca.nlpsol(name, plugin, source, options)
+def build_nlpsol(name: str, solver: "Solver", source: Any, options: dict) -> ca.Function:
+    """``casadi.nlpsol(name, solver.plugin, source, options)``, quiet about qpOASES's banner
+    for a solver that prints it (`Solver.banner`)."""
+    with no_banner(solver.banner):
+        return ca.nlpsol(name, solver.plugin, source, options)

@@ -18,7 +18,7 @@ NaN in the constraints (the dynamics) mid-solve: fatrop's backtracking line sear
 trial point whose constraints cannot be evaluated, but its soft restoration step
 (``IpLinesearch::try_soft_resto_step``) does not check, accepted such a point and then
 spun in the inertia correction. ocpkit turns that step off by default
-(``soft_rest_pd_error_reduction_factor = 0``, `ocpkit.ocp.solvers.registry`; fatrop then goes
+(``soft_rest_pd_error_reduction_factor = 0``, `ocpkit.ocp.solvers.fatrop`; fatrop then goes
 straight to its regular restoration phase; P1 at N = 50 and 200, P3 at N = 50: same
 iterations and optimum, solve time within 2 %, ``benchmarks/fatrop_soft_resto.py``), and
 such a solve now ends with ``success=False`` in well under a second.

@@ -3,14 +3,16 @@
 IPOPT multiplies the objective by ``s = min(1, 100 / ||grad f(x0)||_inf)`` at the starting
 point (``nlp_scaling_method = gradient-based``, ``nlp_scaling_max_gradient = 100``); fatrop
 solves the problem as given. With stage costs whose gradients are near 1e3 (the quadrotor
-MPC of PERFORMANCE.md: ``100 diag(1, .1, 1, .1, .1, .1)`` on a position error of 10) fatrop
+MPC of the P3 benchmark, `ocpkit.bench.mpc_reference`: ``100 diag(1, .1, 1, .1, .1, .1)``
+on a position error of 10) fatrop
 ran to 2,957 iterations at ``tol = 1e-8`` without converging; with the objective times 0.1
 it took 30 (IPOPT: 30 either way). Here the NLP handed to such a solver minimizes
 ``s * f`` with ``s`` an extra, last entry of its parameter vector, so that `s` is chosen per
 solve from the starting point, as IPOPT does, without a rebuild. `ScaledCall` computes it,
 scales the multipliers passed in, and unscales the objective and multipliers coming out,
 so that everything outside sees the problem as stated. The scale is reported in the
-solver's statistics (``"objective_scale"``, `SolveStats.objective_scale`).
+solver's statistics (``"objective_scale"``, `SolveStats.objective_scale`). Which solvers
+get it: `Solver.scale_objective`.
 """
 
 from __future__ import annotations
@@ -21,12 +23,11 @@ import casadi as ca
 import numpy as np
 
 from ..._casadi.fastcall import BufferedCall
+from .base import Solver
 from .sanitize import sanitized_problem
 
-__all__ = ["ObjectiveScaling", "objective_scaling", "SCALED_PLUGINS", "MAX_GRADIENT"]
+__all__ = ["ObjectiveScaling", "objective_scaling", "MAX_GRADIENT"]
 
-#: Plugins that get the objective scaled by ocpkit (IPOPT scales its own).
-SCALED_PLUGINS = ("fatrop",)
 #: IPOPT's ``nlp_scaling_max_gradient`` and ``nlp_scaling_min_value``.
 MAX_GRADIENT = 100.0
 MIN_SCALE = 1e-8
@@ -61,9 +62,10 @@ class ObjectiveScaling:
 
 
 def objective_scaling(f: ca.SX | ca.MX, w: ca.SX | ca.MX, p: ca.SX | ca.MX,
-                      plugin: str) -> ObjectiveScaling | None:
-    """The `ObjectiveScaling` of an NLP for `plugin`, or None if it scales its own objective."""
-    if plugin not in SCALED_PLUGINS:
+                      solver: Solver) -> ObjectiveScaling | None:
+    """The `ObjectiveScaling` of an NLP for `solver`, or None if it scales its own objective
+    (`Solver.scale_objective` false)."""
+    if not solver.scale_objective:
         return None
     sym = type(w).sym("objective_scale")
     grad = ca.Function("objective_gradient", [w, p], [ca.gradient(f, w)], ["w", "p"], ["g"])
@@ -108,17 +110,18 @@ def wrap_call(caller: BufferedCall,
     return caller if scaling is None else ScaledCall(caller, scaling)
 
 
-def solver_problem(w, f, g, p, plugin: str) -> tuple[dict, "ObjectiveScaling | None"]:
-    """The problem ``{"x", "f", "g", "p"}`` that ``nlpsol`` gets for `plugin`, and its scaling.
+def solver_problem(w, f, g, p, solver: Solver) -> tuple[dict, "ObjectiveScaling | None"]:
+    """The problem ``{"x", "f", "g", "p"}`` that ``nlpsol`` gets for `solver`, and its scaling.
 
-    For fatrop the cost is NaN-safe (`ocpkit.ocp.solvers.sanitize`) and scaled by a last parameter
-    (`objective_scaling`); other plugins get the problem as it is. `NLPBuilder.finish` and
-    the trajectory assembly (`ocpkit.ocp.phases.assembly`) both build their solvers from it.
+    With `Solver.nan_sentinel` (fatrop) the cost is NaN-safe (`ocpkit.ocp.solvers.sanitize`);
+    with `Solver.scale_objective` it is scaled by a last parameter (`objective_scaling`);
+    other solvers get the problem as it is. `NLPBuilder.finish` and the trajectory assembly
+    (`ocpkit.ocp.phases.assembly`) both build their solvers from it.
     """
     problem = {"x": w, "f": f, "g": g, "p": p}
-    if plugin == "fatrop":  # a NaN cost at a trial point is rejected (see sanitize.py)
+    if solver.nan_sentinel:  # a NaN cost at a trial point is rejected (see sanitize.py)
         problem = sanitized_problem(problem)
-    scaling = objective_scaling(f, w, p, plugin)
-    if scaling is not None:  # fatrop scales no objective: it solves ``s * f``
+    scaling = objective_scaling(f, w, p, solver)
+    if scaling is not None:  # the solver scales no objective: it solves ``s * f``
         problem = {**problem, "f": scaling.sym * problem["f"], "p": ca.vertcat(p, scaling.sym)}
     return problem, scaling

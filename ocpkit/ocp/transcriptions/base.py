@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..._validation import check_int
 from ...errors import OCPDefinitionError
+from ..solvers.base import Solver
 from ..statement.spec import ProblemSpec
 from .globals import Globals
 from ..nlp.builder import PRIO_DYNAMICS, PRIO_FINAL, PRIO_INITIAL, PRIO_PATH, NLPBuilder
@@ -83,8 +84,9 @@ class Transcription:
         self.N = check_int(N, "N", 1)
         self.mesh = check_mesh(mesh, self.N)
 
-    def solver_defaults(self, solver: str) -> dict:
-        """Solver options this transcription suggests (the user's options override them)."""
+    def solver_defaults(self, solver: Solver) -> dict:
+        """Solver options this transcription suggests for `solver` (a `Solver`; the user's
+        options override them)."""
         return {}
 
     def key(self) -> tuple:

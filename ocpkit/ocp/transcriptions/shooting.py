@@ -10,6 +10,7 @@ from ...errors import OCPDefinitionError
 from .intervals import check_integrator, dae_interval_function, interval_function
 from .globals import Globals
 from ..nlp.builder import PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
+from ..solvers.base import Solver
 from ..statement.spec import ProblemSpec
 from .base import Transcription
 
@@ -42,12 +43,12 @@ class _Shooting(Transcription):
                 f"(the model has algebraic states {list(spec.model.algebraic_names)}): use "
                 f"integrator='euler', 'rk4' or 'cvodes' (IDAS), or DirectCollocation")
 
-    def solver_defaults(self, solver: str) -> dict:
+    def solver_defaults(self, solver: Solver) -> dict:
         # Exact Hessians through CVODES need second-order sensitivities at every iteration;
         # a quasi-Newton Hessian took P1 from 23 s to 7 s (single shooting), 2.8 s to 1.6 s
         # (multiple shooting) for a few more iterations.
-        if self.integrator == "cvodes" and solver in ("ipopt", "sqpmethod"):
-            return {"hessian_approximation": "limited-memory"}
+        if self.integrator == "cvodes":
+            return dict(solver.quasi_newton)
         return {}
 
     def __repr__(self) -> str:

@@ -1,0 +1,48 @@
+"""fatrop: a structure-exploiting interior point for stage-wise OCPs.
+
+What ocpkit sets around it:
+
+- The NLP laid out stage by stage (``structure_detection = "auto"``), every constraint
+  row flagged as an equality or not, a free final time carried as a state.
+- No soft restoration (``soft_rest_pd_error_reduction_factor = 0``): its trial step skips
+  the evaluation check, so a point with NaN dynamics could be accepted and fatrop then spun
+  forever (`ocpkit.ocp.solvers.sanitize`). P1 at N = 50 and 200, P3 at N = 50: the same
+  iterations and optimum, solve time within 2 % (``benchmarks/fatrop_soft_resto.py``).
+- A NaN-safe cost (`ocpkit.ocp.solvers.sanitize`), the Hessian checked at the start point
+  (`ocpkit.ocp.session.guard`), and the objective scaled by IPOPT's gradient rule, since
+  fatrop scales none of its own (`ocpkit.ocp.solvers.scaling`).
+- Warm starts (fatrop takes no multipliers from CasADi) with a small barrier parameter,
+  1e-6; MPC re-plans with 1e-4: on the P3 MPC in wind 648 iterations in 99 re-plans
+  against 797 at 1e-6, at most 27 a step against 68 (95th percentile of the step time 6 ms
+  against 18 ms), the median 5 iterations against 4. P1 after alpha 1 -> 1.2: 5
+  iterations (11 at fatrop's default).
+"""
+
+from __future__ import annotations
+
+from .base import Solver
+
+__all__ = ["FATROP"]
+
+FATROP = Solver(
+    name="fatrop",
+    plugin="fatrop",
+    description="fatrop: structure-exploiting interior point for stage-wise OCPs",
+    defaults={
+        "print_time": False,
+        "error_on_fail": False,
+        "structure_detection": "auto",
+        "fatrop": {"print_level": 0, "tol": 1e-8, "max_iter": 3000,
+                   "soft_rest_pd_error_reduction_factor": 0.0},
+    },
+    stagewise=True,
+    equality_flags=True,
+    scale_objective=True,
+    nan_sentinel=True,
+    guard_hessian=True,
+    warm_options={"mu_init": 1e-6},
+    mpc_warm_options={"mu_init": 1e-4},
+    iteration_option="fatrop.max_iter",
+    success_statuses=frozenset({"SOLVER_RET_SUCCESS"}),
+    limit_statuses=frozenset({"SOLVER_RET_LIMITED"}),
+)
