@@ -93,16 +93,12 @@ def active_only(lam: NDArray[np.float64], rtol: float = 1e-6) -> NDArray[np.floa
 
 def warm_solver(nlp: NLP, max_iter: int | None, max_time: float | None) -> ca.Function:
     """A second instance of `nlp`'s solver for warm re-plans: the solver's warm-start and
-    re-plan settings (`Solver.warm_options`, `Solver.mpc_warm_options`, the barrier
-    parameter `Solver.mpc_mu_per_tol` times its tolerance) under the user's options, the
+    re-plan settings (`Solver.replan_options`) under the user's options, the
     budget over them (`Solver.iteration_option`, `Solver.time_option`), with the first
     instance's derivative functions where the solver takes them (`Solver.warm_derivatives`)."""
     spec = nlp.preset
     plugin = spec.plugin
-    warm = {plugin: {**spec.warm_options, **spec.mpc_warm_options}}
-    if spec.mpc_mu_per_tol is not None:
-        tol = float(nlp.options.get(plugin, {}).get("tol", 1e-8))
-        warm[plugin]["mu_init"] = spec.mpc_mu_per_tol * tol
+    warm = {plugin: spec.replan_options(nlp.options)}
     opts = _merge(warm if warm[plugin] else {}, nlp.options)
     opts = _merge(opts, budget_options(spec, max_iter, max_time))
     opts.update(derivative_options(nlp.solver, spec.warm_derivatives))

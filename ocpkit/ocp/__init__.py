@@ -7,6 +7,7 @@ from .phases.trajectory import Trajectory, TrajectorySolution
 from .refine import Refinement
 from .transcriptions.shooting import MultipleShooting, SingleShooting
 from .solution.solution import Solution, SolveStats, Violation
+from .solvers.base import Solver
 from .solvers.registry import SOLVERS
 from .transcriptions.base import Transcription
 
@@ -25,4 +26,5 @@ __all__ = [
     "SolveStats",
     "Violation",
     "SOLVERS",
+    "Solver",
 ]

@@ -244,6 +244,16 @@ class Solver:
         inner = options.get(head, {})
         return inner.get(rest, default) if isinstance(inner, Mapping) else default
 
+    def replan_options(self, options: Mapping[str, Any]) -> dict[str, Any]:
+        """Plugin options of an MPC re-plan's instance for a solver built with `options`:
+        `warm_options`, then `mpc_warm_options`, then ``mu_init = mpc_mu_per_tol * tol``
+        (the plugin's ``tol`` in `options`, 1e-8 if not set)."""
+        out = {**thawed(self.warm_options), **thawed(self.mpc_warm_options)}
+        if self.mpc_mu_per_tol is not None:
+            tol = float(self.option_value(options, f"{self.plugin}.tol", 1e-8))
+            out["mu_init"] = self.mpc_mu_per_tol * tol
+        return out
+
     # -- statuses -----------------------------------------------------------------------
     def status(self, stats: Mapping[str, Any], default: str = "unknown") -> str:
         """The return status of a solve as a word (a solver that returns a number has its
