@@ -3,6 +3,7 @@ API; and every registered solver's object complete and true to what its solver d
 
 from __future__ import annotations
 
+import pickle
 from dataclasses import FrozenInstanceError, replace
 
 import numpy as np
@@ -111,6 +112,8 @@ def test_the_registry_and_the_solvers_are_read_only():
         SOLVERS["ipopt"].defaults["print_time"] = True  # type: ignore[index]
     with pytest.raises(OptionError, match=r"unknown `solver` 'toy_ipopt'"):
         p1_ocp().solve(_p1_ms(), solver="toy_ipopt")  # a name is only the registry's
+    again = pickle.loads(pickle.dumps(TOY))  # through plain values: a copy, not the same
+    assert again is not TOY and again.defaults == TOY.defaults and again.name == TOY.name
     with pytest.raises(ValueError, match=r"`Solver.plugin`"):
         Solver(name="bad", plugin="")
     with pytest.raises(ValueError, match="both success and"):

@@ -22,7 +22,7 @@ top-level ``nlpsol`` option, ``"ipopt.max_iter"`` one inside the plugin's own di
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from types import MappingProxyType
 from typing import Any
 
@@ -272,5 +272,15 @@ class Solver:
         """Whether a solver built with `options` keeps state between calls."""
         return self.fresh_instance_when is not None and bool(self.fresh_instance_when(options))
 
+    def __reduce__(self) -> tuple:
+        """Pickled (and deep-copied) through its fields as plain values (a read-only mapping
+        pickles not)."""
+        values = {f.name: thawed(getattr(self, f.name)) for f in fields(self)}
+        return (_rebuilt, (type(self), values))
+
     def __repr__(self) -> str:
         return f"Solver({self.name!r}, plugin={self.plugin!r})"
+
+
+def _rebuilt(cls: type, values: dict[str, Any]) -> Solver:
+    return cls(**values)
