@@ -6,6 +6,7 @@ from __future__ import annotations
 import pickle
 from dataclasses import FrozenInstanceError, replace
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -15,6 +16,7 @@ from ocpkit.dynamics import DoubleIntegrator
 from ocpkit.errors import OptionError
 from ocpkit.ocp import (OCP, SOLVERS, DirectCollocation, MultipleShooting, Solver,
                         Trajectory)
+from ocpkit.ocp.solvers.option_names import NLPSOL_COMMON
 from ocpkit.ocp.solvers.registry import budget_options, resolve_options, solver_preset
 
 P1_TF = 14.6520  # README / homework: MultipleShooting(N=50, integrator="euler")
@@ -128,6 +130,8 @@ def test_every_registered_solver_object_is_complete(name):
     assert isinstance(s, Solver) and s.name == name and solver_preset(name) is s
     assert s.available(), f"this CasADi has no {s.plugin} plugin"
     assert s.description
+    # the option-name table is what this CasADi lists for the plugin
+    assert s.top_options == NLPSOL_COMMON | frozenset(ca.nlpsol_options(s.plugin))
     assert set(s.defaults) - {s.plugin} <= s.top_options  # top-level defaults are options
     if s.plugin_options is not None and s.plugin in s.defaults:
         assert set(s.defaults[s.plugin]) <= s.plugin_options
@@ -175,3 +179,13 @@ def test_a_spent_iteration_budget_is_a_limit_status(name):
     assert not sol.success and sol.status in s.limit_statuses
     assert s.is_limited({"return_status": sol.status})
     assert not s.is_limited({"return_status": next(iter(s.success_statuses))})
+
+
+def test_a_plugin_missing_from_the_option_tables_gets_casadis_own_option_names():
+    if not ca.has_nlpsol("blocksqp"):
+        pytest.skip("this CasADi has no blocksqp plugin")
+    other = Solver(name="toy_blocksqp", plugin="blocksqp")  # no entry in option_names.py
+    assert {"print_time", "max_iter", "qpsol"} <= other.top_options
+    assert resolve_options(other, {"max_iter": 5})["max_iter"] == 5
+    with pytest.raises(OptionError, match=r"unknown toy_blocksqp option 'max_itr'.*'max_iter'"):
+        resolve_options(other, {"max_itr": 5})

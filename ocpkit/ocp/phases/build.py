@@ -67,7 +67,7 @@ def build_phase(ocp, transcription, preset, prefix: str, t0: ca.SX | None) -> Ph
     ----------
     ocp : OCP
     transcription : Transcription
-    preset : SolverPreset
+    preset : Solver
     prefix : str
         Prepended to every row label ("phase 1 (glide): ").
     t0 : casadi.SX or None

@@ -28,7 +28,7 @@ from typing import Any
 
 import casadi as ca
 
-from .option_names import NLPSOL_OPTIONS
+from .option_names import NLPSOL_COMMON, NLPSOL_OPTIONS
 
 __all__ = ["Solver", "frozen", "thawed", "derivative_options", "UNIFIED_LIMITED"]
 
@@ -132,7 +132,9 @@ class Solver:
         Solves active-set QPs: multipliers of inactive constraints must be exactly zero in
         a warm start (an interior point's tiny ones are zeroed first).
     real_time : bool
-        Can run MPC real-time iterations (single SQP steps, `ocpkit.controllers.rti`).
+        Can run MPC real-time iterations (single SQP steps, `ocpkit.controllers.rti`),
+        which read its QP solver from sqpmethod's option names (``qpsol``,
+        ``qpsol_options``, ``convexify_strategy``, ``convexify_margin``).
     iteration_option, time_option : str or None
         Dotted paths of the options that bound the iterations and the wall time of a
         solve; None: no such budget.
@@ -217,11 +219,12 @@ class Solver:
     # -- options ------------------------------------------------------------------------
     @property
     def top_options(self) -> frozenset[str]:
-        """The top-level ``nlpsol`` option names of `plugin`."""
+        """The top-level ``nlpsol`` option names of `plugin` (the table of
+        `ocpkit.ocp.solvers.option_names`, else what this CasADi lists)."""
         known = NLPSOL_OPTIONS.get(self.plugin)
         if known is not None:
             return known
-        return frozenset(ca.nlpsol_options(self.plugin))
+        return NLPSOL_COMMON | frozenset(ca.nlpsol_options(self.plugin))
 
     def available(self) -> bool:
         """Whether this CasADi has the plugin."""

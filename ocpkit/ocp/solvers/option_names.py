@@ -380,6 +380,9 @@ _NLPSOL_COMMON = frozenset(
     )
 )
 
+#: The options every ``nlpsol`` plugin has (``casadi.nlpsol_options`` lists a plugin's own).
+NLPSOL_COMMON = _NLPSOL_COMMON
+
 NLPSOL_OPTIONS = {
     "ipopt": _NLPSOL_COMMON | frozenset(
         (
