@@ -14,8 +14,14 @@ from ocpkit.bench.reference import p1_ocp
 from ocpkit.controllers import MPC
 from ocpkit.dynamics import DoubleIntegrator
 from ocpkit.errors import OptionError
-from ocpkit.ocp import (OCP, SOLVERS, DirectCollocation, MultipleShooting, Solver,
-                        Trajectory)
+from ocpkit.ocp import (
+    OCP,
+    SOLVERS,
+    DirectCollocation,
+    MultipleShooting,
+    Solver,
+    Trajectory,
+)
 from ocpkit.ocp.solvers.option_names import NLPSOL_COMMON
 from ocpkit.ocp.solvers.registry import budget_options, resolve_options, solver_preset
 

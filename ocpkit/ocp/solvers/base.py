@@ -206,9 +206,10 @@ class Solver:
             value = getattr(self, name)
             if value is not None:
                 object.__setattr__(self, name, frozenset(value))
-        if self.success_statuses & self.limit_statuses:
+        both = self.success_statuses & self.limit_statuses
+        if both:
             raise ValueError(f"`Solver` {self.name!r}: a status cannot mean both success and "
-                             f"a spent budget: {sorted(self.success_statuses & self.limit_statuses)}")
+                             f"a spent budget: {sorted(both)}")
         for name in ("iteration_option", "time_option"):
             value = getattr(self, name)
             if value is not None and (not isinstance(value, str) or not value

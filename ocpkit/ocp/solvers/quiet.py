@@ -1,10 +1,10 @@
 """Building a CasADi ``nlpsol`` without the qpOASES banner.
 
-qpOASES prints its copyright notice (ten lines, through CasADi to ``sys.stdout``) every
-time a QP solver object is created, whatever its ``printLevel``: sqpmethod creates them
-(`Solver.banner`) when it is built and again for each new call memory (the first call through a buffer).
-`no_banner` captures what is printed meanwhile and passes on everything else, so a user
-who asks for output (``print_header=True``, say) still gets it.
+qpOASES prints its copyright notice (ten lines, through CasADi to ``sys.stdout``) every time
+a QP solver object is created, whatever its ``printLevel``: sqpmethod creates them
+(`Solver.banner`) when it is built and again for each new call memory (the first call
+through a buffer). `no_banner` captures what is printed meanwhile and passes on everything
+else, so a user who asks for output (``print_header=True``, say) still gets it.
 """
 
 from __future__ import annotations

@@ -91,8 +91,8 @@ def budget_options(solver: Solver, max_iter: int | None,
         out = _merge(out, solver.option(solver.iteration_option, max_iter))
     if max_time is not None:
         if solver.time_option is None:
-            raise OptionError(f"`max_time` needs {solver_choices('time_option')} (a wall-time limit); "
-                              f"{solver.name} has no time limit: use `max_iter`")
+            raise OptionError(f"`max_time` needs {solver_choices('time_option')} (a wall-time "
+                              f"limit); {solver.name} has no time limit: use `max_iter`")
         out = _merge(out, solver.option(solver.time_option, max_time))
     return out
 

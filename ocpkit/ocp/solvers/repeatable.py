@@ -1,19 +1,19 @@
 """sqpmethod with qpOASES (or OSQP), repeatable: a fresh solver instance for every solve.
 
-qpOASES keeps its working set and factorizations in the solver's call memory and
-hot-starts every QP from the previous one, across solves too: the first QP of a solve
-starts from the last QP of the solve before, so identical calls gave 167, 165 and 166
-SQP iterations (P1, N = 50) and results that differ by about 1e-9. CasADi can neither
-reset nor free a call memory (a released one is handed out again as it was), and its
-qpOASES interface has no option to start cold. So `OCP.solve` calls sqpmethod with
-qpOASES through a new instance each time (`fresh_instance`, when
-`Solver.fresh_instance_when` says so), built from the same source with the derivative
-functions the first instance made (0.9 ms at N = 8, 1.6 ms at N = 20); every call then gives the first call's result, to the last bit. With the cold
-start of qpOASES that this means, a P1 solve takes 19 % longer at N = 8 (16 ms against
-13.4 ms) and 5 % at N = 20 (229 ms against 217 ms; ``benchmarks/repeatable.py``).
-OSQP keeps its workspace the same way (100, 101, 101 iterations at N = 8) and gets a fresh
-instance too; IPOPT, fatrop and qrqp repeat themselves as they are. The MPC controller
-keeps its instances on purpose: there each QP hot-starts from the previous control step.
+qpOASES keeps its working set and factorizations in the solver's call memory and hot-starts
+every QP from the previous one, across solves too: the first QP of a solve starts from the
+last QP of the solve before, so identical calls gave 167, 165 and 166 SQP iterations (P1,
+N = 50) and results that differ by about 1e-9. CasADi can neither reset nor free a call
+memory (a released one is handed out again as it was), and its qpOASES interface has no
+option to start cold. So `OCP.solve` calls sqpmethod with qpOASES through a new instance
+each time (`fresh_instance`, when `Solver.fresh_instance_when` says so), built from the same
+source with the derivative functions the first instance made (0.9 ms at N = 8, 1.6 ms at
+N = 20); every call then gives the first call's result, to the last bit. With the cold start
+of qpOASES that this means, a P1 solve takes 19 % longer at N = 8 (16 ms against 13.4 ms)
+and 5 % at N = 20 (229 ms against 217 ms; ``benchmarks/repeatable.py``). OSQP keeps its
+workspace the same way (100, 101, 101 iterations at N = 8) and gets a fresh instance too;
+IPOPT, fatrop and qrqp repeat themselves as they are. The MPC controller keeps its instances
+on purpose: there each QP hot-starts from the previous control step.
 """
 
 from __future__ import annotations
