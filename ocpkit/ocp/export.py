@@ -188,7 +188,7 @@ def generate_c(
     if solver_options is not None and not isinstance(solver_options, Mapping):
         raise OptionError(f"`solver_options` must be a dict, got {type(solver_options).__name__}")
     options = dict(solver_options or {})
-    for key, needed in SOLVERS[CODEGEN_SOLVER].codegen_options.items():
+    for key, needed in (SOLVERS[CODEGEN_SOLVER].codegen_options or {}).items():
         got = options.setdefault(key, needed)
         if got != needed:
             raise OptionError(f"`generate_c` needs {key}={needed!r} (CasADi generates no code "

@@ -39,7 +39,7 @@ _GENERAL_CONIC = frozenset(
      "print_info", "print_out", "print_in", "equality"}
 )
 #: Quiet defaults of each QP solver's options.
-QPSOL_DEFAULTS = {
+QPSOL_DEFAULTS: dict[str, dict[str, Any]] = {
     "qpoases": {"printLevel": "none", "error_on_fail": False},
     "qrqp": {"print_iter": False, "print_header": False, "print_info": False,
              "error_on_fail": False},
