@@ -15,6 +15,9 @@ registration (the registry is read-only)::
     from ocpkit.ocp import SOLVERS
     quiet_ipopt = replace(SOLVERS["ipopt"], name="quiet_ipopt")
 
+A `Solver` is equal only to itself: the build cache keeps one NLP per object, so make it
+once and pass the same object to every solve.
+
 Option paths (``iteration_option``, ``time_option``) are dotted: ``"max_iter"`` is a
 top-level ``nlpsol`` option, ``"ipopt.max_iter"`` one inside the plugin's own dict.
 """
