@@ -21,14 +21,22 @@ __all__ = ["SOLVE_DEFAULTS", "check_solve_args", "check_bench_cases"]
 #: leaves them None so that `check_solve_args` can tell a given option from a default.
 SOLVE_DEFAULTS: Mapping[str, Any] = {"alpha": 1.0, "side": "right", "degree": 3, "scheme": "radau"}
 
-# option -> (the argument it depends on, the choices it applies to, what it is)
-_APPLIES = {
+# option -> (the argument it depends on, the choices it applies to, what it is); a method
+# option applies to the registered transcriptions that take it (`_method_choices`).
+_APPLIES: dict[str, tuple[str, tuple[str, ...] | None, str]] = {
     "alpha": ("problem", ("unicycle",), "P1's weight on time"),
     "side": ("problem", ("unicycle",), "P1's initial guess"),
-    "integrator": ("method", ("ms", "ss"), "the shooting integrator"),
-    "degree": ("method", ("dc",), "the collocation degree"),
-    "scheme": ("method", ("dc",), "the collocation points"),
+    "integrator": ("method", None, "the shooting integrator"),
+    "degree": ("method", None, "the collocation degree"),
+    "scheme": ("method", None, "the collocation points"),
 }
+
+
+def _method_choices(option: str) -> tuple[str, ...]:
+    """The registered transcriptions that take `option` (it is among their defaults)."""
+    from .ocp.transcriptions.registry import TRANSCRIPTIONS
+
+    return tuple(name for name, m in TRANSCRIPTIONS.items() if option in m.defaults)
 
 def check_solve_args(args: argparse.Namespace) -> argparse.Namespace:
     """Refuse `ocpkit solve` options that do not apply; fill in the defaults of the others.
@@ -51,6 +59,7 @@ def check_solve_args(args: argparse.Namespace) -> argparse.Namespace:
         finite number > 0.
     """
     for option, (key, choices, what) in _APPLIES.items():
+        choices = _method_choices(option) if choices is None else choices
         chosen = getattr(args, key)
         if getattr(args, option) is not None and chosen not in choices:
             where = " or ".join(choices)
@@ -90,8 +99,6 @@ def check_bench_cases(specs: Sequence[Mapping[str, Any]], solvers: Sequence[str]
     for spec in specs:
         try:
             make_transcription(spec)
-        except NotImplementedError as exc:
-            raise OCPDefinitionError(f"`--method {method_label(spec)}`: {exc}") from None
         except (ValueError, TypeError) as exc:
             raise type(exc)(f"`--method {method_label(spec)}`: {exc}") from None
     for name in solvers:

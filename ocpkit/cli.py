@@ -77,16 +77,15 @@ def _figure_folder(result: Any) -> str:
 
 # -- solve --------------------------------------------------------------------------------
 def _transcription(method: str, N: int, integrator: str | None, degree: int, scheme: str):
-    """The transcription the `solve` options name (multiple shooting defaults to Euler,
-    as the reference problems are stated)."""
-    from .bench.specs import make_transcription
+    """The transcription the `solve` options name, from the transcription registry: each
+    option the method takes (its registry defaults' keys) and that was given, the others
+    left to the class (multiple shooting defaults to Euler, as the reference problems are
+    stated)."""
+    from .ocp.transcriptions.registry import method_of
 
-    spec: dict[str, Any] = {"method": method, "N": N}
-    if method == "dc":
-        spec.update(degree=degree, scheme=scheme)
-    else:
-        spec["integrator"] = integrator or ("euler" if method == "ms" else "rk4")
-    return make_transcription(spec)
+    entry = method_of(method)
+    given = {"integrator": integrator, "degree": degree, "scheme": scheme}
+    return entry.cls(N, **{k: v for k, v in given.items() if k in entry.defaults and v is not None})
 
 
 def solve_reference(problem: str, *, alpha: float = 1.0, N: int = 50, method: str = "ms",
@@ -192,9 +191,11 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--alpha", type=float, default=None,
                        help="unicycle only: P1's weight on time, > 0 (default 1)")
     solve.add_argument("--N", type=int, default=50, help="intervals (default 50)")
-    solve.add_argument("--method", choices=["ms", "ss", "dc"], default="ms",
-                       help="multiple shooting, single shooting or direct collocation "
-                            "(default ms)")
+    from .ocp.transcriptions.registry import TRANSCRIPTIONS
+
+    solve.add_argument("--method", choices=list(TRANSCRIPTIONS), default="ms",
+                       help=", ".join(f"{k}: {m.description or m.cls.__name__}"
+                                      for k, m in TRANSCRIPTIONS.items()) + " (default ms)")
     solve.add_argument("--integrator", choices=["euler", "rk4", "cvodes"], default=None,
                        help="ms and ss only (default euler for ms, rk4 for ss)")
     solve.add_argument("--degree", type=int, default=None,

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from .problems import Problem, problems
+from ..ocp.transcriptions.registry import transcriptions
 from .specs import METHODS, grid, method_label
 from .study import Study
 
@@ -29,11 +30,14 @@ _SOLVER_NAMES = ("ipopt", "fatrop", "sqpmethod")
 
 
 def default_methods() -> list[str]:
-    """The default method labels whose transcription this ocpkit has."""
-    from .. import ocp
+    """The default method labels whose transcription this ocpkit has (all of them: the
+    transcription registry holds every method a label names)."""
+    return [m for m in _DEFAULT_METHODS if m.split("-")[0] in METHODS]
 
-    have = {m for m, (cls, _) in METHODS.items() if hasattr(ocp, cls)}
-    return [m for m in _DEFAULT_METHODS if m.split("-")[0] in have]
+
+def _grammar(sep: str) -> str:
+    """The label grammar of every registered transcription, joined by `sep`."""
+    return sep.join(name + m.grammar for name, m in transcriptions().items())
 
 
 def _default_out() -> Path:
@@ -45,7 +49,7 @@ def add_bench_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     parser.add_argument("--problem", nargs="+", metavar="P", help=(
         "problems by name, or MODULE:ATTR for a user Problem (or a list of them); default: all built-ins"))
     parser.add_argument("--method", nargs="+", metavar="M", help=(
-        "method labels: ms[-INTEGRATOR][xSUBSTEPS], ss[-INTEGRATOR][xSUBSTEPS], dc[-SCHEME][DEGREE]; "
+        f"method labels: {_grammar(', ')}; "
         f"default: {' '.join(_DEFAULT_METHODS)} (those this ocpkit has)"))
     parser.add_argument("--N", nargs="+", type=int, metavar="N", dest="N",
                         help=f"mesh sizes (intervals); default: {' '.join(map(str, DEFAULT_MESHES))}")
@@ -100,8 +104,6 @@ def _ref_label(items: Any) -> str:
 def _listing() -> dict[str, Any]:
     import casadi as ca
 
-    from .. import ocp
-
     return {
         "problems": [
             {
@@ -117,10 +119,10 @@ def _listing() -> dict[str, Any]:
             for p in problems().values()
         ],
         "methods": {
-            m: {"class": cls, "available": hasattr(ocp, cls), "defaults": dict(d)}
+            m: {"class": cls, "available": True, "defaults": dict(d)}
             for m, (cls, d) in METHODS.items()
         },
-        "method_labels": "ms[-INTEGRATOR][xSUBSTEPS] ss[-INTEGRATOR][xSUBSTEPS] dc[-SCHEME][DEGREE]",
+        "method_labels": _grammar(" "),
         "default_methods": default_methods(),
         "solvers": {s: bool(ca.has_nlpsol(s)) for s in _SOLVER_NAMES},
     }

@@ -9,8 +9,9 @@ the nodes (the GPOPS-II scaling). Shooting plans also carry the error of their
 piecewise-constant controls: the same integration with the controls interpolated linearly
 between neighbouring intervals (what a smooth optimal control looks like) against the
 constant one. Intervals whose error exceeds the tolerance are split into equal parts, as
-many as the method's order says are needed (at least 2, at most `Refinement.max_split`),
-or (``strategy="degree"``) the collocation degree rises first;
+many as the method's order (`Transcription.error_order`) says are needed (at least 2, at
+most `Refinement.max_split`), or (``strategy="degree"``, `Transcription.with_degree`) the
+collocation degree rises first;
 the next round starts from the previous solution, primal and dual (multipliers matched by
 label, `ocpkit.ocp.nlp.duals`), with the warm-start solver settings.
 
@@ -22,7 +23,6 @@ sums over the history). Not meeting the tolerance within `max_rounds` or `max_in
 
 from __future__ import annotations
 
-import copy
 import math
 import time
 from collections.abc import Mapping
@@ -34,10 +34,10 @@ from numpy.typing import NDArray
 
 from .._validation import check_int
 from ..errors import OCPDefinitionError
+from .transcriptions.base import Transcription
 
 if TYPE_CHECKING:
     from .solution.solution import Solution
-    from .transcriptions.base import Transcription
 
 __all__ = ["Refinement", "as_refinement", "interval_errors", "refine_mesh", "solve_refined",
            "NOT_MET", "STRATEGIES"]
@@ -111,14 +111,6 @@ def as_refinement(refine: float | Refinement) -> Refinement:
         raise OCPDefinitionError(
             f"`refine` must be a tolerance (a float such as 1e-6) or a Refinement, got {refine!r}")
     return Refinement(float(refine))
-
-
-def _order(transcription: "Transcription") -> int:
-    """The power of the step length the estimated error shrinks with inside an interval."""
-    degree = getattr(transcription, "degree", None)
-    if degree is not None:
-        return int(degree) + 1
-    return 2  # shooting: piecewise-constant controls, state error O(h^2) inside an interval
 
 
 def _integrate(model: Any, points: int, roots: np.ndarray, x0: np.ndarray, c: np.ndarray,
@@ -196,27 +188,12 @@ def refine_mesh(mesh: NDArray[np.float64], errors: NDArray[np.float64], tol: flo
     return np.repeat(mesh / parts, parts)
 
 
-def _with_mesh(transcription: "Transcription", mesh: NDArray[np.float64]) -> "Transcription":
-    from .transcriptions.base import check_mesh
-
-    new = copy.copy(transcription)
-    new.N = int(mesh.size)
-    new.mesh = check_mesh(mesh / mesh.sum(), new.N)
-    return new
-
-
-def _with_degree(transcription: "Transcription", degree: int) -> "Transcription":
-    new = copy.copy(transcription)
-    new.degree = int(degree)
-    return new
-
-
 def solve_refined(ocp: Any, transcription: "Transcription", solver: str,
                   solver_options: Mapping[str, Any] | None, guess: Any, jit: bool,
                   refine: float | Refinement) -> "Solution":
     """`OCP.solve` with mesh refinement (see the module's docstring)."""
     spec = as_refinement(refine)
-    if not hasattr(transcription, "mesh"):
+    if not isinstance(transcription, Transcription):
         raise OCPDefinitionError(f"`refine` needs a transcription with a mesh, got {transcription!r}")
     tr, history = transcription, []
     sol = None
@@ -231,7 +208,7 @@ def solve_refined(ocp: Any, transcription: "Transcription", solver: str,
             "round": rnd, "N": sol.N, "max_error": worst, "iterations": sol.stats.iterations,
             "build_time": sol.stats.build_time, "solve_time": sol.stats.solve_time,
             "estimate_time": estimate_time, "success": bool(sol.success), "cost": sol.cost,
-            "warm": rnd > 1, "degree": getattr(tr, "degree", None),
+            "warm": rnd > 1, "degree": tr.degree,
         })
         if not sol.success:
             status_note = f"round {rnd} (N = {sol.N}) failed: {sol.message}"
@@ -243,18 +220,18 @@ def solve_refined(ocp: Any, transcription: "Transcription", solver: str,
                            f"`max_rounds` = {spec.max_rounds}: largest relative error "
                            f"{worst:.3g} at N = {sol.N}")
             break
-        degree = getattr(tr, "degree", None)
+        degree = tr.degree
         if spec.strategy == "degree" and degree is not None and degree < spec.max_degree:
-            tr, guess = _with_degree(tr, degree + 1), sol
+            tr, guess = tr.with_degree(degree + 1), sol
             continue
-        mesh = refine_mesh(tr.mesh, errors, spec.tol, _order(tr), spec.max_split)
+        mesh = refine_mesh(tr.mesh, errors, spec.tol, tr.error_order, spec.max_split)
         if mesh.size > spec.max_intervals:
             status_note = (f"mesh refinement stopped at N = {sol.N} (largest relative error "
                            f"{worst:.3g} > tolerance {spec.tol:g}): the next mesh needs "
                            f"{mesh.size} intervals, more than `max_intervals` = "
                            f"{spec.max_intervals}")
             break
-        tr, guess = _with_mesh(tr, mesh), sol
+        tr, guess = tr.with_mesh(mesh), sol
     sol.stats.mesh_history = history
     if status_note is None:
         sol.message = (f"{sol.message}; mesh refined to a relative error of {history[-1]['max_error']:.2g}"

@@ -93,7 +93,7 @@ class NLP:
     _calls: dict = field(default_factory=dict, repr=False)  # BufferedCall per instance
     _node_tau: np.ndarray | None = field(default=None, repr=False)
     _duals: Any = field(default=None, repr=False)
-    #: For `ocpkit.ocp.solution.sampling`: where the collocation states sit (``()``: none).
+    #: For `ocpkit.ocp.solution.sampling`: the transcription's `Interpolant` (asked once).
     sampling: Any = field(default=None, repr=False)
 
     def dual_layout(self) -> Any:

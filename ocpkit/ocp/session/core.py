@@ -128,8 +128,7 @@ def other_mesh_duals(ocp: Any, nlp: NLP, guess) -> dict:
     old = guess._nlp()
     if old is None or old.preset.stagewise != nlp.preset.stagewise:
         return {}
-    k_old, k_new = old.transcription.key(), nlp.transcription.key()
-    if k_old[0] != k_new[0] or k_old[3:] != k_new[3:]:
+    if old.transcription.method_key() != nlp.transcription.method_key():
         return {}
     from ..nlp.duals import transfer_duals
 

@@ -11,6 +11,8 @@ interval ``k`` (``t_k <= t < t_{k+1}``; ``tf`` belongs to the last interval):
   that ``t = t_{k+1}`` gives the integrator's own step (``x_{k+1}`` up to the continuity
   tolerance).
 
+Each transcription says which, through its `Interpolant` (`Transcription.interpolant`).
+
 A solution read back from a file without that information (a shooting plan, whose
 integrator is not saved) falls back to straight lines between the nodes.
 
@@ -87,45 +89,29 @@ def _interval_of(t_nodes: np.ndarray, flat: np.ndarray) -> tuple[np.ndarray, np.
     return k, s
 
 
-def _collocation_index(nlp) -> tuple[np.ndarray, np.ndarray] | None:
-    """Where the collocation states sit in `nlp`'s variables: ``(roots (d+1,), idx (N, d, nx))``,
-    found once per NLP from the variables' labels (None for other transcriptions)."""
-    if nlp.sampling is not None:
-        return nlp.sampling or None
-    tr = nlp.transcription
-    found = None
-    if hasattr(tr, "degree") and hasattr(tr, "scheme"):
-        from ..transcriptions.collocation import collocation_coefficients
-
-        roots = collocation_coefficients(tr.degree, tr.scheme)[0]
-        N, d, nx = tr.N, tr.degree, nlp.maps.x_idx.shape[1]
-        idx = [[] for _ in range(N)]
-        for start, n, label, node, kind in nlp.maps.var_labels:
-            if kind == "x" and label == "collocation state" and n == nx and 0 <= node < N:
-                idx[node].append(np.arange(start, start + n))
-        if all(len(rows) == d for rows in idx):
-            found = (roots, np.array(idx, dtype=int).reshape(N, d, nx))
-    nlp.sampling = found if found is not None else ()
-    return found
+def _interpolant(nlp) -> Any:
+    """The transcription's `Interpolant` of `nlp` (asked once per NLP)."""
+    if nlp.sampling is None:
+        nlp.sampling = nlp.transcription.interpolant(nlp)
+    return nlp.sampling
 
 
 def attach_sampling(sol: Any, nlp) -> None:
-    """Give `sol` what `x_at` needs from `nlp` (called once per solve by `OCP`).
+    """Give `sol` what `x_at` needs from `nlp` (called once per solve by `OCP`): the
+    transcription's interpolant (`Transcription.interpolant`).
 
-    Collocation: the collocation states (``sol.x_points``); shooting: the integrator's
-    settings (the interval map itself is built on the first `x_at`).
+    A polynomial: its values at the interval's points (``sol.x_points``); a step function:
+    the function that builds it (the interval map itself is built on the first `x_at`).
     """
     if sol._w is None:
         return
-    colloc = _collocation_index(nlp)
-    if colloc is not None:
-        roots, idx = colloc
-        values = np.concatenate([sol.x[:-1, None, :], sol._w[idx]], axis=1)
-        sol.x_points = (roots, values)
+    interp = _interpolant(nlp)
+    if interp.columns is not None:
+        values = np.concatenate([sol.x[:-1, None, :], sol._w[interp.columns]], axis=1)
+        sol.x_points = (interp.roots, values)
         return
-    tr = nlp.transcription
-    if hasattr(tr, "integrator") and hasattr(tr, "substeps") and sol._problem is not None:
-        sol._sampler = (tr.integrator, tr.substeps)
+    if interp.step is not None and sol._problem is not None:
+        sol._sampler = interp.step
 
 
 def state_polynomial(sol: Any) -> tuple[np.ndarray, np.ndarray] | None:
@@ -142,17 +128,15 @@ def state_polynomial(sol: Any) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 def _shooting_interval(sol: Any) -> ca.Function | None:
-    """``Phi(x, u, h, t0, p, v) -> (x_next, q)`` of `sol`'s shooting transcription (built once per
-    solution, on the first call), or None."""
+    """``Phi(x, u, h, t0, p, v) -> (x_next, q)`` of `sol`'s transcription's step function
+    (built once per solution, on the first call), or None."""
     if isinstance(sol._sampler, ca.Function):
         return sol._sampler
-    if sol._sampler is None or sol._problem is None or sol._problem[0].nz:
-        return None  # a DAE's implicit steps are not re-run here: lines between the nodes
-    from ..transcriptions.intervals import interval_function
-
-    integrator, substeps = sol._sampler
-    sol._sampler = interval_function(sol._problem[0], integrator, substeps)
-    return sol._sampler
+    if sol._sampler is None or sol._problem is None:
+        return None
+    phi = sol._sampler(sol._problem[0])  # None: no step function (a DAE), lines between nodes
+    sol._sampler = phi
+    return phi
 
 
 def sample_states(sol: Any, t: ArrayLike) -> NDArray[np.float64]:

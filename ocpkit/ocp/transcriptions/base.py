@@ -9,6 +9,7 @@ otherwise data (its constructor arguments).
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import casadi as ca
@@ -19,7 +20,8 @@ from ..._validation import check_int
 from ...errors import OCPDefinitionError
 from ..statement.spec import ProblemSpec
 from .globals import Globals
-from ..nlp.builder import PRIO_DYNAMICS, PRIO_FINAL, PRIO_INITIAL, PRIO_PATH, NLPBuilder
+from .interpolant import Interpolant
+from ..nlp.builder import NLP, PRIO_DYNAMICS, PRIO_FINAL, PRIO_INITIAL, PRIO_PATH, NLPBuilder
 
 __all__ = ["Transcription", "check_mesh"]
 
@@ -46,21 +48,54 @@ def check_mesh(mesh: ArrayLike | None, N: int) -> NDArray[np.float64]:
 class Transcription:
     """Base class of transcriptions.
 
-    Contract of a concrete transcription:
+    A concrete transcription is a small value object (its constructor stores and checks
+    ``N``, ``mesh`` and its method's settings) that fulfils this contract; the rest of
+    ocpkit asks it, never probes it:
 
-    1. It is a small value object: its constructor stores and checks its settings (``N``,
-       ``mesh``, method settings) and `key` returns them as a hashable tuple; two equal keys
-       give the same NLP, so an OCP caches one NLP per key.
-    2. It implements ``_transcribe(spec, nlp, Ts, gl)``, which declares the decision
-       variables (through ``nlp.variable``, tagged with their stage and their position
-       ``tau`` in the horizon), the dynamics constraints (stage ``k``, priority
-       ``PRIO_DYNAMICS``), and returns ``(X, U, J, Q)``: the states at the N+1 nodes (SX,
-       shape (nx, N+1)), the controls of the N intervals (shape (nu, N)), the running cost
-       (a scalar) and each interval's quadrature of the integrals (a list of N (nE, 1), or
-       None without integrals). `gl` (`ocpkit.ocp.transcriptions.globals.Globals`) gives the time at
-       each node and the design variables at each stage.
-    3. Everything else (free final time, boundary conditions, path constraints at the
-       nodes, terminal cost) is done by `transcribe` in this base class.
+    1. **Transcribe** (`_transcribe`, the one hook): ``_transcribe(spec, nlp, Ts, gl)``
+       declares the decision variables through ``nlp.variable`` (tagged with their stage,
+       their position ``tau`` in the horizon and a variable label), the dynamics rows
+       (stage ``k``, priority ``PRIO_DYNAMICS``), and returns ``(X, U, J, Q)``: the states
+       at the N+1 nodes (shape (nx, N+1)), the controls of the N intervals (shape
+       (nu, N)), the running cost (a scalar) and each interval's quadrature of the
+       integrals (a list of N (nE, 1), or None without integrals). `gl`
+       (`ocpkit.ocp.transcriptions.globals.Globals`) gives the time at each node and the
+       design variables at each stage; `step_lengths` the interval lengths. Everything
+       else (free final time, boundary conditions, path constraints at the nodes when
+       `path_at_nodes`, terminal cost) is done by `transcribe` in this base class. Data
+       that shape the build: `state_bounds_as_constraints`, `stagewise_capable`,
+       `path_at_nodes`, `needs_mx`, `solver_defaults`, `check_spec`.
+    2. **Interpolant** (`interpolant`): how `Solution.x_at` samples the states between the
+       nodes, an `Interpolant` (a polynomial through the node and points the NLP holds, a
+       step function run from the interval's first node, or straight lines). Controls are
+       piecewise constant (``sol.u``) unless `_transcribe` sets ``nlp.control_points =
+       (roots (d,), values (nu, N d))``: then `Solution.u_at` follows the polynomial through
+       the values at those roots of each interval.
+    3. **Order** (`error_order`): the power of the step length with which the state error
+       between the nodes shrinks; mesh refinement (`ocpkit.ocp.refine`) splits an interval
+       by it.
+    4. **Other meshes and degrees** (`with_mesh`, `with_degree`): a copy on another mesh
+       (refinement's next round), or of another polynomial degree; `degree` is None for a
+       method without one, whose `with_degree` raises `OCPDefinitionError`.
+    5. **Keys** (`method_key`, `key`): `method_key` returns the method's settings apart
+       from ``N`` and the mesh as a hashable tuple, the class name first; two
+       transcriptions with equal method keys differ in their mesh only, so a solution of
+       one starts the other with its multipliers matched by row label
+       (`ocpkit.ocp.nlp.duals`). `key` adds ``N`` and the mesh (``(name, N, mesh, *settings)``);
+       two equal keys give the same NLP, so an OCP caches one NLP per key.
+    6. **Row labels**: every constraint row and variable gets a label, and the labels
+       follow one grammar, ``FAMILY at interval K[, point J | , stage J]``, ``FAMILY at
+       node K``, or a bare ``FAMILY`` for a row that is not in time (``initial state x``,
+       ``final constraint 0``). FAMILY names what the row is and of which quantity
+       (``continuity of x``, ``collocation of y``, ``path constraint 2``); rows of the
+       same FAMILY on two meshes carry the same multiplier at the same time, and path
+       constraints (FAMILY starting with ``path constraint``) are the ones whose
+       multipliers are not carried. Variables are labelled by kind (``state``,
+       ``control``, ``collocation state``, ...) and node.
+
+    A new transcription is its module and a line of the registry
+    (`ocpkit.ocp.transcriptions.registry`), which gives it a name for ``ocpkit solve
+    --method`` and the benchmarks.
     """
 
     name = "transcription"
@@ -73,6 +108,8 @@ class Transcription:
     #: Whether `transcribe` places the path constraints at the nodes (a transcription that
     #: places them itself, at its collocation points, says False).
     path_at_nodes = True
+    #: The polynomial degree of a method that has one (`with_degree` changes it), else None.
+    degree: int | None = None
 
     @property
     def needs_mx(self) -> bool:
@@ -87,9 +124,49 @@ class Transcription:
         """Solver options this transcription suggests (the user's options override them)."""
         return {}
 
+    def method_key(self) -> tuple:
+        """Hashable settings of the method apart from ``N`` and the mesh, the class name
+        first (contract item 5); a subclass with settings appends them."""
+        return (type(self).__name__,)
+
     def key(self) -> tuple:
-        """Hashable settings that determine the NLP."""
-        return (type(self).__name__, self.N, tuple(self.mesh.tolist()))
+        """Hashable settings that determine the NLP: ``(name, N, mesh, *settings)``."""
+        name, *settings = self.method_key()
+        return (name, self.N, tuple(self.mesh.tolist()), *settings)
+
+    # -- what sampling and refinement ask (contract items 2 to 4) --------------------------
+    def interpolant(self, nlp: NLP) -> Interpolant:
+        """How `Solution.x_at` samples the states of `nlp`'s solutions between the nodes.
+
+        The base class: straight lines between the nodes.
+        """
+        return Interpolant()
+
+    @property
+    def error_order(self) -> int:
+        """The power of the step length the state error between the nodes shrinks with.
+
+        The base class: 2 (piecewise-constant controls: the state error inside an
+        interval is O(h^2) whatever the integrator's order at the nodes).
+        """
+        return 2
+
+    def with_mesh(self, mesh: ArrayLike) -> "Transcription":
+        """A copy on the mesh of interval fractions `mesh` (shape (N',), positive;
+        normalized to sum to 1), with ``N = N'`` and every other setting kept."""
+        m = np.asarray(mesh, dtype=float).reshape(-1)
+        if m.size == 0:
+            raise OCPDefinitionError("`mesh` must have at least one interval, got none")
+        new = copy.copy(self)
+        new.N = int(m.size)
+        new.mesh = check_mesh(m / m.sum(), new.N)
+        return new
+
+    def with_degree(self, degree: int) -> "Transcription":
+        """A copy of polynomial degree `degree`; a method without a degree raises."""
+        raise OCPDefinitionError(
+            f"`degree`: {type(self).__name__} has no polynomial degree to set (got "
+            f"degree={degree!r}); refine its mesh instead")
 
     @property
     def tau(self) -> NDArray[np.float64]:

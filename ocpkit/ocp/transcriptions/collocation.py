@@ -8,6 +8,8 @@ the running cost is the collocation quadrature. Controls are piecewise constant.
 
 from __future__ import annotations
 
+import copy
+
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
@@ -15,9 +17,10 @@ from numpy.typing import ArrayLike
 from ..._validation import check_bool, check_int
 from ...errors import OCPDefinitionError
 from .globals import Globals
-from ..nlp.builder import PRIO_AUX, PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
+from ..nlp.builder import NLP, PRIO_AUX, PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
 from ..statement.spec import ProblemSpec
 from .base import Transcription
+from .interpolant import Interpolant
 
 __all__ = ["DirectCollocation", "collocation_coefficients", "SCHEMES"]
 
@@ -101,6 +104,7 @@ class DirectCollocation(Transcription):
     """
 
     name = "dc"
+    degree: int
 
     def __init__(self, N: int, degree: int = 3, scheme: str = "radau",
                  mesh: ArrayLike | None = None, path_at_collocation: bool = False,
@@ -129,8 +133,34 @@ class DirectCollocation(Transcription):
                 f"`controls` must be 'collocated' or 'constant', got {controls!r}")
         self.controls = controls
 
-    def key(self) -> tuple:
-        return super().key() + (self.degree, self.scheme, self.path_at, self.controls)
+    def method_key(self) -> tuple:
+        return super().method_key() + (self.degree, self.scheme, self.path_at, self.controls)
+
+    def interpolant(self, nlp: NLP) -> Interpolant:
+        """The states between the nodes: each interval's Lagrange polynomial through the node
+        and the collocation states (found in `nlp`'s variables by their labels)."""
+        roots = collocation_coefficients(self.degree, self.scheme)[0]
+        N, d, nx = self.N, self.degree, nlp.maps.x_idx.shape[1]
+        idx: list[list[np.ndarray]] = [[] for _ in range(N)]
+        for start, n, label, node, kind in nlp.maps.var_labels:
+            if kind == "x" and label == "collocation state" and n == nx and 0 <= node < N:
+                idx[node].append(np.arange(start, start + n))
+        if not all(len(rows) == d for rows in idx):
+            return Interpolant()
+        return Interpolant(roots=roots, columns=np.array(idx, dtype=int).reshape(N, d, nx))
+
+    @property
+    def error_order(self) -> int:
+        """``degree + 1``: the error of the collocation polynomial inside an interval."""
+        return self.degree + 1
+
+    def with_degree(self, degree: int) -> "DirectCollocation":
+        """A copy of collocation degree `degree` (1 to 9), every other setting kept."""
+        new = copy.copy(self)
+        new.degree = check_int(degree, "degree", 1)
+        if new.degree > MAX_DEGREE:
+            raise OCPDefinitionError(f"`degree` must be <= {MAX_DEGREE}, got {degree}")
+        return new
 
     @property
     def path_at_nodes(self) -> bool:

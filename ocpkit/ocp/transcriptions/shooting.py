@@ -9,9 +9,10 @@ from ..._validation import check_int
 from ...errors import OCPDefinitionError
 from .intervals import check_integrator, dae_interval_function, interval_function
 from .globals import Globals
-from ..nlp.builder import PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
+from ..nlp.builder import NLP, PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
 from ..statement.spec import ProblemSpec
 from .base import Transcription
+from .interpolant import Interpolant
 
 __all__ = ["MultipleShooting", "SingleShooting"]
 
@@ -32,8 +33,20 @@ class _Shooting(Transcription):
     def needs_mx(self) -> bool:
         return self.integrator == "cvodes"
 
-    def key(self) -> tuple:
-        return super().key() + (self.integrator, self.substeps)
+    def method_key(self) -> tuple:
+        return super().method_key() + (self.integrator, self.substeps)
+
+    def interpolant(self, nlp: NLP) -> Interpolant:
+        """The states between the nodes follow this method's integrator (`interval_step`)."""
+        return Interpolant(step=self.interval_step)
+
+    def interval_step(self, spec: ProblemSpec) -> ca.Function | None:
+        """``Phi(x, u, h, t0, p, v) -> (x_next, q)`` of this method's integrator with its
+        substeps over a step ``h`` (None for a DAE, whose implicit steps need their
+        algebraic states: straight lines then)."""
+        if spec.nz:
+            return None
+        return interval_function(spec, self.integrator, self.substeps)
 
     def check_spec(self, spec: ProblemSpec) -> None:
         if spec.nz and self.integrator not in ("euler", "rk4", "cvodes"):
