@@ -41,7 +41,7 @@ class Globals:
         self.N, self.tau, self.spec, self.Ts, self.stagewise = N, tau, spec, Ts, stagewise
         nv, nx, nE = int(spec.v.numel()), spec.model.nx, spec.nE
         self.nv, self.nE = nv, nE
-        self.t0 = getattr(nlp, "t0", None)  # a phase's start time (`ocpkit.ocp.phases.trajectory`)
+        self.t0 = nlp.t0  # a start time (`NLPBuilder.t0`: an MPC's, a phase's) or None
         if nv and stagewise:
             self.vs = [nlp.variable(nv, "v", k, tau=tau[k], label="design variable", node=k,
                                     prio=PRIO_TIME) for k in range(N + 1)]
@@ -158,7 +158,7 @@ def fill_start(nlp, w0: np.ndarray, v_guess: np.ndarray, pv: np.ndarray) -> None
 
 def variable_values(nlp, w: np.ndarray) -> dict[str, np.ndarray]:
     """The design variables' values in `w` by name, shape (n,) each."""
-    layout = getattr(nlp.spec, "variable_layout", ())
+    layout = nlp.spec.variable_layout if nlp.spec is not None else ()
     if not layout:
         return {}
     idx = nlp.maps.v_idx[0]
