@@ -26,7 +26,6 @@ from ..ocp.transcriptions.globals import fill_start
 from ..ocp.session.guess import resolve_guess, straight_line_guess
 from ..ocp.problem import OCP
 from ..ocp.solvers.scaling import wrap_call
-from ..ocp.session.core import build as build_nlp
 from ..ocp.solution.solution import Solution, SolveStats
 from ..ocp.transcriptions.base import Transcription
 from .base import as_states, check_time
@@ -185,8 +184,8 @@ class MPC:
         self.budget_tol = float(budget_tol)
         n_before = ocp.n_builds
         # `ocp.t` is absolute time: the horizon starts at the call's t (a number per solve)
-        self._start_time = time_parameter is None and ocp._spec(True).uses_time
-        nlp = build_nlp(ocp, transcription, solver, solver_options, jit=jit,
+        self._start_time = time_parameter is None and ocp.statement.spec(True).uses_time
+        nlp = ocp.build(transcription, solver, solver_options, jit=jit,
                         measured_initial=True, start_time=self._start_time)
         self.nlp = nlp
         self.build_time = nlp.build_time if ocp.n_builds > n_before else 0.0
@@ -209,7 +208,7 @@ class MPC:
         self._warm, self._warm_call = self._warm_caller(nlp, max_iter, max_time, jit)
         cold = nlp
         if cold_solver is not None and cold_solver != solver:
-            cold = build_nlp(ocp, transcription, cold_solver, None, jit=jit,
+            cold = ocp.build(transcription, cold_solver, None, jit=jit,
                              measured_initial=True, start_time=self._start_time)
             if cold.layout[2:] != nlp.layout[2:] or cold.preset.stagewise != nlp.preset.stagewise:
                 raise OptionError(f"`cold_solver` {cold_solver!r} lays the NLP out otherwise "
@@ -300,27 +299,27 @@ class MPC:
         """Start of a cold re-plan from state `x`: `guess`, else the straight line to the
         final state, with the design variables at their guesses and the carried copies
         (`ocpkit.ocp.transcriptions.globals.fill_start`) computed from it with the parameters `pv`."""
-        ocp, nlp = self.ocp, self.nlp
+        st, nlp = self.ocp.statement, self.nlp
         if self.guess is not None:
-            return ocp._start(nlp, self.guess)
+            return st.start(nlp, self.guess)
         m, tau = nlp.maps, nlp.node_tau
-        g = straight_line_guess(dict(enumerate(x.tolist())), ocp._final, (ocp._x_lb, ocp._x_ub),
-                                (ocp._u_lb, ocp._u_ub), float(ocp.horizon.guess))
-        g = ocp._repair_guess(resolve_guess(None, g, tau, self._nx, self._nu), nlp.spec, tau)
+        g = straight_line_guess(dict(enumerate(x.tolist())), st.final, st.state_bounds,
+                                st.control_bounds, float(st.horizon.guess))
+        g = st.repair_guess(resolve_guess(None, g, tau, self._nx, self._nu), nlp.spec, tau)
         w0 = np.zeros(m.nw)
         if m.x_idx.size:
             w0[m.x_idx] = g.X(m.x_tau)
         w0[m.u_idx] = g.U(m.u_tau)
         w0[m.tf_idx] = g.tf
         w0[self._x0_cols] = x
-        fill_start(nlp, w0, ocp._terms.variable_numbers()[0], pv)
+        fill_start(nlp, w0, st.variable_guess, pv)
         return w0, {}
 
     def _replan(self, t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
         t_start = time.perf_counter()
         if self.time_parameter is not None:
             self.ocp.set_parameter(self.time_parameter, t)
-        pv = self.ocp._p_value()
+        pv = self.ocp.statement.parameter_values
         if self._start_time:
             pv = np.append(pv, float(t))
         bounds = self._bounds(x)
@@ -383,7 +382,7 @@ class MPC:
             else:
                 u, applied = w0[self._u0_cols].copy(), "initial guess"
             self.failures.append(MPCFailure(t, status, message, applied))
-        u = np.clip(u, self.ocp._u_lb, self.ocp._u_ub)
+        u = np.clip(u, *self.ocp.statement.control_bounds)
         self._held, self._t_replan = u, t
         self._pending = (res, stats, error, w0, bounds, pv, solve_time)
         self._plan, self.plan_time = None, t
@@ -407,7 +406,7 @@ class MPC:
             from ..ocp.session.diagnostics import make_solution
 
             res, stats, error, w0, bounds, pv, solve_time = self._pending
-            self._plan = make_solution(self.ocp, self.nlp, res, stats, error, w0, bounds, pv,
+            self._plan = make_solution(self.ocp.statement, self.nlp, res, stats, error, w0, bounds, pv,
                                        solve_time, 0.0)
             if self._start_time:  # the statement's functions take the OCP's parameters
                 self._plan._problem = (self.nlp.spec, pv[:-1])

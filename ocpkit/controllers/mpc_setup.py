@@ -177,16 +177,15 @@ class MeasuredBounds:
 
     def __call__(self, x: NDArray[np.float64]) -> tuple[np.ndarray, ...]:
         """Bounds for the measured state `x`, shape (nx,); fresh ``lbg, ubg`` per call."""
-        ocp = self.ocp
-        key = (ocp._x_lb.tobytes(), ocp._x_ub.tobytes(), ocp._u_lb.tobytes(),
-               ocp._u_ub.tobytes(), ocp.horizon.lower, ocp.horizon.upper,
-               tuple(ocp._final.items()))
+        st = self.ocp.statement
+        (x_lb, x_ub), (u_lb, u_ub), horizon = st.state_bounds, st.control_bounds, st.horizon
+        key = (x_lb.tobytes(), x_ub.tobytes(), u_lb.tobytes(), u_ub.tobytes(), horizon.lower,
+               horizon.upper, tuple(st.final.items()))
         if self._cache is None or self._cache[0] != key:
             lbx, ubx, lbg, ubg = self.assemble(
-                (ocp._x_lb, ocp._x_ub), (ocp._u_lb, ocp._u_ub),
-                (ocp.horizon.lower, ocp.horizon.upper),
-                dict.fromkeys(range(ocp.model.nx), 0.0), ocp._final,
-                v_bounds=ocp._terms.variable_numbers()[1:])
+                (x_lb, x_ub), (u_lb, u_ub), (horizon.lower, horizon.upper),
+                dict.fromkeys(range(st.model.nx), 0.0), st.final,
+                v_bounds=st.variable_bounds)
             lbx[self.x0_cols], ubx[self.x0_cols] = -np.inf, np.inf
             self._cache = (key, lbx, ubx, lbg, ubg)
         _, lbx, ubx, lbg, ubg = self._cache

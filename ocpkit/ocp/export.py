@@ -21,6 +21,7 @@ import numpy as np
 from .._validation import check_bool
 from ..errors import OptionError
 from .solvers.scaling import MAX_GRADIENT, MIN_SCALE
+from .statement.view import StatementOwner, StatementView
 
 if TYPE_CHECKING:
     from .transcriptions.base import Transcription
@@ -32,7 +33,7 @@ CODEGEN_SOLVERS = ("sqpmethod",)
 
 
 def to_function(
-    ocp: Any,
+    ocp: StatementOwner,
     transcription: "Transcription",
     solver: str = "sqpmethod",
     solver_options: Mapping[str, Any] | None = None,
@@ -69,14 +70,15 @@ def to_function(
         ``Solution.x``.
     """
     _check_export(ocp, name, with_guess, measured_initial)
-    nx = ocp.model.nx
+    st = ocp.statement
+    nx = st.model.nx
     if measured_initial is None:
-        measured_initial = set(ocp._initial) != set(range(nx))
+        measured_initial = set(st.initial) != set(range(nx))
     nlp = ocp.build(transcription, solver, solver_options, measured_initial=measured_initial)
     maps = nlp.maps
-    initial = {i: ocp._initial.get(i, 0.0) for i in range(nx)} if measured_initial else ocp._initial
-    lbx, ubx, lbg, ubg = maps.bounds((ocp._x_lb, ocp._x_ub), (ocp._u_lb, ocp._u_ub),
-                                     (ocp.horizon.lower, ocp.horizon.upper), initial, ocp._final)
+    initial = {i: st.initial.get(i, 0.0) for i in range(nx)} if measured_initial else st.initial
+    lbx, ubx, lbg, ubg = maps.bounds(st.state_bounds, st.control_bounds,
+                                     (st.horizon.lower, st.horizon.upper), initial, st.final)
     (rows, idx), = [(r, i) for kind, r, i in maps.sources if kind == "initial"] or [(None, None)]
     x0 = ca.MX.sym("x0", nx)
     p = ca.MX.sym("p", int(nlp.p.numel()))
@@ -87,7 +89,7 @@ def to_function(
             sel[r, i] = 1.0
     if measured_initial:  # as MPC: no bounds on the measured state itself
         lbx[maps.x_idx[0]], ubx[maps.x_idx[0]] = -np.inf, np.inf
-    start, _ = ocp._start(nlp, None) if not measured_initial else (_measured_start(ocp, nlp), {})
+    start, _ = st.start(nlp, None) if not measured_initial else (_measured_start(st, nlp), {})
     if with_guess:
         w0 = ca.MX.sym("w0", maps.nw)
         inputs, names = [x0, p, w0], ["x0", "p", "w0"]
@@ -114,9 +116,7 @@ def to_function(
 
 def _check_export(ocp: Any, name: Any, with_guess: Any, measured_initial: Any) -> None:
     """The arguments `to_function` and `generate_c` share, checked before anything is built."""
-    # By class, not `isinstance`: `problem` imports this module (no import circle).
-    if not any(c.__module__ == f"{__package__}.problem" and c.__name__ == "OCP"
-               for c in type(ocp).__mro__):
+    if not isinstance(ocp, StatementOwner):
         raise TypeError(f"`ocp` must be an ocpkit OCP, got {type(ocp).__name__}")
     if not isinstance(name, str) or not name.isidentifier() or not name.isascii():
         raise ValueError(f"`name` must be a C identifier (letters, digits, '_'; not starting "
@@ -126,12 +126,13 @@ def _check_export(ocp: Any, name: Any, with_guess: Any, measured_initial: Any) -
         check_bool(measured_initial, "measured_initial")
 
 
-def _measured_start(ocp: Any, nlp) -> np.ndarray:
+def _measured_start(statement: StatementView, nlp) -> np.ndarray:
     """The default start of a measured-initial NLP: the OCP's default guess."""
     from .session.guess import resolve_guess
 
     m, tau = nlp.maps, nlp.node_tau
-    g = resolve_guess(None, ocp.default_guess(), tau, ocp.model.nx, ocp.model.nu)
+    model = statement.model
+    g = resolve_guess(None, statement.default_guess(), tau, model.nx, model.nu)
     w0 = np.zeros(m.nw)
     if m.x_idx.size:
         w0[m.x_idx] = g.X(m.x_tau)
@@ -141,7 +142,7 @@ def _measured_start(ocp: Any, nlp) -> np.ndarray:
 
 
 def generate_c(
-    ocp: Any,
+    ocp: StatementOwner,
     transcription: "Transcription",
     directory: str | Path,
     *,

@@ -22,8 +22,8 @@ from .._validation import call_user
 from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError
 from .statement.checks import check_cost_term, parameter_value
+from .session.core import BuildCache, call_solver, other_mesh_duals, repaired_guess, start_point
 from .session.core import build as build_nlp
-from .session.core import call_solver, other_mesh_duals, repaired_guess, start_point
 from .session.guess import Guess, straight_line_guess
 from .statement.horizon import FixedTime, FreeTime, as_horizon
 from .nlp.builder import NLP
@@ -33,12 +33,13 @@ from .solution.sampling import attach_sampling
 from .solution.solution import Solution
 from .statement.terms import Terms, build_spec, scalar_expression
 from .statement.spec import ProblemSpec
+from .statement.view import StatementOwner, StatementView
 from .transcriptions.base import Transcription
 
 __all__ = ["OCP"]
 
 
-class OCP:
+class OCP(StatementOwner):
     """An optimal control problem on a `Model`.
 
     Parameters
@@ -84,9 +85,19 @@ class OCP:
         self._final_cons: list[Rows] = []
         self._terms = Terms(model)  # time, design variables, integrals, boundary rows
         self._version = 0
-        self._cache: dict[tuple, NLP] = {}
-        self._quick: dict[tuple, NLP] = {}  # by the request as given, for re-solves
-        self.n_builds = 0
+        self._builds = BuildCache()  # the NLPs built, by key and by the request as given
+        self._view = StatementView(self)
+
+    @property
+    def statement(self) -> StatementView:
+        """The statement, read-only: its numbers, symbols, `ProblemSpec` and start vectors
+        (what the layers that build and solve it read)."""
+        return self._view
+
+    @property
+    def n_builds(self) -> int:
+        """How many NLPs this OCP has built."""
+        return self._builds.n_builds
 
     # -- boundary conditions and bounds ---------------------------------------------------
     def _values(self, values: ArrayLike | None, named: Mapping[str, float], what: str) -> dict[int, float]:
@@ -310,23 +321,21 @@ class OCP:
     def _bounded_states(self) -> tuple[int, ...]:
         return tuple(int(i) for i in np.nonzero(np.isfinite(self._x_lb) | np.isfinite(self._x_ub))[0])
 
-    def _key(self, transcription: Transcription, solver: str, options: dict, jit: bool) -> tuple:
-        return (self._version, transcription.key(), solver, repr(sorted(options.items())),
-                self.horizon if not self.horizon.free else "free", self._bounded_states(), jit)
-
     def build(self, transcription: Transcription, solver: str = "ipopt",
               solver_options: Mapping[str, Any] | None = None, *, jit: bool = False,
-              measured_initial: bool = False) -> NLP:
+              measured_initial: bool = False, start_time: bool = False) -> NLP:
         """Build (or fetch the cached) NLP for `transcription` and `solver`.
 
         With ``jit=True`` the NLP's functions are compiled by the system C compiler and
         cached on disk (`ocpkit._casadi.jit`); without a compiler this warns and falls back.
         With ``measured_initial=True`` (`ocpkit.controllers.MPC`) every state is fixed at
-        node 0 (values set at solve time) and path constraints skip node 0.
+        node 0 (values set at solve time) and path constraints skip node 0. With
+        ``start_time=True`` (`ocpkit.controllers.MPC`) `t` is ``t0 + time in the
+        horizon``, ``t0`` the NLP's last parameter.
         """
         check_bool(jit, "jit")
-        return build_nlp(self, transcription, solver, solver_options, jit=jit,
-                         measured_initial=measured_initial)
+        return build_nlp(self.statement, self._builds, transcription, solver, solver_options,
+                         jit=jit, measured_initial=measured_initial, start_time=start_time)
 
     def to_function(self, transcription: Transcription, solver: str = "sqpmethod",
                     solver_options: Mapping[str, Any] | None = None, **kwargs: Any) -> ca.Function:
@@ -351,7 +360,7 @@ class OCP:
 
     def _repair_guess(self, guess: Guess, spec: ProblemSpec, node_tau: np.ndarray) -> Guess:
         """The default guess moved off violated path constraints (see `repair_guess`)."""
-        return repaired_guess(self, guess, spec, node_tau)
+        return repaired_guess(self.statement, guess, spec, node_tau)
 
     # -- solving --------------------------------------------------------------------------
     def solve(
@@ -400,23 +409,15 @@ class OCP:
         build_time = nlp.build_time if self.n_builds > n_before else 0.0
         return self._solve_built(nlp, guess, build_time)
 
-    def _numbers(self, nlp: NLP):
-        return nlp.maps.bounds((self._x_lb, self._x_ub), (self._u_lb, self._u_ub),
-                               (self.horizon.lower, self.horizon.upper),
-                               self._initial, self._final,
-                               v_bounds=self._terms.variable_numbers()[1:])
-
-    @property
-    def _origin(self) -> tuple:
-        """Which statement of this OCP a solution solved (a changed statement, another id)."""
-        return (id(self), self._version)
+    def _numbers(self, nlp: NLP) -> tuple:
+        return self.statement.bounds(nlp)
 
     def _other_mesh_duals(self, nlp: NLP, guess) -> dict:
         """Multipliers of `guess` carried onto `nlp`'s mesh (`session.other_mesh_duals`)."""
-        return other_mesh_duals(self, nlp, guess)
+        return other_mesh_duals(self.statement, nlp, guess)
 
     def _start(self, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
-        return start_point(self, nlp, guess)
+        return start_point(self.statement, nlp, guess)
 
 
     def _solve_built(self, nlp: NLP, guess, build_time: float) -> Solution:
@@ -424,9 +425,9 @@ class OCP:
 
         bounds = self._numbers(nlp)
         w0, duals = self._start(nlp, guess)
-        pv = self._p_value()
+        pv = self.statement.parameter_values
         res, stats, error, solve_time = call_solver(nlp, w0, pv, bounds, duals)
-        sol = make_solution(self, nlp, res, stats, error, w0, bounds, pv,
+        sol = make_solution(self.statement, nlp, res, stats, error, w0, bounds, pv,
                             solve_time, build_time)
         attach_sampling(sol, nlp)  # what x_at needs, held by the solution itself
         return sol

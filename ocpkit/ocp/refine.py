@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 
 from .._validation import check_int
 from ..errors import OCPDefinitionError
+from .statement.view import StatementOwner
 from .transcriptions.base import Transcription
 
 if TYPE_CHECKING:
@@ -188,7 +189,7 @@ def refine_mesh(mesh: NDArray[np.float64], errors: NDArray[np.float64], tol: flo
     return np.repeat(mesh / parts, parts)
 
 
-def solve_refined(ocp: Any, transcription: "Transcription", solver: str,
+def solve_refined(ocp: StatementOwner, transcription: Transcription, solver: str,
                   solver_options: Mapping[str, Any] | None, guess: Any, jit: bool,
                   refine: float | Refinement) -> "Solution":
     """`OCP.solve` with mesh refinement (see the module's docstring)."""

@@ -72,7 +72,7 @@ def _named(ocp, values: dict) -> dict:
 
 def _check_stagewise_time(ocps, prefixes) -> None:
     for j, o in enumerate(ocps):
-        if j == 0 or not o._spec().uses_time:
+        if j == 0 or not o.statement.spec().uses_time:
             continue
         if any(p.horizon.free for p in ocps[:j]):
             raise OCPDefinitionError(
@@ -122,7 +122,8 @@ def assemble(traj, transcriptions, solver: str, solver_options) -> BuiltTrajecto
             rows, lb, ub, labels, jc, jc_src = junction_rows(
                 P, Q, P.view.w, Q.view.w, continuity=traj.continuity,
                 stagewise=preset.stagewise, prefix=prefixes[i + 1], owners=owners,
-                fixed=(_named(ocps[i], ocps[i]._final), _named(ocps[i + 1], ocps[i + 1]._initial)))
+                fixed=(_named(ocps[i], ocps[i].statement.final),
+                       _named(ocps[i + 1], ocps[i + 1].statement.initial)))
             link_rows = [lk for lk in traj._links if lk.j == i + 1]
             if link_rows and preset.stagewise:
                 raise OCPDefinitionError(
@@ -168,7 +169,7 @@ def assemble(traj, transcriptions, solver: str, solver_options) -> BuiltTrajecto
         elapsed = elapsed + P.tf
     first: dict = {}
     for o in ocps:
-        for name, sym in o._params.items():
+        for name, sym in o.statement.parameter_symbols.items():
             if name in first:
                 if first[name].numel() != sym.numel():
                     raise OCPDefinitionError(

@@ -77,7 +77,7 @@ def build_phase(ocp, transcription, preset, prefix: str, t0: ca.SX | None) -> Ph
         raise OCPDefinitionError(
             f"{prefix}{preset.name} needs a stage-wise NLP; {type(transcription).__name__} "
             f"has none: use MultipleShooting or DirectCollocation for this phase")
-    spec = ocp._spec()
+    spec = ocp.statement.spec()
     if transcription.needs_mx or spec.mx:
         raise OCPDefinitionError(
             f"{prefix}a phase of a Trajectory must be assembled in SX; this one needs MX "

@@ -18,7 +18,8 @@ __all__ = ["linked_guesses"]
 
 def _fixed_both_ends(ocp, names) -> bool:
     idx = [ocp.model.state_names.index(n) for n in names]
-    return all(i in ocp._initial and i in ocp._final for i in idx)
+    st = ocp.statement
+    return all(i in st.initial and i in st.final for i in idx)
 
 
 def linked_guesses(phases: list, given: list) -> list:
@@ -32,11 +33,11 @@ def linked_guesses(phases: list, given: list) -> list:
     anchors: dict[str, list] = {n: [] for n in names}
     for o, t0, t1 in zip(phases, starts[:-1], starts[1:]):
         for n in names:
-            i = o.model.state_names.index(n)
-            if i in o._initial:
-                anchors[n].append((t0, o._initial[i]))
-            if i in o._final:
-                anchors[n].append((t1, o._final[i]))
+            i, st = o.model.state_names.index(n), o.statement
+            if i in st.initial:
+                anchors[n].append((t0, st.initial[i]))
+            if i in st.final:
+                anchors[n].append((t1, st.final[i]))
     out = list(given)
     for k, (o, g) in enumerate(zip(phases, given)):
         if g is not None or _fixed_both_ends(o, names):

@@ -134,9 +134,9 @@ class Trajectory:
 
     def set_parameter(self, name: str, value: ArrayLike) -> None:
         """Set a parameter in every phase that has it (nothing is rebuilt)."""
-        owners = [o for o in self.phases if name in o._params]
+        owners = [o for o in self.phases if name in o.statement.parameter_symbols]
         if not owners:
-            known = sorted({n for o in self.phases for n in o._params})
+            known = sorted({n for o in self.phases for n in o.statement.parameter_symbols})
             raise OCPDefinitionError(
                 f"`name` {name!r} is no parameter of any phase; parameters: {known or 'none'}")
         for o in owners:
@@ -166,7 +166,7 @@ class Trajectory:
               solver_options: Mapping[str, Any] | None = None) -> BuiltTrajectory:
         """Build (or fetch the cached) NLP of all phases."""
         trs = self._transcriptions(transcription)
-        key = (tuple((id(o), o._version, o._bounded_states(),
+        key = (tuple((id(o), o.statement.version, o.statement.bounded_states,
                       o.horizon if not o.horizon.free else "free") for o in self.phases),
                tuple(tr.key() for tr in trs), solver, repr(solver_options),
                len(self._links), self.continuity)
@@ -208,7 +208,8 @@ class Trajectory:
 def _parameter_values(traj: Trajectory, built: BuiltTrajectory) -> np.ndarray:
     vals = []
     for name in built.param_names:
-        have = [(k, o._param_values[name]) for k, o in enumerate(traj.phases) if name in o._params]
+        have = [(k, o.statement.parameters[name]) for k, o in enumerate(traj.phases)
+                if name in o.statement.parameter_symbols]
         ref = have[0][1]
         for k, v in have[1:]:
             if v.shape != ref.shape or not np.array_equal(v, ref):
@@ -237,7 +238,7 @@ def _phase_guesses(traj: Trajectory, guess) -> list:
 
 def _start_key(traj: Trajectory) -> tuple:
     """The numbers a default start depends on (as `session.start_point` keys one OCP's)."""
-    return tuple(default_start_key(o) for o in traj.phases)
+    return tuple(default_start_key(o.statement) for o in traj.phases)
 
 
 def _solve_built(traj: Trajectory, built: BuiltTrajectory, guess,
@@ -255,11 +256,11 @@ def _solve_built(traj: Trajectory, built: BuiltTrajectory, guess,
     local = []
     for o, P, sl, rmap, gs in zip(traj.phases, built.phases, built.var_slices, built.row_maps,
                                   guesses):
-        bounds = o._numbers(P.view)
+        bounds = o.statement.bounds(P.view)
         lbx[sl], ubx[sl] = bounds[0], bounds[1]
         lbg[rmap], ubg[rmap] = bounds[2], bounds[3]
         if not reuse:
-            w0[sl], _ = o._start(P.view, gs)
+            w0[sl], _ = o.statement.start(P.view, gs)
         local.append(bounds)
     lbg[built.junction_rows], ubg[built.junction_rows] = built.junction_lb, built.junction_ub
     w0[built.jc_idx] = w0[built.jc_from]
@@ -286,14 +287,14 @@ def _make(traj, built, res, stats, error, w0, local, bounds, solve_time,
     prefixes = traj._prefixes()
     for k, (o, P, sl, rmap) in enumerate(zip(traj.phases, built.phases, built.var_slices,
                                              built.row_maps)):
-        pv_k = o._p_value()
+        pv_k = o.statement.parameter_values
         sub = None
         if res is not None:
             outs, _ = P.cost({"w": w[sl], "p": pv_k, "t0": np.array([start])})
             cost_k = float(outs["f"][0])
             sub = {"x": w[sl], "g": g[rmap], "f": np.array([cost_k]),
                    "lam_x": lam_x[sl], "lam_g": lam_g[rmap]}
-        sol = make_solution(o, P.view, sub, stats, error, w0[sl], local[k], pv_k,
+        sol = make_solution(o.statement, P.view, sub, stats, error, w0[sl], local[k], pv_k,
                             solve_time, build_time)
         sol.violations = [v if v.name.startswith(prefixes[k])
                           else Violation(prefixes[k] + v.name, v.amount) for v in sol.violations]

@@ -4,8 +4,9 @@
 statement's facade: one NLP per (statement version, transcription, solver, options), the
 re-solve path first (the same request as before, nothing checked again); start points from
 the default guess (cached per NLP), a user dict, or a previous solution (its primal and
-dual values as they are on the same NLP, interpolated onto another mesh). ``ocp`` is an
-`OCP` throughout (this module imports nothing of `problem`, which calls it).
+dual values as they are on the same NLP, interpolated onto another mesh). The statement is
+read through its read-only view (`ocpkit.ocp.statement.view.StatementView`, `OCP.statement`);
+the NLPs built are kept in the OCP's `BuildCache`.
 """
 
 from __future__ import annotations
@@ -25,15 +26,29 @@ from ..nlp.builder import NLP, NLPBuilder
 from ..solution.solution import Solution
 from ..solvers.registry import resolve_options, solver_preset
 from ..statement.spec import ProblemSpec
+from ..statement.view import StatementView
 from ..transcriptions.base import Transcription
 
-__all__ = ["build", "start_point", "other_mesh_duals", "repaired_guess"]
+__all__ = ["BuildCache", "build", "start_point", "other_mesh_duals", "repaired_guess",
+           "default_start_key"]
 
 
-def build(ocp: Any, transcription: Transcription, solver: str = "ipopt",
-          solver_options: Mapping[str, Any] | None = None, *, jit: bool = False,
-          measured_initial: bool = False, start_time: bool = False) -> NLP:
-    """Build (or fetch the cached) NLP for `transcription` and `solver`.
+class BuildCache:
+    """The NLPs built for one statement: by full key, by the request as given (for
+    re-solves), and how many were built."""
+
+    __slots__ = ("full", "quick", "n_builds")
+
+    def __init__(self) -> None:
+        self.full: dict[tuple, NLP] = {}
+        self.quick: dict[tuple, NLP] = {}
+        self.n_builds = 0
+
+
+def build(statement: StatementView, cache: BuildCache, transcription: Transcription,
+          solver: str = "ipopt", solver_options: Mapping[str, Any] | None = None, *,
+          jit: bool = False, measured_initial: bool = False, start_time: bool = False) -> NLP:
+    """Build (or fetch from `cache`) the NLP of `statement` for `transcription` and `solver`.
 
     With ``jit=True`` the NLP's functions are compiled by the system C compiler and
     cached on disk (`ocpkit._casadi.jit`); without a compiler this warns and falls back.
@@ -48,9 +63,9 @@ def build(ocp: Any, transcription: Transcription, solver: str = "ipopt",
             f"got {type(transcription).__name__}"
         )
     try:  # the re-solve path: the same request as before, nothing to check again
-        quick = (ocp._version, transcription.key(), solver, repr(solver_options),
-                 bool(jit), ocp._bounded_states(), bool(measured_initial), bool(start_time))
-        nlp = ocp._quick.get(quick)
+        quick = (statement.version, transcription.key(), solver, repr(solver_options),
+                 bool(jit), statement.bounded_states, bool(measured_initial), bool(start_time))
+        nlp = cache.quick.get(quick)
     except TypeError:  # unhashable options: take the full path
         quick, nlp = None, None
     if nlp is not None:
@@ -64,16 +79,17 @@ def build(ocp: Any, transcription: Transcription, solver: str = "ipopt",
             f"{type(transcription).__name__} has none. Use MultipleShooting or "
             f"DirectCollocation with {preset.name}, or solver='ipopt'."
         )
-    key = ocp._key(transcription, solver, options, bool(jit)) + (bool(measured_initial),)
+    key = statement.build_key(transcription.key(), solver, options, bool(jit)) + (
+        bool(measured_initial),)
     if start_time:
         key = key + ("start time",)
-    nlp = ocp._cache.get(key)
+    nlp = cache.full.get(key)
     if nlp is not None:
         if quick is not None:
-            ocp._quick[quick] = nlp
+            cache.quick[quick] = nlp
         return nlp
     t0 = time.perf_counter()
-    spec = ocp._spec(bool(measured_initial))
+    spec = statement.spec(bool(measured_initial))
     mx = transcription.needs_mx or spec.mx
     p = ca.MX.sym("p", spec.p.numel()) if mx else spec.p
     builder = NLPBuilder(p)
@@ -84,45 +100,48 @@ def build(ocp: Any, transcription: Transcription, solver: str = "ipopt",
         builder.p = ca.vertcat(p, builder.t0)
     nlp = builder.finish(
         X, U, tf, plugin=preset.plugin, options=options, name=f"ocp_{transcription.name}",
-        nx=ocp.model.nx, nu=ocp.model.nu, equality_flags=preset.equality_flags,
+        nx=statement.model.nx, nu=statement.model.nu, equality_flags=preset.equality_flags,
         jit=bool(jit),
     )
     nlp.key, nlp.spec, nlp.transcription, nlp.preset = key, spec, transcription, preset
     nlp.warm_solver()  # built now, so that a warm start builds nothing
     nlp.build_time = time.perf_counter() - t0
-    ocp._cache[key] = nlp
+    cache.full[key] = nlp
     if quick is not None:
-        ocp._quick[quick] = nlp
-    ocp.n_builds += 1
+        cache.quick[quick] = nlp
+    cache.n_builds += 1
     return nlp
 
 
-def default_start_key(ocp: Any) -> tuple:
-    """The numbers of `ocp`'s statement its default start point depends on (the cache key of
+def default_start_key(statement: StatementView) -> tuple:
+    """The numbers of a statement its default start point depends on (the cache key of
     ``nlp.default_start``): boundary values, bounds, parameters, the tf and variable guesses."""
-    return (tuple(sorted(ocp._initial.items())), tuple(sorted(ocp._final.items())),
-            ocp._x_lb.tobytes(), ocp._x_ub.tobytes(), ocp._u_lb.tobytes(),
-            ocp._u_ub.tobytes(), ocp._p_value().tobytes(), ocp.horizon.guess,
-            ocp._terms.variable_numbers()[0].tobytes())
+    (x_lb, x_ub), (u_lb, u_ub) = statement.state_bounds, statement.control_bounds
+    return (tuple(sorted(statement.initial.items())), tuple(sorted(statement.final.items())),
+            x_lb.tobytes(), x_ub.tobytes(), u_lb.tobytes(), u_ub.tobytes(),
+            statement.parameter_values.tobytes(), statement.horizon.guess,
+            statement.variable_guess.tobytes())
 
 
-def repaired_guess(ocp: Any, guess: Guess, spec: ProblemSpec, node_tau: np.ndarray) -> Guess:
+def repaired_guess(statement: StatementView, guess: Guess, spec: ProblemSpec,
+                   node_tau: np.ndarray) -> Guess:
     """The default guess moved off violated path constraints (see `repair_guess`)."""
     if spec.path is None:
         return guess
-    s, v = ca.SX.sym("s"), ocp._terms.v  # s: the node's fraction of the horizon
-    g = spec.path(ocp._x_sym, ocp._u_sym, s * guess.tf, spec.p, v)
-    g = ca.substitute(g, v, ca.DM(ocp._terms.variable_numbers()[0]))
-    return repair_guess(guess, g, (ocp._x_sym, ocp._u_sym, ca.vertcat(spec.p, s)),
-                        ocp._p_value(), spec.path_lb, spec.path_ub, node_tau,
+    s, v = ca.SX.sym("s"), statement.variable_symbol  # s: the node's fraction of the horizon
+    x, u = statement.state_symbol, statement.control_symbol
+    g = spec.path(x, u, s * guess.tf, spec.p, v)
+    g = ca.substitute(g, v, ca.DM(statement.variable_guess))
+    return repair_guess(guess, g, (x, u, ca.vertcat(spec.p, s)),
+                        statement.parameter_values, spec.path_lb, spec.path_ub, node_tau,
                         with_tau=True)
 
 
-def other_mesh_duals(ocp: Any, nlp: NLP, guess) -> dict:
+def other_mesh_duals(statement: StatementView, nlp: NLP, guess) -> dict:
     """Multipliers of `guess` carried onto `nlp`'s mesh, if it solved this statement with
     the same transcription family and solver layout (else none: a primal-only start)."""
     if not (isinstance(guess, Solution) and guess._lam_g is not None
-            and guess._lam_x is not None and guess._origin == ocp._origin
+            and guess._lam_x is not None and guess._origin == statement.origin
             and guess._nlp is not None):
         return {}
     old = guess._nlp()
@@ -136,7 +155,9 @@ def other_mesh_duals(ocp: Any, nlp: NLP, guess) -> dict:
                                   nlp.dual_layout())
     return {"lam_x0": lam_x, "lam_g0": lam_g}
 
-def start_point(ocp: Any, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
+def start_point(statement: StatementView, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
+    """The start vector of `nlp` from `guess` and the multipliers that go with it (see the
+    module's docstring)."""
     m = nlp.maps
     if (isinstance(guess, Solution) and guess._layout == nlp.layout
             and guess._w is not None and guess._lam_g is not None):
@@ -144,13 +165,14 @@ def start_point(ocp: Any, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
     tau = nlp.node_tau
     if guess is None:
         # The default guess depends only on numbers of the statement: cache it per NLP.
-        key = default_start_key(ocp)
+        key = default_start_key(statement)
         cached = nlp.default_start
         if cached is not None and cached[0] == key:
             return cached[1].copy(), {}
-    g = resolve_guess(guess, ocp.default_guess(), tau, ocp.model.nx, ocp.model.nu)
+    model = statement.model
+    g = resolve_guess(guess, statement.default_guess(), tau, model.nx, model.nu)
     if guess is None:
-        g = repaired_guess(ocp, g, nlp.spec, tau)
+        g = repaired_guess(statement, g, nlp.spec, tau)
     w0 = np.zeros(m.nw)
     if m.x_idx.size:
         w0[m.x_idx] = g.X(m.x_tau)
@@ -158,17 +180,17 @@ def start_point(ocp: Any, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
         w0[m.u_idx] = g.U(m.u_tau)
     w0[m.tf_idx] = g.tf
     if m.var_labels and any(b[4] in ("v", "c") for b in m.var_labels):
-        v0, layout = ocp._terms.variable_numbers()[0], ocp._terms.variable_layout()
+        v0, layout = statement.variable_guess, statement.variable_layout
         prev = guess.variables if isinstance(guess, Solution) else g.variables
         if layout and prev:
-            v0 = ocp._terms.guess_values(prev, v0)
-        fill_start(nlp, w0, v0, ocp._p_value())
+            v0 = statement.variable_values(prev)
+        fill_start(nlp, w0, v0, statement.parameter_values)
     if m.z_blocks:  # a DAE: algebraic states consistent with the guess
-        algebraic_start(nlp, w0, g, ocp._p_value(), ocp._terms.variable_numbers()[0])
+        algebraic_start(nlp, w0, g, statement.parameter_values, statement.variable_guess)
     if guess is None:
         nlp.default_start = (key, w0.copy())
         return w0, {}
-    return w0, other_mesh_duals(ocp, nlp, guess)
+    return w0, other_mesh_duals(statement, nlp, guess)
 
 
 def call_solver(nlp: NLP, w0: np.ndarray, pv: np.ndarray, bounds: tuple,

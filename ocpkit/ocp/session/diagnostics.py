@@ -19,10 +19,8 @@ __all__ = ["make_solution", "violations", "SolvedStatement"]
 
 
 class SolvedStatement(Protocol):
-    """What `make_solution` reads of the statement that was solved (an `OCP` is one).
-
-    Structural, so that this module knows nothing of `ocpkit.ocp.problem`.
-    """
+    """What `make_solution` reads of the statement that was solved (`OCP.statement`, a
+    `ocpkit.ocp.statement.view.StatementView`, is one)."""
 
     @property
     def model(self) -> Any:
@@ -33,8 +31,8 @@ class SolvedStatement(Protocol):
         """The parameter values the solve used, by name."""
 
     @property
-    def _origin(self) -> tuple:
-        """Which statement was solved (`OCP._origin`), for warm starts."""
+    def origin(self) -> tuple:
+        """Which statement was solved (`StatementView.origin`), for warm starts."""
 
 VIOLATION_TOL = 1e-6
 #: The status of a solve whose cost, constraints or iterate is not finite (IPOPT's word).
@@ -94,11 +92,11 @@ def _word(value: float) -> str:
     return "NaN" if np.isnan(value) else "inf"
 
 
-def make_solution(ocp: SolvedStatement, nlp: "NLP", res: dict | None, stats: dict,
+def make_solution(statement: SolvedStatement, nlp: "NLP", res: dict | None, stats: dict,
                   error: str | None, w0: np.ndarray, bounds, pv: np.ndarray, solve_time: float,
                   build_time: float) -> Solution:
     """Assemble the `Solution` of one solve (also of a failed or crashed one)."""
-    model = ocp.model
+    model = statement.model
     if res is not None:
         w = np.asarray(res["x"]).ravel()
         g = np.asarray(res["g"]).ravel()
@@ -166,7 +164,7 @@ def make_solution(ocp: SolvedStatement, nlp: "NLP", res: dict | None, stats: dic
     return Solution(
         t=t, x=x, u=u, tf=tf, cost=cost, success=success, status=status, message=message,
         stats=st, state_names=model.state_names, control_names=model.control_names,
-        violations=found, params=ocp.parameters, model=model, u_points=u_points,
+        violations=found, params=statement.parameters, model=model, u_points=u_points,
         _w=w, _lam_x=lam_x, _lam_g=lam_g, _layout=nlp.layout, _problem=(nlp.spec, pv),
-        _origin=ocp._origin, _nlp=weakref.ref(nlp), variables=variable_values(nlp, w),
+        _origin=statement.origin, _nlp=weakref.ref(nlp), variables=variable_values(nlp, w),
     )

@@ -89,7 +89,7 @@ def _inside(value: float, lo: float, hi: float, prefer_mid: bool = False) -> flo
     return float(np.clip(value, lo, hi))
 
 
-def straight_line_guess(initial: dict[int, float], final: dict[int, float], x_bounds: tuple,
+def straight_line_guess(initial: Mapping[int, float], final: Mapping[int, float], x_bounds: tuple,
                         u_bounds: tuple, tf: float) -> Guess:
     """States on the line between the fixed boundary states, controls constant.
 
