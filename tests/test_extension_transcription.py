@@ -45,8 +45,10 @@ class Heun(Transcription):
         model, N, tau = spec.model, self.N, self.tau
         hs = self.step_lengths(spec, Ts)
         phi = self.interval_step(spec)
-        xs = [nlp.variable(model.nx, "x", k, tau=tau[k], label="state", node=k) for k in range(N + 1)]
-        us = [nlp.variable(model.nu, "u", k, tau=tau[k], label="control", node=k) for k in range(N)]
+        xs = [nlp.variable(model.nx, "x", k, tau=tau[k], label="state", node=k)
+              for k in range(N + 1)]
+        us = [nlp.variable(model.nu, "u", k, tau=tau[k], label="control", node=k)
+              for k in range(N)]
         J, Q = 0, []
         for k in range(N):
             x_next, q = phi(xs[k], us[k], hs[k], gl.t(k), nlp.p, gl.v(k))

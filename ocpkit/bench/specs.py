@@ -107,7 +107,8 @@ def grid(methods: Iterable[str | Mapping[str, Any]], meshes: Iterable[int],
     return out
 
 
-def make_transcription(spec: Mapping[str, Any], methods: Mapping[str, Method] | None = None) -> Any:
+def make_transcription(spec: Mapping[str, Any],
+                       methods: Mapping[str, Method] | None = None) -> Any:
     """The `ocpkit.ocp` transcription object a spec names.
 
     Raises

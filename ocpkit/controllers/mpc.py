@@ -406,8 +406,8 @@ class MPC:
             from ..ocp.session.diagnostics import make_solution
 
             res, stats, error, w0, bounds, pv, solve_time = self._pending
-            self._plan = make_solution(self.ocp.statement, self.nlp, res, stats, error, w0, bounds, pv,
-                                       solve_time, 0.0)
+            self._plan = make_solution(self.ocp.statement, self.nlp, res, stats, error, w0,
+                                       bounds, pv, solve_time, 0.0)
             if self._start_time:  # the statement's functions take the OCP's parameters
                 self._plan._problem = (self.nlp.spec, pv[:-1])
         return self._plan

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import weakref
-from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
@@ -27,7 +26,7 @@ class SolvedStatement(Protocol):
         """The `Model` whose states and controls the solution names."""
 
     @property
-    def parameters(self) -> Mapping[str, np.ndarray]:
+    def parameters(self) -> dict[str, np.ndarray]:
         """The parameter values the solve used, by name."""
 
     @property

@@ -10,7 +10,6 @@ otherwise data (its constructor arguments).
 from __future__ import annotations
 
 import copy
-from typing import Any
 
 import casadi as ca
 import numpy as np

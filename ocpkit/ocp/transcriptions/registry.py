@@ -74,14 +74,17 @@ def _collocation_label(spec: Mapping[str, Any]) -> tuple[str, frozenset[str]]:
     return f"-{spec['scheme']}{spec['degree']}", frozenset({"scheme", "degree"})
 
 
-_SHOOTING = dict(defaults={"integrator": "rk4", "substeps": 1},
-                 pattern=r"(?:-(?P<integrator>[a-z0-9_]+?))?(?:x(?P<substeps>\d+))?",
-                 label=_shooting_label, grammar="[-INTEGRATOR][xSUBSTEPS]")
+def _shooting(cls: type[Transcription], description: str) -> Method:
+    return Method(cls, defaults={"integrator": "rk4", "substeps": 1},
+                  pattern=r"(?:-(?P<integrator>[a-z0-9_]+?))?(?:x(?P<substeps>\d+))?",
+                  label=_shooting_label, grammar="[-INTEGRATOR][xSUBSTEPS]",
+                  description=description)
+
 
 #: The built-in transcriptions by name (read-only).
 TRANSCRIPTIONS: Mapping[str, Method] = MappingProxyType({
-    "ms": Method(MultipleShooting, **_SHOOTING, description="multiple shooting"),
-    "ss": Method(SingleShooting, **_SHOOTING, description="single shooting"),
+    "ms": _shooting(MultipleShooting, "multiple shooting"),
+    "ss": _shooting(SingleShooting, "single shooting"),
     "dc": Method(DirectCollocation, defaults={"scheme": "radau", "degree": 3},
                  pattern=r"(?:-(?P<scheme>[a-z_]+?))?(?P<degree>\d+)?",
                  label=_collocation_label, grammar="[-SCHEME][DEGREE]",
