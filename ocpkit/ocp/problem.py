@@ -86,13 +86,14 @@ class OCP(StatementOwner):
         self._terms = Terms(model)  # time, design variables, integrals, boundary rows
         self._version = 0
         self._builds = BuildCache()  # the NLPs built, by key and by the request as given
-        self._view = StatementView(self)
 
     @property
     def statement(self) -> StatementView:
         """The statement, read-only: its numbers, symbols, `ProblemSpec` and start vectors
         (what the layers that build and solve it read)."""
-        return self._view
+        # A new view each time (a small object): held by the OCP it would make a reference
+        # cycle, and an OCP (its NLPs, their loaded libraries) would wait for the collector.
+        return StatementView(self)
 
     @property
     def n_builds(self) -> int:
