@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 __all__ = ["Interpolant"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Interpolant:
     """How `Solution.x_at` samples the states of a transcription between its nodes.
 
