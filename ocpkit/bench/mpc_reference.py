@@ -1,6 +1,6 @@
 """P3 as a model-predictive-control problem: regulate the quadrotor to (10, 7) around the obstacle.
 
-The set-up of PERFORMANCE.md's MPC comparison and of `examples/06_quadrotor_mpc.py`:
+The set-up of the MPC comparison in `benchmarks/mpc.py` and of `examples/06_quadrotor_mpc.py`:
 N = 20 RK4 steps of 0.1 s (a 2 s horizon), cost ``(x - x_goal)' Q (x - x_goal) + (u -
 u_hover)' R (u - u_hover)`` with the homework's LQR weights ``Q = 100 diag(1, .1, 1, .1, .1,
 .1)``, ``R = I`` (gradients near 1e3: badly scaled for fatrop), thrusts in ``[0, 0.75 m g]``

@@ -8,7 +8,7 @@ current numbers (bounds, boundary values, guesses) into the solver's inputs, so 
 with new values builds nothing.
 
 Why not ``casadi.Opti``: Opti assembles in MX and adds per-solve overhead (about 15 ms for
-P1 against about 5 ms for a direct ``nlpsol`` call, see PERFORMANCE.md); SX assembly here is
+P1 against about 5 ms for a direct ``nlpsol`` call, measured on P1); SX assembly here is
 expanded by construction, keeps a name for every constraint row, and lays out stages for
 fatrop. The vocabulary (variables, ``subject_to``, parameters) is Opti's.
 """
