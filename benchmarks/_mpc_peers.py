@@ -17,8 +17,15 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ocpkit.bench.mpc_reference import (MARGIN_TIGHTENING, MPC_HORIZON, MPC_N, MPC_Q, MPC_R,
-                                        P3_GOAL, P3_MPC_GUESS)
+from ocpkit.bench.mpc_reference import (
+    MARGIN_TIGHTENING,
+    MPC_HORIZON,
+    MPC_N,
+    MPC_Q,
+    MPC_R,
+    P3_GOAL,
+    P3_MPC_GUESS,
+)
 from ocpkit.bench.reference import P3_OBSTACLE
 from ocpkit.dynamics import PlanarQuadrotor
 

@@ -22,10 +22,9 @@ import time
 from dataclasses import asdict, dataclass
 from typing import Any, Callable
 
-import casadi as ca
-
 import _baselines as B
 import _timing as T
+import casadi as ca
 
 __all__ = ["Measurement", "measure_slsqp", "measure_baseline", "measure_opti_function",
            "measure_ocpkit", "ocpkit_problem", "ocpkit_transcription", "ocpkit_available",

@@ -38,7 +38,8 @@ from ocpkit.ocp.nlp.builder import NLPBuilder  # noqa: E402
 
 def problem(N: int) -> tuple[dict, list[bool], float]:
     """P1's stage-wise NLP as ocpkit lays it out for fatrop: (problem dict, equality flags,
-    assembly time [s])."""
+    assembly time [s]).
+    """
     t0 = time.perf_counter()
     ocp = p1_ocp(1.0)
     spec = ocp._spec()

@@ -30,8 +30,6 @@ import json  # noqa: E402
 import sys  # noqa: E402
 import warnings  # noqa: E402
 
-import numpy as np  # noqa: E402
-
 import ocpkit.ocp.solvers.scaling as scaling  # noqa: E402
 from ocpkit.bench.mpc_reference import P3_START, p3_mpc_ocp  # noqa: E402
 from ocpkit.bench.problems import problems  # noqa: E402

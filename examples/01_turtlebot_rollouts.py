@@ -16,8 +16,8 @@ import sys
 from collections.abc import Sequence
 
 import numpy as np
-
 from _common import output_dir, parse, parser, print_final_states, save_figure
+
 from ocpkit.dynamics import Unicycle, rollout
 from ocpkit.plotting import plot_controls, plot_rollout_paths, plot_rollouts
 

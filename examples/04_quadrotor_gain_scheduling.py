@@ -44,13 +44,18 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-
 from _common import output_dir, parse, parser, save_figure
+
+from ocpkit.bench.reference import (
+    P3_GOAL,
+    P3_OBSTACLE,
+    P3_START,
+    p3_guess,
+    p3_line_guess,
+    p3_ocp,
+)
 from ocpkit.controllers import GainScheduledLQR, Simulation, simulate
 from ocpkit.dynamics import WindField
-from ocpkit.bench.reference import (
-    P3_GOAL, P3_OBSTACLE, P3_START, p3_guess, p3_line_guess, p3_ocp,
-)
 from ocpkit.ocp import DirectCollocation, MultipleShooting, Solution
 from ocpkit.ocp.solution.verdict import verdict
 from ocpkit.plotting import plot_controls, plot_quadrotor_paths

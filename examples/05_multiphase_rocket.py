@@ -24,8 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import output_dir, parse, parser, save_figure  # noqa: E402
 
 from ocpkit.dynamics import Model  # noqa: E402
-from ocpkit.ocp import (OCP, DirectCollocation, FreeTime, MultipleShooting,  # noqa: E402
-                        Trajectory)
+from ocpkit.ocp import OCP, DirectCollocation, FreeTime, MultipleShooting, Trajectory  # noqa: E402
 from ocpkit.phase_plots import plot_trajectory  # noqa: E402
 
 G, DRAG, VE, BRAKE = 9.81, 0.002, 2000.0, 0.02  # m/s², kg/m, m/s (exhaust speed), kg/m

@@ -39,8 +39,8 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-
 from _common import output_dir, parse, parser, save_figure
+
 from ocpkit.bench.mpc_reference import P3_GOAL, p3_mpc, run_p3_mpc
 from ocpkit.bench.reference import P3_OBSTACLE, p3_guess, p3_ocp
 from ocpkit.controllers import LQR, TVLQR, GainScheduledLQR

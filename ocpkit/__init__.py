@@ -38,11 +38,25 @@ __all__ = ["__version__", *_EXPORTS]
 
 if TYPE_CHECKING:  # what type checkers and IDEs see; at run time `__getattr__` imports
     from .controllers import LQR, GainScheduledLQR, Simulation, simulate
-    from .dynamics import (DoubleIntegrator, Model, PlanarQuadrotor, Rollout, Unicycle,
-                           WindField, rollout)
+    from .dynamics import (
+        DoubleIntegrator,
+        Model,
+        PlanarQuadrotor,
+        Rollout,
+        Unicycle,
+        WindField,
+        rollout,
+    )
     from .errors import DimensionError, OCPDefinitionError, OptionError, SolveError
-    from .ocp import (OCP, DirectCollocation, FixedTime, FreeTime, MultipleShooting,
-                      SingleShooting, Solution)
+    from .ocp import (
+        OCP,
+        DirectCollocation,
+        FixedTime,
+        FreeTime,
+        MultipleShooting,
+        SingleShooting,
+        Solution,
+    )
 
 
 def __getattr__(name: str) -> Any:

@@ -1,5 +1,6 @@
 """Labels, legends and plane axes shared by ocpkit's figures: units of the models' names,
-legends placed outside the data area, equal axes for paths in the plane."""
+legends placed outside the data area, equal axes for paths in the plane.
+"""
 
 from __future__ import annotations
 
@@ -45,7 +46,8 @@ def plane_axes(ax: "Axes | None", figsize: tuple[float, float]) -> tuple[Figure,
 def finish_plane(ax: "Axes", xy: tuple[str, str], title: str | None,
                  units: Mapping[str, str] | None = None) -> None:
     """Equal axes labelled by the state names `xy` with units, a light grid, the legend
-    outside the axes and the title."""
+    outside the axes and the title.
+    """
     ax.set_aspect("equal")
     ax.set_xlabel(axis_label(xy[0], units))
     ax.set_ylabel(axis_label(xy[1], units))

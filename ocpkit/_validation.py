@@ -146,7 +146,8 @@ def check_bounds_pair(lower: object, upper: object, name: str,
                       error: type[Exception] = OCPDefinitionError,
                       words: tuple[str, str] = ("lower bound", "upper bound")) -> tuple[float, float]:
     """Return ``(lower, upper)`` as floats: numbers, not NaN, ``lower <= upper``, and not
-    both infinite on the same side (``(inf, inf)`` admits no value)."""
+    both infinite on the same side (``(inf, inf)`` admits no value).
+    """
     vals = []
     for v in (lower, upper):
         if isinstance(v, (str, bytes, bool, np.bool_)) or v is None:

@@ -78,7 +78,8 @@ def _figure_folder(result: Any) -> str:
 # -- solve --------------------------------------------------------------------------------
 def _transcription(method: str, N: int, integrator: str | None, degree: int, scheme: str):
     """The transcription the `solve` options name (multiple shooting defaults to Euler,
-    as the reference problems are stated)."""
+    as the reference problems are stated).
+    """
     from .bench.specs import make_transcription
 
     spec: dict[str, Any] = {"method": method, "N": N}

@@ -1,5 +1,6 @@
 """Figures of a `TrajectorySolution`: states and controls over physical time, with the phase
-boundaries marked."""
+boundaries marked.
+"""
 
 from __future__ import annotations
 

@@ -20,8 +20,14 @@ import pytest
 from ocpkit.controllers import LQR, MPC, TVLQR, simulate
 from ocpkit.dynamics import Model, PlanarQuadrotor, rollout
 from ocpkit.errors import DimensionError, OCPDefinitionError, OptionError
-from ocpkit.ocp import (OCP, DirectCollocation, FreeTime, MultipleShooting, SingleShooting,
-                        Trajectory)
+from ocpkit.ocp import (
+    OCP,
+    DirectCollocation,
+    FreeTime,
+    MultipleShooting,
+    SingleShooting,
+    Trajectory,
+)
 from ocpkit.ocp.export import generate_c
 from ocpkit.ocp.refine import Refinement
 

@@ -1,5 +1,6 @@
 """`ocpkit` argument checks: --version, options that do not apply, ranges, bench arguments
-checked before the study, and the exit status of a study in which every case failed."""
+checked before the study, and the exit status of a study in which every case failed.
+"""
 
 import json
 

@@ -1,5 +1,6 @@
 """Figures a reader can read: units on every axis, a legend entry for every kind of drawn
-element, legends outside the data area, and bench figures without piled-up labels."""
+element, legends outside the data area, and bench figures without piled-up labels.
+"""
 
 import re
 
@@ -12,8 +13,13 @@ matplotlib.use("Agg")
 from ocpkit.bench import report  # noqa: E402
 from ocpkit.controllers import LQR, simulate  # noqa: E402
 from ocpkit.dynamics import DoubleIntegrator, PlanarQuadrotor, Unicycle, WindField, rollout  # noqa: E402
-from ocpkit.plotting import (plot_controls, plot_plan_paths, plot_quadrotor_paths,  # noqa: E402
-                             plot_rollout_paths, plot_rollouts)
+from ocpkit.plotting import (  # noqa: E402
+    plot_controls,
+    plot_plan_paths,
+    plot_quadrotor_paths,
+    plot_rollout_paths,
+    plot_rollouts,
+)
 
 UNIT = re.compile(r"\[[^\]]+\]$")
 

@@ -1,6 +1,7 @@
 """A wheel built from this checkout installs into a fresh virtual environment, carries its
 licence and type marker, and runs ``ocpkit demo`` away from the checkout (slow: it builds,
-installs the dependencies from pip's cache and runs the four reference examples)."""
+installs the dependencies from pip's cache and runs the four reference examples).
+"""
 
 import os
 import subprocess

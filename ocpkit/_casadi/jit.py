@@ -91,7 +91,8 @@ def _fallback(why: str) -> None:
 
 def generated_code(solver: ca.Function, name: str) -> bytes:
     """C code of every function `solver` calls (its oracle and the derivatives it made),
-    generated in memory: nothing is written, and the working directory is not changed."""
+    generated in memory: nothing is written, and the working directory is not changed.
+    """
     return _code([solver.oracle(), *(solver.get_function(f) for f in solver.get_function())],
                  name)
 
@@ -121,7 +122,8 @@ def _sha256_file(path: Path) -> str | None:
 
 def verified(library: Path) -> bool:
     """Whether `library` matches the hash stored beside it when it was built (a corrupt,
-    truncated or foreign file does not, and is never loaded)."""
+    truncated or foreign file does not, and is never loaded).
+    """
     stamp = library.with_name(library.name + ".sha256")
     try:
         expected = stamp.read_text().strip()
@@ -160,7 +162,8 @@ def compiled_source(solver: ca.Function, name: str) -> str | None:
 def compiled_functions(functions: list[ca.Function], name: str) -> str | None:
     """Compile `functions` into one shared library (cached as `compiled_source` does) and
     return its path, for ``casadi.external(fn.name(), path)``; None (with a warning) when
-    that is not possible, the C code of a function that cannot generate it included."""
+    that is not possible, the C code of a function that cannot generate it included.
+    """
     return _compiled(lambda: _code(functions, name), name)
 
 

@@ -17,10 +17,10 @@ import casadi as ca
 import numpy as np
 
 from ..dynamics import Model
-from .hypersensitive import HYPERSENSITIVE_SOURCE, hypersensitive_ocp, hypersensitive_optimum
 from ._models import brachistochrone_model
 from ._phase_problems import phase_problems
 from ._statement_problems import statement_problems
+from .hypersensitive import HYPERSENSITIVE_SOURCE, hypersensitive_ocp, hypersensitive_optimum
 from .problem import Problem, Reference
 from .reference import p1_guess, p1_ocp, p3_guess, p3_ocp
 

@@ -11,7 +11,8 @@ __all__ = ["brachistochrone_model"]
 
 def brachistochrone_model() -> Model:
     """A bead sliding without friction: states ``(x, y, v)``, control the path angle ``theta``
-    from the downward vertical, ``g = 9.80665``."""
+    from the downward vertical, ``g = 9.80665``.
+    """
     return Model(
         states=["x", "y", "v"],
         controls=["theta"],

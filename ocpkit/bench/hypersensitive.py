@@ -44,7 +44,8 @@ def hypersensitive_optimum(tf: float) -> float:
 
 def hypersensitive_state(t: Any, tf: float) -> np.ndarray:
     """The optimal state ``x*(t)`` for horizon `tf`, shape of `t`:
-    ``A exp(r (t - tf)) + c2 exp(-r t)`` (the stable form of ``c1 e^{rt} + c2 e^{-rt}``)."""
+    ``A exp(r (t - tf)) + c2 exp(-r t)`` (the stable form of ``c1 e^{rt} + c2 e^{-rt}``).
+    """
     r = math.sqrt(2.0)
     e = math.exp(-r * float(tf))
     A = (1.0 - 1.5 * e) / (1.0 - e * e)

@@ -64,7 +64,8 @@ def wind_aware_quadrotor() -> Model:
 def p3_mpc_ocp(tightening: float = MARGIN_TIGHTENING,
                horizon: float = MPC_HORIZON) -> OCP:
     """The MPC's OCP on `wind_aware_quadrotor` (no initial state: the MPC measures it), with
-    the wind as parameters ``wx, wy`` (zero until set)."""
+    the wind as parameters ``wx, wy`` (zero until set).
+    """
     model = wind_aware_quadrotor()
     hover = 0.5 * model.params["m"] * model.params["g"]
     goal = ca.DM(P3_GOAL)

@@ -52,7 +52,8 @@ def to_jsonable(value: Any) -> Any:
 def atomic_write(path: str | os.PathLike[str], newline: str | None = None) -> Iterator[TextIO]:
     """Open a temporary file beside `path` for writing text; rename it over `path` when the
     block ends without an error. Readers (and a concurrent writer) see the old file or the
-    new one, never a mix."""
+    new one, never a mix.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")

@@ -7,14 +7,13 @@ control of shape (nu,), a stack of states of shape (R, nx) gives controls of sha
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from typing import Protocol, runtime_checkable
 
 import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-
-import math
-from collections.abc import Mapping
 
 from .._validation import as_matrix, as_vector, check_name
 from ..dynamics.model import Model
@@ -152,7 +151,8 @@ def solve_dare(
 def _stabilizing_gain(solve, args: tuple, what: str, stable) -> tuple:
     """``K, S, E`` from python-control's `solve` (``lqr`` or ``dlqr``) on `args`, or
     `SolveError` naming `what` when it fails, returns non-finite numbers, or its closed
-    loop is not `stable` (a predicate on the eigenvalues ``E``)."""
+    loop is not `stable` (a predicate on the eigenvalues ``E``).
+    """
     try:
         K, S, E = solve(*args)
     except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:

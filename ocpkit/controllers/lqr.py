@@ -10,13 +10,19 @@ from collections.abc import Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-
 from scipy.linalg import expm
 
 from .._validation import as_vector, check_bool, check_positive
 from ..dynamics.model import Model
-from .base import (as_states, check_model, check_params, check_time, check_weights, solve_care,
-                   solve_dare)
+from .base import (
+    as_states,
+    check_model,
+    check_params,
+    check_time,
+    check_weights,
+    solve_care,
+    solve_dare,
+)
 
 __all__ = ["LQR", "zoh_discretize"]
 

@@ -20,19 +20,28 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import DimensionError, OptionError, SolveError
 from .._casadi.fastcall import PinnedCall
-from ..ocp.transcriptions.globals import fill_start
-from ..ocp.session.guess import resolve_guess, straight_line_guess
+from ..errors import DimensionError, OptionError, SolveError
 from ..ocp.problem import OCP
-from ..ocp.solvers.scaling import wrap_call
 from ..ocp.session.core import build as build_nlp
+from ..ocp.session.guess import resolve_guess, straight_line_guess
 from ..ocp.solution.solution import Solution, SolveStats
+from ..ocp.solvers.scaling import wrap_call
 from ..ocp.transcriptions.base import Transcription
+from ..ocp.transcriptions.globals import fill_start
 from .base import as_states, check_time
-from .mpc_setup import (LIMITED, ON_FAILURE, WARM_STARTS, MeasuredBounds, MPCFailure,
-                        active_only, check_arguments, finite_result, warm_solver,
-                        worst_violation)
+from .mpc_setup import (
+    LIMITED,
+    ON_FAILURE,
+    WARM_STARTS,
+    MeasuredBounds,
+    MPCFailure,
+    active_only,
+    check_arguments,
+    finite_result,
+    warm_solver,
+    worst_violation,
+)
 from .rti import CONVEXIFY, RealTimeIteration
 from .shift import Shifter
 
@@ -229,7 +238,8 @@ class MPC:
     def _warm_caller(self, nlp: Any, max_iter: int | None, max_time: float | None,
                      jit: bool) -> tuple:
         """``(solver, caller)`` of the warm re-plans: real-time iterations as one function
-        (`RealTimeIteration`: the solver is None), else a second instance of the solver."""
+        (`RealTimeIteration`: the solver is None), else a second instance of the solver.
+        """
         opts = nlp.options
         if self.real_time and opts.get("convexify_strategy", "regularize") in CONVEXIFY:
             rti = RealTimeIteration(
@@ -299,7 +309,8 @@ class MPC:
                     pv: NDArray[np.float64]) -> tuple[np.ndarray, dict]:
         """Start of a cold re-plan from state `x`: `guess`, else the straight line to the
         final state, with the design variables at their guesses and the carried copies
-        (`ocpkit.ocp.transcriptions.globals.fill_start`) computed from it with the parameters `pv`."""
+        (`ocpkit.ocp.transcriptions.globals.fill_start`) computed from it with the parameters `pv`.
+        """
         ocp, nlp = self.ocp, self.nlp
         if self.guess is not None:
             return ocp._start(nlp, self.guess)

@@ -124,7 +124,8 @@ def active_only(lam: NDArray[np.float64], rtol: float = 1e-6) -> NDArray[np.floa
 
 def warm_solver(nlp: NLP, max_iter: int | None, max_time: float | None) -> ca.Function:
     """A second instance of `nlp`'s solver for warm re-plans: warm-start settings under the
-    user's options, the budget over them (IPOPT reuses the first instance's derivatives)."""
+    user's options, the budget over them (IPOPT reuses the first instance's derivatives).
+    """
     plugin = nlp.preset.plugin
     warm = {plugin: {**WARM_OPTIONS.get(plugin, {}), **MPC_WARM_OPTIONS.get(plugin, {})}}
     if plugin == "ipopt":
@@ -139,7 +140,8 @@ def warm_solver(nlp: NLP, max_iter: int | None, max_time: float | None) -> ca.Fu
 
 def finite_result(res: dict) -> bool:
     """Whether a solver result's iterate, cost and constraints are finite, fatrop's NaN-safe
-    cost sentinel (`ocpkit.ocp.solvers.sanitize`) counting as NaN."""
+    cost sentinel (`ocpkit.ocp.solvers.sanitize`) counting as NaN.
+    """
     return all(all_finite(res[k]) for k in ("x", "f", "g"))
 
 

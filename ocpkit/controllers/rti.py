@@ -33,8 +33,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..errors import OptionError
 from .._casadi.fastcall import PinnedCall
+from ..errors import OptionError
 
 __all__ = ["RealTimeIteration", "RTI_STATUS", "QP_FAILED", "CONVEXIFY", "CODEGEN_QPSOLS"]
 

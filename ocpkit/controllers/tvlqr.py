@@ -20,10 +20,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
+from .._casadi.fastcall import BufferedCall
 from .._validation import as_matrix, check_bool, check_int, check_positive
 from ..dynamics.model import Model
 from ..errors import SolveError
-from .._casadi.fastcall import BufferedCall
 from .base import as_states, check_model, check_params, check_time, check_weights
 from .scheduled import _plan_arrays
 

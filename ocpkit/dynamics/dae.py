@@ -31,7 +31,8 @@ def _column(out: Any, n: int, what: str, meaning: str) -> ca.SX:
 
 def build_dae(model: Any, named: Any) -> None:
     """Set ``f_z``, ``g``, ``f``, ``z_of``, ``z_root`` and the Jacobians of `model` (a
-    `Model` with algebraic states); `named` is its `Named` view class."""
+    `Model` with algebraic states); `named` is its `Named` view class.
+    """
     nx, nz, name = model.nx, model.nz, model.name
     x, z = ca.SX.sym("x", nx), ca.SX.sym("z", nz)
     u, p, d = ca.SX.sym("u", model.nu), ca.SX.sym("p", model.np), ca.SX.sym("d", model.nd)

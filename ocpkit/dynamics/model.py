@@ -18,7 +18,11 @@ from numpy.typing import ArrayLike, NDArray
 from .._validation import as_vector, call_user, check_int, check_name, check_positive
 from ..errors import OCPDefinitionError
 from .checks import (  # noqa: F401  (the checks are also imported from here)
-    _check_algebraics, _check_bounds, _check_disjoint, _check_names, _mx_column,
+    _check_algebraics,
+    _check_bounds,
+    _check_disjoint,
+    _check_names,
+    _mx_column,
     check_ode_output,
 )
 from .named import Named

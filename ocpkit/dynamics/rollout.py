@@ -16,7 +16,6 @@ then state. This is the order of the homework's per-rollout loop
 from __future__ import annotations
 
 import warnings
-
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Union

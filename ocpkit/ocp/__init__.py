@@ -1,14 +1,14 @@
 """What we want and how it becomes an NLP: problems, transcriptions, solvers, solutions."""
 
-from .transcriptions.collocation import DirectCollocation
-from .statement.horizon import FixedTime, FreeTime
-from .problem import OCP
 from .phases.trajectory import Trajectory, TrajectorySolution
+from .problem import OCP
 from .refine import Refinement
-from .transcriptions.shooting import MultipleShooting, SingleShooting
 from .solution.solution import Solution, SolveStats, Violation
 from .solvers.registry import SOLVERS
+from .statement.horizon import FixedTime, FreeTime
 from .transcriptions.base import Transcription
+from .transcriptions.collocation import DirectCollocation
+from .transcriptions.shooting import MultipleShooting, SingleShooting
 
 __all__ = [
     "OCP",

@@ -17,22 +17,21 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import as_vector, check_bool, check_bounds_pair, check_name
-from .._validation import call_user
+from .._validation import as_vector, call_user, check_bool, check_bounds_pair, check_name
 from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError
-from .statement.checks import check_cost_term, parameter_value
+from .nlp.builder import NLP
+from .refine import Refinement
 from .session.core import build as build_nlp
 from .session.core import call_solver, other_mesh_duals, repaired_guess, start_point
 from .session.guess import Guess, straight_line_guess
-from .statement.horizon import FixedTime, FreeTime, as_horizon
-from .nlp.builder import NLP
-from .refine import Refinement
-from .statement.relations import Rows, check_symbols, parse_relations
 from .solution.sampling import attach_sampling
 from .solution.solution import Solution
-from .statement.terms import Terms, build_spec, scalar_expression
+from .statement.checks import check_cost_term, parameter_value
+from .statement.horizon import FixedTime, FreeTime, as_horizon
+from .statement.relations import Rows, check_symbols, parse_relations
 from .statement.spec import ProblemSpec
+from .statement.terms import Terms, build_spec, scalar_expression
 from .transcriptions.base import Transcription
 
 __all__ = ["OCP"]
@@ -175,7 +174,8 @@ class OCP:
     def t(self) -> ca.SX:
         """The time, an SX scalar (0 at the horizon's start), for running costs, path
         constraints and integrands: each node, collocation point or integrator stage sees
-        its own time; a free final time scales it. At the end use ``tf``."""
+        its own time; a free final time scales it. At the end use ``tf``.
+        """
         return self._terms.t
 
     def variable(self, name: str, guess: ArrayLike = 0.0, lower: ArrayLike = -np.inf,
@@ -218,7 +218,8 @@ class OCP:
 
     def subject_to_boundary(self, constraint: Callable) -> None:
         """Add a boundary constraint ``constraint(x0, xf, tf)`` (a relation), relating the
-        initial and the final state (a periodic orbit: ``x0["pos"] == xf["pos"]``)."""
+        initial and the final state (a periodic orbit: ``x0["pos"] == xf["pos"]``).
+        """
         names = self.model.state_names
         x0 = Named(self._terms.x0, names, "state")
         xf = Named(self._xf_sym, names, "state")
@@ -247,7 +248,8 @@ class OCP:
 
     def _known_symbols(self, node: bool) -> ca.SX:
         """The symbols a term may read besides its arguments: parameters, design variables,
-        and the time (at a node) or the integrals and x0 (at the end)."""
+        and the time (at a node) or the integrals and x0 (at the end).
+        """
         tm = self._terms
         extra = [self._p_sym(), tm.v] + ([tm.t] if node else [tm.E, tm.x0])
         return ca.vertcat(*[e for e in extra if e.numel()])

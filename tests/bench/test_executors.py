@@ -5,7 +5,14 @@ import time
 
 import pytest
 
-from ocpkit.bench import CaseTimeout, LocalExecutor, WorkerCrashed, WorkerError, make_executor, run_isolated
+from ocpkit.bench import (
+    CaseTimeout,
+    LocalExecutor,
+    WorkerCrashed,
+    WorkerError,
+    make_executor,
+    run_isolated,
+)
 
 
 def _double_with_env(a):

@@ -5,7 +5,15 @@ import math
 import pytest
 
 from ocpkit import ocp as ocp_module
-from ocpkit.bench import Problem, Reference, get_problem, make_transcription, normalize_spec, problems, resolve_problems
+from ocpkit.bench import (
+    Problem,
+    Reference,
+    get_problem,
+    make_transcription,
+    normalize_spec,
+    problems,
+    resolve_problems,
+)
 from ocpkit.ocp import OCP, Trajectory
 
 EULER50 = normalize_spec({"method": "ms", "integrator": "euler", "N": 50})

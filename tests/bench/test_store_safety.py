@@ -1,5 +1,6 @@
 """The result file under stress: two studies at once, torn and malformed lines, and a
-timed-out case that started a process of its own."""
+timed-out case that started a process of its own.
+"""
 
 from __future__ import annotations
 
@@ -13,8 +14,8 @@ import time
 from pathlib import Path
 
 import pytest
-
 from _bench_helpers import spawn_and_hang
+
 from ocpkit.bench import ResultStore
 from ocpkit.bench.executors import CaseTimeout, run_isolated
 from ocpkit.bench.store import StoreWarning

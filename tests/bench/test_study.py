@@ -1,5 +1,6 @@
 """Studies end to end: recorded fields against independent computations, resume after a
-kill, crashing and hanging cases, and the same table on a Dask cluster."""
+kill, crashing and hanging cases, and the same table on a Dask cluster.
+"""
 
 import io
 import json
@@ -12,10 +13,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from _bench_helpers import CRASHING, HANGING
+
 from ocpkit import ocp as ocp_module
-from ocpkit.bench import ResultStore, Study, case_key, grid_study, make_transcription, problems, table_rows
+from ocpkit.bench import (
+    ResultStore,
+    Study,
+    case_key,
+    grid_study,
+    make_transcription,
+    problems,
+    table_rows,
+)
 from ocpkit.bench.study import RECORD_FIELDS
 
 HELPERS = str(Path(__file__).parent)

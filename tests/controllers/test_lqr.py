@@ -1,5 +1,6 @@
 """LQR: gains against python-control on hand-derived Jacobians and theory, the control law,
-saturation, and bad input."""
+saturation, and bad input.
+"""
 
 import numpy as np
 import pytest

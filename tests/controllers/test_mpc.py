@@ -27,7 +27,8 @@ def _linear_mpc_ocp():
 
 def _riccati_gain():
     """K_0 of the discrete finite-horizon LQR of the Euler-discretized double integrator with
-    the transcription's left Riemann sum ``sum_k h (x'Qx + u'Ru) + x_N' QF x_N``."""
+    the transcription's left Riemann sum ``sum_k h (x'Qx + u'Ru) + x_N' QF x_N``.
+    """
     A = np.zeros((4, 4))
     A[0, 2] = A[1, 3] = 1.0
     B = np.zeros((4, 2))
@@ -308,7 +309,8 @@ def test_mpc_with_other_transcriptions_converges_to_the_continuous_riccati_law(m
     """Fine transcriptions of the LQ problem: the first control tends to -K(0) x of the
     continuous finite-horizon LQR (TVLQR on the LTI system, itself checked against the
     Riccati solution in test_tvlqr.py), at first order in the step (the first control is
-    the held value over the first interval, not the value at t = 0)."""
+    the held value over the first interval, not the value at t = 0).
+    """
     from types import SimpleNamespace
 
     from ocpkit.controllers import TVLQR
@@ -340,7 +342,8 @@ def _tracking_ocp(with_parameter: bool):
 @pytest.mark.parametrize("solver", ["ipopt", "fatrop"])
 def test_ocp_t_is_absolute_time_in_an_mpc(solver):
     """`ocp.t` inside an MPC is the call's time plus the time in the plan: the same
-    controls as a user's `time_parameter` clock, with nothing rebuilt between calls."""
+    controls as a user's `time_parameter` clock, with nothing rebuilt between calls.
+    """
     tr = MultipleShooting(N=10, integrator="rk4")
     absolute = _tracking_ocp(False)
     mpc = MPC(absolute, tr, solver)

@@ -1,5 +1,6 @@
 """Reference problem P3 end to end: the nominal plan, the open-loop run in the wind and the
-gain-scheduled LQR closed loop reproduce the spec's numbers (examples/04)."""
+gain-scheduled LQR closed loop reproduce the spec's numbers (examples/04).
+"""
 
 from pathlib import Path
 

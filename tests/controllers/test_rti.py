@@ -15,7 +15,8 @@ QRQP = {"print_iter": False, "print_header": False, "print_info": False}
 
 def _problem(curvature: float):
     """min (x0 - 1)^2 + (x1 - 2)^2 + curvature * x0 x1^2  s.t.  x0 + x1^2 - x2 = 0.5,
-    x0 x2 >= 0.1 (inactive near the start), bounds on x1: a small nonlinear NLP."""
+    x0 x2 >= 0.1 (inactive near the start), bounds on x1: a small nonlinear NLP.
+    """
     w = ca.SX.sym("w", 3)
     p = ca.SX.sym("p", 1)
     f = (w[0] - 1) ** 2 + (w[1] - p[0]) ** 2 + curvature * w[0] * w[1] ** 2

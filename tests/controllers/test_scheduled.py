@@ -1,5 +1,6 @@
 """GainScheduledLQR: agreement with LQR at a hover point, node lookup, failed Riccati nodes,
-vectorized calls, and bad input."""
+vectorized calls, and bad input.
+"""
 
 import types
 import warnings

@@ -1,5 +1,6 @@
 """simulate: LQR cost recovery on a linear model, the homework's after-step wind against a
-hand-written loop, open-loop arrays, noise seeds, clipping and bad input."""
+hand-written loop, open-loop arrays, noise seeds, clipping and bad input.
+"""
 
 import numpy as np
 import pytest

@@ -1,5 +1,6 @@
 """`Model`: AD Jacobians against finite differences and closed forms, discretization order,
-parameters."""
+parameters.
+"""
 
 import casadi as ca
 import numpy as np

@@ -4,9 +4,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from ocpkit._casadi import jit as jitmod
 from ocpkit.bench.reference import p1_guess
 from ocpkit.ocp import MultipleShooting
-from ocpkit._casadi import jit as jitmod
 
 from .conftest import build_p1
 

@@ -1,5 +1,6 @@
 """`BufferedCall` and `PinnedCall`: the same numbers as a plain CasADi call, fresh outputs,
-clear errors."""
+clear errors.
+"""
 
 import threading
 
@@ -82,7 +83,8 @@ def test_bad_inputs_are_named(solver, Call):
 
 def test_a_missing_input_is_zero_again_after_a_given_one(solver):
     """PinnedCall keeps its arrays between calls: an input left out must not keep the last
-    call's value."""
+    call's value.
+    """
     call = PinnedCall(solver)
     with_p, _ = call(INPUTS)
     without = {k: v for k, v in INPUTS.items() if k != "p"}

@@ -1,5 +1,6 @@
 """The JIT cache loads only what it built: a planted, truncated or foreign file is rebuilt,
-never loaded; a cache folder others can write to is refused."""
+never loaded; a cache folder others can write to is refused.
+"""
 
 from __future__ import annotations
 
@@ -11,8 +12,8 @@ import warnings
 import numpy as np
 import pytest
 
-from ocpkit.ocp import MultipleShooting
 from ocpkit._casadi import jit as jitmod
+from ocpkit.ocp import MultipleShooting
 
 from .conftest import build_p1
 

@@ -3,9 +3,8 @@
 import numpy as np
 import pytest
 
-from ocpkit.ocp import FreeTime, MultipleShooting, Solution
-
 from ocpkit.bench.reference import p1_guess
+from ocpkit.ocp import FreeTime, MultipleShooting, Solution
 
 from .conftest import GOAL, START, build_p1
 

@@ -1,5 +1,6 @@
 """NaN is never success: the issue's reproducers, for every solver, in a subprocess with a
-timeout (a hang fails the test instead of freezing CI), and the diagnostics on NaN values."""
+timeout (a hang fails the test instead of freezing CI), and the diagnostics on NaN values.
+"""
 
 from __future__ import annotations
 

@@ -10,8 +10,14 @@ from ocpkit.bench._library import builtin_problems
 from ocpkit.bench.reference import p1_ocp
 from ocpkit.dynamics import Model
 from ocpkit.errors import OCPDefinitionError
-from ocpkit.ocp import (OCP, DirectCollocation, FreeTime, MultipleShooting, Trajectory,
-                        TrajectorySolution)
+from ocpkit.ocp import (
+    OCP,
+    DirectCollocation,
+    FreeTime,
+    MultipleShooting,
+    Trajectory,
+    TrajectorySolution,
+)
 
 QUIET = {"ipopt.print_level": 0, "print_time": False, "ipopt.tol": 1e-10}
 
@@ -102,7 +108,8 @@ def test_brachistochrone_in_two_phases_reaches_the_single_phase_optimum():
 # -- against plain casadi.Opti scripts of the same discretization --------------------------
 def _euler_opti(nv_shared: bool):
     """Phase 0: x'' = u/m on a free horizon (N0 = 8); phase 1: x'' = -0.5 x' + u/m on
-    1.5 s (N1 = 5), tracking x = 0.2 t in physical time. Forward Euler, left sums."""
+    1.5 s (N1 = 5), tracking x = 0.2 t in physical time. Forward Euler, left sums.
+    """
     opti = ca.Opti()
     N0, N1 = 8, 5
     T0 = opti.variable()
@@ -209,7 +216,8 @@ def test_fatrop_reaches_ipopt_optimum(shared, mixed):
 
 def test_fatrop_trajectory_reports_its_objective_scale():
     """A cost in the thousands: fatrop's objective is scaled (IPOPT's rule), reported in the
-    trajectory's stats, and the optimum, unscaled, is IPOPT's."""
+    trajectory's stats, and the optimum, unscaled, is IPOPT's.
+    """
     a, b = _min_time_phases(0.5)
     for o in (a, b):
         o.minimize(terminal=lambda xf, tf: 1e4 * tf)

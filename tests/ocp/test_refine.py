@@ -1,5 +1,6 @@
 """Mesh refinement: reaching a tolerance on problems with known optima, stopping when it is
-met, failing as data, warm starts between rounds."""
+met, failing as data, warm starts between rounds.
+"""
 
 import copy
 

@@ -1,5 +1,6 @@
 """`Solution.x_at` / `u_at`: the time-major shape rule, the horizon check, and sampling on
-the transcription's own polynomial (collocation) or integrator (shooting)."""
+the transcription's own polynomial (collocation) or integrator (shooting).
+"""
 
 import casadi as ca
 import numpy as np

@@ -1,6 +1,5 @@
 """fatrop's objective is scaled as IPOPT's gradient-based rule does, and the scale is reported."""
 
-import casadi as ca
 import numpy as np
 import pytest
 

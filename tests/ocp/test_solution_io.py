@@ -1,5 +1,6 @@
 """`Solution.save` / `Solution.load`: the suffix, clear errors for files it did not write,
-and loaded solutions that re-simulate (built-in models) or say why not (a user's model)."""
+and loaded solutions that re-simulate (built-in models) or say why not (a user's model).
+"""
 
 import casadi as ca
 import numpy as np
@@ -66,10 +67,10 @@ def test_loaded_p1_resimulates_as_the_original(p1_sol, tmp_path):
 
 def test_load_solution_without_the_types_reads_them_from_the_class(p1_sol, tmp_path):
     """`load_solution(Solution, path)` (no types passed) reads the same as `Solution.load`."""
-    from ocpkit.ocp.solution.solution import SolveStats, Violation
-    from ocpkit.ocp.solution.io import load_solution
-
     import dataclasses
+
+    from ocpkit.ocp.solution.io import load_solution
+    from ocpkit.ocp.solution.solution import SolveStats, Violation
 
     named = [Violation("dynamics gap at node 3", 0.25), Violation("bound of v", 1e-3)]
     sol = dataclasses.replace(p1_sol, violations=named)

@@ -4,11 +4,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from ocpkit.bench.reference import p3_line_guess
 from ocpkit.dynamics import Model
 from ocpkit.errors import OCPDefinitionError, OptionError
 from ocpkit.ocp import OCP, DirectCollocation, FreeTime, MultipleShooting, SingleShooting
-
-from ocpkit.bench.reference import p3_line_guess
 
 from .conftest import build_p1, build_p3
 
@@ -105,7 +104,8 @@ def test_unsupported_combinations_raise_clear_errors(transcription, solver, exce
 @pytest.fixture(scope="module")
 def p3_two_stage():
     """P3's spec optimum: a guess from collocation with the obstacle enforced between nodes
-    (from the spec's straight-line guess), then Euler multiple shooting, N = 50."""
+    (from the spec's straight-line guess), then Euler multiple shooting, N = 50.
+    """
     ocp = build_p3()
     dense = ocp.solve(DirectCollocation(N=50, path_at_collocation=True), guess=p3_line_guess())
     sol = ocp.solve(MultipleShooting(N=50), guess=dense)

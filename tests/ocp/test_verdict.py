@@ -1,5 +1,6 @@
 """The re-simulation verdict: the homework's P3 plan is called inaccurate, with its numbers;
-an accurate plan is not; `ocpkit solve` prints it and `--json` carries it."""
+an accurate plan is not; `ocpkit solve` prints it and `--json` carries it.
+"""
 
 import json
 

@@ -22,9 +22,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .built import NLP
 from ..solvers.quiet import build_nlpsol
 from ..solvers.scaling import solver_problem
+from .built import NLP
 
 __all__ = ["NLPBuilder", "NLP", "VarBlock", "ConBlock"]
 

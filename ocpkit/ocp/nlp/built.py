@@ -116,7 +116,8 @@ class NLP:
     @property
     def layout(self) -> tuple:
         """What a warm start must match: transcription and sizes (the variable order is the
-        same for every solver of equal size, so IPOPT's multipliers can start SQP)."""
+        same for every solver of equal size, so IPOPT's multipliers can start SQP).
+        """
         return (self.transcription.key(), self.preset.stagewise, self.maps.nw, self.maps.ng)
 
     def warm_solver(self) -> ca.Function:
@@ -172,7 +173,8 @@ class NLP:
 
     def trajectory(self, w: np.ndarray, pv: np.ndarray) -> list[np.ndarray]:
         """`traj` evaluated at the variables `w` (nw,) and parameters `pv` (np,): ``X (nx, N+1),
-        U (nu, N), tf (1, 1)`` and, for interpolated controls, their samples (nu, N*d)."""
+        U (nu, N), tf (1, 1)`` and, for interpolated controls, their samples (nu, N*d).
+        """
         caller = self._calls.get("traj")
         if caller is None:
             dense = all(self.traj.sparsity_out(i).is_dense() for i in range(self.traj.n_out()))

@@ -18,12 +18,12 @@ import casadi as ca
 import numpy as np
 
 from ...errors import OCPDefinitionError
-from .junctions import junction_rows
 from ..nlp.builder import NLP
-from .build import PhaseBuild, build_phase
 from ..solvers.quiet import build_nlpsol
-from ..solvers.scaling import solver_problem
 from ..solvers.registry import resolve_options, solver_preset
+from ..solvers.scaling import solver_problem
+from .build import PhaseBuild, build_phase
+from .junctions import junction_rows
 
 __all__ = ["BuiltTrajectory", "assemble"]
 
@@ -204,7 +204,8 @@ def assemble(traj, transcriptions, solver: str, solver_options) -> BuiltTrajecto
 def _solver(w, f, g, p, preset, options: dict, eq: np.ndarray) -> NLP:
     """The ``nlpsol`` of the assembled problem and its warm instance, as `NLPBuilder.finish`
     makes them (`solver_problem`: fatrop's NaN-safe, scaled cost; equality flags where the
-    solver takes them)."""
+    solver takes them).
+    """
     opts = dict(options)
     if preset.equality_flags:
         opts["equality"] = [bool(e) for e in eq]

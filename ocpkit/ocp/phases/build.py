@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ...errors import OCPDefinitionError
 from ..._casadi.fastcall import BufferedCall
+from ...errors import OCPDefinitionError
 from ..nlp.builder import NLP, NLPBuilder, _IndexMaps, _selection
 
 __all__ = ["PhaseBuild", "build_phase"]

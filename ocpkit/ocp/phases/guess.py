@@ -23,7 +23,8 @@ def _fixed_both_ends(ocp, names) -> bool:
 
 def linked_guesses(phases: list, given: list) -> list:
     """`given` with each None entry replaced by a dict guess ``{"x": x(t)}`` where the
-    anchors tell more than the phase's own default (see the module docstring)."""
+    anchors tell more than the phase's own default (see the module docstring).
+    """
     names = [n for n in phases[0].model.state_names
              if all(n in o.model.state_names for o in phases)]
     if len(phases) == 1 or not names:

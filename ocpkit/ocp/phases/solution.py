@@ -171,7 +171,8 @@ class TrajectorySolution:
 
 def join_phases(phases: list[Solution], continuity: bool) -> tuple:
     """``(t, x, names)``: the phases' nodes in one array, junction nodes once when
-    `continuity` (the later phase's first node dropped)."""
+    `continuity` (the later phase's first node dropped).
+    """
     names = [n for n in phases[0].state_names if all(n in s.state_names for s in phases)]
     ts, xs = [], []
     for i, s in enumerate(phases):

@@ -40,16 +40,16 @@ from numpy.typing import ArrayLike
 from ..._validation import call_user
 from ...dynamics.model import Named
 from ...errors import OCPDefinitionError
-from ..session.diagnostics import VIOLATION_TOL, make_solution
-from ..solvers.sanitize import restore_nonfinite
-from .assembly import BuiltTrajectory, assemble
-from .guess import linked_guesses
 from ..problem import OCP
 from ..session.core import call_solver, default_start_key
-from ..statement.relations import Rows, parse_relations
+from ..session.diagnostics import VIOLATION_TOL, make_solution
 from ..solution.sampling import attach_sampling
 from ..solution.solution import Solution, Violation
+from ..solvers.sanitize import restore_nonfinite
+from ..statement.relations import Rows, parse_relations
 from ..transcriptions.base import Transcription
+from .assembly import BuiltTrajectory, assemble
+from .guess import linked_guesses
 from .solution import TrajectorySolution, TrajectoryStats, join_phases
 
 __all__ = ["Trajectory", "TrajectorySolution"]
@@ -113,7 +113,8 @@ class Trajectory:
     # -- statement ------------------------------------------------------------------------
     def link(self, i: int, j: int, relation: Callable) -> None:
         """Add ``relation(xf, x0)`` between the final state of phase `i` and the initial
-        state of phase `j` (``i < j``), e.g. ``lambda xf, x0: xf["v"] == x0["v"]``."""
+        state of phase `j` (``i < j``), e.g. ``lambda xf, x0: xf["v"] == x0["v"]``.
+        """
         n = len(self.phases)
         for what, k in (("i", i), ("j", j)):
             if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < n:

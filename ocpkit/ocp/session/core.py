@@ -18,14 +18,14 @@ import casadi as ca
 import numpy as np
 
 from ...errors import OCPDefinitionError
-from ..solution.algebraic import algebraic_start
-from ..transcriptions.globals import fill_start
-from .guess import Guess, repair_guess, resolve_guess
 from ..nlp.builder import NLP, NLPBuilder
+from ..solution.algebraic import algebraic_start
 from ..solution.solution import Solution
 from ..solvers.registry import resolve_options, solver_preset
 from ..statement.spec import ProblemSpec
 from ..transcriptions.base import Transcription
+from ..transcriptions.globals import fill_start
+from .guess import Guess, repair_guess, resolve_guess
 
 __all__ = ["build", "start_point", "other_mesh_duals", "repaired_guess"]
 
@@ -99,7 +99,8 @@ def build(ocp: Any, transcription: Transcription, solver: str = "ipopt",
 
 def default_start_key(ocp: Any) -> tuple:
     """The numbers of `ocp`'s statement its default start point depends on (the cache key of
-    ``nlp.default_start``): boundary values, bounds, parameters, the tf and variable guesses."""
+    ``nlp.default_start``): boundary values, bounds, parameters, the tf and variable guesses.
+    """
     return (tuple(sorted(ocp._initial.items())), tuple(sorted(ocp._final.items())),
             ocp._x_lb.tobytes(), ocp._x_ub.tobytes(), ocp._u_lb.tobytes(),
             ocp._u_ub.tobytes(), ocp._p_value().tobytes(), ocp.horizon.guess,
@@ -120,7 +121,8 @@ def repaired_guess(ocp: Any, guess: Guess, spec: ProblemSpec, node_tau: np.ndarr
 
 def other_mesh_duals(ocp: Any, nlp: NLP, guess) -> dict:
     """Multipliers of `guess` carried onto `nlp`'s mesh, if it solved this statement with
-    the same transcription family and solver layout (else none: a primal-only start)."""
+    the same transcription family and solver layout (else none: a primal-only start).
+    """
     if not (isinstance(guess, Solution) and guess._lam_g is not None
             and guess._lam_x is not None and guess._origin == ocp._origin
             and guess._nlp is not None):
@@ -194,8 +196,8 @@ def call_solver(nlp: NLP, w0: np.ndarray, pv: np.ndarray, bounds: tuple,
         (`ocpkit.ocp.session.guard.check_start`) starts no solver and returns its named result.
     """
     from ...errors import OptionError
-    from .guard import check_start
     from ..solvers.registry import is_option_error
+    from .guard import check_start
 
     lbx, ubx, lbg, ubg = bounds
     error = None

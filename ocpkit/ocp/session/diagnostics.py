@@ -8,9 +8,9 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from ..transcriptions.globals import variable_values
-from ..solvers.sanitize import restore_nonfinite
 from ..solution.solution import Solution, SolveStats, Violation
+from ..solvers.sanitize import restore_nonfinite
+from ..transcriptions.globals import variable_values
 
 if TYPE_CHECKING:
     from ..nlp.builder import NLP
@@ -83,7 +83,8 @@ def violations(nlp: "NLP", w: np.ndarray, g: np.ndarray, bounds, tol: float = VI
 
 def _trajectory(nlp: "NLP", w: np.ndarray, pv: np.ndarray) -> list[np.ndarray]:
     """`NLP.trajectory`, or NaN trajectories when it cannot be evaluated at `w` (an
-    integrator that fails on a NaN state): the solution then reports, not raises."""
+    integrator that fails on a NaN state): the solution then reports, not raises.
+    """
     try:
         return nlp.trajectory(w, pv)
     except RuntimeError:

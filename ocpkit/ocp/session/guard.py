@@ -16,15 +16,14 @@ called through a buffer: a few microseconds for P1 at N = 50.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import threading
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
-from ..solvers.sanitize import SENTINEL, restore_nonfinite
 from ..solution.solution import Violation
+from ..solvers.sanitize import SENTINEL, restore_nonfinite
 
 if TYPE_CHECKING:
     from ..nlp.builder import NLP
@@ -48,7 +47,8 @@ def pushed_start(w0: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> np.ndarray
 class _Eval:
     """One CasADi function evaluated into preallocated numpy buffers (no copies, no
     statistics: a compiled function keeps none). Inputs are set by name, once for those
-    that do not change (the multipliers, all 1)."""
+    that do not change (the multipliers, all 1).
+    """
 
     def __init__(self, fn: ca.Function, out: str | None) -> None:
         self.fn = fn

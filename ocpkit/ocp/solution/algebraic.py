@@ -45,7 +45,8 @@ def algebraic_at_nodes(sol: Any, name: str) -> NDArray[np.float64]:
 def _starts(sol: Any, K: int, nz: int) -> np.ndarray:
     """Newton starts (nz, K): the plan's algebraic-state variables nearest each node (an
     interval's stage block gives its first stage at the interval's start, its last at the
-    end; a collocation point its own)."""
+    end; a collocation point its own).
+    """
     nlp = sol._nlp() if sol._nlp is not None else None
     if nlp is None or sol._w is None or not nlp.maps.z_blocks:
         return np.zeros((nz, K))
@@ -67,7 +68,8 @@ def algebraic_start(nlp: Any, w0: np.ndarray, guess: Any, pv: np.ndarray,
                     v0: np.ndarray) -> None:
     """Start a DAE's algebraic-state variables consistent with the guess: at each block's
     time, the root of the algebraic equations at the guess's state and control (Newton
-    from 0; a block whose root is not found keeps 0)."""
+    from 0; a block whose root is not found keeps 0).
+    """
     spec = nlp.spec
     model = spec.model
     if isinstance(spec.p_model, ca.DM):

@@ -122,7 +122,8 @@ def _interval_map(model, method: str, refine: int, roots: np.ndarray) -> ca.Func
 
 def _model_parameters(sol: Any) -> tuple[np.ndarray, np.ndarray]:
     """The model's parameter values the plan was solved with (OCP parameters or design
-    variables replace some), and the design variables, shape (nv,)."""
+    variables replace some), and the design variables, shape (nv,).
+    """
     model, problem = sol.model, sol._problem
     if problem is None or getattr(problem[0], "dynamics", None) is None:
         return model.param_values, np.zeros(0)

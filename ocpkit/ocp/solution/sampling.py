@@ -29,7 +29,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from ...errors import DimensionError
 
-
 __all__ = ["check_times", "sample_states", "sample_controls", "lagrange_basis", "state_polynomial",
            "attach_sampling"]
 
@@ -89,7 +88,8 @@ def _interval_of(t_nodes: np.ndarray, flat: np.ndarray) -> tuple[np.ndarray, np.
 
 def _collocation_index(nlp) -> tuple[np.ndarray, np.ndarray] | None:
     """Where the collocation states sit in `nlp`'s variables: ``(roots (d+1,), idx (N, d, nx))``,
-    found once per NLP from the variables' labels (None for other transcriptions)."""
+    found once per NLP from the variables' labels (None for other transcriptions).
+    """
     if nlp.sampling is not None:
         return nlp.sampling or None
     tr = nlp.transcription
@@ -143,7 +143,8 @@ def state_polynomial(sol: Any) -> tuple[np.ndarray, np.ndarray] | None:
 
 def _shooting_interval(sol: Any) -> ca.Function | None:
     """``Phi(x, u, h, t0, p, v) -> (x_next, q)`` of `sol`'s shooting transcription (built once per
-    solution, on the first call), or None."""
+    solution, on the first call), or None.
+    """
     if isinstance(sol._sampler, ca.Function):
         return sol._sampler
     if sol._sampler is None or sol._problem is None or sol._problem[0].nz:

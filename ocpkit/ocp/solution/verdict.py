@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-
 __all__ = ["Verdict", "verdict", "PATH_TOL", "FINAL_TOL"]
 
 #: Largest violation of a path constraint by the accurate re-simulation that still counts as

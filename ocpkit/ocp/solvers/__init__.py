@@ -1,2 +1,3 @@
 """The solvers ocpkit wraps: their presets, option names and values, objective scaling,
-NaN-safe wrapping, repeatable instances and quiet output."""
+NaN-safe wrapping, repeatable instances and quiet output.
+"""

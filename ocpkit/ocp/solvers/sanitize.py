@@ -88,5 +88,6 @@ def restore_nonfinite(values: np.ndarray) -> np.ndarray:
 
 def all_finite(values: np.ndarray) -> bool:
     """Whether every entry of `values` is finite once the sentinel counts as NaN (what
-    `restore_nonfinite` would leave finite), without the copy."""
+    `restore_nonfinite` would leave finite), without the copy.
+    """
     return bool(np.all(np.abs(values) < _SENTINEL_FROM))

@@ -1,5 +1,6 @@
 """Checks of an `OCP`'s statement made when a term is given, so that a bad one fails there
-(naming the argument) and not later inside CasADi or the solver."""
+(naming the argument) and not later inside CasADi or the solver.
+"""
 
 from __future__ import annotations
 
@@ -15,7 +16,8 @@ __all__ = ["check_cost_term", "parameter_value"]
 
 def check_cost_term(expr: ca.SX, what: str, args: tuple, p: ca.SX) -> None:
     """Raise `OCPDefinitionError` if the scalar cost term `expr` is a relation, a NaN or
-    inf constant, or uses symbols outside `args` (the `Named` views, or SX) and `p`."""
+    inf constant, or uses symbols outside `args` (the `Named` views, or SX) and `p`.
+    """
     if any(expr.is_op(op) for op in (ca.OP_LE, ca.OP_LT, ca.OP_EQ, ca.OP_NE)):
         raise OCPDefinitionError(f"`{what}` must return a cost, got the relation {expr}")
     if expr.is_constant():

@@ -1,5 +1,6 @@
 """Transcriptions: the `Transcription` contract, shooting and collocation, one interval's
-dynamics, and the quantities carried across stages."""
+dynamics, and the quantities carried across stages.
+"""
 
 from .base import Transcription
 from .collocation import DirectCollocation

@@ -9,17 +9,15 @@ otherwise data (its constructor arguments).
 
 from __future__ import annotations
 
-from typing import Any
-
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..._validation import check_int
 from ...errors import OCPDefinitionError
+from ..nlp.builder import PRIO_DYNAMICS, PRIO_FINAL, PRIO_INITIAL, PRIO_PATH, NLPBuilder
 from ..statement.spec import ProblemSpec
 from .globals import Globals
-from ..nlp.builder import PRIO_DYNAMICS, PRIO_FINAL, PRIO_INITIAL, PRIO_PATH, NLPBuilder
 
 __all__ = ["Transcription", "check_mesh"]
 
@@ -108,7 +106,8 @@ class Transcription:
     # -- the shared part ------------------------------------------------------------------
     def check_spec(self, spec: ProblemSpec) -> None:
         """Raise `OCPDefinitionError` if this transcription cannot hold `spec` (before
-        anything is built)."""
+        anything is built).
+        """
 
     def transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, *, stagewise: bool) -> tuple:
         """Build the NLP of `spec` into `nlp`; return ``(X, U, tf)`` as SX expressions."""

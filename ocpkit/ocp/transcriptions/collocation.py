@@ -14,10 +14,10 @@ from numpy.typing import ArrayLike
 
 from ..._validation import check_bool, check_int
 from ...errors import OCPDefinitionError
-from .globals import Globals
 from ..nlp.builder import PRIO_AUX, PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
 from ..statement.spec import ProblemSpec
 from .base import Transcription
+from .globals import Globals
 
 __all__ = ["DirectCollocation", "collocation_coefficients", "SCHEMES"]
 

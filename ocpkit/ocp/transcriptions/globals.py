@@ -72,7 +72,8 @@ class Globals:
     def t(self, k: int):
         """The time at node `k`: ``t0 + tau_k tf`` (``t0`` a phase's start time, else 0; a
         float for a fixed horizon; 0 when no term reads the time, so that nothing is built
-        for it)."""
+        for it).
+        """
         if not self.spec.uses_time:
             return 0.0
         if self.Ts[0] is None:
@@ -147,7 +148,8 @@ class Globals:
 def fill_start(nlp, w0: np.ndarray, v_guess: np.ndarray, pv: np.ndarray) -> None:
     """Place the globals' guesses in `w0`: the design variables', then the carried copies
     computed from the rest of the guess (x0 copies: the first state; integrals: the running
-    sums of the interval quadratures along the guess)."""
+    sums of the interval quadratures along the guess).
+    """
     for start, n, _label, _node, kind in nlp.maps.var_labels:
         if kind == "v":
             w0[start:start + n] = v_guess

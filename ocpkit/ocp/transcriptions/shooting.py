@@ -7,11 +7,11 @@ from numpy.typing import ArrayLike
 
 from ..._validation import check_int
 from ...errors import OCPDefinitionError
-from .intervals import check_integrator, dae_interval_function, interval_function
-from .globals import Globals
 from ..nlp.builder import PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
 from ..statement.spec import ProblemSpec
 from .base import Transcription
+from .globals import Globals
+from .intervals import check_integrator, dae_interval_function, interval_function
 
 __all__ = ["MultipleShooting", "SingleShooting"]
 
@@ -108,7 +108,8 @@ class MultipleShooting(_Shooting):
     def _transcribe_dae(self, spec: ProblemSpec, nlp: NLPBuilder, gl: Globals, xs, us, hs):
         """Multiple shooting of a DAE: each interval's stage algebraic states are variables
         of its stage, with their algebraic residuals as rows (an implicit step); with
-        ``integrator="cvodes"`` IDAS integrates the DAE from the interval's start."""
+        ``integrator="cvodes"`` IDAS integrates the DAE from the interval's start.
+        """
         model, N, tau = spec.model, self.N, self.tau
         phi = dae_interval_function(spec, self.integrator, self.substeps)
         nZ = int(phi.numel_in(2))

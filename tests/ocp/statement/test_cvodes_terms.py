@@ -1,5 +1,6 @@
 """The new terms through CVODES multiple shooting (an MX NLP): the same meaning as with the
-fixed-step integrators (issue 12)."""
+fixed-step integrators (issue 12).
+"""
 
 import casadi as ca
 import numpy as np
