@@ -185,6 +185,7 @@ def loglog_slope(xs: Sequence[float], ys: Sequence[float]) -> float:
     Parameters
     ----------
     xs, ys : sequences of positive floats, same length >= 2
+        The points; the slope is fitted to their logarithms.
     """
     if len(xs) != len(ys) or len(xs) < 2:
         raise ValueError(f"`xs` and `ys` must have one length >= 2, got {len(xs)} and {len(ys)}")

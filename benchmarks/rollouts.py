@@ -40,13 +40,14 @@ def _unicycle_numpy(x, u, dt):
 
 
 def _quadrotor_numpy(params):
-    g, m, l, Iyy, cdv, cdp = (params[k] for k in ("g", "m", "l", "Iyy", "Cd_v", "Cd_phi"))
+    g, m, arm, Iyy, cdv, cdp = (params[k] for k in ("g", "m", "l", "Iyy", "Cd_v", "Cd_phi"))
 
     def step(x, u, dt):
         T_ = u[0] + u[1]
         return x + dt * np.array([
             x[1], (-T_ * np.sin(x[4]) - cdv * x[1]) / m, x[3],
-            (T_ * np.cos(x[4]) - cdv * x[3]) / m - g, x[5], ((u[1] - u[0]) * l - cdp * x[5]) / Iyy,
+            (T_ * np.cos(x[4]) - cdv * x[3]) / m - g, x[5],
+            ((u[1] - u[0]) * arm - cdp * x[5]) / Iyy,
         ])
 
     return step

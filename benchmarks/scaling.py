@@ -280,7 +280,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(report, indent=2))
         return 0
-    fmt = (lambda v: "—" if v is None else f"{v:.2f}")
+
+    def fmt(v: float | None) -> str:
+        return "—" if v is None else f"{v:.2f}"
+
     print(T.format_table(
         ["series", "solve exponent (N>=100)", "per iteration", "build exponent"],
         [[k, fmt(v["exponent"]), fmt(v["exponent_per_iteration"]), fmt(v["build_exponent"])]

@@ -81,6 +81,12 @@ def solve_quadrotor_plan(
 
     Parameters
     ----------
+    n : int, optional
+        Number of intervals.
+    solver : str, optional
+        The NLP solver, as for `OCP.solve`.
+    solver_options : mapping, optional
+        Its options, as for `OCP.solve`.
     guess : {"bump", "straight_line"}
         ``"bump"``: `ocpkit.bench.reference.p3_guess`, which reaches the reference optimum;
         ``"straight_line"``: the homework's guess (the line, hover thrust, tf = 10).

@@ -46,6 +46,7 @@ def plot_mesh(
     time_unit, state_unit : str
         Units for the axis labels.
     title : str, optional
+        The figure's title.
     """
     windows = list(xlims) if xlims else [None]
     fig = Figure(figsize=(4.2 * len(windows) + 1.0, 5.6), layout="constrained")

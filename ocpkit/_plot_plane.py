@@ -47,7 +47,9 @@ def plot_plan_paths(
     footprint : float, optional
         Robot radius, drawn as circles at every fifth node.
     ax : Axes, optional
+        Axes to draw into (default: a new figure).
     title : str, optional
+        The axes' title.
     units : mapping of str to str, optional
         Units by state name, for the axis labels (see `UNITS`).
 
@@ -83,15 +85,16 @@ def plot_plan_paths(
 
 
 # -- planar quadrotor (P3): obstacle, wind arrows, the vehicle drawn at intervals ----------
-def _draw_planar_vehicle(ax: "Axes", px: float, py: float, phi: float, l: float, color: str,
+def _draw_planar_vehicle(ax: "Axes", px: float, py: float, phi: float, half: float, color: str,
                          label: str | None = None) -> None:
-    """A bar of length 2 l along the body axis with short rotor posts along the thrust."""
+    """A bar of length 2 `half` along the body axis with short rotor posts along the thrust."""
     c, s = np.cos(phi), np.sin(phi)
-    ends = np.array([[px - l * c, py - l * s], [px + l * c, py + l * s]])
+    ends = np.array([[px - half * c, py - half * s], [px + half * c, py + half * s]])
     ax.plot(ends[:, 0], ends[:, 1], "-", color=color, lw=1.8, solid_capstyle="round",
             label=label)
     for e in ends:   # thrust acts along (-sin phi, cos phi)
-        ax.plot([e[0], e[0] - 0.2 * l * s], [e[1], e[1] + 0.2 * l * c], "-", color=color, lw=1.2)
+        ax.plot([e[0], e[0] - 0.2 * half * s], [e[1], e[1] + 0.2 * half * c], "-", color=color,
+                lw=1.2)
 
 
 def plot_quadrotor_paths(
@@ -132,10 +135,13 @@ def plot_quadrotor_paths(
     every : int, optional
         The vehicle is drawn at every `every`-th point and at the last.
     goal : array_like, shape (2,), optional
+        The goal position, drawn as a marker.
     dashed : sequence of str, optional
         Labels drawn dashed (the nominal plan, say).
     ax : Axes, optional
+        Axes to draw into (default: a new figure).
     title : str, optional
+        The axes' title.
     units : mapping of str to str, optional
         Units by state name, for the axis labels (see `UNITS`).
 

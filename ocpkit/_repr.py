@@ -20,7 +20,9 @@ def short_vector(values: ArrayLike, digits: int = 4) -> str:
     Parameters
     ----------
     values : array_like, shape (n,)
+        The vector to summarise.
     digits : int
+        Significant digits of each entry.
     """
     v = np.asarray(values, dtype=float).ravel()
     return "[" + ", ".join(f"{x:.{digits}g}" for x in v) + "]"

@@ -177,7 +177,9 @@ def call_user(fn: object, args: tuple, name: str, signature: str) -> object:
     Parameters
     ----------
     fn : callable
+        The user's function.
     args : tuple
+        What to call it with (CasADi symbols or views of them).
     name : str
         The argument `fn` was given as (``"ode"``, ``"running"``).
     signature : str

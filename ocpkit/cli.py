@@ -173,6 +173,7 @@ def run_solve(args: argparse.Namespace) -> int:
 
 # -- parser -------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
+    """The parser of the ``ocpkit`` command and its subcommands."""
     from . import __version__
 
     p = argparse.ArgumentParser(prog="ocpkit", description="Optimal control on CasADi.")

@@ -23,6 +23,7 @@ def plot_trajectory(tsol: Any, states: Sequence[str] | None = None,
     Parameters
     ----------
     tsol : TrajectorySolution
+        The solution to draw.
     states : sequence of str, optional
         States to draw (default: the states every phase has).
     phase_names : sequence of str, optional
@@ -30,6 +31,7 @@ def plot_trajectory(tsol: Any, states: Sequence[str] | None = None,
     units : dict of str to str, optional
         Units of state and control names for the axis labels ("h": "m").
     title : str, optional
+        The figure's title.
 
     Returns
     -------

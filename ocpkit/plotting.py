@@ -76,6 +76,7 @@ def plot_rollouts(
     Parameters
     ----------
     rollout : Rollout
+        The ensemble to draw.
     names : sequence of str, optional
         States to draw (default: all).
     nominal : Rollout or array_like, shape (K+1, nx), optional
@@ -83,6 +84,7 @@ def plot_rollouts(
     ax : Axes or sequence of Axes, optional
         One axes per name to draw into.
     title : str, optional
+        The figure's title.
     units : mapping of str to str, optional
         Units by state name, for the axis labels (see `UNITS`).
 
@@ -123,12 +125,15 @@ def plot_rollout_paths(
     Parameters
     ----------
     rollout : Rollout
+        The ensemble to draw.
     x, y : str, optional
         State names of the horizontal and vertical axes.
     nominal : Rollout or array_like, shape (K+1, nx), optional
         Drawn bold.
     ax : Axes, optional
+        Axes to draw into (default: a new figure).
     title : str, optional
+        The axes' title.
     units : mapping of str to str, optional
         Units by state name, for the axis labels (see `UNITS`).
 
@@ -178,10 +183,13 @@ def plot_controls(
     u : array_like, shape (K, nu)
         Control values over each step.
     names : sequence of str, length nu
+        The controls' names, for the labels.
     bounds : mapping of str to (float, float), optional
         Bounds drawn as dashed lines (a model's ``control_bounds``).
     ax : Axes or sequence of Axes, optional
+        One axes per control to draw into (default: a new figure).
     title : str, optional
+        The figure's title.
     units : mapping of str to str, optional
         Units by control name, for the axis labels (see `UNITS`).
     label, bound_label : str, optional

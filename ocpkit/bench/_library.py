@@ -213,8 +213,11 @@ def builtin_problems() -> list[Problem]:
             name="hypersensitive",
             description="x' = -x + u from 1.5 to 1 in 1000 s, J = int (x^2 + u^2) / 2: boundary layers at both ends",
             build=partial(hypersensitive_ocp, 1000.0),
-            references=(Reference(hypersensitive_optimum(1000.0), HYPERSENSITIVE_SOURCE, tf=1000.0),),
-            features=("fixed-time", "boundary-layer", "needs-refinement", "linear", "quadratic-cost"),
+            references=(
+                Reference(hypersensitive_optimum(1000.0), HYPERSENSITIVE_SOURCE, tf=1000.0),
+            ),
+            features=("fixed-time", "boundary-layer", "needs-refinement", "linear",
+                      "quadratic-cost"),
         ),
     ]
     library.extend(statement_problems())  # an integral constraint and a DAE (issue 12)

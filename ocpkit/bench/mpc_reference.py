@@ -104,9 +104,11 @@ class WindAwareMPC:
         self.mpc, self.wind = mpc, wind
 
     def reset(self) -> None:
+        """Reset the MPC (its warm start and held control) before a run."""
         self.mpc.reset()
 
     def __call__(self, t: float, x: ArrayLike) -> NDArray[np.float64]:
+        """The MPC's control at time `t` and state `x` (shape (nx,)), the wind measured at `x`."""
         x = np.asarray(x, dtype=float).reshape(-1)
         wx, wy = np.asarray(self.wind.wind(x[0], x[2]), dtype=float).reshape(-1)
         self.mpc.set_parameter("wx", wx)

@@ -37,6 +37,7 @@ def p1_ocp(alpha: float = 1.0, *, horizon: Any = None, goal: Any = P1_GOAL) -> O
     Parameters
     ----------
     alpha : float
+        Weight of time in the running cost (the spec's 0.1, 1 and 10), a parameter of the OCP.
     horizon : float or FreeTime, optional
         Default ``FreeTime(guess=20.0)``, as the spec.
     goal : array_like, shape (3,), optional

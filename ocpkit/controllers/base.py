@@ -39,7 +39,8 @@ class Controller(Protocol):
        (R, nx) it raises `DimensionError`, and `rollout` refuses it for ``n_rollouts > 1``.
     """
 
-    def __call__(self, t: float, x: ArrayLike) -> NDArray[np.float64]: ...
+    def __call__(self, t: float, x: ArrayLike) -> NDArray[np.float64]:
+        """The control at time `t` for state `x`, shape (nu,) or (R, nu) (rules 1-3)."""
 
 
 def check_model(model: object) -> Model:
@@ -96,9 +97,13 @@ def solve_care(
     Parameters
     ----------
     A : ndarray, shape (nx, nx)
+        State matrix of ``xdot = A x + B u``.
     B : ndarray, shape (nx, nu)
+        Input matrix.
     Q : ndarray, shape (nx, nx)
+        State weight, symmetric positive semi-definite.
     R : ndarray, shape (nu, nu)
+        Control weight, symmetric positive definite.
 
     Returns
     -------
@@ -127,9 +132,13 @@ def solve_dare(
     Parameters
     ----------
     Ad : ndarray, shape (nx, nx)
+        State matrix of ``x_{k+1} = Ad x_k + Bd u_k``.
     Bd : ndarray, shape (nx, nu)
+        Input matrix.
     Q : ndarray, shape (nx, nx)
+        State weight, symmetric positive semi-definite.
     R : ndarray, shape (nu, nu)
+        Control weight, symmetric positive definite.
 
     Returns
     -------

@@ -132,6 +132,7 @@ class LQR:
         t : float
             Time (unused: the law is time-invariant).
         x : array_like, shape (nx,) or (R, nx)
+            One state, or a stack of R states.
 
         Returns
         -------
@@ -150,6 +151,7 @@ class LQR:
         Parameters
         ----------
         x : array_like, shape (nx,) or (R, nx)
+            One state, or a stack of R states.
 
         Returns
         -------
@@ -175,8 +177,11 @@ def zoh_discretize(A: NDArray[np.float64], B: NDArray[np.float64],
     Parameters
     ----------
     A : ndarray, shape (nx, nx)
+        State matrix of ``xdot = A x + B u``.
     B : ndarray, shape (nx, nu)
+        Input matrix.
     dt : float
+        Sampling time, > 0.
 
     Returns
     -------

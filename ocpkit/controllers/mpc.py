@@ -267,6 +267,7 @@ class MPC:
 
     @property
     def step_times(self) -> NDArray[np.float64]:
+        """Wall-clock seconds of each re-plan since the last reset, shape (n_steps,)."""
         return np.array(self._step_times)
 
     def set_parameter(self, name: str, value: ArrayLike) -> None:
@@ -282,6 +283,7 @@ class MPC:
         t : float
             Time [s].
         x : array_like, shape (nx,) or (1, nx)
+            The measured state.
 
         Returns
         -------

@@ -189,7 +189,9 @@ class GainScheduledLQR:
         Parameters
         ----------
         t : float
+            Time [s] (read when scheduling by time).
         x : array_like, shape (nx,) or (R, nx)
+            One state, or a stack of R states (read when scheduling by nearest state).
 
         Returns
         -------
@@ -216,7 +218,9 @@ class GainScheduledLQR:
         Parameters
         ----------
         t : float
+            Time [s].
         x : array_like, shape (nx,) or (R, nx)
+            One state, or a stack of R states.
 
         Returns
         -------

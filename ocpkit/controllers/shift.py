@@ -55,6 +55,7 @@ def shift_map(families: NDArray[np.str_], taus: NDArray[np.float64], s: float,
     Parameters
     ----------
     families : ndarray of str, shape (n,)
+        The family of each value (a state or a control, say): values move within their family.
     taus : ndarray, shape (n,)
         Positions in the horizon, in [0, 1].
     s : float

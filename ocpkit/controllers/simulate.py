@@ -98,11 +98,13 @@ def simulate(
     Parameters
     ----------
     model : Model
+        The plant.
     controller : Controller, or array_like of shape (steps, nu)
         A feedback law ``u = controller(t, x)`` called with ``x`` of shape (nx,) (or with
         (1, nx) if it has a true attribute ``vectorized``); an array is applied open loop.
         A stateful controller (one with ``reset()``, such as `MPC`) is reset first.
     x0 : array_like, shape (nx,)
+        Initial state.
     dt : float
         Step length, > 0.
     steps : int
@@ -117,6 +119,7 @@ def simulate(
     disturbance_states : sequence of str, optional
         States of ``"after_step"`` mode (a `WindField` names its velocity states itself).
     method : {"euler", "rk4"}
+        The integrator of each step.
     substeps : int, optional
         Integrator substeps per step.
     clip : bool, optional

@@ -186,7 +186,9 @@ class TVLQR:
         Parameters
         ----------
         t : float
+            Time [s] along the plan.
         x : array_like, shape (nx,) or (R, nx)
+            One state, or a stack of R states.
 
         Returns
         -------

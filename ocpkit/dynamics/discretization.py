@@ -37,8 +37,11 @@ def step_function(model: Any, method: str = "euler", substeps: int = 1) -> ca.Fu
     Parameters
     ----------
     model : Model
+        The model whose dynamics are stepped.
     method : {"euler", "rk4"}
+        The fixed-step integrator.
     substeps : int, >= 1
+        Number of equal substeps of each step.
 
     Returns
     -------

@@ -60,6 +60,7 @@ class StepDisturbance:
         self._label = label
 
     def __call__(self, k: int, t: float, X: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The disturbance of step `k` at time `t` for the states `X` (R, nx), shape (R, nd)."""
         R = X.shape[0]
         D = np.asarray(self._fun(k, t, X), dtype=float)
         if D.shape == (self.nd,):
@@ -86,7 +87,9 @@ def step_disturbance(
     Parameters
     ----------
     disturbance : None, array_like, callable or object with ``as_disturbance``
+        The ``disturbance=`` argument as the user gave it.
     model : Model
+        The model that is stepped.
     steps : int
         Number of steps K, to check per-step arrays.
     mode : {"dynamics", "after_step"}

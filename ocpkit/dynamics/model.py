@@ -250,7 +250,9 @@ class Model:
         Parameters
         ----------
         x : array_like, shape (nx,), or a CasADi symbol
+            State.
         u : array_like, shape (nu,), or a CasADi symbol
+            Control.
         p : array_like, shape (np,), or mapping, optional
             Parameter values; the model's defaults when omitted (a mapping overrides some).
         d : array_like, shape (nd,), optional
@@ -283,9 +285,13 @@ class Model:
         Parameters
         ----------
         x : array_like, shape (nx,)
+            State of the operating point.
         u : array_like, shape (nu,)
+            Control of the operating point.
         p : array_like, shape (np,), or mapping, optional
+            Parameter values; the model's defaults when omitted (a mapping overrides some).
         d : array_like, shape (nd,), optional
+            Disturbance; zero when omitted.
 
         Returns
         -------
@@ -313,6 +319,7 @@ class Model:
         Parameters
         ----------
         method : {"euler", "rk4"}
+            The fixed-step integrator.
         substeps : int
             Number of equal substeps of length ``h / substeps``.
         """
@@ -331,6 +338,7 @@ class Model:
         dt : float
             Step length, > 0.
         method : {"euler", "rk4"}
+            The fixed-step integrator.
         substeps : int, optional
             Substeps per step (>= 1).
 

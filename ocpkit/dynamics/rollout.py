@@ -251,6 +251,7 @@ def rollout(
     Parameters
     ----------
     model : Model
+        The system to simulate.
     x0 : array_like, shape (nx,) or (n_rollouts, nx)
         Initial state, shared by all rollouts or one per rollout.
     controls : array_like, shape (K, nu) or (n_rollouts, K, nu); or callable
@@ -269,6 +270,7 @@ def rollout(
     noise : array_like, shape (n_rollouts, K, nx), optional
         The additive state noise itself (instead of `noise_std`).
     method : {"euler", "rk4"}
+        The integrator of each step.
     substeps : int, optional
         Integrator substeps per step.
     seed : int, optional
@@ -279,6 +281,8 @@ def rollout(
     disturbance : None, array_like, callable or object with ``as_disturbance(model)``
         See `ocpkit.dynamics.disturbance`.
     disturbance_mode : {"dynamics", "after_step"}
+        Where the disturbance enters: the model's disturbance inputs during each step, or
+        added to `disturbance_states` after it (see `ocpkit.dynamics.disturbance`).
     disturbance_states : sequence of str, optional
         States the disturbance is added to in ``"after_step"`` mode.
     clip : bool, optional

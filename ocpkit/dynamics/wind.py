@@ -136,6 +136,7 @@ class WindField:
         Parameters
         ----------
         px, py : array_like, broadcastable to a common shape S
+            Coordinates of the points.
 
         Returns
         -------
@@ -221,6 +222,7 @@ class WindField:
         xs, ys : array_like
             Grid axes.
         length_scale, variance : float, optional
+            Of the squared-exponential kernel above.
         seed : int, optional
             Seed of a fresh ``numpy.random.default_rng``.
         rng : numpy.random.Generator or numpy.random.RandomState, optional

@@ -46,8 +46,11 @@ def to_function(
     Parameters
     ----------
     ocp : OCP
+        The problem to export.
     transcription : Transcription
+        How it is transcribed.
     solver : {"sqpmethod", "ipopt", "fatrop"}
+        The NLP solver inside the function.
     solver_options : dict, optional
         As for `OCP.solve`.
     name : str, optional
@@ -156,10 +159,13 @@ def generate_c(
     Parameters
     ----------
     ocp : OCP
+        The problem to export.
     transcription : Transcription
+        How it is transcribed.
     directory : str or Path
         Where ``<name>.c`` (and ``<name>.h``) go; created if missing.
     name : str, optional
+        The C function's name and the files' stem.
     solver_options : dict, optional
         sqpmethod options; ``qpsol`` must stay ``"qrqp"`` (the QP solvers qpOASES and OSQP
         are libraries CasADi does not generate).

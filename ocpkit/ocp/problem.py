@@ -137,7 +137,9 @@ class OCP:
         Parameters
         ----------
         name : str
+            The parameter's name (for `set_parameter`).
         value : float or array_like, shape (n,)
+            Its value until `set_parameter` changes it.
 
         Returns
         -------
@@ -373,6 +375,7 @@ class OCP:
         transcription : Transcription
             ``MultipleShooting(N=50)``, say.
         solver : {"ipopt", "fatrop", "sqpmethod"}
+            The NLP solver (default IPOPT).
         solver_options : dict, optional
             Options checked against the solver's option names (see `ocpkit.ocp.solvers.registry`).
         guess : Solution or dict, optional

@@ -17,7 +17,7 @@ HOVER = np.array([0.0, 0.0, 5.0, 0.0, 0.0, 0.0])
 def quad_jacobians(quad, thrust_total):
     """The quadrotor's Jacobians at a level state with total thrust `thrust_total`, by hand."""
     p = quad.params
-    m, cd, cphi, l, iyy = p["m"], p["Cd_v"], p["Cd_phi"], p["l"], p["Iyy"]
+    m, cd, cphi, arm, iyy = p["m"], p["Cd_v"], p["Cd_phi"], p["l"], p["Iyy"]
     A = np.zeros((6, 6))
     A[0, 1] = A[2, 3] = A[4, 5] = 1.0
     A[1, 1] = A[3, 3] = -cd / m
@@ -25,7 +25,7 @@ def quad_jacobians(quad, thrust_total):
     A[5, 5] = -cphi / iyy
     B = np.zeros((6, 2))
     B[3, :] = 1.0 / m
-    B[5, :] = [-l / iyy, l / iyy]
+    B[5, :] = [-arm / iyy, arm / iyy]
     return A, B
 
 

@@ -43,7 +43,7 @@ def test_linearize_matches_central_differences(model_cls):
 def test_quadrotor_jacobian_closed_form():
     q = PlanarQuadrotor()
     p = q.params
-    m, l, Iyy, cdv, cdp = p["m"], p["l"], p["Iyy"], p["Cd_v"], p["Cd_phi"]
+    m, arm, Iyy, cdv, cdp = p["m"], p["l"], p["Iyy"], p["Cd_v"], p["Cd_phi"]
     x = np.array([1.0, 0.3, 5.0, -0.2, 0.4, 0.1])
     T1, T2 = 11.0, 13.5
     A, B = q.linearize(x, [T1, T2])
@@ -60,7 +60,7 @@ def test_quadrotor_jacobian_closed_form():
     B_ref = np.zeros((6, 2))
     B_ref[1] = -np.sin(phi) / m
     B_ref[3] = np.cos(phi) / m
-    B_ref[5] = [-l / Iyy, l / Iyy]
+    B_ref[5] = [-arm / Iyy, arm / Iyy]
     np.testing.assert_allclose(A, A_ref, atol=1e-14)
     np.testing.assert_allclose(B, B_ref, atol=1e-14)
 

@@ -37,6 +37,8 @@ PRIO_DYNAMICS, PRIO_INITIAL, PRIO_PATH, PRIO_FINAL = 0, 1, 2, 3
 
 @dataclass
 class VarBlock:
+    """A block of decision variables, declared together and placed by stage and priority."""
+
     sym: ca.SX
     kind: str  # "x" (state-like), "u" (control), "tf" (final time), "v" (design
     # variable), "c" (a carried copy: the initial state or an integral, see `globals`),
@@ -50,6 +52,8 @@ class VarBlock:
 
 @dataclass
 class ConBlock:
+    """A block of constraint rows ``lb <= expr <= ub``, one label per row."""
+
     expr: ca.SX
     lb: np.ndarray
     ub: np.ndarray
@@ -119,6 +123,7 @@ class NLPBuilder:
         self.cons.append(ConBlock(expr, lb, ub, eq, stage, prio, list(labels), source))
 
     def add_objective(self, expr: ca.SX) -> None:
+        """Add the scalar `expr` to the objective."""
         self.f = self.f + expr
 
     def finish(
@@ -208,7 +213,9 @@ class _IndexMaps:
         Parameters
         ----------
         x_bounds, u_bounds : (ndarray (nx,), ndarray (nx,)), (ndarray (nu,), ndarray (nu,))
+            Lower and upper bounds of the states and of the controls.
         tf_bounds : (float, float)
+            Bounds of the final time.
         initial, final : dict of state index to value
             The fixed boundary states.
         v_bounds : (ndarray (nv,), ndarray (nv,)), optional
@@ -259,7 +266,10 @@ class _IndexMaps:
             if c.source is not None:
                 sources.append((c.source[0], np.arange(r, r + n), np.asarray(c.source[1], int)))
             r += n
-        cat = (lambda a: np.concatenate(a) if a else np.zeros(0))
+
+        def cat(a: list) -> np.ndarray:
+            return np.concatenate(a) if a else np.zeros(0)
+
         return cls(
             nw=offset, ng=r,
             x_idx=np.array(x_idx, int).reshape(-1, nx), x_tau=np.array(x_tau, float),

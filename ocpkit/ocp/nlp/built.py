@@ -210,9 +210,11 @@ class NLP:
         return int(ca.triu(ca.DM.ones(sp)).nnz()) if fname == "nlp_hess_l" else int(sp.nnz())
 
     def row_label(self, i: int) -> str:
+        """The label of constraint row `i` (``"dynamics x at node 3"``, say)."""
         return self.maps.row_labels[i]
 
     def var_label(self, i: int, state_names, control_names) -> str:
+        """What the bound on variable `i` is, in words, with state and control names."""
         for start, n, label, node, kind in self.maps.var_labels:
             if start <= i < start + n:
                 j = i - start

@@ -117,8 +117,11 @@ def transfer_duals(old: DualLayout, lam_x: np.ndarray, lam_g: np.ndarray,
     Parameters
     ----------
     old, new : DualLayout
+        The layouts of the NLP solved and of the NLP to warm-start.
     lam_x : ndarray, shape (old nw,)
+        Multipliers of the variable bounds on `old`.
     lam_g : ndarray, shape (old ng,)
+        Multipliers of the constraint rows on `old`.
 
     Returns
     -------

@@ -66,8 +66,11 @@ def build_phase(ocp, transcription, preset, prefix: str, t0: ca.SX | None) -> Ph
     Parameters
     ----------
     ocp : OCP
+        The phase's statement.
     transcription : Transcription
+        The phase's transcription.
     preset : SolverPreset
+        The solver's preset (whether it needs the NLP stage by stage).
     prefix : str
         Prepended to every row label ("phase 1 (glide): ").
     t0 : casadi.SX or None

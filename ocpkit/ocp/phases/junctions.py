@@ -37,12 +37,20 @@ def junction_rows(Pi, Pj, wi: ca.SX, wj: ca.SX, *, continuity: bool, stagewise: 
 
     Parameters
     ----------
+    Pi, Pj : PhaseBuild
+        The builds of the two phases, `Pi` the earlier.
     wi, wj : casadi.SX
         The two phases' variables.
     fixed : (dict, dict)
         Phase i's fixed final states and phase j's fixed initial states by name: a state
         fixed to the same value on both sides needs no continuity row (it would be a
         linearly dependent equality).
+    continuity : bool
+        Whether the states the two phases share are continuous across the junction.
+    stagewise : bool
+        Lay the junction out for a stage-structured solver (junction controls).
+    prefix : str
+        Prepended to every row label and error message.
     owners : dict of str to (PhaseBuild, SX)
         For each design-variable entry name, the earliest phase that has it and its
         variables (phase i's own entries included).

@@ -190,7 +190,9 @@ class Trajectory:
         transcription : Transcription or list of Transcription
             One for every phase, or one per phase.
         solver : {"ipopt", "fatrop", "sqpmethod"}
+            The NLP solver, as for `OCP.solve`.
         solver_options : dict, optional
+            Its options, as for `OCP.solve`.
         guess : TrajectorySolution or list, optional
             A previous solution of this trajectory (primal and dual values: a warm start)
             or one guess per phase (each a `Solution`, a dict as `OCP.solve` takes, or None).

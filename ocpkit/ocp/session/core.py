@@ -140,6 +140,7 @@ def other_mesh_duals(ocp: Any, nlp: NLP, guess) -> dict:
     return {"lam_x0": lam_x, "lam_g0": lam_g}
 
 def start_point(ocp: Any, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
+    """The solver's start ``w0`` (nw,) and warm-start multipliers (or ``{}``) from `guess`."""
     m = nlp.maps
     if (isinstance(guess, Solution) and guess._layout == nlp.layout
             and guess._w is not None and guess._lam_g is not None):
@@ -181,8 +182,11 @@ def call_solver(nlp: NLP, w0: np.ndarray, pv: np.ndarray, bounds: tuple,
     Parameters
     ----------
     nlp : NLP
+        The built NLP.
     w0 : ndarray, shape (nw,)
+        The start point.
     pv : ndarray, shape (np,)
+        The parameter values.
     bounds : tuple of ndarray
         ``lbx, ubx, lbg, ubg``.
     duals : dict

@@ -153,6 +153,7 @@ def check_start(nlp: "NLP", w0: np.ndarray, pv: np.ndarray,
     Parameters
     ----------
     nlp : NLP
+        The built NLP whose functions are evaluated.
     w0 : ndarray, shape (nw,)
         The start point.
     pv : ndarray, shape (np,)

@@ -26,6 +26,8 @@ TrajFn = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
 @dataclass
 class Guess:
+    """A guess as functions of the horizon fraction tau, with tf and design variables."""
+
     X: TrajFn  # tau (k,) -> (k, nx)
     U: TrajFn  # tau (k,) -> (k, nu)
     tf: float
@@ -119,8 +121,11 @@ def resolve_guess(guess, default: Guess, node_tau: np.ndarray, nx: int, nu: int)
         A dict may have any of ``"x"``, ``"u"``, ``"tf"``, ``"variables"`` (design
         variable values by name); keys left out use the default.
     default : Guess
+        The default guess, for what the user's leaves out.
     node_tau : ndarray, shape (N+1,)
         The transcription's node positions.
+    nx, nu : int
+        Numbers of states and controls, against which a `Solution` guess is checked.
     """
     if guess is None:
         return default
@@ -174,6 +179,7 @@ def repair_guess(guess: Guess, g: ca.SX, symbols: tuple, pv: np.ndarray, lb: np.
     Parameters
     ----------
     guess : Guess
+        The guess to repair.
     g : casadi.SX
         The path constraints ``lb <= g(x, u, p) <= ub``.
     symbols : (x, u, p)
@@ -181,7 +187,9 @@ def repair_guess(guess: Guess, g: ca.SX, symbols: tuple, pv: np.ndarray, lb: np.
     pv : ndarray
         Parameter values.
     lb, ub : ndarray
+        Bounds of `g`.
     node_tau : ndarray, shape (N+1,)
+        The nodes' positions in [0, 1].
     with_tau : bool, optional
         The last entry of ``p`` is the node's position in [0, 1] (for constraints that
         read the time): each node is checked with its own.

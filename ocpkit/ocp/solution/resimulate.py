@@ -1,4 +1,4 @@
-"""Re-simulation of a plan: how accurate is it really?
+"""Re-simulation of a plan: how accurate is it really.
 
 The plan's piecewise-constant controls are integrated through the model's continuous
 dynamics with an accurate integrator (CVODES, or RK4 with many steps), and compared with the
@@ -98,9 +98,11 @@ def _interval_map(model, method: str, refine: int, roots: np.ndarray) -> ca.Func
     if method == "cvodes":
         dae = {"x": x, "t": s, "p": ca.vertcat(c, h, p), "ode": h * model.f(x, control(s), p, d0)}
         grid = np.linspace(0.0, 1.0, refine + 1)[1:]
-        I = ca.integrator("resim", "cvodes", dae, 0.0, grid, dict(CVODES_OPTIONS))
-        xm, cm, hm, pm = (ca.MX.sym(n, k) for n, k in (("x", nx), ("c", nu * d), ("h", 1), ("p", model.np)))
-        return ca.Function("resim", [xm, cm, hm, pm], [I(x0=xm, p=ca.vertcat(cm, hm, pm))["xf"]])
+        integ = ca.integrator("resim", "cvodes", dae, 0.0, grid, dict(CVODES_OPTIONS))
+        xm, cm, hm, pm = (ca.MX.sym(n, k)
+                          for n, k in (("x", nx), ("c", nu * d), ("h", 1), ("p", model.np)))
+        xf = integ(x0=xm, p=ca.vertcat(cm, hm, pm))["xf"]
+        return ca.Function("resim", [xm, cm, hm, pm], [xf])
     sub = 4  # RK4 steps per fine point
     ds = 1.0 / (refine * sub)
 

@@ -207,6 +207,7 @@ class Solution:
         Parameters
         ----------
         method : {"cvodes", "rk4"}
+            CVODES (adaptive) or fixed-step RK4 on the fine grid.
         refine : int
             Fine-grid points per interval.
 

@@ -77,6 +77,7 @@ def verdict(sol: Any, path_tol: float = PATH_TOL, final_tol: float = FINAL_TOL,
     Parameters
     ----------
     sol : Solution
+        The plan to judge.
     path_tol : float
         Tolerance on path-constraint violations of the re-simulated trajectory, relative to
         ``1 + |bound|`` of each constraint row.

@@ -163,6 +163,7 @@ def resolve_options(
     Parameters
     ----------
     preset : SolverPreset
+        The solver's preset.
     solver_options : mapping or None
         The user's options (see the module docstring for the accepted forms).
     suggested : mapping, optional

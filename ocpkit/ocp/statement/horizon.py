@@ -35,10 +35,12 @@ class FixedTime:
 
     @property
     def lower(self) -> float:
+        """The lower bound of the final time: `tf` itself."""
         return float(self.tf)
 
     @property
     def upper(self) -> float:
+        """The upper bound of the final time: `tf` itself."""
         return float(self.tf)
 
 

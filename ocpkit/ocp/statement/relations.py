@@ -30,6 +30,7 @@ class Rows:
 
     @property
     def size(self) -> int:
+        """The number of rows."""
         return int(self.g.numel())
 
 

@@ -242,6 +242,7 @@ def build_spec(ocp, measured_initial: bool = False):
     Parameters
     ----------
     ocp : OCP
+        The statement to turn into a spec.
     measured_initial : bool, optional
         Every state fixed at node 0 (a measured state, `ocpkit.controllers.MPC`), where
         path constraints hold only in their rows that involve the control.

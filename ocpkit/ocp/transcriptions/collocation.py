@@ -130,6 +130,7 @@ class DirectCollocation(Transcription):
         self.controls = controls
 
     def key(self) -> tuple:
+        """The base key, with the degree, the scheme, where paths hold and the controls."""
         return super().key() + (self.degree, self.scheme, self.path_at, self.controls)
 
     @property

@@ -101,6 +101,8 @@ class Globals:
 
         Parameters
         ----------
+        nlp : NLPBuilder
+            The builder the rows go into.
         X : SX or MX, shape (nx, N+1)
             The node states.
         Q : list of N column vectors (nE, 1), or None

@@ -25,6 +25,7 @@ CVODES_OPTIONS = {"abstol": 1e-10, "reltol": 1e-10, "max_num_steps": 20000}
 
 
 def check_integrator(integrator: str) -> str:
+    """`integrator` if it is one of `INTEGRATORS`, else `OCPDefinitionError`."""
     if not isinstance(integrator, str) or integrator not in INTEGRATORS:
         raise OCPDefinitionError(
             f"`integrator` must be one of {', '.join(map(repr, INTEGRATORS))}, got {integrator!r}"
@@ -42,7 +43,9 @@ def interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> 
     Parameters
     ----------
     spec : ProblemSpec
+        The statement as a transcription sees it.
     integrator : {"euler", "rk4", "cvodes"}
+        How an interval is integrated.
     substeps : int
         Fixed steps per interval (ignored by CVODES, which adapts its own).
     """
@@ -67,11 +70,11 @@ def interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> 
         # faster than the states (a function of time) is integrated on the states' steps
         # (int_0^1 s ds came out as 0.77 with x' = 0).
         opts = dict(CVODES_OPTIONS, quad_err_con=True)
-        I = ca.integrator("cvodes_interval", "cvodes", dae, 0.0, 1.0, opts)
+        integ = ca.integrator("cvodes_interval", "cvodes", dae, 0.0, 1.0, opts)
         xm, um = ca.MX.sym("x", nx), ca.MX.sym("u", model.nu)
         hm, tm = ca.MX.sym("h"), ca.MX.sym("t0")
         pm, vm = ca.MX.sym("p", p.numel()), ca.MX.sym("v", nv)
-        r = I(x0=xm, p=ca.vertcat(um, hm, tm, pm, vm))
+        r = integ(x0=xm, p=ca.vertcat(um, hm, tm, pm, vm))
         return ca.Function("interval", [xm, um, hm, tm, pm, vm], [r["xf"], r["qf"]],
                            ["x", "u", "h", "t0", "p", "v"], ["x_next", "q"])
 
@@ -157,12 +160,12 @@ def idas_interval_function(spec: ProblemSpec) -> ca.Function:
     dae = {"x": x, "z": z, "t": s, "p": ca.vertcat(u, h, t0, p, v),
            "ode": h * spec.dynamics_z(x, z, u, p, v), "alg": spec.alg(x, z, u, p, v),
            "quad": h * spec.quadrature(x, u, t0 + s * h, p, v)}
-    I = ca.integrator("idas_interval", "idas", dae, 0.0, 1.0,
+    integ = ca.integrator("idas_interval", "idas", dae, 0.0, 1.0,
                       dict(CVODES_OPTIONS, quad_err_con=True))
     xm, um, Zm = ca.MX.sym("x", nx), ca.MX.sym("u", model.nu), ca.MX.sym("Z", nz)
     hm, tm = ca.MX.sym("h"), ca.MX.sym("t0")
     pm, vm = ca.MX.sym("p", p.numel()), ca.MX.sym("v", nv)
-    r = I(x0=xm, z0=Zm, p=ca.vertcat(um, hm, tm, pm, vm))
+    r = integ(x0=xm, z0=Zm, p=ca.vertcat(um, hm, tm, pm, vm))
     res = spec.alg(xm, Zm, um, pm, vm)
     return ca.Function("idas_interval", [xm, um, Zm, hm, tm, pm, vm], [r["xf"], r["qf"], res],
                        ["x", "u", "Z", "h", "t0", "p", "v"], ["x_next", "q", "res"])

@@ -158,6 +158,7 @@ class SingleShooting(_Shooting):
     stagewise_capable = False
 
     def check_spec(self, spec: ProblemSpec) -> None:
+        """Refuse a DAE: single shooting has no state variables for its algebraic rows."""
         if spec.nz:
             raise OCPDefinitionError(
                 f"SingleShooting cannot hold a DAE (the model has algebraic states "
