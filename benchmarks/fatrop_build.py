@@ -90,7 +90,8 @@ def main() -> None:
         return
     print(f"P1 MultipleShooting(Euler), stage-wise layout; medians of {args.repeats}; "
           f"{T.blas_report()}")
-    print(T.format_table(["N"] + parts, [[N] + [T.fmt_time(rows[N][k]) for k in parts] for N in rows]
+    print(T.format_table(["N"] + parts,
+                         [[N] + [T.fmt_time(rows[N][k]) for k in parts] for N in rows]
                          + [["exponent"] + [f"{slopes[k]:.2f}" for k in parts]]))
 
 

@@ -171,7 +171,8 @@ def _targets(rows: dict) -> list[str]:
                    f"{r['failed_steps']}; final error {r['final_error']:.3f} (< 0.875: "
                    f"{check(r['final_error'] < 0.875)}), closest {r['closest_approach']:.3f} "
                    f"(>= 3: {check(r['closest_approach'] >= 3.0)})")
-    for peer, target in (("plain casadi.Opti + IPOPT (expand)", 5), ("rockit to_function + IPOPT", 5),
+    for peer, target in (("plain casadi.Opti + IPOPT (expand)", 5),
+                         ("rockit to_function + IPOPT", 5),
                          ("do-mpc (discrete RK4) + IPOPT", 10)):
         if peer in rows:
             ratio = rows[peer]["median_ms"] / fastest["median_ms"]

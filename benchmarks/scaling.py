@@ -47,7 +47,8 @@ BASELINE_SERIES = ("opti ipopt expand", "opti fatrop")
 _SERIES = {
     "ocpkit ms ipopt": ("ocpkit", "ms", "ipopt"), "ocpkit ms fatrop": ("ocpkit", "ms", "fatrop"),
     "ocpkit dc ipopt": ("ocpkit", "dc", "ipopt"), "ocpkit dc fatrop": ("ocpkit", "dc", "fatrop"),
-    "opti ipopt expand": ("opti", "matrix", "ipopt"), "opti fatrop": ("opti", "stagewise", "fatrop"),
+    "opti ipopt expand": ("opti", "matrix", "ipopt"),
+    "opti fatrop": ("opti", "stagewise", "fatrop"),
 }
 
 
@@ -274,7 +275,8 @@ def main(argv: list[str] | None = None) -> int:
                for name, pts in results.items()}
     figure = _plot(results, out)
     report = {"problem": "P1 alpha=1 euler", "blas": T.blas_report(), "N": ns,
-              "repeats": args.repeats, "rounds": args.rounds, "results": results, "summary": summary,
+              "repeats": args.repeats, "rounds": args.rounds, "results": results,
+              "summary": summary,
               "notes": notes, "figure": str(figure)}
     (out / "scaling.json").write_text(json.dumps(report, indent=2))
     if args.json:

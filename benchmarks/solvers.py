@@ -63,7 +63,8 @@ def main(argv: list[str] | None = None) -> int:
             base = m if solver == "ipopt" else base
             rows.append([name, solver, T.fmt_time(m["build"]), T.fmt_time(m["solve"]),
                          T.ratio(m["solve"], base["solve"]), T.fmt_time(m["warm"]),
-                         T.ratio(m["warm"], base["warm"]), f"{m['iterations']}/{m['warm_iterations']}",
+                         T.ratio(m["warm"], base["warm"]),
+                         f"{m['iterations']}/{m['warm_iterations']}",
                          f"{m['tf']:.6f}", f"{m['cost']:.6f}", "yes" if m["success"] else "NO"])
     if args.json:
         print(json.dumps({"blas": T.blas_report(), "repeats": args.repeats, "rows": out}))

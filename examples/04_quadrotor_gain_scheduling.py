@@ -178,7 +178,8 @@ def main(argv: Sequence[str] | None = None) -> dict:
          "open loop in wind": open_loop,
          f"GS-LQR ({args.schedule}) in wind": closed_loop},
         obstacle=(*CENTRE, DRAWN_RADIUS), margin=CLEARANCE, wind=wind,
-        half_length=quad.params["l"], every=10, goal=GOAL[[0, 2]], dashed=["nominal plan", "accurate plan (collocation, N = 100)"],
+        half_length=quad.params["l"], every=10, goal=GOAL[[0, 2]],
+        dashed=["nominal plan", "accurate plan (collocation, N = 100)"],
         title="P3: planar quadrotor, nominal plan and tracking in the wind")
     thrusts = plot_controls(closed_loop.t, closed_loop.u, quad.control_names,
                             bounds=quad.control_bounds, label=f"GS-LQR ({args.schedule})",

@@ -30,7 +30,8 @@ def test_version_agrees_with_the_installed_metadata():
     [
         (["solve", "quadrotor", "--alpha", "5"],
          "`--alpha` (P1's weight on time) applies to problem unicycle only, got problem 'quadrotor'"),
-        (["solve", "quadrotor", "--side", "left"], "`--side` (P1's initial guess) applies to problem"),
+        (["solve", "quadrotor", "--side", "left"],
+         "`--side` (P1's initial guess) applies to problem"),
         (["solve", "unicycle", "--method", "dc", "--integrator", "rk4"],
          "`--integrator` (the shooting integrator) applies to method ms or ss only, got method 'dc'"),
         (["solve", "unicycle", "--degree", "4"], "`--degree` (the collocation degree) applies to "

@@ -93,7 +93,8 @@ def test_plan_paths_legend_names_obstacle_footprint_heading():
     ax = fig.axes[0]
     assert_units(fig)
     assert legend_texts(ax) == ["obstacle", "right", "nodes",
-                                "robot footprint (r = 0.1 m), every 5th node", "heading th (arrows)"]
+                                "robot footprint (r = 0.1 m), every 5th node",
+                                "heading th (arrows)"]
     assert_legend_outside(fig, ax)
 
 

@@ -170,9 +170,11 @@ def builtin_problems() -> list[Problem]:
             build=_build_p3,
             references=(
                 # The spec gives tf = 8.534734; at J = 11.1723330528 ocpkit finds tf = 8.5344903.
-                Reference(11.172333, "spec P3 (homework-problems.md)", tf=8.534734, transcription=EULER_N50),
+                Reference(11.172333, "spec P3 (homework-problems.md)", tf=8.534734,
+                          transcription=EULER_N50),
             ),
-            features=("free-time", "path-constraint", "control-bounds", "terminal-cost", "local-optima", "nonlinear"),
+            features=("free-time", "path-constraint", "control-bounds", "terminal-cost",
+                      "local-optima", "nonlinear"),
             guess=_guess_p3,
         ),
         Problem(
@@ -195,7 +197,8 @@ def builtin_problems() -> list[Problem]:
             description=f"double integrator x: 0 -> 0, v: 1 -> -1 in 1 s, x <= {limit:g}, J = int u^2 / 2",
             build=partial(_build_bryson_denham, limit),
             references=(
-                Reference(4.0 / (9.0 * limit), "analytic (Bryson & Ho 1975): J* = 4 / (9 l) for l <= 1/6", tf=1.0),
+                Reference(4.0 / (9.0 * limit),
+                          "analytic (Bryson & Ho 1975): J* = 4 / (9 l) for l <= 1/6", tf=1.0),
             ),
             features=("fixed-time", "state-bound", "boundary-arc", "linear", "quadratic-cost"),
         ),
@@ -204,7 +207,8 @@ def builtin_problems() -> list[Problem]:
             description="bead on a wire from (0, 10) to (10, 5) from rest in minimum time (dymos form)",
             build=_build_brachistochrone,
             references=(
-                Reference(1.8016031225, "dymos brachistochrone example, g = 9.80665", tf=1.8016031225),
+                Reference(1.8016031225, "dymos brachistochrone example, g = 9.80665",
+                          tf=1.8016031225),
             ),
             features=("free-time", "minimum-time", "free-final-state", "nonlinear"),
             guess=_guess_brachistochrone,

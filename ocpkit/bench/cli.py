@@ -51,7 +51,8 @@ def add_bench_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
                         help=f"mesh sizes (intervals); default: {' '.join(map(str, DEFAULT_MESHES))}")
     parser.add_argument("--solver", nargs="+", metavar="S",
                         help="solvers: ipopt, fatrop, sqpmethod; default: ipopt")
-    parser.add_argument("--repeats", type=int, default=3, metavar="R", help="solves per case (default 3)")
+    parser.add_argument("--repeats", type=int, default=3, metavar="R",
+                        help="solves per case (default 3)")
     parser.add_argument("--jobs", type=int, default=None, metavar="J",
                         help="cases at once on local processes (default: min(2, CPU count))")
     parser.add_argument("--scheduler", metavar="ADDR",
@@ -63,8 +64,10 @@ def add_bench_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     parser.add_argument("--retry-failed", action="store_true",
                         help="re-run cases recorded as timeout, crashed or error")
     parser.add_argument("--no-figures", action="store_true", help="write the tables only")
-    parser.add_argument("--list", action="store_true", help="list problems, methods and solvers, then exit")
-    parser.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
+    parser.add_argument("--list", action="store_true",
+                        help="list problems, methods and solvers, then exit")
+    parser.add_argument("--json", action="store_true",
+                        help="print one JSON object instead of tables")
     parser.add_argument("--refine", type=float, default=None, metavar="TOL", help=(
         "refine each case's mesh to relative state error TOL (N is the first mesh; the "
         "table's final N the last)"))

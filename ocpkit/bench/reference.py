@@ -14,7 +14,8 @@ import numpy as np
 from ..dynamics import PlanarQuadrotor, Unicycle
 from ..ocp import OCP, FreeTime
 
-__all__ = ["p1_ocp", "p1_guess", "p3_ocp", "p3_guess", "p3_line_guess", "P1_START", "P1_GOAL", "P1_OBSTACLE",
+__all__ = ["p1_ocp", "p1_guess", "p3_ocp", "p3_guess", "p3_line_guess", "P1_START", "P1_GOAL",
+           "P1_OBSTACLE",
            "P3_START", "P3_GOAL", "P3_OBSTACLE"]
 
 P1_START = (0.0, 0.0, np.pi / 2)

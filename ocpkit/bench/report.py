@@ -78,7 +78,8 @@ def _fmt(value: Any, fmt: str) -> str:
 
 
 def _sorted(records: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
-    return sorted(records, key=lambda r: tuple(str(r.get(k)).zfill(8) if k == "N" else str(r.get(k)) for k in _SORT))
+    return sorted(records,
+                  key=lambda r: tuple(str(r.get(k)).zfill(8) if k == "N" else str(r.get(k)) for k in _SORT))
 
 
 def table_rows(records: Iterable[Mapping[str, Any]], times: bool = True) -> list[dict[str, str]]:
@@ -222,7 +223,8 @@ def plot_pareto(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
         _log_ticks(ax)
         ax.grid(True, which="major", alpha=0.3)
     if not groups:
-        axes[0].text(0.5, 0.5, "no successful case with a reference", ha="center", transform=axes[0].transAxes)
+        axes[0].text(0.5, 0.5, "no successful case with a reference", ha="center",
+                     transform=axes[0].transAxes)
     _legend(fig, markers, colours, sizes)
     return _save(fig, path)
 
@@ -249,7 +251,8 @@ def plot_time_vs_N(records: Iterable[Mapping[str, Any]], path: str | Path) -> Pa
             ax.plot(*zip(*pts), marker=markers[method], color=method_colours[method],
                     ls=dashes[solver], lw=1)
         meshes = sorted({int(r["N"]) for r in rows})
-        ax.set(xscale="log", yscale="log", title=problem, xlabel="N (intervals)", ylabel="median solve time [s]")
+        ax.set(xscale="log", yscale="log", title=problem, xlabel="N (intervals)",
+               ylabel="median solve time [s]")
         _log_ticks(ax)
         ax.set_xticks(meshes, [str(n) for n in meshes])
         ax.xaxis.set_minor_formatter(NullFormatter())

@@ -26,7 +26,8 @@ from .specs import method_label, normalize_spec
 from .store import ResultStore
 from .worker import RECORD_FIELDS, failure_record, run_case
 
-__all__ = ["Case", "Study", "Progress", "case_key", "grid_study", "run_case", "run_isolated_case", "RECORD_FIELDS"]
+__all__ = ["Case", "Study", "Progress", "case_key", "grid_study", "run_case", "run_isolated_case",
+           "RECORD_FIELDS"]
 
 #: Statuses of cases the harness (not the solver) failed; ``retry_failed`` re-runs them.
 HARNESS_FAILURES = ("timeout", "crashed", "error")
@@ -320,7 +321,8 @@ def run_isolated_case(runner: Callable[[Case], dict[str, Any]], case: Case, time
     except WorkerError as exc:
         return failure_record(case, "error", str(exc))
     if not isinstance(record, Mapping) or record.get("key") != case.key:
-        return failure_record(case, "error", f"runner returned {type(record).__name__}, not this case's record")
+        return failure_record(case, "error",
+                              f"runner returned {type(record).__name__}, not this case's record")
     return dict(record)
 
 

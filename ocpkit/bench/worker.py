@@ -29,7 +29,8 @@ __all__ = ["RECORD_FIELDS", "run_case", "failure_record", "peak_rss_mb"]
 
 RECORD_FIELDS = (
     # the case
-    "key", "problem", "method", "N", "final_N", "mesh_rounds", "transcription", "solver", "solver_options", "repeats",
+    "key", "problem", "method", "N", "final_N", "mesh_rounds", "transcription", "solver",
+    "solver_options", "repeats",
     # outcome
     "success", "status", "solver_status", "reason",
     # accuracy
@@ -62,7 +63,8 @@ def _versions() -> dict[str, str]:
 
     from .. import __version__
 
-    return {"python": platform.python_version(), "casadi": casadi.__version__, "ocpkit": __version__}
+    return {"python": platform.python_version(), "casadi": casadi.__version__,
+            "ocpkit": __version__}
 
 
 def _blank(case: Any) -> dict[str, Any]:

@@ -109,7 +109,8 @@ class TVLQR:
         # The model's AD Jacobians called through a buffer: a backward integration evaluates
         # them thousands of times (0.27 ms a call through `Model.linearize`'s checks).
         pv, dv = model._pd(check_params(params, model), None)
-        self._pd = (np.asarray(pv, dtype=float).reshape(-1), np.asarray(dv, dtype=float).reshape(-1))
+        self._pd = (np.asarray(pv, dtype=float).reshape(-1),
+                    np.asarray(dv, dtype=float).reshape(-1))
         syms = [ca.SX.sym(n, model._jac.sparsity_in(i)) for i, n in enumerate("xupd")]
         dense = ca.Function("tvlqr_jac", syms, [ca.densify(e) for e in model._jac(*syms)],
                             list("xupd"), ["A", "B"])

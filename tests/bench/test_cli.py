@@ -58,7 +58,8 @@ def test_bad_arguments_exit_2_naming_the_argument(argv, match, capsys, tmp_path)
 def test_user_problem_by_module_path_runs_isolated(tmp_path, capsys):
     # _bench_helpers.CRASHING's model calls os._exit: the case is recorded, the study goes
     # on; every case (this one) failed, so the command exits 1
-    code, out = _run(["--problem", "_bench_helpers:CRASHING", "--method", "ms-rk4", "--N", "4", "--repeats", "1",
+    code, out = _run(["--problem", "_bench_helpers:CRASHING", "--method", "ms-rk4", "--N", "4",
+                      "--repeats", "1",
                       "--out", str(tmp_path), "--no-figures", "--json"], capsys)
     result = json.loads(out.out)
     assert code == 1 and result["cases"] == 1 and result["solved"] == 0

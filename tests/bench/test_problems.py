@@ -23,8 +23,10 @@ RK4_50 = normalize_spec({"method": "ms", "integrator": "rk4", "N": 50})
 def test_library_has_the_issue_problems_with_their_published_optima():
     lib = problems()
     expected = {
-        "p1-alpha0.1": 5.00910, "p1-alpha1": 19.07290, "p1-alpha10": 149.59935, "p3-plan": 11.172333,
-        "di-min-time": 2.0, "block-move": 12.0, "bryson-denham": 4.0 / 0.9, "brachistochrone": 1.8016031225,
+        "p1-alpha0.1": 5.00910, "p1-alpha1": 19.07290, "p1-alpha10": 149.59935,
+        "p3-plan": 11.172333,
+        "di-min-time": 2.0, "block-move": 12.0, "bryson-denham": 4.0 / 0.9,
+        "brachistochrone": 1.8016031225,
         "hypersensitive": 1.6730970388562794,
         "isoperimetric": -0.19938507545382425, "dae-index1": 0.6519681633127,
         "brachistochrone-2phase": 1.8016031225,
@@ -41,7 +43,8 @@ def test_reference_matching_prefers_the_own_discretization_then_the_nearest_opti
     p1 = get_problem("p1-alpha1")
     right = p1.reference_for(EULER50, 19.08)
     left = p1.reference_for(EULER50, 18.9)
-    assert (right.label, right.tf, left.label, left.tf) == ("right/SE passage", 14.6520, "left/NW passage", 14.5959)
+    assert (right.label, right.tf, left.label, left.tf) == ("right/SE passage", 14.6520,
+                                                            "left/NW passage", 14.5959)
     cont = p1.reference_for(RK4_50, 19.0)
     assert cont.continuous and cont.label == "continuous optimum"
     assert p1.reference_for(normalize_spec({**EULER50, "N": 20}), 19.0).continuous

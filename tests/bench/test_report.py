@@ -12,11 +12,14 @@ from ocpkit.bench.worker import RECORD_FIELDS
 
 def _record(problem, method, N, solver="ipopt", success=True, objective=1.0, error=1e-3, time=0.01):
     r = dict.fromkeys(RECORD_FIELDS)
-    r.update(key=f"{problem}{method}{N}{solver}", problem=problem, method=method, N=N, solver=solver,
-             success=success, status="ok" if success else "crashed", objective=objective if success else None,
+    r.update(key=f"{problem}{method}{N}{solver}", problem=problem, method=method, N=N,
+             solver=solver,
+             success=success, status="ok" if success else "crashed",
+             objective=objective if success else None,
              objective_rel_error=error if success else None, solve_time=time if success else None,
              solve_time_iqr=0.001 if success else None, iterations=7 if success else None,
-             transcription={"method": method[:2], "N": N}, reason=None if success else "worker died")
+             transcription={"method": method[:2], "N": N},
+             reason=None if success else "worker died")
     return r
 
 
@@ -32,7 +35,8 @@ RECORDS = [
 def test_rows_are_sorted_and_formatted():
     rows = table_rows(RECORDS)
     assert [(r["problem"], r["method"], r["N"]) for r in rows] == [
-        ("a", "dc-radau3", "20"), ("a", "ms-euler", "20"), ("a", "ms-euler", "100"), ("b", "ms-rk4", "10"), ("b", "ms-rk4", "50"),
+        ("a", "dc-radau3", "20"), ("a", "ms-euler", "20"), ("a", "ms-euler", "100"),
+        ("b", "ms-rk4", "10"), ("b", "ms-rk4", "50"),
     ]
     assert rows[0]["objective"] == "12" and rows[0]["rel. error"] == "1.0e-12" and rows[0]["solve [ms]"] == "30"
     assert rows[1]["status"] == "crashed" and rows[1]["objective"] == ""
@@ -58,7 +62,8 @@ def test_csv_round_trip(tmp_path):
 
 def test_success_rates_per_method_and_solver():
     assert success_rates(RECORDS) == {
-        "dc-radau3 ipopt": (1, 1), "ms-euler fatrop": (0, 1), "ms-euler ipopt": (1, 1), "ms-rk4 ipopt": (2, 2),
+        "dc-radau3 ipopt": (1, 1), "ms-euler fatrop": (0, 1), "ms-euler ipopt": (1, 1),
+        "ms-rk4 ipopt": (2, 2),
     }
 
 

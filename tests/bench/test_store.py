@@ -16,7 +16,8 @@ def test_append_and_load_round_trip(tmp_path):
     assert store.load() == {}
     store.append({"key": "a", "objective": np.float64(1.5), "sizes": np.array([1, 2])})
     store.append({"key": "b", "objective": float("nan")})
-    assert store.load() == {"a": {"key": "a", "objective": 1.5, "sizes": [1, 2]}, "b": {"key": "b", "objective": None}}
+    assert store.load() == {"a": {"key": "a", "objective": 1.5, "sizes": [1, 2]},
+                            "b": {"key": "b", "objective": None}}
     assert len(store.path.read_text().splitlines()) == 2
 
 

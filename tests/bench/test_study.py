@@ -72,7 +72,8 @@ def test_small_study_records_every_field_right(small):
         # objective against theory: the discrete optimum where it is known, else the continuous one
         N, method = r["N"], r["method"]
         if r["problem"] == "block-move":
-            discrete = _block_move_discrete_optimum(N, "ms-euler" if method == "ms-euler" else "ms-rk4")
+            discrete = _block_move_discrete_optimum(N,
+                                                    "ms-euler" if method == "ms-euler" else "ms-rk4")
             if method.startswith("ms"):
                 assert r["objective"] == pytest.approx(discrete, rel=1e-7)
             else:  # collocation: 12 with polynomial controls, the RK4 value with piecewise-constant ones
@@ -87,7 +88,8 @@ def test_small_study_records_every_field_right(small):
         assert r["tf_error"] == pytest.approx(abs(r["tf"] - r["reference_tf"]), abs=1e-15)
         # sizes against the NLP, solved here in this process
         problem = lib[r["problem"]]
-        sol = problem.build().solve(make_transcription(r["transcription"]), guess=problem.initial_guess(r["transcription"]))
+        sol = problem.build().solve(make_transcription(r["transcription"]),
+                                    guess=problem.initial_guess(r["transcription"]))
         free_tf = r["problem"] == "di-min-time"
         if method.startswith("ms"):
             assert r["n_variables"] == (N + 1) * 2 + N * 1 + free_tf
@@ -161,7 +163,8 @@ def test_killed_study_resumes_with_only_the_missing_cases(tmp_path):
 
 
 def test_crash_timeout_and_unsupported_cases_are_failures_with_reasons(tmp_path):
-    specs = [{"method": "ms", "integrator": "rk4", "N": 10}, {"method": "ms", "integrator": "nope", "N": 10}]
+    specs = [{"method": "ms", "integrator": "rk4", "N": 10},
+             {"method": "ms", "integrator": "nope", "N": 10}]
     study = Study(["block-move", CRASHING, HANGING], specs, repeats=1, timeout=4.0)
     t0 = time.perf_counter()
     records = {(r["problem"], r["transcription"]["integrator"]): r for r in study.run(tmp_path, jobs=2, progress=None)}

@@ -20,4 +20,5 @@ def test_shift_between_nodes_interpolates():
     out = shift_map(fam, tau, 0.125)(np.arange(5.0) ** 2)
     np.testing.assert_allclose(out, [0.5, 2.5, 6.5, 12.5, 16.0])
     # Round-off on the node times takes the node itself.
-    np.testing.assert_array_equal(shift_map(fam, tau, 0.25 - 1e-15)(np.arange(5.0)), [1, 2, 3, 4, 4])
+    np.testing.assert_array_equal(shift_map(fam, tau, 0.25 - 1e-15)(np.arange(5.0)),
+                                  [1, 2, 3, 4, 4])

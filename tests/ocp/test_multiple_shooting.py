@@ -173,7 +173,8 @@ def test_guess_from_another_mesh_and_functions(p1):
     coarse = p1.solve(MultipleShooting(N=25))
     fine = p1.solve(MultipleShooting(N=100), guess=coarse)
     assert fine.success
-    f = p1.solve(MultipleShooting(N=50), guess={"tf": 12.0, "x": lambda t: [0.4 * t, 0.4 * t, 1.57]})
+    f = p1.solve(MultipleShooting(N=50),
+                 guess={"tf": 12.0, "x": lambda t: [0.4 * t, 0.4 * t, 1.57]})
     assert f.success and f.tf == pytest.approx(14.652, rel=1e-3)
     c = p1.solve(MultipleShooting(N=50), guess={"u": [0.3, 0.0]})
     assert c.success

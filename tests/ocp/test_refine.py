@@ -122,7 +122,8 @@ def test_warm_started_rounds_take_fewer_iterations_than_cold_starts():
     nhs.initial_state([1.5])
     nhs.final_state([1.0])
     nhs.minimize(running=lambda x, u: 0.5 * (x["x"] ** 2 + u["u"] ** 2))
-    for ocp, first, tol in [(nhs, DirectCollocation(N=10), 1e-6), (p1_ocp(1.0), DirectCollocation(N=20), 1e-5)]:
+    for ocp, first, tol in [(nhs, DirectCollocation(N=10), 1e-6),
+                            (p1_ocp(1.0), DirectCollocation(N=20), 1e-5)]:
         sol = ocp.solve(first, refine=tol)
         assert sol.success
         history = sol.stats.mesh_history

@@ -46,7 +46,8 @@ def test_load_errors_name_the_argument(tmp_path):
         Solution.load(text)
     other = tmp_path / "other.npz"
     np.savez(other, t=np.arange(3.0))
-    with pytest.raises(ValueError, match=r"without 'meta', 'x', 'u': not written by Solution\.save"):
+    with pytest.raises(ValueError,
+                       match=r"without 'meta', 'x', 'u': not written by Solution\.save"):
         Solution.load(other)
     single = tmp_path / "one.npy"
     np.save(single, np.arange(3.0))
@@ -124,7 +125,8 @@ def test_loaded_user_model_says_to_set_it(tmp_path):
     sol = ocp.solve(MultipleShooting(N=10, integrator="rk4"))
     back = Solution.load(sol.save(tmp_path / "cart"))
     assert back.model is None
-    with pytest.raises(OCPDefinitionError, match=r"its model 'cart' is a user Model.*set `sol.model`"):
+    with pytest.raises(OCPDefinitionError,
+                       match=r"its model 'cart' is a user Model.*set `sol.model`"):
         back.resimulate()
     back.model = cart
     assert back.resimulate("cvodes").node_error < 1e-8  # RK4 on a linear ode, fine controls

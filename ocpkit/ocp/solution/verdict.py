@@ -58,7 +58,8 @@ class Verdict:
         """JSON-ready fields (the ``--json`` output's ``"verdict"``)."""
         return {"accurate": self.accurate, "method": self.method, "node_error": self.node_error,
                 "final_error": self.final_error, "path_violation": self.path_violation,
-                "path_relative": self.path_relative, "path_tol": self.path_tol, "final_tol": self.final_tol,
+                "path_relative": self.path_relative, "path_tol": self.path_tol,
+                "final_tol": self.final_tol,
                 "warnings": list(self.warnings)}
 
     def summary(self) -> str:

@@ -167,7 +167,8 @@ class DirectCollocation(Transcription):
                 U.append(sum(B[j] * uc[j] for j in range(1, d + 1)))
                 Uc.extend(uc[1:])
             xc = [xs[k]] + [
-                nlp.variable(nx, "x", k, tau=tj[j], label="collocation state", node=k, prio=PRIO_AUX)
+                nlp.variable(nx, "x", k, tau=tj[j], label="collocation state", node=k,
+                             prio=PRIO_AUX)
                 for j in range(1, d + 1)
             ]
             h = hs[k]
