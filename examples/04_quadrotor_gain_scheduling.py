@@ -199,7 +199,8 @@ def main(argv: Sequence[str] | None = None) -> dict:
     print(f"  min clearance {clearance.min():.4f} (>= {CLEARANCE}), thrusts in "
           f"[{plan.u.min():.2f}, {plan.u.max():.2f}] N")
     hw, acc = verdicts["homework"], verdicts["accurate"]
-    print(f"  the homework's plan (Euler, N = 50) is {'accurate' if hw.accurate else 'INACCURATE'}: "
+    print(
+        f"  the homework's plan (Euler, N = 50) is {'accurate' if hw.accurate else 'INACCURATE'}: "
           f"re-simulated with CVODES it cuts {hw.path_violation:.2f} into the obstacle between "
           f"nodes and misses its final state by {hw.final_error:.3f}")
     print(f"accurate plan ({ACCURATE!r}): tf = {accurate.tf:.6f} s, cost = {accurate.cost:.6f}, "

@@ -188,7 +188,8 @@ def call_user(fn: object, args: tuple, name: str, signature: str) -> object:
     import inspect
 
     if not callable(fn):
-        raise OCPDefinitionError(f"`{name}` must be a function {signature}, got {type(fn).__name__}")
+        raise OCPDefinitionError(
+            f"`{name}` must be a function {signature}, got {type(fn).__name__}")
     try:
         inspect.signature(fn).bind(*args)
     except TypeError:

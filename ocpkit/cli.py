@@ -125,7 +125,8 @@ def _print_solution(problem: str, sol) -> None:
     print(f"  tf          {s['tf']:.6f} s")
     print(f"  cost        {s['cost']:.8g}")
     print(f"  iterations  {s['iterations']}")
-    print(f"  solve time  {1e3 * s['solve_time']:.2f} ms   build time {1e3 * s['build_time']:.1f} ms")
+    print(
+        f"  solve time  {1e3 * s['solve_time']:.2f} ms   build time {1e3 * s['build_time']:.1f} ms")
     print(f"  NLP         {s['n_variables']} variables, {s['n_constraints']} constraints")
     print(f"  max violation {s['max_violation']:.2e}")
     if "resim" in s:

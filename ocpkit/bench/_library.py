@@ -77,7 +77,8 @@ def _line_state(t: float, tf: float, start: tuple[float, ...], end: tuple[float,
 
 
 def _guess_min_time(spec: Mapping[str, Any]) -> dict[str, Any]:
-    return {"tf": 3.0, "x": partial(_line_state, tf=3.0, start=(0.0, 0.3), end=(1.0, 0.3)), "u": [0.0]}
+    return {
+        "tf": 3.0, "x": partial(_line_state, tf=3.0, start=(0.0, 0.3), end=(1.0, 0.3)), "u": [0.0]}
 
 
 def _build_block_move() -> Any:

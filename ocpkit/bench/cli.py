@@ -88,7 +88,8 @@ def _load_problems(items: Sequence[str] | None) -> list[str | Problem] | None:
         found = [obj] if isinstance(obj, Problem) else list(obj)
         for p in found:
             if not isinstance(p, Problem):
-                raise TypeError(f"`--problem {item}` must name a Problem or a list of them, got {p!r}")
+                raise TypeError(
+                    f"`--problem {item}` must name a Problem or a list of them, got {p!r}")
         out.extend(found)
     return out
 
@@ -146,7 +147,8 @@ def _print_listing(info: dict[str, Any]) -> None:
         state = "available" if d["available"] else "not in this ocpkit"
         print(f"  {m}  {d['class']:18s} defaults {d['defaults']}  ({state})")
     print("Default methods: " + " ".join(info["default_methods"]))
-    print("Solvers: " + ", ".join(f"{s} ({'yes' if ok else 'plugin missing'})" for s, ok in info["solvers"].items()))
+    print("Solvers: " + ", ".join(
+        f"{s} ({'yes' if ok else 'plugin missing'})" for s, ok in info["solvers"].items()))
 
 
 def _with_refine(specs: list[dict[str, Any]], tol: float | None) -> list[dict[str, Any]]:

@@ -39,7 +39,8 @@ def hypersensitive_optimum(tf: float) -> float:
     A = (1.0 - 1.5 * e) / (1.0 - e * e)
     c2 = (1.5 - e) / (1.0 - e * e)
     c1 = A * e
-    return 0.5 * (A * A * (1 + r) + c2 * c2 * (1 - r) * e * e - (1 + r) * c1 * c1 - (1 - r) * c2 * c2)
+    return 0.5 * (
+        A * A * (1 + r) + c2 * c2 * (1 - r) * e * e - (1 + r) * c1 * c1 - (1 - r) * c2 * c2)
 
 
 def hypersensitive_state(t: Any, tf: float) -> np.ndarray:

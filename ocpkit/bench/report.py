@@ -79,7 +79,8 @@ def _fmt(value: Any, fmt: str) -> str:
 
 def _sorted(records: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
     return sorted(records,
-                  key=lambda r: tuple(str(r.get(k)).zfill(8) if k == "N" else str(r.get(k)) for k in _SORT))
+                  key=lambda r: tuple(
+                      str(r.get(k)).zfill(8) if k == "N" else str(r.get(k)) for k in _SORT))
 
 
 def table_rows(records: Iterable[Mapping[str, Any]], times: bool = True) -> list[dict[str, str]]:
@@ -245,7 +246,8 @@ def plot_time_vs_N(records: Iterable[Mapping[str, Any]], path: str | Path) -> Pa
     for ax, (problem, rows) in zip(axes, groups.items()):
         lines: dict[tuple[str, str], list[tuple[int, float]]] = defaultdict(list)
         for r in rows:
-            lines[(str(r["method"]), str(r["solver"]))].append((int(r["N"]), float(r["solve_time"])))
+            lines[(str(r["method"]), str(r["solver"]))].append(
+                (int(r["N"]), float(r["solve_time"])))
         for (method, solver), pts in sorted(lines.items()):
             pts.sort()
             ax.plot(*zip(*pts), marker=markers[method], color=method_colours[method],
@@ -261,7 +263,8 @@ def plot_time_vs_N(records: Iterable[Mapping[str, Any]], path: str | Path) -> Pa
         axes[0].text(0.5, 0.5, "no successful case", ha="center", transform=axes[0].transAxes)
     from matplotlib.lines import Line2D
 
-    handles = [Line2D([], [], marker=markers[m], color=c, label=m) for m, c in method_colours.items()]
+    handles = [
+        Line2D([], [], marker=markers[m], color=c, label=m) for m, c in method_colours.items()]
     handles += [Line2D([], [], ls=d, color="0.3", label=s) for s, d in dashes.items()]
     fig.legend(handles=handles, loc="outside right upper", fontsize="small")
     return _save(fig, path)

@@ -19,7 +19,8 @@ from typing import Any
 
 from .._validation import check_int
 
-__all__ = ["METHODS", "normalize_spec", "method_label", "parse_method", "make_transcription", "grid"]
+__all__ = [
+    "METHODS", "normalize_spec", "method_label", "parse_method", "make_transcription", "grid"]
 
 # method: (class in ocpkit.ocp, defaults of its options, the options that form the label)
 METHODS: Mapping[str, tuple[str, Mapping[str, Any]]] = {

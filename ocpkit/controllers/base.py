@@ -189,7 +189,8 @@ def as_states(x: ArrayLike, nx: int) -> tuple[NDArray[np.float64], bool]:
     else:
         raise DimensionError(f"`x` must have shape ({nx},) or (R, {nx}), got shape {X.shape}")
     if not np.isfinite(X).all():
-        raise DimensionError(f"`x` must be finite, got {X[~np.isfinite(X).all(axis=1)][0].tolist()}")
+        raise DimensionError(
+            f"`x` must be finite, got {X[~np.isfinite(X).all(axis=1)][0].tolist()}")
     return X, single
 
 

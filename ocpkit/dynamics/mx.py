@@ -23,7 +23,8 @@ def build_mx(model: Any) -> None:
     p, d = ca.MX.sym("p", model.np), ca.MX.sym("d", model.nd)
     xdot = model._call_ode(x, u, p, d)
     ins, names = [x, u, p, d], ["x", "u", "p", "d"]
-    free = [str(s) for s in ca.symvar(xdot) if not any(ca.depends_on(s, a) for a in ins if a.numel())]
+    free = [
+        str(s) for s in ca.symvar(xdot) if not any(ca.depends_on(s, a) for a in ins if a.numel())]
     if free:
         raise OCPDefinitionError(
             f"`ode` uses symbols that are not the model's states, controls, parameters or "

@@ -96,7 +96,8 @@ class OCP:
             vec = as_vector(values, self.model.nx, what)
             return dict(enumerate(vec.tolist()))
         if not named:
-            raise OCPDefinitionError(f"`{what}` needs a vector of length {self.model.nx} or state names")
+            raise OCPDefinitionError(
+                f"`{what}` needs a vector of length {self.model.nx} or state names")
         out = {}
         for name, v in named.items():
             out[check_name(name, names, "state")] = float(as_vector(v, 1, f"{what}[{name!r}]")[0])
@@ -278,7 +279,8 @@ class OCP:
     def subject_to_path(self, constraint: Callable) -> None:
         """Add a path constraint ``constraint(x, u)`` (a relation), enforced at every node."""
         if not callable(constraint):
-            raise OCPDefinitionError("`constraint` must be a function of (x, u) returning a relation")
+            raise OCPDefinitionError(
+                "`constraint` must be a function of (x, u) returning a relation")
         what = f"path constraint {len(self._path)}"
         rows = parse_relations(call_user(constraint, self._views(), "constraint", "(x, u)"),
                                what)
@@ -290,7 +292,8 @@ class OCP:
     def subject_to_final(self, constraint: Callable) -> None:
         """Add a final constraint ``constraint(xf, tf)`` (a relation)."""
         if not callable(constraint):
-            raise OCPDefinitionError("`constraint` must be a function of (xf, tf) returning a relation")
+            raise OCPDefinitionError(
+                "`constraint` must be a function of (xf, tf) returning a relation")
         xf = Named(self._xf_sym, self.model.state_names, "state")
         what = f"final constraint {len(self._final_cons)}"
         rows = parse_relations(call_user(constraint, (xf, self._tf_sym), "constraint",
@@ -312,7 +315,8 @@ class OCP:
         return build_spec(self, measured_initial)
 
     def _bounded_states(self) -> tuple[int, ...]:
-        return tuple(int(i) for i in np.nonzero(np.isfinite(self._x_lb) | np.isfinite(self._x_ub))[0])
+        return tuple(
+            int(i) for i in np.nonzero(np.isfinite(self._x_lb) | np.isfinite(self._x_ub))[0])
 
     def _key(self, transcription: Transcription, solver: str, options: dict, jit: bool) -> tuple:
         return (self._version, transcription.key(), solver, repr(sorted(options.items())),

@@ -219,7 +219,8 @@ def solve_refined(ocp: Any, transcription: "Transcription", solver: str,
     """`OCP.solve` with mesh refinement (see the module's docstring)."""
     spec = as_refinement(refine)
     if not hasattr(transcription, "mesh"):
-        raise OCPDefinitionError(f"`refine` needs a transcription with a mesh, got {transcription!r}")
+        raise OCPDefinitionError(
+            f"`refine` needs a transcription with a mesh, got {transcription!r}")
     tr, history = transcription, []
     sol = None
     status_note = None
@@ -259,7 +260,8 @@ def solve_refined(ocp: Any, transcription: "Transcription", solver: str,
         tr, guess = _with_mesh(tr, mesh), sol
     sol.stats.mesh_history = history
     if status_note is None:
-        sol.message = (f"{sol.message}; mesh refined to a relative error of {history[-1]['max_error']:.2g}"
+        sol.message = (
+            f"{sol.message}; mesh refined to a relative error of {history[-1]['max_error']:.2g}"
                        f" <= {spec.tol:g} in {len(history)} round(s), N = {sol.N}")
     else:
         if sol.success:

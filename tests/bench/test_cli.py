@@ -32,7 +32,8 @@ def test_small_run_prints_a_table_and_resumes(tmp_path, capsys):
     result = json.loads(out.out)
     assert code == 0 and result["cases"] == 2 and result["solved"] == 2
     # RK4 is exact for the double integrator: J_N = 12 N^2 / (N^2 - 1) with piecewise-constant u
-    assert [r["objective"] for r in result["records"]] == pytest.approx([1200 / 99, 4800 / 399], rel=1e-8)
+    assert [r["objective"] for r in result["records"]] == pytest.approx(
+        [1200 / 99, 4800 / 399], rel=1e-8)
     assert (tmp_path / "results.md").exists() and (tmp_path / "results.jsonl").exists()
     code, out = _run(argv + ["--quiet"], capsys)
     assert code == 0 and "2/2 cases solved" in out.out and "| block-move | ms-rk4 | 10 |" in out.out

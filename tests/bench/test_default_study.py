@@ -21,7 +21,8 @@ def test_default_study_gives_the_same_table_on_dask(tmp_path, capsys):
     distributed = pytest.importorskip("distributed")
     local = _bench(["--out", str(tmp_path / "local")], capsys)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        on_dask = _bench(["--out", str(tmp_path / "dask"), "--scheduler", cluster.scheduler_address], capsys)
+        on_dask = _bench(
+            ["--out", str(tmp_path / "dask"), "--scheduler", cluster.scheduler_address], capsys)
     assert local["cases"] == on_dask["cases"] >= 64
     assert table_rows(on_dask["records"], times=False) == table_rows(local["records"], times=False)
     # every reference problem has a case within 1e-4 of its optimum (but the boundary-layer

@@ -63,7 +63,8 @@ def test_bad_timeout():
 
 def test_local_executor_survives_crashes_and_runs_jobs_at_once():
     with LocalExecutor(jobs=2) as ex:
-        futures = [ex.submit(run_isolated, _crash)] + [ex.submit(run_isolated, _double_with_env, (i,)) for i in range(3)]
+        futures = [ex.submit(run_isolated, _crash)] + [
+            ex.submit(run_isolated, _double_with_env, (i,)) for i in range(3)]
         done = list(ex.as_completed(futures))
     assert len(done) == 4
     assert isinstance(futures[0].exception(), WorkerCrashed)

@@ -40,7 +40,8 @@ def test_rows_are_sorted_and_formatted():
     ]
     assert rows[0]["objective"] == "12" and rows[0]["rel. error"] == "1.0e-12" and rows[0]["solve [ms]"] == "30"
     assert rows[1]["status"] == "crashed" and rows[1]["objective"] == ""
-    assert set(TIME_COLUMNS) <= set(rows[0]) and not set(TIME_COLUMNS) & set(table_rows(RECORDS, times=False)[0])
+    assert set(TIME_COLUMNS) <= set(rows[0]) and not set(TIME_COLUMNS) & set(
+        table_rows(RECORDS, times=False)[0])
 
 
 def test_markdown_table_shape():

@@ -44,7 +44,8 @@ def test_normalize_fills_defaults_so_equal_choices_have_equal_specs():
     assert normalize_spec({"method": "ms", "N": 10}) == normalize_spec(
         {"N": 10, "substeps": 1, "integrator": "rk4", "method": "ms"}
     )
-    assert normalize_spec({"method": "dc", "N": 3}) == {"method": "dc", "N": 3, "scheme": "radau", "degree": 3}
+    assert normalize_spec({"method": "dc", "N": 3}) == {
+        "method": "dc", "N": 3, "scheme": "radau", "degree": 3}
 
 
 @pytest.mark.parametrize(

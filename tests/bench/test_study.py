@@ -67,7 +67,8 @@ def test_small_study_records_every_field_right(small):
     for case, r in zip(study.cases(), records):
         assert set(r) == set(RECORD_FIELDS)
         assert r["key"] == case.key == case_key(case.identity())
-        assert (r["problem"], r["method"], r["N"], r["repeats"]) == (case.problem.name, case.method, case.spec["N"], REPEATS)
+        assert (r["problem"], r["method"], r["N"], r["repeats"]) == (
+            case.problem.name, case.method, case.spec["N"], REPEATS)
         assert r["success"] and r["status"] == "ok" and r["reason"] is None, r
         # objective against theory: the discrete optimum where it is known, else the continuous one
         N, method = r["N"], r["method"]
@@ -83,8 +84,10 @@ def test_small_study_records_every_field_right(small):
             assert r["objective"] == pytest.approx(2.0, rel=1e-6)
             assert r["tf"] == pytest.approx(2.0, rel=1e-6)
         assert r["reference_kind"] == "continuous"
-        assert r["objective_error"] == pytest.approx(abs(r["objective"] - r["reference_objective"]), abs=1e-15)
-        assert r["objective_rel_error"] == pytest.approx(r["objective_error"] / r["reference_objective"])
+        assert r["objective_error"] == pytest.approx(
+            abs(r["objective"] - r["reference_objective"]), abs=1e-15)
+        assert r["objective_rel_error"] == pytest.approx(
+            r["objective_error"] / r["reference_objective"])
         assert r["tf_error"] == pytest.approx(abs(r["tf"] - r["reference_tf"]), abs=1e-15)
         # sizes against the NLP, solved here in this process
         problem = lib[r["problem"]]
@@ -111,7 +114,8 @@ def test_small_study_records_every_field_right(small):
         if hasattr(sol, "resimulate"):
             sol.resimulate()
             assert r["resim"] == sol.stats.resim
-            assert r["resim_defect"] == pytest.approx(sol.stats.resim["node_error"], rel=1e-6, abs=1e-12)
+            assert r["resim_defect"] == pytest.approx(
+                sol.stats.resim["node_error"], rel=1e-6, abs=1e-12)
             if method.startswith("ms-rk4"):  # RK4 is exact for the double integrator
                 assert r["resim_defect"] < 1e-7
             elif method == "ms-euler":  # Euler drops h^2/2 u per step: an O(h) error
@@ -156,7 +160,8 @@ def test_killed_study_resumes_with_only_the_missing_cases(tmp_path):
     lines = path.read_text().splitlines()
     assert lines[: len(before)] == before  # finished cases untouched
     assert len(lines) == 12  # each case once: only the missing ones ran
-    assert sorted(json.loads(x)["key"] for x in lines) == sorted(c.key for c in _small_study().cases())
+    assert sorted(json.loads(x)["key"] for x in lines) == sorted(
+        c.key for c in _small_study().cases())
     assert f"{len(before)} case(s) already in the result file" in stream.getvalue()
     assert stream.getvalue().count("[bench] ") == 1 + 12 - len(before)
     assert all(r["success"] for r in records)
@@ -167,11 +172,13 @@ def test_crash_timeout_and_unsupported_cases_are_failures_with_reasons(tmp_path)
              {"method": "ms", "integrator": "nope", "N": 10}]
     study = Study(["block-move", CRASHING, HANGING], specs, repeats=1, timeout=4.0)
     t0 = time.perf_counter()
-    records = {(r["problem"], r["transcription"]["integrator"]): r for r in study.run(tmp_path, jobs=2, progress=None)}
+    records = {(r["problem"], r["transcription"]["integrator"]): r for r in study.run(
+        tmp_path, jobs=2, progress=None)}
     assert time.perf_counter() - t0 < 30
     assert len(records) == 6
     assert records[("block-move", "rk4")]["success"]
-    assert records[("block-move", "rk4")]["objective"] == pytest.approx(_block_move_discrete_optimum(10, "ms-rk4"))
+    assert records[("block-move", "rk4")]["objective"] == pytest.approx(
+        _block_move_discrete_optimum(10, "ms-rk4"))
     bad = records[("block-move", "nope")]
     assert (bad["success"], bad["status"]) == (False, "error") and "nope" in bad["reason"]
     for integrator in ("rk4", "nope"):
@@ -181,7 +188,8 @@ def test_crash_timeout_and_unsupported_cases_are_failures_with_reasons(tmp_path)
         hang = records[("hanging", integrator)]
         assert (hang["success"], hang["status"]) == (False, "timeout")
         assert "time limit of 4 s" in hang["reason"]
-    assert {c.problem.name for c in study.pending(ResultStore(tmp_path), retry_failed=True)} == {"crashing", "hanging", "block-move"}
+    assert {c.problem.name for c in study.pending(ResultStore(tmp_path), retry_failed=True)} == {
+        "crashing", "hanging", "block-move"}
     assert len(study.pending(ResultStore(tmp_path), retry_failed=True)) == 5
     assert study.pending(ResultStore(tmp_path)) == []
 
@@ -205,7 +213,8 @@ def test_dask_local_cluster_gives_the_same_table(small, tmp_path):
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         with distributed.Client(cluster) as client:
             on_dask = study.run(tmp_path, scheduler=client, progress=None)
-            crashed = Study([CRASHING], [{"method": "ms", "N": 4}], repeats=1).run(tmp_path / "c", scheduler=client, progress=None)
+            crashed = Study([CRASHING], [{"method": "ms", "N": 4}], repeats=1).run(
+                tmp_path / "c", scheduler=client, progress=None)
     assert table_rows(on_dask, times=False) == table_rows(records, times=False)
     assert [r["key"] for r in on_dask] == [r["key"] for r in records]
     assert crashed[0]["status"] == "crashed" and "exit code 13" in crashed[0]["reason"]

@@ -41,7 +41,8 @@ def test_tvlqr_on_an_lti_problem_is_the_finite_horizon_lqr():
     for i in (0, 7, 18, tv.t_grid.size - 1):
         S_ref = _riccati_by_hamiltonian(A, B, tv.t_grid[i], T)
         np.testing.assert_allclose(tv.S[i], S_ref, rtol=1e-6, atol=1e-8)
-        np.testing.assert_allclose(tv.gains[i], np.linalg.solve(R, B.T @ S_ref), rtol=1e-6, atol=1e-8)
+        np.testing.assert_allclose(
+            tv.gains[i], np.linalg.solve(R, B.T @ S_ref), rtol=1e-6, atol=1e-8)
     np.testing.assert_allclose(tv.S[-1], QF)
     x = np.array([1.0, -2.0, 0.5, 0.1])
     np.testing.assert_allclose(tv(0.0, x), -tv.gains[0] @ x, atol=1e-12)

@@ -164,7 +164,8 @@ def test_violated_control_bound_is_named():
     nlp = ocp.build(tr)
     w = sol._w.copy()
     w[nlp.maps.u_idx[3, 0]] = 0.9  # v above its bound 0.5 at node 3
-    found, worst = violations(nlp, w, np.asarray(nlp.solver.get_function("nlp_g")(w, ocp._p_value())).ravel(),
+    found, worst = violations(
+        nlp, w, np.asarray(nlp.solver.get_function("nlp_g")(w, ocp._p_value())).ravel(),
                               ocp._numbers(nlp))
     assert "bound on control v at node 3" in [v.name for v in found]
     assert worst >= 0.4 - 1e-12

@@ -92,7 +92,8 @@ def test_generated_c_compiles_and_matches(tmp_path):
     for x0, a in ((X0, 1.0), (X0_NEW, A_NEW)):
         c_out, py_out = compiled(x0=x0, p=[a]), python(x0=x0, p=[a])
         for key in ("u0", "X", "U", "tf"):
-            np.testing.assert_allclose(np.array(c_out[key]), np.array(py_out[key]), atol=1e-8, rtol=0)
+            np.testing.assert_allclose(
+                np.array(c_out[key]), np.array(py_out[key]), atol=1e-8, rtol=0)
     ocp.initial_state(X0_NEW)
     ocp.set_parameter("a", A_NEW)
     sol = ocp.solve(TR, solver="sqpmethod", solver_options={"qpsol": "qrqp"})

@@ -161,7 +161,8 @@ def test_save_load_round_trip(p1, tmp_path):
     back = Solution.load(path)
     for name in ("t", "x", "u"):
         np.testing.assert_array_equal(getattr(back, name), getattr(sol, name))
-    assert (back.tf, back.cost, back.success, back.status) == (sol.tf, sol.cost, sol.success, sol.status)
+    assert (back.tf, back.cost, back.success, back.status) == (
+        sol.tf, sol.cost, sol.success, sol.status)
     assert back.stats == sol.stats
     assert back.state_names == sol.state_names
     # A loaded solution still warm-starts the same problem.

@@ -46,7 +46,8 @@ def _brachistochrone():
     # the controls' (J* = tanh 1).
     ("lq", MultipleShooting(N=4, integrator="rk4"), 1e-5, 2e-5),
 ], ids=lambda v: v if isinstance(v, str) else repr(v))
-def test_refinement_reaches_the_tolerance_on_problems_with_known_optima(case, transcription, tol, cost_tol):
+def test_refinement_reaches_the_tolerance_on_problems_with_known_optima(
+    case, transcription, tol, cost_tol):
     guess = None
     if case == "hypersensitive":
         ocp, optimum = hypersensitive_ocp(10.0), hypersensitive_optimum(10.0)

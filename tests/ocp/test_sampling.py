@@ -24,7 +24,8 @@ def lq_ocp():
 def pendulum_ocp():
     """A nonlinear two-state problem: swing a damped pendulum to rest in 2 s."""
     model = Model(states=["th", "om"], controls=["tau"],
-                  ode=lambda x, u, p: ca.vertcat(x["om"], -ca.sin(x["th"]) - 0.1 * x["om"] + u["tau"]),
+                  ode=lambda x, u, p: ca.vertcat(
+                      x["om"], -ca.sin(x["th"]) - 0.1 * x["om"] + u["tau"]),
                   name="pendulum")
     ocp = OCP(model, horizon=2.0)
     ocp.initial_state([1.0, 0.0])

@@ -137,7 +137,8 @@ P3_COMBOS = [
 
 
 @pytest.mark.parametrize("transcription, solver", P3_COMBOS, ids=repr)
-def test_p3_every_combination_from_the_plan_reaches_its_optimum(transcription, solver, p3_two_stage):
+def test_p3_every_combination_from_the_plan_reaches_its_optimum(
+    transcription, solver, p3_two_stage):
     sol = build_p3().solve(transcription, solver=solver, guess=p3_two_stage)
     assert sol.success, sol.message
     assert sol.tf == pytest.approx(p3_two_stage.tf, rel=5e-3)
@@ -252,7 +253,8 @@ def _order(errors, Ns):
 def test_objective_error_shrinks_at_the_promised_order(make, expected):
     Ns = [8, 16, 32]
     ocp = lq_ocp()
-    errors = [abs(ocp.solve(make(N), solver_options={"tol": 1e-12}).cost - np.tanh(1.0)) for N in Ns]
+    errors = [
+        abs(ocp.solve(make(N), solver_options={"tol": 1e-12}).cost - np.tanh(1.0)) for N in Ns]
     assert _order(errors, Ns) == pytest.approx(expected, abs=0.3)
 
 

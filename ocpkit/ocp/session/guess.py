@@ -37,7 +37,8 @@ class Guess:
 
 def _interp_rows(tau_nodes: np.ndarray, values: np.ndarray) -> TrajFn:
     def f(tau):
-        return np.stack([np.interp(tau, tau_nodes, values[:, i]) for i in range(values.shape[1])], axis=1)
+        return np.stack(
+            [np.interp(tau, tau_nodes, values[:, i]) for i in range(values.shape[1])], axis=1)
     return f
 
 

@@ -75,7 +75,8 @@ class FreeTime:
         if math.isnan(hi):
             raise OCPDefinitionError(f"FreeTime `upper` must not be NaN, got {self.upper!r}")
         if not math.isfinite(lo) or lo < 0:
-            raise OCPDefinitionError(f"FreeTime `lower` must be finite and >= 0, got {self.lower!r}")
+            raise OCPDefinitionError(
+                f"FreeTime `lower` must be finite and >= 0, got {self.lower!r}")
         if not hi > lo:
             raise OCPDefinitionError(
                 f"FreeTime `upper` must be > `lower`, got lower={lo}, upper={hi}"

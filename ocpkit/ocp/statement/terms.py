@@ -70,7 +70,8 @@ def scalar_expression(out, what: str) -> ca.SX:
     if isinstance(out, (int, float)) and not isinstance(out, bool):
         out = ca.SX(float(out))
     if not isinstance(out, (ca.SX, ca.DM)):
-        raise OCPDefinitionError(f"`{what}` must return a scalar expression, got {type(out).__name__}")
+        raise OCPDefinitionError(
+            f"`{what}` must return a scalar expression, got {type(out).__name__}")
     out = ca.SX(out)
     if out.numel() != 1:
         raise OCPDefinitionError(f"`{what}` must return a scalar, got shape {out.shape}")
@@ -177,7 +178,8 @@ class Terms:
         ds = list(self.variables.values())
         if not ds:
             return np.zeros(0), np.zeros(0), np.zeros(0)
-        return tuple(np.concatenate([getattr(d, k) for d in ds]) for k in ("guess", "lower", "upper"))
+        return tuple(
+            np.concatenate([getattr(d, k) for d in ds]) for k in ("guess", "lower", "upper"))
 
     def guess_values(self, given: dict, default: np.ndarray) -> np.ndarray:
         """`default` (nv,) with the entries named in `given` replaced (checked by name and size)."""

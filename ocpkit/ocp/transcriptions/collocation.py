@@ -188,7 +188,8 @@ class DirectCollocation(Transcription):
                     xdot = f(xc[j], uc[j], nlp.p, vk)
                 nlp.constrain(h * xdot - xp, 0.0, 0.0, stage=k,
                               prio=PRIO_PATH, equality=True,
-                              labels=[f"collocation of {n} at interval {k}, point {j}" for n in names])
+                              labels=[
+                                  f"collocation of {n} at interval {k}, point {j}" for n in names])
                 if spec.running is not None:
                     J = J + B[j] * h * spec.running(xc[j], uc[j], t_j, nlp.p, vk)
                 if spec.integrand is not None:

@@ -78,7 +78,8 @@ class MultipleShooting(_Shooting):
     def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list, gl: Globals) -> tuple:
         model, N, tau = spec.model, self.N, self.tau
         hs = self.step_lengths(spec, Ts)
-        xs = [nlp.variable(model.nx, "x", k, tau=tau[k], label="state", node=k) for k in range(N + 1)]
+        xs = [
+            nlp.variable(model.nx, "x", k, tau=tau[k], label="state", node=k) for k in range(N + 1)]
         us = [nlp.variable(model.nu, "u", k, tau=tau[k], label="control", node=k) for k in range(N)]
         if spec.nz:
             return self._transcribe_dae(spec, nlp, gl, xs, us, hs)

@@ -15,7 +15,8 @@ def _all_terms(dae: bool) -> OCP:
                       algebraics=["acc"], alg=lambda x, u, p: x["acc"] + p["k"] * x["pos"] - u["F"],
                       params={"k": 1.0}, name="spring_dae")
     else:
-        model = Model(["pos", "vel"], ["F"], lambda x, u, p: [x["vel"], -p["k"] * x["pos"] + u["F"]],
+        model = Model(
+            ["pos", "vel"], ["F"], lambda x, u, p: [x["vel"], -p["k"] * x["pos"] + u["F"]],
                       params={"k": 1.0}, name="spring")
     ocp = OCP(model, horizon=FreeTime(guess=2.0, lower=0.5, upper=5.0))
     k = ocp.variable("k", guess=1.0, lower=0.1, upper=5.0)
