@@ -78,7 +78,8 @@ class OptiLoop:
         J = 0
         for k in range(MPC_N):
             opti.subject_to(X[:, k + 1] == rk4(X[:, k], U[:, k], w))
-            J += H * stage_cost(X[:, k], U[:, k])  # the Riemann sum ocpkit's RK4 quadrature approximates
+            # the Riemann sum that ocpkit's RK4 quadrature approximates
+            J += H * stage_cost(X[:, k], U[:, k])
         opti.subject_to(X[:, 0] == x0)
         opti.subject_to(opti.bounded(0, U, T_MAX))
         opti.subject_to((X[0, 1:] - CX) ** 2 + (X[2, 1:] - CY) ** 2 >= RADIUS ** 2)

@@ -1,8 +1,9 @@
 """fatrop and the objective scale: iterations with ocpkit's rule against forced scales.
 
 ocpkit scales fatrop's objective by IPOPT's gradient-based rule, ``s = min(1, 100 /
-||grad f(x0)||_inf)`` (`ocpkit.ocp.solvers.scaling`). This script measures what that buys, and what a
-"well-scaled" cost (the same problem with a smaller forced ``s``) would give, in iterations:
+||grad f(x0)||_inf)`` (`ocpkit.ocp.solvers.scaling`). This script measures what that buys,
+and what a "well-scaled" cost (the same problem with a smaller forced ``s``) would give, in
+iterations:
 
 1. the P3 MPC problem solved cold from P3's start (`ocpkit.bench.mpc_reference`, N = 20
    RK4 steps, the homework's weights: start gradient 200), fatrop with the rule and with

@@ -87,7 +87,8 @@ def main(argv: list[str] | None = None) -> dict:
     print("\nThe homework's published table (tf 25.06 / 14.65 / 14.47) is the right (south-east)"
           " passage;\nforward Euler makes the left passage slightly cheaper. Re-simulated "
           "accurately, these Euler N = 50 plans\nmiss the goal, and "
-          "the left passages cut into the obstacle between nodes (last column): for an accurate plan use\nDirectCollocation or `refine=` "
+          "the left passages cut into the obstacle between nodes (last column): for an "
+          "accurate plan use\nDirectCollocation or `refine=` "
           "(README, \"Accuracy on demand\").")
     print(f"figures saved in {out}")
     return {"rows": rows, "out": str(out)}

@@ -137,7 +137,8 @@ def main(argv: Sequence[str] | None = None) -> dict:
             "final_error": float(np.linalg.norm(sim.final - GOAL)),
             "closest_approach": float(dist.min()),
             "margin_kept": bool(dist.min() >= MARGIN),
-            "median_call_ms": float("nan") if timed is None else 1e3 * float(np.median(timed.times)),
+            "median_call_ms": (float("nan") if timed is None
+                               else 1e3 * float(np.median(timed.times))),
         })
         if c is mpc:  # the MPC's work is in its re-plans, every 0.1 s; the calls between hold
             rows[-1]["median_call_ms"] = 1e3 * float(np.median(mpc.mpc.step_times))

@@ -11,8 +11,8 @@ subpackage it lives in (imported on first use, so ``import ocpkit`` stays quick)
 >>> import ocpkit
 >>> ocpkit.OCP is __import__("ocpkit.ocp").ocp.OCP
 True
->>> sorted(ocpkit.__all__)[:6]
-['DimensionError', 'DirectCollocation', 'DoubleIntegrator', 'FixedTime', 'FreeTime', 'GainScheduledLQR']
+>>> sorted(ocpkit.__all__)[:4]
+['DimensionError', 'DirectCollocation', 'DoubleIntegrator', 'FixedTime']
 """
 
 from __future__ import annotations

@@ -144,7 +144,8 @@ def check_seed(seed: int | None, name: str = "seed") -> int | None:
 
 def check_bounds_pair(lower: object, upper: object, name: str,
                       error: type[Exception] = OCPDefinitionError,
-                      words: tuple[str, str] = ("lower bound", "upper bound")) -> tuple[float, float]:
+                      words: tuple[str, str] = ("lower bound", "upper bound"),
+                      ) -> tuple[float, float]:
     """Return ``(lower, upper)`` as floats: numbers, not NaN, ``lower <= upper``, and not
     both infinite on the same side (``(inf, inf)`` admits no value).
     """

@@ -119,7 +119,8 @@ def _print_solution(problem: str, sol) -> None:
     from .ocp.solution.verdict import verdict
 
     v = verdict(sol) if sol.stats.resim is not None else None
-    plan = "" if v is None else f"; plan {'accurate' if v.accurate else 'INACCURATE'} by re-simulation"
+    plan = ("" if v is None
+            else f"; plan {'accurate' if v.accurate else 'INACCURATE'} by re-simulation")
     print(f"{problem}: {'converged' if sol.success else 'FAILED'} ({sol.status}){plan}")
     print(f"  {sol.stats.transcription} on {sol.stats.solver}")
     print(f"  tf          {s['tf']:.6f} s")

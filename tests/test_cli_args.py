@@ -29,11 +29,13 @@ def test_version_agrees_with_the_installed_metadata():
     "argv, message",
     [
         (["solve", "quadrotor", "--alpha", "5"],
-         "`--alpha` (P1's weight on time) applies to problem unicycle only, got problem 'quadrotor'"),
+         "`--alpha` (P1's weight on time) applies to problem unicycle only, "
+         "got problem 'quadrotor'"),
         (["solve", "quadrotor", "--side", "left"],
          "`--side` (P1's initial guess) applies to problem"),
         (["solve", "unicycle", "--method", "dc", "--integrator", "rk4"],
-         "`--integrator` (the shooting integrator) applies to method ms or ss only, got method 'dc'"),
+         "`--integrator` (the shooting integrator) applies to method ms or ss only, "
+         "got method 'dc'"),
         (["solve", "unicycle", "--degree", "4"], "`--degree` (the collocation degree) applies to "
                                                  "method dc only, got method 'ms'"),
         (["solve", "unicycle", "--method", "ss", "--scheme", "legendre"], "`--scheme`"),
@@ -53,7 +55,8 @@ def test_solve_defaults_still_apply(capsys):
     assert main(["solve", "unicycle", "--method", "dc", "--N", "20", "--no-resim", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["alpha"] == 1.0 and out["side"] == "right"
-    assert out["transcription"].startswith("DirectCollocation") or "radau" in out["transcription"].lower()
+    text = out["transcription"]
+    assert text.startswith("DirectCollocation") or "radau" in text.lower()
 
 
 def test_solve_help_shows_every_default():

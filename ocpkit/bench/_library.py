@@ -71,7 +71,8 @@ def _build_min_time() -> Any:
     return ocp
 
 
-def _line_state(t: float, tf: float, start: tuple[float, ...], end: tuple[float, ...]) -> list[float]:
+def _line_state(t: float, tf: float, start: tuple[float, ...],
+                end: tuple[float, ...]) -> list[float]:
     s = min(max(t / tf, 0.0), 1.0)
     return [a + s * (b - a) for a, b in zip(start, end)]
 
@@ -146,7 +147,8 @@ def _p1(alpha: float) -> Problem:
     j_c, tf_c = _P1_CONTINUOUS[alpha]
     return Problem(
         name=f"p1-alpha{alpha:g}",
-        description=f"unicycle to (5, 5) around an obstacle, free tf, J = int(alpha + v^2 + om^2), alpha = {alpha:g}",
+        description=(f"unicycle to (5, 5) around an obstacle, free tf, "
+                     f"J = int(alpha + v^2 + om^2), alpha = {alpha:g}"),
         build=partial(_build_p1, alpha),
         references=(
             Reference(j_r, _SPEC, tf=tf_r, transcription=EULER_N50, label="right/SE passage"),
@@ -167,7 +169,8 @@ def builtin_problems() -> list[Problem]:
         _p1(10.0),
         Problem(
             name="p3-plan",
-            description="planar quadrotor hover to hover around an obstacle, free tf, J = tf + int ||u - u_hover||^2",
+            description=("planar quadrotor hover to hover around an obstacle, free tf, "
+                         "J = tf + int ||u - u_hover||^2"),
             build=_build_p3,
             references=(
                 # The spec gives tf = 8.534734; at J = 11.1723330528 ocpkit finds tf = 8.5344903.
@@ -195,7 +198,8 @@ def builtin_problems() -> list[Problem]:
         ),
         Problem(
             name="bryson-denham",
-            description=f"double integrator x: 0 -> 0, v: 1 -> -1 in 1 s, x <= {limit:g}, J = int u^2 / 2",
+            description=(f"double integrator x: 0 -> 0, v: 1 -> -1 in 1 s, x <= {limit:g}, "
+                         "J = int u^2 / 2"),
             build=partial(_build_bryson_denham, limit),
             references=(
                 Reference(4.0 / (9.0 * limit),
@@ -205,7 +209,8 @@ def builtin_problems() -> list[Problem]:
         ),
         Problem(
             name="brachistochrone",
-            description="bead on a wire from (0, 10) to (10, 5) from rest in minimum time (dymos form)",
+            description=("bead on a wire from (0, 10) to (10, 5) from rest in minimum time "
+                         "(dymos form)"),
             build=_build_brachistochrone,
             references=(
                 Reference(1.8016031225, "dymos brachistochrone example, g = 9.80665",
@@ -216,7 +221,8 @@ def builtin_problems() -> list[Problem]:
         ),
         Problem(
             name="hypersensitive",
-            description="x' = -x + u from 1.5 to 1 in 1000 s, J = int (x^2 + u^2) / 2: boundary layers at both ends",
+            description=("x' = -x + u from 1.5 to 1 in 1000 s, J = int (x^2 + u^2) / 2: "
+                         "boundary layers at both ends"),
             build=partial(hypersensitive_ocp, 1000.0),
             references=(
                 Reference(hypersensitive_optimum(1000.0), HYPERSENSITIVE_SOURCE, tf=1000.0),

@@ -43,12 +43,15 @@ def _default_out() -> Path:
 def add_bench_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the ``ocpkit bench`` options to `parser` and return it."""
     parser.add_argument("--problem", nargs="+", metavar="P", help=(
-        "problems by name, or MODULE:ATTR for a user Problem (or a list of them); default: all built-ins"))
+        "problems by name, or MODULE:ATTR for a user Problem (or a list of them); "
+        "default: all built-ins"))
     parser.add_argument("--method", nargs="+", metavar="M", help=(
-        "method labels: ms[-INTEGRATOR][xSUBSTEPS], ss[-INTEGRATOR][xSUBSTEPS], dc[-SCHEME][DEGREE]; "
+        "method labels: ms[-INTEGRATOR][xSUBSTEPS], ss[-INTEGRATOR][xSUBSTEPS], "
+        "dc[-SCHEME][DEGREE]; "
         f"default: {' '.join(_DEFAULT_METHODS)} (those this ocpkit has)"))
     parser.add_argument("--N", nargs="+", type=int, metavar="N", dest="N",
-                        help=f"mesh sizes (intervals); default: {' '.join(map(str, DEFAULT_MESHES))}")
+                        help="mesh sizes (intervals); default: "
+                             f"{' '.join(map(str, DEFAULT_MESHES))}")
     parser.add_argument("--solver", nargs="+", metavar="S",
                         help="solvers: ipopt, fatrop, sqpmethod; default: ipopt")
     parser.add_argument("--repeats", type=int, default=3, metavar="R",
@@ -60,7 +63,8 @@ def add_bench_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     parser.add_argument("--timeout", type=float, default=120.0, metavar="S",
                         help="time limit per case in seconds (default 120)")
     parser.add_argument("--out", type=Path, default=None, metavar="DIR",
-                        help="output folder (default: $OCPKIT_OUT/bench or out/bench); results.jsonl there is resumed")
+                        help="output folder (default: $OCPKIT_OUT/bench or out/bench); "
+                             "results.jsonl there is resumed")
     parser.add_argument("--retry-failed", action="store_true",
                         help="re-run cases recorded as timeout, crashed or error")
     parser.add_argument("--no-figures", action="store_true", help="write the tables only")
@@ -124,7 +128,8 @@ def _listing() -> dict[str, Any]:
             m: {"class": cls, "available": hasattr(ocp, cls), "defaults": dict(d)}
             for m, (cls, d) in METHODS.items()
         },
-        "method_labels": "ms[-INTEGRATOR][xSUBSTEPS] ss[-INTEGRATOR][xSUBSTEPS] dc[-SCHEME][DEGREE]",
+        "method_labels": ("ms[-INTEGRATOR][xSUBSTEPS] ss[-INTEGRATOR][xSUBSTEPS] "
+                          "dc[-SCHEME][DEGREE]"),
         "default_methods": default_methods(),
         "solvers": {s: bool(ca.has_nlpsol(s)) for s in _SOLVER_NAMES},
     }

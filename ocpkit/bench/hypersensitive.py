@@ -24,7 +24,8 @@ __all__ = ["hypersensitive_ocp", "hypersensitive_optimum", "hypersensitive_state
            "HYPERSENSITIVE_SOURCE"]
 
 HYPERSENSITIVE_SOURCE = ("analytic (Patterson, Hager & Rao 2015, the dymos hyper-sensitive "
-                         "example): J* = (A^2 (1+r) + c2^2 (1-r) e^2 - (1+r) c1^2 - (1-r) c2^2) / 2")
+                         "example): J* = (A^2 (1+r) + c2^2 (1-r) e^2 - (1+r) c1^2 "
+                         "- (1-r) c2^2) / 2")
 
 
 def hypersensitive_optimum(tf: float) -> float:

@@ -42,7 +42,8 @@ def get_problem(name: str, extra: Iterable[Problem] = ()) -> Problem:
     return table[name]
 
 
-def resolve_problems(items: Iterable[str | Problem] | None, extra: Iterable[Problem] = ()) -> list[Problem]:
+def resolve_problems(items: Iterable[str | Problem] | None,
+                     extra: Iterable[Problem] = ()) -> list[Problem]:
     """Problems from names and `Problem` objects; all built-ins when `items` is None."""
     extra = list(extra)
     if items is None:

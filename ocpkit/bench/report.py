@@ -231,7 +231,7 @@ def plot_pareto(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
 
 
 def plot_time_vs_N(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
-    """Median solve time against N on log-log axes: colour and marker per method, line style per solver."""
+    """Median solve time against N on log-log axes: colour, marker per method, line per solver."""
     from matplotlib import colormaps
 
     records = [r for r in records if r.get("success") and r.get("solve_time")]
@@ -304,7 +304,8 @@ def plot_success(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path
     names = list(rates)
     ax.bar(range(len(names)), [s / n for s, n in rates.values()], color="tab:blue")
     for i, (s, n) in enumerate(rates.values()):
-        ax.annotate(f"{s}/{n}", (i, s / n), ha="center", xytext=(0, 2), textcoords="offset points", fontsize=8)
+        ax.annotate(f"{s}/{n}", (i, s / n), ha="center", xytext=(0, 2),
+                    textcoords="offset points", fontsize=8)
     ax.set_xticks(range(len(names)), names, rotation=30, ha="right", fontsize=8)
     ax.set(ylim=(0, 1.1), ylabel="success rate", title="cases solved per method")
     return _save(fig, path)
@@ -335,9 +336,10 @@ def write_report(
     ok = sum(bool(r.get("success")) for r in records)
     lines = [
         "# ocpkit bench results", "", *([notes, ""] if notes else []),
-        f"{len(records)} cases, {ok} solved. Objective error: against the reference of the case's own "
-        "discretization where one is published ('discrete'), else against the continuous optimum "
-        "('continuous'). Times: median over repeats of the solver's own clock.", "",
+        f"{len(records)} cases, {ok} solved. Objective error: against the reference of the "
+        "case's own discretization where one is published ('discrete'), else against the "
+        "continuous optimum ('continuous'). Times: median over repeats of the solver's own "
+        "clock.", "",
         markdown_table(records), "## Success rate per method", "",
         "| method solver | solved |", "|---|---|",
     ]

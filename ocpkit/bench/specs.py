@@ -53,7 +53,8 @@ def normalize_spec(spec: Mapping[str, Any]) -> dict[str, Any]:
     method = spec.get("method")
     if method not in METHODS:
         raise ValueError(
-            f"`method` of transcription spec {dict(spec)} must be one of {', '.join(METHODS)}, got {method!r}"
+            f"`method` of transcription spec {dict(spec)} must be one of "
+            f"{', '.join(METHODS)}, got {method!r}"
         )
     if "N" not in spec:
         raise ValueError(f"transcription spec {dict(spec)} has no `N` (number of intervals)")
@@ -143,5 +144,6 @@ def make_transcription(spec: Mapping[str, Any]) -> Any:
     cls = getattr(ocp, cls_name, None)
     if cls is None:
         raise NotImplementedError(f"ocpkit.ocp has no {cls_name} (method {spec['method']!r})")
-    kwargs = {k: v for k, v in spec.items() if k not in ("method", "refine")}  # refine: a solve option
+    # refine is an option of the solve, not of the transcription
+    kwargs = {k: v for k, v in spec.items() if k not in ("method", "refine")}
     return cls(**kwargs)

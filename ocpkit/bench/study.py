@@ -306,7 +306,8 @@ class Study:
         )
 
 
-def run_isolated_case(runner: Callable[[Case], dict[str, Any]], case: Case, timeout: float) -> dict[str, Any]:
+def run_isolated_case(runner: Callable[[Case], dict[str, Any]], case: Case,
+                      timeout: float) -> dict[str, Any]:
     """`runner(case)` in a fresh process; a timeout, crash or exception becomes a record.
 
     This is what executors run, so that a failed case is a result, not an error, to them

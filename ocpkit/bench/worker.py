@@ -105,7 +105,8 @@ def _number(value: Any) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def _accuracy(problem: Any, spec: Mapping[str, Any], objective: float | None, tf: float | None) -> dict[str, Any]:
+def _accuracy(problem: Any, spec: Mapping[str, Any], objective: float | None,
+              tf: float | None) -> dict[str, Any]:
     ref = problem.reference_for(spec, objective)
     if ref is None:
         return {"reference_kind": "none"}
@@ -131,7 +132,8 @@ _DEFECT_KEYS = ("node_error", "resim_defect", "defect", "max_defect", "state_def
 
 def _resim_fields(value: Any) -> dict[str, Any]:
     if isinstance(value, Mapping):
-        return {str(k): v for k, v in value.items() if isinstance(v, (int, float, str, bool, type(None)))}
+        plain = (int, float, str, bool, type(None))
+        return {str(k): v for k, v in value.items() if isinstance(v, plain)}
     return _stats_dict(value) if value is not None and hasattr(value, "__dict__") else {}
 
 
@@ -160,10 +162,10 @@ def run_case(case: Any) -> dict[str, Any]:
     """Build and solve one case `case.repeats` times; return its record.
 
     The first solve's solution gives the accuracy fields, iterations and NLP sizes; the
-    solve time fields are over all repeats (one only when the first solve fails) (``stats.solve_time``, the solver's own clock;
-    ``wall_times`` include ocpkit's per-solve overhead). ``define_time`` is the time of
-    `Problem.build` (the OCP statement), ``build_time`` the transcription's
-    (``stats.build_time`` of the first solve).
+    solve time fields are over all repeats (one only when the first solve fails)
+    (``stats.solve_time``, the solver's own clock; ``wall_times`` include ocpkit's per-solve
+    overhead). ``define_time`` is the time of `Problem.build` (the OCP statement),
+    ``build_time`` the transcription's (``stats.build_time`` of the first solve).
     """
     t_start = time.perf_counter()
     record = _blank(case)

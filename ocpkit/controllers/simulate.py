@@ -154,7 +154,8 @@ def simulate(
     try:
         x0 = np.asarray(x0, dtype=float)
     except (TypeError, ValueError):
-        raise DimensionError(f"`x0` must be a numeric state of shape ({model.nx},), got {x0!r}") from None
+        raise DimensionError(
+            f"`x0` must be a numeric state of shape ({model.nx},), got {x0!r}") from None
     if x0.ndim != 1:
         raise DimensionError(
             f"`x0` must have shape ({model.nx},) (one trajectory), got shape {x0.shape}"
@@ -167,7 +168,8 @@ def simulate(
     else:
         if isinstance(controller, (str, bytes)):
             raise TypeError(
-                f"`controller` must be a callable (t, x) -> u or an array (steps, nu), got {controller!r}"
+                "`controller` must be a callable (t, x) -> u or an array (steps, nu), "
+                f"got {controller!r}"
             )
         controls, vectorized = controller, None
     try:

@@ -111,7 +111,8 @@ class WindField:
         for name, w in (("wx", wx), ("wy", wy)):
             arr = _numeric(w, name)
             if arr.shape != shape:
-                hint = " (transpose it: arrays are indexed [x, y])" if arr.shape == shape[::-1] else ""
+                transposed = arr.shape == shape[::-1]
+                hint = " (transpose it: arrays are indexed [x, y])" if transposed else ""
                 raise DimensionError(
                     f"`{name}` must have shape (len(xs), len(ys)) = {shape}, got {arr.shape}{hint}"
                 )

@@ -88,7 +88,8 @@ class OCP:
         self.n_builds = 0
 
     # -- boundary conditions and bounds ---------------------------------------------------
-    def _values(self, values: ArrayLike | None, named: Mapping[str, float], what: str) -> dict[int, float]:
+    def _values(self, values: ArrayLike | None, named: Mapping[str, float],
+                what: str) -> dict[int, float]:
         names = self.model.state_names
         if values is not None and named:
             raise OCPDefinitionError(f"give `{what}` as a full vector or by name, not both")
@@ -237,7 +238,8 @@ class OCP:
     # -- cost and constraints -------------------------------------------------------------
     def _views(self):
         m = self.model
-        return Named(self._x_sym, m.state_names, "state"), Named(self._u_sym, m.control_names, "control")
+        return (Named(self._x_sym, m.state_names, "state"),
+                Named(self._u_sym, m.control_names, "control"))
 
     def _scalar(self, fn: Callable, args: tuple, what: str) -> ca.SX:
         if not callable(fn):
@@ -338,7 +340,7 @@ class OCP:
 
     def to_function(self, transcription: Transcription, solver: str = "sqpmethod",
                     solver_options: Mapping[str, Any] | None = None, **kwargs: Any) -> ca.Function:
-        """The plan as a ``casadi.Function`` ``(x0, p) -> (u0, X, U, tf)``; see `ocpkit.ocp.export`."""
+        """The plan as a ``casadi.Function`` ``(x0, p) -> (u0, X, U, tf)`` (`ocpkit.ocp.export`)."""
         from .export import to_function
 
         return to_function(self, transcription, solver, solver_options, **kwargs)

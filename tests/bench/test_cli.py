@@ -64,5 +64,6 @@ def test_user_problem_by_module_path_runs_isolated(tmp_path, capsys):
                       "--out", str(tmp_path), "--no-figures", "--json"], capsys)
     result = json.loads(out.out)
     assert code == 1 and result["cases"] == 1 and result["solved"] == 0
-    assert result["records"][0]["status"] == "crashed" and "exit code 13" in result["records"][0]["reason"]
+    record = result["records"][0]
+    assert record["status"] == "crashed" and "exit code 13" in record["reason"]
     assert "crashed: worker process died" in (tmp_path / "results.md").read_text()

@@ -20,7 +20,8 @@ def _bench(argv, capsys):
 def test_default_study_gives_the_same_table_on_dask(tmp_path, capsys):
     distributed = pytest.importorskip("distributed")
     local = _bench(["--out", str(tmp_path / "local")], capsys)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
         on_dask = _bench(
             ["--out", str(tmp_path / "dask"), "--scheduler", cluster.scheduler_address], capsys)
     assert local["cases"] == on_dask["cases"] >= 64

@@ -16,7 +16,8 @@ from ocpkit.bench import (
 
 
 def _double_with_env(a):
-    return 2 * a, os.getpid(), os.environ.get("OPENBLAS_NUM_THREADS"), os.environ.get("OCPKIT_TEST_VAR")
+    env = os.environ
+    return 2 * a, os.getpid(), env.get("OPENBLAS_NUM_THREADS"), env.get("OCPKIT_TEST_VAR")
 
 
 def _crash():

@@ -48,7 +48,8 @@ def test_reference_matching_prefers_the_own_discretization_then_the_nearest_opti
     cont = p1.reference_for(RK4_50, 19.0)
     assert cont.continuous and cont.label == "continuous optimum"
     assert p1.reference_for(normalize_spec({**EULER50, "N": 20}), 19.0).continuous
-    assert get_problem("p3-plan").reference_for(RK4_50, 11.2) is None  # published for Euler N = 50 only
+    # published for Euler N = 50 only
+    assert get_problem("p3-plan").reference_for(RK4_50, 11.2) is None
 
 
 def test_user_problem_and_lookup_errors():

@@ -38,7 +38,8 @@ def test_rows_are_sorted_and_formatted():
         ("a", "dc-radau3", "20"), ("a", "ms-euler", "20"), ("a", "ms-euler", "100"),
         ("b", "ms-rk4", "10"), ("b", "ms-rk4", "50"),
     ]
-    assert rows[0]["objective"] == "12" and rows[0]["rel. error"] == "1.0e-12" and rows[0]["solve [ms]"] == "30"
+    assert (rows[0]["objective"], rows[0]["rel. error"], rows[0]["solve [ms]"]) == (
+        "12", "1.0e-12", "30")
     assert rows[1]["status"] == "crashed" and rows[1]["objective"] == ""
     assert set(TIME_COLUMNS) <= set(rows[0]) and not set(TIME_COLUMNS) & set(
         table_rows(RECORDS, times=False)[0])

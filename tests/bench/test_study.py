@@ -73,11 +73,11 @@ def test_small_study_records_every_field_right(small):
         # objective against theory: the discrete optimum where it is known, else the continuous one
         N, method = r["N"], r["method"]
         if r["problem"] == "block-move":
-            discrete = _block_move_discrete_optimum(N,
-                                                    "ms-euler" if method == "ms-euler" else "ms-rk4")
+            scheme = "ms-euler" if method == "ms-euler" else "ms-rk4"
+            discrete = _block_move_discrete_optimum(N, scheme)
             if method.startswith("ms"):
                 assert r["objective"] == pytest.approx(discrete, rel=1e-7)
-            else:  # collocation: 12 with polynomial controls, the RK4 value with piecewise-constant ones
+            else:  # collocation: 12 with polynomial controls, RK4's with piecewise-constant ones
                 assert min(abs(r["objective"] - v) for v in (12.0, discrete)) < 1e-6
             assert r["tf"] == 1.0 and r["reference_objective"] == 12.0
         else:  # bang-bang with the switch on a node: tf = 2 exactly for even N
@@ -138,7 +138,8 @@ import sys
 sys.path[:0] = [{helpers!r}]
 from _bench_helpers import slow_runner
 from ocpkit.bench import grid_study
-grid_study({problems!r}, {methods!r}, {meshes!r}, repeats={repeats}, timeout=60).run({out!r}, jobs=1, runner=slow_runner, progress=None)
+study = grid_study({problems!r}, {methods!r}, {meshes!r}, repeats={repeats}, timeout=60)
+study.run({out!r}, jobs=1, runner=slow_runner, progress=None)
 """
 
 
@@ -149,7 +150,8 @@ def test_killed_study_resumes_with_only_the_missing_cases(tmp_path):
                               repeats=REPEATS, out=str(out))
     proc = subprocess.Popen([sys.executable, "-c", script])
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and (not path.exists() or len(path.read_text().splitlines()) < 3):
+    while time.monotonic() < deadline and (not path.exists()
+                                           or len(path.read_text().splitlines()) < 3):
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
@@ -210,7 +212,8 @@ def test_study_argument_errors():
 def test_dask_local_cluster_gives_the_same_table(small, tmp_path):
     distributed = pytest.importorskip("distributed")
     study, records, _, _ = small
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
         with distributed.Client(cluster) as client:
             on_dask = study.run(tmp_path, scheduler=client, progress=None)
             crashed = Study([CRASHING], [{"method": "ms", "N": 4}], repeats=1).run(

@@ -1,4 +1,4 @@
-"""TVLQR against the finite-horizon Riccati solution of an LTI problem; discrete LQR vs control.dlqr."""
+"""TVLQR against the finite-horizon Riccati solution of an LTI problem; discrete LQR vs dlqr."""
 
 from types import SimpleNamespace
 

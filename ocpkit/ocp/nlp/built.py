@@ -86,7 +86,8 @@ class NLP:
     carried: tuple | None = field(default=None, repr=False)
     #: What the solvers are built from: the symbolic problem, or a compiled library's path.
     source: Any = field(default=None, repr=False)
-    #: The objective scaling the solver needs from its caller (`ocpkit.ocp.solvers.scaling`), or None.
+    #: The objective scaling the solver needs from its caller (`ocpkit.ocp.solvers.scaling`),
+    #: or None.
     scaling: Any = field(default=None, repr=False)
     _warm: ca.Function | None = field(default=None, repr=False)
     _sizes: dict | None = field(default=None, repr=False)

@@ -146,7 +146,8 @@ def resolve_guess(guess, default: Guess, node_tau: np.ndarray, nx: int, nu: int)
             U = lambda tau, g=guess: g.u_at(np.clip(tau, 0.0, 1.0) * g.tf)  # noqa: E731
         return Guess(X, U, tf, guess)
     if not isinstance(guess, Mapping):
-        raise TypeError(f"`guess` must be a Solution or a dict with keys {GUESS_KEYS}, got {type(guess).__name__}")
+        raise TypeError(f"`guess` must be a Solution or a dict with keys {GUESS_KEYS}, "
+                        f"got {type(guess).__name__}")
     unknown = [k for k in guess if k not in GUESS_KEYS]
     if unknown:
         raise OptionError(f"unknown `guess` key(s) {unknown}; valid: {', '.join(GUESS_KEYS)}")

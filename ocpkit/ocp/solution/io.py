@@ -133,7 +133,8 @@ def load_solution(cls: type, path: str | Path, *, stats_type: type | None = None
         try:
             meta = json.loads(str(data["meta"]))
         except json.JSONDecodeError as exc:
-            raise ValueError(f"`path` {str(path)!r}: its 'meta' entry is not JSON ({exc})") from None
+            raise ValueError(
+                f"`path` {str(path)!r}: its 'meta' entry is not JSON ({exc})") from None
         extra = {k: data[k].copy() for k in ("_w", "_lam_x", "_lam_g") if k in data}
         if "u_roots" in data:
             extra["u_points"] = (data["u_roots"].copy(), data["u_values"].copy())

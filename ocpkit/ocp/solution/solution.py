@@ -167,7 +167,7 @@ class Solution:
         return algebraic_at_nodes(self, name)
 
     def x_at(self, t: ArrayLike) -> NDArray[np.float64]:
-        """States at times `t`, on the transcription's own polynomial (`ocpkit.ocp.solution.sampling`).
+        """States at times `t`, on the transcription's own polynomial (`solution.sampling`).
 
         Collocation: the interval's collocation polynomial; shooting: the transcription's
         integrator run from the interval's first node.

@@ -1,4 +1,7 @@
-"""Option names of the solvers ocpkit wraps. IPOPT's option names (from IPOPT 3.14's `print_options_documentation`, as CasADi 3.8 ships it).
+"""Option names of the solvers ocpkit wraps.
+
+IPOPT's option names are those of IPOPT 3.14's `print_options_documentation`, as CasADi 3.8
+ships it.
 
 CasADi passes ``ipopt.*`` options straight to IPOPT; this list lets ocpkit reject a misspelt
 name before any solver is built, with the closest valid names.

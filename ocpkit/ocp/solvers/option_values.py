@@ -72,10 +72,11 @@ def _check_casadi(plugin: str, name: str, value: Any, where: str) -> None:
     bad = None
     if kind == "OT_BOOL" and not _is_bool(value):
         bad = "True or False"
-    elif kind == "OT_INT" and (isinstance(value, (bool, np.bool_)) or not isinstance(value, _INTEGER)):
+    elif kind == "OT_INT" and (isinstance(value, (bool, np.bool_))
+                               or not isinstance(value, _INTEGER)):
         bad = "an integer"
-    elif kind == "OT_DOUBLE" and (isinstance(value, (bool, np.bool_)) or not isinstance(value, _REAL)
-                                  or math.isnan(float(value))):
+    elif kind == "OT_DOUBLE" and (isinstance(value, (bool, np.bool_))
+                                  or not isinstance(value, _REAL) or math.isnan(float(value))):
         bad = "a number"
     elif kind == "OT_STRING" and not isinstance(value, str):
         bad = "a string"
@@ -95,7 +96,7 @@ def _check_casadi(plugin: str, name: str, value: Any, where: str) -> None:
 
 
 def _ipopt_try(options: Mapping[str, Any]) -> tuple[str | None, str]:
-    """Build a one-variable IPOPT with `options`; return (CasADi's error or None, IPOPT's output)."""
+    """Build a one-variable IPOPT with `options`: (CasADi's error or None, IPOPT's output)."""
     x = ca.SX.sym("x")
     opts = {"ipopt": {"print_level": 0, "sb": "yes", **options}, "print_time": False}
     error = None

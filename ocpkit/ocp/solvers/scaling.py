@@ -3,14 +3,14 @@
 IPOPT multiplies the objective by ``s = min(1, 100 / ||grad f(x0)||_inf)`` at the starting
 point (``nlp_scaling_method = gradient-based``, ``nlp_scaling_max_gradient = 100``); fatrop
 solves the problem as given. With stage costs whose gradients are near 1e3 (the quadrotor
-MPC of `ocpkit.bench.mpc_reference`: ``100 diag(1, .1, 1, .1, .1, .1)`` on a position error of 10) fatrop
-ran to 2,957 iterations at ``tol = 1e-8`` without converging; with the objective times 0.1
-it took 30 (IPOPT: 30 either way). Here the NLP handed to such a solver minimizes
-``s * f`` with ``s`` an extra, last entry of its parameter vector, so that `s` is chosen per
-solve from the starting point, as IPOPT does, without a rebuild. `ScaledCall` computes it,
-scales the multipliers passed in, and unscales the objective and multipliers coming out,
-so that everything outside sees the problem as stated. The scale is reported in the
-solver's statistics (``"objective_scale"``, `SolveStats.objective_scale`).
+MPC of `ocpkit.bench.mpc_reference`: ``100 diag(1, .1, 1, .1, .1, .1)`` on a position error
+of 10) fatrop ran to 2,957 iterations at ``tol = 1e-8`` without converging; with the
+objective times 0.1 it took 30 (IPOPT: 30 either way). Here the NLP handed to such a solver
+minimizes ``s * f`` with ``s`` an extra, last entry of its parameter vector, so that `s` is
+chosen per solve from the starting point, as IPOPT does, without a rebuild. `ScaledCall`
+computes it, scales the multipliers passed in, and unscales the objective and multipliers
+coming out, so that everything outside sees the problem as stated. The scale is reported in
+the solver's statistics (``"objective_scale"``, `SolveStats.objective_scale`).
 """
 
 from __future__ import annotations

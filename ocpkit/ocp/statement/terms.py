@@ -122,7 +122,8 @@ class Terms:
         sizes = {np.size(a) for a in (guess, lower, upper) if np.size(a) != 1}
         if len(sizes) > 1:
             raise OCPDefinitionError(
-                f"variable {name!r}: `guess`, `lower` and `upper` have different sizes {sorted(sizes)}")
+                f"variable {name!r}: `guess`, `lower` and `upper` have different sizes "
+                f"{sorted(sizes)}")
         n = sizes.pop() if sizes else 1
         lo = _numbers(lower, n, f"variable {name!r} lower", allow_inf=True)
         hi = _numbers(upper, n, f"variable {name!r} upper", allow_inf=True)
