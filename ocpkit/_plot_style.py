@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from types import MappingProxyType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -40,7 +40,8 @@ def plane_axes(ax: "Axes | None", figsize: tuple[float, float]) -> tuple[Figure,
         from matplotlib.figure import Figure
 
         ax = Figure(figsize=figsize, layout="constrained").add_subplot()
-    return ax.figure, ax
+    # (an axes of a SubFigure gives that SubFigure, which is drawn and saved the same way)
+    return cast("Figure", ax.figure), ax
 
 
 def finish_plane(ax: "Axes", xy: tuple[str, str], title: str | None,

@@ -154,7 +154,7 @@ def check_bounds_pair(lower: object, upper: object, name: str,
         if isinstance(v, (str, bytes, bool, np.bool_)) or v is None:
             raise error(f"`{name}` bounds must be numbers, got {lower!r}, {upper!r}")
         try:
-            vals.append(float(v))
+            vals.append(float(v))  # type: ignore[arg-type]  # any object: errors below
         except (TypeError, ValueError):
             raise error(f"`{name}` bounds must be numbers, got {lower!r}, {upper!r}") from None
     lo, hi = vals

@@ -15,6 +15,7 @@ defined in package-private modules (`ocpkit._plot_plane`, `ocpkit._plot_mesh`) a
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -35,8 +36,8 @@ if TYPE_CHECKING:
 __all__ = ["plot_rollouts", "plot_rollout_paths", "plot_controls", "plot_plan_paths", "plot_mesh",
            "UNITS", "plot_quadrotor_paths"]
 
-_THIN = dict(lw=0.7, alpha=0.55, color="tab:blue")
-_BOLD = dict(lw=2.2, color="black")
+_THIN: Mapping[str, Any] = MappingProxyType(dict(lw=0.7, alpha=0.55, color="tab:blue"))
+_BOLD: Mapping[str, Any] = MappingProxyType(dict(lw=2.2, color="black"))
 
 def _axes_grid(n: int, ax: Any, width: float = 6.0, height: float = 2.0) -> tuple[Figure, list]:
     if ax is None:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Mapping
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -49,8 +50,9 @@ class BufferedCall:
         self.sizes_out = tuple(int(fn.nnz_out(i)) for i in range(fn.n_out()))
         self._zeros = tuple(np.zeros(n) for n in self.sizes_in)
         self._lock = threading.Lock()
-        self._buffer = None
-        self._eval = None
+        # casadi's FunctionBuffer and its evaluation, made on the first call
+        self._buffer: Any = None
+        self._eval: Any = None
 
     def _arrays(self, inputs: Mapping[str, np.ndarray]) -> list[np.ndarray]:
         unknown = set(inputs) - set(self.names_in)
@@ -99,9 +101,9 @@ class BufferedCall:
                 self._buffer, self._eval = self.fn.buffer()
             buf = self._buffer
             for i, a in enumerate(args):
-                buf.set_arg(i, memoryview(a))
+                buf.set_arg(i, a.data)
             for i, o in enumerate(outs):
-                buf.set_res(i, memoryview(o))
+                buf.set_res(i, o.data)
             self._eval()
             stats = buf.stats()
         return dict(zip(self.names_out, outs)), stats
@@ -138,9 +140,9 @@ class PinnedCall(BufferedCall):
         self._known = frozenset(self.names_in)
         self._buffer, self._eval = fn.buffer()
         for i, a in enumerate(self.arrays_in):
-            self._buffer.set_arg(i, memoryview(a))
+            self._buffer.set_arg(i, a.data)
         for i, o in enumerate(self.arrays_out):
-            self._buffer.set_res(i, memoryview(o))
+            self._buffer.set_res(i, o.data)
         self.lock = self._lock
 
     def load(self, inputs: Mapping[str, np.ndarray]) -> None:

@@ -111,7 +111,7 @@ def _child_main(stream: Any, result_path: str) -> int:
     parent, fn, args = pickle.load(stream)
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
     try:
-        outcome = ("ok", fn(*args))
+        outcome: tuple[Any, ...] = ("ok", fn(*args))
     except BaseException as exc:  # noqa: BLE001 - reported to the parent, then re-raised there
         outcome = (
             "error",
@@ -215,6 +215,7 @@ def run_isolated(
                 env=child_env,
                 start_new_session=True,  # its own process group: a kill takes its children
             )
+            assert proc.stdin is not None  # stdin=PIPE
             try:
                 proc.stdin.write(payload)
                 proc.stdin.close()

@@ -46,7 +46,8 @@ class Reference:
     objective: float
     source: str
     tf: float | None = None
-    transcription: tuple[tuple[str, Any], ...] | None = None
+    # a mapping is stored as its sorted items
+    transcription: Mapping[str, Any] | tuple[tuple[str, Any], ...] | None = None
     label: str = ""
 
     def __post_init__(self) -> None:
@@ -62,7 +63,8 @@ class Reference:
 
     def applies_to(self, spec: Mapping[str, Any]) -> bool:
         """Whether a case with transcription `spec` is measured against this reference."""
-        return self.transcription is None or all(spec.get(k) == v for k, v in self.transcription)
+        return self.transcription is None or all(
+            spec.get(k) == v for k, v in dict(self.transcription).items())
 
 
 @dataclass(frozen=True)

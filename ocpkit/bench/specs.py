@@ -51,7 +51,7 @@ def normalize_spec(spec: Mapping[str, Any]) -> dict[str, Any]:
     if not isinstance(spec, Mapping):
         raise TypeError(f"a transcription spec must be a mapping, got {spec!r}")
     method = spec.get("method")
-    if method not in METHODS:
+    if not isinstance(method, str) or method not in METHODS:
         raise ValueError(
             f"`method` of transcription spec {dict(spec)} must be one of "
             f"{', '.join(METHODS)}, got {method!r}"

@@ -147,7 +147,7 @@ class Progress:
             return
         elapsed = time.perf_counter() - self.start
         left = elapsed / self.done * (self.total - self.done)
-        outcome = record.get("status")
+        outcome = str(record.get("status"))
         if record.get("success"):
             outcome += f" J={record['objective']:.6g} ({record['solve_time']:.3g} s)"
         elif record.get("reason"):

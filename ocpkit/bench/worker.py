@@ -90,7 +90,7 @@ def _stats_dict(stats: Any) -> dict[str, Any]:
         return {}
     if isinstance(stats, Mapping):
         items = dict(stats)
-    elif is_dataclass(stats):
+    elif is_dataclass(stats) and not isinstance(stats, type):
         items = asdict(stats)
     else:
         items = {k: v for k, v in vars(stats).items() if not k.startswith("_")}
@@ -233,8 +233,9 @@ def _measure(case: Any, sols: list[Any], walls: list[float], record: dict[str, A
         record["mesh_rounds"] = len(history)
         record["build_time"] = float(sum(h["build_time"] for h in history))
     costs = [_number(s.cost) for s in sols]
-    if all(c is not None for c in costs):
-        record["objective_spread"] = max(costs) - min(costs)
+    numbers = [c for c in costs if c is not None]
+    if len(numbers) == len(costs):
+        record["objective_spread"] = max(numbers) - min(numbers)
     times = []
     for s, wall in zip(sols, walls):
         t = _number(_stats_dict(getattr(s, "stats", None)).get("solve_time"))

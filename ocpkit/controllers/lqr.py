@@ -119,6 +119,7 @@ class LQR:
         self.A, self.B = model.linearize(self.x_ref, self.u_ref, p=check_params(params, model))
         self.Ad = self.Bd = None
         if self.discrete:
+            assert self.dt is not None  # required with `discrete=True`, checked above
             self.Ad, self.Bd = zoh_discretize(self.A, self.B, self.dt)
             self.K, self.S, self.E = solve_dare(self.Ad, self.Bd, self.Q, self.R)
         else:

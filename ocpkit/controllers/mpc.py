@@ -27,6 +27,7 @@ from ..ocp.session.core import build as build_nlp
 from ..ocp.session.guess import resolve_guess, straight_line_guess
 from ..ocp.solution.solution import Solution, SolveStats
 from ..ocp.solvers.scaling import wrap_call
+from ..ocp.statement.horizon import FreeTime
 from ..ocp.transcriptions.base import Transcription
 from ..ocp.transcriptions.globals import fill_start
 from .base import as_states, check_time
@@ -202,7 +203,7 @@ class MPC:
         self.build_time = nlp.build_time if ocp.n_builds > n_before else 0.0
         horizon = ocp.horizon
         if sampling_time is None:
-            if horizon.free:
+            if isinstance(horizon, FreeTime):
                 raise ValueError("`sampling_time` is required with a free horizon")
             sampling_time = float(horizon.tf) * float(transcription.mesh[0])
         if not (np.isfinite(sampling_time) and sampling_time > 0):
@@ -247,7 +248,8 @@ class MPC:
                 nlp.w, nlp.p, nlp.f, nlp.g, qpsol=opts.get("qpsol", "qpoases"),
                 qpsol_options=opts.get("qpsol_options"),
                 convexify=opts.get("convexify_strategy", "regularize"),
-                margin=float(opts.get("convexify_margin", 1e-7)), steps=max_iter, jit=jit)
+                margin=float(opts.get("convexify_margin", 1e-7)),
+                steps=1 if max_iter is None else max_iter, jit=jit)
             return None, rti
         warm = warm_solver(nlp, max_iter, max_time)
         return warm, wrap_call(PinnedCall(warm), nlp.scaling)
@@ -305,7 +307,7 @@ class MPC:
         eps = 1e-9 * max(1.0, abs(t))
         due = (self._t_replan is None or t < self._t_replan - eps  # time went back: re-plan
                or t + eps >= self._t_replan + self.sampling_time)
-        u = self._replan(t, X) if due else self._held.copy()
+        u = self._replan(t, X) if due or self._held is None else self._held.copy()
         return u if single else u[None, :]
 
     def _cold_start(self, x: NDArray[np.float64],
@@ -365,7 +367,7 @@ class MPC:
             status = str(stats.get("unified_return_status", status))
         # A NaN or inf anywhere (fatrop's NaN-safe cost sentinel included) is never success.
         finite = res is not None and finite_result(res)
-        worst = worst_violation(res, bounds) if finite else float("nan")
+        worst = worst_violation(res, bounds) if finite and res is not None else float("nan")
         converged = finite and error is None and bool(stats.get("success", False))
         # A warm re-plan stopped by its budget: applied if its iterate is feasible (always
         # in real-time mode), else a failure.
@@ -376,9 +378,11 @@ class MPC:
         if budget:
             self.limited.append(t)
         if ok:
+            assert res is not None  # ok: a finite result
             w_new = res["x"]
-            tf = float(w_new[self.nlp.maps.tf_idx[-1]]) if self.ocp.horizon.free else float(
-                self.ocp.horizon.tf)
+            horizon = self.ocp.horizon
+            tf = (float(w_new[self.nlp.maps.tf_idx[-1]]) if isinstance(horizon, FreeTime)
+                  else float(horizon.tf))
             lam_x, lam_g = res["lam_x"], res["lam_g"]
             if self._sqp_after_ip and caller is self._cold_call:
                 lam_x, lam_g = active_only(lam_x), active_only(lam_g)
@@ -392,7 +396,7 @@ class MPC:
                 raise SolveError(f"MPC re-plan at t = {t:g} failed: {message}")
             if self.on_failure == "shift" and shifted is not None:
                 u, applied = shifted[self._u0_cols].copy(), "shifted plan"
-            elif finite:
+            elif finite and res is not None:
                 u, applied = res["x"][self._u0_cols].copy(), "iterate"
             else:
                 u, applied = w0[self._u0_cols].copy(), "initial guess"

@@ -167,12 +167,12 @@ class GainScheduledLQR:
             raise SolveError(
                 "the Riccati equation has no stabilizing solution at any node of `plan`"
             )
-        for i in np.flatnonzero(~ok):
-            j = int(good[np.argmin(np.abs(good - i))])
-            gains[i] = gains[j]
+        for bad in np.flatnonzero(~ok):
+            j = int(good[np.argmin(np.abs(good - bad))])
+            gains[bad] = gains[j]
             warnings.warn(
-                f"GainScheduledLQR: no stabilizing Riccati solution at node {i} "
-                f"(t = {self.t_nominal[i]:.6g}); node {i} reuses the gain of node {j}",
+                f"GainScheduledLQR: no stabilizing Riccati solution at node {bad} "
+                f"(t = {self.t_nominal[bad]:.6g}); node {bad} reuses the gain of node {j}",
                 RuntimeWarning,
                 stacklevel=3,
             )

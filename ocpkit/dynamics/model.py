@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import Any, Self
 
 import casadi as ca
 import numpy as np
@@ -26,6 +26,9 @@ from .checks import (  # noqa: F401  (the checks are also imported from here)
     check_ode_output,
 )
 from .named import Named
+
+#: A float array (in the class body, `np` is the number of parameters).
+_Floats = NDArray[np.float64]
 
 __all__ = ["Model", "Named"]
 
@@ -211,7 +214,7 @@ class Model:
         """Index of control `name` in the control vector."""
         return check_name(name, self.control_names, "control")
 
-    def control_bounds_arrays(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def control_bounds_arrays(self) -> tuple[_Floats, _Floats]:
         """Default control bounds as arrays ``(lower, upper)``, shape (nu,) each; +-inf if unset."""
         lo = np.full(self.nu, -np.inf)
         hi = np.full(self.nu, np.inf)
@@ -225,7 +228,8 @@ class Model:
         return (self.name, self.state_names, self.control_names)
 
     # -- evaluation -----------------------------------------------------------------------
-    def _pd(self, p: ArrayLike | Mapping[str, float] | None, d: ArrayLike | None):
+    def _pd(self, p: ArrayLike | Mapping[str, float] | None,
+            d: ArrayLike | None) -> tuple[ArrayLike, ArrayLike]:
         if p is None:
             p = self.param_values
         elif isinstance(p, Mapping):
@@ -262,14 +266,12 @@ class Model:
         -------
         xdot : ndarray, shape (nx,), for numeric input; a CasADi expression otherwise.
         """
-        p, d = self._pd(p, d)
-        if any(isinstance(a, (ca.SX, ca.MX)) for a in (x, u, p, d)):
-            return self.f(x, u, p, d)
-        x = as_vector(x, self.nx, "x")
-        u = as_vector(u, self.nu, "u")
-        p = as_vector(p, self.np, "p")
-        d = as_vector(d, self.nd, "d")
-        return np.asarray(self.f(x, u, p, d)).reshape(-1)
+        pv, dv = self._pd(p, d)
+        if any(isinstance(a, (ca.SX, ca.MX)) for a in (x, u, pv, dv)):
+            return self.f(x, u, pv, dv)
+        args = (as_vector(x, self.nx, "x"), as_vector(u, self.nu, "u"),
+                as_vector(pv, self.np, "p"), as_vector(dv, self.nd, "d"))
+        return np.asarray(self.f(*args)).reshape(-1)
 
     __call__ = ode
 
@@ -279,7 +281,7 @@ class Model:
         u: ArrayLike,
         p: ArrayLike | Mapping[str, float] | None = None,
         d: ArrayLike | None = None,
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    ) -> tuple[_Floats, _Floats]:
         """Jacobians of the dynamics at ``(x, u)`` by automatic differentiation.
 
         Parameters
@@ -300,12 +302,9 @@ class Model:
         B : ndarray, shape (nx, nu)
             ``df/du``.
         """
-        p, d = self._pd(p, d)
-        x = as_vector(x, self.nx, "x")
-        u = as_vector(u, self.nu, "u")
-        p = as_vector(p, self.np, "p")
-        d = as_vector(d, self.nd, "d")
-        A, B = self._jac(x, u, p, d)
+        pv, dv = self._pd(p, d)
+        A, B = self._jac(as_vector(x, self.nx, "x"), as_vector(u, self.nu, "u"),
+                         as_vector(pv, self.np, "p"), as_vector(dv, self.nd, "d"))
         return np.array(A, dtype=float).reshape(self.nx, self.nx), np.array(
             B, dtype=float
         ).reshape(self.nx, self.nu)
@@ -359,7 +358,7 @@ class Model:
         )
 
     # -- copies ---------------------------------------------------------------------------
-    def with_params(self, **params: float) -> "Model":
+    def with_params(self, **params: float) -> Self:
         """A copy of the model with other parameter values.
 
         Parameters

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Self
+
 import casadi as ca
 
 from .model import Model
@@ -94,7 +96,7 @@ class PlanarQuadrotor(Model):
             ((u["T2"] - u["T1"]) * p["l"] - p["Cd_phi"] * x["om"]) / p["Iyy"],
         )
 
-    def with_params(self, **params: float) -> "PlanarQuadrotor":
+    def with_params(self, **params: float) -> Self:
         """A copy with other parameter values; the thrust bounds follow ``0.75 m g``."""
         new = super().with_params(**params)
         p = new.params

@@ -338,18 +338,21 @@ def rollout(
     W = _noise(model, R, K, noise_std, noise, seed, rng)
     dist = step_disturbance(disturbance, model, K, disturbance_mode, disturbance_states)
     check_bool(clip, "clip")
-    lo, hi = model.control_bounds_arrays() if clip else (None, None)
     step = batch_function(model.step_function(method, substeps), [True, True, False, False, True])
 
-    t = dt * np.arange(K + 1)
+    t = np.arange(K + 1, dtype=float) * dt
     # Internally point-minor, (step, entry, rollout): each step reads and writes contiguous
     # rows of length R, the layout the batch step function works in.
     xs = np.empty((K + 1, model.nx, R))
     us = np.empty((K, model.nu, R))
     xs[0] = X0.T
-    table_t = None if table is None else table.transpose(1, 2, 0)
+    # the open-loop controls (K, nu, R), or None when `policy` computes them
+    table_t: Any = None if table is None else table.transpose(1, 2, 0)
     zero_d = np.zeros((model.nd, R))
-    lo_c, hi_c = (lo[:, None], hi[:, None]) if clip else (None, None)
+    lo_c = hi_c = None
+    if clip:
+        lo, hi = model.control_bounds_arrays()
+        lo_c, hi_c = lo[:, None], hi[:, None]
     X = xs[0]
     for k in range(K):
         U = table_t[k] if policy is None else policy(t[k], X.T).T

@@ -139,13 +139,13 @@ class BatchFunction:
             self._numpy = namespace["_batch"]
             self.backend = "numpy"
 
-    def __call__(self, *args: NDArray[np.float64]) -> list[NDArray[np.float64]]:
+    def __call__(self, *args: NDArray[np.float64] | float) -> list[NDArray[np.float64]]:
         """Evaluate on R points: batched inputs of shape (n_i, R), shared ones (n_i,).
 
         Returns one array of shape (m_j, R) per output (point-minor: row ``i`` holds
         entry ``i`` of every point, so rows are contiguous).
         """
-        R = next(a.shape[1] for a, b in zip(args, self.batched) if b)
+        R = next(np.shape(a)[1] for a, b in zip(args, self.batched) if b)
         if self._numpy is not None:
             cols = [a if b else np.atleast_1d(a) for a, b in zip(args, self.batched)]
             raw = self._numpy(cols, self._consts, [len(r) for r in self._out_rows])

@@ -210,7 +210,7 @@ def _with_mesh(transcription: "Transcription", mesh: NDArray[np.float64]) -> "Tr
 
 def _with_degree(transcription: "Transcription", degree: int) -> "Transcription":
     new = copy.copy(transcription)
-    new.degree = int(degree)
+    new.degree = int(degree)  # type: ignore[attr-defined]  # collocation (checked by caller)
     return new
 
 
@@ -259,11 +259,12 @@ def solve_refined(ocp: Any, transcription: "Transcription", solver: str,
                            f"{spec.max_intervals}")
             break
         tr, guess = _with_mesh(tr, mesh), sol
+    assert sol is not None  # the loop solves at least once
     sol.stats.mesh_history = history
     if status_note is None:
-        sol.message = (
-            f"{sol.message}; mesh refined to a relative error of {history[-1]['max_error']:.2g}"
-                       f" <= {spec.tol:g} in {len(history)} round(s), N = {sol.N}")
+        sol.message = (f"{sol.message}; mesh refined to a relative error of "
+                       f"{history[-1]['max_error']:.2g} <= {spec.tol:g} in {len(history)} "
+                       f"round(s), N = {sol.N}")
     else:
         if sol.success:
             sol.status = NOT_MET

@@ -9,7 +9,7 @@ values builds nothing.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal, TypedDict
 
 import casadi as ca
 import numpy as np
@@ -27,7 +27,7 @@ __all__ = ["NLP", "WARM_OPTIONS"]
 # above the tolerance, was the best of 1e-4 ... 1e-8 on P1 (alpha 1 -> 0.5 ... 3) and the P3
 # plan (weight 1 -> 0.7 ... 2), never worse and reaching the same optimum as a cold solve;
 # P1 after alpha 1 -> 1.2: IPOPT 3 iterations (14 cold), fatrop 5 (11 at its default).
-WARM_OPTIONS = {
+WARM_OPTIONS: dict[str, dict[str, Any]] = {
     "ipopt": {
         "warm_start_init_point": "yes",
         "mu_init": 1e-6,
@@ -56,6 +56,15 @@ def _derivative_options(solver: ca.Function) -> dict[str, ca.Function]:
         except RuntimeError:  # not generated (a quasi-Newton Hessian has no hess_l)
             continue
     return out
+
+
+class NLPSizes(TypedDict):
+    """The sizes of a built NLP, as `SolveStats` reports them."""
+
+    n_variables: int
+    n_constraints: int
+    nnz_jacobian: int
+    nnz_hessian: int
 
 
 @dataclass
@@ -90,7 +99,7 @@ class NLP:
     #: or None.
     scaling: Any = field(default=None, repr=False)
     _warm: ca.Function | None = field(default=None, repr=False)
-    _sizes: dict | None = field(default=None, repr=False)
+    _sizes: NLPSizes | None = field(default=None, repr=False)
     _calls: dict = field(default_factory=dict, repr=False)  # BufferedCall per instance
     _node_tau: np.ndarray | None = field(default=None, repr=False)
     _duals: Any = field(default=None, repr=False)
@@ -135,7 +144,7 @@ class NLP:
             return self.solver
         if self._warm is None:
             plugin = self.preset.plugin
-            opts = dict(self.options)
+            opts: dict[str, Any] = dict(self.options)
             inner = dict(warm)
             inner.update(opts.get(plugin, {}))
             opts[plugin] = inner
@@ -176,17 +185,19 @@ class NLP:
         """`traj` evaluated at the variables `w` (nw,) and parameters `pv` (np,): ``X (nx, N+1),
         U (nu, N), tf (1, 1)`` and, for interpolated controls, their samples (nu, N*d).
         """
-        caller = self._calls.get("traj")
+        caller: BufferedCall | Literal[False] | None = self._calls.get("traj")
         if caller is None:
-            dense = all(self.traj.sparsity_out(i).is_dense() for i in range(self.traj.n_out()))
-            caller = self._calls["traj"] = BufferedCall(self.traj) if dense else False
+            caller = False
+            if all(self.traj.sparsity_out(i).is_dense() for i in range(self.traj.n_out())):
+                caller = BufferedCall(self.traj)
+            self._calls["traj"] = caller
         if caller is False:  # structural zeros: the plain call keeps the shapes right
             return [np.asarray(v, dtype=float) for v in self.traj(w, pv)]
         outs, _ = caller(dict(zip(self.traj.name_in(), (w, pv))))
         return [outs[name].reshape(self.traj.size_out(i), order="F")
                 for i, name in enumerate(self.traj.name_out())]
 
-    def sizes(self) -> dict[str, int]:
+    def sizes(self) -> NLPSizes:
         """Numbers of variables, constraints and Jacobian / Hessian nonzeros (computed once)."""
         if self._sizes is None:
             jac = self._nnz("nlp_jac_g")
@@ -196,10 +207,8 @@ class NLP:
             if hess is None:
                 lam = type(self.g).sym("lam", self.g.numel())
                 hess = int(ca.triu(ca.hessian(self.f + ca.dot(lam, self.g), self.w)[0]).nnz())
-            self._sizes = {
-                "n_variables": self.maps.nw, "n_constraints": self.maps.ng,
-                "nnz_jacobian": jac, "nnz_hessian": hess,
-            }
+            self._sizes = NLPSizes(n_variables=self.maps.nw, n_constraints=self.maps.ng,
+                                   nnz_jacobian=jac, nnz_hessian=hess)
         return self._sizes
 
     def _nnz(self, fname: str) -> int | None:

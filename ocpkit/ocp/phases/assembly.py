@@ -134,14 +134,17 @@ def assemble(traj, transcriptions, solver: str, solver_options) -> BuiltTrajecto
                 Pi = builds[lk.i]
                 xf = Pi.X[:, Pi.view.transcription.N]
                 g = ca.substitute(lk.rows.g, ca.vertcat(lk.xf, lk.x0), ca.vertcat(xf, Q.X[:, 0]))
-                parts.append(g), lbl.append(lk.rows.lb), ubl.append(lk.rows.ub)
+                parts.append(g)
+                lbl.append(lk.rows.lb)
+                ubl.append(lk.rows.ub)
                 labels = labels + [f"{prefixes[i + 1]}link {lk.index} (phase {lk.i} to "
                                    f"phase {lk.j}) row {r}" for r in range(int(g.numel()))]
             rows = ca.vertcat(*parts)
             m = int(rows.numel())
             g_parts.append(rows)
             j_rows.append(at_g + np.arange(m))
-            j_lb.append(np.concatenate(lbl)), j_ub.append(np.concatenate(ubl))
+            j_lb.append(np.concatenate(lbl))
+            j_ub.append(np.concatenate(ubl))
             j_labels.extend(labels)
             at_g += m
             n_jc = int(jc.numel())
@@ -164,7 +167,8 @@ def assemble(traj, transcriptions, solver: str, solver_options) -> BuiltTrajecto
     elapsed = ca.SX(0)
     for j, P in enumerate(builds):
         if P.t0 is not None:
-            old.append(P.t0), new.append(elapsed)
+            old.append(P.t0)
+            new.append(elapsed)
         elapsed = elapsed + P.tf
     first: dict = {}
     for o in ocps:
@@ -174,7 +178,8 @@ def assemble(traj, transcriptions, solver: str, solver_options) -> BuiltTrajecto
                     raise OCPDefinitionError(
                         f"parameter {name!r} has {first[name].numel()} entries in one phase "
                         f"and {sym.numel()} in another: a shared parameter needs one size")
-                old.append(sym), new.append(first[name])
+                old.append(sym)
+                new.append(first[name])
             else:
                 first[name] = sym
     p = ca.vertcat(*first.values()) if first else ca.SX(0, 1)

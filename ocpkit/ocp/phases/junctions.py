@@ -112,7 +112,7 @@ def junction_rows(Pi, Pj, wi: ca.SX, wj: ca.SX, *, continuity: bool, stagewise: 
                 continue
             for k in range(n):
                 nxt = wj[start + k]
-                other, what = None, None
+                other, what = None, ""
                 if kind == "x" and names_j[k] in joined:
                     other = xf_i[names_i.index(names_j[k])]
                     what = f"continuity of state {names_j[k]} at the junction"

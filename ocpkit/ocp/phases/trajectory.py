@@ -254,7 +254,7 @@ def _solve_built(traj: Trajectory, built: BuiltTrajectory, guess,
     guesses = [None] * len(traj.phases) if reuse else _phase_guesses(traj, guess)
     lbx, ubx = np.full(nw, -np.inf), np.full(nw, np.inf)
     lbg, ubg = np.zeros(ng), np.zeros(ng)
-    w0 = cached[1].copy() if reuse else np.zeros(nw)
+    w0 = cached[1].copy() if reuse and cached is not None else np.zeros(nw)
     local = []
     for o, P, sl, rmap, gs in zip(traj.phases, built.phases, built.var_slices, built.row_maps,
                                   guesses):
@@ -292,6 +292,7 @@ def _make(traj, built, res, stats, error, w0, local, bounds, solve_time,
         pv_k = o._p_value()
         sub = None
         if res is not None:
+            assert lam_x is not None and lam_g is not None  # from `res`
             outs, _ = P.cost({"w": w[sl], "p": pv_k, "t0": np.array([start])})
             cost_k = float(outs["f"][0])
             sub = {"x": w[sl], "g": g[rmap], "f": np.array([cost_k]),

@@ -63,7 +63,7 @@ def violations(nlp: "NLP", w: np.ndarray, g: np.ndarray, bounds, tol: float = VI
         vx = np.where(bad_x, np.inf, np.nan_to_num(vx, nan=np.inf))
         vg = np.where(bad_g, np.inf, np.nan_to_num(vg, nan=np.inf))
     worst = max(float(vx.max(initial=0.0)), float(vg.max(initial=0.0)))
-    out = []
+    out: list[Violation] = []
     if worst <= tol:  # the common case: nothing to name
         return out, worst
     model = nlp.spec.model
@@ -130,7 +130,10 @@ def make_solution(ocp: SolvedStatement, nlp: "NLP", res: dict | None, stats: dic
         vals = np.asarray(outs[3]).T.reshape(-1, d, model.nu)
         u_points = (nlp.control_roots.copy(), vals)
     t = tf * nlp.node_tau
-    found, worst = violations(nlp, w, g, bounds) if res is not None else ([], float("nan"))
+    found: list[Violation] = []
+    worst = float("nan")
+    if res is not None:
+        found, worst = violations(nlp, w, g, bounds)
     if res is not None and not np.isfinite(cost):
         found.insert(0, Violation(f"the cost is {_word(cost)}", float("inf")))
         worst = float("inf")
@@ -168,7 +171,7 @@ def make_solution(ocp: SolvedStatement, nlp: "NLP", res: dict | None, stats: dic
     return Solution(
         t=t, x=x, u=u, tf=tf, cost=cost, success=success, status=status, message=message,
         stats=st, state_names=model.state_names, control_names=model.control_names,
-        violations=found, params=ocp.parameters, model=model, u_points=u_points,
+        violations=found, params=dict(ocp.parameters), model=model, u_points=u_points,
         _w=w, _lam_x=lam_x, _lam_g=lam_g, _layout=nlp.layout, _problem=(nlp.spec, pv),
         _origin=ocp._origin, _nlp=weakref.ref(nlp), variables=variable_values(nlp, w),
     )

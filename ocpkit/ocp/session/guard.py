@@ -58,10 +58,10 @@ class _Eval:
             if name.startswith("lam"):
                 arr[:] = 1.0
         for i in range(fn.n_in()):
-            self.buffer.set_arg(i, memoryview(self.ins[fn.name_in(i)]))
+            self.buffer.set_arg(i, self.ins[fn.name_in(i)].data)
         self.outs = [np.empty(fn.nnz_out(i)) for i in range(fn.n_out())]
         for i, o in enumerate(self.outs):
-            self.buffer.set_res(i, memoryview(o))
+            self.buffer.set_res(i, o.data)
         self.names = fn.name_out()
         self.watch = fn.index_out(out) if out is not None else fn.n_out() - 1
         #: The variable index (row) of every stored entry of the watched output.
@@ -113,7 +113,9 @@ class _Guard:
             except RuntimeError:
                 self.hess = None
         self._bounds_key: bytes | None = None
-        self._lo = self._hi = self._fixed_rows = None
+        # computed by `window` from the bounds (before any check)
+        self._lo = self._hi = np.zeros(0)
+        self._fixed_rows = np.zeros(0, dtype=bool)
 
     def window(self, lbx: np.ndarray, ubx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``[lo, hi]``: the bounds pushed inward (`pushed_start`), recomputed when they change."""
@@ -195,7 +197,11 @@ def check_start(nlp: "NLP", w0: np.ndarray, pv: np.ndarray,
     ng = nlp.maps.ng
     named = []
     if np.all(np.isfinite(f)) and np.all(np.isfinite(g)):  # else the values are named
-        rows = guard.grad.rows[bad_grad] if bad_grad.any() else guard.hess.rows[bad_hess]
+        if bad_grad.any():
+            rows = guard.grad.rows[bad_grad]
+        else:
+            assert guard.hess is not None  # a bad Hessian entry: the Hessian is watched
+            rows = guard.hess.rows[bad_hess]
         what = "gradient" if bad_grad.any() else "Hessian"
         model = nlp.spec.model
         for i in np.unique(rows)[:8]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from functools import partial
 
 import casadi as ca
 import numpy as np
@@ -113,6 +114,14 @@ def straight_line_guess(initial: dict[int, float], final: dict[int, float], x_bo
     return Guess(X, U, float(tf))
 
 
+def _states_on_own_polynomial(sol: Solution, tau: np.ndarray) -> np.ndarray:
+    return sol.x_at(np.clip(tau, 0.0, 1.0) * sol.tf)
+
+
+def _controls_on_own_polynomial(sol: Solution, tau: np.ndarray) -> np.ndarray:
+    return sol.u_at(np.clip(tau, 0.0, 1.0) * sol.tf)
+
+
 def resolve_guess(guess, default: Guess, node_tau: np.ndarray, nx: int, nu: int) -> Guess:
     """Combine a user guess with the default one.
 
@@ -141,9 +150,9 @@ def resolve_guess(guess, default: Guess, node_tau: np.ndarray, nx: int, nu: int)
         tau_s = guess.t / tf if tf > 0 else np.linspace(0, 1, guess.x.shape[0])
         X, U = _interp_rows(tau_s, guess.x), _hold_rows(tau_s[:-1], guess.u)
         if guess.x_points is not None:  # collocation: its own polynomials (mesh refinement)
-            X = lambda tau, g=guess: g.x_at(np.clip(tau, 0.0, 1.0) * g.tf)  # noqa: E731
+            X = partial(_states_on_own_polynomial, guess)
         if guess.u_points is not None:
-            U = lambda tau, g=guess: g.u_at(np.clip(tau, 0.0, 1.0) * g.tf)  # noqa: E731
+            U = partial(_controls_on_own_polynomial, guess)
         return Guess(X, U, tf, guess)
     if not isinstance(guess, Mapping):
         raise TypeError(f"`guess` must be a Solution or a dict with keys {GUESS_KEYS}, "

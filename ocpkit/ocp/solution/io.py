@@ -135,7 +135,7 @@ def load_solution(cls: type, path: str | Path, *, stats_type: type | None = None
         except json.JSONDecodeError as exc:
             raise ValueError(
                 f"`path` {str(path)!r}: its 'meta' entry is not JSON ({exc})") from None
-        extra = {k: data[k].copy() for k in ("_w", "_lam_x", "_lam_g") if k in data}
+        extra: dict[str, Any] = {k: data[k].copy() for k in ("_w", "_lam_x", "_lam_g") if k in data}
         if "u_roots" in data:
             extra["u_points"] = (data["u_roots"].copy(), data["u_values"].copy())
         if "x_roots" in data:

@@ -99,7 +99,7 @@ def _collocation_index(nlp) -> tuple[np.ndarray, np.ndarray] | None:
 
         roots = collocation_coefficients(tr.degree, tr.scheme)[0]
         N, d, nx = tr.N, tr.degree, nlp.maps.x_idx.shape[1]
-        idx = [[] for _ in range(N)]
+        idx: list[list[np.ndarray]] = [[] for _ in range(N)]
         for start, n, label, node, kind in nlp.maps.var_labels:
             if kind == "x" and label == "collocation state" and n == nx and 0 <= node < N:
                 idx[node].append(np.arange(start, start + n))

@@ -123,7 +123,7 @@ SOLVERS: Mapping[str, SolverPreset] = {
     ),
 }
 
-_QPSOL_DEFAULTS = {
+_QPSOL_DEFAULTS: dict[str, dict[str, Any]] = {
     "qpoases": {"printLevel": "none", "error_on_fail": False},
     # qrqp: CasADi's own active-set QP solver, the one `generate_c` can turn into C.
     "qrqp": {"print_iter": False, "print_header": False, "print_info": False,

@@ -58,7 +58,8 @@ def _summands(expr: Any, limit: int = 100000) -> list:
     """The terms of a sum ``a + b + ...`` (an SX scalar), or ``[expr]``."""
     if not isinstance(expr, ca.SX) or expr.numel() != 1:
         return [expr]
-    out, stack = [], [expr]
+    out: list = []
+    stack = [expr]
     while stack:
         e = stack.pop()
         if e.is_op(ca.OP_ADD) and len(out) + len(stack) < limit:

@@ -78,21 +78,33 @@ def parse_relations(result, what: str) -> Rows:
                 lhs, rhs = e.dep(0), e.dep(1)  # lhs <= rhs
                 cl, cr = _const(lhs), _const(rhs)
                 if cl is not None and cr is None:
-                    gs.append(rhs), lbs.append(cl), ubs.append(np.inf)
+                    gs.append(rhs)
+                    lbs.append(cl)
+                    ubs.append(np.inf)
                 elif cr is not None and cl is None:
-                    gs.append(lhs), lbs.append(-np.inf), ubs.append(cr)
+                    gs.append(lhs)
+                    lbs.append(-np.inf)
+                    ubs.append(cr)
                 else:
-                    gs.append(lhs - rhs), lbs.append(-np.inf), ubs.append(0.0)
+                    gs.append(lhs - rhs)
+                    lbs.append(-np.inf)
+                    ubs.append(0.0)
                 eqs.append(False)
             elif e.is_op(ca.OP_EQ):
                 lhs, rhs = e.dep(0), e.dep(1)
                 cl, cr = _const(lhs), _const(rhs)
                 if cl is not None and cr is None:
-                    gs.append(rhs), lbs.append(cl), ubs.append(cl)
+                    gs.append(rhs)
+                    lbs.append(cl)
+                    ubs.append(cl)
                 elif cr is not None and cl is None:
-                    gs.append(lhs), lbs.append(cr), ubs.append(cr)
+                    gs.append(lhs)
+                    lbs.append(cr)
+                    ubs.append(cr)
                 else:
-                    gs.append(lhs - rhs), lbs.append(0.0), ubs.append(0.0)
+                    gs.append(lhs - rhs)
+                    lbs.append(0.0)
+                    ubs.append(0.0)
                 eqs.append(True)
             else:
                 raise OCPDefinitionError(

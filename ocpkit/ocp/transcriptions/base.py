@@ -71,7 +71,10 @@ class Transcription:
     stagewise_capable = True
     #: Whether `transcribe` places the path constraints at the nodes (a transcription that
     #: places them itself, at its collocation points, says False).
-    path_at_nodes = True
+    @property
+    def path_at_nodes(self) -> bool:
+        """Whether the base class places path constraints at the nodes (True here)."""
+        return True
 
     @property
     def needs_mx(self) -> bool:
@@ -188,6 +191,7 @@ class Transcription:
     def step_lengths(self, spec: ProblemSpec, Ts: list) -> list:
         """Interval lengths ``h_k`` as SX (free time) or floats."""
         if Ts[0] is None:
+            assert spec.tf_fixed is not None  # a fixed horizon
             return [float(spec.tf_fixed) * m for m in self.mesh]
         if Ts[0] is Ts[-1]:  # one final time for the whole horizon: one product
             return ca.horzsplit(Ts[0] * ca.DM(self.mesh).T)

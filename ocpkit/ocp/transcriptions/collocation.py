@@ -177,6 +177,7 @@ class DirectCollocation(Transcription):
                 xp = sum(C[r, j] * xc[r] for r in range(d + 1))
                 t_j = gl.t(k) + root[j] * h if spec.uses_time else 0.0
                 if spec.nz:  # a DAE: algebraic states at the point, their equations there
+                    assert spec.dynamics_z is not None and spec.alg is not None
                     zj = nlp.variable(spec.nz, "z", k, tau=tj[j], label="algebraic state",
                                       node=k, prio=PRIO_AUX)
                     xdot = spec.dynamics_z(xc[j], zj, uc[j], nlp.p, vk)
@@ -185,6 +186,7 @@ class DirectCollocation(Transcription):
                                   labels=[f"algebraic equation of {n} at interval {k}, point {j}"
                                           for n in model.algebraic_names])
                 else:
+                    assert f is not None  # an ODE
                     xdot = f(xc[j], uc[j], nlp.p, vk)
                 nlp.constrain(h * xdot - xp, 0.0, 0.0, stage=k,
                               prio=PRIO_PATH, equality=True,

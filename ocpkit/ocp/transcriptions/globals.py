@@ -127,11 +127,12 @@ class Globals:
             x0 = self.x0c[N]
         else:
             x0 = X[:, 0]
+        quad = Q if Q is not None else []  # None only without integrals (nE = 0)
         if not self.nE:
             E = nlp.sym(0, 1)
         elif self.Es is not None:
             for k in range(N):
-                nlp.constrain(self.Es[k + 1] - self.Es[k] - Q[k], 0.0, 0.0, stage=k,
+                nlp.constrain(self.Es[k + 1] - self.Es[k] - quad[k], 0.0, 0.0, stage=k,
                               prio=PRIO_DYNAMICS,
                               labels=[f"integral {i} at interval {k}" for i in range(self.nE)])
             nlp.constrain(self.Es[0], 0.0, 0.0, stage=0, prio=PRIO_INITIAL,
@@ -140,10 +141,10 @@ class Globals:
             for k in range(N + 1):  # the running sums, as start values
                 nlp.carried.append((self.Es[k], acc))
                 if k < N:
-                    acc = acc + Q[k]
+                    acc = acc + quad[k]
             E = self.Es[N]
         else:
-            E = sum(Q[1:], Q[0])
+            E = sum(quad[1:], quad[0])
         return x0, E, self.vs[N]
 
 

@@ -60,6 +60,7 @@ def interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> 
         x, u = ca.MX.sym("x", nx), ca.MX.sym("u", model.nu)
         h, t0 = ca.MX.sym("h"), ca.MX.sym("t0")
         p, v = ca.MX.sym("p", p.numel()), ca.MX.sym("v", nv)
+    assert spec.dynamics is not None  # an ODE: a DAE's interval is `idas_interval`
     if integrator == "cvodes":
         s = type(x).sym("s")
         t = t0 + s * h
@@ -153,6 +154,7 @@ def idas_interval_function(spec: ProblemSpec) -> ca.Function:
     with the signature of the fixed-step one.
     """
     model = spec.model
+    assert spec.dynamics_z is not None and spec.alg is not None  # a DAE
     nx, nz, nv = model.nx, spec.nz, int(spec.v.numel())
     x, z, u = ca.SX.sym("x", nx), ca.SX.sym("z", nz), ca.SX.sym("u", model.nu)
     h, t0, s = ca.SX.sym("h"), ca.SX.sym("t0"), ca.SX.sym("s")
