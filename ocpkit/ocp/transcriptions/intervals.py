@@ -60,11 +60,12 @@ def interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> 
         x, u = ca.MX.sym("x", nx), ca.MX.sym("u", model.nu)
         h, t0 = ca.MX.sym("h"), ca.MX.sym("t0")
         p, v = ca.MX.sym("p", p.numel()), ca.MX.sym("v", nv)
-    assert spec.dynamics is not None  # an ODE: a DAE's interval is `idas_interval`
+    dynamics = spec.dynamics
+    assert dynamics is not None  # an ODE: a DAE's interval is `idas_interval`
     if integrator == "cvodes":
         s = type(x).sym("s")
         t = t0 + s * h
-        ode = h * spec.dynamics(x, u, p, v)
+        ode = h * dynamics(x, u, p, v)
         quad = h * spec.quadrature(x, u, t, p, v)
         dae = {"x": x, "t": s, "p": ca.vertcat(u, h, t0, p, v), "ode": ode, "quad": quad}
         # The quadratures under error control too: else a cost or an integral that varies
@@ -85,7 +86,7 @@ def interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> 
     def f_aug(z, u_, _p, _d):
         xs = z[:nx]
         t = z[nx + nq] if timed else 0.0
-        out = [spec.dynamics(xs, u_, p, v), spec.quadrature(xs, u_, t, p, v)]
+        out = [dynamics(xs, u_, p, v), spec.quadrature(xs, u_, t, p, v)]
         if timed:
             out.append(1)
         return ca.vertcat(*out)
@@ -122,12 +123,14 @@ def dae_interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1)
     nq = 1 + spec.nE
     zs = iter(ca.vertsplit(Z, nz))
     res = []
+    alg, dynamics_z = spec.alg, spec.dynamics_z
+    assert alg is not None and dynamics_z is not None  # a DAE
 
     def F(w, u_):
         xs, t = w[:nx], w[nx + nq]
         zk = next(zs)
-        res.append(spec.alg(xs, zk, u_, p, v))
-        return ca.vertcat(spec.dynamics_z(xs, zk, u_, p, v), spec.quadrature(xs, u_, t, p, v), 1)
+        res.append(alg(xs, zk, u_, p, v))
+        return ca.vertcat(dynamics_z(xs, zk, u_, p, v), spec.quadrature(xs, u_, t, p, v), 1)
 
     w = ca.vertcat(x, ca.SX.zeros(nq), t0)
     hs = h / substeps
