@@ -38,7 +38,8 @@ from ocpkit.ocp.nlp.builder import NLPBuilder  # noqa: E402
 
 def problem(N: int) -> tuple[dict, list[bool], float]:
     """P1's stage-wise NLP as ocpkit lays it out for fatrop: (problem dict, equality flags,
-    assembly time [s])."""
+    assembly time [s]).
+    """
     t0 = time.perf_counter()
     ocp = p1_ocp(1.0)
     spec = ocp._spec()
@@ -89,7 +90,8 @@ def main() -> None:
         return
     print(f"P1 MultipleShooting(Euler), stage-wise layout; medians of {args.repeats}; "
           f"{T.blas_report()}")
-    print(T.format_table(["N"] + parts, [[N] + [T.fmt_time(rows[N][k]) for k in parts] for N in rows]
+    print(T.format_table(["N"] + parts,
+                         [[N] + [T.fmt_time(rows[N][k]) for k in parts] for N in rows]
                          + [["exponent"] + [f"{slopes[k]:.2f}" for k in parts]]))
 
 

@@ -44,13 +44,18 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-
 from _common import output_dir, parse, parser, save_figure
+
+from ocpkit.bench.reference import (
+    P3_GOAL,
+    P3_OBSTACLE,
+    P3_START,
+    p3_guess,
+    p3_line_guess,
+    p3_ocp,
+)
 from ocpkit.controllers import GainScheduledLQR, Simulation, simulate
 from ocpkit.dynamics import WindField
-from ocpkit.bench.reference import (
-    P3_GOAL, P3_OBSTACLE, P3_START, p3_guess, p3_line_guess, p3_ocp,
-)
 from ocpkit.ocp import DirectCollocation, MultipleShooting, Solution
 from ocpkit.ocp.solution.verdict import verdict
 from ocpkit.plotting import plot_controls, plot_quadrotor_paths
@@ -76,6 +81,12 @@ def solve_quadrotor_plan(
 
     Parameters
     ----------
+    n : int, optional
+        Number of intervals.
+    solver : str, optional
+        The NLP solver, as for `OCP.solve`.
+    solver_options : mapping, optional
+        Its options, as for `OCP.solve`.
     guess : {"bump", "straight_line"}
         ``"bump"``: `ocpkit.bench.reference.p3_guess`, which reaches the reference optimum;
         ``"straight_line"``: the homework's guess (the line, hover thrust, tf = 10).
@@ -167,7 +178,8 @@ def main(argv: Sequence[str] | None = None) -> dict:
          "open loop in wind": open_loop,
          f"GS-LQR ({args.schedule}) in wind": closed_loop},
         obstacle=(*CENTRE, DRAWN_RADIUS), margin=CLEARANCE, wind=wind,
-        half_length=quad.params["l"], every=10, goal=GOAL[[0, 2]], dashed=["nominal plan", "accurate plan (collocation, N = 100)"],
+        half_length=quad.params["l"], every=10, goal=GOAL[[0, 2]],
+        dashed=["nominal plan", "accurate plan (collocation, N = 100)"],
         title="P3: planar quadrotor, nominal plan and tracking in the wind")
     thrusts = plot_controls(closed_loop.t, closed_loop.u, quad.control_names,
                             bounds=quad.control_bounds, label=f"GS-LQR ({args.schedule})",
@@ -187,7 +199,8 @@ def main(argv: Sequence[str] | None = None) -> dict:
     print(f"  min clearance {clearance.min():.4f} (>= {CLEARANCE}), thrusts in "
           f"[{plan.u.min():.2f}, {plan.u.max():.2f}] N")
     hw, acc = verdicts["homework"], verdicts["accurate"]
-    print(f"  the homework's plan (Euler, N = 50) is {'accurate' if hw.accurate else 'INACCURATE'}: "
+    print(
+        f"  the homework's plan (Euler, N = 50) is {'accurate' if hw.accurate else 'INACCURATE'}: "
           f"re-simulated with CVODES it cuts {hw.path_violation:.2f} into the obstacle between "
           f"nodes and misses its final state by {hw.final_error:.3f}")
     print(f"accurate plan ({ACCURATE!r}): tf = {accurate.tf:.6f} s, cost = {accurate.cost:.6f}, "

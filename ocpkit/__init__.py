@@ -11,8 +11,8 @@ subpackage it lives in (imported on first use, so ``import ocpkit`` stays quick)
 >>> import ocpkit
 >>> ocpkit.OCP is __import__("ocpkit.ocp").ocp.OCP
 True
->>> sorted(ocpkit.__all__)[:6]
-['DimensionError', 'DirectCollocation', 'DoubleIntegrator', 'FixedTime', 'FreeTime', 'GainScheduledLQR']
+>>> sorted(ocpkit.__all__)[:4]
+['DimensionError', 'DirectCollocation', 'DoubleIntegrator', 'FixedTime']
 """
 
 from __future__ import annotations
@@ -38,11 +38,25 @@ __all__ = ["__version__", *_EXPORTS]
 
 if TYPE_CHECKING:  # what type checkers and IDEs see; at run time `__getattr__` imports
     from .controllers import LQR, GainScheduledLQR, Simulation, simulate
-    from .dynamics import (DoubleIntegrator, Model, PlanarQuadrotor, Rollout, Unicycle,
-                           WindField, rollout)
+    from .dynamics import (
+        DoubleIntegrator,
+        Model,
+        PlanarQuadrotor,
+        Rollout,
+        Unicycle,
+        WindField,
+        rollout,
+    )
     from .errors import DimensionError, OCPDefinitionError, OptionError, SolveError
-    from .ocp import (OCP, DirectCollocation, FixedTime, FreeTime, MultipleShooting,
-                      SingleShooting, Solution)
+    from .ocp import (
+        OCP,
+        DirectCollocation,
+        FixedTime,
+        FreeTime,
+        MultipleShooting,
+        SingleShooting,
+        Solution,
+    )
 
 
 def __getattr__(name: str) -> Any:

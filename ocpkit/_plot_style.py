@@ -1,11 +1,12 @@
 """Labels, legends and plane axes shared by ocpkit's figures: units of the models' names,
-legends placed outside the data area, equal axes for paths in the plane."""
+legends placed outside the data area, equal axes for paths in the plane.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from types import MappingProxyType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -39,13 +40,15 @@ def plane_axes(ax: "Axes | None", figsize: tuple[float, float]) -> tuple[Figure,
         from matplotlib.figure import Figure
 
         ax = Figure(figsize=figsize, layout="constrained").add_subplot()
-    return ax.figure, ax
+    # (an axes of a SubFigure gives that SubFigure, which is drawn and saved the same way)
+    return cast("Figure", ax.figure), ax
 
 
 def finish_plane(ax: "Axes", xy: tuple[str, str], title: str | None,
                  units: Mapping[str, str] | None = None) -> None:
     """Equal axes labelled by the state names `xy` with units, a light grid, the legend
-    outside the axes and the title."""
+    outside the axes and the title.
+    """
     ax.set_aspect("equal")
     ax.set_xlabel(axis_label(xy[0], units))
     ax.set_ylabel(axis_label(xy[1], units))

@@ -144,15 +144,17 @@ def check_seed(seed: int | None, name: str = "seed") -> int | None:
 
 def check_bounds_pair(lower: object, upper: object, name: str,
                       error: type[Exception] = OCPDefinitionError,
-                      words: tuple[str, str] = ("lower bound", "upper bound")) -> tuple[float, float]:
+                      words: tuple[str, str] = ("lower bound", "upper bound"),
+                      ) -> tuple[float, float]:
     """Return ``(lower, upper)`` as floats: numbers, not NaN, ``lower <= upper``, and not
-    both infinite on the same side (``(inf, inf)`` admits no value)."""
+    both infinite on the same side (``(inf, inf)`` admits no value).
+    """
     vals = []
     for v in (lower, upper):
         if isinstance(v, (str, bytes, bool, np.bool_)) or v is None:
             raise error(f"`{name}` bounds must be numbers, got {lower!r}, {upper!r}")
         try:
-            vals.append(float(v))
+            vals.append(float(v))  # type: ignore[arg-type]  # any object: errors below
         except (TypeError, ValueError):
             raise error(f"`{name}` bounds must be numbers, got {lower!r}, {upper!r}") from None
     lo, hi = vals
@@ -176,7 +178,9 @@ def call_user(fn: object, args: tuple, name: str, signature: str) -> object:
     Parameters
     ----------
     fn : callable
+        The user's function.
     args : tuple
+        What to call it with (CasADi symbols or views of them).
     name : str
         The argument `fn` was given as (``"ode"``, ``"running"``).
     signature : str
@@ -185,7 +189,8 @@ def call_user(fn: object, args: tuple, name: str, signature: str) -> object:
     import inspect
 
     if not callable(fn):
-        raise OCPDefinitionError(f"`{name}` must be a function {signature}, got {type(fn).__name__}")
+        raise OCPDefinitionError(
+            f"`{name}` must be a function {signature}, got {type(fn).__name__}")
     try:
         inspect.signature(fn).bind(*args)
     except TypeError:

@@ -80,7 +80,8 @@ def _transcription(method: str, N: int, integrator: str | None, degree: int, sch
     """The transcription the `solve` options name, from the transcription registry: each
     option the method takes (its registry defaults' keys) and that was given, the others
     left to the class (multiple shooting defaults to Euler, as the reference problems are
-    stated)."""
+    stated).
+    """
     from .ocp.transcriptions.registry import method_of
 
     entry = method_of(method)

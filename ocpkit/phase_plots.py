@@ -1,5 +1,6 @@
 """Figures of a `TrajectorySolution`: states and controls over physical time, with the phase
-boundaries marked."""
+boundaries marked.
+"""
 
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ def plot_trajectory(tsol: Any, states: Sequence[str] | None = None,
     Parameters
     ----------
     tsol : TrajectorySolution
+        The solution to draw.
     states : sequence of str, optional
         States to draw (default: the states every phase has).
     phase_names : sequence of str, optional
@@ -29,6 +31,7 @@ def plot_trajectory(tsol: Any, states: Sequence[str] | None = None,
     units : dict of str to str, optional
         Units of state and control names for the axis labels ("h": "m").
     title : str, optional
+        The figure's title.
 
     Returns
     -------

@@ -15,6 +15,7 @@ defined in package-private modules (`ocpkit._plot_plane`, `ocpkit._plot_mesh`) a
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -35,8 +36,8 @@ if TYPE_CHECKING:
 __all__ = ["plot_rollouts", "plot_rollout_paths", "plot_controls", "plot_plan_paths", "plot_mesh",
            "UNITS", "plot_quadrotor_paths"]
 
-_THIN = dict(lw=0.7, alpha=0.55, color="tab:blue")
-_BOLD = dict(lw=2.2, color="black")
+_THIN: Mapping[str, Any] = MappingProxyType(dict(lw=0.7, alpha=0.55, color="tab:blue"))
+_BOLD: Mapping[str, Any] = MappingProxyType(dict(lw=2.2, color="black"))
 
 def _axes_grid(n: int, ax: Any, width: float = 6.0, height: float = 2.0) -> tuple[Figure, list]:
     if ax is None:
@@ -76,6 +77,7 @@ def plot_rollouts(
     Parameters
     ----------
     rollout : Rollout
+        The ensemble to draw.
     names : sequence of str, optional
         States to draw (default: all).
     nominal : Rollout or array_like, shape (K+1, nx), optional
@@ -83,6 +85,7 @@ def plot_rollouts(
     ax : Axes or sequence of Axes, optional
         One axes per name to draw into.
     title : str, optional
+        The figure's title.
     units : mapping of str to str, optional
         Units by state name, for the axis labels (see `UNITS`).
 
@@ -123,12 +126,15 @@ def plot_rollout_paths(
     Parameters
     ----------
     rollout : Rollout
+        The ensemble to draw.
     x, y : str, optional
         State names of the horizontal and vertical axes.
     nominal : Rollout or array_like, shape (K+1, nx), optional
         Drawn bold.
     ax : Axes, optional
+        Axes to draw into (default: a new figure).
     title : str, optional
+        The axes' title.
     units : mapping of str to str, optional
         Units by state name, for the axis labels (see `UNITS`).
 
@@ -178,10 +184,13 @@ def plot_controls(
     u : array_like, shape (K, nu)
         Control values over each step.
     names : sequence of str, length nu
+        The controls' names, for the labels.
     bounds : mapping of str to (float, float), optional
         Bounds drawn as dashed lines (a model's ``control_bounds``).
     ax : Axes or sequence of Axes, optional
+        One axes per control to draw into (default: a new figure).
     title : str, optional
+        The figure's title.
     units : mapping of str to str, optional
         Units by control name, for the axis labels (see `UNITS`).
     label, bound_label : str, optional

@@ -1,5 +1,6 @@
 """A solver of one's own: a `Solver` object, used without registering it, through the public
-API; and every registered solver's object complete and true to what its solver does."""
+API; and every registered solver's object complete and true to what its solver does.
+"""
 
 from __future__ import annotations
 

@@ -60,7 +60,8 @@ class Heun(Transcription):
 
 def heun_step(x, u, h):
     """One Heun step of the unicycle ``(v cos th, v sin th, om)``, in numpy (independent of
-    the transcription's CasADi function)."""
+    the transcription's CasADi function).
+    """
     def f(z):
         return np.array([u[0] * np.cos(z[2]), u[0] * np.sin(z[2]), u[1]])
 

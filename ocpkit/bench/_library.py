@@ -17,10 +17,10 @@ import casadi as ca
 import numpy as np
 
 from ..dynamics import Model
-from .hypersensitive import HYPERSENSITIVE_SOURCE, hypersensitive_ocp, hypersensitive_optimum
 from ._models import brachistochrone_model
 from ._phase_problems import phase_problems
 from ._statement_problems import statement_problems
+from .hypersensitive import HYPERSENSITIVE_SOURCE, hypersensitive_ocp, hypersensitive_optimum
 from .problem import Problem, Reference
 from .reference import p1_guess, p1_ocp, p3_guess, p3_ocp
 
@@ -71,13 +71,15 @@ def _build_min_time() -> Any:
     return ocp
 
 
-def _line_state(t: float, tf: float, start: tuple[float, ...], end: tuple[float, ...]) -> list[float]:
+def _line_state(t: float, tf: float, start: tuple[float, ...],
+                end: tuple[float, ...]) -> list[float]:
     s = min(max(t / tf, 0.0), 1.0)
     return [a + s * (b - a) for a, b in zip(start, end)]
 
 
 def _guess_min_time(spec: Mapping[str, Any]) -> dict[str, Any]:
-    return {"tf": 3.0, "x": partial(_line_state, tf=3.0, start=(0.0, 0.3), end=(1.0, 0.3)), "u": [0.0]}
+    return {
+        "tf": 3.0, "x": partial(_line_state, tf=3.0, start=(0.0, 0.3), end=(1.0, 0.3)), "u": [0.0]}
 
 
 def _build_block_move() -> Any:
@@ -145,7 +147,8 @@ def _p1(alpha: float) -> Problem:
     j_c, tf_c = _P1_CONTINUOUS[alpha]
     return Problem(
         name=f"p1-alpha{alpha:g}",
-        description=f"unicycle to (5, 5) around an obstacle, free tf, J = int(alpha + v^2 + om^2), alpha = {alpha:g}",
+        description=(f"unicycle to (5, 5) around an obstacle, free tf, "
+                     f"J = int(alpha + v^2 + om^2), alpha = {alpha:g}"),
         build=partial(_build_p1, alpha),
         references=(
             Reference(j_r, _SPEC, tf=tf_r, transcription=EULER_N50, label="right/SE passage"),
@@ -166,13 +169,16 @@ def builtin_problems() -> list[Problem]:
         _p1(10.0),
         Problem(
             name="p3-plan",
-            description="planar quadrotor hover to hover around an obstacle, free tf, J = tf + int ||u - u_hover||^2",
+            description=("planar quadrotor hover to hover around an obstacle, free tf, "
+                         "J = tf + int ||u - u_hover||^2"),
             build=_build_p3,
             references=(
                 # The spec gives tf = 8.534734; at J = 11.1723330528 ocpkit finds tf = 8.5344903.
-                Reference(11.172333, "spec P3 (homework-problems.md)", tf=8.534734, transcription=EULER_N50),
+                Reference(11.172333, "spec P3 (homework-problems.md)", tf=8.534734,
+                          transcription=EULER_N50),
             ),
-            features=("free-time", "path-constraint", "control-bounds", "terminal-cost", "local-optima", "nonlinear"),
+            features=("free-time", "path-constraint", "control-bounds", "terminal-cost",
+                      "local-optima", "nonlinear"),
             guess=_guess_p3,
         ),
         Problem(
@@ -192,29 +198,37 @@ def builtin_problems() -> list[Problem]:
         ),
         Problem(
             name="bryson-denham",
-            description=f"double integrator x: 0 -> 0, v: 1 -> -1 in 1 s, x <= {limit:g}, J = int u^2 / 2",
+            description=(f"double integrator x: 0 -> 0, v: 1 -> -1 in 1 s, x <= {limit:g}, "
+                         "J = int u^2 / 2"),
             build=partial(_build_bryson_denham, limit),
             references=(
-                Reference(4.0 / (9.0 * limit), "analytic (Bryson & Ho 1975): J* = 4 / (9 l) for l <= 1/6", tf=1.0),
+                Reference(4.0 / (9.0 * limit),
+                          "analytic (Bryson & Ho 1975): J* = 4 / (9 l) for l <= 1/6", tf=1.0),
             ),
             features=("fixed-time", "state-bound", "boundary-arc", "linear", "quadratic-cost"),
         ),
         Problem(
             name="brachistochrone",
-            description="bead on a wire from (0, 10) to (10, 5) from rest in minimum time (dymos form)",
+            description=("bead on a wire from (0, 10) to (10, 5) from rest in minimum time "
+                         "(dymos form)"),
             build=_build_brachistochrone,
             references=(
-                Reference(1.8016031225, "dymos brachistochrone example, g = 9.80665", tf=1.8016031225),
+                Reference(1.8016031225, "dymos brachistochrone example, g = 9.80665",
+                          tf=1.8016031225),
             ),
             features=("free-time", "minimum-time", "free-final-state", "nonlinear"),
             guess=_guess_brachistochrone,
         ),
         Problem(
             name="hypersensitive",
-            description="x' = -x + u from 1.5 to 1 in 1000 s, J = int (x^2 + u^2) / 2: boundary layers at both ends",
+            description=("x' = -x + u from 1.5 to 1 in 1000 s, J = int (x^2 + u^2) / 2: "
+                         "boundary layers at both ends"),
             build=partial(hypersensitive_ocp, 1000.0),
-            references=(Reference(hypersensitive_optimum(1000.0), HYPERSENSITIVE_SOURCE, tf=1000.0),),
-            features=("fixed-time", "boundary-layer", "needs-refinement", "linear", "quadratic-cost"),
+            references=(
+                Reference(hypersensitive_optimum(1000.0), HYPERSENSITIVE_SOURCE, tf=1000.0),
+            ),
+            features=("fixed-time", "boundary-layer", "needs-refinement", "linear",
+                      "quadratic-cost"),
         ),
     ]
     library.extend(statement_problems())  # an integral constraint and a DAE (issue 12)

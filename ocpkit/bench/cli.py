@@ -18,8 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from ..ocp.solvers.registry import SOLVERS
-from .problems import Problem, problems
 from ..ocp.transcriptions.registry import transcriptions
+from .problems import Problem, problems
 from .specs import METHODS, grid, method_label
 from .study import Study
 
@@ -31,7 +31,8 @@ _DEFAULT_METHODS = ("ms-euler", "ms-rk4", "ss-rk4", "dc-radau3")
 
 def default_methods() -> list[str]:
     """The default method labels whose transcription this ocpkit has (all of them: the
-    transcription registry holds every method a label names)."""
+    transcription registry holds every method a label names).
+    """
     return [m for m in _DEFAULT_METHODS if m.split("-")[0] in METHODS]
 
 

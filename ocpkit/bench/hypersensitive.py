@@ -24,7 +24,8 @@ __all__ = ["hypersensitive_ocp", "hypersensitive_optimum", "hypersensitive_state
            "HYPERSENSITIVE_SOURCE"]
 
 HYPERSENSITIVE_SOURCE = ("analytic (Patterson, Hager & Rao 2015, the dymos hyper-sensitive "
-                         "example): J* = (A^2 (1+r) + c2^2 (1-r) e^2 - (1+r) c1^2 - (1-r) c2^2) / 2")
+                         "example): J* = (A^2 (1+r) + c2^2 (1-r) e^2 - (1+r) c1^2 "
+                         "- (1-r) c2^2) / 2")
 
 
 def hypersensitive_optimum(tf: float) -> float:
@@ -39,12 +40,14 @@ def hypersensitive_optimum(tf: float) -> float:
     A = (1.0 - 1.5 * e) / (1.0 - e * e)
     c2 = (1.5 - e) / (1.0 - e * e)
     c1 = A * e
-    return 0.5 * (A * A * (1 + r) + c2 * c2 * (1 - r) * e * e - (1 + r) * c1 * c1 - (1 - r) * c2 * c2)
+    return 0.5 * (
+        A * A * (1 + r) + c2 * c2 * (1 - r) * e * e - (1 + r) * c1 * c1 - (1 - r) * c2 * c2)
 
 
 def hypersensitive_state(t: Any, tf: float) -> np.ndarray:
     """The optimal state ``x*(t)`` for horizon `tf`, shape of `t`:
-    ``A exp(r (t - tf)) + c2 exp(-r t)`` (the stable form of ``c1 e^{rt} + c2 e^{-rt}``)."""
+    ``A exp(r (t - tf)) + c2 exp(-r t)`` (the stable form of ``c1 e^{rt} + c2 e^{-rt}``).
+    """
     r = math.sqrt(2.0)
     e = math.exp(-r * float(tf))
     A = (1.0 - 1.5 * e) / (1.0 - e * e)

@@ -14,7 +14,8 @@ import numpy as np
 from ..dynamics import PlanarQuadrotor, Unicycle
 from ..ocp import OCP, FreeTime
 
-__all__ = ["p1_ocp", "p1_guess", "p3_ocp", "p3_guess", "p3_line_guess", "P1_START", "P1_GOAL", "P1_OBSTACLE",
+__all__ = ["p1_ocp", "p1_guess", "p3_ocp", "p3_guess", "p3_line_guess", "P1_START", "P1_GOAL",
+           "P1_OBSTACLE",
            "P3_START", "P3_GOAL", "P3_OBSTACLE"]
 
 P1_START = (0.0, 0.0, np.pi / 2)
@@ -37,6 +38,7 @@ def p1_ocp(alpha: float = 1.0, *, horizon: Any = None, goal: Any = P1_GOAL) -> O
     Parameters
     ----------
     alpha : float
+        Weight of time in the running cost (the spec's 0.1, 1 and 10), a parameter of the OCP.
     horizon : float or FreeTime, optional
         Default ``FreeTime(guess=20.0)``, as the spec.
     goal : array_like, shape (3,), optional

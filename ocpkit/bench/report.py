@@ -78,7 +78,9 @@ def _fmt(value: Any, fmt: str) -> str:
 
 
 def _sorted(records: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
-    return sorted(records, key=lambda r: tuple(str(r.get(k)).zfill(8) if k == "N" else str(r.get(k)) for k in _SORT))
+    return sorted(records,
+                  key=lambda r: tuple(
+                      str(r.get(k)).zfill(8) if k == "N" else str(r.get(k)) for k in _SORT))
 
 
 def table_rows(records: Iterable[Mapping[str, Any]], times: bool = True) -> list[dict[str, str]]:
@@ -222,13 +224,14 @@ def plot_pareto(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
         _log_ticks(ax)
         ax.grid(True, which="major", alpha=0.3)
     if not groups:
-        axes[0].text(0.5, 0.5, "no successful case with a reference", ha="center", transform=axes[0].transAxes)
+        axes[0].text(0.5, 0.5, "no successful case with a reference", ha="center",
+                     transform=axes[0].transAxes)
     _legend(fig, markers, colours, sizes)
     return _save(fig, path)
 
 
 def plot_time_vs_N(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path:
-    """Median solve time against N on log-log axes: colour and marker per method, line style per solver."""
+    """Median solve time against N on log-log axes: colour, marker per method, line per solver."""
     from matplotlib import colormaps
 
     records = [r for r in records if r.get("success") and r.get("solve_time")]
@@ -243,13 +246,15 @@ def plot_time_vs_N(records: Iterable[Mapping[str, Any]], path: str | Path) -> Pa
     for ax, (problem, rows) in zip(axes, groups.items()):
         lines: dict[tuple[str, str], list[tuple[int, float]]] = defaultdict(list)
         for r in rows:
-            lines[(str(r["method"]), str(r["solver"]))].append((int(r["N"]), float(r["solve_time"])))
+            lines[(str(r["method"]), str(r["solver"]))].append(
+                (int(r["N"]), float(r["solve_time"])))
         for (method, solver), pts in sorted(lines.items()):
             pts.sort()
             ax.plot(*zip(*pts), marker=markers[method], color=method_colours[method],
                     ls=dashes[solver], lw=1)
         meshes = sorted({int(r["N"]) for r in rows})
-        ax.set(xscale="log", yscale="log", title=problem, xlabel="N (intervals)", ylabel="median solve time [s]")
+        ax.set(xscale="log", yscale="log", title=problem, xlabel="N (intervals)",
+               ylabel="median solve time [s]")
         _log_ticks(ax)
         ax.set_xticks(meshes, [str(n) for n in meshes])
         ax.xaxis.set_minor_formatter(NullFormatter())
@@ -258,7 +263,8 @@ def plot_time_vs_N(records: Iterable[Mapping[str, Any]], path: str | Path) -> Pa
         axes[0].text(0.5, 0.5, "no successful case", ha="center", transform=axes[0].transAxes)
     from matplotlib.lines import Line2D
 
-    handles = [Line2D([], [], marker=markers[m], color=c, label=m) for m, c in method_colours.items()]
+    handles = [
+        Line2D([], [], marker=markers[m], color=c, label=m) for m, c in method_colours.items()]
     handles += [Line2D([], [], ls=d, color="0.3", label=s) for s, d in dashes.items()]
     fig.legend(handles=handles, loc="outside right upper", fontsize="small")
     return _save(fig, path)
@@ -298,7 +304,8 @@ def plot_success(records: Iterable[Mapping[str, Any]], path: str | Path) -> Path
     names = list(rates)
     ax.bar(range(len(names)), [s / n for s, n in rates.values()], color="tab:blue")
     for i, (s, n) in enumerate(rates.values()):
-        ax.annotate(f"{s}/{n}", (i, s / n), ha="center", xytext=(0, 2), textcoords="offset points", fontsize=8)
+        ax.annotate(f"{s}/{n}", (i, s / n), ha="center", xytext=(0, 2),
+                    textcoords="offset points", fontsize=8)
     ax.set_xticks(range(len(names)), names, rotation=30, ha="right", fontsize=8)
     ax.set(ylim=(0, 1.1), ylabel="success rate", title="cases solved per method")
     return _save(fig, path)
@@ -329,9 +336,10 @@ def write_report(
     ok = sum(bool(r.get("success")) for r in records)
     lines = [
         "# ocpkit bench results", "", *([notes, ""] if notes else []),
-        f"{len(records)} cases, {ok} solved. Objective error: against the reference of the case's own "
-        "discretization where one is published ('discrete'), else against the continuous optimum "
-        "('continuous'). Times: median over repeats of the solver's own clock.", "",
+        f"{len(records)} cases, {ok} solved. Objective error: against the reference of the "
+        "case's own discretization where one is published ('discrete'), else against the "
+        "continuous optimum ('continuous'). Times: median over repeats of the solver's own "
+        "clock.", "",
         markdown_table(records), "## Success rate per method", "",
         "| method solver | solved |", "|---|---|",
     ]

@@ -95,7 +95,8 @@ def parse_method(label: str, methods: Mapping[str, Method] | None = None) -> dic
 def grid(methods: Iterable[str | Mapping[str, Any]], meshes: Iterable[int],
          registry: Mapping[str, Method] | None = None) -> list[dict[str, Any]]:
     """All normalized specs of `methods` (labels or spec dicts without N) times `meshes`
-    (`registry`: as `normalize_spec`'s `methods`)."""
+    (`registry`: as `normalize_spec`'s `methods`).
+    """
     meshes = [check_int(n, "N") for n in meshes]
     out: list[dict[str, Any]] = []
     for m in methods:

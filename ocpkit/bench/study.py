@@ -26,7 +26,8 @@ from .specs import method_label, normalize_spec
 from .store import ResultStore
 from .worker import RECORD_FIELDS, failure_record, run_case
 
-__all__ = ["Case", "Study", "Progress", "case_key", "grid_study", "run_case", "run_isolated_case", "RECORD_FIELDS"]
+__all__ = ["Case", "Study", "Progress", "case_key", "grid_study", "run_case", "run_isolated_case",
+           "RECORD_FIELDS"]
 
 #: Statuses of cases the harness (not the solver) failed; ``retry_failed`` re-runs them.
 HARNESS_FAILURES = ("timeout", "crashed", "error")
@@ -146,7 +147,7 @@ class Progress:
             return
         elapsed = time.perf_counter() - self.start
         left = elapsed / self.done * (self.total - self.done)
-        outcome = record.get("status")
+        outcome = str(record.get("status"))
         if record.get("success"):
             outcome += f" J={record['objective']:.6g} ({record['solve_time']:.3g} s)"
         elif record.get("reason"):
@@ -305,7 +306,8 @@ class Study:
         )
 
 
-def run_isolated_case(runner: Callable[[Case], dict[str, Any]], case: Case, timeout: float) -> dict[str, Any]:
+def run_isolated_case(runner: Callable[[Case], dict[str, Any]], case: Case,
+                      timeout: float) -> dict[str, Any]:
     """`runner(case)` in a fresh process; a timeout, crash or exception becomes a record.
 
     This is what executors run, so that a failed case is a result, not an error, to them
@@ -320,7 +322,8 @@ def run_isolated_case(runner: Callable[[Case], dict[str, Any]], case: Case, time
     except WorkerError as exc:
         return failure_record(case, "error", str(exc))
     if not isinstance(record, Mapping) or record.get("key") != case.key:
-        return failure_record(case, "error", f"runner returned {type(record).__name__}, not this case's record")
+        return failure_record(case, "error",
+                              f"runner returned {type(record).__name__}, not this case's record")
     return dict(record)
 
 

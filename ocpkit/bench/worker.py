@@ -29,7 +29,8 @@ __all__ = ["RECORD_FIELDS", "run_case", "failure_record", "peak_rss_mb"]
 
 RECORD_FIELDS = (
     # the case
-    "key", "problem", "method", "N", "final_N", "mesh_rounds", "transcription", "solver", "solver_options", "repeats",
+    "key", "problem", "method", "N", "final_N", "mesh_rounds", "transcription", "solver",
+    "solver_options", "repeats",
     # outcome
     "success", "status", "solver_status", "reason",
     # accuracy
@@ -62,7 +63,8 @@ def _versions() -> dict[str, str]:
 
     from .. import __version__
 
-    return {"python": platform.python_version(), "casadi": casadi.__version__, "ocpkit": __version__}
+    return {"python": platform.python_version(), "casadi": casadi.__version__,
+            "ocpkit": __version__}
 
 
 def _blank(case: Any) -> dict[str, Any]:
@@ -88,7 +90,7 @@ def _stats_dict(stats: Any) -> dict[str, Any]:
         return {}
     if isinstance(stats, Mapping):
         items = dict(stats)
-    elif is_dataclass(stats):
+    elif is_dataclass(stats) and not isinstance(stats, type):
         items = asdict(stats)
     else:
         items = {k: v for k, v in vars(stats).items() if not k.startswith("_")}
@@ -103,7 +105,8 @@ def _number(value: Any) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def _accuracy(problem: Any, spec: Mapping[str, Any], objective: float | None, tf: float | None) -> dict[str, Any]:
+def _accuracy(problem: Any, spec: Mapping[str, Any], objective: float | None,
+              tf: float | None) -> dict[str, Any]:
     ref = problem.reference_for(spec, objective)
     if ref is None:
         return {"reference_kind": "none"}
@@ -129,7 +132,8 @@ _DEFECT_KEYS = ("node_error", "resim_defect", "defect", "max_defect", "state_def
 
 def _resim_fields(value: Any) -> dict[str, Any]:
     if isinstance(value, Mapping):
-        return {str(k): v for k, v in value.items() if isinstance(v, (int, float, str, bool, type(None)))}
+        plain = (int, float, str, bool, type(None))
+        return {str(k): v for k, v in value.items() if isinstance(v, plain)}
     return _stats_dict(value) if value is not None and hasattr(value, "__dict__") else {}
 
 
@@ -158,10 +162,10 @@ def run_case(case: Any) -> dict[str, Any]:
     """Build and solve one case `case.repeats` times; return its record.
 
     The first solve's solution gives the accuracy fields, iterations and NLP sizes; the
-    solve time fields are over all repeats (one only when the first solve fails) (``stats.solve_time``, the solver's own clock;
-    ``wall_times`` include ocpkit's per-solve overhead). ``define_time`` is the time of
-    `Problem.build` (the OCP statement), ``build_time`` the transcription's
-    (``stats.build_time`` of the first solve).
+    solve time fields are over all repeats (one only when the first solve fails)
+    (``stats.solve_time``, the solver's own clock; ``wall_times`` include ocpkit's per-solve
+    overhead). ``define_time`` is the time of `Problem.build` (the OCP statement),
+    ``build_time`` the transcription's (``stats.build_time`` of the first solve).
     """
     t_start = time.perf_counter()
     record = _blank(case)
@@ -229,8 +233,9 @@ def _measure(case: Any, sols: list[Any], walls: list[float], record: dict[str, A
         record["mesh_rounds"] = len(history)
         record["build_time"] = float(sum(h["build_time"] for h in history))
     costs = [_number(s.cost) for s in sols]
-    if all(c is not None for c in costs):
-        record["objective_spread"] = max(costs) - min(costs)
+    numbers = [c for c in costs if c is not None]
+    if len(numbers) == len(costs):
+        record["objective_spread"] = max(numbers) - min(numbers)
     times = []
     for s, wall in zip(sols, walls):
         t = _number(_stats_dict(getattr(s, "stats", None)).get("solve_time"))

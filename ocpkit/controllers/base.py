@@ -7,14 +7,13 @@ control of shape (nu,), a stack of states of shape (R, nx) gives controls of sha
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from typing import Protocol, runtime_checkable
 
 import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-
-import math
-from collections.abc import Mapping
 
 from .._validation import as_matrix, as_vector, check_name
 from ..dynamics.model import Model
@@ -40,7 +39,8 @@ class Controller(Protocol):
        (R, nx) it raises `DimensionError`, and `rollout` refuses it for ``n_rollouts > 1``.
     """
 
-    def __call__(self, t: float, x: ArrayLike) -> NDArray[np.float64]: ...
+    def __call__(self, t: float, x: ArrayLike) -> NDArray[np.float64]:
+        """The control at time `t` for state `x`, shape (nu,) or (R, nu) (rules 1-3)."""
 
 
 def check_model(model: object) -> Model:
@@ -97,9 +97,13 @@ def solve_care(
     Parameters
     ----------
     A : ndarray, shape (nx, nx)
+        State matrix of ``xdot = A x + B u``.
     B : ndarray, shape (nx, nu)
+        Input matrix.
     Q : ndarray, shape (nx, nx)
+        State weight, symmetric positive semi-definite.
     R : ndarray, shape (nu, nu)
+        Control weight, symmetric positive definite.
 
     Returns
     -------
@@ -128,9 +132,13 @@ def solve_dare(
     Parameters
     ----------
     Ad : ndarray, shape (nx, nx)
+        State matrix of ``x_{k+1} = Ad x_k + Bd u_k``.
     Bd : ndarray, shape (nx, nu)
+        Input matrix.
     Q : ndarray, shape (nx, nx)
+        State weight, symmetric positive semi-definite.
     R : ndarray, shape (nu, nu)
+        Control weight, symmetric positive definite.
 
     Returns
     -------
@@ -152,7 +160,8 @@ def solve_dare(
 def _stabilizing_gain(solve, args: tuple, what: str, stable) -> tuple:
     """``K, S, E`` from python-control's `solve` (``lqr`` or ``dlqr``) on `args`, or
     `SolveError` naming `what` when it fails, returns non-finite numbers, or its closed
-    loop is not `stable` (a predicate on the eigenvalues ``E``)."""
+    loop is not `stable` (a predicate on the eigenvalues ``E``).
+    """
     try:
         K, S, E = solve(*args)
     except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
@@ -180,7 +189,8 @@ def as_states(x: ArrayLike, nx: int) -> tuple[NDArray[np.float64], bool]:
     else:
         raise DimensionError(f"`x` must have shape ({nx},) or (R, {nx}), got shape {X.shape}")
     if not np.isfinite(X).all():
-        raise DimensionError(f"`x` must be finite, got {X[~np.isfinite(X).all(axis=1)][0].tolist()}")
+        raise DimensionError(
+            f"`x` must be finite, got {X[~np.isfinite(X).all(axis=1)][0].tolist()}")
     return X, single
 
 

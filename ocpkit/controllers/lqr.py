@@ -10,13 +10,19 @@ from collections.abc import Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-
 from scipy.linalg import expm
 
 from .._validation import as_vector, check_bool, check_positive
 from ..dynamics.model import Model
-from .base import (as_states, check_model, check_params, check_time, check_weights, solve_care,
-                   solve_dare)
+from .base import (
+    as_states,
+    check_model,
+    check_params,
+    check_time,
+    check_weights,
+    solve_care,
+    solve_dare,
+)
 
 __all__ = ["LQR", "zoh_discretize"]
 
@@ -113,6 +119,7 @@ class LQR:
         self.A, self.B = model.linearize(self.x_ref, self.u_ref, p=check_params(params, model))
         self.Ad = self.Bd = None
         if self.discrete:
+            assert self.dt is not None  # required with `discrete=True`, checked above
             self.Ad, self.Bd = zoh_discretize(self.A, self.B, self.dt)
             self.K, self.S, self.E = solve_dare(self.Ad, self.Bd, self.Q, self.R)
         else:
@@ -126,6 +133,7 @@ class LQR:
         t : float
             Time (unused: the law is time-invariant).
         x : array_like, shape (nx,) or (R, nx)
+            One state, or a stack of R states.
 
         Returns
         -------
@@ -144,6 +152,7 @@ class LQR:
         Parameters
         ----------
         x : array_like, shape (nx,) or (R, nx)
+            One state, or a stack of R states.
 
         Returns
         -------
@@ -169,8 +178,11 @@ def zoh_discretize(A: NDArray[np.float64], B: NDArray[np.float64],
     Parameters
     ----------
     A : ndarray, shape (nx, nx)
+        State matrix of ``xdot = A x + B u``.
     B : ndarray, shape (nx, nu)
+        Input matrix.
     dt : float
+        Sampling time, > 0.
 
     Returns
     -------

@@ -95,7 +95,8 @@ def warm_solver(nlp: NLP, max_iter: int | None, max_time: float | None) -> ca.Fu
     """A second instance of `nlp`'s solver for warm re-plans: the solver's warm-start and
     re-plan settings (`Solver.replan_options`) under the user's options, the
     budget over them (`Solver.iteration_option`, `Solver.time_option`), with the first
-    instance's derivative functions where the solver takes them (`Solver.warm_derivatives`)."""
+    instance's derivative functions where the solver takes them (`Solver.warm_derivatives`).
+    """
     spec = nlp.preset
     plugin = spec.plugin
     warm = {plugin: spec.replan_options(nlp.options)}
@@ -107,7 +108,8 @@ def warm_solver(nlp: NLP, max_iter: int | None, max_time: float | None) -> ca.Fu
 
 def finite_result(res: dict) -> bool:
     """Whether a solver result's iterate, cost and constraints are finite, fatrop's NaN-safe
-    cost sentinel (`ocpkit.ocp.solvers.sanitize`) counting as NaN."""
+    cost sentinel (`ocpkit.ocp.solvers.sanitize`) counting as NaN.
+    """
     return all(all_finite(res[k]) for k in ("x", "f", "g"))
 
 

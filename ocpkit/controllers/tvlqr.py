@@ -20,10 +20,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
+from .._casadi.fastcall import BufferedCall
 from .._validation import as_matrix, check_bool, check_int, check_positive
 from ..dynamics.model import Model
 from ..errors import SolveError
-from .._casadi.fastcall import BufferedCall
 from .base import as_states, check_model, check_params, check_time, check_weights
 from .scheduled import _plan_arrays
 
@@ -109,7 +109,8 @@ class TVLQR:
         # The model's AD Jacobians called through a buffer: a backward integration evaluates
         # them thousands of times (0.27 ms a call through `Model.linearize`'s checks).
         pv, dv = model._pd(check_params(params, model), None)
-        self._pd = (np.asarray(pv, dtype=float).reshape(-1), np.asarray(dv, dtype=float).reshape(-1))
+        self._pd = (np.asarray(pv, dtype=float).reshape(-1),
+                    np.asarray(dv, dtype=float).reshape(-1))
         syms = [ca.SX.sym(n, model._jac.sparsity_in(i)) for i, n in enumerate("xupd")]
         dense = ca.Function("tvlqr_jac", syms, [ca.densify(e) for e in model._jac(*syms)],
                             list("xupd"), ["A", "B"])
@@ -186,7 +187,9 @@ class TVLQR:
         Parameters
         ----------
         t : float
+            Time [s] along the plan.
         x : array_like, shape (nx,) or (R, nx)
+            One state, or a stack of R states.
 
         Returns
         -------

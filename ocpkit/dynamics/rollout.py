@@ -16,7 +16,6 @@ then state. This is the order of the homework's per-rollout loop
 from __future__ import annotations
 
 import warnings
-
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Union
@@ -252,6 +251,7 @@ def rollout(
     Parameters
     ----------
     model : Model
+        The system to simulate.
     x0 : array_like, shape (nx,) or (n_rollouts, nx)
         Initial state, shared by all rollouts or one per rollout.
     controls : array_like, shape (K, nu) or (n_rollouts, K, nu); or callable
@@ -270,6 +270,7 @@ def rollout(
     noise : array_like, shape (n_rollouts, K, nx), optional
         The additive state noise itself (instead of `noise_std`).
     method : {"euler", "rk4"}
+        The integrator of each step.
     substeps : int, optional
         Integrator substeps per step.
     seed : int, optional
@@ -280,6 +281,8 @@ def rollout(
     disturbance : None, array_like, callable or object with ``as_disturbance(model)``
         See `ocpkit.dynamics.disturbance`.
     disturbance_mode : {"dynamics", "after_step"}
+        Where the disturbance enters: the model's disturbance inputs during each step, or
+        added to `disturbance_states` after it (see `ocpkit.dynamics.disturbance`).
     disturbance_states : sequence of str, optional
         States the disturbance is added to in ``"after_step"`` mode.
     clip : bool, optional
@@ -335,18 +338,21 @@ def rollout(
     W = _noise(model, R, K, noise_std, noise, seed, rng)
     dist = step_disturbance(disturbance, model, K, disturbance_mode, disturbance_states)
     check_bool(clip, "clip")
-    lo, hi = model.control_bounds_arrays() if clip else (None, None)
     step = batch_function(model.step_function(method, substeps), [True, True, False, False, True])
 
-    t = dt * np.arange(K + 1)
+    t = np.arange(K + 1, dtype=float) * dt
     # Internally point-minor, (step, entry, rollout): each step reads and writes contiguous
     # rows of length R, the layout the batch step function works in.
     xs = np.empty((K + 1, model.nx, R))
     us = np.empty((K, model.nu, R))
     xs[0] = X0.T
-    table_t = None if table is None else table.transpose(1, 2, 0)
+    # the open-loop controls (K, nu, R), or None when `policy` computes them
+    table_t: Any = None if table is None else table.transpose(1, 2, 0)
     zero_d = np.zeros((model.nd, R))
-    lo_c, hi_c = (lo[:, None], hi[:, None]) if clip else (None, None)
+    lo_c = hi_c = None
+    if clip:
+        lo, hi = model.control_bounds_arrays()
+        lo_c, hi_c = lo[:, None], hi[:, None]
     X = xs[0]
     for k in range(K):
         U = table_t[k] if policy is None else policy(t[k], X.T).T

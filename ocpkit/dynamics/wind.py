@@ -111,7 +111,8 @@ class WindField:
         for name, w in (("wx", wx), ("wy", wy)):
             arr = _numeric(w, name)
             if arr.shape != shape:
-                hint = " (transpose it: arrays are indexed [x, y])" if arr.shape == shape[::-1] else ""
+                transposed = arr.shape == shape[::-1]
+                hint = " (transpose it: arrays are indexed [x, y])" if transposed else ""
                 raise DimensionError(
                     f"`{name}` must have shape (len(xs), len(ys)) = {shape}, got {arr.shape}{hint}"
                 )
@@ -136,6 +137,7 @@ class WindField:
         Parameters
         ----------
         px, py : array_like, broadcastable to a common shape S
+            Coordinates of the points.
 
         Returns
         -------
@@ -221,6 +223,7 @@ class WindField:
         xs, ys : array_like
             Grid axes.
         length_scale, variance : float, optional
+            Of the squared-exponential kernel above.
         seed : int, optional
             Seed of a fresh ``numpy.random.default_rng``.
         rng : numpy.random.Generator or numpy.random.RandomState, optional

@@ -32,7 +32,8 @@ def test_small_run_prints_a_table_and_resumes(tmp_path, capsys):
     result = json.loads(out.out)
     assert code == 0 and result["cases"] == 2 and result["solved"] == 2
     # RK4 is exact for the double integrator: J_N = 12 N^2 / (N^2 - 1) with piecewise-constant u
-    assert [r["objective"] for r in result["records"]] == pytest.approx([1200 / 99, 4800 / 399], rel=1e-8)
+    assert [r["objective"] for r in result["records"]] == pytest.approx(
+        [1200 / 99, 4800 / 399], rel=1e-8)
     assert (tmp_path / "results.md").exists() and (tmp_path / "results.jsonl").exists()
     code, out = _run(argv + ["--quiet"], capsys)
     assert code == 0 and "2/2 cases solved" in out.out and "| block-move | ms-rk4 | 10 |" in out.out
@@ -58,9 +59,11 @@ def test_bad_arguments_exit_2_naming_the_argument(argv, match, capsys, tmp_path)
 def test_user_problem_by_module_path_runs_isolated(tmp_path, capsys):
     # _bench_helpers.CRASHING's model calls os._exit: the case is recorded, the study goes
     # on; every case (this one) failed, so the command exits 1
-    code, out = _run(["--problem", "_bench_helpers:CRASHING", "--method", "ms-rk4", "--N", "4", "--repeats", "1",
+    code, out = _run(["--problem", "_bench_helpers:CRASHING", "--method", "ms-rk4", "--N", "4",
+                      "--repeats", "1",
                       "--out", str(tmp_path), "--no-figures", "--json"], capsys)
     result = json.loads(out.out)
     assert code == 1 and result["cases"] == 1 and result["solved"] == 0
-    assert result["records"][0]["status"] == "crashed" and "exit code 13" in result["records"][0]["reason"]
+    record = result["records"][0]
+    assert record["status"] == "crashed" and "exit code 13" in record["reason"]
     assert "crashed: worker process died" in (tmp_path / "results.md").read_text()

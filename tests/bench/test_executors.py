@@ -5,11 +5,19 @@ import time
 
 import pytest
 
-from ocpkit.bench import CaseTimeout, LocalExecutor, WorkerCrashed, WorkerError, make_executor, run_isolated
+from ocpkit.bench import (
+    CaseTimeout,
+    LocalExecutor,
+    WorkerCrashed,
+    WorkerError,
+    make_executor,
+    run_isolated,
+)
 
 
 def _double_with_env(a):
-    return 2 * a, os.getpid(), os.environ.get("OPENBLAS_NUM_THREADS"), os.environ.get("OCPKIT_TEST_VAR")
+    env = os.environ
+    return 2 * a, os.getpid(), env.get("OPENBLAS_NUM_THREADS"), env.get("OCPKIT_TEST_VAR")
 
 
 def _crash():
@@ -56,7 +64,8 @@ def test_bad_timeout():
 
 def test_local_executor_survives_crashes_and_runs_jobs_at_once():
     with LocalExecutor(jobs=2) as ex:
-        futures = [ex.submit(run_isolated, _crash)] + [ex.submit(run_isolated, _double_with_env, (i,)) for i in range(3)]
+        futures = [ex.submit(run_isolated, _crash)] + [
+            ex.submit(run_isolated, _double_with_env, (i,)) for i in range(3)]
         done = list(ex.as_completed(futures))
     assert len(done) == 4
     assert isinstance(futures[0].exception(), WorkerCrashed)

@@ -1,5 +1,6 @@
 """Studies end to end: recorded fields against independent computations, resume after a
-kill, crashing and hanging cases, and the same table on a Dask cluster."""
+kill, crashing and hanging cases, and the same table on a Dask cluster.
+"""
 
 import io
 import json
@@ -12,10 +13,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from _bench_helpers import CRASHING, HANGING
+
 from ocpkit import ocp as ocp_module
-from ocpkit.bench import ResultStore, Study, case_key, grid_study, make_transcription, problems, table_rows
+from ocpkit.bench import (
+    ResultStore,
+    Study,
+    case_key,
+    grid_study,
+    make_transcription,
+    problems,
+    table_rows,
+)
 from ocpkit.bench.study import RECORD_FIELDS
 
 HELPERS = str(Path(__file__).parent)
@@ -58,27 +67,32 @@ def test_small_study_records_every_field_right(small):
     for case, r in zip(study.cases(), records):
         assert set(r) == set(RECORD_FIELDS)
         assert r["key"] == case.key == case_key(case.identity())
-        assert (r["problem"], r["method"], r["N"], r["repeats"]) == (case.problem.name, case.method, case.spec["N"], REPEATS)
+        assert (r["problem"], r["method"], r["N"], r["repeats"]) == (
+            case.problem.name, case.method, case.spec["N"], REPEATS)
         assert r["success"] and r["status"] == "ok" and r["reason"] is None, r
         # objective against theory: the discrete optimum where it is known, else the continuous one
         N, method = r["N"], r["method"]
         if r["problem"] == "block-move":
-            discrete = _block_move_discrete_optimum(N, "ms-euler" if method == "ms-euler" else "ms-rk4")
+            scheme = "ms-euler" if method == "ms-euler" else "ms-rk4"
+            discrete = _block_move_discrete_optimum(N, scheme)
             if method.startswith("ms"):
                 assert r["objective"] == pytest.approx(discrete, rel=1e-7)
-            else:  # collocation: 12 with polynomial controls, the RK4 value with piecewise-constant ones
+            else:  # collocation: 12 with polynomial controls, RK4's with piecewise-constant ones
                 assert min(abs(r["objective"] - v) for v in (12.0, discrete)) < 1e-6
             assert r["tf"] == 1.0 and r["reference_objective"] == 12.0
         else:  # bang-bang with the switch on a node: tf = 2 exactly for even N
             assert r["objective"] == pytest.approx(2.0, rel=1e-6)
             assert r["tf"] == pytest.approx(2.0, rel=1e-6)
         assert r["reference_kind"] == "continuous"
-        assert r["objective_error"] == pytest.approx(abs(r["objective"] - r["reference_objective"]), abs=1e-15)
-        assert r["objective_rel_error"] == pytest.approx(r["objective_error"] / r["reference_objective"])
+        assert r["objective_error"] == pytest.approx(
+            abs(r["objective"] - r["reference_objective"]), abs=1e-15)
+        assert r["objective_rel_error"] == pytest.approx(
+            r["objective_error"] / r["reference_objective"])
         assert r["tf_error"] == pytest.approx(abs(r["tf"] - r["reference_tf"]), abs=1e-15)
         # sizes against the NLP, solved here in this process
         problem = lib[r["problem"]]
-        sol = problem.build().solve(make_transcription(r["transcription"]), guess=problem.initial_guess(r["transcription"]))
+        sol = problem.build().solve(make_transcription(r["transcription"]),
+                                    guess=problem.initial_guess(r["transcription"]))
         free_tf = r["problem"] == "di-min-time"
         if method.startswith("ms"):
             assert r["n_variables"] == (N + 1) * 2 + N * 1 + free_tf
@@ -100,7 +114,8 @@ def test_small_study_records_every_field_right(small):
         if hasattr(sol, "resimulate"):
             sol.resimulate()
             assert r["resim"] == sol.stats.resim
-            assert r["resim_defect"] == pytest.approx(sol.stats.resim["node_error"], rel=1e-6, abs=1e-12)
+            assert r["resim_defect"] == pytest.approx(
+                sol.stats.resim["node_error"], rel=1e-6, abs=1e-12)
             if method.startswith("ms-rk4"):  # RK4 is exact for the double integrator
                 assert r["resim_defect"] < 1e-7
             elif method == "ms-euler":  # Euler drops h^2/2 u per step: an O(h) error
@@ -123,7 +138,8 @@ import sys
 sys.path[:0] = [{helpers!r}]
 from _bench_helpers import slow_runner
 from ocpkit.bench import grid_study
-grid_study({problems!r}, {methods!r}, {meshes!r}, repeats={repeats}, timeout=60).run({out!r}, jobs=1, runner=slow_runner, progress=None)
+study = grid_study({problems!r}, {methods!r}, {meshes!r}, repeats={repeats}, timeout=60)
+study.run({out!r}, jobs=1, runner=slow_runner, progress=None)
 """
 
 
@@ -134,7 +150,8 @@ def test_killed_study_resumes_with_only_the_missing_cases(tmp_path):
                               repeats=REPEATS, out=str(out))
     proc = subprocess.Popen([sys.executable, "-c", script])
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and (not path.exists() or len(path.read_text().splitlines()) < 3):
+    while time.monotonic() < deadline and (not path.exists()
+                                           or len(path.read_text().splitlines()) < 3):
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
@@ -145,21 +162,25 @@ def test_killed_study_resumes_with_only_the_missing_cases(tmp_path):
     lines = path.read_text().splitlines()
     assert lines[: len(before)] == before  # finished cases untouched
     assert len(lines) == 12  # each case once: only the missing ones ran
-    assert sorted(json.loads(x)["key"] for x in lines) == sorted(c.key for c in _small_study().cases())
+    assert sorted(json.loads(x)["key"] for x in lines) == sorted(
+        c.key for c in _small_study().cases())
     assert f"{len(before)} case(s) already in the result file" in stream.getvalue()
     assert stream.getvalue().count("[bench] ") == 1 + 12 - len(before)
     assert all(r["success"] for r in records)
 
 
 def test_crash_timeout_and_unsupported_cases_are_failures_with_reasons(tmp_path):
-    specs = [{"method": "ms", "integrator": "rk4", "N": 10}, {"method": "ms", "integrator": "nope", "N": 10}]
+    specs = [{"method": "ms", "integrator": "rk4", "N": 10},
+             {"method": "ms", "integrator": "nope", "N": 10}]
     study = Study(["block-move", CRASHING, HANGING], specs, repeats=1, timeout=4.0)
     t0 = time.perf_counter()
-    records = {(r["problem"], r["transcription"]["integrator"]): r for r in study.run(tmp_path, jobs=2, progress=None)}
+    records = {(r["problem"], r["transcription"]["integrator"]): r for r in study.run(
+        tmp_path, jobs=2, progress=None)}
     assert time.perf_counter() - t0 < 30
     assert len(records) == 6
     assert records[("block-move", "rk4")]["success"]
-    assert records[("block-move", "rk4")]["objective"] == pytest.approx(_block_move_discrete_optimum(10, "ms-rk4"))
+    assert records[("block-move", "rk4")]["objective"] == pytest.approx(
+        _block_move_discrete_optimum(10, "ms-rk4"))
     bad = records[("block-move", "nope")]
     assert (bad["success"], bad["status"]) == (False, "error") and "nope" in bad["reason"]
     for integrator in ("rk4", "nope"):
@@ -169,7 +190,8 @@ def test_crash_timeout_and_unsupported_cases_are_failures_with_reasons(tmp_path)
         hang = records[("hanging", integrator)]
         assert (hang["success"], hang["status"]) == (False, "timeout")
         assert "time limit of 4 s" in hang["reason"]
-    assert {c.problem.name for c in study.pending(ResultStore(tmp_path), retry_failed=True)} == {"crashing", "hanging", "block-move"}
+    assert {c.problem.name for c in study.pending(ResultStore(tmp_path), retry_failed=True)} == {
+        "crashing", "hanging", "block-move"}
     assert len(study.pending(ResultStore(tmp_path), retry_failed=True)) == 5
     assert study.pending(ResultStore(tmp_path)) == []
 
@@ -190,10 +212,12 @@ def test_study_argument_errors():
 def test_dask_local_cluster_gives_the_same_table(small, tmp_path):
     distributed = pytest.importorskip("distributed")
     study, records, _, _ = small
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
         with distributed.Client(cluster) as client:
             on_dask = study.run(tmp_path, scheduler=client, progress=None)
-            crashed = Study([CRASHING], [{"method": "ms", "N": 4}], repeats=1).run(tmp_path / "c", scheduler=client, progress=None)
+            crashed = Study([CRASHING], [{"method": "ms", "N": 4}], repeats=1).run(
+                tmp_path / "c", scheduler=client, progress=None)
     assert table_rows(on_dask, times=False) == table_rows(records, times=False)
     assert [r["key"] for r in on_dask] == [r["key"] for r in records]
     assert crashed[0]["status"] == "crashed" and "exit code 13" in crashed[0]["reason"]

@@ -3,9 +3,8 @@
 import numpy as np
 import pytest
 
-from ocpkit.ocp import FreeTime, MultipleShooting, Solution
-
 from ocpkit.bench.reference import p1_guess
+from ocpkit.ocp import FreeTime, MultipleShooting, Solution
 
 from .conftest import GOAL, START, build_p1
 
@@ -162,7 +161,8 @@ def test_save_load_round_trip(p1, tmp_path):
     back = Solution.load(path)
     for name in ("t", "x", "u"):
         np.testing.assert_array_equal(getattr(back, name), getattr(sol, name))
-    assert (back.tf, back.cost, back.success, back.status) == (sol.tf, sol.cost, sol.success, sol.status)
+    assert (back.tf, back.cost, back.success, back.status) == (
+        sol.tf, sol.cost, sol.success, sol.status)
     assert back.stats == sol.stats
     assert back.state_names == sol.state_names
     # A loaded solution still warm-starts the same problem.
@@ -174,7 +174,8 @@ def test_guess_from_another_mesh_and_functions(p1):
     coarse = p1.solve(MultipleShooting(N=25))
     fine = p1.solve(MultipleShooting(N=100), guess=coarse)
     assert fine.success
-    f = p1.solve(MultipleShooting(N=50), guess={"tf": 12.0, "x": lambda t: [0.4 * t, 0.4 * t, 1.57]})
+    f = p1.solve(MultipleShooting(N=50),
+                 guess={"tf": 12.0, "x": lambda t: [0.4 * t, 0.4 * t, 1.57]})
     assert f.success and f.tf == pytest.approx(14.652, rel=1e-3)
     c = p1.solve(MultipleShooting(N=50), guess={"u": [0.3, 0.0]})
     assert c.success

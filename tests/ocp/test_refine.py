@@ -1,5 +1,6 @@
 """Mesh refinement: reaching a tolerance on problems with known optima, stopping when it is
-met, failing as data, warm starts between rounds."""
+met, failing as data, warm starts between rounds.
+"""
 
 import copy
 
@@ -45,7 +46,8 @@ def _brachistochrone():
     # the controls' (J* = tanh 1).
     ("lq", MultipleShooting(N=4, integrator="rk4"), 1e-5, 2e-5),
 ], ids=lambda v: v if isinstance(v, str) else repr(v))
-def test_refinement_reaches_the_tolerance_on_problems_with_known_optima(case, transcription, tol, cost_tol):
+def test_refinement_reaches_the_tolerance_on_problems_with_known_optima(
+    case, transcription, tol, cost_tol):
     guess = None
     if case == "hypersensitive":
         ocp, optimum = hypersensitive_ocp(10.0), hypersensitive_optimum(10.0)
@@ -121,7 +123,8 @@ def test_warm_started_rounds_take_fewer_iterations_than_cold_starts():
     nhs.initial_state([1.5])
     nhs.final_state([1.0])
     nhs.minimize(running=lambda x, u: 0.5 * (x["x"] ** 2 + u["u"] ** 2))
-    for ocp, first, tol in [(nhs, DirectCollocation(N=10), 1e-6), (p1_ocp(1.0), DirectCollocation(N=20), 1e-5)]:
+    for ocp, first, tol in [(nhs, DirectCollocation(N=10), 1e-6),
+                            (p1_ocp(1.0), DirectCollocation(N=20), 1e-5)]:
         sol = ocp.solve(first, refine=tol)
         assert sol.success
         history = sol.stats.mesh_history

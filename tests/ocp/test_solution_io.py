@@ -1,5 +1,6 @@
 """`Solution.save` / `Solution.load`: the suffix, clear errors for files it did not write,
-and loaded solutions that re-simulate (built-in models) or say why not (a user's model)."""
+and loaded solutions that re-simulate (built-in models) or say why not (a user's model).
+"""
 
 import casadi as ca
 import numpy as np
@@ -45,7 +46,8 @@ def test_load_errors_name_the_argument(tmp_path):
         Solution.load(text)
     other = tmp_path / "other.npz"
     np.savez(other, t=np.arange(3.0))
-    with pytest.raises(ValueError, match=r"without 'meta', 'x', 'u': not written by Solution\.save"):
+    with pytest.raises(ValueError,
+                       match=r"without 'meta', 'x', 'u': not written by Solution\.save"):
         Solution.load(other)
     single = tmp_path / "one.npy"
     np.save(single, np.arange(3.0))
@@ -66,10 +68,10 @@ def test_loaded_p1_resimulates_as_the_original(p1_sol, tmp_path):
 
 def test_load_solution_without_the_types_reads_them_from_the_class(p1_sol, tmp_path):
     """`load_solution(Solution, path)` (no types passed) reads the same as `Solution.load`."""
-    from ocpkit.ocp.solution.solution import SolveStats, Violation
-    from ocpkit.ocp.solution.io import load_solution
-
     import dataclasses
+
+    from ocpkit.ocp.solution.io import load_solution
+    from ocpkit.ocp.solution.solution import SolveStats, Violation
 
     named = [Violation("dynamics gap at node 3", 0.25), Violation("bound of v", 1e-3)]
     sol = dataclasses.replace(p1_sol, violations=named)
@@ -123,7 +125,8 @@ def test_loaded_user_model_says_to_set_it(tmp_path):
     sol = ocp.solve(MultipleShooting(N=10, integrator="rk4"))
     back = Solution.load(sol.save(tmp_path / "cart"))
     assert back.model is None
-    with pytest.raises(OCPDefinitionError, match=r"its model 'cart' is a user Model.*set `sol.model`"):
+    with pytest.raises(OCPDefinitionError,
+                       match=r"its model 'cart' is a user Model.*set `sol.model`"):
         back.resimulate()
     back.model = cart
     assert back.resimulate("cvodes").node_error < 1e-8  # RK4 on a linear ode, fine controls

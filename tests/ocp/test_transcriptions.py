@@ -4,11 +4,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from ocpkit.bench.reference import p3_line_guess
 from ocpkit.dynamics import Model
 from ocpkit.errors import OCPDefinitionError, OptionError
 from ocpkit.ocp import OCP, DirectCollocation, FreeTime, MultipleShooting, SingleShooting
-
-from ocpkit.bench.reference import p3_line_guess
 
 from .conftest import build_p1, build_p3
 
@@ -105,7 +104,8 @@ def test_unsupported_combinations_raise_clear_errors(transcription, solver, exce
 @pytest.fixture(scope="module")
 def p3_two_stage():
     """P3's spec optimum: a guess from collocation with the obstacle enforced between nodes
-    (from the spec's straight-line guess), then Euler multiple shooting, N = 50."""
+    (from the spec's straight-line guess), then Euler multiple shooting, N = 50.
+    """
     ocp = build_p3()
     dense = ocp.solve(DirectCollocation(N=50, path_at_collocation=True), guess=p3_line_guess())
     sol = ocp.solve(MultipleShooting(N=50), guess=dense)
@@ -137,7 +137,8 @@ P3_COMBOS = [
 
 
 @pytest.mark.parametrize("transcription, solver", P3_COMBOS, ids=repr)
-def test_p3_every_combination_from_the_plan_reaches_its_optimum(transcription, solver, p3_two_stage):
+def test_p3_every_combination_from_the_plan_reaches_its_optimum(
+    transcription, solver, p3_two_stage):
     sol = build_p3().solve(transcription, solver=solver, guess=p3_two_stage)
     assert sol.success, sol.message
     assert sol.tf == pytest.approx(p3_two_stage.tf, rel=5e-3)
@@ -252,7 +253,8 @@ def _order(errors, Ns):
 def test_objective_error_shrinks_at_the_promised_order(make, expected):
     Ns = [8, 16, 32]
     ocp = lq_ocp()
-    errors = [abs(ocp.solve(make(N), solver_options={"tol": 1e-12}).cost - np.tanh(1.0)) for N in Ns]
+    errors = [
+        abs(ocp.solve(make(N), solver_options={"tol": 1e-12}).cost - np.tanh(1.0)) for N in Ns]
     assert _order(errors, Ns) == pytest.approx(expected, abs=0.3)
 
 

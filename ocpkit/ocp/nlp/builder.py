@@ -22,10 +22,10 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .built import NLP
 from ..solvers.base import Solver
 from ..solvers.quiet import build_nlpsol
 from ..solvers.scaling import solver_problem
+from .built import NLP
 
 __all__ = ["NLPBuilder", "NLP", "VarBlock", "ConBlock"]
 
@@ -127,7 +127,8 @@ class NLPBuilder:
         nx: int, nu: int, jit: bool = False,
     ) -> "NLP":
         """Order everything by stage, build the ``nlpsol`` of `solver` (a `Solver`: its
-        plugin, equality flags, NaN-safe and scaled cost) and the index maps."""
+        plugin, equality flags, NaN-safe and scaled cost) and the index maps.
+        """
         spec = solver
         order = sorted(range(len(self.vars)), key=lambda i: (self.vars[i].stage, self.vars[i].prio, i))
         blocks = [self.vars[i] for i in order]

@@ -18,12 +18,12 @@ import casadi as ca
 import numpy as np
 
 from ...errors import OCPDefinitionError
-from .junctions import junction_rows
 from ..nlp.builder import NLP
-from .build import PhaseBuild, build_phase
 from ..solvers.quiet import build_nlpsol
-from ..solvers.scaling import solver_problem
 from ..solvers.registry import resolve_options, solver_preset
+from ..solvers.scaling import solver_problem
+from .build import PhaseBuild, build_phase
+from .junctions import junction_rows
 
 __all__ = ["BuiltTrajectory", "assemble"]
 
@@ -135,14 +135,17 @@ def assemble(traj, transcriptions, solver, solver_options) -> BuiltTrajectory:
                 Pi = builds[lk.i]
                 xf = Pi.X[:, Pi.view.transcription.N]
                 g = ca.substitute(lk.rows.g, ca.vertcat(lk.xf, lk.x0), ca.vertcat(xf, Q.X[:, 0]))
-                parts.append(g), lbl.append(lk.rows.lb), ubl.append(lk.rows.ub)
+                parts.append(g)
+                lbl.append(lk.rows.lb)
+                ubl.append(lk.rows.ub)
                 labels = labels + [f"{prefixes[i + 1]}link {lk.index} (phase {lk.i} to "
                                    f"phase {lk.j}) row {r}" for r in range(int(g.numel()))]
             rows = ca.vertcat(*parts)
             m = int(rows.numel())
             g_parts.append(rows)
             j_rows.append(at_g + np.arange(m))
-            j_lb.append(np.concatenate(lbl)), j_ub.append(np.concatenate(ubl))
+            j_lb.append(np.concatenate(lbl))
+            j_ub.append(np.concatenate(ubl))
             j_labels.extend(labels)
             at_g += m
             n_jc = int(jc.numel())
@@ -165,7 +168,8 @@ def assemble(traj, transcriptions, solver, solver_options) -> BuiltTrajectory:
     elapsed = ca.SX(0)
     for j, P in enumerate(builds):
         if P.t0 is not None:
-            old.append(P.t0), new.append(elapsed)
+            old.append(P.t0)
+            new.append(elapsed)
         elapsed = elapsed + P.tf
     first: dict = {}
     for o in ocps:
@@ -175,7 +179,8 @@ def assemble(traj, transcriptions, solver, solver_options) -> BuiltTrajectory:
                     raise OCPDefinitionError(
                         f"parameter {name!r} has {first[name].numel()} entries in one phase "
                         f"and {sym.numel()} in another: a shared parameter needs one size")
-                old.append(sym), new.append(first[name])
+                old.append(sym)
+                new.append(first[name])
             else:
                 first[name] = sym
     p = ca.vertcat(*first.values()) if first else ca.SX(0, 1)
@@ -205,7 +210,8 @@ def assemble(traj, transcriptions, solver, solver_options) -> BuiltTrajectory:
 def _solver(w, f, g, p, preset, options: dict, eq: np.ndarray) -> NLP:
     """The ``nlpsol`` of the assembled problem and its warm instance, as `NLPBuilder.finish`
     makes them (`solver_problem`: fatrop's NaN-safe, scaled cost; equality flags where the
-    solver takes them)."""
+    solver takes them).
+    """
     opts = dict(options)
     if preset.equality_flags:
         opts["equality"] = [bool(e) for e in eq]

@@ -19,16 +19,16 @@ import casadi as ca
 import numpy as np
 
 from ...errors import OCPDefinitionError
-from ..solution.algebraic import algebraic_start
-from ..transcriptions.globals import fill_start
-from .guess import Guess, repair_guess, resolve_guess
 from ..nlp.builder import NLP, NLPBuilder
+from ..solution.algebraic import algebraic_start
 from ..solution.solution import Solution
 from ..solvers.base import Solver
 from ..solvers.registry import resolve_options, solver_preset
 from ..statement.spec import ProblemSpec
 from ..statement.view import StatementView
 from ..transcriptions.base import Transcription
+from ..transcriptions.globals import fill_start
+from .guess import Guess, repair_guess, resolve_guess
 
 __all__ = ["BuildCache", "build", "start_point", "other_mesh_duals", "repaired_guess",
            "default_start_key"]
@@ -36,7 +36,8 @@ __all__ = ["BuildCache", "build", "start_point", "other_mesh_duals", "repaired_g
 
 class BuildCache:
     """The NLPs built for one statement: by full key, by the request as given (for
-    re-solves), and how many were built."""
+    re-solves), and how many were built.
+    """
 
     __slots__ = ("full", "quick", "n_builds")
 
@@ -116,7 +117,8 @@ def build(statement: StatementView, cache: BuildCache, transcription: Transcript
 
 def default_start_key(statement: StatementView) -> tuple:
     """The numbers of a statement its default start point depends on (the cache key of
-    ``nlp.default_start``): boundary values, bounds, parameters, the tf and variable guesses."""
+    ``nlp.default_start``): boundary values, bounds, parameters, the tf and variable guesses.
+    """
     (x_lb, x_ub), (u_lb, u_ub) = statement.state_bounds, statement.control_bounds
     return (tuple(sorted(statement.initial.items())), tuple(sorted(statement.final.items())),
             x_lb.tobytes(), x_ub.tobytes(), u_lb.tobytes(), u_ub.tobytes(),
@@ -140,7 +142,8 @@ def repaired_guess(statement: StatementView, guess: Guess, spec: ProblemSpec,
 
 def other_mesh_duals(statement: StatementView, nlp: NLP, guess) -> dict:
     """Multipliers of `guess` carried onto `nlp`'s mesh, if it solved this statement with
-    the same transcription family and solver layout (else none: a primal-only start)."""
+    the same transcription family and solver layout (else none: a primal-only start).
+    """
     if not (isinstance(guess, Solution) and guess._lam_g is not None
             and guess._lam_x is not None and guess._origin == statement.origin
             and guess._nlp is not None):
@@ -158,7 +161,8 @@ def other_mesh_duals(statement: StatementView, nlp: NLP, guess) -> dict:
 
 def start_point(statement: StatementView, nlp: NLP, guess) -> tuple[np.ndarray, dict]:
     """The start vector of `nlp` from `guess` and the multipliers that go with it (see the
-    module's docstring)."""
+    module's docstring).
+    """
     m = nlp.maps
     if (isinstance(guess, Solution) and guess._layout == nlp.layout
             and guess._w is not None and guess._lam_g is not None):
@@ -216,8 +220,8 @@ def call_solver(nlp: NLP, w0: np.ndarray, pv: np.ndarray, bounds: tuple,
         (`ocpkit.ocp.session.guard.check_start`) starts no solver and returns its named result.
     """
     from ...errors import OptionError
-    from .guard import check_start
     from ..solvers.registry import is_option_error
+    from .guard import check_start
 
     lbx, ubx, lbg, ubg = bounds
     error = None

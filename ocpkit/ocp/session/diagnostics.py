@@ -7,9 +7,9 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from ..transcriptions.globals import variable_values
-from ..solvers.sanitize import restore_nonfinite
 from ..solution.solution import Solution, SolveStats, Violation
+from ..solvers.sanitize import restore_nonfinite
+from ..transcriptions.globals import variable_values
 
 if TYPE_CHECKING:
     from ..nlp.builder import NLP
@@ -19,7 +19,8 @@ __all__ = ["make_solution", "violations", "SolvedStatement"]
 
 class SolvedStatement(Protocol):
     """What `make_solution` reads of the statement that was solved (`OCP.statement`, a
-    `ocpkit.ocp.statement.view.StatementView`, is one)."""
+    `ocpkit.ocp.statement.view.StatementView`, is one).
+    """
 
     @property
     def model(self) -> Any:
@@ -80,7 +81,8 @@ def violations(nlp: "NLP", w: np.ndarray, g: np.ndarray, bounds, tol: float = VI
 
 def _trajectory(nlp: "NLP", w: np.ndarray, pv: np.ndarray) -> list[np.ndarray]:
     """`NLP.trajectory`, or NaN trajectories when it cannot be evaluated at `w` (an
-    integrator that fails on a NaN state): the solution then reports, not raises."""
+    integrator that fails on a NaN state): the solution then reports, not raises.
+    """
     try:
         return nlp.trajectory(w, pv)
     except RuntimeError:

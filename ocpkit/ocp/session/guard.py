@@ -16,15 +16,14 @@ called through a buffer: a few microseconds for P1 at N = 50.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import threading
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
-from ..solvers.sanitize import SENTINEL, restore_nonfinite
 from ..solution.solution import Violation
+from ..solvers.sanitize import SENTINEL, restore_nonfinite
 
 if TYPE_CHECKING:
     from ..nlp.builder import NLP
@@ -48,7 +47,8 @@ def pushed_start(w0: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> np.ndarray
 class _Eval:
     """One CasADi function evaluated into preallocated numpy buffers (no copies, no
     statistics: a compiled function keeps none). Inputs are set by name, once for those
-    that do not change (the multipliers, all 1)."""
+    that do not change (the multipliers, all 1).
+    """
 
     def __init__(self, fn: ca.Function, out: str | None) -> None:
         self.fn = fn
@@ -58,10 +58,10 @@ class _Eval:
             if name.startswith("lam"):
                 arr[:] = 1.0
         for i in range(fn.n_in()):
-            self.buffer.set_arg(i, memoryview(self.ins[fn.name_in(i)]))
+            self.buffer.set_arg(i, self.ins[fn.name_in(i)].data)
         self.outs = [np.empty(fn.nnz_out(i)) for i in range(fn.n_out())]
         for i, o in enumerate(self.outs):
-            self.buffer.set_res(i, memoryview(o))
+            self.buffer.set_res(i, o.data)
         self.names = fn.name_out()
         self.watch = fn.index_out(out) if out is not None else fn.n_out() - 1
         #: The variable index (row) of every stored entry of the watched output.
@@ -113,7 +113,9 @@ class _Guard:
             except RuntimeError:
                 self.hess = None
         self._bounds_key: bytes | None = None
-        self._lo = self._hi = self._fixed_rows = None
+        # computed by `window` from the bounds (before any check)
+        self._lo = self._hi = np.zeros(0)
+        self._fixed_rows = np.zeros(0, dtype=bool)
 
     def window(self, lbx: np.ndarray, ubx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``[lo, hi]``: the bounds pushed inward (`pushed_start`), recomputed when they change."""
@@ -153,6 +155,7 @@ def check_start(nlp: "NLP", w0: np.ndarray, pv: np.ndarray,
     Parameters
     ----------
     nlp : NLP
+        The built NLP whose functions are evaluated.
     w0 : ndarray, shape (nw,)
         The start point.
     pv : ndarray, shape (np,)
@@ -194,7 +197,11 @@ def check_start(nlp: "NLP", w0: np.ndarray, pv: np.ndarray,
     ng = nlp.maps.ng
     named = []
     if np.all(np.isfinite(f)) and np.all(np.isfinite(g)):  # else the values are named
-        rows = guard.grad.rows[bad_grad] if bad_grad.any() else guard.hess.rows[bad_hess]
+        if bad_grad.any():
+            rows = guard.grad.rows[bad_grad]
+        else:
+            assert guard.hess is not None  # a bad Hessian entry: the Hessian is watched
+            rows = guard.hess.rows[bad_hess]
         what = "gradient" if bad_grad.any() else "Hessian"
         model = nlp.spec.model
         for i in np.unique(rows)[:8]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from functools import partial
 
 import casadi as ca
 import numpy as np
@@ -26,6 +27,8 @@ TrajFn = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
 @dataclass
 class Guess:
+    """A guess as functions of the horizon fraction tau, with tf and design variables."""
+
     X: TrajFn  # tau (k,) -> (k, nx)
     U: TrajFn  # tau (k,) -> (k, nu)
     tf: float
@@ -35,7 +38,8 @@ class Guess:
 
 def _interp_rows(tau_nodes: np.ndarray, values: np.ndarray) -> TrajFn:
     def f(tau):
-        return np.stack([np.interp(tau, tau_nodes, values[:, i]) for i in range(values.shape[1])], axis=1)
+        return np.stack(
+            [np.interp(tau, tau_nodes, values[:, i]) for i in range(values.shape[1])], axis=1)
     return f
 
 
@@ -110,6 +114,14 @@ def straight_line_guess(initial: Mapping[int, float], final: Mapping[int, float]
     return Guess(X, U, float(tf))
 
 
+def _states_on_own_polynomial(sol: Solution, tau: np.ndarray) -> np.ndarray:
+    return sol.x_at(np.clip(tau, 0.0, 1.0) * sol.tf)
+
+
+def _controls_on_own_polynomial(sol: Solution, tau: np.ndarray) -> np.ndarray:
+    return sol.u_at(np.clip(tau, 0.0, 1.0) * sol.tf)
+
+
 def resolve_guess(guess, default: Guess, node_tau: np.ndarray, nx: int, nu: int) -> Guess:
     """Combine a user guess with the default one.
 
@@ -119,8 +131,11 @@ def resolve_guess(guess, default: Guess, node_tau: np.ndarray, nx: int, nu: int)
         A dict may have any of ``"x"``, ``"u"``, ``"tf"``, ``"variables"`` (design
         variable values by name); keys left out use the default.
     default : Guess
+        The default guess, for what the user's leaves out.
     node_tau : ndarray, shape (N+1,)
         The transcription's node positions.
+    nx, nu : int
+        Numbers of states and controls, against which a `Solution` guess is checked.
     """
     if guess is None:
         return default
@@ -135,12 +150,13 @@ def resolve_guess(guess, default: Guess, node_tau: np.ndarray, nx: int, nu: int)
         tau_s = guess.t / tf if tf > 0 else np.linspace(0, 1, guess.x.shape[0])
         X, U = _interp_rows(tau_s, guess.x), _hold_rows(tau_s[:-1], guess.u)
         if guess.x_points is not None:  # collocation: its own polynomials (mesh refinement)
-            X = lambda tau, g=guess: g.x_at(np.clip(tau, 0.0, 1.0) * g.tf)  # noqa: E731
+            X = partial(_states_on_own_polynomial, guess)
         if guess.u_points is not None:
-            U = lambda tau, g=guess: g.u_at(np.clip(tau, 0.0, 1.0) * g.tf)  # noqa: E731
+            U = partial(_controls_on_own_polynomial, guess)
         return Guess(X, U, tf, guess)
     if not isinstance(guess, Mapping):
-        raise TypeError(f"`guess` must be a Solution or a dict with keys {GUESS_KEYS}, got {type(guess).__name__}")
+        raise TypeError(f"`guess` must be a Solution or a dict with keys {GUESS_KEYS}, "
+                        f"got {type(guess).__name__}")
     unknown = [k for k in guess if k not in GUESS_KEYS]
     if unknown:
         raise OptionError(f"unknown `guess` key(s) {unknown}; valid: {', '.join(GUESS_KEYS)}")
@@ -174,6 +190,7 @@ def repair_guess(guess: Guess, g: ca.SX, symbols: tuple, pv: np.ndarray, lb: np.
     Parameters
     ----------
     guess : Guess
+        The guess to repair.
     g : casadi.SX
         The path constraints ``lb <= g(x, u, p) <= ub``.
     symbols : (x, u, p)
@@ -181,7 +198,9 @@ def repair_guess(guess: Guess, g: ca.SX, symbols: tuple, pv: np.ndarray, lb: np.
     pv : ndarray
         Parameter values.
     lb, ub : ndarray
+        Bounds of `g`.
     node_tau : ndarray, shape (N+1,)
+        The nodes' positions in [0, 1].
     with_tau : bool, optional
         The last entry of ``p`` is the node's position in [0, 1] (for constraints that
         read the time): each node is checked with its own.

@@ -31,7 +31,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from ...errors import DimensionError
 
-
 __all__ = ["check_times", "sample_states", "sample_controls", "lagrange_basis", "state_polynomial",
            "attach_sampling"]
 
@@ -129,7 +128,8 @@ def state_polynomial(sol: Any) -> tuple[np.ndarray, np.ndarray] | None:
 
 def _shooting_interval(sol: Any) -> ca.Function | None:
     """``Phi(x, u, h, t0, p, v) -> (x_next, q)`` of `sol`'s transcription's step function
-    (built once per solution, on the first call), or None."""
+    (built once per solution, on the first call), or None.
+    """
     if isinstance(sol._sampler, ca.Function):
         return sol._sampler
     if sol._sampler is None or sol._problem is None:

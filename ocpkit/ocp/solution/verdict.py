@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-
 __all__ = ["Verdict", "verdict", "PATH_TOL", "FINAL_TOL"]
 
 #: Largest violation of a path constraint by the accurate re-simulation that still counts as
@@ -59,7 +58,8 @@ class Verdict:
         """JSON-ready fields (the ``--json`` output's ``"verdict"``)."""
         return {"accurate": self.accurate, "method": self.method, "node_error": self.node_error,
                 "final_error": self.final_error, "path_violation": self.path_violation,
-                "path_relative": self.path_relative, "path_tol": self.path_tol, "final_tol": self.final_tol,
+                "path_relative": self.path_relative, "path_tol": self.path_tol,
+                "final_tol": self.final_tol,
                 "warnings": list(self.warnings)}
 
     def summary(self) -> str:
@@ -78,6 +78,7 @@ def verdict(sol: Any, path_tol: float = PATH_TOL, final_tol: float = FINAL_TOL,
     Parameters
     ----------
     sol : Solution
+        The plan to judge.
     path_tol : float
         Tolerance on path-constraint violations of the re-simulated trajectory, relative to
         ``1 + |bound|`` of each constraint row.

@@ -224,7 +224,8 @@ class Solver:
     @property
     def top_options(self) -> frozenset[str]:
         """The top-level ``nlpsol`` option names of `plugin` (the table of
-        `ocpkit.ocp.solvers.option_names`, else what this CasADi lists)."""
+        `ocpkit.ocp.solvers.option_names`, else what this CasADi lists).
+        """
         known = NLPSOL_OPTIONS.get(self.plugin)
         if known is not None:
             return known
@@ -254,7 +255,8 @@ class Solver:
     def replan_options(self, options: Mapping[str, Any]) -> dict[str, Any]:
         """Plugin options of an MPC re-plan's instance for a solver built with `options`:
         `warm_options`, then `mpc_warm_options`, then ``mu_init = mpc_mu_per_tol * tol``
-        (the plugin's ``tol`` in `options`, 1e-8 if not set)."""
+        (the plugin's ``tol`` in `options`, 1e-8 if not set).
+        """
         out = {**thawed(self.warm_options), **thawed(self.mpc_warm_options)}
         if self.mpc_mu_per_tol is not None:
             tol = float(self.option_value(options, f"{self.plugin}.tol", 1e-8))
@@ -264,7 +266,8 @@ class Solver:
     # -- statuses -----------------------------------------------------------------------
     def status(self, stats: Mapping[str, Any], default: str = "unknown") -> str:
         """The return status of a solve as a word (a solver that returns a number has its
-        unified status used, ``"SOLVER_RET_SUCCESS"`` say)."""
+        unified status used, ``"SOLVER_RET_SUCCESS"`` say).
+        """
         status = stats.get("return_status", default)
         if not isinstance(status, str):
             status = str(stats.get("unified_return_status", status))
@@ -281,7 +284,8 @@ class Solver:
 
     def __reduce__(self) -> tuple:
         """Pickled (and deep-copied) through its fields as plain values (a read-only mapping
-        pickles not)."""
+        pickles not).
+        """
         values = {f.name: thawed(getattr(self, f.name)) for f in fields(self)}
         return (_rebuilt, (type(self), values))
 

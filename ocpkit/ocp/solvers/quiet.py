@@ -53,6 +53,7 @@ def no_banner(active: bool = True) -> Iterator[None]:
 
 def build_nlpsol(name: str, solver: "Solver", source: Any, options: dict) -> ca.Function:
     """``casadi.nlpsol(name, solver.plugin, source, options)``, quiet about qpOASES's banner
-    for a solver that prints it (`Solver.banner`)."""
+    for a solver that prints it (`Solver.banner`).
+    """
     with no_banner(solver.banner):
         return ca.nlpsol(name, solver.plugin, source, options)

@@ -70,7 +70,8 @@ def registered(flag: str) -> tuple[str, ...]:
 
 def solver_choices(flag: str) -> str:
     """``"solver='ipopt'"`` (or several joined by "or"): the registered solvers with `flag`
-    set, for messages."""
+    set, for messages.
+    """
     return " or ".join(f"solver={n!r}" for n in registered(flag)) or "another solver"
 
 

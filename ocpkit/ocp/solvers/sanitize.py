@@ -58,7 +58,8 @@ def _summands(expr: Any, limit: int = 100000) -> list:
     """The terms of a sum ``a + b + ...`` (an SX scalar), or ``[expr]``."""
     if not isinstance(expr, ca.SX) or expr.numel() != 1:
         return [expr]
-    out, stack = [], [expr]
+    out: list = []
+    stack = [expr]
     while stack:
         e = stack.pop()
         if e.is_op(ca.OP_ADD) and len(out) + len(stack) < limit:
@@ -88,5 +89,6 @@ def restore_nonfinite(values: np.ndarray) -> np.ndarray:
 
 def all_finite(values: np.ndarray) -> bool:
     """Whether every entry of `values` is finite once the sentinel counts as NaN (what
-    `restore_nonfinite` would leave finite), without the copy."""
+    `restore_nonfinite` would leave finite), without the copy.
+    """
     return bool(np.all(np.abs(values) < _SENTINEL_FROM))

@@ -64,7 +64,8 @@ class ObjectiveScaling:
 def objective_scaling(f: ca.SX | ca.MX, w: ca.SX | ca.MX, p: ca.SX | ca.MX,
                       solver: Solver) -> ObjectiveScaling | None:
     """The `ObjectiveScaling` of an NLP for `solver`, or None if it scales its own objective
-    (`Solver.scale_objective` false)."""
+    (`Solver.scale_objective` false).
+    """
     if not solver.scale_objective:
         return None
     sym = type(w).sym("objective_scale")

@@ -74,7 +74,8 @@ def finish_options(opts: dict[str, Any]) -> dict[str, Any]:
 
 def keeps_state(options: Mapping[str, Any]) -> bool:
     """Whether sqpmethod built with `options` hot-starts from its previous call (its QP
-    solver keeps a workspace)."""
+    solver keeps a workspace).
+    """
     return options.get("qpsol", "qpoases") in STATEFUL_QPSOLS
 
 

@@ -70,7 +70,8 @@ def scalar_expression(out, what: str) -> ca.SX:
     if isinstance(out, (int, float)) and not isinstance(out, bool):
         out = ca.SX(float(out))
     if not isinstance(out, (ca.SX, ca.DM)):
-        raise OCPDefinitionError(f"`{what}` must return a scalar expression, got {type(out).__name__}")
+        raise OCPDefinitionError(
+            f"`{what}` must return a scalar expression, got {type(out).__name__}")
     out = ca.SX(out)
     if out.numel() != 1:
         raise OCPDefinitionError(f"`{what}` must return a scalar, got shape {out.shape}")
@@ -121,7 +122,8 @@ class Terms:
         sizes = {np.size(a) for a in (guess, lower, upper) if np.size(a) != 1}
         if len(sizes) > 1:
             raise OCPDefinitionError(
-                f"variable {name!r}: `guess`, `lower` and `upper` have different sizes {sorted(sizes)}")
+                f"variable {name!r}: `guess`, `lower` and `upper` have different sizes "
+                f"{sorted(sizes)}")
         n = sizes.pop() if sizes else 1
         lo = _numbers(lower, n, f"variable {name!r} lower", allow_inf=True)
         hi = _numbers(upper, n, f"variable {name!r} upper", allow_inf=True)
@@ -177,7 +179,8 @@ class Terms:
         ds = list(self.variables.values())
         if not ds:
             return np.zeros(0), np.zeros(0), np.zeros(0)
-        return tuple(np.concatenate([getattr(d, k) for d in ds]) for k in ("guess", "lower", "upper"))
+        return tuple(
+            np.concatenate([getattr(d, k) for d in ds]) for k in ("guess", "lower", "upper"))
 
     def guess_values(self, given: dict, default: np.ndarray) -> np.ndarray:
         """`default` (nv,) with the entries named in `given` replaced (checked by name and size)."""
@@ -242,6 +245,7 @@ def build_spec(ocp, measured_initial: bool = False):
     Parameters
     ----------
     ocp : OCP
+        The statement to turn into a spec.
     measured_initial : bool, optional
         Every state fixed at node 0 (a measured state, `ocpkit.controllers.MPC`), where
         path constraints hold only in their rows that involve the control.

@@ -162,7 +162,8 @@ class StatementView:
     def build_key(self, transcription_key: tuple, solver: Any, options: Mapping[str, Any],
                   jit: bool) -> tuple:
         """The cache key of the NLP of this statement for a transcription's `key`, a solver
-        and its resolved options: structure only (no numbers but a fixed horizon)."""
+        and its resolved options: structure only (no numbers but a fixed horizon).
+        """
         horizon = self.horizon
         return (self.version, transcription_key, solver, repr(sorted(options.items())),
                 horizon if not horizon.free else "free", self.bounded_states, jit)
@@ -180,7 +181,8 @@ class StatementView:
 
     def start(self, nlp: Any, guess: Any) -> tuple[np.ndarray, dict]:
         """The start vector of `nlp` from `guess` (a `Solution`, a dict or None) and the
-        multipliers that go with it: what `OCP.solve` starts the solver from."""
+        multipliers that go with it: what `OCP.solve` starts the solver from.
+        """
         return self._ocp._start(nlp, guess)
 
     def repair_guess(self, guess: Any, spec: ProblemSpec, node_tau: np.ndarray) -> Any:

@@ -1,5 +1,6 @@
 """Transcriptions: the `Transcription` contract, shooting and collocation, one interval's
-dynamics, the quantities carried across stages, and the registry of transcriptions by name."""
+dynamics, the quantities carried across stages, and the registry of transcriptions by name.
+"""
 
 from .base import Transcription
 from .collocation import DirectCollocation

@@ -17,11 +17,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..._validation import check_int
 from ...errors import OCPDefinitionError
+from ..nlp.builder import NLP, PRIO_DYNAMICS, PRIO_FINAL, PRIO_INITIAL, PRIO_PATH, NLPBuilder
 from ..solvers.base import Solver
 from ..statement.spec import ProblemSpec
 from .globals import Globals
 from .interpolant import Interpolant
-from ..nlp.builder import NLP, PRIO_DYNAMICS, PRIO_FINAL, PRIO_INITIAL, PRIO_PATH, NLPBuilder
 
 __all__ = ["Transcription", "check_mesh"]
 
@@ -122,12 +122,14 @@ class Transcription:
 
     def solver_defaults(self, solver: Solver) -> dict:
         """Solver options this transcription suggests for `solver` (a `Solver`; the user's
-        options override them)."""
+        options override them).
+        """
         return {}
 
     def method_key(self) -> tuple:
         """Hashable settings of the method apart from ``N`` and the mesh, the class name
-        first (contract item 5); a subclass with settings appends them."""
+        first (contract item 5); a subclass with settings appends them.
+        """
         return (type(self).__name__,)
 
     def key(self) -> tuple:
@@ -154,7 +156,8 @@ class Transcription:
 
     def with_mesh(self, mesh: ArrayLike) -> "Transcription":
         """A copy on the mesh of interval fractions `mesh` (shape (N',), positive;
-        normalized to sum to 1), with ``N = N'`` and every other setting kept."""
+        normalized to sum to 1), with ``N = N'`` and every other setting kept.
+        """
         m = np.asarray(mesh, dtype=float).reshape(-1)
         if m.size == 0:
             raise OCPDefinitionError("`mesh` must have at least one interval, got none")
@@ -186,7 +189,8 @@ class Transcription:
     # -- the shared part ------------------------------------------------------------------
     def check_spec(self, spec: ProblemSpec) -> None:
         """Raise `OCPDefinitionError` if this transcription cannot hold `spec` (before
-        anything is built)."""
+        anything is built).
+        """
 
     def transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, *, stagewise: bool) -> tuple:
         """Build the NLP of `spec` into `nlp`; return ``(X, U, tf)`` as SX expressions."""

@@ -16,10 +16,10 @@ from numpy.typing import ArrayLike
 
 from ..._validation import check_bool, check_int
 from ...errors import OCPDefinitionError
-from .globals import Globals
 from ..nlp.builder import NLP, PRIO_AUX, PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
 from ..statement.spec import ProblemSpec
 from .base import Transcription
+from .globals import Globals
 from .interpolant import Interpolant
 
 __all__ = ["DirectCollocation", "collocation_coefficients", "SCHEMES"]
@@ -138,7 +138,8 @@ class DirectCollocation(Transcription):
 
     def interpolant(self, nlp: NLP) -> Interpolant:
         """The states between the nodes: each interval's Lagrange polynomial through the node
-        and the collocation states (found in `nlp`'s variables by their labels)."""
+        and the collocation states (found in `nlp`'s variables by their labels).
+        """
         roots = collocation_coefficients(self.degree, self.scheme)[0]
         N, d, nx = self.N, self.degree, nlp.maps.x_idx.shape[1]
         idx: list[list[np.ndarray]] = [[] for _ in range(N)]

@@ -72,7 +72,8 @@ class Globals:
     def t(self, k: int):
         """The time at node `k`: ``t0 + tau_k tf`` (``t0`` a phase's start time, else 0; a
         float for a fixed horizon; 0 when no term reads the time, so that nothing is built
-        for it)."""
+        for it).
+        """
         if not self.spec.uses_time:
             return 0.0
         if self.Ts[0] is None:
@@ -100,6 +101,8 @@ class Globals:
 
         Parameters
         ----------
+        nlp : NLPBuilder
+            The builder the rows go into.
         X : SX or MX, shape (nx, N+1)
             The node states.
         Q : list of N column vectors (nE, 1), or None
@@ -124,11 +127,12 @@ class Globals:
             x0 = self.x0c[N]
         else:
             x0 = X[:, 0]
+        quad = Q if Q is not None else []  # None only without integrals (nE = 0)
         if not self.nE:
             E = nlp.sym(0, 1)
         elif self.Es is not None:
             for k in range(N):
-                nlp.constrain(self.Es[k + 1] - self.Es[k] - Q[k], 0.0, 0.0, stage=k,
+                nlp.constrain(self.Es[k + 1] - self.Es[k] - quad[k], 0.0, 0.0, stage=k,
                               prio=PRIO_DYNAMICS,
                               labels=[f"integral {i} at interval {k}" for i in range(self.nE)])
             nlp.constrain(self.Es[0], 0.0, 0.0, stage=0, prio=PRIO_INITIAL,
@@ -137,17 +141,18 @@ class Globals:
             for k in range(N + 1):  # the running sums, as start values
                 nlp.carried.append((self.Es[k], acc))
                 if k < N:
-                    acc = acc + Q[k]
+                    acc = acc + quad[k]
             E = self.Es[N]
         else:
-            E = sum(Q[1:], Q[0])
+            E = sum(quad[1:], quad[0])
         return x0, E, self.vs[N]
 
 
 def fill_start(nlp, w0: np.ndarray, v_guess: np.ndarray, pv: np.ndarray) -> None:
     """Place the globals' guesses in `w0`: the design variables', then the carried copies
     computed from the rest of the guess (x0 copies: the first state; integrals: the running
-    sums of the interval quadratures along the guess)."""
+    sums of the interval quadratures along the guess).
+    """
     for start, n, _label, _node, kind in nlp.maps.var_labels:
         if kind == "v":
             w0[start:start + n] = v_guess

@@ -25,6 +25,7 @@ CVODES_OPTIONS = {"abstol": 1e-10, "reltol": 1e-10, "max_num_steps": 20000}
 
 
 def check_integrator(integrator: str) -> str:
+    """`integrator` if it is one of `INTEGRATORS`, else `OCPDefinitionError`."""
     if not isinstance(integrator, str) or integrator not in INTEGRATORS:
         raise OCPDefinitionError(
             f"`integrator` must be one of {', '.join(map(repr, INTEGRATORS))}, got {integrator!r}"
@@ -42,7 +43,9 @@ def interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> 
     Parameters
     ----------
     spec : ProblemSpec
+        The statement as a transcription sees it.
     integrator : {"euler", "rk4", "cvodes"}
+        How an interval is integrated.
     substeps : int
         Fixed steps per interval (ignored by CVODES, which adapts its own).
     """
@@ -57,21 +60,23 @@ def interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> 
         x, u = ca.MX.sym("x", nx), ca.MX.sym("u", model.nu)
         h, t0 = ca.MX.sym("h"), ca.MX.sym("t0")
         p, v = ca.MX.sym("p", p.numel()), ca.MX.sym("v", nv)
+    dynamics = spec.dynamics
+    assert dynamics is not None  # an ODE: a DAE's interval is `idas_interval`
     if integrator == "cvodes":
         s = type(x).sym("s")
         t = t0 + s * h
-        ode = h * spec.dynamics(x, u, p, v)
+        ode = h * dynamics(x, u, p, v)
         quad = h * spec.quadrature(x, u, t, p, v)
         dae = {"x": x, "t": s, "p": ca.vertcat(u, h, t0, p, v), "ode": ode, "quad": quad}
         # The quadratures under error control too: else a cost or an integral that varies
         # faster than the states (a function of time) is integrated on the states' steps
         # (int_0^1 s ds came out as 0.77 with x' = 0).
         opts = dict(CVODES_OPTIONS, quad_err_con=True)
-        I = ca.integrator("cvodes_interval", "cvodes", dae, 0.0, 1.0, opts)
+        integ = ca.integrator("cvodes_interval", "cvodes", dae, 0.0, 1.0, opts)
         xm, um = ca.MX.sym("x", nx), ca.MX.sym("u", model.nu)
         hm, tm = ca.MX.sym("h"), ca.MX.sym("t0")
         pm, vm = ca.MX.sym("p", p.numel()), ca.MX.sym("v", nv)
-        r = I(x0=xm, p=ca.vertcat(um, hm, tm, pm, vm))
+        r = integ(x0=xm, p=ca.vertcat(um, hm, tm, pm, vm))
         return ca.Function("interval", [xm, um, hm, tm, pm, vm], [r["xf"], r["qf"]],
                            ["x", "u", "h", "t0", "p", "v"], ["x_next", "q"])
 
@@ -81,7 +86,7 @@ def interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1) -> 
     def f_aug(z, u_, _p, _d):
         xs = z[:nx]
         t = z[nx + nq] if timed else 0.0
-        out = [spec.dynamics(xs, u_, p, v), spec.quadrature(xs, u_, t, p, v)]
+        out = [dynamics(xs, u_, p, v), spec.quadrature(xs, u_, t, p, v)]
         if timed:
             out.append(1)
         return ca.vertcat(*out)
@@ -118,12 +123,14 @@ def dae_interval_function(spec: ProblemSpec, integrator: str, substeps: int = 1)
     nq = 1 + spec.nE
     zs = iter(ca.vertsplit(Z, nz))
     res = []
+    alg, dynamics_z = spec.alg, spec.dynamics_z
+    assert alg is not None and dynamics_z is not None  # a DAE
 
     def F(w, u_):
         xs, t = w[:nx], w[nx + nq]
         zk = next(zs)
-        res.append(spec.alg(xs, zk, u_, p, v))
-        return ca.vertcat(spec.dynamics_z(xs, zk, u_, p, v), spec.quadrature(xs, u_, t, p, v), 1)
+        res.append(alg(xs, zk, u_, p, v))
+        return ca.vertcat(dynamics_z(xs, zk, u_, p, v), spec.quadrature(xs, u_, t, p, v), 1)
 
     w = ca.vertcat(x, ca.SX.zeros(nq), t0)
     hs = h / substeps
@@ -150,6 +157,7 @@ def idas_interval_function(spec: ProblemSpec) -> ca.Function:
     with the signature of the fixed-step one.
     """
     model = spec.model
+    assert spec.dynamics_z is not None and spec.alg is not None  # a DAE
     nx, nz, nv = model.nx, spec.nz, int(spec.v.numel())
     x, z, u = ca.SX.sym("x", nx), ca.SX.sym("z", nz), ca.SX.sym("u", model.nu)
     h, t0, s = ca.SX.sym("h"), ca.SX.sym("t0"), ca.SX.sym("s")
@@ -157,12 +165,12 @@ def idas_interval_function(spec: ProblemSpec) -> ca.Function:
     dae = {"x": x, "z": z, "t": s, "p": ca.vertcat(u, h, t0, p, v),
            "ode": h * spec.dynamics_z(x, z, u, p, v), "alg": spec.alg(x, z, u, p, v),
            "quad": h * spec.quadrature(x, u, t0 + s * h, p, v)}
-    I = ca.integrator("idas_interval", "idas", dae, 0.0, 1.0,
+    integ = ca.integrator("idas_interval", "idas", dae, 0.0, 1.0,
                       dict(CVODES_OPTIONS, quad_err_con=True))
     xm, um, Zm = ca.MX.sym("x", nx), ca.MX.sym("u", model.nu), ca.MX.sym("Z", nz)
     hm, tm = ca.MX.sym("h"), ca.MX.sym("t0")
     pm, vm = ca.MX.sym("p", p.numel()), ca.MX.sym("v", nv)
-    r = I(x0=xm, z0=Zm, p=ca.vertcat(um, hm, tm, pm, vm))
+    r = integ(x0=xm, z0=Zm, p=ca.vertcat(um, hm, tm, pm, vm))
     res = spec.alg(xm, Zm, um, pm, vm)
     return ca.Function("idas_interval", [xm, um, Zm, hm, tm, pm, vm], [r["xf"], r["qf"], res],
                        ["x", "u", "Z", "h", "t0", "p", "v"], ["x_next", "q", "res"])

@@ -130,7 +130,8 @@ def parse_label(label: str, table: Mapping[str, Method] | None = None) -> dict[s
 
 def format_label(spec: Mapping[str, Any], table: Mapping[str, Method] | None = None) -> str:
     """The label of a full spec (every default filled in): ``ms-rk4``, ``dc-radau3``;
-    options outside the method's grammar are appended as ``+key=value``."""
+    options outside the method's grammar are appended as ``+key=value``.
+    """
     method = method_of(spec["method"], table)
     text, used = method.label(spec)
     rest = sorted(k for k in spec if k not in used | {"method", "N"})

@@ -7,13 +7,13 @@ from numpy.typing import ArrayLike
 
 from ..._validation import check_int
 from ...errors import OCPDefinitionError
-from .intervals import check_integrator, dae_interval_function, interval_function
-from .globals import Globals
 from ..nlp.builder import NLP, PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
 from ..solvers.base import Solver
 from ..statement.spec import ProblemSpec
 from .base import Transcription
+from .globals import Globals
 from .interpolant import Interpolant
+from .intervals import check_integrator, dae_interval_function, interval_function
 
 __all__ = ["MultipleShooting", "SingleShooting"]
 
@@ -44,7 +44,8 @@ class _Shooting(Transcription):
     def interval_step(self, spec: ProblemSpec) -> ca.Function | None:
         """``Phi(x, u, h, t0, p, v) -> (x_next, q)`` of this method's integrator with its
         substeps over a step ``h`` (None for a DAE, whose implicit steps need their
-        algebraic states: straight lines then)."""
+        algebraic states: straight lines then).
+        """
         if spec.nz:
             return None
         return interval_function(spec, self.integrator, self.substeps)
@@ -122,7 +123,8 @@ class MultipleShooting(_Shooting):
     def _transcribe_dae(self, spec: ProblemSpec, nlp: NLPBuilder, gl: Globals, xs, us, hs):
         """Multiple shooting of a DAE: each interval's stage algebraic states are variables
         of its stage, with their algebraic residuals as rows (an implicit step); with
-        ``integrator="cvodes"`` IDAS integrates the DAE from the interval's start."""
+        ``integrator="cvodes"`` IDAS integrates the DAE from the interval's start.
+        """
         model, N, tau = spec.model, self.N, self.tau
         phi = dae_interval_function(spec, self.integrator, self.substeps)
         nZ = int(phi.numel_in(2))
