@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from ..._validation import check_name
 from ...errors import SolveError
 from ..solution.solution import Solution, Violation
+from ..solution.verdict import FINAL_TOL, PATH_TOL, Verdict, check_tolerances, combine
 
 __all__ = ["TrajectorySolution", "TrajectoryStats"]
 
@@ -59,6 +60,9 @@ class TrajectorySolution:
     violations : list of Violation
         Named by phase: "phase 1 (glide): continuity of state v at the junction".
     stats : TrajectoryStats
+    verdict : Verdict
+        Whether every phase's plan is accurate (computed on first access, then kept):
+        `check`.
     """
 
     phases: list[Solution]
@@ -76,6 +80,8 @@ class TrajectorySolution:
     _lam_x: np.ndarray | None = field(default=None, repr=False)
     _lam_g: np.ndarray | None = field(default=None, repr=False)
     _key: Any = field(default=None, repr=False)
+    _verdict: Verdict | None = field(default=None, repr=False, compare=False)
+    _tolerances: tuple = field(default=(PATH_TOL, FINAL_TOL), repr=False, compare=False)
 
     def state(self, name: str) -> NDArray[np.float64]:
         """One state over the whole trajectory, shape (M,)."""
@@ -97,11 +103,39 @@ class TrajectorySolution:
             `Resimulation`.
         """
         runs = [s.resimulate(method, refine) for s in self.phases]
+        self._verdict = None  # judged again on these re-simulations
         paths = [r.max_path_violation for r in runs if r.max_path_violation is not None]
         return {"method": method, "refine": refine,
                 "node_error": max(float(r.node_error) for r in runs),
                 "final_error": max(float(r.final_error) for r in runs),
                 "max_path_violation": max(paths) if paths else None, "phases": runs}
+
+    @property
+    def verdict(self) -> Verdict:
+        """The re-simulation verdict over all phases (`Solution.verdict` of each, with this
+        trajectory's tolerances): accurate when every phase is; warnings name the phase.
+        Computed on first access, then kept."""
+        if self._verdict is None:
+            verdicts = [s.check(*self._tolerances) for s in self.phases]
+            self._verdict = combine(verdicts, [f"phase {k}: " for k in range(len(verdicts))])
+        return self._verdict
+
+    def check(self, path_tol: float | None = None, final_tol: float | None = None) -> Verdict:
+        """Judge every phase with other tolerances (`Solution.check`), keep them and return
+        the trajectory's verdict; raises `ValueError` for a tolerance that is not a positive
+        finite number."""
+        path = self._tolerances[0] if path_tol is None else path_tol
+        final = self._tolerances[1] if final_tol is None else final_tol
+        self._tolerances = check_tolerances(path, final)
+        self._verdict = None
+        return self.verdict
+
+    def report(self) -> str:
+        """A few lines for a person: status, cost, tf, NLP size, iterations, times, each
+        phase, the worst violations by name and the verdict (computed if it is not yet)."""
+        from ..solution.report import trajectory_report
+
+        return trajectory_report(self)
 
     def save(self, path: str | Path) -> Path:
         """Save to a folder: one ``phase_<k>.npz`` per phase (`Solution.save`) and
@@ -165,8 +199,10 @@ class TrajectorySolution:
         return self
 
     def __repr__(self) -> str:
+        judged = ("" if self._verdict is None
+                  else ", accurate" if self._verdict.accurate else ", INACCURATE")
         return (f"TrajectorySolution(success={self.success}, status={self.status!r}, "
-                f"cost={self.cost:.6g}, phases={len(self.phases)}, tf={self.tf:.6g})")
+                f"cost={self.cost:.6g}, phases={len(self.phases)}, tf={self.tf:.6g}{judged})")
 
 
 def join_phases(phases: list[Solution], continuity: bool) -> tuple:

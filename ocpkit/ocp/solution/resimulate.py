@@ -45,6 +45,8 @@ class Resimulation:
     max_path_relative : float or None
         The same violation of each row over ``1 + |bound|`` (what `ocpkit.ocp.solution.verdict`
         judges), or None.
+    final_miss : dict of str to float
+        The final-state error of each state by name (absolute), largest first.
     """
 
     t: NDArray[np.float64]
@@ -55,12 +57,14 @@ class Resimulation:
     method: str
     refine: int
     max_path_relative: float | None = None
+    final_miss: dict | None = None
 
     def as_dict(self) -> dict:
         """The defect numbers (no arrays) as a JSON-ready dict."""
         return {"method": self.method, "refine": self.refine, "node_error": self.node_error,
                 "final_error": self.final_error, "max_path_violation": self.max_path_violation,
-                "max_path_relative": self.max_path_relative}
+                "max_path_relative": self.max_path_relative,
+                "final_miss": None if self.final_miss is None else dict(self.final_miss)}
 
     def __repr__(self) -> str:
         from ..._repr import time_span
@@ -179,7 +183,12 @@ def resimulate(sol: Any, method: str = "cvodes", refine: int = 10) -> Resimulati
         x = X[:, -1].copy()
         node_err = max(node_err, float(np.abs(x - sol.x[k + 1]).max()))
     t, xs = np.array(fine_t), np.array(fine_x)
-    final_err = float(np.abs(xs[-1] - sol.x[-1]).max())
+    miss = np.abs(xs[-1] - sol.x[-1])
+    final_err = float(miss.max())
+    names = list(sol.state_names) if len(sol.state_names) == miss.size else [
+        f"x[{i}]" for i in range(miss.size)]
+    order = np.argsort(-np.where(np.isfinite(miss), miss, np.inf), kind="stable")
+    final_miss = {names[i]: float(miss[i]) for i in order}
     viol = relative = None
     problem = sol._problem
     if problem is not None and problem[0].path is not None:
@@ -193,4 +202,4 @@ def resimulate(sol: Any, method: str = "cvodes", refine: int = 10) -> Resimulati
             low = np.where(np.isfinite(lb), (lb - g) / (1.0 + np.abs(lb)), 0.0)
             high = np.where(np.isfinite(ub), (g - ub) / (1.0 + np.abs(ub)), 0.0)
         relative = float(np.maximum(np.maximum(low, high), 0.0).max())
-    return Resimulation(t, xs, node_err, final_err, viol, method, refine, relative)
+    return Resimulation(t, xs, node_err, final_err, viol, method, refine, relative, final_miss)

@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..._validation import check_name
 from ...errors import SolveError
 from .sampling import lagrange_basis, sample_controls, sample_states
+from .verdict import FINAL_TOL, PATH_TOL, Verdict, check_tolerances, verdict
 
 __all__ = ["Solution", "SolveStats", "Violation", "lagrange_basis"]
 
@@ -109,6 +110,8 @@ class Solution:
         ``u`` then holds interval averages.
     variables : dict of str to ndarray
         The design variables' optimal values by name (`OCP.variable`), shape (n,) each.
+    verdict : Verdict
+        Whether the plan is accurate (computed on first access, then kept): `check`.
     """
 
     t: NDArray[np.float64]
@@ -145,6 +148,9 @@ class Solution:
     _nlp: Any = field(default=None, repr=False, compare=False)
     # What a loaded archive said of the model (`solution_io.model_spec`), for messages.
     _model_spec: dict | None = field(default=None, repr=False, compare=False)
+    # The re-simulation verdict once computed (`verdict`, `check`), and its tolerances.
+    _verdict: Verdict | None = field(default=None, repr=False, compare=False)
+    _tolerances: tuple = field(default=(PATH_TOL, FINAL_TOL), repr=False, compare=False)
 
     # -- access ---------------------------------------------------------------------------
     @property
@@ -218,7 +224,55 @@ class Solution:
 
         res = resimulate(self, method, refine)
         self.stats.resim = res.as_dict()
+        self._verdict = None  # judged again on this re-simulation
         return res
+
+    # -- verdict --------------------------------------------------------------------------
+    @property
+    def verdict(self) -> Verdict:
+        """The re-simulation verdict (`ocpkit.ocp.solution.verdict`): computed on first access
+        (a CVODES re-simulation, unless `resimulate` ran), then kept.
+
+        ``verdict.accurate`` says whether the accurately re-simulated plan keeps the path
+        constraints and reaches its final state within the tolerances of `check` (1e-3
+        each by default); ``verdict.warnings`` says what failed, by name.
+        """
+        if self._verdict is None:
+            self._verdict = verdict(self, *self._tolerances)
+        return self._verdict
+
+    def check(self, path_tol: float | None = None, final_tol: float | None = None) -> Verdict:
+        """Judge the plan with other tolerances, keep them and return the verdict.
+
+        Parameters
+        ----------
+        path_tol : float, optional
+            Largest path-constraint violation between the nodes, relative to
+            ``1 + |bound|`` (default: the current one, 1e-3 at first).
+        final_tol : float, optional
+            Largest final-state miss, infinity norm (default: the current one, 1e-3).
+
+        Returns
+        -------
+        Verdict
+
+        Raises
+        ------
+        ValueError
+            A tolerance that is not a positive finite number.
+        """
+        path = self._tolerances[0] if path_tol is None else path_tol
+        final = self._tolerances[1] if final_tol is None else final_tol
+        self._tolerances = check_tolerances(path, final)
+        self._verdict = None
+        return self.verdict
+
+    def report(self) -> str:
+        """A few lines for a person: status, message, cost, tf, NLP size, iterations, times,
+        the worst violations by name and the verdict (computed if it is not yet)."""
+        from .report import solution_report
+
+        return solution_report(self)
 
     # -- status ---------------------------------------------------------------------------
     def raise_for_status(self) -> "Solution":
@@ -246,8 +300,10 @@ class Solution:
 
     def __repr__(self) -> str:
         state = "success" if self.success else f"FAILED ({self.status})"
+        judged = ("" if self._verdict is None
+                  else ", accurate" if self._verdict.accurate else ", INACCURATE")
         return (f"Solution({state}, tf={self.tf:.6g}, cost={self.cost:.8g}, N={self.N}, "
-                f"iterations={self.stats.iterations})")
+                f"iterations={self.stats.iterations}{judged})")
 
     # -- I/O ------------------------------------------------------------------------------
     def save(self, path: str | Path) -> Path:
