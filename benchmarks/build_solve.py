@@ -24,8 +24,8 @@ from ocpkit.bench.reference import p1_ocp  # noqa: E402
 from ocpkit.ocp import DirectCollocation, MultipleShooting  # noqa: E402
 
 CASES = {
-    "ms-euler-ipopt": (lambda: MultipleShooting(N=50), "ipopt"),
-    "ms-euler-fatrop": (lambda: MultipleShooting(N=50), "fatrop"),
+    "ms-euler-ipopt": (lambda: MultipleShooting(N=50, integrator="euler"), "ipopt"),
+    "ms-euler-fatrop": (lambda: MultipleShooting(N=50, integrator="euler"), "fatrop"),
     "dc-ipopt": (lambda: DirectCollocation(N=50, path_at="nodes"), "ipopt"),
 }
 

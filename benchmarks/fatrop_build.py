@@ -43,7 +43,7 @@ def problem(N: int) -> tuple[dict, list[bool], float]:
     ocp = p1_ocp(1.0)
     spec = ocp._spec()
     b = NLPBuilder(spec.p)
-    MultipleShooting(N=N).transcribe(spec, b, stagewise=True)
+    MultipleShooting(N=N, integrator="euler").transcribe(spec, b, stagewise=True)
     order = sorted(range(len(b.vars)), key=lambda i: (b.vars[i].stage, b.vars[i].prio, i))
     corder = sorted(range(len(b.cons)), key=lambda i: (b.cons[i].stage, b.cons[i].prio, i))
     w = ca.vertcat(*[b.vars[i].sym for i in order])

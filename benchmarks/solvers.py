@@ -31,7 +31,7 @@ SOLVERS = ("ipopt", "fatrop")
 
 def measure(make, guess, pname: str, value: float, solver: str, repeats: int) -> dict:
     ocp = make()
-    tr = MultipleShooting(N=50)
+    tr = MultipleShooting(N=50, integrator="euler")
     first = ocp.solve(tr, solver=solver, guess=guess)
     cold, sol = T.repeat(lambda: ocp.solve(tr, solver=solver, guess=guess), repeats)
     ocp.set_parameter(pname, 1.01 * value)

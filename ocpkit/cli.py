@@ -17,6 +17,10 @@ from typing import Any
 
 __all__ = ["main", "build_parser", "solve_reference", "DEMO_EXAMPLES"]
 
+#: The reference problems `ocpkit solve` states itself (with their guesses and options);
+#: any other name is a library problem or MODULE:ATTR (`ocpkit._cli_solve`).
+REFERENCE_PROBLEMS = ("unicycle", "quadrotor")
+
 #: The examples `ocpkit demo` runs, in order: P2, P2, P1, P3.
 DEMO_EXAMPLES = (
     "01_turtlebot_rollouts.py",
@@ -76,22 +80,28 @@ def _figure_folder(result: Any) -> str:
 
 
 # -- solve --------------------------------------------------------------------------------
-def _transcription(method: str, N: int, integrator: str | None, degree: int, scheme: str):
-    """The transcription the `solve` options name (multiple shooting defaults to Euler,
-    as the reference problems are stated)."""
-    from .bench.specs import make_transcription
-
+def _spec(method: str, N: int, integrator: str | None, degree: int, scheme: str) -> dict:
+    """The transcription spec the `solve` options name (shooting defaults to RK4, as
+    `MultipleShooting` and `SingleShooting` do)."""
     spec: dict[str, Any] = {"method": method, "N": N}
     if method == "dc":
         spec.update(degree=degree, scheme=scheme)
     else:
-        spec["integrator"] = integrator or ("euler" if method == "ms" else "rk4")
-    return make_transcription(spec)
+        spec["integrator"] = integrator or "rk4"
+    return spec
+
+
+def _transcription(method: str, N: int, integrator: str | None, degree: int, scheme: str):
+    """The transcription the `solve` options name (`_spec`)."""
+    from .bench.specs import make_transcription
+
+    return make_transcription(_spec(method, N, integrator, degree, scheme))
 
 
 def solve_reference(problem: str, *, alpha: float = 1.0, N: int = 50, method: str = "ms",
                     integrator: str | None = None, degree: int = 3, scheme: str = "radau",
-                    solver: str = "ipopt", side: str = "right", resim: bool = True):
+                    solver: str = "ipopt", side: str = "right", resim: bool = True,
+                    refine: float | None = None):
     """Solve reference problem P1 ("unicycle") or the P3 plan ("quadrotor").
 
     Returns
@@ -107,7 +117,7 @@ def solve_reference(problem: str, *, alpha: float = 1.0, N: int = 50, method: st
         ocp, guess = p3_ocp(), p3_guess()
     else:
         raise ValueError(f"`problem` must be 'unicycle' or 'quadrotor', got {problem!r}")
-    sol = ocp.solve(transcription, solver=solver, guess=guess)
+    sol = ocp.solve(transcription, solver=solver, guess=guess, refine=refine)
     if resim:
         sol.resimulate("cvodes")
     return sol
@@ -115,9 +125,7 @@ def solve_reference(problem: str, *, alpha: float = 1.0, N: int = 50, method: st
 
 def _print_solution(problem: str, sol) -> None:
     s = sol.summary()
-    from .ocp.solution.verdict import verdict
-
-    v = verdict(sol) if sol.stats.resim is not None else None
+    v = sol.verdict if sol.stats.resim is not None else None
     plan = "" if v is None else f"; plan {'accurate' if v.accurate else 'INACCURATE'} by re-simulation"
     print(f"{problem}: {'converged' if sol.success else 'FAILED'} ({sol.status}){plan}")
     print(f"  {sol.stats.transcription} on {sol.stats.solver}")
@@ -148,25 +156,45 @@ def run_solve(args: argparse.Namespace) -> int:
     from ._cli_checks import check_solve_args
     from .errors import OCPDefinitionError, OptionError
 
+    from . import _cli_solve
+
     try:
         check_solve_args(args)
-        sol = solve_reference(args.problem, alpha=args.alpha, N=args.N, method=args.method,
-                              integrator=args.integrator, degree=args.degree, scheme=args.scheme,
-                              solver=args.solver, side=args.side, resim=not args.no_resim)
+        if args.problem in REFERENCE_PROBLEMS:
+            sol = solve_reference(args.problem, alpha=args.alpha, N=args.N, method=args.method,
+                                  integrator=args.integrator, degree=args.degree,
+                                  scheme=args.scheme, solver=args.solver, side=args.side,
+                                  resim=not args.no_resim, refine=args.refine)
+            bounds = None
+        else:
+            sol, bounds = _cli_solve.solve_problem(args, _spec(args.method, args.N, args.integrator,
+                                                       args.degree, args.scheme))
     except (OCPDefinitionError, OptionError, ValueError, TypeError) as exc:
         print(f"ocpkit solve: {exc}", file=sys.stderr)
         return 2
+    trajectory = not hasattr(sol, "summary")
     if args.json:
-        out: dict[str, Any] = {"problem": args.problem, **sol.summary()}
-        if sol.stats.resim is not None:
-            from .ocp.solution.verdict import verdict
-
-            out["verdict"] = verdict(sol).as_dict()
+        if trajectory:
+            out = _cli_solve.trajectory_json(args.problem, sol)
+        else:
+            out = {"problem": args.problem, **sol.summary()}
+            if sol.stats.resim is not None:
+                out["verdict"] = sol.verdict.as_dict()
         if args.problem == "unicycle":
             out.update(alpha=args.alpha, side=args.side)
-        print(json.dumps(out))
+    elif trajectory:
+        _cli_solve.print_trajectory(args.problem, sol)
     else:
         _print_solution(args.problem, sol)
+    if args.plot is not None:
+        written = _cli_solve.save_plot(sol, args.plot, resimulated=not args.no_resim,
+                                       bounds=bounds)
+        if args.json:
+            out["plot"] = written
+        else:
+            print(f"  figure      {written}")
+    if args.json:
+        print(json.dumps(out))
     return 0 if sol.success else 1
 
 
@@ -185,10 +213,12 @@ def build_parser() -> argparse.ArgumentParser:
     # Options that apply to some problems or methods only default to None here; the
     # defaults named in their help are filled in by `check_solve_args`, which refuses an
     # option given where it does not apply.
-    solve = sub.add_parser("solve", help="solve a reference problem and print its numbers")
-    solve.add_argument("problem", choices=["unicycle", "quadrotor"],
+    solve = sub.add_parser("solve", help="solve a problem and print its numbers and verdict")
+    solve.add_argument("problem", metavar="PROBLEM",
                        help="unicycle: P1 around an obstacle, free final time; "
-                            "quadrotor: the P3 plan")
+                            "quadrotor: the P3 plan; a library problem by name "
+                            "(ocpkit bench --list); or MODULE:ATTR naming an OCP, a "
+                            "Trajectory, a Problem or a zero-argument callable returning one")
     solve.add_argument("--alpha", type=float, default=None,
                        help="unicycle only: P1's weight on time, > 0 (default 1)")
     solve.add_argument("--N", type=int, default=50, help="intervals (default 50)")
@@ -196,7 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="multiple shooting, single shooting or direct collocation "
                             "(default ms)")
     solve.add_argument("--integrator", choices=["euler", "rk4", "cvodes"], default=None,
-                       help="ms and ss only (default euler for ms, rk4 for ss)")
+                       help="ms and ss only (default rk4)")
     solve.add_argument("--degree", type=int, default=None,
                        help="dc only: collocation degree, 1 to 9 (default 3)")
     solve.add_argument("--scheme", choices=["radau", "legendre"], default=None,
@@ -206,6 +236,11 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--side", choices=["right", "left"], default=None,
                        help="unicycle only: pass the obstacle right (south-east) or left "
                             "(default right)")
+    solve.add_argument("--refine", type=float, default=None, metavar="TOL",
+                       help="refine the mesh to this error tolerance (one OCP)")
+    solve.add_argument("--plot", default=None, metavar="FILE",
+                       help="save a figure of the solution (states, controls, bounds; the "
+                            "re-simulation overlaid) to FILE")
     solve.add_argument("--no-resim", action="store_true", help="skip the CVODES re-simulation")
     solve.add_argument("--json", action="store_true", help="print one JSON object")
 

@@ -8,8 +8,10 @@ Axes carry units: a state or control name in `UNITS` (the names of ocpkit's mode
 labelled ``"v [m/s]"``; ``units={"pos": "m"}`` adds or overrides entries. Every drawn
 element has a legend entry, and legends sit outside the axes, where they hide no data.
 
-The figures in the plane (`plot_plan_paths`, `plot_quadrotor_paths`) and `plot_mesh` are
-defined in package-private modules (`ocpkit._plot_plane`, `ocpkit._plot_mesh`) and public here.
+The figures in the plane (`plot_plan_paths`, `plot_quadrotor_paths`), `plot_mesh` and
+`plot_solution` (the states and controls of any solved problem) are defined in
+package-private modules (`ocpkit._plot_plane`, `ocpkit._plot_mesh`, `ocpkit._plot_solution`)
+and public here.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from numpy.typing import ArrayLike
 
 from ._plot_mesh import plot_mesh
 from ._plot_plane import plot_plan_paths, plot_quadrotor_paths
+from ._plot_solution import plot_solution
 from ._plot_style import UNITS, axis_label, legend_outside, plane_axes
 from ._validation import check_name
 from .errors import DimensionError
@@ -33,7 +36,7 @@ if TYPE_CHECKING:
     from .dynamics.rollout import Rollout
 
 __all__ = ["plot_rollouts", "plot_rollout_paths", "plot_controls", "plot_plan_paths", "plot_mesh",
-           "UNITS", "plot_quadrotor_paths"]
+           "UNITS", "plot_quadrotor_paths", "plot_solution"]
 
 _THIN = dict(lw=0.7, alpha=0.55, color="tab:blue")
 _BOLD = dict(lw=2.2, color="black")

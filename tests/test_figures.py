@@ -151,3 +151,73 @@ def test_time_vs_N_log_axes_have_two_tick_labels(monkeypatch, tmp_path):
     ax = fig.axes[0]
     assert _tick_labels(ax.xaxis) == ["20", "50", "100"]
     assert len(_tick_labels(ax.yaxis)) >= 2
+
+
+# -- plot_solution: any model, any solution (issue 24) -------------------------------------
+CARTPOLE_UNITS = {"p": "m", "theta": "rad", "v": "m/s", "omega": "rad/s", "F": "N"}
+
+
+def test_plot_solution_draws_every_state_and_control_of_a_user_model():
+    from ocpkit.ocp import DirectCollocation
+    from ocpkit.plotting import plot_solution
+    from tests._cartpole import swing_up
+
+    ocp = swing_up()
+    sol = ocp.solve(DirectCollocation(N=20))
+    assert ocp.bounds() == {"p": (-2.0, 2.0), "F": (-20.0, 20.0)}
+    fig = plot_solution(sol, resimulate=True, bounds=ocp.bounds(), units=CARTPOLE_UNITS)
+    assert [a.get_ylabel() for a in fig.axes] == ["p [m]", "theta [rad]", "v [m/s]",
+                                                  "omega [rad/s]", "F [N]"]
+    assert fig.axes[-1].get_xlabel() == "t [s]"
+    assert_units(fig)
+    assert legend_texts(fig.axes[0]) == ["collocation polynomial", "nodes",
+                                         "re-simulation (cvodes)", "bound"]
+    assert legend_texts(fig.axes[1]) == ["collocation polynomial", "nodes",
+                                         "re-simulation (cvodes)"]
+    assert legend_texts(fig.axes[4]) == ["control (collocation polynomial)", "bound"]
+    for ax in fig.axes:
+        assert_legend_outside(fig, ax)
+    # The curve is the collocation polynomial: through the nodes, and x_at between them.
+    curve, nodes, resim = fig.axes[1].lines[:3]
+    np.testing.assert_allclose(nodes.get_ydata(), sol.x[:, 1], atol=0)
+    np.testing.assert_allclose(curve.get_ydata()[::8], sol.x[:, 1], atol=1e-9)
+    np.testing.assert_allclose(curve.get_ydata(), sol.x_at(curve.get_xdata())[:, 1], atol=0)
+    # The re-simulation ends where the plan does, within the verdict's final miss.
+    assert abs(resim.get_ydata()[-1] - sol.x[-1, 1]) <= sol.verdict.final_error + 1e-12
+    bound_y = sorted(line.get_ydata()[0] for line in fig.axes[4].lines[1:])
+    assert bound_y == [-20.0, 20.0]
+    # Without units, the axes carry the names; a bound named after nothing is refused.
+    bare = plot_solution(sol)
+    assert bare.axes[-1].get_ylabel() == "F"
+    with pytest.raises(Exception, match="`bounds` names 'q'"):
+        plot_solution(sol, bounds={"q": (0.0, 1.0)})
+
+
+def test_plot_solution_marks_the_phases_of_a_trajectory():
+    from ocpkit.dynamics import Model
+    from ocpkit.ocp import OCP, DirectCollocation, FreeTime, MultipleShooting, Trajectory
+    from ocpkit.plotting import plot_solution
+
+    di = Model(states=["pos", "vel"], controls=["force"],
+               ode=lambda x, u, p: [x["vel"], u["force"]], control_bounds={"force": (-1, 1)})
+    a = OCP(di, horizon=FreeTime(guess=1.0, lower=0.1, upper=5.0))
+    a.initial_state([0.0, 0.0])
+    a.final_state(pos=0.5)
+    a.minimize(terminal=lambda xf, tf: tf)
+    b = OCP(di, horizon=FreeTime(guess=1.0, lower=0.1, upper=5.0))
+    b.final_state([1.0, 0.0])
+    b.minimize(terminal=lambda xf, tf: tf)
+    tsol = Trajectory([a, b]).solve([DirectCollocation(N=4), MultipleShooting(N=6)])
+    assert tsol.success and tsol.start_times[1] == pytest.approx(1.0, abs=1e-6)
+    fig = plot_solution(tsol, units={"force": "N"})
+    assert [a.get_ylabel() for a in fig.axes] == ["pos [m]", "vel [m/s]", "force [N]"]
+    assert_units(fig)
+    assert legend_texts(fig.axes[0]) == ["collocation polynomial", "nodes",
+                                         "integrator between nodes", "phase junction"]
+    assert legend_texts(fig.axes[2]) == ["control (collocation polynomial)",
+                                         "control (piecewise constant)", "phase junction",
+                                         "bound"]
+    junction = [ln for ln in fig.axes[0].lines if ln.get_label() == "phase junction"]
+    assert junction[0].get_xdata()[0] == pytest.approx(tsol.start_times[1])
+    for ax in fig.axes:
+        assert_legend_outside(fig, ax)

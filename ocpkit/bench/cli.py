@@ -72,6 +72,40 @@ def add_bench_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     return parser
 
 
+def load_attribute(item: str, option: str) -> Any:
+    """The object ``MODULE:ATTR`` names (``pkg.mod:name``; the module imported as Python
+    imports it, from the working directory too).
+
+    Parameters
+    ----------
+    item : str
+        ``MODULE:ATTR``.
+    option : str
+        The command-line option it came from, for messages (``--problem``).
+
+    Raises
+    ------
+    ValueError
+        `item` is not ``MODULE:ATTR``, its module cannot be imported, or it has no `ATTR`.
+    """
+    module, _, attr = item.partition(":")
+    if not module or not attr:
+        raise ValueError(f"`{option} {item}` must be MODULE:ATTR (a module and a name in it)")
+    if "" not in sys.path and "." not in sys.path:
+        sys.path.insert(0, "")  # a module in the working directory, as `python -m` finds it
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as exc:
+        raise ValueError(f"`{option} {item}`: cannot import module {module!r} ({exc})") from None
+    except Exception as exc:  # noqa: BLE001 - the user's module: say what it raised
+        raise ValueError(f"`{option} {item}`: importing module {module!r} raised "
+                         f"{type(exc).__name__}: {exc}") from None
+    try:
+        return getattr(mod, attr)
+    except AttributeError:
+        raise ValueError(f"`{option} {item}`: module {module!r} has no attribute {attr!r}") from None
+
+
 def _load_problems(items: Sequence[str] | None) -> list[str | Problem] | None:
     if items is None:
         return None
@@ -80,8 +114,7 @@ def _load_problems(items: Sequence[str] | None) -> list[str | Problem] | None:
         if ":" not in item:
             out.append(item)
             continue
-        module, _, attr = item.partition(":")
-        obj = getattr(importlib.import_module(module), attr)
+        obj = load_attribute(item, "--problem")
         found = [obj] if isinstance(obj, Problem) else list(obj)
         for p in found:
             if not isinstance(p, Problem):

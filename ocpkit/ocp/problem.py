@@ -131,6 +131,17 @@ class OCP:
         i = check_name(name, self.model.control_names, "control")
         self._u_lb[i], self._u_ub[i] = self._pair(lower, upper, f"bound_control({name!r})")
 
+    def bounds(self) -> dict[str, tuple[float, float]]:
+        """The finite state and control bounds by name, ``{name: (lower, upper)}`` (an
+        infinite side stays ``-inf`` / ``inf``); what `ocpkit.plotting.plot_solution` draws."""
+        out: dict[str, tuple[float, float]] = {}
+        for names, lo, hi in ((self.model.state_names, self._x_lb, self._x_ub),
+                              (self.model.control_names, self._u_lb, self._u_ub)):
+            for name, a, b in zip(names, lo, hi):
+                if np.isfinite(a) or np.isfinite(b):
+                    out[name] = (float(a), float(b))
+        return out
+
     # -- parameters -----------------------------------------------------------------------
     def parameter(self, name: str, value: ArrayLike) -> ca.SX:
         """Declare a parameter: a symbol for cost and constraints, re-set without rebuilding.

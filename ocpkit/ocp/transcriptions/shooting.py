@@ -19,7 +19,9 @@ __all__ = ["MultipleShooting", "SingleShooting"]
 class _Shooting(Transcription):
     """Shared settings of the shooting methods: an integrator over each interval."""
 
-    default_integrator = "euler"
+    #: RK4: at equal N as cheap as Euler to solve and orders of magnitude more accurate
+    #: (``benchmarks/default_integrator.py``).
+    default_integrator = "rk4"
 
     def __init__(self, N: int, integrator: str | None = None, substeps: int = 1,
                  mesh: ArrayLike | None = None) -> None:
@@ -66,7 +68,8 @@ class MultipleShooting(_Shooting):
     N : int
         Number of intervals, >= 1.
     integrator : {"euler", "rk4", "cvodes"}
-        Integrator over each interval (default "euler", as the reference problems).
+        Integrator over each interval (default "rk4"; the reference problems are stated
+        with ``integrator="euler"``).
     substeps : int, optional
         Fixed integrator steps per interval (default 1).
     mesh : array_like, shape (N,), optional
@@ -152,7 +155,6 @@ class SingleShooting(_Shooting):
     """
 
     name = "ss"
-    default_integrator = "rk4"
     state_bounds_as_constraints = True
     stagewise_capable = False
 

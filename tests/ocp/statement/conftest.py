@@ -9,11 +9,11 @@ TIGHT = {"ipopt": {"tol": 1e-12}, "fatrop": {"fatrop": {"tol": 1e-10}},
 
 #: (ocpkit transcription, the Opti reference's method name, solver)
 COMBOS = [
-    (lambda N: MultipleShooting(N=N), "euler", "ipopt"),
+    (lambda N: MultipleShooting(N=N, integrator="euler"), "euler", "ipopt"),
     (lambda N: MultipleShooting(N=N, integrator="rk4"), "rk4", "ipopt"),
     (lambda N: SingleShooting(N=N), "rk4", "ipopt"),
     (lambda N: DirectCollocation(N=N), "radau3", "ipopt"),
-    (lambda N: MultipleShooting(N=N), "euler", "fatrop"),
+    (lambda N: MultipleShooting(N=N, integrator="euler"), "euler", "fatrop"),
     (lambda N: DirectCollocation(N=N), "radau3", "fatrop"),
     (lambda N: MultipleShooting(N=N, integrator="rk4"), "rk4", "sqpmethod"),
 ]
