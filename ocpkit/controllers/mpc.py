@@ -31,8 +31,9 @@ from ..ocp.solution.solution import Solution, SolveStats
 from ..ocp.transcriptions.base import Transcription
 from .base import as_states, check_time
 from .mpc_setup import (LIMITED, ON_FAILURE, WARM_STARTS, MeasuredBounds, MPCFailure,
-                        active_only, check_arguments, finite_result, warm_solver,
-                        worst_violation)
+                        active_only, check_arguments, finite_result, real_time_options,
+                        warm_solver, worst_violation)
+from ..ocp.solvers.quiet import no_banner
 from .rti import CONVEXIFY, RealTimeIteration
 from .shift import Shifter
 
@@ -73,8 +74,9 @@ class MPC:
         Real-time iterations: one SQP step per re-plan (`max_iter` steps if given), the full
         step accepted (needs ``solver="sqpmethod"``; an interior-point method cannot stop
         after one step at a useful point). The step is one CasADi function,
-        `ocpkit.controllers.rti.RealTimeIteration` (QP solver ``solver_options["qpsol"]``;
-        compiled whole with `jit` and qrqp), not sqpmethod's loop.
+        `ocpkit.controllers.rti.RealTimeIteration` (QP solver ``solver_options["qpsol"]``,
+        qrqp unless named: quiet, 0.75 ms a P3 step against qpOASES's 6.7 ms; compiled whole
+        with `jit`), not sqpmethod's loop.
     on_failure : {"shift", "iterate", "raise"}
         ``"shift"`` (default): apply the previous plan, shifted to the current time, and
         record the failure in `failures`; ``"iterate"``: apply the solver's last iterate;
@@ -171,6 +173,7 @@ class MPC:
                 raise OptionError("`max_time` needs solver='ipopt' (IPOPT's max_wall_time); "
                                   "real-time iterations take `max_iter` steps")
             max_iter = 1 if max_iter is None else max_iter
+            solver_options = real_time_options(solver_options)  # qrqp unless named
         if time_parameter is not None:
             if time_parameter not in ocp.parameters:
                 raise OptionError(f"`time_parameter` {time_parameter!r} is not a parameter of "
@@ -214,7 +217,8 @@ class MPC:
             if cold.layout[2:] != nlp.layout[2:] or cold.preset.stagewise != nlp.preset.stagewise:
                 raise OptionError(f"`cold_solver` {cold_solver!r} lays the NLP out otherwise "
                                   f"than {solver!r}; pick one of the same kind")
-        self._cold_call = wrap_call(PinnedCall(cold.solver), cold.scaling)
+        with no_banner():  # qpOASES's licence, printed when a solver's memory is made
+            self._cold_call = wrap_call(PinnedCall(cold.solver), cold.scaling)
         # An interior point's multipliers of inactive constraints are tiny, not zero; an SQP
         # active-set QP started from them takes every bound as active (the first warm step
         # of P3 with real-time iterations: 26 ms against 0.6 ms).
@@ -239,7 +243,8 @@ class MPC:
                 margin=float(opts.get("convexify_margin", 1e-7)), steps=max_iter, jit=jit)
             return None, rti
         warm = warm_solver(nlp, max_iter, max_time)
-        return warm, wrap_call(PinnedCall(warm), nlp.scaling)
+        with no_banner():
+            return warm, wrap_call(PinnedCall(warm), nlp.scaling)
 
     # -- set-up ---------------------------------------------------------------------------
     def reset(self) -> None:

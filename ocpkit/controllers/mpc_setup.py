@@ -19,11 +19,18 @@ from numpy.typing import NDArray
 from .._validation import check_bool, check_int, check_positive
 from ..errors import OptionError
 from ..ocp.nlp.built import NLP, WARM_OPTIONS, _derivative_options
+from ..ocp.solvers.quiet import build_nlpsol
 from ..ocp.solvers.sanitize import all_finite
 
 __all__ = ["MPCFailure", "ON_FAILURE", "WARM_STARTS", "LIMITED", "MPC_WARM_OPTIONS",
            "IPOPT_WARM_MU_PER_TOL", "MeasuredBounds", "warm_solver", "active_only",
-           "finite_result", "worst_violation", "check_arguments"]
+           "finite_result", "worst_violation", "check_arguments", "REAL_TIME_QPSOL",
+           "real_time_options"]
+
+#: The QP solver of real-time iterations unless the options name one: CasADi's own active-set
+#: solver, quiet, and compiled whole with ``jit=True`` (P3: 0.75 ms a step, against 6.7 ms
+#: with qpOASES and its licence banner at every build).
+REAL_TIME_QPSOL = "qrqp"
 
 #: What `MPC` applies when a re-plan fails.
 ON_FAILURE = ("shift", "iterate", "raise")
@@ -134,7 +141,7 @@ def warm_solver(nlp: NLP, max_iter: int | None, max_time: float | None) -> ca.Fu
     opts = _merge(opts, _budget_options(plugin, max_iter, max_time))
     if plugin == "ipopt":
         opts.update(_derivative_options(nlp.solver))
-    return ca.nlpsol(nlp.solver.name() + "_mpc", plugin, nlp.source, opts)
+    return build_nlpsol(nlp.solver.name() + "_mpc", plugin, nlp.source, opts)  # no banner
 
 
 def finite_result(res: dict) -> bool:
@@ -193,3 +200,12 @@ class MeasuredBounds:
         lbg, ubg = lbg.copy(), ubg.copy()  # each plan keeps its own
         lbg[self.x0_rows], ubg[self.x0_rows] = x[self.x0_idx], x[self.x0_idx]
         return lbx, ubx, lbg, ubg
+
+
+def real_time_options(solver_options: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The sqpmethod options of a real-time `MPC`: `solver_options` with ``qpsol`` set to
+    `REAL_TIME_QPSOL` unless they name one (the user's choice is kept as given)."""
+    out = dict(solver_options or {})
+    if "qpsol" not in out:
+        out["qpsol"] = REAL_TIME_QPSOL
+    return out

@@ -27,6 +27,7 @@ sqpmethod's loop compiled.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Mapping
 from typing import Any
 
@@ -35,6 +36,7 @@ import numpy as np
 
 from ..errors import OptionError
 from .._casadi.fastcall import PinnedCall
+from ..ocp.solvers.quiet import no_banner
 
 __all__ = ["RealTimeIteration", "RTI_STATUS", "QP_FAILED", "CONVEXIFY", "CODEGEN_QPSOLS"]
 
@@ -116,7 +118,8 @@ class RealTimeIteration:
             if library is not None:
                 data, fg = ca.external(data.name(), library), ca.external(fg.name(), library)
         opts = {"error_on_fail": False, **dict(qpsol_options or {})}
-        qp = ca.conic("rti_qp", qpsol, {"h": H.sparsity(), "a": J.sparsity()}, opts)
+        with no_banner():  # qpOASES prints its licence at every build; others pass through
+            qp = ca.conic("rti_qp", qpsol, {"h": H.sparsity(), "a": J.sparsity()}, opts)
         W, P = ca.MX.sym("x0", nw), ca.MX.sym("p", p.numel())
         LX, LG = ca.MX.sym("lam_x0", nw), ca.MX.sym("lam_g0", ng)
         LBX, UBX = ca.MX.sym("lbx", nw), ca.MX.sym("ubx", nw)
@@ -138,6 +141,7 @@ class RealTimeIteration:
                 fn = ca.external("rti_step", library)
         self.fn = fn
         self._call = PinnedCall(fn, stats=False)
+        self._first = True  # qpOASES prints its banner again at the first solve
 
     def __call__(self, inputs: Mapping[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict]:
         """Take the steps from ``inputs["x0"]`` with the multipliers ``lam_x0, lam_g0``.
@@ -153,7 +157,9 @@ class RealTimeIteration:
         """
         status, k, call = RTI_STATUS, 0, self._call
         x, lam_x, lam_g, worst = (call.arrays_out[i] for i in (0, 1, 2, 5))
-        with call.lock:
+        quiet = no_banner() if self._first else contextlib.nullcontext()
+        self._first = False
+        with call.lock, quiet:
             call.load(inputs)
             for k in range(1, self.steps + 1):
                 call.run()
