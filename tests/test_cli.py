@@ -13,14 +13,16 @@ JSON_FIELDS = {"tf", "cost", "success", "status", "iterations", "solve_time", "b
 @pytest.mark.parametrize(
     "argv, tf",
     [
-        (["solve", "unicycle", "--alpha", "10", "--json"], 14.4681),
-        (["solve", "unicycle", "--alpha", "1", "--side", "left", "--json"], 14.5959),
-        (["solve", "unicycle", "--alpha", "0.1", "--json", "--no-resim"], 25.0455),
+        (["solve", "unicycle", "--alpha", "10", "--integrator", "euler", "--json"], 14.4681),
+        (["solve", "unicycle", "--alpha", "1", "--side", "left", "--integrator", "euler",
+          "--json"], 14.5959),
+        (["solve", "unicycle", "--alpha", "0.1", "--integrator", "euler", "--json",
+          "--no-resim"], 25.0455),
         (["solve", "unicycle", "--method", "dc", "--N", "30", "--json"], 14.61),
         (["solve", "unicycle", "--method", "ss", "--integrator", "euler", "--side", "left",
           "--json"], 14.5959),
-        (["solve", "unicycle", "--solver", "fatrop", "--json"], 14.6520),
-        (["solve", "quadrotor", "--json"], 8.534734),
+        (["solve", "unicycle", "--solver", "fatrop", "--integrator", "euler", "--json"], 14.6520),
+        (["solve", "quadrotor", "--integrator", "euler", "--json"], 8.534734),
     ],
 )
 def test_solve_json(argv, tf, capsys):
@@ -34,7 +36,7 @@ def test_solve_json(argv, tf, capsys):
 
 
 def test_solve_table(capsys):
-    assert main(["solve", "unicycle", "--no-resim"]) == 0
+    assert main(["solve", "unicycle", "--integrator", "euler", "--no-resim"]) == 0
     out = capsys.readouterr().out
     assert "tf          14.65" in out and "iterations" in out
 

@@ -87,7 +87,7 @@ def test_a_failed_replan_applies_the_shifted_plan_and_is_recorded():
     cap = ocp.parameter("x_max", 10.0)
     ocp.minimize(running=lambda x, u: (x["x"] - 1.0) ** 2 + 0.1 * (u["ax"] ** 2 + u["ay"] ** 2))
     ocp.subject_to_path(lambda x, u: x["x"] <= cap)
-    mpc = MPC(ocp, MultipleShooting(N=10), solver="ipopt")
+    mpc = MPC(ocp, MultipleShooting(N=10, integrator="euler"), solver="ipopt")
     x = np.array([0.0, 0.0, 0.5, 0.0])
     mpc(0.0, x)
     previous = mpc.plan
@@ -112,7 +112,7 @@ def test_an_infeasible_real_time_step_applies_the_shifted_plan_and_is_recorded()
     cap = ocp.parameter("x_max", 10.0)
     ocp.minimize(running=lambda x, u: (x["x"] - 1.0) ** 2 + 0.1 * (u["ax"] ** 2 + u["ay"] ** 2))
     ocp.subject_to_path(lambda x, u: x["x"] <= cap)
-    mpc = MPC(ocp, MultipleShooting(N=10), solver="sqpmethod", solver_options={"qpsol": "qrqp"},
+    mpc = MPC(ocp, MultipleShooting(N=10, integrator="euler"), solver="sqpmethod", solver_options={"qpsol": "qrqp"},
               real_time=True)
     x = np.array([0.0, 0.0, 0.5, 0.0])
     mpc(0.0, x)
@@ -137,15 +137,15 @@ def test_on_failure_raise_and_iterate():
     ocp.subject_to_path(lambda x, u: x["x"] <= cap)
     x = np.array([0.0, 0.0, 0.5, 0.0])
     with pytest.raises(SolveError, match="MPC re-plan at t = 0 failed"):
-        MPC(ocp, MultipleShooting(N=5), on_failure="raise")(0.0, x)
-    mpc = MPC(ocp, MultipleShooting(N=5))
+        MPC(ocp, MultipleShooting(N=5, integrator="euler"), on_failure="raise")(0.0, x)
+    mpc = MPC(ocp, MultipleShooting(N=5, integrator="euler"))
     u = mpc(0.0, x)  # no previous plan: the iterate, recorded
     assert mpc.failures[0].applied == "iterate" and np.all(np.isfinite(u))
 
 
 def test_simulate_calls_reset_and_a_stack_of_states_is_refused():
     di, ocp = _linear_mpc_ocp()
-    mpc = MPC(ocp, MultipleShooting(N=N))
+    mpc = MPC(ocp, MultipleShooting(N=N, integrator="euler"))
     x0 = [1.0, -0.5, 0.3, 0.8]
     a = simulate(di, mpc, x0, dt=H, steps=5, method="euler")
     first_iterations = mpc.stats[0].iterations
@@ -188,7 +188,7 @@ def test_set_parameter_between_calls_builds_nothing_and_takes_effect():
     ocp = OCP(di, horizon=1.0)
     ref = ocp.parameter("ref", 0.0)
     ocp.minimize(running=lambda x, u: 10 * (x["x"] - ref) ** 2 + u["ax"] ** 2 + u["ay"] ** 2)
-    mpc = MPC(ocp, MultipleShooting(N=10))
+    mpc = MPC(ocp, MultipleShooting(N=10, integrator="euler"))
     builds, nlp, warm = ocp.n_builds, mpc.nlp, mpc._warm
     x = np.zeros(4)
     assert np.abs(mpc(0.0, x)).max() < 1e-8  # at the reference: nothing to do
@@ -201,7 +201,7 @@ def test_set_parameter_between_calls_builds_nothing_and_takes_effect():
 
 def test_sampling_time_holds_the_control_between_replans():
     di, ocp = _linear_mpc_ocp()
-    mpc = MPC(ocp, MultipleShooting(N=N))
+    mpc = MPC(ocp, MultipleShooting(N=N, integrator="euler"))
     assert mpc.sampling_time == pytest.approx(H)
     sim = simulate(di, mpc, [1.0, -0.5, 0.3, 0.8], dt=H / 10, steps=30, method="rk4")
     assert len(mpc.stats) == 3  # t = 0, 0.1, 0.2
@@ -215,7 +215,7 @@ def test_time_parameter_is_set_to_the_call_time():
     ocp = OCP(di, horizon=1.0)
     t0 = ocp.parameter("t0", 0.0)
     ocp.minimize(running=lambda x, u: (x["x"] - ca.sin(t0)) ** 2 + u["ax"] ** 2 + u["ay"] ** 2)
-    mpc = MPC(ocp, MultipleShooting(N=10), time_parameter="t0")
+    mpc = MPC(ocp, MultipleShooting(N=10, integrator="euler"), time_parameter="t0")
     mpc(0.7, np.zeros(4))
     assert ocp.parameters["t0"][0] == 0.7 and mpc.plan_time == 0.7
     assert mpc(1.5, np.zeros(4))[0] > 0  # sin(1.5) > 0: accelerate towards it
@@ -233,7 +233,7 @@ def test_time_parameter_is_set_to_the_call_time():
 def test_bad_arguments(kwargs, error, match):
     _, ocp = _linear_mpc_ocp()
     with pytest.raises(error, match=match):
-        MPC(ocp, MultipleShooting(N=N), **kwargs)
+        MPC(ocp, MultipleShooting(N=N, integrator="euler"), **kwargs)
 
 
 def test_measured_initial_state_skips_state_path_rows_at_node_zero_only():
@@ -241,14 +241,14 @@ def test_measured_initial_state_skips_state_path_rows_at_node_zero_only():
     ocp = OCP(m, horizon=1.0)
     ocp.minimize(running=lambda x, u: u["u"] ** 2)
     ocp.subject_to_path(lambda x, u: [x["p"] >= 1.0, u["u"] <= 2.0])
-    nlp = ocp.build(MultipleShooting(N=4), measured_initial=True)
+    nlp = ocp.build(MultipleShooting(N=4, integrator="euler"), measured_initial=True)
     labels = nlp.maps.row_labels
     assert "path constraint 0 at node 0" not in labels
     assert "path constraint 1 at node 0" in labels  # involves u_0
     assert "path constraint 0 at node 1" in labels
     # The statement itself is unchanged: a plain solve still has every row.
-    assert "path constraint 0 at node 0" in ocp.build(MultipleShooting(N=4)).maps.row_labels
-    mpc = MPC(ocp, MultipleShooting(N=4))
+    assert "path constraint 0 at node 0" in ocp.build(MultipleShooting(N=4, integrator="euler")).maps.row_labels
+    mpc = MPC(ocp, MultipleShooting(N=4, integrator="euler"))
     u = mpc(0.0, np.array([1.0 - 1e-5]))  # a measured state just inside the constraint
     assert mpc.plan.success and u[0] > 0
 
@@ -375,7 +375,7 @@ def test_mpc_tracks_a_time_varying_reference_in_absolute_time():
 ])
 def test_a_bad_measurement_is_refused_before_any_replan(t, x, error, match):
     _, ocp = _linear_mpc_ocp()
-    mpc = MPC(ocp, MultipleShooting(N=N))
+    mpc = MPC(ocp, MultipleShooting(N=N, integrator="euler"))
     with pytest.raises(error, match=match):
         mpc(t, x)
     assert not mpc.stats  # no solver ran

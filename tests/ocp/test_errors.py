@@ -51,12 +51,12 @@ def test_bad_definitions(call, exception, match):
         (lambda: OCP(Unicycle(), horizon=-2.0), OCPDefinitionError, "`tf` must be finite and > 0"),
         (lambda: OCP(Unicycle(), horizon="long"), OCPDefinitionError, "`horizon` must be a float"),
         (lambda: OCP("unicycle", horizon=1.0), TypeError, "`model` must be an ocpkit Model"),
-        (lambda: MultipleShooting(N=0), ValueError, "`N` must be >= 1"),
-        (lambda: MultipleShooting(N=2.5), TypeError, "`N` must be an integer"),
+        (lambda: MultipleShooting(N=0, integrator="euler"), ValueError, "`N` must be >= 1"),
+        (lambda: MultipleShooting(N=2.5, integrator="euler"), TypeError, "`N` must be an integer"),
         (lambda: MultipleShooting(N=10, integrator="rk45"), OCPDefinitionError, "`integrator` must be one of"),
-        (lambda: MultipleShooting(N=10, substeps=0), ValueError, "`substeps` must be >= 1"),
-        (lambda: MultipleShooting(N=3, mesh=[0.5, 0.5]), OCPDefinitionError, r"`mesh` must have shape \(3,\)"),
-        (lambda: MultipleShooting(N=2, mesh=[0.5, 0.6]), OCPDefinitionError, "must sum to 1"),
+        (lambda: MultipleShooting(N=10, substeps=0, integrator="euler"), ValueError, "`substeps` must be >= 1"),
+        (lambda: MultipleShooting(N=3, mesh=[0.5, 0.5], integrator="euler"), OCPDefinitionError, r"`mesh` must have shape \(3,\)"),
+        (lambda: MultipleShooting(N=2, mesh=[0.5, 0.6], integrator="euler"), OCPDefinitionError, "must sum to 1"),
     ],
 )
 def test_bad_constructors(make, exception, match):
@@ -85,7 +85,7 @@ def test_bad_constructors(make, exception, match):
 def test_bad_solve_arguments_fail_before_any_build(kwargs, exception, match):
     ocp = build_p1()
     with pytest.raises(exception, match=match):
-        ocp.solve(MultipleShooting(N=10), **kwargs)
+        ocp.solve(MultipleShooting(N=10, integrator="euler"), **kwargs)
     if "guess" not in kwargs:
         assert ocp.n_builds == 0
 
@@ -106,7 +106,7 @@ def test_undeclared_symbol_in_cost_is_rejected():
 
 def test_goal_inside_obstacle_is_infeasible_and_names_the_constraint():
     ocp = build_p1(goal=np.array([2.5, 2.6, np.pi / 2]))
-    sol = ocp.solve(MultipleShooting(N=50))
+    sol = ocp.solve(MultipleShooting(N=50, integrator="euler"))
     assert not sol.success
     assert sol.status == "Infeasible_Problem_Detected"
     names = [v.name for v in sol.violations]
@@ -120,7 +120,7 @@ def test_goal_inside_obstacle_is_infeasible_and_names_the_constraint():
 def test_fixed_horizon_too_short_is_infeasible():
     # 5 s at v <= 0.5 covers at most 2.5 m; the goal is 7 m away.
     ocp = build_p1(horizon=5.0)
-    sol = ocp.solve(MultipleShooting(N=50))
+    sol = ocp.solve(MultipleShooting(N=50, integrator="euler"))
     assert not sol.success
     assert sol.status == "Infeasible_Problem_Detected"
     assert any(v.name.startswith("continuity of") for v in sol.violations)
@@ -131,7 +131,7 @@ def test_fixed_horizon_too_short_is_infeasible():
 
 def test_iteration_limit_is_a_failed_solution_with_bounds_named():
     ocp = build_p1()
-    sol = ocp.solve(MultipleShooting(N=50), solver_options={"max_iter": 2})
+    sol = ocp.solve(MultipleShooting(N=50, integrator="euler"), solver_options={"max_iter": 2})
     assert not sol.success
     assert sol.status == "Maximum_Iterations_Exceeded"
     assert sol.violations, "the iterate after 2 iterations violates something"
@@ -141,7 +141,7 @@ def test_violated_control_bound_is_named():
     from ocpkit.ocp.session.diagnostics import violations
 
     ocp = build_p1()
-    tr = MultipleShooting(N=10)
+    tr = MultipleShooting(N=10, integrator="euler")
     sol = ocp.solve(tr)
     nlp = ocp.build(tr)
     w = sol._w.copy()

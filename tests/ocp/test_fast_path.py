@@ -50,7 +50,7 @@ def test_same_optimum_as_plain_opti_to_1e8():
     tau = np.linspace(0, 1, N + 1)
     gx = np.array([g["x"](s * g["tf"]) for s in tau])
     u0 = [0.255, 0.0]
-    sol = ocp.solve(MultipleShooting(N=N), guess={"x": gx, "u": u0, "tf": g["tf"]},
+    sol = ocp.solve(MultipleShooting(N=N, integrator="euler"), guess={"x": gx, "u": u0, "tf": g["tf"]},
                     solver_options=TIGHT)
     J, X = plain_opti_p1(N, gx, g["tf"], u0)
     assert sol.cost == pytest.approx(J, rel=1e-8)
@@ -58,7 +58,7 @@ def test_same_optimum_as_plain_opti_to_1e8():
 
 
 def test_resolve_reuses_the_built_solver_and_is_reproducible(p1):
-    tr = MultipleShooting(N=30)
+    tr = MultipleShooting(N=30, integrator="euler")
     a = p1.solve(tr)
     nlp = p1.build(tr)
     b = p1.solve(tr)
@@ -71,7 +71,7 @@ def test_resolve_reuses_the_built_solver_and_is_reproducible(p1):
 def test_jit_gives_the_same_optimum(tmp_path, monkeypatch):
     monkeypatch.setenv("OCPKIT_JIT_CACHE", str(tmp_path))
     ocp = build_p1(1.0)
-    tr = MultipleShooting(N=10)
+    tr = MultipleShooting(N=10, integrator="euler")
     plain = ocp.solve(tr)
     compiled = ocp.solve(tr, jit=True)
     assert compiled.success
@@ -90,5 +90,5 @@ def test_jit_without_compiler_warns_and_falls_back(monkeypatch):
     monkeypatch.setattr(jitmod, "find_compiler", lambda: None)
     ocp = build_p1(1.0)
     with pytest.warns(RuntimeWarning, match="no C compiler"):
-        sol = ocp.solve(MultipleShooting(N=10), jit=True)
-    assert sol.success and sol.cost == pytest.approx(ocp.solve(MultipleShooting(N=10)).cost)
+        sol = ocp.solve(MultipleShooting(N=10, integrator="euler"), jit=True)
+    assert sol.success and sol.cost == pytest.approx(ocp.solve(MultipleShooting(N=10, integrator="euler")).cost)

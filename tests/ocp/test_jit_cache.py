@@ -31,7 +31,7 @@ def cache(tmp_path, monkeypatch):
 def _solve_jit():
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)  # no fallback expected
-        return build_p1(1.0).solve(MultipleShooting(N=N), jit=True)
+        return build_p1(1.0).solve(MultipleShooting(N=N, integrator="euler"), jit=True)
 
 
 def _library(cache):
@@ -95,7 +95,7 @@ def test_a_folder_others_can_write_is_refused(cache, mode):
     cache.mkdir(mode=0o700)
     os.chmod(cache, mode)
     with pytest.warns(RuntimeWarning, match=r"writable by others.*interpreted"):
-        sol = build_p1(1.0).solve(MultipleShooting(N=N), jit=True)
+        sol = build_p1(1.0).solve(MultipleShooting(N=N, integrator="euler"), jit=True)
     assert sol.success
     assert not list(cache.glob("*.so"))
     assert stat.S_IMODE(os.stat(cache).st_mode) == mode  # left as found
@@ -107,7 +107,7 @@ def test_a_folder_others_can_only_read_is_made_private(cache, mode):
     os.chmod(cache, mode)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        sol = build_p1(1.0).solve(MultipleShooting(N=N), jit=True)
+        sol = build_p1(1.0).solve(MultipleShooting(N=N, integrator="euler"), jit=True)
     assert sol.success
     assert stat.S_IMODE(os.stat(cache).st_mode) == 0o700
     assert jitmod.verified(_library(cache))
@@ -117,7 +117,7 @@ def test_a_foreign_owned_folder_is_refused(cache, monkeypatch):
     cache.mkdir(mode=0o700)
     monkeypatch.setattr(jitmod.os, "getuid", lambda: os.stat(cache).st_uid + 1)
     with pytest.warns(RuntimeWarning, match=r"owned by uid .*interpreted"):
-        sol = build_p1(1.0).solve(MultipleShooting(N=N), jit=True)
+        sol = build_p1(1.0).solve(MultipleShooting(N=N, integrator="euler"), jit=True)
     assert sol.success
     assert not list(cache.glob("*.so"))
 
@@ -129,7 +129,7 @@ def test_a_symlinked_folder_is_refused(tmp_path, monkeypatch):
     link.symlink_to(real)
     monkeypatch.setenv("OCPKIT_JIT_CACHE", str(link))
     with pytest.warns(RuntimeWarning, match=r"not a plain directory"):
-        build_p1(1.0).solve(MultipleShooting(N=N), jit=True)
+        build_p1(1.0).solve(MultipleShooting(N=N, integrator="euler"), jit=True)
 
 
 def test_a_library_that_cannot_be_used_falls_back(cache, monkeypatch, tmp_path):
@@ -140,7 +140,7 @@ def test_a_library_that_cannot_be_used_falls_back(cache, monkeypatch, tmp_path):
                    check=True)
     monkeypatch.setattr(jitmod, "compiled_source", lambda solver, name: str(empty))
     with pytest.warns(RuntimeWarning, match=r"cannot be used.*interpreted"):
-        sol = build_p1(1.0).solve(MultipleShooting(N=N), jit=True)
+        sol = build_p1(1.0).solve(MultipleShooting(N=N, integrator="euler"), jit=True)
     assert sol.success
 
 

@@ -49,7 +49,7 @@ def test_p1_both_passages_match_spec(alpha, tf_r, J_r, tf_l, J_l, side):
 def test_default_guess_is_robust_and_finds_the_published_passage(alpha, tf_r, J_r):
     # The straight line puts node 25 on the obstacle centre; the default guess projects
     # violating nodes off the obstacle, to the right of the line: the published optimum.
-    sol = build_p1(alpha).solve(MultipleShooting(N=50))
+    sol = build_p1(alpha).solve(MultipleShooting(N=50, integrator="euler"))
     assert sol.success
     assert sol.tf == pytest.approx(tf_r, rel=1e-3)
     assert sol.cost == pytest.approx(J_r, rel=1e-4)
@@ -57,7 +57,7 @@ def test_default_guess_is_robust_and_finds_the_published_passage(alpha, tf_r, J_
 
 
 def test_default_guess_moves_the_singular_node_off_the_centre(p1):
-    tr = MultipleShooting(N=50)
+    tr = MultipleShooting(N=50, integrator="euler")
     nlp = p1.build(tr)
     guess = p1._repair_guess(p1.default_guess(), nlp.spec, tr.tau)
     xs = guess.X(tr.tau)
@@ -67,12 +67,12 @@ def test_default_guess_moves_the_singular_node_off_the_centre(p1):
 
 
 def test_set_parameter_resolves_without_rebuilding(p1):
-    tr = MultipleShooting(N=50)
+    tr = MultipleShooting(N=50, integrator="euler")
     first = p1.solve(tr)
     assert first.stats.build_time > 0
     assert p1.n_builds == 1
     p1.set_parameter("alpha", 10.0)
-    again = p1.solve(MultipleShooting(N=50))  # an equal transcription object hits the cache
+    again = p1.solve(MultipleShooting(N=50, integrator="euler"))  # an equal transcription object hits the cache
     assert p1.n_builds == 1
     assert again.stats.build_time == 0.0
     assert again.tf == pytest.approx(14.4681, rel=1e-3)
@@ -80,7 +80,7 @@ def test_set_parameter_resolves_without_rebuilding(p1):
 
 
 def test_warm_start_takes_fewer_iterations_than_cold(p1):
-    tr = MultipleShooting(N=50)
+    tr = MultipleShooting(N=50, integrator="euler")
     base = p1.solve(tr)
     p1.set_parameter("alpha", 1.2)
     cold = p1.solve(tr)
@@ -91,12 +91,12 @@ def test_warm_start_takes_fewer_iterations_than_cold(p1):
 
 
 def test_structure_change_rebuilds(p1):
-    p1.solve(MultipleShooting(N=20))
+    p1.solve(MultipleShooting(N=20, integrator="euler"))
     p1.subject_to_path(lambda x, u: x["y"] <= 10.0)
-    p1.solve(MultipleShooting(N=20))
+    p1.solve(MultipleShooting(N=20, integrator="euler"))
     assert p1.n_builds == 2
     p1.initial_state([0.0, 0.1, np.pi / 2])  # same fixed states, new values: no rebuild
-    sol = p1.solve(MultipleShooting(N=20))
+    sol = p1.solve(MultipleShooting(N=20, integrator="euler"))
     assert p1.n_builds == 2
     assert sol.x[0, 1] == pytest.approx(0.1)
 
@@ -114,7 +114,7 @@ def test_rk4_and_substeps_converge_towards_the_continuous_optimum():
 def test_fixed_time_and_state_bound(p1):
     ocp = build_p1(1.0, horizon=16.0)
     ocp.bound_state("y", -1.0, 10.0)
-    sol = ocp.solve(MultipleShooting(N=40))
+    sol = ocp.solve(MultipleShooting(N=40, integrator="euler"))
     assert sol.success
     assert sol.tf == 16.0
     np.testing.assert_allclose(sol.t, np.linspace(0, 16, 41))
@@ -122,21 +122,21 @@ def test_fixed_time_and_state_bound(p1):
 
 def test_free_time_bounds_hold():
     ocp = build_p1(1.0, horizon=FreeTime(guess=20.0, lower=15.0, upper=30.0))
-    sol = ocp.solve(MultipleShooting(N=50))
+    sol = ocp.solve(MultipleShooting(N=50, integrator="euler"))
     assert sol.success
     assert sol.tf == pytest.approx(15.0, abs=1e-6)  # the unconstrained optimum is 14.65
 
 
 def test_nonuniform_mesh():
     mesh = np.r_[np.full(25, 0.6 / 25), np.full(25, 0.4 / 25)]
-    sol = build_p1().solve(MultipleShooting(N=50, mesh=mesh))
+    sol = build_p1().solve(MultipleShooting(N=50, mesh=mesh, integrator="euler"))
     assert sol.success
     np.testing.assert_allclose(np.diff(sol.t)[:25], 0.6 / 25 * sol.tf)
     np.testing.assert_allclose(np.diff(sol.t)[25:], 0.4 / 25 * sol.tf)
 
 
 def test_solution_accessors_and_shape_rules(p1):
-    sol = p1.solve(MultipleShooting(N=50))
+    sol = p1.solve(MultipleShooting(N=50, integrator="euler"))
     assert sol.t.shape == (51,) and sol.x.shape == (51, 3) and sol.u.shape == (50, 2)
     assert sol.x_at(0.0).shape == (3,)
     assert sol.x_at([0.0, 1.0, 2.0]).shape == (3, 3)
@@ -157,7 +157,7 @@ def test_solution_accessors_and_shape_rules(p1):
 
 
 def test_save_load_round_trip(p1, tmp_path):
-    sol = p1.solve(MultipleShooting(N=30))
+    sol = p1.solve(MultipleShooting(N=30, integrator="euler"))
     path = sol.save(tmp_path / "p1")
     back = Solution.load(path)
     for name in ("t", "x", "u"):
@@ -166,15 +166,15 @@ def test_save_load_round_trip(p1, tmp_path):
     assert back.stats == sol.stats
     assert back.state_names == sol.state_names
     # A loaded solution still warm-starts the same problem.
-    again = p1.solve(MultipleShooting(N=30), guess=back)
+    again = p1.solve(MultipleShooting(N=30, integrator="euler"), guess=back)
     assert again.success and again.stats.iterations <= 3  # primal-dual warm start
 
 
 def test_guess_from_another_mesh_and_functions(p1):
-    coarse = p1.solve(MultipleShooting(N=25))
-    fine = p1.solve(MultipleShooting(N=100), guess=coarse)
+    coarse = p1.solve(MultipleShooting(N=25, integrator="euler"))
+    fine = p1.solve(MultipleShooting(N=100, integrator="euler"), guess=coarse)
     assert fine.success
-    f = p1.solve(MultipleShooting(N=50), guess={"tf": 12.0, "x": lambda t: [0.4 * t, 0.4 * t, 1.57]})
+    f = p1.solve(MultipleShooting(N=50, integrator="euler"), guess={"tf": 12.0, "x": lambda t: [0.4 * t, 0.4 * t, 1.57]})
     assert f.success and f.tf == pytest.approx(14.652, rel=1e-3)
-    c = p1.solve(MultipleShooting(N=50), guess={"u": [0.3, 0.0]})
+    c = p1.solve(MultipleShooting(N=50, integrator="euler"), guess={"u": [0.3, 0.0]})
     assert c.success

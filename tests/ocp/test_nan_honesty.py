@@ -65,9 +65,9 @@ def _p():
 
 def test_violations_count_nan_as_infinite_and_name_it():
     o = _p()
-    sol = o.solve(MultipleShooting(N=4))
+    sol = o.solve(MultipleShooting(N=4, integrator="euler"))
     assert sol.success
-    nlp = o.build(MultipleShooting(N=4))
+    nlp = o.build(MultipleShooting(N=4, integrator="euler"))
     bounds = o._numbers(nlp)
     w = sol._w.copy()
     g = np.asarray(nlp.solver.get_function("nlp_g")(w, np.zeros(0))).ravel()
@@ -91,7 +91,7 @@ def test_nan_cost_is_not_success():
     o.final_state([1, 0])
     o.minimize(running=lambda x, u: ca.log(-1 - u["force"] ** 2))
     for solver in ("ipopt", "sqpmethod", "fatrop"):
-        sol = o.solve(MultipleShooting(N=3), solver=solver)
+        sol = o.solve(MultipleShooting(N=3, integrator="euler"), solver=solver)
         assert not sol.success
         assert sol.violations[0].name.startswith("the cost is NaN")
         assert sol.stats.iterations == 0
@@ -114,11 +114,11 @@ def test_no_false_alarm_where_the_solver_pushes_off_a_bound():
     o.final_state([0.5])
     o.bound_control("v", 0.0, 4.0)
     o.minimize(running=lambda x, u: u["v"] ** 2)
-    nlp = o.build(MultipleShooting(N=5))
+    nlp = o.build(MultipleShooting(N=5, integrator="euler"))
     lbx, ubx, _, _ = o._numbers(nlp)
     w0 = np.zeros(nlp.maps.nw)
     assert check_start(nlp, w0, np.zeros(0), (lbx, ubx)) is None
-    sol = o.solve(MultipleShooting(N=5))
+    sol = o.solve(MultipleShooting(N=5, integrator="euler"))
     assert sol.success
     # v = (0.5 / 1)^2 = 0.25 keeps pos' = 0.5 constant: the least-effort control.
     np.testing.assert_allclose(sol.u[:, 0], 0.25, rtol=1e-5)
@@ -134,9 +134,9 @@ COST_NAN_MID_SOLVE = textwrap.dedent("""
     # finite at the start; the optimum pushes pos past 1, where sqrt(1 - pos^2) is NaN
     o.minimize(running=lambda x, u: 0.01 * u["force"] ** 2 - 100 * x["pos"]
                - ca.sqrt(1 - x["pos"] ** 2))
-    o.build(MultipleShooting(N=10), solver="fatrop")
+    o.build(MultipleShooting(N=10, integrator="euler"), solver="fatrop")
     t0 = time.perf_counter()
-    s = o.solve(MultipleShooting(N=10), solver="fatrop")
+    s = o.solve(MultipleShooting(N=10, integrator="euler"), solver="fatrop")
     print(json.dumps({"seconds": time.perf_counter() - t0, "success": s.success,
                       "status": s.status, "violations": [v.name for v in s.violations]}))
 """)

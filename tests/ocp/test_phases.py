@@ -285,9 +285,9 @@ def _bad(kind):
     elif kind == "unknown-state":
         Trajectory([a, b]).link(0, 1, lambda xf, x0: xf["w"] == x0["v"])
     elif kind == "transcriptions":
-        Trajectory([a, b]).solve([MultipleShooting(N=4)] * 3)
+        Trajectory([a, b]).solve([MultipleShooting(N=4, integrator="euler")] * 3)
     elif kind == "guess":
-        Trajectory([a, b]).solve(MultipleShooting(N=4), guess=[None])
+        Trajectory([a, b]).solve(MultipleShooting(N=4, integrator="euler"), guess=[None])
 
 
 @pytest.mark.parametrize("kind, match", [
@@ -383,7 +383,7 @@ def test_state_fixed_on_both_sides_of_a_junction_is_not_joined_twice(solver):
 
 def test_what_fatrop_cannot_lay_out_is_refused_with_the_reason():
     a, b = _min_time_phases(0.5)
-    tr = MultipleShooting(N=4)
+    tr = MultipleShooting(N=4, integrator="euler")
     traj = Trajectory([a, b])
     traj.link(0, 1, lambda xf, x0: x0["v"] <= xf["v"])
     with pytest.raises(OCPDefinitionError, match="link.*stage-wise"):
@@ -413,13 +413,13 @@ def test_a_nan_junction_row_is_never_success(monkeypatch):
         res, stats, error, t = real(nlp, w0, pv, bounds, duals)
         res = dict(res)
         g = np.asarray(res["g"], dtype=float).ravel().copy()
-        g[traj.build(MultipleShooting(N=6)).junction_rows] = np.nan
+        g[traj.build(MultipleShooting(N=6, integrator="euler")).junction_rows] = np.nan
         res["g"] = g
         return res, stats, error, t
 
-    assert traj.solve(MultipleShooting(N=6)).success  # the same problem, untouched
+    assert traj.solve(MultipleShooting(N=6, integrator="euler")).success  # the same problem, untouched
     monkeypatch.setattr(phases_mod, "call_solver", nan_junctions)
-    tsol = traj.solve(MultipleShooting(N=6))
+    tsol = traj.solve(MultipleShooting(N=6, integrator="euler"))
     assert not tsol.success and tsol.status == "Invalid_Number_Detected"
     assert tsol.violations and tsol.violations[0].amount == np.inf
     assert "continuity" in tsol.violations[0].name

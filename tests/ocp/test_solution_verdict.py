@@ -115,3 +115,24 @@ def test_a_trajectory_verdict_judges_every_phase():
     assert "  phase 0     t0=0 s, duration 1 s, N=4" in report
     assert "  phase 1     t0=1 s, duration 1 s, N=4" in report
     assert "verdict     plan INACCURATE" in report
+
+
+def test_no_objective_is_a_feasibility_problem_and_a_failure_hints_at_it():
+    from ocpkit.dynamics import Model as _Model
+
+    di = _Model(states=["x", "v"], controls=["u"], ode=lambda x, u, p: [x["v"], u["u"]])
+    ocp = OCP(di, horizon=1.0)
+    ocp.initial_state([0.0, 0.0])
+    ocp.final_state([1.0, 0.0])
+    ocp.bound_control("u", -8.0, 8.0)
+    sol = ocp.solve(MultipleShooting(N=10))
+    assert sol.success and sol.cost == 0.0
+    np.testing.assert_allclose(sol.x[-1], [1.0, 0.0], atol=1e-8)
+    assert sol.message.endswith("; no objective: a feasibility problem, this is one feasible "
+                                "point of many")
+    ocp.bound_control("u", -1.0, 1.0)  # 1 m in 1 s from rest to rest needs |u| >= 4
+    fail = ocp.solve(MultipleShooting(N=10))
+    assert not fail.success
+    assert "the problem has no objective (a feasibility problem" in fail.message
+    ocp.minimize(running=lambda x, u: u["u"] ** 2)
+    assert "objective" not in ocp.solve(MultipleShooting(N=10)).message

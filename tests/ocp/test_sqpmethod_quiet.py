@@ -12,14 +12,14 @@ from .conftest import build_p1
 
 
 def test_sqpmethod_build_and_solve_print_nothing(capfd):
-    sol = build_p1(1.0).solve(MultipleShooting(N=5), solver="sqpmethod")
+    sol = build_p1(1.0).solve(MultipleShooting(N=5, integrator="euler"), solver="sqpmethod")
     assert sol.success
     out, err = capfd.readouterr()
     assert "qpOASES" not in out and out.strip() == ""
 
 
 def test_output_the_user_asks_for_still_comes(capfd):
-    build_p1(1.0).solve(MultipleShooting(N=5), solver="sqpmethod",
+    build_p1(1.0).solve(MultipleShooting(N=5, integrator="euler"), solver="sqpmethod",
                         solver_options={"print_status": True})
     out, _ = capfd.readouterr()
     assert "Convergence achieved" in out and "qpOASES" not in out
@@ -34,7 +34,7 @@ def test_strip_banner_keeps_the_rest():
 
 def test_qrqp_is_accepted_and_repeats_itself_exactly():
     ocp = build_p1(1.0)
-    tr = MultipleShooting(N=8)
+    tr = MultipleShooting(N=8, integrator="euler")
     sols = [ocp.solve(tr, solver="sqpmethod", solver_options={"qpsol": "qrqp"})
             for _ in range(3)]
     assert all(s.success for s in sols)
@@ -51,7 +51,7 @@ def test_sqpmethod_with_its_default_qpoases_repeats_itself_exactly():
     # qpOASES hot-starts each QP from the last one, across solves too: with one instance,
     # three identical solves took 100, 101 and 101 iterations here (see repeatable.py).
     ocp = build_p1(1.0)
-    tr = MultipleShooting(N=8)
+    tr = MultipleShooting(N=8, integrator="euler")
     sols = [ocp.solve(tr, solver="sqpmethod") for _ in range(3)]
     assert all(s.success for s in sols)
     assert ocp.build(tr, solver="sqpmethod").options["qpsol"] == "qpoases"
@@ -73,7 +73,7 @@ def test_sqpmethod_with_its_default_qpoases_repeats_itself_exactly():
 def test_a_fresh_sqpmethod_instance_reuses_the_derivatives():
     from ocpkit.ocp.solvers.repeatable import fresh_instance, needs_fresh_instance
 
-    nlp = build_p1(1.0).build(MultipleShooting(N=5), solver="sqpmethod")
+    nlp = build_p1(1.0).build(MultipleShooting(N=5, integrator="euler"), solver="sqpmethod")
     assert needs_fresh_instance("sqpmethod", nlp.options)
     assert needs_fresh_instance("sqpmethod", {**nlp.options, "qpsol": "osqp"})
     assert not needs_fresh_instance("sqpmethod", {**nlp.options, "qpsol": "qrqp"})
@@ -87,7 +87,7 @@ def test_a_fresh_sqpmethod_instance_reuses_the_derivatives():
 def test_sqpmethod_with_osqp_repeats_itself_exactly():
     # OSQP keeps its workspace between calls too (100, 101, 101 iterations with one instance)
     ocp = build_p1(1.0)
-    tr = MultipleShooting(N=8)
+    tr = MultipleShooting(N=8, integrator="euler")
     sols = [ocp.solve(tr, solver="sqpmethod", solver_options={"qpsol": "osqp"})
             for _ in range(3)]
     assert all(s.success for s in sols)

@@ -37,7 +37,7 @@ COMBOS = [
 @pytest.fixture(scope="module")
 def p1_ms():
     ocp = build_p1(1.0)
-    sol = ocp.solve(MultipleShooting(N=50))
+    sol = ocp.solve(MultipleShooting(N=50, integrator="euler"))
     assert sol.success and sol.tf == pytest.approx(P1_MS_EULER_TF, rel=1e-4)
     return sol
 
@@ -64,7 +64,7 @@ def test_p1_single_shooting_cvodes(p1_ms):
 
 
 @pytest.mark.parametrize("qpsol", ["qpoases", "osqp"])
-@pytest.mark.parametrize("transcription", [MultipleShooting(N=50), DirectCollocation(N=20),
+@pytest.mark.parametrize("transcription", [MultipleShooting(N=50, integrator="euler"), DirectCollocation(N=20),
                                            SingleShooting(N=30)], ids=repr)
 def test_sqpmethod_from_a_converged_neighbour(qpsol, transcription):
     # SQP is a warm-start solver here (PERFORMANCE.md). From IPOPT's optimum, with its
@@ -72,7 +72,7 @@ def test_sqpmethod_from_a_converged_neighbour(qpsol, transcription):
     ocp = build_p1(1.0)
     guess = None
     if isinstance(transcription, SingleShooting):
-        guess = {"u": ocp.solve(MultipleShooting(N=30)).u, "tf": 14.65}
+        guess = {"u": ocp.solve(MultipleShooting(N=30, integrator="euler")).u, "tf": 14.65}
     base = ocp.solve(transcription, guess=guess)
     sol = ocp.solve(transcription, solver="sqpmethod", solver_options={"qpsol": qpsol}, guess=base)
     assert sol.success, sol.message
@@ -92,7 +92,7 @@ def test_sqpmethod_from_a_converged_neighbour(qpsol, transcription):
     "transcription, solver, exception, match",
     [
         (SingleShooting(N=20), "fatrop", OCPDefinitionError, "fatrop needs a stage-wise NLP"),
-        (MultipleShooting(N=20), "sqpmethod", OptionError, "`qpsol` must be one of"),
+        (MultipleShooting(N=20, integrator="euler"), "sqpmethod", OptionError, "`qpsol` must be one of"),
     ],
     ids=["fatrop-single-shooting", "sqp-unknown-qp"],
 )
@@ -108,7 +108,7 @@ def p3_two_stage():
     (from the spec's straight-line guess), then Euler multiple shooting, N = 50."""
     ocp = build_p3()
     dense = ocp.solve(DirectCollocation(N=50, path_at_collocation=True), guess=p3_line_guess())
-    sol = ocp.solve(MultipleShooting(N=50), guess=dense)
+    sol = ocp.solve(MultipleShooting(N=50, integrator="euler"), guess=dense)
     assert sol.success
     return sol
 
@@ -155,7 +155,7 @@ def test_p3_cvodes(p3_two_stage):
 
 def test_resimulation_defect_euler_against_smooth_plans():
     ocp = build_p1(1.0)
-    euler = ocp.solve(MultipleShooting(N=50)).resimulate("cvodes")
+    euler = ocp.solve(MultipleShooting(N=50, integrator="euler")).resimulate("cvodes")
     rk4 = ocp.solve(MultipleShooting(N=50, integrator="rk4")).resimulate("cvodes")
     dc = ocp.solve(DirectCollocation(N=50)).resimulate("cvodes")
     # Euler's local error h^2/2 * |x''| ~ (0.29)^2/2 * 0.5^2 per step, accumulated over 50.
@@ -163,7 +163,7 @@ def test_resimulation_defect_euler_against_smooth_plans():
     assert rk4.node_error < 1e-5 and dc.node_error < 1e-5
     assert euler.node_error > 1e3 * max(rk4.node_error, dc.node_error)
     # RK4 and CVODES re-simulations agree.
-    again = ocp.solve(MultipleShooting(N=50)).resimulate("rk4", refine=20)
+    again = ocp.solve(MultipleShooting(N=50, integrator="euler")).resimulate("rk4", refine=20)
     assert again.node_error == pytest.approx(euler.node_error, rel=1e-4)
 
 

@@ -38,15 +38,15 @@ def test_a_refined_plan_without_path_constraints_is_accurate():
 
 
 def test_cli_prints_the_verdict_next_to_the_status(capsys):
-    assert main(["solve", "quadrotor"]) == 0  # the solver converged: exit code 0
+    assert main(["solve", "quadrotor", "--integrator", "euler"]) == 0  # the solver converged: exit code 0
     out = capsys.readouterr().out
     first = out.splitlines()[0]
     assert first == "quadrotor: converged (Solve_Succeeded); plan INACCURATE by re-simulation"
     assert "WARNING: the accurate re-simulation violates a path constraint by 0.8" in out
-    assert main(["solve", "quadrotor", "--json"]) == 0
+    assert main(["solve", "quadrotor", "--integrator", "euler", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["verdict"]["accurate"] is False
     assert data["verdict"]["path_violation"] == pytest.approx(0.81, abs=0.02)
     assert len(data["verdict"]["warnings"]) == 2
-    assert main(["solve", "quadrotor", "--json", "--no-resim"]) == 0
+    assert main(["solve", "quadrotor", "--integrator", "euler", "--json", "--no-resim"]) == 0
     assert "verdict" not in json.loads(capsys.readouterr().out)

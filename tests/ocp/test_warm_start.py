@@ -17,8 +17,8 @@ def _primal_only(sol, t):
 
 def test_transfer_onto_the_same_mesh_is_the_identity():
     ocp = build_p1()
-    sol = ocp.solve(MultipleShooting(N=30))
-    nlp = ocp.build(MultipleShooting(N=30))
+    sol = ocp.solve(MultipleShooting(N=30, integrator="euler"))
+    nlp = ocp.build(MultipleShooting(N=30, integrator="euler"))
     layout = nlp.dual_layout()
     lam_x, lam_g = transfer_duals(layout, sol._lam_x, sol._lam_g, layout)
     path = np.char.startswith(layout.row_family, "path constraint")
@@ -32,9 +32,9 @@ def test_costate_interpolates_between_meshes():
     # Euler continuity multipliers approximate the costate, whatever the step: carried from
     # N = 50 to N = 100 they agree with N = 100's own multipliers to O(h).
     ocp = build_p1()
-    coarse = ocp.solve(MultipleShooting(N=50))
-    fine = ocp.solve(MultipleShooting(N=100))
-    old, new = ocp.build(MultipleShooting(N=50)), ocp.build(MultipleShooting(N=100))
+    coarse = ocp.solve(MultipleShooting(N=50, integrator="euler"))
+    fine = ocp.solve(MultipleShooting(N=100, integrator="euler"))
+    old, new = ocp.build(MultipleShooting(N=50, integrator="euler")), ocp.build(MultipleShooting(N=100, integrator="euler"))
     lam_x, lam_g = transfer_duals(old.dual_layout(), coarse._lam_x, coarse._lam_g,
                                   new.dual_layout())
     rows = np.char.startswith(new.dual_layout().row_family, "continuity")
@@ -67,8 +67,8 @@ def test_other_mesh_warm_start_saves_iterations(method, coarse_N, fine_N):
 
 def test_no_multipliers_from_another_problem_or_method():
     ocp, other = build_p1(), build_p1()
-    sol = ocp.solve(MultipleShooting(N=25))
-    fine = MultipleShooting(N=50)
+    sol = ocp.solve(MultipleShooting(N=25, integrator="euler"))
+    fine = MultipleShooting(N=50, integrator="euler")
     assert ocp._other_mesh_duals(ocp.build(fine), sol)  # same statement: carried
     assert other._other_mesh_duals(other.build(fine), sol) == {}  # another OCP
     assert ocp._other_mesh_duals(ocp.build(DirectCollocation(N=10)), sol) == {}  # another method

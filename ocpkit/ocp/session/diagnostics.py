@@ -94,6 +94,21 @@ def _word(value: float) -> str:
     return "NaN" if np.isnan(value) else "inf"
 
 
+def feasibility_note(nlp: Any, success: bool) -> str:
+    """What a solve's message adds when the NLP has no objective (``f`` is zero): a
+    feasibility problem, and on failure a hint (a solver may stall without a cost to go
+    down, IPOPT with ``Search_Direction_Becomes_Too_Small``); else ``""``."""
+    f = getattr(nlp, "f", None)
+    if f is None or not hasattr(f, "is_zero") or not f.is_zero():
+        return ""
+    if success:
+        return "; no objective: a feasibility problem, this is one feasible point of many"
+    return ("; the problem has no objective (a feasibility problem, `OCP.minimize` was not "
+            "called): a solver can stall without a cost to decrease; minimize a small "
+            "regularization such as running=lambda x, u: 1e-6 * u['name'] ** 2, or check "
+            "that the constraints can hold")
+
+
 def make_solution(ocp: SolvedStatement, nlp: "NLP", res: dict | None, stats: dict,
                   error: str | None, w0: np.ndarray, bounds, pv: np.ndarray, solve_time: float,
                   build_time: float) -> Solution:
@@ -157,6 +172,7 @@ def make_solution(ocp: SolvedStatement, nlp: "NLP", res: dict | None, stats: dic
         message = (f"{nlp.preset.name} did not converge: {status} after "
                    f"{stats.get('iter_count', 0)} iterations"
                    + (f"; violated: {shown}{more}" if found else ""))
+    message += feasibility_note(nlp, success)
     sizes = nlp.sizes()
     st = SolveStats(
         iterations=int(stats.get("iter_count", 0)), solve_time=solve_time, build_time=build_time,

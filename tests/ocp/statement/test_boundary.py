@@ -49,14 +49,14 @@ def test_periodic_orbit_equals_opti(make, method, solver):
 
 
 def test_boundary_rows_are_labelled():
-    nlp = _ocp().build(MultipleShooting(N=4))
+    nlp = _ocp().build(MultipleShooting(N=4, integrator="euler"))
     assert [r for r in nlp.maps.row_labels if r.startswith("boundary")] == [
         "boundary constraint 0", "boundary constraint 1", "boundary constraint 2"]
 
 
 def test_a_boundary_on_fatrop_keeps_stage_wise_rows():
     # every row reads variables of one stage or two adjacent ones: x0 is carried
-    nlp = _ocp().build(MultipleShooting(N=4), "fatrop")
+    nlp = _ocp().build(MultipleShooting(N=4, integrator="euler"), "fatrop")
     labels = [lab for _, _, lab, _, _ in nlp.maps.var_labels]
     assert labels.count("initial state copy") == 5
     sp = ca.jacobian(nlp.g, nlp.w).sparsity()

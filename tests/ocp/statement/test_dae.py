@@ -19,12 +19,12 @@ from .conftest import TIGHT
 
 N = 12
 DAE_COMBOS = [
-    (lambda: MultipleShooting(N=N), "ipopt"),
+    (lambda: MultipleShooting(N=N, integrator="euler"), "ipopt"),
     (lambda: MultipleShooting(N=N, integrator="rk4"), "ipopt"),
     (lambda: MultipleShooting(N=N, integrator="rk4", substeps=2), "ipopt"),
     (lambda: DirectCollocation(N=N), "ipopt"),
     (lambda: DirectCollocation(N=N, scheme="legendre"), "ipopt"),
-    (lambda: MultipleShooting(N=N), "fatrop"),
+    (lambda: MultipleShooting(N=N, integrator="euler"), "fatrop"),
     (lambda: DirectCollocation(N=N), "fatrop"),
     (lambda: MultipleShooting(N=N, integrator="rk4"), "sqpmethod"),
 ]
@@ -107,7 +107,7 @@ def test_singular_algebraic_jacobian_at_the_guess_ends_with_a_named_result():
     ocp = OCP(dae, horizon=1.0)
     ocp.initial_state([0.0])
     ocp.minimize(running=lambda x, u: u["u"] ** 2)
-    sol = ocp.solve(MultipleShooting(N=8), solver_options={"max_iter": 200})
+    sol = ocp.solve(MultipleShooting(N=8, integrator="euler"), solver_options={"max_iter": 200})
     if sol.success:  # the root found may be either sign
         assert np.all(np.isfinite(sol.x)) and np.isfinite(sol.cost)
     else:

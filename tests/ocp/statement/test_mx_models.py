@@ -60,7 +60,7 @@ def _solve(model, tr, solver):
     (lambda: MultipleShooting(N=N, integrator="rk4"), "ipopt"),
     (lambda: SingleShooting(N=N), "ipopt"),
     (lambda: DirectCollocation(N=N), "ipopt"),
-    (lambda: MultipleShooting(N=N), "fatrop"),
+    (lambda: MultipleShooting(N=N, integrator="euler"), "fatrop"),
 ], ids=["ms-rk4", "ss-rk4", "dc", "ms-fatrop"])
 def test_mx_arm_equals_the_explicit_inverse(make, solver):
     ref = _solve(_arm(True), make(), solver)

@@ -23,9 +23,9 @@ def _digest(items) -> str:
 # CasADi's sparsity takes as nonlinear in the term (v x om pairs); the values are the same.
 # Frozen before that change: P1 MS 182, P1 DC 462, P3 MS 262, P1 DC points 540.
 GUARDS = [
-    ("P1", lambda: MultipleShooting(N=20), "ipopt",
+    ("P1", lambda: MultipleShooting(N=20, integrator="euler"), "ipopt",
      (104, 87, 328, 182), "405d4a50afe793af", "6071811b3a625fb3"),
-    ("P1", lambda: MultipleShooting(N=20), "fatrop",
+    ("P1", lambda: MultipleShooting(N=20, integrator="euler"), "fatrop",
      (124, 107, 368, 222), "2c2b8cb2e1ffdd80", "870342e5c28bc6dd"),
     ("P1", lambda: DirectCollocation(N=20, path_at="nodes"), "ipopt",
      (364, 267, 1488, 462), "80539ba8f1e1eb7e", "f1397d3fad4a6361"),
@@ -35,9 +35,9 @@ GUARDS = [
      (44, 27, 613, 989), "3c0c27be0d8d018c", "9562cce2affa0eb2"),
     ("P1", lambda: MultipleShooting(N=20, integrator="rk4"), "sqpmethod",
      (104, 87, 368, 223), "405d4a50afe793af", "6071811b3a625fb3"),
-    ("P3", lambda: MultipleShooting(N=20), "ipopt",
+    ("P3", lambda: MultipleShooting(N=20, integrator="euler"), "ipopt",
      (167, 153, 634, 262), "e9a8c815c8a7777b", "59616bcf2ee7e8d9"),
-    ("P3", lambda: MultipleShooting(N=20), "fatrop",
+    ("P3", lambda: MultipleShooting(N=20, integrator="euler"), "fatrop",
      (187, 173, 674, 303), "dcd998065c7a9f34", "7ea4f8e51cc23348"),
     ("P3", lambda: DirectCollocation(N=20, path_at="nodes"), "ipopt",
      (607, 513, 2994, 702), "c2953ee1b20454da", "ebe9768e2d57f30d"),

@@ -30,7 +30,7 @@ def _all_terms(dae: bool) -> OCP:
 
 
 @pytest.mark.parametrize("dae", [False, True], ids=["ode", "dae"])
-@pytest.mark.parametrize("make", [lambda: MultipleShooting(N=8),
+@pytest.mark.parametrize("make", [lambda: MultipleShooting(N=8, integrator="euler"),
                                   lambda: MultipleShooting(N=8, integrator="rk4"),
                                   lambda: DirectCollocation(N=8)], ids=["ms-euler", "ms-rk4", "dc"])
 def test_every_term_on_fatrop_is_stagewise_and_reaches_ipopts_optimum(make, dae):

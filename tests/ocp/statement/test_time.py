@@ -96,7 +96,7 @@ def test_resimulation_checks_a_time_varying_path_constraint_at_its_own_times():
 
 def test_declarations_rebuild_and_numbers_do_not():
     ocp = _ocp(3.0)
-    tr = MultipleShooting(N=6)
+    tr = MultipleShooting(N=6, integrator="euler")
     ocp.solve(tr)
     n = ocp.n_builds
     ocp.variable("w", guess=0.0)

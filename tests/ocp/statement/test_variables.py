@@ -99,7 +99,7 @@ def test_variable_in_path_constraint_and_running_cost():
     a = ocp.variable("a", guess=3.0, lower=0.0, upper=10.0)
     ocp.minimize(running=lambda x, u: 1e-3 * u["u"] ** 2 + a)
     ocp.subject_to_path(lambda x, u: x["pos"] <= a)
-    for tr, solver in ((MultipleShooting(N=10), "ipopt"), (MultipleShooting(N=10), "fatrop"),
+    for tr, solver in ((MultipleShooting(N=10, integrator="euler"), "ipopt"), (MultipleShooting(N=10, integrator="euler"), "fatrop"),
                        (DirectCollocation(N=10), "ipopt")):
         sol = ocp.solve(tr, solver)
         assert sol.success, sol.message
@@ -133,7 +133,7 @@ def test_vector_variable():
     # the best constant pair: c0 the final state, c1 the control
     ocp.minimize(running=lambda x, u: (u["u"] - c[1]) ** 2 + (c[1] - 2.0) ** 2,
                  terminal=lambda xf, tf: (xf["pos"] - c[0]) ** 2 + (c[0] - 1.5) ** 2)
-    sol = ocp.solve(MultipleShooting(N=5))
+    sol = ocp.solve(MultipleShooting(N=5, integrator="euler"))
     assert sol.variables["c"].shape == (2,)
     # stationarity in c: c1 = (u + 2) / 2, c0 = (xf + 1.5) / 2; in u: u = c1 + (c0 - xf);
     # solved: u = 1.75, xf = 1.75, c = (1.625, 1.875)
