@@ -18,8 +18,14 @@ Radau collocation of degree 3 throughout, IPOPT.
    `Solution.x_at` between the nodes is from an accurate re-simulation of the plan's
    controls, against straight lines between the nodes.
 
+6. With ``--swing-up``: a cart-pole swing-up refined to ``--tol`` from N = 20 by
+   multiple shooting (RK4, substeps before splits; ``--with-split`` adds the split-only
+   strategy within ``--split-budget`` seconds) and by collocation: final N, wall time and
+   their ratios (`benchmarks/_swing_up.py`).
+
 Run: ``python benchmarks/refinement.py [--tol 1e-6] [--target 1e-6] [--repeats 3]
-[--tf 1000] [--json]`` (about a minute).
+[--tf 1000] [--json] [--swing-up [--with-split]]`` (about a minute, more with the
+swing-up).
 """
 
 from __future__ import annotations
@@ -131,6 +137,11 @@ def main() -> None:
     ap.add_argument("--step", type=int, default=100, help="resolution of the uniform N search")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--swing-up", action="store_true",
+                    help="also refine a cart-pole swing-up: shooting against collocation")
+    ap.add_argument("--with-split", action="store_true",
+                    help="with --swing-up: also shooting='split' (within --split-budget)")
+    ap.add_argument("--split-budget", type=float, default=60.0, metavar="S")
     ap.add_argument("--figure", default=None, metavar="PNG",
                     help="also draw the meshes (uniform N=100 before, refined after) to PNG")
     args = ap.parse_args()
@@ -160,6 +171,11 @@ def main() -> None:
     }
     if args.figure:
         out["figure"] = mesh_figure(args.tf, sol, args.figure)
+    if args.swing_up:
+        from _swing_up import swing_up_section
+
+        out["swing_up"] = swing_up_section(args.tol, 20, args.repeats, args.with_split,
+                                           args.split_budget)
     if args.json:
         print(json.dumps(out, indent=1))
         return
@@ -187,6 +203,10 @@ def main() -> None:
     print(f"\nsampling (x' = u, DirectCollocation(N=10)): x_at vs accurate re-simulation "
           f"{sampling['x_at_error']:.1e} between the nodes ({sampling['node_error']:.1e} at the "
           f"nodes); straight lines between the nodes {sampling['linear_error']:.1e}")
+    if args.swing_up:
+        from _swing_up import print_section
+
+        print_section(out["swing_up"], args.tol, 20, args.repeats, T.fmt_time)
 
 
 if __name__ == "__main__":

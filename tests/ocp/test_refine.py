@@ -53,7 +53,10 @@ def test_refinement_reaches_the_tolerance_on_problems_with_known_optima(case, tr
         ocp, guess, optimum = _brachistochrone()
     else:
         ocp, optimum = lq_ocp(), LQ_OPTIMUM
-    sol = ocp.solve(transcription, solver_options={"tol": 1e-12}, guess=guess, refine=tol)
+    # shooting="split": the controls' error judged at `tol` too (the default, "order",
+    # judges it at sqrt(tol): tests/ocp/test_refine_shooting.py)
+    sol = ocp.solve(transcription, solver_options={"tol": 1e-12}, guess=guess,
+                    refine=Refinement(tol, shooting="split"))
     _assert_stopped_when_met(sol, tol)
     assert len(sol.stats.mesh_history) >= 2  # the first mesh was not good enough
     first = sol.stats.mesh_history[0]["cost"]
