@@ -237,10 +237,11 @@ def build_parser() -> argparse.ArgumentParser:
                        help="unicycle only: pass the obstacle right (south-east) or left "
                             "(default right)")
     solve.add_argument("--refine", type=float, default=None, metavar="TOL",
-                       help="refine the mesh to this error tolerance (one OCP)")
+                       help="refine the mesh to this error tolerance (one OCP; default: no "
+                            "refinement)")
     solve.add_argument("--plot", default=None, metavar="FILE",
                        help="save a figure of the solution (states, controls, bounds; the "
-                            "re-simulation overlaid) to FILE")
+                            "re-simulation overlaid) to FILE (default: no figure)")
     solve.add_argument("--no-resim", action="store_true", help="skip the CVODES re-simulation")
     solve.add_argument("--json", action="store_true", help="print one JSON object")
 

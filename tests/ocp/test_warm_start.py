@@ -47,7 +47,8 @@ def test_costate_interpolates_between_meshes():
 
 
 @pytest.mark.parametrize("method, coarse_N, fine_N", [
-    (MultipleShooting, 25, 200), (MultipleShooting, 100, 50),
+    (functools.partial(MultipleShooting, integrator="euler"), 25, 200),
+    (functools.partial(MultipleShooting, integrator="euler"), 100, 50),
     # the obstacle at the nodes, as measured; with it at the collocation points (the
     # default since issue 12) the warm start takes 9 iterations against 11 from the primal
     (functools.partial(DirectCollocation, path_at="nodes"), 10, 40),
