@@ -127,9 +127,14 @@ def _accuracy(problem: Any, spec: Mapping[str, Any], objective: float | None, tf
 _DEFECT_KEYS = ("node_error", "resim_defect", "defect", "max_defect", "state_defect", "node_defect")
 
 
+def _scalar(v: Any) -> bool:
+    return isinstance(v, (int, float, str, bool, type(None)))
+
+
 def _resim_fields(value: Any) -> dict[str, Any]:
-    if isinstance(value, Mapping):
-        return {str(k): v for k, v in value.items() if isinstance(v, (int, float, str, bool, type(None)))}
+    if isinstance(value, Mapping):  # scalars, and maps of them (the final miss by state)
+        return {str(k): (dict(v) if isinstance(v, Mapping) else v) for k, v in value.items()
+                if _scalar(v) or (isinstance(v, Mapping) and all(map(_scalar, v.values())))}
     return _stats_dict(value) if value is not None and hasattr(value, "__dict__") else {}
 
 
