@@ -117,19 +117,23 @@ def solve_problem(args: argparse.Namespace, spec: dict[str, Any]) -> Any:
     return sol, bounds
 
 
-def print_trajectory(label: str, tsol: Any) -> None:
-    """The human-readable output for a `TrajectorySolution`: a first line, then its report."""
-    plan = ("" if tsol._verdict is None
+def print_trajectory(label: str, tsol: Any, judged: bool) -> None:
+    """The human-readable output for a `TrajectorySolution`: a first line, then its report
+    (without the verdict unless `judged`: ``--no-resim`` skips the re-simulation)."""
+    plan = ("" if not judged
             else f"; plan {'accurate' if tsol.verdict.accurate else 'INACCURATE'} by re-simulation")
     print(f"{label}: {'converged' if tsol.success else 'FAILED'} ({tsol.status}){plan}")
-    lines = tsol.report().splitlines()[1:]
-    if tsol._verdict is None:
-        lines = [ln for ln in lines if not ln.startswith("  verdict")]
+    if judged:
+        lines = tsol.report().splitlines()[1:]
+    else:
+        from .ocp.solution import report
+
+        lines = report.trajectory_report_lines(tsol)[1:]
     print("\n".join(lines))
 
 
-def trajectory_json(label: str, tsol: Any) -> dict[str, Any]:
-    """The ``--json`` object of a `TrajectorySolution`."""
+def trajectory_json(label: str, tsol: Any, judged: bool) -> dict[str, Any]:
+    """The ``--json`` object of a `TrajectorySolution` (with its verdict if `judged`)."""
     out: dict[str, Any] = {
         "problem": label, "success": bool(tsol.success), "status": str(tsol.status),
         "cost": float(tsol.cost), "tf": float(tsol.tf),
@@ -140,7 +144,7 @@ def trajectory_json(label: str, tsol: Any) -> dict[str, Any]:
         "violations": [str(v) for v in tsol.violations[:10]],
         "phases": [s.summary() for s in tsol.phases],
     }
-    if tsol._verdict is not None:
+    if judged:
         out["verdict"] = tsol.verdict.as_dict()
     return out
 

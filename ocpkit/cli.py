@@ -175,7 +175,7 @@ def run_solve(args: argparse.Namespace) -> int:
     trajectory = not hasattr(sol, "summary")
     if args.json:
         if trajectory:
-            out = _cli_solve.trajectory_json(args.problem, sol)
+            out = _cli_solve.trajectory_json(args.problem, sol, judged=not args.no_resim)
         else:
             out = {"problem": args.problem, **sol.summary()}
             if sol.stats.resim is not None:
@@ -183,7 +183,7 @@ def run_solve(args: argparse.Namespace) -> int:
         if args.problem == "unicycle":
             out.update(alpha=args.alpha, side=args.side)
     elif trajectory:
-        _cli_solve.print_trajectory(args.problem, sol)
+        _cli_solve.print_trajectory(args.problem, sol, judged=not args.no_resim)
     else:
         _print_solution(args.problem, sol)
     if args.plot is not None:

@@ -115,3 +115,16 @@ def test_a_problem_that_cannot_be_loaded_is_named(item, message, tmp_path, monke
 def test_refine_applies_to_one_ocp_only(capsys):
     assert main(["solve", "brachistochrone-2phase", "--refine", "1e-6"]) == 2
     assert "`--refine` refines one OCP's mesh" in capsys.readouterr().err
+
+
+def test_no_resim_skips_the_verdict_of_a_trajectory(capsys):
+    code, out = _json(["solve", "brachistochrone-2phase", "--method", "dc", "--N", "8",
+                       "--no-resim"], capsys)
+    assert code == 0 and "verdict" not in out and len(out["phases"]) == 2
+    # the two phases together take the single-phase optimum's time (dymos: 1.8016 s)
+    assert out["tf"] == pytest.approx(LIBRARY["brachistochrone-2phase"].references[0].tf,
+                                      rel=1e-4)
+    assert main(["solve", "brachistochrone-2phase", "--method", "dc", "--N", "8",
+                 "--no-resim"]) == 0
+    text = capsys.readouterr().out
+    assert "verdict" not in text and "  phase 1     t0=" in text

@@ -12,7 +12,7 @@ from typing import Any
 
 from ...errors import OCPDefinitionError
 
-__all__ = ["solution_report", "trajectory_report", "verdict_lines"]
+__all__ = ["solution_report", "trajectory_report", "trajectory_report_lines", "verdict_lines"]
 
 #: How many violated constraints a report names.
 SHOWN_VIOLATIONS = 5
@@ -76,6 +76,11 @@ def solution_report(sol: Any) -> str:
 def trajectory_report(traj: Any) -> str:
     """The report of a `TrajectorySolution` (``TrajectorySolution.report``): the trajectory's
     numbers, then one line per phase, then the verdict over all phases."""
+    return "\n".join(trajectory_report_lines(traj) + verdict_lines(traj))
+
+
+def trajectory_report_lines(traj: Any) -> list[str]:
+    """`trajectory_report` without the verdict (nothing re-simulated), as lines."""
     st = traj.stats
     lines = [
         f"TrajectorySolution: {_word(traj.success, traj.status)}",
@@ -93,5 +98,4 @@ def trajectory_report(traj: Any) -> str:
         lines.append(f"  phase {k}     t0={float(t0):.6g} s, duration {s.tf:.6g} s, N={s.N} "
                      f"({s.stats.transcription}), cost {s.cost:.8g}")
     lines += _violation_lines(traj.violations)
-    lines += verdict_lines(traj)
-    return "\n".join(lines)
+    return lines
