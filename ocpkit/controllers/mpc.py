@@ -39,9 +39,11 @@ from .mpc_setup import (
     active_only,
     check_arguments,
     finite_result,
+    real_time_options,
     warm_solver,
     worst_violation,
 )
+from ..ocp.solvers.quiet import no_banner
 from .rti import CONVEXIFY, RealTimeIteration
 from .shift import Shifter
 
@@ -83,8 +85,9 @@ class MPC:
         Real-time iterations: one SQP step per re-plan (`max_iter` steps if given), the full
         step accepted (needs ``solver="sqpmethod"``; an interior-point method cannot stop
         after one step at a useful point). The step is one CasADi function,
-        `ocpkit.controllers.rti.RealTimeIteration` (QP solver ``solver_options["qpsol"]``;
-        compiled whole with `jit` and qrqp), not sqpmethod's loop.
+        `ocpkit.controllers.rti.RealTimeIteration` (QP solver ``solver_options["qpsol"]``,
+        qrqp unless named: quiet, 0.75 ms a P3 step against qpOASES's 6.7 ms; compiled whole
+        with `jit`), not sqpmethod's loop.
     on_failure : {"shift", "iterate", "raise"}
         ``"shift"`` (default): apply the previous plan, shifted to the current time, and
         record the failure in `failures`; ``"iterate"``: apply the solver's last iterate;
@@ -184,6 +187,7 @@ class MPC:
                 raise OptionError(f"`max_time` needs {solver_choices('time_option')} (a "
                                   f"wall-time limit); real-time iterations take `max_iter` steps")
             max_iter = 1 if max_iter is None else max_iter
+            solver_options = real_time_options(solver_options)  # qrqp unless named
         if time_parameter is not None:
             if time_parameter not in ocp.parameters:
                 raise OptionError(f"`time_parameter` {time_parameter!r} is not a parameter of "
@@ -227,7 +231,8 @@ class MPC:
             if cold.layout[2:] != nlp.layout[2:] or cold.preset.stagewise != nlp.preset.stagewise:
                 raise OptionError(f"`cold_solver` {cold_spec.name!r} lays the NLP out otherwise "
                                   f"than {spec.name!r}; pick one of the same kind")
-        self._cold_call = wrap_call(PinnedCall(cold.solver), cold.scaling)
+        with no_banner():  # qpOASES's licence, printed when a solver's memory is made
+            self._cold_call = wrap_call(PinnedCall(cold.solver), cold.scaling)
         # An interior point's multipliers of inactive constraints are tiny, not zero; an SQP
         # active-set QP started from them takes every bound as active (the first warm step
         # of P3 with real-time iterations: 26 ms against 0.6 ms).
@@ -253,7 +258,8 @@ class MPC:
                 margin=float(opts.get("convexify_margin", 1e-7)), steps=max_iter, jit=jit)
             return None, rti
         warm = warm_solver(nlp, max_iter, max_time)
-        return warm, wrap_call(PinnedCall(warm), nlp.scaling)
+        with no_banner():
+            return warm, wrap_call(PinnedCall(warm), nlp.scaling)
 
     # -- set-up ---------------------------------------------------------------------------
     def reset(self) -> None:

@@ -15,6 +15,13 @@ collocation degree rises first;
 the next round starts from the previous solution, primal and dual (multipliers matched by
 label, `ocpkit.ocp.nlp.duals`), with the warm-start solver settings.
 
+Shooting (``Refinement.shooting="order"``, the default) keeps the two parts of its error
+apart (`shooting_errors`): the integration error raises the integrator's order (Euler to
+RK4, then RK4 substeps), which adds no variables, and only the intervals whose controls'
+error exceeds ``control_tol`` (default ``sqrt(tol)``) are split (`refine_shooting`). A
+refinement that runs past `PROGRESS_AFTER` seconds prints its rounds to stderr;
+``max_time`` bounds its wall time.
+
 The result is the last round's `Solution`, with ``stats.mesh_history`` (one dict per
 round; ``stats.build_time`` and ``stats.solve_time`` are the last round's, the totals are
 sums over the history). Not meeting the tolerance within `max_rounds` or `max_intervals` is
@@ -24,6 +31,7 @@ sums over the history). Not meeting the tolerance within `max_rounds` or `max_in
 from __future__ import annotations
 
 import math
+import sys
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -36,12 +44,14 @@ from .._validation import check_int
 from ..errors import OCPDefinitionError
 from .statement.view import StatementOwner
 from .transcriptions.base import Transcription
+from .refine_shooting import (PROGRESS_AFTER, SHOOTING_STRATEGIES, _integrate,
+                              control_errors, progress_line, refine_shooting, shooting_errors)
 
 if TYPE_CHECKING:
     from .solution.solution import Solution
 
 __all__ = ["Refinement", "as_refinement", "interval_errors", "refine_mesh", "solve_refined",
-           "NOT_MET", "STRATEGIES"]
+           "NOT_MET", "STRATEGIES", "SHOOTING_STRATEGIES", "shooting_errors", "refine_shooting"]
 
 #: The status of a refined solution whose tolerance was not met within the limits.
 NOT_MET = "mesh_tolerance_not_met"
@@ -71,6 +81,27 @@ class Refinement:
         `DirectCollocation` has one degree), then split. Shooting always splits.
     max_degree : int, optional
         The highest degree "degree" raises to (default 6, at most 9).
+    shooting : {"order", "split"}, optional
+        How a shooting transcription refines. "order" (default): the integration error
+        (the plan's states against an accurate integration of its own controls) raises the
+        integrator's order first (Euler to RK4, then more RK4 substeps: no new
+        variables), and only the intervals whose controls' error exceeds `control_tol` are
+        split. "split": split every interval whose larger error exceeds `tol`.
+    control_tol : float, optional
+        Tolerance on the piecewise-constant controls' error (their linear interpolation
+        against the constant one, relative as the states) with ``shooting="order"``;
+        default ``sqrt(tol)``. `tol` bounds the plan's accuracy (its states against its own
+        controls, what `Solution.verdict` checks); `control_tol` bounds how far the
+        piecewise-constant plan is from the continuous optimum (the cost's relative error
+        is of its size: 1.0e-3 at 1e-3 on ``x' = u``). ``control_tol=tol`` asks for the
+        continuous optimum at `tol`, which constant controls reach only on a very fine
+        mesh (they converge with h^2; collocation's polynomial controls much faster).
+    max_time : float, optional
+        Wall-time budget of the whole refinement [s]: a round that ends past it stops with
+        ``mesh_tolerance_not_met`` and a message (default None: no budget).
+    progress : bool or None, optional
+        Print one line per round (round, N, error, time) to stderr: True always, False
+        never, None (default) once the refinement has run for `PROGRESS_AFTER` seconds.
     """
 
     tol: float
@@ -80,6 +111,10 @@ class Refinement:
     points: int = 8
     strategy: str = "split"
     max_degree: int = 6
+    shooting: str = "order"
+    control_tol: float | None = None
+    max_time: float | None = None
+    progress: bool | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.tol, (bool, np.bool_, str, bytes)):
@@ -102,6 +137,29 @@ class Refinement:
         if max_degree > 9:
             raise OCPDefinitionError(f"`max_degree` must be <= 9, got {max_degree}")
         object.__setattr__(self, "max_degree", max_degree)
+        if self.shooting not in SHOOTING_STRATEGIES:
+            raise OCPDefinitionError(
+                f"`shooting` must be one of {', '.join(map(repr, SHOOTING_STRATEGIES))}, "
+                f"got {self.shooting!r}")
+        for name in ("control_tol", "max_time"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _positive(value, name))
+        if self.progress is not None and not isinstance(self.progress, (bool, np.bool_)):
+            raise OCPDefinitionError(f"`progress` must be True, False or None, got "
+                                     f"{self.progress!r}")
+
+
+def _positive(value: Any, name: str) -> float:
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise OCPDefinitionError(f"`{name}` must be a number, got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise OCPDefinitionError(f"`{name}` must be a number, got {value!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise OCPDefinitionError(f"`{name}` must be finite and > 0, got {value!r}")
+    return v
 
 
 def as_refinement(refine: float | Refinement) -> Refinement:
@@ -114,33 +172,6 @@ def as_refinement(refine: float | Refinement) -> Refinement:
     return Refinement(float(refine))
 
 
-def _integrate(model: Any, points: int, roots: np.ndarray, x0: np.ndarray, c: np.ndarray,
-               h: np.ndarray, param_values: np.ndarray) -> NDArray[np.float64]:
-    """States at ``s = j / points`` (j = 1..points) of every interval, (N, points, nx):
-    CVODES from `x0` (N, nx) with the control polynomial through `c` (N, d, nu) at `roots`.
-    """
-    from .solution.resimulate import _interval_map
-
-    N = x0.shape[0]
-    F = _interval_map(model, "cvodes", points, roots).map(N)
-    pm = np.tile(np.asarray(param_values, dtype=float).reshape(-1, 1), (1, N))
-    X = np.asarray(F(x0.T, c.reshape(N, -1).T, h.reshape(1, -1), pm), dtype=float)
-    return X.reshape(model.nx, points, N, order="F").transpose(2, 1, 0)
-
-
-def _node_controls(t: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Piecewise-constant controls (N, nu) as values at the N+1 nodes: the line through the
-    intervals' midpoints, extrapolated linearly at both ends (N = 1: constant).
-    """
-    if u.shape[0] == 1:
-        return np.vstack([u, u])
-    mid = 0.5 * (t[:-1] + t[1:])
-    out = np.empty((t.size, u.shape[1]))
-    for i in range(u.shape[1]):
-        out[:, i] = np.interp(t, mid, u[:, i])
-        out[0, i] = u[0, i] + (u[0, i] - u[1, i]) * (mid[0] - t[0]) / (mid[1] - mid[0])
-        out[-1, i] = u[-1, i] + (u[-1, i] - u[-2, i]) * (t[-1] - mid[-1]) / (mid[-1] - mid[-2])
-    return out
 
 
 def interval_errors(sol: "Solution", points: int = 8) -> NDArray[np.float64]:
@@ -169,10 +200,7 @@ def interval_errors(sol: "Solution", points: int = 8) -> NDArray[np.float64]:
     scale = 1.0 + np.abs(sol.x).max(axis=0)
     err = (np.abs(plan - exact) / scale).max(axis=(1, 2))
     if sol.u_points is None:
-        nodes = _node_controls(sol.t, sol.u)
-        smooth = _integrate(model, points, np.array([0.0, 1.0]), sol.x[:-1],
-                            np.stack([nodes[:-1], nodes[1:]], axis=1), h, pm)
-        err = np.maximum(err, (np.abs(smooth - exact) / scale).max(axis=(1, 2)))
+        err = np.maximum(err, control_errors(sol, points, exact, scale, pm))
     return np.where(np.isfinite(err), err, np.inf)
 
 
@@ -201,10 +229,22 @@ def solve_refined(ocp: StatementOwner, transcription: Transcription, solver: str
     tr, history = transcription, []
     sol = None
     status_note = None
+    from .transcriptions.shooting import MultipleShooting, SingleShooting
+
+    by_order = (spec.shooting == "order"
+                and isinstance(transcription, (MultipleShooting, SingleShooting)))
+    control_tol = (spec.control_tol if spec.control_tol is not None else math.sqrt(spec.tol)
+                   ) if by_order else None
+    started = time.perf_counter()
     for rnd in range(1, spec.max_rounds + 1):
         sol = ocp.solve(tr, solver, solver_options, guess, jit=jit)
         t0 = time.perf_counter()
-        errors = interval_errors(sol, spec.points) if sol.success else np.full(sol.N, np.inf)
+        control_error = None
+        if by_order and sol.success:
+            errors, controls = shooting_errors(sol, spec.points)
+            control_error = float(controls.max())
+        else:
+            errors = interval_errors(sol, spec.points) if sol.success else np.full(sol.N, np.inf)
         estimate_time = time.perf_counter() - t0
         worst = float(errors.max())
         history.append({
@@ -213,16 +253,42 @@ def solve_refined(ocp: StatementOwner, transcription: Transcription, solver: str
             "estimate_time": estimate_time, "success": bool(sol.success), "cost": sol.cost,
             "warm": rnd > 1, "degree": tr.degree,
         })
+        if by_order:
+            history[-1].update(integrator=tr.integrator, substeps=tr.substeps,
+                               control_error=control_error)
+        elapsed = time.perf_counter() - started
+        if spec.progress or (spec.progress is None and elapsed > PROGRESS_AFTER):
+            print(progress_line(history[-1], spec.tol, control_tol, elapsed), file=sys.stderr,
+                  flush=True)
         if not sol.success:
             status_note = f"round {rnd} (N = {sol.N}) failed: {sol.message}"
             break
-        if worst <= spec.tol:
+        if worst <= spec.tol and (control_error is None or control_error <= control_tol):
+            break
+        if spec.max_time is not None and elapsed > spec.max_time:
+            status_note = (f"mesh refinement stopped after {elapsed:.1f} s, past `max_time` = "
+                           f"{spec.max_time:g} s, at N = {sol.N} (largest relative error "
+                           f"{worst:.3g}, tolerance {spec.tol:g})")
             break
         if rnd == spec.max_rounds:
             status_note = (f"mesh refinement did not reach the tolerance {spec.tol:g} within "
                            f"`max_rounds` = {spec.max_rounds}: largest relative error "
                            f"{worst:.3g} at N = {sol.N}")
             break
+        if by_order:
+            nxt = refine_shooting(tr, errors, controls, spec.tol, control_tol, spec.max_split)
+            if nxt.N > spec.max_intervals:
+                status_note = (f"mesh refinement stopped at N = {sol.N} (largest relative error "
+                               f"{worst:.3g}, controls {control_error:.3g}): the next mesh "
+                               f"needs {nxt.N} intervals, more than `max_intervals` = "
+                               f"{spec.max_intervals}")
+                break
+            if nxt.key() == tr.key():  # nothing left to raise (CVODES, or MAX_SUBSTEPS)
+                status_note = (f"mesh refinement cannot refine {tr!r} further: largest "
+                               f"relative error {worst:.3g} > tolerance {spec.tol:g}")
+                break
+            tr, guess = nxt, sol
+            continue
         degree = tr.degree
         if spec.strategy == "degree" and degree is not None and degree < spec.max_degree:
             tr, guess = tr.with_degree(degree + 1), sol
@@ -238,7 +304,10 @@ def solve_refined(ocp: StatementOwner, transcription: Transcription, solver: str
     sol.stats.mesh_history = history
     if status_note is None:
         sol.message = (f"{sol.message}; mesh refined to a relative error of {history[-1]['max_error']:.2g}"
-                       f" <= {spec.tol:g} in {len(history)} round(s), N = {sol.N}")
+                       f" <= {spec.tol:g} in {len(history)} round(s), N = {sol.N}"
+                       + (f" ({tr.integrator}, {tr.substeps} substep(s); controls "
+                          f"{history[-1]['control_error']:.2g} <= {control_tol:.2g})"
+                          if by_order else ""))
     else:
         if sol.success:
             sol.status = NOT_MET
