@@ -9,6 +9,7 @@ from .transcriptions.shooting import MultipleShooting, SingleShooting
 from .solution.solution import Solution, SolveStats, Violation
 from .solvers.registry import SOLVERS
 from .transcriptions.base import Transcription
+from .multistart import MultiStart, multistart
 
 __all__ = [
     "OCP",
@@ -25,4 +26,6 @@ __all__ = [
     "SolveStats",
     "Violation",
     "SOLVERS",
+    "multistart",
+    "MultiStart",
 ]

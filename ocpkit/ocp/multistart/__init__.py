@@ -1,0 +1,218 @@
+"""Multi-start search: many starts of one OCP, solved in parallel, and the distinct local
+optima they reach.
+
+`multistart` builds the starts (`starts`), runs them in batches in worker processes on this
+machine or on a Dask cluster (`run`), and groups the converged solutions into optima
+(`result`).
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import sys
+import time
+from collections.abc import Mapping
+from typing import Any
+from urllib.parse import urlsplit
+
+import numpy as np
+
+from ..._parallel import DaskExecutor, LocalExecutor
+from ..._validation import check_bool, check_int, check_positive, check_seed
+from ...errors import OptionError
+from ..problem import OCP
+from ..solution.solution import Solution
+from ..transcriptions.base import Transcription
+from .result import COST_TOL, STATE_TOL, Failure, MultiStart, Optimum, group_optima
+from .run import Outcome, pack, run_batch, unpack
+from .starts import DEFAULT_SPREAD, Start, make_starts
+
+__all__ = ["multistart", "MultiStart", "Optimum", "Failure", "Start", "DEFAULT_SPREAD",
+           "COST_TOL", "STATE_TOL", "DEFAULT_START_TIMEOUT"]
+
+#: Seconds one start may run in a worker before the worker is killed (and the start failed).
+DEFAULT_START_TIMEOUT = 300.0
+_CONNECT_TIMEOUT = 5.0
+
+
+def _check_scheduler(scheduler: Any) -> None:
+    """A scheduler address must parse and answer within a few seconds; a client must be one."""
+    if scheduler is None:
+        return
+    if isinstance(scheduler, str):
+        parts = urlsplit(scheduler if "://" in scheduler else f"tcp://{scheduler}")
+        try:
+            host, port = parts.hostname, parts.port
+        except ValueError:
+            host, port = None, None
+        if not host or port is None:
+            raise OptionError(f"`scheduler` must be an address like 'tcp://host:8786' or a "
+                              f"dask.distributed.Client, got {scheduler!r}")
+        try:
+            socket.create_connection((host, port), timeout=_CONNECT_TIMEOUT).close()
+        except OSError as exc:
+            raise OptionError(f"`scheduler` {scheduler!r} is not reachable ({exc}); start a "
+                              f"Dask scheduler there, or leave `scheduler` out to run on "
+                              f"local worker processes") from None
+        return
+    try:
+        import distributed
+    except ImportError:
+        distributed = None
+    if distributed is None or not isinstance(scheduler, distributed.Client):
+        raise OptionError(f"`scheduler` must be an address like 'tcp://host:8786' or a "
+                          f"dask.distributed.Client, got {type(scheduler).__name__}")
+
+
+def _dask_slots(executor: DaskExecutor) -> int:
+    try:
+        info = executor.client.scheduler_info()
+        return max(1, sum(int(w.get("nthreads", 1)) for w in info.get("workers", {}).values()))
+    except Exception:  # noqa: BLE001 - a count for batching only
+        return 1
+
+
+def _progress(done: int, n: int, failed: int, t0: float) -> None:
+    print(f"multistart: {done}/{n} starts done, {failed} failed, {time.perf_counter() - t0:.1f} s",
+          file=sys.stderr, flush=True)
+
+
+def multistart(
+    ocp: OCP,
+    transcription: Transcription,
+    n: int,
+    *,
+    seed: int | np.random.Generator = 0,
+    solver: str = "ipopt",
+    solver_options: Mapping[str, Any] | None = None,
+    guess: Solution | Mapping[str, Any] | None = None,
+    spread: float = DEFAULT_SPREAD,
+    scheduler: Any = None,
+    workers: int | None = None,
+    progress: bool = True,
+    start_timeout: float | None = DEFAULT_START_TIMEOUT,
+    cost_tol: float = COST_TOL,
+    state_tol: float = STATE_TOL,
+) -> MultiStart:
+    """Solve `ocp` from `n` starts and list the distinct local optima they reach.
+
+    Parameters
+    ----------
+    ocp : OCP
+    transcription : Transcription
+    n : int
+        Number of starts (>= 1). Start 0 is `guess` itself, so ``best`` is never worse than
+        ``ocp.solve(transcription, solver, solver_options, guess)``.
+    seed : int or numpy.random.Generator, optional
+        The starts depend on it alone (and on the problem): the same seed gives the same
+        starts, and the same optima wherever they run.
+    solver, solver_options
+        As for `OCP.solve`.
+    guess : Solution or dict, optional
+        The guess the starts perturb (default: the OCP's default guess).
+    spread : float, optional
+        Size of the random perturbations, a fraction of each state's and control's range
+        (their bounds, else the guess's extent); default 0.25. See `make_starts`.
+    scheduler : str or dask.distributed.Client, optional
+        Run on this Dask cluster (``"tcp://host:8786"``) instead of local processes.
+    workers : int, optional
+        Local worker processes (default: one per core), or the number of batches on a
+        cluster (default: its worker threads).
+    progress : bool, optional
+        Print a line to stderr as each batch of starts finishes.
+    start_timeout : float or None, optional
+        Seconds one start may run before its worker is killed and the start counted as a
+        ``"timeout"`` failure (default 300).
+    cost_tol, state_tol : float, optional
+        When two solutions are one optimum (see `COST_TOL`, `STATE_TOL`).
+
+    Returns
+    -------
+    MultiStart
+        ``best``, ``optima`` (each with ``cost``, ``solution``, ``count``), ``solutions``
+        (one per start), ``failures`` and ``table()``.
+
+    Raises
+    ------
+    ValueError
+        `n` < 1, a negative `spread`, a non-positive `start_timeout`.
+    DimensionError
+        A `guess` of the wrong shape.
+    OptionError
+        An unreachable or malformed `scheduler`.
+
+    Examples
+    --------
+    >>> ms = multistart(ocp, MultipleShooting(N=50), 16, seed=1)   # doctest: +SKIP
+    >>> print(ms.table())                                          # doctest: +SKIP
+    """
+    if not isinstance(ocp, OCP):
+        raise TypeError(f"`ocp` must be an ocpkit OCP, got {type(ocp).__name__}")
+    if not isinstance(transcription, Transcription):
+        raise TypeError(f"`transcription` must be a Transcription (MultipleShooting(N=50), ...), "
+                        f"got {type(transcription).__name__}")
+    n = check_int(n, "n")
+    if not isinstance(seed, np.random.Generator):
+        seed = check_seed(seed)
+        if seed is None:
+            raise TypeError("`seed` must be an integer >= 0 or a numpy Generator, got None")
+    spread = check_positive(spread, "spread", strict=False)
+    if workers is not None:
+        workers = check_int(workers, "workers")
+    if start_timeout is not None:
+        start_timeout = check_positive(start_timeout, "start_timeout")
+    cost_tol = check_positive(cost_tol, "cost_tol", strict=False)
+    state_tol = check_positive(state_tol, "state_tol", strict=False)
+    check_bool(progress, "progress")
+    _check_scheduler(scheduler)
+    options = dict(solver_options or {})
+    nlp = ocp.build(transcription, solver, options)  # checks solver, options, transcription
+    starts = make_starts(ocp, nlp, n, seed, spread, guess)
+    problem = pack((ocp, transcription, solver, options or None))
+
+    t0 = time.perf_counter()
+    if scheduler is None:
+        slots = min(workers or os.cpu_count() or 1, n)
+        executor: Any = LocalExecutor(slots)
+        where = f"{slots} local worker{'s' if slots > 1 else ''}"
+    else:
+        executor = DaskExecutor(scheduler)
+        slots = min(workers or _dask_slots(executor), n)
+        where = f"dask {executor.client.scheduler.address}, {slots} batches"
+    batches = [[(s.index, s.guess) for s in starts[k::slots]] for k in range(slots)]
+    outcomes: dict[int, Outcome] = {}
+    try:
+        futures = {executor.submit(run_batch, problem, batch, start_timeout): batch
+                   for batch in batches if batch}
+        for future in executor.as_completed(list(futures)):
+            try:
+                got = future.result()
+            except Exception as exc:  # noqa: BLE001 - a lost batch is data (Dask worker died)
+                got = [Outcome(i, "crashed", f"batch lost: {type(exc).__name__}: {exc}")
+                       for i, _ in futures[future]]
+            outcomes.update((o.index, o) for o in got)
+            if progress:
+                failed = sum(o.kind != "ok" for o in outcomes.values())
+                _progress(len(outcomes), n, failed, t0)
+    finally:
+        executor.shutdown()
+    return _assemble(starts, outcomes, seed, time.perf_counter() - t0, where, cost_tol, state_tol)
+
+
+def _assemble(starts: list[Start], outcomes: dict[int, Outcome], seed: Any, wall: float, where: str,
+              cost_tol: float, state_tol: float) -> MultiStart:
+    solutions: list[Solution | None] = []
+    failures: list[Failure] = []
+    for s in starts:
+        o = outcomes[s.index]
+        sol = unpack(o.solution) if o.solution is not None else None
+        solutions.append(sol)
+        if o.kind != "ok":
+            failures.append(Failure(s.index, s.label, o.kind, o.reason, sol))
+    optima = group_optima(solutions, cost_tol, state_tol)
+    best = optima[0].solution if optima else None
+    shown_seed = seed if not isinstance(seed, np.random.Generator) else "Generator"
+    return MultiStart(best, optima, solutions, failures, tuple(s.label for s in starts),
+                      shown_seed, wall, where)
+

@@ -1,0 +1,179 @@
+"""Where the starts run: batches of starts in isolated worker processes.
+
+Each batch runs in one fresh child process (`ocpkit._parallel.run_isolated`), which unpickles
+the OCP, builds its NLP once and solves every start of the batch from its own guess (a new
+guess rebuilds nothing). The child records each start's outcome in a folder as it goes; the
+caller's thread (a local thread or a Dask task) watches that folder and kills the child when
+one start runs past its time limit. That start becomes a failure with its reason, and a new
+child takes the batch's remaining starts: a hang or a crash never stops the search.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import pickle
+import signal
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+
+from ..._parallel import CaseTimeout, WorkerCrashed, WorkerError, _dumps, run_isolated
+
+__all__ = ["pack", "run_batch", "Outcome"]
+
+_POLL = 0.05
+#: Seconds a child may take to start, unpickle and build before its first start.
+BUILD_ALLOWANCE = 120.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Outcome:
+    """What one start gave: a solution (converged or not), or a failure without one.
+
+    Attributes
+    ----------
+    index : int
+    kind : str
+        ``"ok"``, ``"not-converged"``, ``"error"`` (an exception in the solve), ``"timeout"``
+        or ``"crashed"``.
+    reason : str
+    solution : bytes or None
+        The pickled `Solution` (CaSaDi objects inside, so pickled in its context).
+    worker_pid : int or None
+    """
+
+    index: int
+    kind: str
+    reason: str
+    solution: bytes | None = None
+    worker_pid: int | None = None
+
+
+def pack(obj: Any) -> bytes:
+    """Pickle `obj` with its CasADi symbols and functions (cloudpickle where installed)."""
+    with ca.global_pickle_context():
+        return _dumps(obj)
+
+
+def unpack(blob: bytes) -> Any:
+    """The inverse of `pack`."""
+    with ca.global_unpickle_context():
+        return pickle.loads(blob)
+
+
+def _write(path: Path, data: bytes) -> None:
+    tmp = path.with_suffix(".part")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def _solve_starts(problem: bytes, starts: list[tuple[int, Any]], folder: str) -> int:
+    """In the child: build once, solve each start, record each outcome in `folder`."""
+    ocp, transcription, solver, options = unpack(problem)
+    out = Path(folder)
+    for index, guess in starts:
+        _write(out / "current", pickle.dumps((index, time.time(), os.getpid())))
+        try:
+            sol = ocp.solve(transcription, solver=solver, solver_options=options, guess=guess)
+        except Exception as exc:  # noqa: BLE001 - a start's error is data, the batch goes on
+            outcome = Outcome(index, "error", f"{type(exc).__name__}: {exc}", None, os.getpid())
+        else:
+            kind = "ok" if sol.success else "not-converged"
+            reason = "" if sol.success else f"{sol.status}: {sol.message}"
+            outcome = Outcome(index, kind, reason, pack(dataclasses.replace(sol, _nlp=None)),
+                              os.getpid())
+        _write(out / f"{index}.outcome", pickle.dumps(outcome))
+    return len(starts)
+
+
+def _kill_child(pid: int) -> None:
+    try:
+        os.killpg(pid, signal.SIGKILL)  # the child leads its own process group
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def _collect(folder: Path, outcomes: dict[int, Outcome]) -> None:
+    for path in folder.glob("*.outcome"):
+        o = pickle.loads(path.read_bytes())
+        outcomes[o.index] = o
+
+
+def run_batch(problem: bytes, starts: list[tuple[int, Any]], start_timeout: float | None) -> list[Outcome]:
+    """Solve `starts` (``(index, guess)`` pairs) in child processes; one outcome per start.
+
+    Parameters
+    ----------
+    problem : bytes
+        ``pack((ocp, transcription, solver, solver_options))``.
+    starts : list of (int, guess)
+    start_timeout : float or None
+        Seconds one start may run before its child is killed.
+
+    Returns
+    -------
+    list of Outcome, in the order of `starts`
+    """
+    outcomes: dict[int, Outcome] = {}
+    remaining = list(starts)
+    while remaining:
+        with tempfile.TemporaryDirectory(prefix="ocpkit-multistart-") as tmp:
+            folder = Path(tmp)
+            box: dict[str, BaseException] = {}
+            limit = None if start_timeout is None else BUILD_ALLOWANCE + start_timeout * len(remaining)
+
+            def target(todo=remaining, folder=folder, limit=limit, box=box) -> None:
+                try:
+                    run_isolated(_solve_starts, (problem, todo, str(folder)), timeout=limit)
+                except BaseException as exc:  # noqa: BLE001 - handed to the watching thread
+                    box["error"] = exc
+
+            runner = threading.Thread(target=target, daemon=True)
+            runner.start()
+            killed: tuple[int, float] | None = None
+            while runner.is_alive():
+                runner.join(_POLL)
+                current = folder / "current"
+                if start_timeout is None or killed is not None or not current.exists():
+                    continue
+                try:
+                    index, began, pid = pickle.loads(current.read_bytes())
+                except (OSError, EOFError, pickle.UnpicklingError):
+                    continue
+                if time.time() - began > start_timeout and not (folder / f"{index}.outcome").exists():
+                    killed = (index, time.time() - began)
+                    _kill_child(pid)
+            runner.join()
+            started = (folder / "current").exists()
+            _collect(folder, outcomes)
+        left = [s for s in remaining if s[0] not in outcomes]
+        error = box.get("error")
+        if not left:
+            break
+        if error is None:  # the child returned without recording some starts: cannot happen
+            error = WorkerCrashed("worker process returned without recording its starts")
+        culprit = killed[0] if killed is not None else left[0][0]
+        if not started and killed is None:
+            # The child died before its first start (unpickling, building): all fail.
+            for index, _ in left:
+                outcomes[index] = Outcome(index, "crashed", f"worker failed before its first start: {error}")
+            break
+        if killed is not None:
+            kind, reason = "timeout", f"start ran past its time limit of {start_timeout:g} s; worker killed"
+        elif isinstance(error, CaseTimeout):
+            kind, reason = "timeout", f"worker ran past its time limit: {error}"
+        elif isinstance(error, WorkerError):
+            # The child failed outside a solve (unpickling, building): every start fails.
+            for index, _ in left:
+                outcomes[index] = Outcome(index, "error", str(error))
+            break
+        else:
+            kind, reason = "crashed", str(error)
+        outcomes[culprit] = Outcome(culprit, kind, reason)
+        remaining = [s for s in left if s[0] != culprit]
+    return [outcomes[i] for i, _ in starts]
