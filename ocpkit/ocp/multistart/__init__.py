@@ -29,7 +29,7 @@ from .run import Outcome, pack, run_batch, unpack
 from .starts import DEFAULT_SPREAD, Start, make_starts
 
 __all__ = ["multistart", "MultiStart", "Optimum", "Failure", "Start", "DEFAULT_SPREAD",
-           "COST_TOL", "STATE_TOL", "DEFAULT_START_TIMEOUT"]
+           "COST_TOL", "STATE_TOL", "DEFAULT_START_TIMEOUT", "make_starts", "group_optima"]
 
 #: Seconds one start may run in a worker before the worker is killed (and the start failed).
 DEFAULT_START_TIMEOUT = 300.0

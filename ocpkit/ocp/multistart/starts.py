@@ -136,12 +136,26 @@ def _tf_draws(ocp: Any, tf0: float, m: int, spread: float, rng: np.random.Genera
     return np.exp(np.log(lo) + cells * (np.log(hi) - np.log(lo)))
 
 
+def _state_modes(tau: np.ndarray, fixed_start: bool, fixed_end: bool) -> np.ndarray:
+    """(N+1, _MODES) shapes that vanish at a fixed end only: sines, quarter-waves, cosines."""
+    k = np.arange(1, _MODES + 1)
+    if fixed_start and fixed_end:
+        return np.sin(np.pi * np.outer(tau, k))
+    if fixed_start:
+        return np.sin(np.pi * np.outer(tau, k - 0.5))
+    if fixed_end:
+        return np.cos(np.pi * np.outer(tau, k - 0.5))
+    return np.cos(np.pi * np.outer(tau, k - 1))
+
+
 def _perturbed(ocp: Any, base: _Base, tau: np.ndarray, tf: float, spread: float,
                x_range: np.ndarray, u_range: np.ndarray, rng: np.random.Generator) -> dict[str, Any]:
     nx, nu = base.x.shape[1], base.u.shape[1]
     modes = np.arange(1, _MODES + 1)
     a = rng.standard_normal((_MODES, nx)) / modes[:, None]
-    x = base.x + spread * x_range[None, :] * (np.sin(np.pi * np.outer(tau, modes)) @ a)
+    x = base.x.copy()
+    for i in range(nx):
+        x[:, i] += spread * x_range[i] * (_state_modes(tau, i in ocp._initial, i in ocp._final) @ a[:, i])
     x = np.clip(x, ocp._x_lb, ocp._x_ub)
     tau_u = tau[:-1]
     b = rng.standard_normal((_MODES + 1, nu)) / np.concatenate([[1.0], modes])[:, None]
@@ -157,8 +171,10 @@ def make_starts(ocp: Any, nlp: Any, n: int, seed: int | np.random.Generator, spr
     Start 0 is `guess` itself (None: the default guess, exactly as `OCP.solve` uses it).
     Then, for every path constraint row the straight line (or the guess's path) violates,
     one routing on each side of it (`_routes`). The rest are random: the guess or one of
-    the routings in turn, each state moved by ``spread * range * sum_k a_k sin(k pi tau) / k``
-    (k = 1..3, ``a_k ~ N(0, 1)``, zero at both ends), each control by a cosine series of the
+    the routings in turn, each state moved by ``spread * range * sum_k a_k phi_k(tau) / k``
+    (k = 1..3, ``a_k ~ N(0, 1)``; ``phi_k`` sines that vanish where the state is fixed:
+    ``sin(k pi tau)`` with both ends fixed, ``sin((k - 1/2) pi tau)`` with the start only,
+    ``cos((k - 1/2) pi tau)`` with the end only, ``cos((k - 1) pi tau)`` with neither), each control by a cosine series of the
     same size clipped to its bounds, and a free horizon's guess log-stratified over its
     bounds (finite, positive ones; else over ``[tf / (1 + 4 spread), tf (1 + 4 spread)]``).
     A range is a state's or control's finite bounds, else the guess's extent (at least 1).

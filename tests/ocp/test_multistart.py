@@ -1,0 +1,161 @@
+"""Multi-start search: the distinct optima of a double well, reproducibility, failures as
+data, bad input, P1's two passages and the same optima on Dask."""
+
+import os
+import time
+
+import numpy as np
+import pytest
+
+from ocpkit.dynamics import Model
+from ocpkit.errors import DimensionError, OptionError
+from ocpkit.ocp import OCP, FreeTime, MultipleShooting, multistart
+from ocpkit.ocp.multistart import make_starts
+
+TILT = 0.2
+TR = MultipleShooting(N=10, integrator="euler")
+
+
+def double_well() -> OCP:
+    """x' = u, x(0) = 0, T = 1, J = int u^2 + (x(1)^2 - 1)^2 + TILT x(1).
+
+    The optimum for a final value c is the line x = c t (u = c), so J(c) = c^2 + (c^2 - 1)^2
+    + TILT c, exactly, also after Euler: two minima, at the roots of 4 c^3 - 2 c + TILT = 0
+    left and right of the local maximum.
+    """
+    model = Model(states=["x"], controls=["u"], ode=lambda x, u, p: u["u"])
+    ocp = OCP(model, horizon=1.0)
+    ocp.initial_state([0.0])
+    ocp.minimize(running=lambda x, u: u["u"] ** 2,
+                 terminal=lambda xf, tf: (xf["x"] ** 2 - 1) ** 2 + TILT * xf["x"])
+    return ocp
+
+
+def _wells() -> list[tuple[float, float]]:
+    roots = np.sort(np.roots([4.0, 0.0, -2.0, TILT]).real)
+    return [(c, c**2 + (c**2 - 1) ** 2 + TILT * c) for c in roots[[0, 2]]]
+
+
+def test_double_well_both_optima_with_their_counts():
+    ms = multistart(double_well(), TR, 12, seed=3, workers=2, progress=False)
+    assert not ms.failures and len(ms.solutions) == 12
+    (c_left, j_left), (c_right, j_right) = _wells()
+    assert [o.cost for o in ms.optima] == pytest.approx([j_left, j_right], abs=1e-7)
+    assert [o.solution.x[-1, 0] for o in ms.optima] == pytest.approx([c_left, c_right], abs=1e-5)
+    # each start counted once, in the well its solution ended in
+    left = [i for i, s in enumerate(ms.solutions) if s.x[-1, 0] < 0]
+    right = [i for i, s in enumerate(ms.solutions) if s.x[-1, 0] > 0]
+    assert ms.optima[0].starts == tuple(left) and ms.optima[1].starts == tuple(right)
+    assert ms.optima[0].count == len(left) > 0 and ms.optima[1].count == len(right) > 0
+    assert ms.best is ms.optima[0].solution and ms.best.cost == min(s.cost for s in ms.solutions)
+    # start 0 is the plain solve
+    assert ms.solutions[0].cost == pytest.approx(double_well().solve(TR).cost, abs=1e-12)
+    table = ms.table()
+    assert "2 distinct optima" in table and f"{j_left:.6f}" in table
+
+
+def test_same_seed_same_starts_and_results_on_any_number_of_workers():
+    ocp = double_well()
+    nlp = ocp.build(TR)
+    a, b, c = (make_starts(ocp, nlp, 6, s, 0.25) for s in (7, 7, 8))
+    for sa, sb in zip(a[1:], b[1:]):
+        np.testing.assert_array_equal(sa.guess["x"], sb.guess["x"])
+        np.testing.assert_array_equal(sa.guess["u"], sb.guess["u"])
+    assert not np.allclose(a[1].guess["x"], c[1].guess["x"])
+    one = multistart(ocp, TR, 6, seed=7, workers=1, progress=False)
+    two = multistart(ocp, TR, 6, seed=7, workers=2, progress=False)
+    assert [s.cost for s in one.solutions] == [s.cost for s in two.solutions]
+    assert [(o.cost, o.starts) for o in one.optima] == [(o.cost, o.starts) for o in two.optima]
+
+
+def test_free_horizon_starts_spread_over_the_bounds():
+    model = Model(states=["x"], controls=["u"], ode=lambda x, u, p: u["u"])
+    ocp = OCP(model, horizon=FreeTime(guess=2.0, lower=1.0, upper=4.0))
+    ocp.initial_state([0.0])
+    ocp.final_state([1.0])
+    ocp.minimize(running=lambda x, u: 1 + u["u"] ** 2)
+    starts = make_starts(ocp, ocp.build(TR), 9, 0, 0.25)
+    tfs = np.array([s.guess["tf"] for s in starts[1:]])
+    # log-stratified: one draw in each eighth of [log 1, log 4]
+    cells = np.floor(np.log(tfs) / np.log(4.0) * 8).astype(int)
+    assert sorted(cells) == list(range(8))
+
+
+class HangInWorker:
+    """A guess x(t) that hangs (or kills its process) anywhere but in the test's process."""
+
+    def __init__(self, crash: bool = False) -> None:
+        self.parent, self.crash = os.getpid(), crash
+
+    def __call__(self, t):
+        if os.getpid() != self.parent:
+            if self.crash:
+                os._exit(9)
+            time.sleep(600)
+        return [0.5 * t]
+
+
+def test_a_hanging_start_is_killed_and_counted_the_search_goes_on():
+    t0 = time.perf_counter()
+    ms = multistart(double_well(), TR, 4, seed=0, workers=1, guess={"x": HangInWorker()},
+                    start_timeout=2.0, progress=False)
+    assert time.perf_counter() - t0 < 40
+    assert [(f.start, f.kind) for f in ms.failures] == [(0, "timeout")]
+    assert "time limit of 2 s" in ms.failures[0].reason
+    assert ms.solutions[0] is None and all(s.success for s in ms.solutions[1:])
+    assert sum(o.count for o in ms.optima) == 3
+
+
+def test_a_crashing_start_is_a_failure_with_its_reason():
+    ms = multistart(double_well(), TR, 3, seed=0, workers=1, guess={"x": HangInWorker(crash=True)},
+                    progress=False)
+    assert [(f.start, f.kind) for f in ms.failures] == [(0, "crashed")]
+    assert "exit code 9" in ms.failures[0].reason
+    assert all(s.success for s in ms.solutions[1:])
+
+
+@pytest.mark.parametrize("kwargs, error, match", [
+    ({"n": 0}, ValueError, "`n` must be >= 1"),
+    ({"spread": -0.1}, ValueError, "`spread` must be finite and >= 0"),
+    ({"guess": {"x": np.zeros((7, 1))}}, DimensionError, r"`guess\['x'\]` must have shape \(11, 1\)"),
+    ({"scheduler": 42}, OptionError, "`scheduler` must be an address"),
+    ({"scheduler": "tcp://nowhere"}, OptionError, "`scheduler` must be an address"),
+    ({"workers": 0}, ValueError, "`workers` must be >= 1"),
+    ({"start_timeout": 0}, ValueError, "`start_timeout` must be finite and > 0"),
+])
+def test_bad_input_names_its_argument(kwargs, error, match):
+    args = {"n": 4, **kwargs}
+    with pytest.raises(error, match=match):
+        multistart(double_well(), TR, progress=False, **args)
+
+
+def test_unreachable_scheduler_is_a_clear_error_within_10_s():
+    t0 = time.perf_counter()
+    with pytest.raises(OptionError, match=r"`scheduler` 'tcp://127\.0\.0\.1:9' is not reachable"):
+        multistart(double_well(), TR, 4, scheduler="tcp://127.0.0.1:9")
+    assert time.perf_counter() - t0 < 10
+
+
+def test_p1_lists_both_passages():
+    from ocpkit.bench.reference import p1_ocp
+
+    ms = multistart(p1_ocp(), MultipleShooting(N=50, integrator="euler"), 6, seed=0, workers=2,
+                    progress=False)
+    tfs = sorted(round(o.tf, 4) for o in ms.optima)
+    assert tfs == [14.5959, 14.652]
+    assert ms.best.tf == pytest.approx(14.5959, abs=1e-4) and ms.best.cost == pytest.approx(18.967733, abs=1e-5)
+    # the left passage: the path goes north-west of the obstacle at (2.5, 2.5)
+    left = ms.best.x[np.argmin(np.abs(ms.best.x[:, 0] - 2.5))]
+    assert left[1] > 2.5
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_gives_the_same_optima_as_local_workers():
+    distributed = pytest.importorskip("distributed")
+    ocp = double_well()
+    local = multistart(ocp, TR, 8, seed=5, workers=2, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        on_dask = multistart(ocp, TR, 8, seed=5, scheduler=cluster.scheduler_address, progress=False)
+    assert on_dask.where.startswith("dask")
+    assert [(o.cost, o.starts) for o in on_dask.optima] == [(o.cost, o.starts) for o in local.optima]
