@@ -22,6 +22,7 @@ from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
 from ._plot_mesh import plot_mesh
+from ._plot_optima import plot_optima
 from ._plot_plane import plot_plan_paths, plot_quadrotor_paths
 from ._plot_style import UNITS, axis_label, legend_outside, plane_axes
 from ._validation import check_name
@@ -33,7 +34,7 @@ if TYPE_CHECKING:
     from .dynamics.rollout import Rollout
 
 __all__ = ["plot_rollouts", "plot_rollout_paths", "plot_controls", "plot_plan_paths", "plot_mesh",
-           "UNITS", "plot_quadrotor_paths"]
+           "UNITS", "plot_quadrotor_paths", "plot_optima"]
 
 _THIN = dict(lw=0.7, alpha=0.55, color="tab:blue")
 _BOLD = dict(lw=2.2, color="black")

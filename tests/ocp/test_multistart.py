@@ -159,3 +159,19 @@ def test_dask_local_cluster_gives_the_same_optima_as_local_workers():
         on_dask = multistart(ocp, TR, 8, seed=5, scheduler=cluster.scheduler_address, progress=False)
     assert on_dask.where.startswith("dask")
     assert [(o.cost, o.starts) for o in on_dask.optima] == [(o.cost, o.starts) for o in local.optima]
+
+
+def test_plot_optima_overlays_the_optima_labelled_with_units():
+    from ocpkit.plotting import plot_optima
+
+    ms = multistart(double_well(), TR, 6, seed=3, workers=1, progress=False)
+    fig = plot_optima(ms, units={"x": "m"})
+    (ax,) = fig.axes
+    lines = [ln for ln in ax.get_lines() if not ln.get_label().startswith("_")]
+    assert len(lines) == len(ms.optima) == 2
+    for k, (ln, o) in enumerate(zip(lines, ms.optima)):
+        assert ln.get_label().startswith(f"optimum {k}: J = {o.cost:.6f}")
+        np.testing.assert_array_equal(ln.get_ydata(), o.solution.x[:, 0])
+    assert ax.get_ylabel() == "x [m]" and ax.get_xlabel() == "t [s]"
+    with pytest.raises(Exception, match="unknown state 'y'"):
+        plot_optima(ms, xy=("x", "y"))
