@@ -113,6 +113,14 @@ def solve_reference(problem: str, *, alpha: float = 1.0, N: int = 50, method: st
     return sol
 
 
+def _reference_ocp(args: argparse.Namespace) -> tuple:
+    """The OCP and transcription ``ocpkit solve`` names (for ``--starts``)."""
+    from .bench.reference import p1_ocp, p3_ocp
+
+    ocp = p1_ocp(args.alpha) if args.problem == "unicycle" else p3_ocp()
+    return ocp, _transcription(args.method, args.N, args.integrator, args.degree, args.scheme)
+
+
 def _print_solution(problem: str, sol) -> None:
     s = sol.summary()
     from .ocp.solution.verdict import verdict
@@ -150,6 +158,10 @@ def run_solve(args: argparse.Namespace) -> int:
 
     try:
         check_solve_args(args)
+        if args.starts is not None or args.scheduler is not None:  # a multi-start search
+            from ._cli_multistart import run_multistart
+
+            return run_multistart(args, *_reference_ocp(args))
         sol = solve_reference(args.problem, alpha=args.alpha, N=args.N, method=args.method,
                               integrator=args.integrator, degree=args.degree, scheme=args.scheme,
                               solver=args.solver, side=args.side, resim=not args.no_resim)
@@ -208,6 +220,9 @@ def build_parser() -> argparse.ArgumentParser:
                             "(default right)")
     solve.add_argument("--no-resim", action="store_true", help="skip the CVODES re-simulation")
     solve.add_argument("--json", action="store_true", help="print one JSON object")
+    from ._cli_multistart import add_multistart_arguments
+
+    add_multistart_arguments(solve)
 
     from .bench.cli import add_bench_arguments
 
