@@ -30,6 +30,7 @@ from ..ocp.session.core import build as build_nlp
 from ..ocp.solution.solution import Solution, SolveStats
 from ..ocp.transcriptions.base import Transcription
 from .base import as_states, check_time
+from .first_solve import first_search
 from .mpc_setup import (LIMITED, ON_FAILURE, WARM_STARTS, MeasuredBounds, MPCFailure,
                         active_only, check_arguments, finite_result, warm_solver,
                         worst_violation)
@@ -101,6 +102,13 @@ class MPC:
         Needs the same NLP layout as `solver` (not fatrop with another).
     jit : bool, optional
         Compile the NLP's functions (`OCP.build`).
+    first_solve : {"cold", "multistart"}, optional
+        ``"multistart"``: before the loop, search the OCP as stated (its own initial state)
+        from `starts` starts (`ocpkit.ocp.multistart`, on local worker processes); the first
+        re-plan of every run starts from the best plan (``mpc.first_search`` holds the
+        search). Default ``"cold"``: from `guess` or the straight line.
+    starts : int, optional
+        Starts of the ``"multistart"`` search (default 16).
 
     Attributes
     ----------
@@ -158,6 +166,8 @@ class MPC:
         cold_solver: str | None = None,
         budget_tol: float = 1e-6,
         jit: bool = False,
+        first_solve: str = "cold",
+        starts: int = 16,
     ) -> None:
         check_arguments(ocp, sampling_time, max_iter, max_time, real_time, budget_tol, jit)
         if on_failure not in ON_FAILURE:
@@ -177,6 +187,12 @@ class MPC:
                                   f"the OCP (declared: {sorted(ocp.parameters)})")
             if ocp.parameters[time_parameter].size != 1:
                 raise DimensionError(f"`time_parameter` {time_parameter!r} must be a scalar")
+        # ``first_solve="multistart"``: the first re-plan starts from the best of `starts`
+        self.first_search = first_search(ocp, transcription, cold_solver or solver,
+                                         solver_options if cold_solver in (None, solver) else None,
+                                         guess, first_solve, starts)
+        if self.first_search is not None and self.first_search.best is not None:
+            guess = self.first_search.best
         self.ocp, self.transcription, self.solver = ocp, transcription, solver
         self.on_failure, self.real_time = on_failure, bool(real_time)
         self.time_parameter, self.guess = time_parameter, guess
