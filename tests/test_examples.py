@@ -15,6 +15,7 @@ TESTED_ELSEWHERE = {
     "02_double_integrator_rollouts": "tests/dynamics/test_rollout_examples.py",
     "04_quadrotor_gain_scheduling": "tests/controllers/test_p3.py",
     "06_quadrotor_mpc": "tests/controllers/test_mpc_example.py",
+    "07_local_optima": "tests/ocp/test_multistart_example.py",
 }
 
 
