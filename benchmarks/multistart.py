@@ -21,13 +21,13 @@ import _timing as T
 
 T.pin_blas_env(1)
 
-import argparse  # noqa: E402
-import json  # noqa: E402
-import os  # noqa: E402
-import time  # noqa: E402
+import argparse
+import json
+import os
+import time
 
-from ocpkit.bench.reference import p1_ocp, p3_ocp  # noqa: E402
-from ocpkit.ocp import MultipleShooting, multistart  # noqa: E402
+from ocpkit.bench.reference import p1_ocp, p3_ocp
+from ocpkit.ocp import MultipleShooting, multistart
 
 SPEC_P3, BEST_KNOWN_P3 = 11.172333, 11.1687
 P1_PASSAGES = (14.5959, 14.6520)

@@ -19,11 +19,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import output_dir, parse, parser, save_figure  # noqa: E402
+from _common import output_dir, parse, parser, save_figure
 
-from ocpkit.bench.reference import P1_OBSTACLE, P3_OBSTACLE, p1_ocp, p3_ocp  # noqa: E402
-from ocpkit.ocp import MultipleShooting, multistart  # noqa: E402
-from ocpkit.plotting import plot_optima  # noqa: E402
+from ocpkit.bench.reference import P1_OBSTACLE, P3_OBSTACLE, p1_ocp, p3_ocp
+from ocpkit.ocp import MultipleShooting, multistart
+from ocpkit.plotting import plot_optima
 
 SPEC_P3 = 11.172333  # the spec's P3 optimum (from the homework's guess)
 BEST_KNOWN_P3 = 11.1687

@@ -28,7 +28,7 @@ def plot_optima(
     xy: tuple[str, str] | None = None,
     obstacles: Sequence[tuple[float, float, float]] = (),
     max_optima: int = 10,
-    ax: "Axes | None" = None,
+    ax: Axes | None = None,
     title: str | None = None,
     units: Mapping[str, str] | None = None,
 ) -> Figure:

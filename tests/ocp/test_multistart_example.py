@@ -5,7 +5,7 @@ import pytest
 
 def test_local_optima_example(import_example, tmp_path, capsys):
     res = import_example("07_local_optima").main(["--out", str(tmp_path), "--starts", "16"])
-    p3, p1 = res["p3"], res["p1"]
+    p3 = res["p3"]
     # from no guess: at least as good as the spec's optimum (the homework's plan)
     assert res["p3_best"] <= 11.172333 + 1e-6
     assert p3.best.cost <= p3.solutions[0].cost == pytest.approx(11.264834, abs=1e-5)

@@ -28,8 +28,19 @@ from .result import COST_TOL, STATE_TOL, Failure, MultiStart, Optimum, group_opt
 from .run import Outcome, pack, run_batch, unpack
 from .starts import DEFAULT_SPREAD, Start, make_starts
 
-__all__ = ["multistart", "MultiStart", "Optimum", "Failure", "Start", "DEFAULT_SPREAD",
-           "COST_TOL", "STATE_TOL", "DEFAULT_START_TIMEOUT", "make_starts", "group_optima"]
+__all__ = [
+    "COST_TOL",
+    "DEFAULT_SPREAD",
+    "DEFAULT_START_TIMEOUT",
+    "STATE_TOL",
+    "Failure",
+    "MultiStart",
+    "Optimum",
+    "Start",
+    "group_optima",
+    "make_starts",
+    "multistart",
+]
 
 #: Seconds one start may run in a worker before the worker is killed (and the start failed).
 DEFAULT_START_TIMEOUT = 300.0
@@ -144,8 +155,14 @@ def multistart(
 
     Examples
     --------
-    >>> ms = multistart(ocp, MultipleShooting(N=50), 16, seed=1)   # doctest: +SKIP
-    >>> print(ms.table())                                          # doctest: +SKIP
+    P1 (the unicycle around an obstacle) from its default guess and one routing on each side:
+
+    >>> from ocpkit.bench.reference import p1_ocp
+    >>> from ocpkit.ocp import MultipleShooting
+    >>> ms = multistart(p1_ocp(), MultipleShooting(N=50, integrator="euler"), 3, workers=1,
+    ...                 progress=False)
+    >>> [(round(o.tf, 4), o.count) for o in ms.optima]   # the passages left and right
+    [(14.5959, 1), (14.652, 2)]
     """
     if not isinstance(ocp, OCP):
         raise TypeError(f"`ocp` must be an ocpkit OCP, got {type(ocp).__name__}")

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..solution.solution import Solution
 
-__all__ = ["Optimum", "Failure", "MultiStart", "group_optima", "COST_TOL", "STATE_TOL"]
+__all__ = ["COST_TOL", "STATE_TOL", "Failure", "MultiStart", "Optimum", "group_optima"]
 
 #: Two solutions are one optimum when their costs differ by at most this, relative to
 #: ``max(1, |cost|)`` ...
@@ -145,8 +145,9 @@ class MultiStart:
 
     def table(self) -> str:
         """A printable summary: one row per distinct optimum, then the failures by kind."""
-        lines = [f"multi-start: {self.n} starts, {len(self.optima)} distinct optima, "
-                 f"{len(self.failures)} failed ({self.where}, {self.wall_time:.1f} s, seed {self.seed})"]
+        head = (f"multi-start: {self.n} starts, {len(self.optima)} distinct optima, "
+                f"{len(self.failures)} failed ({self.where}, {self.wall_time:.1f} s, seed {self.seed})")
+        lines = [head]
         if self.optima:
             lines.append(f"{'#':>3}  {'cost':>14}  {'tf':>10}  {'count':>5}  first start")
             for k, o in enumerate(self.optima):

@@ -24,7 +24,7 @@ import casadi as ca
 
 from ..._parallel import CaseTimeout, WorkerCrashed, WorkerError, _dumps, run_isolated
 
-__all__ = ["pack", "run_batch", "Outcome"]
+__all__ = ["Outcome", "pack", "run_batch"]
 
 _POLL = 0.05
 #: Seconds a child may take to start, unpickle and build before its first start.

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from ..session.core import repaired_guess
 from ..session.guess import resolve_guess
 
-__all__ = ["Start", "make_starts", "DEFAULT_SPREAD"]
+__all__ = ["DEFAULT_SPREAD", "Start", "make_starts"]
 
 #: Default perturbation size, a fraction of each state's and control's range.
 DEFAULT_SPREAD = 0.25
