@@ -50,6 +50,8 @@ def test_double_well_both_optima_with_their_counts():
     assert ms.best is ms.optima[0].solution and ms.best.cost == min(s.cost for s in ms.solutions)
     # start 0 is the plain solve
     assert ms.solutions[0].cost == pytest.approx(double_well().solve(TR).cost, abs=1e-12)
+    # one build per worker: the other starts re-solve the worker's NLP
+    assert sum(s.stats.build_time > 0 for s in ms.solutions) == 2
     table = ms.table()
     assert "2 distinct optima" in table and f"{j_left:.6f}" in table
 
@@ -175,3 +177,23 @@ def test_plot_optima_overlays_the_optima_labelled_with_units():
     assert ax.get_ylabel() == "x [m]" and ax.get_xlabel() == "t [s]"
     with pytest.raises(Exception, match="unknown state 'y'"):
         plot_optima(ms, xy=("x", "y"))
+
+
+def test_trajectory_double_well_in_two_phases():
+    from ocpkit.ocp import Trajectory
+
+    model = Model(states=["x"], controls=["u"], ode=lambda x, u, p: u["u"])
+    first, second = OCP(model, horizon=0.5), OCP(model, horizon=0.5)
+    first.initial_state([0.0])
+    first.minimize(running=lambda x, u: u["u"] ** 2)
+    second.minimize(running=lambda x, u: u["u"] ** 2,
+                    terminal=lambda xf, tf: (xf["x"] ** 2 - 1) ** 2 + TILT * xf["x"])
+    traj = Trajectory([first, second])
+    ms = multistart(traj, MultipleShooting(N=5, integrator="euler"), 10, seed=3, workers=2,
+                    progress=False)
+    assert not ms.failures
+    assert [o.cost for o in ms.optima] == pytest.approx([j for _, j in _wells()], abs=1e-7)
+    left = tuple(i for i, s in enumerate(ms.solutions) if s.x[-1, 0] < 0)
+    assert ms.optima[0].starts == left and sum(o.count for o in ms.optima) == 10
+    assert ms.solutions[0].cost == pytest.approx(traj.solve(MultipleShooting(N=5, integrator="euler")).cost,
+                                                 abs=1e-12)

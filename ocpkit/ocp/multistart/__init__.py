@@ -8,6 +8,7 @@ machine or on a Dask cluster (`run`), and groups the converged solutions into op
 
 from __future__ import annotations
 
+import copy
 import os
 import socket
 import sys
@@ -21,12 +22,13 @@ import numpy as np
 from ..._parallel import DaskExecutor, LocalExecutor
 from ..._validation import check_bool, check_int, check_positive, check_seed
 from ...errors import OptionError
+from ..phases.trajectory import Trajectory
 from ..problem import OCP
 from ..solution.solution import Solution
 from ..transcriptions.base import Transcription
 from .result import COST_TOL, STATE_TOL, Failure, MultiStart, Optimum, group_optima
 from .run import Outcome, pack, run_batch, unpack
-from .starts import DEFAULT_SPREAD, Start, make_starts
+from .starts import DEFAULT_SPREAD, Start, make_starts, make_trajectory_starts
 
 __all__ = [
     "COST_TOL",
@@ -110,8 +112,8 @@ def multistart(
 
     Parameters
     ----------
-    ocp : OCP
-    transcription : Transcription
+    ocp : OCP or Trajectory
+    transcription : Transcription (or a list of them, one per phase, for a Trajectory)
     n : int
         Number of starts (>= 1). Start 0 is `guess` itself, so ``best`` is never worse than
         ``ocp.solve(transcription, solver, solver_options, guess)``.
@@ -121,7 +123,8 @@ def multistart(
     solver, solver_options
         As for `OCP.solve`.
     guess : Solution or dict, optional
-        The guess the starts perturb (default: the OCP's default guess).
+        The guess the starts perturb (default: the OCP's default guess). For a Trajectory:
+        a `TrajectorySolution` or one guess per phase, as `Trajectory.solve` takes.
     spread : float, optional
         Size of the random perturbations, a fraction of each state's and control's range
         (their bounds, else the guess's extent); default 0.25. See `make_starts`.
@@ -164,9 +167,9 @@ def multistart(
     >>> [(round(o.tf, 4), o.count) for o in ms.optima]   # the passages left and right
     [(14.5959, 1), (14.652, 2)]
     """
-    if not isinstance(ocp, OCP):
-        raise TypeError(f"`ocp` must be an ocpkit OCP, got {type(ocp).__name__}")
-    if not isinstance(transcription, Transcription):
+    if not isinstance(ocp, (OCP, Trajectory)):
+        raise TypeError(f"`ocp` must be an ocpkit OCP or Trajectory, got {type(ocp).__name__}")
+    if not isinstance(transcription, Transcription) and not isinstance(ocp, Trajectory):
         raise TypeError(f"`transcription` must be a Transcription (MultipleShooting(N=50), ...), "
                         f"got {type(transcription).__name__}")
     n = check_int(n, "n")
@@ -184,9 +187,14 @@ def multistart(
     check_bool(progress, "progress")
     _check_scheduler(scheduler)
     options = dict(solver_options or {})
-    nlp = ocp.build(transcription, solver, options)  # checks solver, options, transcription
-    starts = make_starts(ocp, nlp, n, seed, spread, guess)
-    problem = pack((ocp, transcription, solver, options or None))
+    problem = pack((_portable(ocp), transcription, solver, options or None))
+    if isinstance(ocp, Trajectory):
+        ocp.build(transcription, solver, options)  # checks solver, options, transcriptions
+        trs = ocp._transcriptions(transcription)
+        starts = make_trajectory_starts(ocp, trs, n, seed, spread, guess)
+    else:
+        nlp = ocp.build(transcription, solver, options)  # checks solver, options, transcription
+        starts = make_starts(ocp, nlp, n, seed, spread, guess)
 
     t0 = time.perf_counter()
     if scheduler is None:
@@ -215,6 +223,17 @@ def multistart(
     finally:
         executor.shutdown()
     return _assemble(starts, outcomes, seed, time.perf_counter() - t0, where, cost_tol, state_tol)
+
+
+def _portable(problem: Any) -> Any:
+    """A shallow copy of `problem` without its built NLPs (the workers build their own)."""
+    clone = copy.copy(problem)
+    if isinstance(problem, Trajectory):
+        clone.phases = [_portable(o) for o in problem.phases]
+    else:
+        clone._quick = {}
+    clone._cache, clone.n_builds = {}, 0
+    return clone
 
 
 def _assemble(starts: list[Start], outcomes: dict[int, Outcome], seed: Any, wall: float, where: str,

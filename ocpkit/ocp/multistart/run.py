@@ -72,6 +72,13 @@ def _write(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
+def _portable_solution(sol: Any) -> Any:
+    """`sol` without the weak reference to its NLP (a trajectory's: its phases')."""
+    if hasattr(sol, "phases"):
+        return dataclasses.replace(sol, phases=[_portable_solution(p) for p in sol.phases])
+    return dataclasses.replace(sol, _nlp=None)
+
+
 def _solve_starts(problem: bytes, starts: list[tuple[int, Any]], folder: str) -> int:
     """In the child: build once, solve each start, record each outcome in `folder`."""
     ocp, transcription, solver, options = unpack(problem)
@@ -85,7 +92,7 @@ def _solve_starts(problem: bytes, starts: list[tuple[int, Any]], folder: str) ->
         else:
             kind = "ok" if sol.success else "not-converged"
             reason = "" if sol.success else f"{sol.status}: {sol.message}"
-            outcome = Outcome(index, kind, reason, pack(dataclasses.replace(sol, _nlp=None)),
+            outcome = Outcome(index, kind, reason, pack(_portable_solution(sol)),
                               os.getpid())
         _write(out / f"{index}.outcome", pickle.dumps(outcome))
     return len(starts)

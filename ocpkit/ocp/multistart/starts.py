@@ -217,3 +217,29 @@ def make_starts(ocp: Any, nlp: Any, n: int, seed: int | np.random.Generator, spr
         g = _perturbed(ocp, b, tau, tfs[k], spread, x_range, u_range, rng)
         starts.append(Start(len(starts), f"random/{b.label}", g))
     return starts
+
+
+def make_trajectory_starts(traj: Any, transcriptions: list, n: int,
+                           seed: int | np.random.Generator, spread: float,
+                           guess: Any = None) -> list[Start]:
+    """The `n` starts of a `Trajectory`: each phase's starts (`make_starts`, from the
+    trajectory's linked default guess of that phase, or the phase's part of `guess`) taken
+    side by side, start 0 being `guess` itself.
+
+    Each phase draws from its own stream, spawned from `seed`.
+    """
+    from ..phases.trajectory import _phase_guesses
+
+    given = _phase_guesses(traj, guess)  # checks the guess's length; links the defaults
+    if isinstance(seed, np.random.Generator):
+        streams = seed.spawn(len(traj.phases))
+    else:
+        streams = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(len(traj.phases))]
+    per_phase = [make_starts(o, o.build(tr), n, rng, spread, g)
+                 for o, tr, rng, g in zip(traj.phases, transcriptions, streams, given)]
+    starts = [Start(0, "guess", guess)]
+    for i in range(1, n):
+        labels = [p[i].label for p in per_phase]
+        label = labels[0] if len(set(labels)) == 1 else " | ".join(labels)
+        starts.append(Start(i, label, [p[i].guess for p in per_phase]))
+    return starts
