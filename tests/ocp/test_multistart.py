@@ -70,17 +70,22 @@ def test_same_seed_same_starts_and_results_on_any_number_of_workers():
     assert [(o.cost, o.starts) for o in one.optima] == [(o.cost, o.starts) for o in two.optima]
 
 
-def test_free_horizon_starts_spread_over_the_bounds():
+def test_free_horizon_starts_spread_over_the_bounds_and_more_starts_extend_fewer():
     model = Model(states=["x"], controls=["u"], ode=lambda x, u, p: u["u"])
     ocp = OCP(model, horizon=FreeTime(guess=2.0, lower=1.0, upper=4.0))
     ocp.initial_state([0.0])
     ocp.final_state([1.0])
     ocp.minimize(running=lambda x, u: 1 + u["u"] ** 2)
-    starts = make_starts(ocp, ocp.build(TR), 9, 0, 0.25)
+    nlp = ocp.build(TR)
+    starts = make_starts(ocp, nlp, 41, 0, 0.25)
     tfs = np.array([s.guess["tf"] for s in starts[1:]])
-    # log-stratified: one draw in each eighth of [log 1, log 4]
-    cells = np.floor(np.log(tfs) / np.log(4.0) * 8).astype(int)
-    assert sorted(cells) == list(range(8))
+    # a golden-ratio sequence in log scale: every fifth of [log 1, log 4] gets 8 +- 1 of 40
+    assert tfs.min() >= 1.0 and tfs.max() <= 4.0
+    counts = np.bincount(np.floor(np.log(tfs) / np.log(4.0) * 5).astype(int), minlength=5)
+    assert counts.min() >= 7 and counts.max() <= 9
+    for small, large in zip(make_starts(ocp, nlp, 6, 0, 0.25)[1:], starts[1:6]):
+        assert small.label == large.label and small.guess["tf"] == large.guess["tf"]
+        np.testing.assert_array_equal(small.guess["x"], large.guess["x"])
 
 
 class HangInWorker:

@@ -12,6 +12,7 @@ import copy
 import os
 import socket
 import sys
+import threading
 import time
 from collections.abc import Mapping
 from typing import Any
@@ -86,9 +87,28 @@ def _dask_slots(executor: DaskExecutor) -> int:
         return 1
 
 
-def _progress(done: int, n: int, failed: int, t0: float) -> None:
-    print(f"multistart: {done}/{n} starts done, {failed} failed, {time.perf_counter() - t0:.1f} s",
-          file=sys.stderr, flush=True)
+class _Progress:
+    """Lines on stderr as the starts finish: at every tenth of the search, and at its end."""
+
+    def __init__(self, n: int, enabled: bool) -> None:
+        self.n, self.enabled = n, enabled
+        self.done: set[int] = set()
+        self.failed = 0
+        self.shown = 0
+        self.t0 = time.perf_counter()
+        self._lock = threading.Lock()
+
+    def __call__(self, outcome: Outcome) -> None:
+        with self._lock:
+            if outcome.index in self.done:
+                return
+            self.done.add(outcome.index)
+            self.failed += outcome.kind != "ok"
+            step = max(1, self.n // 10)
+            if self.enabled and (len(self.done) >= self.shown + step or len(self.done) == self.n):
+                self.shown = len(self.done)
+                print(f"multistart: {len(self.done)}/{self.n} starts done, {self.failed} failed, "
+                      f"{time.perf_counter() - self.t0:.1f} s", file=sys.stderr, flush=True)
 
 
 def multistart(
@@ -134,7 +154,8 @@ def multistart(
         Local worker processes (default: one per core), or the number of batches on a
         cluster (default: its worker threads).
     progress : bool, optional
-        Print a line to stderr as each batch of starts finishes.
+        Print a line to stderr at every tenth of the starts done (on a cluster: as its
+        batches finish).
     start_timeout : float or None, optional
         Seconds one start may run before its worker is killed and the start counted as a
         ``"timeout"`` failure (default 300).
@@ -207,8 +228,10 @@ def multistart(
         where = f"dask {executor.client.scheduler.address}, {slots} batches"
     batches = [[(s.index, s.guess) for s in starts[k::slots]] for k in range(slots)]
     outcomes: dict[int, Outcome] = {}
+    shown = _Progress(n, progress)
+    report = shown if scheduler is None else None  # a Dask batch reports when it is done
     try:
-        futures = {executor.submit(run_batch, problem, batch, start_timeout): batch
+        futures = {executor.submit(run_batch, problem, batch, start_timeout, report): batch
                    for batch in batches if batch}
         for future in executor.as_completed(list(futures)):
             try:
@@ -216,10 +239,9 @@ def multistart(
             except Exception as exc:  # noqa: BLE001 - a lost batch is data (Dask worker died)
                 got = [Outcome(i, "crashed", f"batch lost: {type(exc).__name__}: {exc}")
                        for i, _ in futures[future]]
-            outcomes.update((o.index, o) for o in got)
-            if progress:
-                failed = sum(o.kind != "ok" for o in outcomes.values())
-                _progress(len(outcomes), n, failed, t0)
+            for o in got:
+                outcomes[o.index] = o
+                shown(o)
     finally:
         executor.shutdown()
     return _assemble(starts, outcomes, seed, time.perf_counter() - t0, where, cost_tol, state_tol)

@@ -17,6 +17,7 @@ import signal
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -111,7 +112,19 @@ def _collect(folder: Path, outcomes: dict[int, Outcome]) -> None:
         outcomes[o.index] = o
 
 
-def run_batch(problem: bytes, starts: list[tuple[int, Any]], start_timeout: float | None) -> list[Outcome]:
+def _report_new(folder: Path, seen: set[int], report: Callable[[Outcome], None] | None) -> None:
+    """Call `report` once for every outcome recorded in `folder` since the last call."""
+    if report is None:
+        return
+    for path in folder.glob("*.outcome"):
+        index = int(path.stem)
+        if index not in seen:
+            seen.add(index)
+            report(pickle.loads(path.read_bytes()))
+
+
+def run_batch(problem: bytes, starts: list[tuple[int, Any]], start_timeout: float | None,
+              report: Callable[[Outcome], None] | None = None) -> list[Outcome]:
     """Solve `starts` (``(index, guess)`` pairs) in child processes; one outcome per start.
 
     Parameters
@@ -121,6 +134,8 @@ def run_batch(problem: bytes, starts: list[tuple[int, Any]], start_timeout: floa
     starts : list of (int, guess)
     start_timeout : float or None
         Seconds one start may run before its child is killed.
+    report : callable, optional
+        Called with each start's outcome as it is recorded (progress, on this machine).
 
     Returns
     -------
@@ -143,8 +158,10 @@ def run_batch(problem: bytes, starts: list[tuple[int, Any]], start_timeout: floa
             runner = threading.Thread(target=target, daemon=True)
             runner.start()
             killed: tuple[int, float] | None = None
+            seen: set[int] = set()
             while runner.is_alive():
                 runner.join(_POLL)
+                _report_new(folder, seen, report)
                 current = folder / "current"
                 if start_timeout is None or killed is not None or not current.exists():
                     continue
@@ -157,6 +174,7 @@ def run_batch(problem: bytes, starts: list[tuple[int, Any]], start_timeout: floa
                     _kill_child(pid)
             runner.join()
             started = (folder / "current").exists()
+            _report_new(folder, seen, report)
             _collect(folder, outcomes)
         left = [s for s in remaining if s[0] not in outcomes]
         error = box.get("error")
@@ -182,5 +200,7 @@ def run_batch(problem: bytes, starts: list[tuple[int, Any]], start_timeout: floa
         else:
             kind, reason = "crashed", str(error)
         outcomes[culprit] = Outcome(culprit, kind, reason)
+        if report is not None:
+            report(outcomes[culprit])
         remaining = [s for s in left if s[0] != culprit]
     return [outcomes[i] for i, _ in starts]

@@ -120,9 +120,14 @@ def _routes(ocp: Any, spec: Any, line: _Base, tau: np.ndarray) -> list[_Base]:
     return routes
 
 
+_GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
+
+
 def _tf_draws(ocp: Any, tf0: float, m: int, spread: float, rng: np.random.Generator) -> np.ndarray:
-    """`m` horizon guesses spread over the free horizon's range, log-stratified."""
+    """`m` horizon guesses spread over the free horizon's range in log scale: a golden-ratio
+    sequence from a random offset, so that the first k of any m are the same k."""
     horizon = ocp.horizon
+    offset = rng.random()  # drawn always: the other draws do not depend on the horizon
     if not horizon.free or m == 0:
         return np.full(m, tf0)
     factor = 1.0 + 4.0 * spread
@@ -132,7 +137,7 @@ def _tf_draws(ocp: Any, tf0: float, m: int, spread: float, rng: np.random.Genera
     lo = max(lo, 1e-6 * tf0)
     if not hi > lo:
         return np.full(m, tf0)
-    cells = (rng.permutation(m) + rng.random(m)) / m
+    cells = (offset + _GOLDEN * np.arange(m)) % 1.0
     return np.exp(np.log(lo) + cells * (np.log(hi) - np.log(lo)))
 
 
@@ -175,8 +180,10 @@ def make_starts(ocp: Any, nlp: Any, n: int, seed: int | np.random.Generator, spr
     (k = 1..3, ``a_k ~ N(0, 1)``; ``phi_k`` sines that vanish where the state is fixed:
     ``sin(k pi tau)`` with both ends fixed, ``sin((k - 1/2) pi tau)`` with the start only,
     ``cos((k - 1/2) pi tau)`` with the end only, ``cos((k - 1) pi tau)`` with neither), each control by a cosine series of the
-    same size clipped to its bounds, and a free horizon's guess log-stratified over its
-    bounds (finite, positive ones; else over ``[tf / (1 + 4 spread), tf (1 + 4 spread)]``).
+    same size clipped to its bounds, and a free horizon's guess spread in log scale over its
+    bounds (finite, positive ones; else over ``[tf / (1 + 4 spread), tf (1 + 4 spread)]``)
+    by a golden-ratio sequence. The first k starts of a search of n > k are those of a
+    search of k: more starts never find less.
     A range is a state's or control's finite bounds, else the guess's extent (at least 1).
 
     Parameters
