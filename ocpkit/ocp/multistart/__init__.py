@@ -14,7 +14,7 @@ import socket
 import sys
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 from urllib.parse import urlsplit
 
@@ -83,7 +83,7 @@ def _dask_slots(executor: DaskExecutor) -> int:
     try:
         info = executor.client.scheduler_info()
         return max(1, sum(int(w.get("nthreads", 1)) for w in info.get("workers", {}).values()))
-    except Exception:  # noqa: BLE001 - a count for batching only
+    except (OSError, KeyError, TypeError, ValueError, AttributeError):  # a count for batching only
         return 1
 
 
@@ -112,8 +112,8 @@ class _Progress:
 
 
 def multistart(
-    ocp: OCP,
-    transcription: Transcription,
+    ocp: OCP | Trajectory,
+    transcription: Transcription | Sequence[Transcription],
     n: int,
     *,
     seed: int | np.random.Generator = 0,
@@ -236,7 +236,7 @@ def multistart(
         for future in executor.as_completed(list(futures)):
             try:
                 got = future.result()
-            except Exception as exc:  # noqa: BLE001 - a lost batch is data (Dask worker died)
+            except Exception as exc:  # noqa: BLE001 - a lost batch (a Dask worker died, KilledWorker) is data
                 got = [Outcome(i, "crashed", f"batch lost: {type(exc).__name__}: {exc}")
                        for i, _ in futures[future]]
             for o in got:

@@ -103,7 +103,7 @@ def _kill_child(pid: int) -> None:
     try:
         os.killpg(pid, signal.SIGKILL)  # the child leads its own process group
     except (ProcessLookupError, PermissionError):
-        pass
+        return  # it finished (and its group is gone) between the check and the kill
 
 
 def _collect(folder: Path, outcomes: dict[int, Outcome]) -> None:
