@@ -21,6 +21,9 @@ def add_multistart_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="with --starts: the starts' seed (default 0)")
     parser.add_argument("--workers", type=int, default=None,
                         help="with --starts: local worker processes (default: one per core)")
+    parser.add_argument("--start-timeout", type=float, default=60.0, metavar="S",
+                        help="with --starts: seconds one start may run before its worker is "
+                             "killed and the start counted as failed (default 60)")
 
 
 def _optimum_dict(k: int, o: Any) -> dict[str, Any]:
@@ -45,7 +48,8 @@ def run_multistart(args: argparse.Namespace, ocp: Any, transcription: Any) -> in
         return 2
     try:
         ms = multistart(ocp, transcription, args.starts, seed=args.seed, solver=args.solver,
-                        scheduler=args.scheduler, workers=args.workers, progress=not args.json)
+                        scheduler=args.scheduler, workers=args.workers, progress=not args.json,
+                        start_timeout=args.start_timeout)
     except (OCPDefinitionError, OptionError, ValueError, TypeError) as exc:
         print(f"ocpkit solve: {exc}", file=sys.stderr)
         return 2

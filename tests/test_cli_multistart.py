@@ -28,6 +28,7 @@ def test_starts_table(capsys):
     (["--scheduler", "tcp://127.0.0.1:9"], "`--starts` must be an integer >= 1"),
     (["--starts", "2", "--scheduler", "tcp://127.0.0.1:9"], "`scheduler` 'tcp://127.0.0.1:9' is not reachable"),
     (["--starts", "2", "--workers", "0"], "`workers` must be >= 1"),
+    (["--starts", "2", "--start-timeout", "-1"], "`start_timeout` must be finite and > 0"),
 ])
 def test_bad_multistart_arguments(argv, message, capsys):
     assert main(["solve", "unicycle", *argv]) == 2
