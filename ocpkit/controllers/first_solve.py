@@ -7,9 +7,16 @@ from typing import Any
 
 from .._validation import check_int
 
-__all__ = ["FIRST_SOLVES", "first_search"]
+__all__ = ["FIRST_SOLVES", "check_first_solve", "first_search"]
 
 FIRST_SOLVES = ("cold", "multistart")
+
+
+def check_first_solve(first_solve: str, starts: int) -> None:
+    """Raise ValueError for an unknown `first_solve` or `starts` < 1."""
+    if first_solve not in FIRST_SOLVES:
+        raise ValueError(f"`first_solve` must be one of {FIRST_SOLVES}, got {first_solve!r}")
+    check_int(starts, "starts")
 
 
 def first_search(ocp: Any, transcription: Any, solver: str, solver_options: Mapping[str, Any] | None,
@@ -27,9 +34,7 @@ def first_search(ocp: Any, transcription: Any, solver: str, solver_options: Mapp
     ValueError
         An unknown `first_solve`, `starts` < 1.
     """
-    if first_solve not in FIRST_SOLVES:
-        raise ValueError(f"`first_solve` must be one of {FIRST_SOLVES}, got {first_solve!r}")
-    starts = check_int(starts, "starts")
+    check_first_solve(first_solve, starts)
     if first_solve == "cold":
         return None
     from ..ocp.multistart import multistart

@@ -30,7 +30,7 @@ from ..ocp.session.core import build as build_nlp
 from ..ocp.solution.solution import Solution, SolveStats
 from ..ocp.transcriptions.base import Transcription
 from .base import as_states, check_time
-from .first_solve import first_search
+from .first_solve import check_first_solve, first_search
 from .mpc_setup import (LIMITED, ON_FAILURE, WARM_STARTS, MeasuredBounds, MPCFailure,
                         active_only, check_arguments, finite_result, warm_solver,
                         worst_violation)
@@ -187,12 +187,7 @@ class MPC:
                                   f"the OCP (declared: {sorted(ocp.parameters)})")
             if ocp.parameters[time_parameter].size != 1:
                 raise DimensionError(f"`time_parameter` {time_parameter!r} must be a scalar")
-        # ``first_solve="multistart"``: the first re-plan starts from the best of `starts`
-        self.first_search = first_search(ocp, transcription, cold_solver or solver,
-                                         solver_options if cold_solver in (None, solver) else None,
-                                         guess, first_solve, starts)
-        if self.first_search is not None and self.first_search.best is not None:
-            guess = self.first_search.best
+        check_first_solve(first_solve, starts)
         self.ocp, self.transcription, self.solver = ocp, transcription, solver
         self.on_failure, self.real_time = on_failure, bool(real_time)
         self.time_parameter, self.guess = time_parameter, guess
@@ -240,6 +235,12 @@ class MPC:
         self._transcription_repr = repr(transcription)
         self._bounds = MeasuredBounds(ocp, maps.bounds, self._x0_cols, self._x0_rows,
                                       self._x0_idx)
+        # ``first_solve="multistart"``: the first re-plan starts from the best of `starts`
+        self.first_search = first_search(ocp, transcription, cold_solver or solver,
+                                         solver_options if cold_solver in (None, solver) else None,
+                                         guess, first_solve, starts)
+        if self.first_search is not None and self.first_search.best is not None:
+            self.guess = self.first_search.best
         self.reset()
 
     def _warm_caller(self, nlp: Any, max_iter: int | None, max_time: float | None,
