@@ -143,6 +143,17 @@ def test_unreachable_scheduler_is_a_clear_error_within_10_s():
     assert time.perf_counter() - t0 < 10
 
 
+def test_a_port_that_is_no_dask_scheduler_is_a_clear_error_within_10_s():
+    import socket
+
+    with socket.create_server(("127.0.0.1", 0)) as server:  # accepts, never speaks
+        address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
+        t0 = time.perf_counter()
+        with pytest.raises(OptionError, match="accepts connections but no Dask scheduler answers"):
+            multistart(double_well(), TR, 4, scheduler=address)
+        assert time.perf_counter() - t0 < 10
+
+
 def test_p1_lists_both_passages():
     from ocpkit.bench.reference import p1_ocp
 

@@ -64,11 +64,21 @@ def _check_scheduler(scheduler: Any) -> None:
             raise OptionError(f"`scheduler` must be an address like 'tcp://host:8786' or a "
                               f"dask.distributed.Client, got {scheduler!r}")
         try:
-            socket.create_connection((host, port), timeout=_CONNECT_TIMEOUT).close()
+            probe = socket.create_connection((host, port), timeout=_CONNECT_TIMEOUT)
         except OSError as exc:
             raise OptionError(f"`scheduler` {scheduler!r} is not reachable ({exc}); start a "
                               f"Dask scheduler there, or leave `scheduler` out to run on "
                               f"local worker processes") from None
+        with probe:
+            if parts.scheme == "tcp":  # a Dask scheduler sends its handshake at once
+                try:
+                    greeting = probe.recv(1)
+                except OSError:
+                    greeting = b""
+                if not greeting:
+                    raise OptionError(
+                        f"`scheduler` {scheduler!r} accepts connections but no Dask scheduler "
+                        f"answers there (nothing within {_CONNECT_TIMEOUT:g} s)")
         return
     try:
         import distributed
@@ -223,7 +233,11 @@ def multistart(
         executor: Any = LocalExecutor(slots)
         where = f"{slots} local worker{'s' if slots > 1 else ''}"
     else:
-        executor = DaskExecutor(scheduler)
+        try:
+            executor = DaskExecutor(scheduler)
+        except (OSError, TimeoutError) as exc:  # it answered, then the connection failed
+            raise OptionError(f"`scheduler` {scheduler!r}: no Dask client could connect "
+                              f"({type(exc).__name__}: {exc})") from None
         slots = min(workers or _dask_slots(executor), n)
         where = f"dask {executor.client.scheduler.address}, {slots} batches"
     batches = [[(s.index, s.guess) for s in starts[k::slots]] for k in range(slots)]
