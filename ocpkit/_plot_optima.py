@@ -68,7 +68,7 @@ def plot_optima(
             check_name(name, names, "state")
         from matplotlib.patches import Circle
 
-        fig, ax = plane_axes(ax, (9.5, 5.5))
+        fig, ax = plane_axes(ax, (11.5, 5.5))
         for k, (cx, cy, r) in enumerate(obstacles):
             ax.add_patch(Circle((cx, cy), r, color="tab:red", alpha=0.3, lw=0,
                                 label="obstacle" if k == 0 else None))
@@ -77,7 +77,7 @@ def plot_optima(
             ax.plot(px, py, "-", color=color, lw=2.0 if k == 0 else 1.2, label=_label(k, o))
         finish_plane(ax, xy, heading, units)
         return fig
-    fig = Figure(figsize=(9.5, 1.8 * len(names) + 0.8), layout="constrained")
+    fig = Figure(figsize=(11.5, 1.8 * len(names) + 0.8), layout="constrained")
     axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
     for i, name in enumerate(names):
         for k, (o, color) in enumerate(zip(optima, colors)):

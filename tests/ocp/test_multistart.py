@@ -165,6 +165,19 @@ def test_p1_lists_both_passages():
     # the left passage: the path goes north-west of the obstacle at (2.5, 2.5)
     left = ms.best.x[np.argmin(np.abs(ms.best.x[:, 0] - 2.5))]
     assert left[1] > 2.5
+    # the figure: both paths in the plane, the obstacle, units, the legend outside
+    from ocpkit.plotting import plot_optima
+    from tests.test_figures import assert_legend_outside, assert_units, legend_texts
+
+    fig = plot_optima(ms, obstacles=[(2.5, 2.5, 0.4)])
+    (ax,) = fig.axes
+    texts = legend_texts(ax)
+    assert texts[0] == "obstacle" and len(texts) == 3
+    assert texts[1].startswith("optimum 0: J = 18.967733, tf = 14.5959 s")
+    assert texts[2].startswith("optimum 1: J = 19.072902, tf = 14.6520 s")
+    assert ax.get_xlabel() == "x [m]" and ax.get_ylabel() == "y [m]"
+    assert_units(fig)
+    assert_legend_outside(fig, ax)
 
 
 @pytest.mark.slow
@@ -191,6 +204,9 @@ def test_plot_optima_overlays_the_optima_labelled_with_units():
         assert ln.get_label().startswith(f"optimum {k}: J = {o.cost:.6f}")
         np.testing.assert_array_equal(ln.get_ydata(), o.solution.x[:, 0])
     assert ax.get_ylabel() == "x [m]" and ax.get_xlabel() == "t [s]"
+    from tests.test_figures import assert_legend_outside
+
+    assert_legend_outside(fig, ax)
     with pytest.raises(Exception, match="unknown state 'y'"):
         plot_optima(ms, xy=("x", "y"))
 
