@@ -129,6 +129,18 @@ def solve_reference(problem: str, *, alpha: float = 1.0, N: int = 50, method: st
     return sol
 
 
+def _reference_ocp(args: argparse.Namespace) -> tuple:
+    """The OCP (or Trajectory) and transcription ``ocpkit solve`` names (for ``--starts``):
+    a reference problem, a library problem or ``MODULE:ATTR``."""
+    from ._cli_solve import resolve_problem
+    from .bench.reference import p1_ocp, p3_ocp
+
+    tr = _transcription(args.method, args.N, args.integrator, args.degree, args.scheme)
+    if args.problem in REFERENCE_PROBLEMS:
+        return (p1_ocp(args.alpha) if args.problem == "unicycle" else p3_ocp()), tr
+    return resolve_problem(args.problem)[0], tr
+
+
 def _print_solution(problem: str, sol) -> None:
     s = sol.summary()
     v = sol.verdict if sol.stats.resim is not None else None
@@ -166,6 +178,10 @@ def run_solve(args: argparse.Namespace) -> int:
 
     try:
         check_solve_args(args)
+        if args.starts is not None or args.scheduler is not None:  # a multi-start search
+            from ._cli_multistart import run_multistart
+
+            return run_multistart(args, *_reference_ocp(args))
         if args.problem in REFERENCE_PROBLEMS:
             sol = solve_reference(args.problem, alpha=args.alpha, N=args.N, method=args.method,
                                   integrator=args.integrator, degree=args.degree,
@@ -254,6 +270,9 @@ def build_parser() -> argparse.ArgumentParser:
                             "re-simulation overlaid) to FILE (default: no figure)")
     solve.add_argument("--no-resim", action="store_true", help="skip the CVODES re-simulation")
     solve.add_argument("--json", action="store_true", help="print one JSON object")
+    from ._cli_multistart import add_multistart_arguments
+
+    add_multistart_arguments(solve)
 
     from .bench.cli import add_bench_arguments
 

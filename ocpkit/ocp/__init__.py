@@ -10,6 +10,7 @@ from .statement.horizon import FixedTime, FreeTime
 from .transcriptions.base import Transcription
 from .transcriptions.collocation import DirectCollocation
 from .transcriptions.shooting import MultipleShooting, SingleShooting
+from .multistart import MultiStart, multistart
 
 __all__ = [
     "OCP",
@@ -27,4 +28,6 @@ __all__ = [
     "Violation",
     "SOLVERS",
     "Solver",
+    "multistart",
+    "MultiStart",
 ]

@@ -1,0 +1,290 @@
+"""Multi-start search: many starts of one OCP, solved in parallel, and the distinct local
+optima they reach.
+
+`multistart` builds the starts (`starts`), runs them in batches in worker processes on this
+machine or on a Dask cluster (`run`), and groups the converged solutions into optima
+(`result`).
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import socket
+import sys
+import threading
+import time
+from collections.abc import Mapping, Sequence
+from typing import Any
+from urllib.parse import urlsplit
+
+import numpy as np
+
+from ..._parallel import DaskExecutor, LocalExecutor
+from ..._validation import check_bool, check_int, check_positive, check_seed
+from ...errors import OptionError
+from ..phases.trajectory import Trajectory
+from ..problem import OCP
+from ..solution.solution import Solution
+from ..transcriptions.base import Transcription
+from .result import COST_TOL, STATE_TOL, Failure, MultiStart, Optimum, group_optima
+from .run import Outcome, pack, run_batch, unpack
+from .starts import DEFAULT_SPREAD, Start, make_starts, make_trajectory_starts
+
+__all__ = [
+    "COST_TOL",
+    "DEFAULT_SPREAD",
+    "DEFAULT_START_TIMEOUT",
+    "STATE_TOL",
+    "Failure",
+    "MultiStart",
+    "Optimum",
+    "Start",
+    "group_optima",
+    "make_starts",
+    "multistart",
+]
+
+#: Seconds one start may run in a worker before the worker is killed (and the start failed).
+DEFAULT_START_TIMEOUT = 300.0
+_CONNECT_TIMEOUT = 5.0
+
+
+def _check_scheduler(scheduler: Any) -> None:
+    """A scheduler address must parse and answer within a few seconds; a client must be one."""
+    if scheduler is None:
+        return
+    if isinstance(scheduler, str):
+        parts = urlsplit(scheduler if "://" in scheduler else f"tcp://{scheduler}")
+        try:
+            host, port = parts.hostname, parts.port
+        except ValueError:
+            host, port = None, None
+        if not host or port is None:
+            raise OptionError(f"`scheduler` must be an address like 'tcp://host:8786' or a "
+                              f"dask.distributed.Client, got {scheduler!r}")
+        try:
+            probe = socket.create_connection((host, port), timeout=_CONNECT_TIMEOUT)
+        except OSError as exc:
+            raise OptionError(f"`scheduler` {scheduler!r} is not reachable ({exc}); start a "
+                              f"Dask scheduler there, or leave `scheduler` out to run on "
+                              f"local worker processes") from None
+        with probe:
+            if parts.scheme == "tcp":  # a Dask scheduler sends its handshake at once
+                try:
+                    greeting = probe.recv(1)
+                except OSError:
+                    greeting = b""
+                if not greeting:
+                    raise OptionError(
+                        f"`scheduler` {scheduler!r} accepts connections but no Dask scheduler "
+                        f"answers there (nothing within {_CONNECT_TIMEOUT:g} s)")
+        return
+    try:
+        import distributed
+    except ImportError:
+        distributed = None
+    if distributed is None or not isinstance(scheduler, distributed.Client):
+        raise OptionError(f"`scheduler` must be an address like 'tcp://host:8786' or a "
+                          f"dask.distributed.Client, got {type(scheduler).__name__}")
+
+
+def _dask_slots(executor: DaskExecutor) -> int:
+    try:
+        info = executor.client.scheduler_info()
+        return max(1, sum(int(w.get("nthreads", 1)) for w in info.get("workers", {}).values()))
+    except (OSError, KeyError, TypeError, ValueError, AttributeError):  # a count for batching only
+        return 1
+
+
+class _Progress:
+    """Lines on stderr as the starts finish: at every tenth of the search, and at its end."""
+
+    def __init__(self, n: int, enabled: bool) -> None:
+        self.n, self.enabled = n, enabled
+        self.done: set[int] = set()
+        self.failed = 0
+        self.shown = 0
+        self.t0 = time.perf_counter()
+        self._lock = threading.Lock()
+
+    def __call__(self, outcome: Outcome) -> None:
+        with self._lock:
+            if outcome.index in self.done:
+                return
+            self.done.add(outcome.index)
+            self.failed += outcome.kind != "ok"
+            step = max(1, self.n // 10)
+            if self.enabled and (len(self.done) >= self.shown + step or len(self.done) == self.n):
+                self.shown = len(self.done)
+                print(f"multistart: {len(self.done)}/{self.n} starts done, {self.failed} failed, "
+                      f"{time.perf_counter() - self.t0:.1f} s", file=sys.stderr, flush=True)
+
+
+def multistart(
+    ocp: OCP | Trajectory,
+    transcription: Transcription | Sequence[Transcription],
+    n: int,
+    *,
+    seed: int | np.random.Generator = 0,
+    solver: str = "ipopt",
+    solver_options: Mapping[str, Any] | None = None,
+    guess: Solution | Mapping[str, Any] | None = None,
+    spread: float = DEFAULT_SPREAD,
+    scheduler: Any = None,
+    workers: int | None = None,
+    progress: bool = True,
+    start_timeout: float | None = DEFAULT_START_TIMEOUT,
+    cost_tol: float = COST_TOL,
+    state_tol: float = STATE_TOL,
+) -> MultiStart:
+    """Solve `ocp` from `n` starts and list the distinct local optima they reach.
+
+    Parameters
+    ----------
+    ocp : OCP or Trajectory
+    transcription : Transcription (or a list of them, one per phase, for a Trajectory)
+    n : int
+        Number of starts (>= 1). Start 0 is `guess` itself, so ``best`` is never worse than
+        ``ocp.solve(transcription, solver, solver_options, guess)``.
+    seed : int or numpy.random.Generator, optional
+        The starts depend on it alone (and on the problem): the same seed gives the same
+        starts, and the same optima wherever they run.
+    solver, solver_options
+        As for `OCP.solve`.
+    guess : Solution or dict, optional
+        The guess the starts perturb (default: the OCP's default guess). For a Trajectory:
+        a `TrajectorySolution` or one guess per phase, as `Trajectory.solve` takes.
+    spread : float, optional
+        Size of the random perturbations, a fraction of each state's and control's range
+        (their bounds, else the guess's extent); default 0.25. See `make_starts`.
+    scheduler : str or dask.distributed.Client, optional
+        Run on this Dask cluster (``"tcp://host:8786"``) instead of local processes.
+    workers : int, optional
+        Local worker processes (default: one per core), or the number of batches on a
+        cluster (default: its worker threads).
+    progress : bool, optional
+        Print a line to stderr at every tenth of the starts done (on a cluster: as its
+        batches finish).
+    start_timeout : float or None, optional
+        Seconds one start may run before its worker is killed and the start counted as a
+        ``"timeout"`` failure (default 300).
+    cost_tol, state_tol : float, optional
+        When two solutions are one optimum (see `COST_TOL`, `STATE_TOL`).
+
+    Returns
+    -------
+    MultiStart
+        ``best``, ``optima`` (each with ``cost``, ``solution``, ``count``), ``solutions``
+        (one per start), ``failures`` and ``table()``.
+
+    Raises
+    ------
+    ValueError
+        `n` < 1, a negative `spread`, a non-positive `start_timeout`.
+    DimensionError
+        A `guess` of the wrong shape.
+    OptionError
+        An unreachable or malformed `scheduler`.
+
+    Examples
+    --------
+    P1 (the unicycle around an obstacle) from its default guess and one routing on each side:
+
+    >>> from ocpkit.bench.reference import p1_ocp
+    >>> from ocpkit.ocp import MultipleShooting
+    >>> ms = multistart(p1_ocp(), MultipleShooting(N=50, integrator="euler"), 3, workers=1,
+    ...                 progress=False)
+    >>> [(round(o.tf, 4), o.count) for o in ms.optima]   # the passages left and right
+    [(14.5959, 1), (14.652, 2)]
+    """
+    if not isinstance(ocp, (OCP, Trajectory)):
+        raise TypeError(f"`ocp` must be an ocpkit OCP or Trajectory, got {type(ocp).__name__}")
+    if not isinstance(transcription, Transcription) and not isinstance(ocp, Trajectory):
+        raise TypeError(f"`transcription` must be a Transcription (MultipleShooting(N=50), ...), "
+                        f"got {type(transcription).__name__}")
+    n = check_int(n, "n")
+    if not isinstance(seed, np.random.Generator):
+        seed = check_seed(seed)
+        if seed is None:
+            raise TypeError("`seed` must be an integer >= 0 or a numpy Generator, got None")
+    spread = check_positive(spread, "spread", strict=False)
+    if workers is not None:
+        workers = check_int(workers, "workers")
+    if start_timeout is not None:
+        start_timeout = check_positive(start_timeout, "start_timeout")
+    cost_tol = check_positive(cost_tol, "cost_tol", strict=False)
+    state_tol = check_positive(state_tol, "state_tol", strict=False)
+    check_bool(progress, "progress")
+    _check_scheduler(scheduler)
+    options = dict(solver_options or {})
+    problem = pack((_portable(ocp), transcription, solver, options or None))
+    if isinstance(ocp, Trajectory):
+        ocp.build(transcription, solver, options)  # checks solver, options, transcriptions
+        trs = ocp._transcriptions(transcription)
+        starts = make_trajectory_starts(ocp, trs, n, seed, spread, guess)
+    else:
+        nlp = ocp.build(transcription, solver, options)  # checks solver, options, transcription
+        starts = make_starts(ocp, nlp, n, seed, spread, guess)
+
+    t0 = time.perf_counter()
+    if scheduler is None:
+        slots = min(workers or os.cpu_count() or 1, n)
+        executor: Any = LocalExecutor(slots)
+        where = f"{slots} local worker{'s' if slots > 1 else ''}"
+    else:
+        try:
+            executor = DaskExecutor(scheduler)
+        except (OSError, TimeoutError) as exc:  # it answered, then the connection failed
+            raise OptionError(f"`scheduler` {scheduler!r}: no Dask client could connect "
+                              f"({type(exc).__name__}: {exc})") from None
+        slots = min(workers or _dask_slots(executor), n)
+        where = f"dask {executor.client.scheduler.address}, {slots} batches"
+    batches = [[(s.index, s.guess) for s in starts[k::slots]] for k in range(slots)]
+    outcomes: dict[int, Outcome] = {}
+    shown = _Progress(n, progress)
+    report = shown if scheduler is None else None  # a Dask batch reports when it is done
+    try:
+        futures = {executor.submit(run_batch, problem, batch, start_timeout, report): batch
+                   for batch in batches if batch}
+        for future in executor.as_completed(list(futures)):
+            try:
+                got = future.result()
+            except Exception as exc:  # noqa: BLE001 - a lost batch (a Dask worker died, KilledWorker) is data
+                got = [Outcome(i, "crashed", f"batch lost: {type(exc).__name__}: {exc}")
+                       for i, _ in futures[future]]
+            for o in got:
+                outcomes[o.index] = o
+                shown(o)
+    finally:
+        executor.shutdown()
+    return _assemble(starts, outcomes, seed, time.perf_counter() - t0, where, cost_tol, state_tol)
+
+
+def _portable(problem: Any) -> Any:
+    """A shallow copy of `problem` without its built NLPs (the workers build their own)."""
+    clone = copy.copy(problem)
+    if isinstance(problem, Trajectory):
+        clone.phases = [_portable(o) for o in problem.phases]
+    else:
+        clone._quick = {}
+    clone._cache, clone.n_builds = {}, 0
+    return clone
+
+
+def _assemble(starts: list[Start], outcomes: dict[int, Outcome], seed: Any, wall: float, where: str,
+              cost_tol: float, state_tol: float) -> MultiStart:
+    solutions: list[Solution | None] = []
+    failures: list[Failure] = []
+    for s in starts:
+        o = outcomes[s.index]
+        sol = unpack(o.solution) if o.solution is not None else None
+        solutions.append(sol)
+        if o.kind != "ok":
+            failures.append(Failure(s.index, s.label, o.kind, o.reason, sol))
+    optima = group_optima(solutions, cost_tol, state_tol)
+    best = optima[0].solution if optima else None
+    shown_seed = seed if not isinstance(seed, np.random.Generator) else "Generator"
+    return MultiStart(best, optima, solutions, failures, tuple(s.label for s in starts),
+                      shown_seed, wall, where)
+
