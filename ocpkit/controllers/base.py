@@ -18,7 +18,7 @@ from collections.abc import Mapping
 
 from .._validation import as_matrix, as_vector, check_name
 from ..dynamics.model import Model
-from ..errors import DimensionError, SolveError
+from ..errors import DimensionError, OCPDefinitionError, SolveError
 
 __all__ = ["Controller", "check_weights", "solve_care", "solve_dare"]
 
@@ -43,10 +43,18 @@ class Controller(Protocol):
     def __call__(self, t: float, x: ArrayLike) -> NDArray[np.float64]: ...
 
 
-def check_model(model: object) -> Model:
-    """Return `model` if it is an ocpkit `Model`, or raise `TypeError` naming it."""
+def check_model(model: object, controls: bool = False) -> Model:
+    """Return `model` if it is an ocpkit `Model`, or raise `TypeError` naming it.
+
+    With ``controls=True`` a model with no controls is refused (`OCPDefinitionError`): a
+    feedback law needs something to act on.
+    """
     if not isinstance(model, Model):
         raise TypeError(f"`model` must be an ocpkit Model, got {type(model).__name__}")
+    if controls and model.nu == 0:
+        raise OCPDefinitionError(
+            f"`model` {model.name!r} has no controls (nu = 0): a controller needs at least "
+            "one; solve it as an OCP (design variables, initial states, the horizon)")
     return model
 
 

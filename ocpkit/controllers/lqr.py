@@ -98,7 +98,7 @@ class LQR:
         discrete: bool = False,
         dt: float | None = None,
     ) -> None:
-        self.model = check_model(model)
+        self.model = check_model(model, controls=True)
         self.x_ref = as_vector(x_ref, model.nx, "x_ref")
         self.u_ref = as_vector(u_ref, model.nu, "u_ref")
         self.Q, self.R = check_weights(Q, R, model.nx, model.nu)

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._validation import check_bool, check_int, check_positive
-from ..errors import OptionError
+from ..errors import OCPDefinitionError, OptionError
 from ..ocp.nlp.built import NLP, WARM_OPTIONS, _derivative_options
 from ..ocp.solvers.sanitize import all_finite
 
@@ -82,6 +82,10 @@ def check_arguments(ocp: Any, sampling_time: Any, max_iter: Any, max_time: Any,
 
     if not isinstance(ocp, OCP):
         raise TypeError(f"`ocp` must be an ocpkit OCP, got {type(ocp).__name__}")
+    if ocp.model.nu == 0:
+        raise OCPDefinitionError(
+            f"`ocp` has a model with no controls ({ocp.model.name!r}, nu = 0): MPC applies "
+            "a control, so it needs at least one; solve the OCP itself instead")
     if sampling_time is not None:
         check_positive(sampling_time, "sampling_time")
     if max_iter is not None:

@@ -98,7 +98,7 @@ class TVLQR:
         rtol: float = 1e-8,
         atol: float = 1e-10,
     ) -> None:
-        self.model = check_model(model)
+        self.model = check_model(model, controls=True)
         self.t_nominal, self.x_nominal, self.u_nominal = _plan_arrays(plan, model)
         self.Q, self.R = check_weights(Q, R, model.nx, model.nu)
         self.Qf = self.Q.copy() if Qf is None else _check_terminal_weight(Qf, model.nx)

@@ -263,7 +263,7 @@ class _IndexMaps:
         return cls(
             nw=offset, ng=r,
             x_idx=np.array(x_idx, int).reshape(-1, nx), x_tau=np.array(x_tau, float),
-            u_idx=np.array(u_idx, int).reshape(-1, nu), u_tau=np.array(u_tau, float),
+            u_idx=np.array(u_idx, int).reshape(len(u_idx), nu), u_tau=np.array(u_tau, float),
             tf_idx=np.array(tf_idx, int), var_labels=labels,
             v_idx=np.array(v_idx, int).reshape(len(v_idx), -1) if v_idx else np.zeros((0, 0), int),
             z_blocks=z_blocks,

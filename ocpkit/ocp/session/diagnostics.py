@@ -126,7 +126,7 @@ def make_solution(ocp: SolvedStatement, nlp: "NLP", res: dict | None, stats: dic
     u_points = None
     if nlp.control_roots is not None:
         d = nlp.control_roots.size
-        vals = np.asarray(outs[3]).T.reshape(-1, d, model.nu)
+        vals = np.asarray(outs[3]).T.reshape(N, d, model.nu)
         u_points = (nlp.control_roots.copy(), vals)
     t = tf * nlp.node_tau
     found, worst = violations(nlp, w, g, bounds) if res is not None else ([], float("nan"))
