@@ -194,7 +194,7 @@ class MPC:
         if sampling_time is None:
             if horizon.free:
                 raise ValueError("`sampling_time` is required with a free horizon")
-            sampling_time = float(horizon.tf) * float(transcription.mesh[0])
+            sampling_time = ocp._tf_guess() * float(transcription.mesh[0])
         if not (np.isfinite(sampling_time) and sampling_time > 0):
             raise ValueError(f"`sampling_time` must be > 0 [s], got {sampling_time!r}")
         self.sampling_time = float(sampling_time)
@@ -305,7 +305,7 @@ class MPC:
             return ocp._start(nlp, self.guess)
         m, tau = nlp.maps, nlp.node_tau
         g = straight_line_guess(dict(enumerate(x.tolist())), ocp._final, (ocp._x_lb, ocp._x_ub),
-                                (ocp._u_lb, ocp._u_ub), float(ocp.horizon.guess))
+                                (ocp._u_lb, ocp._u_ub), ocp._tf_guess())
         g = ocp._repair_guess(resolve_guess(None, g, tau, self._nx, self._nu), nlp.spec, tau)
         w0 = np.zeros(m.nw)
         if m.x_idx.size:
@@ -363,8 +363,8 @@ class MPC:
             self.limited.append(t)
         if ok:
             w_new = res["x"]
-            tf = float(w_new[self.nlp.maps.tf_idx[-1]]) if self.ocp.horizon.free else float(
-                self.ocp.horizon.tf)
+            tf = (float(w_new[self.nlp.maps.tf_idx[-1]]) if self.ocp.horizon.free
+                  else self.ocp._tf_guess())  # a ParametricTime: its current value
             lam_x, lam_g = res["lam_x"], res["lam_g"]
             if self._sqp_after_ip and caller is self._cold_call:
                 lam_x, lam_g = active_only(lam_x), active_only(lam_g)

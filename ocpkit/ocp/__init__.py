@@ -1,7 +1,7 @@
 """What we want and how it becomes an NLP: problems, transcriptions, solvers, solutions."""
 
 from .transcriptions.collocation import DirectCollocation
-from .statement.horizon import FixedTime, FreeTime
+from .statement.horizon import FixedTime, FreeTime, ParametricTime
 from .problem import OCP
 from .phases.trajectory import Trajectory, TrajectorySolution
 from .refine import Refinement
@@ -16,6 +16,7 @@ __all__ = [
     "TrajectorySolution",
     "FixedTime",
     "FreeTime",
+    "ParametricTime",
     "Transcription",
     "MultipleShooting",
     "SingleShooting",

@@ -25,7 +25,8 @@ from .statement.checks import check_cost_term, parameter_value
 from .session.core import build as build_nlp
 from .session.core import call_solver, other_mesh_duals, repaired_guess, start_point
 from .session.guess import Guess, straight_line_guess
-from .statement.horizon import FixedTime, FreeTime, as_horizon
+from .statement.horizon import FixedTime, FreeTime, ParametricTime, as_horizon
+from .statement.horizon import check_horizon_value, horizon_key
 from .nlp.builder import NLP
 from .refine import Refinement
 from .statement.relations import Rows, check_symbols, parse_relations
@@ -44,8 +45,10 @@ class OCP:
     Parameters
     ----------
     model : Model
-    horizon : float or FixedTime or FreeTime
-        A float is a fixed final time; ``FreeTime(guess, lower, upper)`` a free one.
+    horizon : float or FixedTime or FreeTime or ParametricTime
+        A float is a fixed final time; ``FreeTime(guess, lower, upper)`` a free one;
+        ``ParametricTime(name, value)`` a fixed one that is the parameter `name`
+        (`set_parameter` changes it without a rebuild).
 
     Examples
     --------
@@ -58,7 +61,8 @@ class OCP:
     >>> sol = ocp.solve(MultipleShooting(N=20))
     """
 
-    def __init__(self, model: Model, horizon: float | FixedTime | FreeTime) -> None:
+    def __init__(self, model: Model,
+                 horizon: float | FixedTime | FreeTime | ParametricTime) -> None:
         if not isinstance(model, Model):
             raise TypeError(f"`model` must be an ocpkit Model, got {type(model).__name__}")
         self.model = model
@@ -87,6 +91,9 @@ class OCP:
         self._cache: dict[tuple, NLP] = {}
         self._quick: dict[tuple, NLP] = {}  # by the request as given, for re-solves
         self.n_builds = 0
+        if isinstance(self.horizon, ParametricTime):  # the horizon is a parameter
+            self._terms.check_new_name(self.horizon.name, "ParametricTime", self._params)
+            self.parameter(self.horizon.name, self.horizon.value)
 
     # -- boundary conditions and bounds ---------------------------------------------------
     def _values(self, values: ArrayLike | None, named: Mapping[str, float], what: str) -> dict[int, float]:
@@ -163,7 +170,10 @@ class OCP:
         """Set a parameter's value for the next solve (nothing is rebuilt)."""
         check_name(name, list(self._params), "parameter")
         n = self._param_values[name].size
-        self._param_values[name] = as_vector(value, n, f"parameter {name!r} value")
+        vec = as_vector(value, n, f"parameter {name!r} value")
+        if isinstance(self.horizon, ParametricTime) and name == self.horizon.name:
+            check_horizon_value(vec[0], f"set_parameter({name!r}) value")  # a horizon: > 0
+        self._param_values[name] = vec
 
     @property
     def parameters(self) -> dict[str, NDArray[np.float64]]:
@@ -312,7 +322,7 @@ class OCP:
 
     def _key(self, transcription: Transcription, solver: str, options: dict, jit: bool) -> tuple:
         return (self._version, transcription.key(), solver, repr(sorted(options.items())),
-                self.horizon if not self.horizon.free else "free", self._bounded_states(), jit)
+                horizon_key(self.horizon), self._bounded_states(), jit)
 
     def build(self, transcription: Transcription, solver: str = "ipopt",
               solver_options: Mapping[str, Any] | None = None, *, jit: bool = False,
@@ -347,7 +357,13 @@ class OCP:
         never depends on round-off.
         """
         return straight_line_guess(self._initial, self._final, (self._x_lb, self._x_ub),
-                                   (self._u_lb, self._u_ub), float(self.horizon.guess))
+                                   (self._u_lb, self._u_ub), self._tf_guess())
+
+    def _tf_guess(self) -> float:
+        """The horizon's guess: a parametric horizon's current value, else its guess."""
+        if isinstance(self.horizon, ParametricTime):
+            return float(self._param_values[self.horizon.name][0])
+        return float(self.horizon.guess)
 
     def _repair_guess(self, guess: Guess, spec: ProblemSpec, node_tau: np.ndarray) -> Guess:
         """The default guess moved off violated path constraints (see `repair_guess`)."""

@@ -46,6 +46,7 @@ from .assembly import BuiltTrajectory, assemble
 from .guess import linked_guesses
 from ..problem import OCP
 from ..session.core import call_solver, default_start_key
+from ..statement.horizon import horizon_key
 from ..statement.relations import Rows, parse_relations
 from ..solution.sampling import attach_sampling
 from ..solution.solution import Solution, Violation
@@ -167,7 +168,7 @@ class Trajectory:
         """Build (or fetch the cached) NLP of all phases."""
         trs = self._transcriptions(transcription)
         key = (tuple((id(o), o._version, o._bounded_states(),
-                      o.horizon if not o.horizon.free else "free") for o in self.phases),
+                      horizon_key(o.horizon)) for o in self.phases),
                tuple(tr.key() for tr in trs), solver, repr(solver_options),
                len(self._links), self.continuity)
         built = self._cache.get(key)

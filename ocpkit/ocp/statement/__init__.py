@@ -3,7 +3,7 @@
 The lowest layer of `ocpkit.ocp`: it imports nothing else of the package's `ocp`.
 """
 
-from .horizon import FixedTime, FreeTime
+from .horizon import FixedTime, FreeTime, ParametricTime
 from .spec import ProblemSpec
 
-__all__ = ["FixedTime", "FreeTime", "ProblemSpec"]
+__all__ = ["FixedTime", "FreeTime", "ParametricTime", "ProblemSpec"]

@@ -1,4 +1,5 @@
-"""Horizons: a fixed final time or a free one (`FreeTime`), as small value objects."""
+"""Horizons: a fixed final time, a free one (`FreeTime`) or a parameter (`ParametricTime`),
+as small value objects."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from dataclasses import dataclass
 
 from ...errors import OCPDefinitionError
 
-__all__ = ["FixedTime", "FreeTime", "as_horizon"]
+__all__ = ["FixedTime", "FreeTime", "ParametricTime", "as_horizon", "horizon_key"]
 
 
 @dataclass(frozen=True)
@@ -84,6 +85,66 @@ class FreeTime:
             )
 
 
+@dataclass(frozen=True)
+class ParametricTime:
+    """A fixed final time that is a parameter of the NLP: changed without a rebuild.
+
+    ``OCP(model, horizon=ParametricTime("T", 10.0))`` declares the OCP parameter ``T``
+    (scalar); ``ocp.set_parameter("T", 15.0)`` then solves the same NLP for another
+    horizon (``sol.tf`` is the value). The horizon scales every interval, ``ocp.t``
+    included, as a free final time does, but it is no decision variable.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, an identifier (not the name of a state or control).
+    value : float
+        The horizon's first value, finite and > 0.
+    """
+
+    name: str
+    value: float
+
+    free = False
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.isidentifier():
+            raise OCPDefinitionError(
+                f"ParametricTime `name` must be an identifier, got {self.name!r}")
+        check_horizon_value(self.value, "value")
+        object.__setattr__(self, "value", float(self.value))
+
+    @property
+    def tf(self) -> float:
+        """The first value (the OCP's current value is ``ocp.parameters[name]``)."""
+        return float(self.value)
+
+    @property
+    def guess(self) -> float:
+        return float(self.value)
+
+    @property
+    def lower(self) -> float:
+        return float(self.value)
+
+    @property
+    def upper(self) -> float:
+        return float(self.value)
+
+
+def check_horizon_value(value: float, name: str) -> float:
+    """`value` as a float if it is finite and > 0, else `OCPDefinitionError` naming `name`."""
+    _finite_positive(value, name)
+    return float(value)
+
+
+def horizon_key(horizon: FixedTime | FreeTime | ParametricTime) -> object:
+    """What of a horizon determines the NLP: a fixed value, "free", or the parameter's name."""
+    if isinstance(horizon, ParametricTime):
+        return ("parametric", horizon.name)
+    return "free" if horizon.free else horizon
+
+
 def _number(value: float, name: str) -> float:
     """`value` as a float; strings and booleans are not numbers here."""
     if isinstance(value, (str, bytes, bool)) or value is None:
@@ -104,12 +165,14 @@ def _finite_positive(value: float, name: str) -> None:
         raise OCPDefinitionError(f"`{name}` must be finite and > 0, got {value!r}")
 
 
-def as_horizon(horizon: float | FixedTime | FreeTime) -> FixedTime | FreeTime:
-    """Turn the `horizon` argument of `OCP` into a `FixedTime` or `FreeTime`."""
-    if isinstance(horizon, (FixedTime, FreeTime)):
+def as_horizon(horizon: float | FixedTime | FreeTime | ParametricTime
+               ) -> FixedTime | FreeTime | ParametricTime:
+    """Turn the `horizon` argument of `OCP` into a `FixedTime`, `FreeTime` or `ParametricTime`."""
+    if isinstance(horizon, (FixedTime, FreeTime, ParametricTime)):
         return horizon
     if isinstance(horizon, bool) or not isinstance(horizon, (int, float)):
         raise OCPDefinitionError(
-            f"`horizon` must be a float (fixed final time) or FreeTime(guess), got {horizon!r}"
+            f"`horizon` must be a float (fixed final time), FreeTime(guess) or "
+            f"ParametricTime(name, value), got {horizon!r}"
         )
     return FixedTime(float(horizon))

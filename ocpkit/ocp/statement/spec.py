@@ -52,6 +52,9 @@ class ProblemSpec:
         stage-wise solver carries a copy of it).
     variable_layout : tuple of (str, int)
         Design variable names and sizes, in the order of ``v``.
+    tf_param : int or None
+        For a `ParametricTime` horizon, the index in ``p`` of the parameter that is the
+        final time (then `tf_fixed` is None and `free_time` False).
     path_at_initial : bool
         Whether path constraints hold at node 0 too (False for a measured initial state,
         as `ocpkit.controllers.MPC` builds it).
@@ -86,6 +89,7 @@ class ProblemSpec:
     dynamics_z: ca.Function | None = None
     alg: ca.Function | None = None
     path_at_initial: bool = True
+    tf_param: int | None = None
 
     @property
     def mx(self) -> bool:

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ...errors import OCPDefinitionError
+from .horizon import ParametricTime
 from .relations import Rows
 
 __all__ = ["Terms", "DesignVariable", "scalar_expression"]
@@ -292,6 +293,12 @@ def build_spec(ocp, measured_initial: bool = False):
     uses_x0 = any(e is not None and e.numel() and ca.depends_on(e, x0)
                   for e in (ocp._terminal, fg))
 
+    tf_param = None
+    if isinstance(ocp.horizon, ParametricTime):  # its entry of p
+        names = list(ocp._params)
+        before = names[:names.index(ocp.horizon.name)]
+        tf_param = sum(int(ocp._params[k].numel()) for k in before)
+
     def fun(name, ins, expr):
         return ca.Function(name, ins, [expr]) if expr is not None else None
 
@@ -304,7 +311,8 @@ def build_spec(ocp, measured_initial: bool = False):
                      else tuple(sorted(ocp._initial))),
         final_idx=tuple(sorted(ocp._final)), path_at_initial=not measured_initial,
         bounded_idx=ocp._bounded_states(), free_time=ocp.horizon.free,
-        tf_fixed=None if ocp.horizon.free else float(ocp.horizon.tf),
+        tf_fixed=None if ocp.horizon.free or tf_param is not None else float(ocp.horizon.tf),
+        tf_param=tf_param,
         v=v, dynamics=dynamics, integrand=fun("Q", node_in, integrand),
         uses_time=uses_time, uses_x0=uses_x0, variable_layout=terms.variable_layout(),
         n_boundary=sum(r.size for r in terms.boundary), dynamics_z=dynamics_z, alg=alg,

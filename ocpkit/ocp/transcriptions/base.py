@@ -122,6 +122,8 @@ class Transcription:
             else:
                 T = nlp.variable(1, "tf", 0, label="final time")
                 Ts = [T] * (N + 1)
+        elif spec.tf_param is not None:  # a parametric horizon: an entry of p, no variable
+            Ts = [nlp.p[spec.tf_param]] * (N + 1)
         else:
             Ts = [None] * (N + 1)
         gl = Globals(self.tau, spec, nlp, Ts, stagewise)
@@ -135,7 +137,7 @@ class Transcription:
                 nlp.constrain(gaps[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
                               labels=[f"final time continuity at interval {k}"])
         x0, E, v_end = gl.close(nlp, X, Q)
-        tf = Ts[-1] if spec.free_time else nlp.sym(spec.tf_fixed)
+        tf = Ts[-1] if Ts[-1] is not None else nlp.sym(spec.tf_fixed)
         names = spec.model.state_names
         if spec.initial_idx:
             idx = list(spec.initial_idx)
