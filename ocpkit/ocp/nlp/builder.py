@@ -82,6 +82,9 @@ class NLPBuilder:
         #: Carried copies of globals and their values as expressions of the other
         #: variables, ``[(variable, expression)]``: their start values follow the guess.
         self.carried: list[tuple] = []
+        #: The control at each node, SX (nu, N+1), for shaped controls (None: the
+        #: interval's control, the last interval's at the last node).
+        self.node_controls: ca.SX | None = None
         #: The horizon's start time (physical time of node 0): None (0) for a single OCP,
         #: a symbol for a phase of a `Trajectory` (`ocpkit.ocp.phases.trajectory`).
         self.t0: ca.SX | None = None

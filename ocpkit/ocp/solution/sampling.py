@@ -151,7 +151,13 @@ def _shooting_interval(sol: Any) -> ca.Function | None:
     from ..transcriptions.intervals import interval_function
 
     integrator, substeps = sol._sampler
-    sol._sampler = interval_function(sol._problem[0], integrator, substeps)
+    if sol.u_points is not None:  # a shaped control (`transcriptions.control_shapes`)
+        from ..transcriptions.control_shapes import shaped_interval_function
+
+        sol._sampler = shaped_interval_function(sol._problem[0], integrator, substeps,
+                                                sol.u_points[0])
+    else:
+        sol._sampler = interval_function(sol._problem[0], integrator, substeps)
     return sol._sampler
 
 
@@ -172,8 +178,15 @@ def sample_states(sol: Any, t: ArrayLike) -> NDArray[np.float64]:
             pv = np.asarray(sol._problem[1], dtype=float).reshape(-1, 1)
             vv = _model_parameters(sol)[1].reshape(-1, 1)
             K = flat.size
-            res = phi.map(K)(sol.x[k].T, sol.u[k].T, h.reshape(1, -1), sol.t[k].reshape(1, -1),
-                             np.tile(pv, (1, K)), np.tile(vv, (1, K)))
+            if sol.u_points is None:
+                res = phi.map(K)(sol.x[k].T, sol.u[k].T, h.reshape(1, -1),
+                                 sol.t[k].reshape(1, -1), np.tile(pv, (1, K)),
+                                 np.tile(vv, (1, K)))
+            else:  # the whole interval's control, its first fraction s integrated
+                H = sol.t[k + 1] - sol.t[k]
+                Uk = sol.u_points[1][k].reshape(K, -1)  # (K, d * nu): vec of (nu, d)
+                res = phi.map(K)(sol.x[k].T, Uk.T, H.reshape(1, -1), sol.t[k].reshape(1, -1),
+                                 np.tile(pv, (1, K)), np.tile(vv, (1, K)), s.reshape(1, -1))
             out = np.asarray(res[0], dtype=float).T.reshape(K, sol.x.shape[1])
             at_node = s == 0.0  # exactly the node: its value, not a zero-length step
             out[at_node] = sol.x[k[at_node]]

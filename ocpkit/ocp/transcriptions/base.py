@@ -152,7 +152,9 @@ class Transcription:
                               source=("state_bounds", idx))
         if spec.path is not None and self.path_at_nodes:
             m = spec.path_lb.size
-            U_nodes = ca.horzcat(U, U[:, N - 1])  # the last node takes the last control
+            U_nodes = nlp.node_controls  # a shaped control's node values, else:
+            if U_nodes is None:  # the last node takes the last control
+                U_nodes = ca.horzcat(U, U[:, N - 1])
             nodes = range(N + 1)
             if isinstance(X, ca.SX):  # every node in one symbolic call
                 values = ca.horzsplit(spec.path.map(N + 1)(X, U_nodes, gl.T(nodes), nlp.p,

@@ -7,6 +7,7 @@ from numpy.typing import ArrayLike
 
 from ..._validation import check_int
 from ...errors import OCPDefinitionError
+from .control_shapes import check_shape, transcribe_shaped
 from .intervals import check_integrator, dae_interval_function, interval_function
 from .globals import Globals
 from ..nlp.builder import PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
@@ -22,18 +23,20 @@ class _Shooting(Transcription):
     default_integrator = "euler"
 
     def __init__(self, N: int, integrator: str | None = None, substeps: int = 1,
-                 mesh: ArrayLike | None = None) -> None:
+                 mesh: ArrayLike | None = None, controls: str = "constant") -> None:
         super().__init__(N, mesh)
         self.integrator = check_integrator(self.default_integrator if integrator is None
                                            else integrator)
         self.substeps = check_int(substeps, "substeps", 1)
+        self.controls = check_shape(controls, self.N)
 
     @property
     def needs_mx(self) -> bool:
         return self.integrator == "cvodes"
 
     def key(self) -> tuple:
-        return super().key() + (self.integrator, self.substeps)
+        shape = () if self.controls == "constant" else (self.controls,)
+        return super().key() + (self.integrator, self.substeps) + shape
 
     def check_spec(self, spec: ProblemSpec) -> None:
         if spec.nz and self.integrator not in ("euler", "rk4", "cvodes"):
@@ -51,8 +54,9 @@ class _Shooting(Transcription):
         return {}
 
     def __repr__(self) -> str:
+        shape = "" if self.controls == "constant" else f", controls={self.controls!r}"
         return (f"{type(self).__name__}(N={self.N}, integrator={self.integrator!r}, "
-                f"substeps={self.substeps})")
+                f"substeps={self.substeps}{shape})")
 
 
 class MultipleShooting(_Shooting):
@@ -71,11 +75,17 @@ class MultipleShooting(_Shooting):
         Fixed integrator steps per interval (default 1).
     mesh : array_like, shape (N,), optional
         Interval fractions of the horizon, positive, summing to 1 (default uniform).
+    controls : {"constant", "linear", "cubic"}, optional
+        The control's shape (`ocpkit.ocp.transcriptions.control_shapes`): piecewise
+        constant (default), continuous piecewise linear (the node values are variables)
+        or a C² cubic B-spline over the mesh (N >= 3); bounds hold everywhere.
     """
 
     name = "ms"
 
     def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list, gl: Globals) -> tuple:
+        if self.controls != "constant":
+            return transcribe_shaped(self, spec, nlp, Ts, gl, states=True)
         model, N, tau = spec.model, self.N, self.tau
         hs = self.step_lengths(spec, Ts)
         xs = [nlp.variable(model.nx, "x", k, tau=tau[k], label="state", node=k) for k in range(N + 1)]
@@ -145,6 +155,8 @@ class SingleShooting(_Shooting):
         Fixed integrator steps per interval (default 1).
     mesh : array_like, shape (N,), optional
         Interval fractions of the horizon.
+    controls : {"constant", "linear", "cubic"}, optional
+        The control's shape, as for `MultipleShooting`.
 
     Notes
     -----
@@ -165,6 +177,8 @@ class SingleShooting(_Shooting):
                 f"DirectCollocation")
 
     def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list, gl: Globals) -> tuple:
+        if self.controls != "constant":
+            return transcribe_shaped(self, spec, nlp, Ts, gl, states=False)
         model, N, tau = spec.model, self.N, self.tau
         hs = self.step_lengths(spec, Ts)
         phi = interval_function(spec, self.integrator, self.substeps)
