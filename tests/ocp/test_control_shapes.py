@@ -12,7 +12,7 @@ import pytest
 
 from ocpkit.dynamics import Model
 from ocpkit.errors import OCPDefinitionError
-from ocpkit.ocp import OCP, MultipleShooting, SingleShooting
+from ocpkit.ocp import OCP, DirectCollocation, MultipleShooting, SingleShooting
 
 DI = Model(states=["x", "v"], controls=["u"], ode=lambda x, u, p: [x["v"], u["u"]], name="di")
 PEND = Model(states=["q", "w"], controls=["u"],
@@ -150,3 +150,27 @@ def test_constant_shape_builds_the_same_nlp():
     assert a is b
     lin = ocp.build(MultipleShooting(N=5, controls="linear"))
     assert lin.maps.u_idx.shape == (6, 1) and a.maps.u_idx.shape == (5, 1)
+
+
+@pytest.mark.parametrize("shape", ["linear", "cubic"])
+@pytest.mark.parametrize("scheme", ["radau", "legendre"])
+def test_collocation_with_a_shaped_control(shape, scheme):
+    sol = min_energy().solve(DirectCollocation(N=5, controls=shape, scheme=scheme))
+    assert sol.success and sol.cost == pytest.approx(12.0, abs=1e-9)
+    t = np.linspace(0.0, 1.0, 13)
+    np.testing.assert_allclose(sol.u_at(t)[:, 0], 6 - 12 * t, atol=1e-9)
+    # bounded everywhere, where collocated controls overshoot between their points
+    u_max, fine = 0.3, np.linspace(0.0, 3.0, 301)
+    shaped = pendulum(u_max).solve(DirectCollocation(N=6, controls=shape, scheme=scheme))
+    collocated = pendulum(u_max).solve(DirectCollocation(N=6, scheme=scheme))
+    assert np.abs(shaped.u_at(fine)).max() <= u_max + 1e-7
+    assert np.abs(collocated.u_at(fine)).max() > u_max + 0.1
+
+
+def test_collocation_refuses_a_bad_shape():
+    with pytest.raises(OCPDefinitionError, match="`controls` must be one of"):
+        DirectCollocation(N=4, controls="spline")
+    with pytest.raises(OCPDefinitionError, match="`controls='cubic'` needs N >= 3"):
+        DirectCollocation(N=2, controls="cubic")
+    with pytest.raises(OCPDefinitionError, match="stage-wise"):
+        min_energy().solve(DirectCollocation(N=4, controls="cubic"), "fatrop")

@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike
 
 from ..._validation import check_bool, check_int
 from ...errors import OCPDefinitionError
+from .control_shapes import ControlShape, check_shape
 from .globals import Globals
 from ..nlp.builder import PRIO_AUX, PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
 from ..statement.spec import ProblemSpec
@@ -88,10 +89,13 @@ class DirectCollocation(Transcription):
         between nodes). "nodes+points": both.
     path_at_collocation : bool, optional
         Kept for old code: True means ``path_at="nodes+points"``.
-    controls : {"collocated", "constant"}
+    controls : {"collocated", "constant", "linear", "cubic"}
         "collocated" (default): a control value at every collocation point, so controls are
         polynomials of degree d - 1 on each interval (a linear optimal control is exact for
-        d >= 2); "constant": one value per interval, as the shooting methods.
+        d >= 2); "constant": one value per interval, as the shooting methods; "linear" and
+        "cubic": continuous piecewise linear, or a C² cubic B-spline over the mesh (N >= 3),
+        seen at the collocation points, bounded everywhere
+        (`ocpkit.ocp.transcriptions.control_shapes`).
 
     Notes
     -----
@@ -124,10 +128,12 @@ class DirectCollocation(Transcription):
                 f"`path_at_collocation=True` contradicts `path_at={path_at!r}`: give one")
         self.path_at = path_at
         self.path_at_collocation = path_at != "nodes"
-        if not isinstance(controls, str) or controls not in ("collocated", "constant"):
+        if not isinstance(controls, str) or controls not in ("collocated", "constant",
+                                                             "linear", "cubic"):
             raise OCPDefinitionError(
-                f"`controls` must be 'collocated' or 'constant', got {controls!r}")
-        self.controls = controls
+                f"`controls` must be one of 'collocated', 'constant', 'linear', 'cubic', "
+                f"got {controls!r}")
+        self.controls = controls if controls == "collocated" else check_shape(controls, N)
 
     def key(self) -> tuple:
         return super().key() + (self.degree, self.scheme, self.path_at, self.controls)
@@ -138,7 +144,7 @@ class DirectCollocation(Transcription):
         return self.path_at != "points"
 
     def __repr__(self) -> str:
-        extra = "" if self.controls == "collocated" else ", controls='constant'"
+        extra = "" if self.controls == "collocated" else f", controls={self.controls!r}"
         extra += "" if self.path_at == "points" else f", path_at={self.path_at!r}"
         return f"DirectCollocation(N={self.N}, degree={self.degree}, scheme={self.scheme!r}{extra})"
 
@@ -153,10 +159,19 @@ class DirectCollocation(Transcription):
         names = model.state_names
         J, Q = 0, []
         U, Uc = [], []
+        shape = None
+        if self.controls in ("linear", "cubic"):  # a B-spline seen at the points
+            shape = ControlShape(self.controls, tau)
+            shape.check_layout("DirectCollocation", nlp, gl)
+            coef, W = shape.coefficients(nlp, model.nu), shape.local_matrix(root[1:])
         for k in range(N):
             vk = gl.v(k)
             tj = [tau[k] + root[j] * self.mesh[k] for j in range(d + 1)]
-            if self.controls == "constant":
+            if shape is not None:
+                Pk = shape.values(coef, k, W)  # (nu, d)
+                uc = [None] + [Pk[:, j] for j in range(d)]
+                U.append(ca.mtimes(shape.values(coef, k), ca.DM(shape.average)))
+            elif self.controls == "constant":
                 uk = nlp.variable(model.nu, "u", k, tau=tau[k], label="control", node=k)
                 uc = [uk] * (d + 1)
                 U.append(uk)
@@ -204,4 +219,6 @@ class DirectCollocation(Transcription):
                           labels=[f"continuity of {n} at interval {k}" for n in names])
         if Uc:
             nlp.control_points = (root[1:], ca.horzcat(*Uc))
+        if shape is not None:
+            shape.attach(nlp, coef)
         return ca.horzcat(*xs), ca.horzcat(*U), J, (Q if spec.nE else None)

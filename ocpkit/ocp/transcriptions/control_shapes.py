@@ -77,16 +77,11 @@ class ControlShape:
                                     tau[-1] + h1 * np.arange(1, p + 1)])
         self.knots = knots
         self.n_coef = knots.size - p - 1  # N + p
+        self.tau = tau
         #: Sample points inside an interval: enough to fix a polynomial of degree p.
         self.roots = np.linspace(0.0, 1.0, p + 1)
-        pts = (tau[:-1, None] + self.roots[None, :] * np.diff(tau)[:, None]).ravel()
-        pts = np.clip(pts, tau[0], tau[-1])
-        if p == 1:
-            M = BSpline.design_matrix(pts, knots, p).toarray()
-        else:
-            M = BSpline.design_matrix(pts, knots, p, extrapolate=True).toarray()
         #: ``W[k]`` (d, p+1): the control at the roots of interval k from its p+1 coefficients.
-        self.W = np.stack([M[k * (p + 1):(k + 1) * (p + 1), k:k + p + 1] for k in range(N)])
+        self.W = self.local_matrix(self.roots)
         # each interval's average: the Lagrange weights of the roots, integrated
         weights = np.zeros(p + 1)
         for j in range(p + 1):
@@ -96,6 +91,22 @@ class ControlShape:
                     basis *= np.poly1d([1.0, -self.roots[m]]) / (self.roots[j] - self.roots[m])
             weights[j] = np.polyint(basis)(1.0)
         self.average = weights  # (d,): interval average from the values at the roots
+
+    def local_matrix(self, roots: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``W[k]`` (len(roots), p+1): the control at `roots` (in [0, 1]) of interval k
+        from the p+1 coefficients acting there, shape (N, len(roots), p+1)."""
+        tau, p, d = self.tau, self.degree, roots.size
+        pts = (tau[:-1, None] + roots[None, :] * np.diff(tau)[:, None]).ravel()
+        pts = np.clip(pts, tau[0], tau[-1])
+        M = BSpline.design_matrix(pts, self.knots, p, extrapolate=p > 1).toarray()
+        return np.stack([M[k * d:(k + 1) * d, k:k + p + 1] for k in range(self.N)])
+
+    def coefficients(self, nlp, nu: int) -> list:
+        """Declare the coefficients as control variables of `nlp`: a list of (nu, 1)."""
+        ctau = self.coefficient_tau(self.tau)
+        return [nlp.variable(nu, "u", self.coefficient_stage(j), tau=ctau[j],
+                             label="control coefficient", node=self.coefficient_stage(j))
+                for j in range(self.n_coef)]
 
     def coefficient_tau(self, tau: NDArray[np.float64]) -> NDArray[np.float64]:
         """Where each coefficient acts most (its basis' centre), clipped to the horizon,
@@ -108,11 +119,27 @@ class ControlShape:
         """The stage of coefficient `j` (its first interval, within 0..N)."""
         return int(min(max(j - (self.degree - 1) // 2, 0), self.N))
 
-    def values(self, C: list, k: int):
+    def values(self, C: list, k: int, W: NDArray[np.float64] | None = None):
         """The control at the roots of interval `k`, shape (nu, d), from the coefficients
-        `C` (a list of (nu, 1) symbols)."""
+        `C` (a list of (nu, 1) symbols); `W` another `local_matrix` (default: `roots`)."""
         local = ca.horzcat(*C[k:k + self.degree + 1])  # (nu, p+1)
-        return ca.mtimes(local, ca.DM(self.W[k].T))
+        return ca.mtimes(local, ca.DM((self.W if W is None else W)[k].T))
+
+    def attach(self, nlp, C: list) -> None:
+        """Set ``nlp.control_points`` (the control at `roots` of every interval, for
+        sampling) and ``nlp.node_controls`` (the control at each node)."""
+        points = [self.values(C, k) for k in range(self.N)]
+        nlp.control_points = (self.roots.copy(), ca.horzcat(*points))
+        nlp.node_controls = ca.horzcat(*[P[:, 0] for P in points], points[-1][:, -1])
+
+    def check_layout(self, name: str, nlp, gl) -> None:
+        """Refuse a stage-wise layout (fatrop): an interval reads later stages' coefficients."""
+        if gl.stagewise:
+            raise OCPDefinitionError(
+                f"{name}(controls={self.shape!r}) cannot be laid out stage-wise (fatrop): "
+                "each interval reads the control coefficients of the next ones, which "
+                "couples non-adjacent stages; use solver='ipopt' or 'sqpmethod', or "
+                "controls='constant'")
 
 
 def _lagrange(roots: NDArray[np.float64], s):
@@ -209,16 +236,9 @@ def transcribe_shaped(tr, spec: ProblemSpec, nlp, Ts: list, gl, *, states: bool)
         raise OCPDefinitionError(
             f"{name}(controls={tr.controls!r}) cannot hold a DAE (algebraic states "
             f"{list(model.algebraic_names)}): use controls='constant' or DirectCollocation")
-    if gl.stagewise:
-        raise OCPDefinitionError(
-            f"{name}(controls={tr.controls!r}) cannot be laid out stage-wise (fatrop): "
-            "each interval reads the control coefficients of the next ones, which couples "
-            "non-adjacent stages; use solver='ipopt' or 'sqpmethod', or controls='constant'")
     shape = ControlShape(tr.controls, tau)
-    ctau = shape.coefficient_tau(tau)
-    C = [nlp.variable(model.nu, "u", shape.coefficient_stage(j), tau=ctau[j],
-                      label="control coefficient", node=shape.coefficient_stage(j))
-         for j in range(shape.n_coef)]
+    shape.check_layout(name, nlp, gl)
+    C = shape.coefficients(nlp, model.nu)
     hs = tr.step_lengths(spec, Ts)
     phi = shaped_interval_function(spec, tr.integrator, tr.substeps, shape.roots)
     names = model.state_names
@@ -227,13 +247,11 @@ def transcribe_shaped(tr, spec: ProblemSpec, nlp, Ts: list, gl, *, states: bool)
               for k in range(N + 1)]
     else:
         xs = [nlp.variable(model.nx, "x", 0, tau=0.0, label="state", node=0)]
-    J, Q, points, avg, nodes = 0, [], [], [], []
+    J, Q, avg = 0, [], []
     x = xs[0]
     for k in range(N):
         Uk = shape.values(C, k)  # (nu, d)
-        points.append(Uk)
         avg.append(ca.mtimes(Uk, ca.DM(shape.average)))
-        nodes.append(Uk[:, 0])
         x_next, q = phi(xs[k] if states else x, ca.vec(Uk), hs[k], gl.t(k), nlp.p, gl.v(k),
                         1.0)
         if states:
@@ -244,7 +262,5 @@ def transcribe_shaped(tr, spec: ProblemSpec, nlp, Ts: list, gl, *, states: bool)
             xs.append(x)
         J = J + q[0]
         Q.append(q[1:])
-    nodes.append(points[-1][:, -1])
-    nlp.control_points = (shape.roots.copy(), ca.horzcat(*points))
-    nlp.node_controls = ca.horzcat(*nodes)
+    shape.attach(nlp, C)
     return ca.horzcat(*xs), ca.horzcat(*avg), J, (Q if spec.nE else None)
