@@ -85,6 +85,7 @@ class OCP:
         self._running: ca.SX | None = None
         self._terminal: ca.SX | None = None
         self._path: list[Rows] = []
+        self._path_at: list[str] = []  # "nodes" or "substeps", one per entry of `_path`
         self._final_cons: list[Rows] = []
         self._terms = Terms(model)  # time, design variables, integrals, boundary rows
         self._version = 0
@@ -281,8 +282,15 @@ class OCP:
                           if terminal is not None else None)
         self._version += 1
 
-    def subject_to_path(self, constraint: Callable) -> None:
-        """Add a path constraint ``constraint(x, u)`` (a relation), enforced at every node."""
+    def subject_to_path(self, constraint: Callable, at: str = "nodes") -> None:
+        """Add a path constraint ``constraint(x, u)`` (a relation), enforced at every node.
+
+        With ``at="substeps"`` it holds between the nodes too: at every integrator substep
+        of a fixed-step shooting interval (``substeps >= 2``), and at the collocation
+        points of `DirectCollocation` (`ocpkit.ocp.transcriptions.substeps`).
+        """
+        if not isinstance(at, str) or at not in ("nodes", "substeps"):
+            raise OCPDefinitionError(f"`at` must be 'nodes' or 'substeps', got {at!r}")
         if not callable(constraint):
             raise OCPDefinitionError("`constraint` must be a function of (x, u) returning a relation")
         what = f"path constraint {len(self._path)}"
@@ -291,6 +299,7 @@ class OCP:
         self._terms.check(what, rows.g, node=True)
         check_symbols(what, rows.g, [self._x_sym, self._u_sym, self._known_symbols(True)])
         self._path.append(rows)
+        self._path_at.append(at)
         self._version += 1
 
     def subject_to_final(self, constraint: Callable) -> None:

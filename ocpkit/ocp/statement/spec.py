@@ -90,6 +90,8 @@ class ProblemSpec:
     alg: ca.Function | None = None
     path_at_initial: bool = True
     tf_param: int | None = None
+    #: Rows of `path` that hold between the nodes too (``subject_to_path(at="substeps")``).
+    path_substeps: tuple = ()
 
     @property
     def mx(self) -> bool:

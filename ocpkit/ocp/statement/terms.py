@@ -260,6 +260,9 @@ def build_spec(ocp, measured_initial: bool = False):
     v, t, x0, E = terms.v, terms.t, terms.x0, terms.E
     x, u, xf, tf = ocp._x_sym, ocp._u_sym, ocp._xf_sym, ocp._tf_sym
     pg, plb, pub, peq = stack_rows(ocp._path)
+    sizes = np.cumsum([0] + [r.size for r in ocp._path])
+    substeps = tuple(int(i) for r, at, a in zip(ocp._path, ocp._path_at, sizes)
+                     if at == "substeps" for i in range(a, a + r.size))
     fg, flb, fub, feq = stack_rows(ocp._final_cons + terms.boundary)
     integrand = ca.vertcat(*[e for _, e in terms.integrals]) if terms.integrals else None
     node_in, end_in = [x, u, t, p, v], [xf, tf, x0, E, p, v]
@@ -312,7 +315,7 @@ def build_spec(ocp, measured_initial: bool = False):
         final_idx=tuple(sorted(ocp._final)), path_at_initial=not measured_initial,
         bounded_idx=ocp._bounded_states(), free_time=ocp.horizon.free,
         tf_fixed=None if ocp.horizon.free or tf_param is not None else float(ocp.horizon.tf),
-        tf_param=tf_param,
+        tf_param=tf_param, path_substeps=substeps,
         v=v, dynamics=dynamics, integrand=fun("Q", node_in, integrand),
         uses_time=uses_time, uses_x0=uses_x0, variable_layout=terms.variable_layout(),
         n_boundary=sum(r.size for r in terms.boundary), dynamics_z=dynamics_z, alg=alg,

@@ -135,6 +135,13 @@ class DirectCollocation(Transcription):
                 f"got {controls!r}")
         self.controls = controls if controls == "collocated" else check_shape(controls, N)
 
+    def check_spec(self, spec: ProblemSpec) -> None:
+        if spec.path_substeps and self.path_at == "nodes":
+            raise OCPDefinitionError(
+                "`at='substeps'` holds a path constraint at the collocation points, which "
+                "DirectCollocation(path_at='nodes') leaves out: use path_at='points' (the "
+                "default) or 'nodes+points'")
+
     def key(self) -> tuple:
         return super().key() + (self.degree, self.scheme, self.path_at, self.controls)
 

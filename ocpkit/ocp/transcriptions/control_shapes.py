@@ -263,4 +263,15 @@ def transcribe_shaped(tr, spec: ProblemSpec, nlp, Ts: list, gl, *, states: bool)
         J = J + q[0]
         Q.append(q[1:])
     shape.attach(nlp, C)
+    from .substeps import constrain_substeps
+
+    partial: dict = {}
+
+    def shaped(j: int) -> ca.Function:
+        if j not in partial:
+            partial[j] = shaped_interval_function(spec, tr.integrator, j, shape.roots)
+        return partial[j]
+
+    constrain_substeps(tr, spec, nlp, ca.horzcat(*xs), hs, gl,
+                       lambda k: (shape.values(C, k), shape.roots, shaped))
     return ca.horzcat(*xs), ca.horzcat(*avg), J, (Q if spec.nE else None)

@@ -10,6 +10,7 @@ from ...errors import OCPDefinitionError
 from .control_shapes import check_shape, transcribe_shaped
 from .intervals import check_integrator, dae_interval_function, interval_function
 from .globals import Globals
+from .substeps import check_substeps, constrain_substeps
 from ..nlp.builder import PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
 from ..statement.spec import ProblemSpec
 from .base import Transcription
@@ -39,6 +40,7 @@ class _Shooting(Transcription):
         return super().key() + (self.integrator, self.substeps) + shape
 
     def check_spec(self, spec: ProblemSpec) -> None:
+        check_substeps(self, spec)
         if spec.nz and self.integrator not in ("euler", "rk4", "cvodes"):
             raise OCPDefinitionError(
                 f"{type(self).__name__}(integrator={self.integrator!r}) cannot hold a DAE "
@@ -113,6 +115,7 @@ class MultipleShooting(_Shooting):
         for k in range(N):
             nlp.constrain(defects[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
                           labels=[f"continuity of {n} at interval {k}" for n in names])
+        constrain_substeps(self, spec, nlp, ca.horzcat(*xs), hs, gl, lambda k: us[k])
         return ca.horzcat(*xs), ca.horzcat(*us), J, (Q if spec.nE else None)
 
     def _transcribe_dae(self, spec: ProblemSpec, nlp: NLPBuilder, gl: Globals, xs, us, hs):
@@ -135,6 +138,7 @@ class MultipleShooting(_Shooting):
                                   for s in range(stages) for n in alg_names])
             J = J + q[0]
             Q.append(q[1:])
+        constrain_substeps(self, spec, nlp, ca.horzcat(*xs), hs, gl, lambda k: us[k])
         return ca.horzcat(*xs), ca.horzcat(*us), J, (Q if spec.nE else None)
 
 
@@ -169,6 +173,7 @@ class SingleShooting(_Shooting):
     stagewise_capable = False
 
     def check_spec(self, spec: ProblemSpec) -> None:
+        check_substeps(self, spec)
         if spec.nz:
             raise OCPDefinitionError(
                 f"SingleShooting cannot hold a DAE (the model has algebraic states "
