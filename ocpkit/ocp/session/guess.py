@@ -132,12 +132,15 @@ def resolve_guess(guess, default: Guess, node_tau: np.ndarray, nx: int, nu: int)
                 f"model has {nx} and {nu}"
             )
         tf = float(guess.tf)
-        tau_s = guess.t / tf if tf > 0 else np.linspace(0, 1, guess.x.shape[0])
+        # A phase of a trajectory lives on [t0, t0 + tf] (physical time): positions in
+        # the horizon are measured from its start
+        t0 = float(guess.t[0])
+        tau_s = (guess.t - t0) / tf if tf > 0 else np.linspace(0, 1, guess.x.shape[0])
         X, U = _interp_rows(tau_s, guess.x), _hold_rows(tau_s[:-1], guess.u)
         if guess.x_points is not None:  # collocation: its own polynomials (mesh refinement)
-            X = lambda tau, g=guess: g.x_at(np.clip(tau, 0.0, 1.0) * g.tf)  # noqa: E731
+            X = lambda tau, g=guess: g.x_at(t0 + np.clip(tau, 0.0, 1.0) * g.tf)  # noqa: E731
         if guess.u_points is not None:
-            U = lambda tau, g=guess: g.u_at(np.clip(tau, 0.0, 1.0) * g.tf)  # noqa: E731
+            U = lambda tau, g=guess: g.u_at(t0 + np.clip(tau, 0.0, 1.0) * g.tf)  # noqa: E731
         return Guess(X, U, tf, guess)
     if not isinstance(guess, Mapping):
         raise TypeError(f"`guess` must be a Solution or a dict with keys {GUESS_KEYS}, got {type(guess).__name__}")
