@@ -1,6 +1,7 @@
 """The built-in benchmark problems: P1 (three alphas) and the P3 plan of the spec, and four
 problems with analytic or published optima (double-integrator minimum time, block move,
-Bryson-Denham, brachistochrone, and the boundary layers of the hyper-sensitive problem).
+Bryson-Denham, brachistochrone, and the boundary layers of the hyper-sensitive problem),
+and the peers' Hull problem (no controls) and a smooth-control problem.
 Each builds its `OCP` through the public API only.
 
 Builders and guesses are module-level functions (or partials of them), so problems pickle
@@ -19,6 +20,7 @@ import numpy as np
 from ..dynamics import Model
 from .hypersensitive import HYPERSENSITIVE_SOURCE, hypersensitive_ocp, hypersensitive_optimum
 from ._models import brachistochrone_model
+from ._peer_problems import peer_problems
 from ._phase_problems import phase_problems
 from ._statement_problems import statement_problems
 from .problem import Problem, Reference
@@ -219,4 +221,5 @@ def builtin_problems() -> list[Problem]:
     ]
     library.extend(statement_problems())  # an integral constraint and a DAE (issue 12)
     library.extend(phase_problems())  # a Trajectory of two phases (issue 13)
+    library.extend(peer_problems())  # no controls; a smooth control (issue 23)
     return library

@@ -30,5 +30,5 @@ def test_default_study_gives_the_same_table_on_dask(tmp_path, capsys):
     for r in local["records"]:
         if r["success"] and r["objective_rel_error"] is not None:
             best[r["problem"]] = min(best.get(r["problem"], 1.0), r["objective_rel_error"])
-    assert len(best) == 12 and best.pop("hypersensitive") > 1e-4
+    assert len(best) == 14 and best.pop("hypersensitive") > 1e-4
     assert max(best.values()) < 1e-4, best

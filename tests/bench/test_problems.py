@@ -20,6 +20,7 @@ def test_library_has_the_issue_problems_with_their_published_optima():
         "hypersensitive": 1.6730970388562794,
         "isoperimetric": -0.19938507545382425, "dae-index1": 0.6519681633127,
         "brachistochrone-2phase": 1.8016031225,
+        "hull": 5 * 1.5 ** 2 / (2 * 26), "lq-smooth": math.tanh(1.0),
     }
     assert set(lib) == set(expected)
     for name, value in expected.items():
@@ -78,6 +79,8 @@ def _candidates():
         ("isoperimetric", colloc + [{"method": "ms", "integrator": "rk4", "N": 200}]),
         ("dae-index1", colloc + [{"method": "ms", "integrator": "rk4", "N": 200}]),
         ("brachistochrone-2phase", colloc + [{"method": "ms", "integrator": "rk4", "N": 50}]),
+        ("hull", [{"method": "ms", "integrator": "euler", "N": 5}]),  # exact on any mesh
+        ("lq-smooth", [{"method": "ms", "integrator": "rk4", "N": 10, "controls": "linear"}]),
     ]
 
 
