@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import DimensionError, OptionError, SolveError
+from ..errors import DimensionError, OCPDefinitionError, OptionError, SolveError
 from .._casadi.fastcall import PinnedCall
 from ..ocp.transcriptions.globals import fill_start
 from ..ocp.session.guess import resolve_guess, straight_line_guess
@@ -160,6 +160,11 @@ class MPC:
         jit: bool = False,
     ) -> None:
         check_arguments(ocp, sampling_time, max_iter, max_time, real_time, budget_tol, jit)
+        if getattr(transcription, "controls", None) == "cubic":  # see control_shapes
+            raise OCPDefinitionError(
+                "`transcription` has controls='cubic', whose first coefficient is not the "
+                "control at the horizon's start that MPC applies; use controls='linear' "
+                "(its first coefficient is u(0)) or 'constant'")
         if on_failure not in ON_FAILURE:
             raise ValueError(f"`on_failure` must be one of {ON_FAILURE}, got {on_failure!r}")
         if warm_start not in WARM_STARTS:

@@ -174,3 +174,23 @@ def test_collocation_refuses_a_bad_shape():
         DirectCollocation(N=2, controls="cubic")
     with pytest.raises(OCPDefinitionError, match="stage-wise"):
         min_energy().solve(DirectCollocation(N=4, controls="cubic"), "fatrop")
+
+
+def test_mpc_applies_a_linear_shape_and_refuses_a_cubic_one():
+    from ocpkit.controllers import MPC
+
+    def ocp():
+        o = OCP(DI, 2.0)
+        o.final_state([1.0, 0.0])
+        o.minimize(running=lambda x, u: u["u"] ** 2)
+        return o
+
+    mpc = MPC(ocp(), MultipleShooting(N=10, integrator="rk4", controls="linear"),
+              sampling_time=0.2)
+    u = mpc(0.0, np.array([0.1, 0.3]))
+    ref = ocp()
+    ref.initial_state([0.1, 0.3])
+    plan = ref.solve(MultipleShooting(N=10, integrator="rk4", controls="linear"))
+    assert u[0] == pytest.approx(plan.u_at(0.0)[0], abs=1e-7)
+    with pytest.raises(OCPDefinitionError, match="`transcription` has controls='cubic'"):
+        MPC(ocp(), MultipleShooting(N=10, controls="cubic"), sampling_time=0.2)
