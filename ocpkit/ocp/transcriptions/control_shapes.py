@@ -196,12 +196,12 @@ def shaped_interval_function(spec: ProblemSpec, integrator: str, substeps: int,
         quad = fs * hs * spec.quadrature(xs, u, t0s + hs * s, ps, vs)
         dae = {"x": xs, "t": tau, "p": ca.vertcat(Us, hs, t0s, ps, vs, fs), "ode": ode,
                "quad": quad}
-        I = ca.integrator("shaped_cvodes", "cvodes", dae, 0.0, 1.0,
-                          dict(CVODES_OPTIONS, quad_err_con=True))
+        integ = ca.integrator("shaped_cvodes", "cvodes", dae, 0.0, 1.0,
+                              dict(CVODES_OPTIONS, quad_err_con=True))
         xm, Um, hm, tm, fm = (ca.MX.sym("x", nx), ca.MX.sym("Uk", nu * d), ca.MX.sym("h"),
                               ca.MX.sym("t0"), ca.MX.sym("frac"))
         pm, vm = ca.MX.sym("p", spec.p.numel()), ca.MX.sym("v", nv)
-        r = I(x0=xm, p=ca.vertcat(Um, hm, tm, pm, vm, fm))
+        r = integ(x0=xm, p=ca.vertcat(Um, hm, tm, pm, vm, fm))
         return ca.Function("shaped_interval", [xm, Um, hm, tm, pm, vm, fm], [r["xf"], r["qf"]],
                            ["x", "Uk", "h", "t0", "p", "v", "frac"], ["x_next", "q"])
     z = ca.vertcat(x, sym.zeros(nq))
