@@ -28,13 +28,17 @@ def min_energy() -> OCP:
     return ocp
 
 
-# sqpmethod reaches cost 12 with "cubic" too but does not meet its stopping test within
-# 500 iterations (a known limitation, left out here)
+# sqpmethod with "cubic": its default convexification ("regularize", a Gershgorin bound)
+# crawls on the coupled coefficients (500 iterations at cost 12.0000); "eigen-clip"
+# converges in 9
 @pytest.mark.parametrize("cls", [MultipleShooting, SingleShooting])
 @pytest.mark.parametrize("shape, solver", [("linear", "ipopt"), ("cubic", "ipopt"),
-                                           ("linear", "sqpmethod")])
+                                           ("linear", "sqpmethod"), ("cubic", "sqpmethod")])
 def test_minimum_energy_cost_is_exactly_12(cls, shape, solver):
-    sol = min_energy().solve(cls(N=5, integrator="rk4", controls=shape), solver, TIGHT[solver])
+    opts = dict(TIGHT[solver])
+    if solver == "sqpmethod" and shape == "cubic":
+        opts["convexify_strategy"] = "eigen-clip"
+    sol = min_energy().solve(cls(N=5, integrator="rk4", controls=shape), solver, opts)
     assert sol.success
     assert sol.cost == pytest.approx(12.0, abs=1e-9)
     t = np.linspace(0.0, 1.0, 23)

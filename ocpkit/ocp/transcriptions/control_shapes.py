@@ -18,6 +18,11 @@ Inside interval ``k`` the control is a polynomial in the normalized time ``s in 
 the integrators see it at their own stages through its values at `roots` (Lagrange
 interpolation through ``len(roots)`` points, exact for a polynomial of that degree minus
 one), and `ocpkit.ocp.solution.sampling` samples it the same way (``Solution.u_points``).
+
+A stage-wise solver (fatrop) cannot take a shaped control: an interval reads the
+coefficients of later stages. With sqpmethod a cubic converges best with
+``solver_options={"convexify_strategy": "eigen-clip"}`` (its default regularization,
+a Gershgorin bound, crawls on the coupled coefficients).
 """
 
 from __future__ import annotations
