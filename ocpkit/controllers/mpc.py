@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._casadi.fastcall import PinnedCall
-from ..errors import DimensionError, OptionError, SolveError
+from ..errors import DimensionError, OCPDefinitionError, OptionError, SolveError
 from ..ocp.problem import OCP
 from ..ocp.session.guess import resolve_guess, straight_line_guess
 from ..ocp.solution.solution import Solution, SolveStats
@@ -183,6 +183,11 @@ class MPC:
         starts: int = 16,
     ) -> None:
         check_arguments(ocp, sampling_time, max_iter, max_time, real_time, budget_tol, jit)
+        if transcription.controls == "cubic":  # see control_shapes
+            raise OCPDefinitionError(
+                "`transcription` has controls='cubic', whose first coefficient is not the "
+                "control at the horizon's start that MPC applies; use controls='linear' "
+                "(its first coefficient is u(0)) or 'constant'")
         if on_failure not in ON_FAILURE:
             raise ValueError(f"`on_failure` must be one of {ON_FAILURE}, got {on_failure!r}")
         if warm_start not in WARM_STARTS:
@@ -222,7 +227,7 @@ class MPC:
         if sampling_time is None:
             if horizon.free:
                 raise ValueError("`sampling_time` is required with a free horizon")
-            sampling_time = float(horizon.tf) * float(transcription.mesh[0])
+            sampling_time = ocp.statement.tf_guess * float(transcription.mesh[0])
         if not (np.isfinite(sampling_time) and sampling_time > 0):
             raise ValueError(f"`sampling_time` must be > 0 [s], got {sampling_time!r}")
         self.sampling_time = float(sampling_time)
@@ -343,7 +348,7 @@ class MPC:
             return st.start(nlp, self.guess)
         m, tau = nlp.maps, nlp.node_tau
         g = straight_line_guess(dict(enumerate(x.tolist())), st.final, st.state_bounds,
-                                st.control_bounds, float(st.horizon.guess))
+                                st.control_bounds, st.tf_guess)
         g = st.repair_guess(resolve_guess(None, g, tau, self._nx, self._nu), nlp.spec, tau)
         w0 = np.zeros(m.nw)
         if m.x_idx.size:
@@ -399,8 +404,8 @@ class MPC:
             self.limited.append(t)
         if ok:
             w_new = res["x"]
-            tf = float(w_new[self.nlp.maps.tf_idx[-1]]) if self.ocp.horizon.free else float(
-                self.ocp.horizon.tf)
+            tf = (float(w_new[self.nlp.maps.tf_idx[-1]]) if self.ocp.horizon.free
+                  else self.ocp.statement.tf_guess)  # a ParametricTime: its current value
             lam_x, lam_g = res["lam_x"], res["lam_g"]
             if self._sqp_after_ip and caller is self._cold_call:
                 lam_x, lam_g = active_only(lam_x), active_only(lam_g)

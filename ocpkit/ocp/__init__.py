@@ -6,7 +6,7 @@ from .refine import Refinement
 from .solution.solution import Solution, SolveStats, Violation
 from .solvers.base import Solver
 from .solvers.registry import SOLVERS
-from .statement.horizon import FixedTime, FreeTime
+from .statement.horizon import FixedTime, FreeTime, ParametricTime
 from .transcriptions.base import Transcription
 from .transcriptions.collocation import DirectCollocation
 from .transcriptions.shooting import MultipleShooting, SingleShooting
@@ -18,6 +18,7 @@ __all__ = [
     "TrajectorySolution",
     "FixedTime",
     "FreeTime",
+    "ParametricTime",
     "Transcription",
     "MultipleShooting",
     "SingleShooting",

@@ -20,6 +20,8 @@ from numpy.typing import ArrayLike, NDArray
 from .._validation import as_vector, call_user, check_bool, check_bounds_pair, check_name
 from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError
+from .statement.horizon import FixedTime, FreeTime, ParametricTime, as_horizon
+from .statement.horizon import check_horizon_value
 from .nlp.builder import NLP
 from .refine import Refinement
 from .session.core import BuildCache, call_solver, other_mesh_duals, repaired_guess, start_point
@@ -30,7 +32,6 @@ from .solution.solution import Solution
 from .solvers.base import Solver
 from .solvers.registry import CODEGEN_SOLVER
 from .statement.checks import check_cost_term, parameter_value
-from .statement.horizon import FixedTime, FreeTime, as_horizon
 from .statement.relations import Rows, check_symbols, parse_relations
 from .statement.spec import ProblemSpec
 from .statement.terms import Terms, build_spec, scalar_expression
@@ -46,8 +47,10 @@ class OCP(StatementOwner):
     Parameters
     ----------
     model : Model
-    horizon : float or FixedTime or FreeTime
-        A float is a fixed final time; ``FreeTime(guess, lower, upper)`` a free one.
+    horizon : float or FixedTime or FreeTime or ParametricTime
+        A float is a fixed final time; ``FreeTime(guess, lower, upper)`` a free one;
+        ``ParametricTime(name, value)`` a fixed one that is the parameter `name`
+        (`set_parameter` changes it without a rebuild).
 
     Examples
     --------
@@ -60,7 +63,8 @@ class OCP(StatementOwner):
     >>> sol = ocp.solve(MultipleShooting(N=20))
     """
 
-    def __init__(self, model: Model, horizon: float | FixedTime | FreeTime) -> None:
+    def __init__(self, model: Model,
+                 horizon: float | FixedTime | FreeTime | ParametricTime) -> None:
         if not isinstance(model, Model):
             raise TypeError(f"`model` must be an ocpkit Model, got {type(model).__name__}")
         self.model = model
@@ -83,10 +87,14 @@ class OCP(StatementOwner):
         self._running: ca.SX | None = None
         self._terminal: ca.SX | None = None
         self._path: list[Rows] = []
+        self._path_at: list[str] = []  # "nodes" or "substeps", one per entry of `_path`
         self._final_cons: list[Rows] = []
         self._terms = Terms(model)  # time, design variables, integrals, boundary rows
         self._version = 0
         self._builds = BuildCache()  # the NLPs built, by key and by the request as given
+        if isinstance(self.horizon, ParametricTime):  # the horizon is a parameter
+            self._terms.check_new_name(self.horizon.name, "ParametricTime", self._params)
+            self.parameter(self.horizon.name, self.horizon.value)
 
     @property
     def statement(self) -> StatementView:
@@ -188,7 +196,10 @@ class OCP(StatementOwner):
         """Set a parameter's value for the next solve (nothing is rebuilt)."""
         check_name(name, list(self._params), "parameter")
         n = self._param_values[name].size
-        self._param_values[name] = as_vector(value, n, f"parameter {name!r} value")
+        vec = as_vector(value, n, f"parameter {name!r} value")
+        if isinstance(self.horizon, ParametricTime) and name == self.horizon.name:
+            check_horizon_value(vec[0], f"set_parameter({name!r}) value")  # a horizon: > 0
+        self._param_values[name] = vec
 
     @property
     def parameters(self) -> dict[str, NDArray[np.float64]]:
@@ -299,8 +310,15 @@ class OCP(StatementOwner):
                           if terminal is not None else None)
         self._version += 1
 
-    def subject_to_path(self, constraint: Callable) -> None:
-        """Add a path constraint ``constraint(x, u)`` (a relation), enforced at every node."""
+    def subject_to_path(self, constraint: Callable, at: str = "nodes") -> None:
+        """Add a path constraint ``constraint(x, u)`` (a relation), enforced at every node.
+
+        With ``at="substeps"`` it holds between the nodes too: at every integrator substep
+        of a fixed-step shooting interval (``substeps >= 2``), and at the collocation
+        points of `DirectCollocation` (`ocpkit.ocp.transcriptions.substeps`).
+        """
+        if not isinstance(at, str) or at not in ("nodes", "substeps"):
+            raise OCPDefinitionError(f"`at` must be 'nodes' or 'substeps', got {at!r}")
         if not callable(constraint):
             raise OCPDefinitionError("`constraint` must be a function of (x, u) returning a relation")
         what = f"path constraint {len(self._path)}"
@@ -309,6 +327,7 @@ class OCP(StatementOwner):
         self._terms.check(what, rows.g, node=True)
         check_symbols(what, rows.g, [self._x_sym, self._u_sym, self._known_symbols(True)])
         self._path.append(rows)
+        self._path_at.append(at)
         self._version += 1
 
     def subject_to_final(self, constraint: Callable) -> None:
@@ -373,7 +392,13 @@ class OCP(StatementOwner):
         never depends on round-off.
         """
         return straight_line_guess(self._initial, self._final, (self._x_lb, self._x_ub),
-                                   (self._u_lb, self._u_ub), float(self.horizon.guess))
+                                   (self._u_lb, self._u_ub), self._tf_guess())
+
+    def _tf_guess(self) -> float:
+        """The horizon's guess: a parametric horizon's current value, else its guess."""
+        if isinstance(self.horizon, ParametricTime):
+            return float(self._param_values[self.horizon.name][0])
+        return float(self.horizon.guess)
 
     def _repair_guess(self, guess: Guess, spec: ProblemSpec, node_tau: np.ndarray) -> Guess:
         """The default guess moved off violated path constraints (see `repair_guess`)."""

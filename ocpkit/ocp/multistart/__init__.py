@@ -221,7 +221,7 @@ def multistart(
     problem = pack((_portable(ocp), transcription, solver, options or None))
     if isinstance(ocp, Trajectory):
         ocp.build(transcription, solver, options)  # checks solver, options, transcriptions
-        trs = ocp._transcriptions(transcription)
+        trs = ocp.phase_transcriptions(transcription)
         starts = make_trajectory_starts(ocp, trs, n, seed, spread, guess)
     else:
         nlp = ocp.build(transcription, solver, options)  # checks solver, options, transcription

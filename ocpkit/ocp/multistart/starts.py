@@ -67,7 +67,8 @@ def _ranges(values: NDArray[np.float64], lb: NDArray[np.float64], ub: NDArray[np
 
 def _path_values(ocp: Any, spec: Any, x: np.ndarray, u: np.ndarray, tf: float, tau: np.ndarray) -> np.ndarray:
     """The path constraint rows at every node, shape (N+1, ng)."""
-    pv, v0 = ocp._p_value(), ocp._terms.variable_numbers()[0]
+    st = ocp.statement
+    pv, v0 = st.parameter_values, st.variable_guess
     rows = []
     for k, s in enumerate(tau):
         uk = u[min(k, len(u) - 1)] if len(u) else np.zeros(0)
@@ -158,14 +159,16 @@ def _perturbed(ocp: Any, base: _Base, tau: np.ndarray, tf: float, spread: float,
     nx, nu = base.x.shape[1], base.u.shape[1]
     modes = np.arange(1, _MODES + 1)
     a = rng.standard_normal((_MODES, nx)) / modes[:, None]
+    st = ocp.statement
     x = base.x.copy()
     for i in range(nx):
-        x[:, i] += spread * x_range[i] * (_state_modes(tau, i in ocp._initial, i in ocp._final) @ a[:, i])
-    x = np.clip(x, ocp._x_lb, ocp._x_ub)
+        fixed = _state_modes(tau, i in st.initial, i in st.final)
+        x[:, i] += spread * x_range[i] * (fixed @ a[:, i])
+    x = np.clip(x, *st.state_bounds)
     tau_u = tau[:-1]
     b = rng.standard_normal((_MODES + 1, nu)) / np.concatenate([[1.0], modes])[:, None]
     shapes = np.cos(np.pi * np.outer(tau_u, np.arange(_MODES + 1)))
-    u = np.clip(base.u + spread * u_range[None, :] * (shapes @ b), ocp._u_lb, ocp._u_ub)
+    u = np.clip(base.u + spread * u_range[None, :] * (shapes @ b), *st.control_bounds)
     return {"x": x, "u": u, "tf": float(tf)}
 
 
@@ -217,8 +220,8 @@ def make_starts(ocp: Any, nlp: Any, n: int, seed: int | np.random.Generator, spr
     bases = [base, *routes]
     m = n - len(starts)
     tfs = _tf_draws(ocp, base.tf, m, spread, rng)
-    x_range = _ranges(base.x, ocp._x_lb, ocp._x_ub)
-    u_range = _ranges(base.u, ocp._u_lb, ocp._u_ub)
+    x_range = _ranges(base.x, *ocp.statement.state_bounds)
+    u_range = _ranges(base.u, *ocp.statement.control_bounds)
     for k in range(m):
         b = bases[k % len(bases)]
         g = _perturbed(ocp, b, tau, tfs[k], spread, x_range, u_range, rng)

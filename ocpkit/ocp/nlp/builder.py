@@ -83,6 +83,9 @@ class NLPBuilder:
         #: Carried copies of globals and their values as expressions of the other
         #: variables, ``[(variable, expression)]``: their start values follow the guess.
         self.carried: list[tuple] = []
+        #: The control at each node, SX (nu, N+1), for shaped controls (None: the
+        #: interval's control, the last interval's at the last node).
+        self.node_controls: ca.SX | None = None
         #: The horizon's start time (physical time of node 0): None (0) for a single OCP,
         #: a symbol for a phase of a `Trajectory` (`ocpkit.ocp.phases.trajectory`).
         self.t0: ca.SX | None = None
@@ -267,7 +270,7 @@ class _IndexMaps:
         return cls(
             nw=offset, ng=r,
             x_idx=np.array(x_idx, int).reshape(-1, nx), x_tau=np.array(x_tau, float),
-            u_idx=np.array(u_idx, int).reshape(-1, nu), u_tau=np.array(u_tau, float),
+            u_idx=np.array(u_idx, int).reshape(len(u_idx), nu), u_tau=np.array(u_tau, float),
             tf_idx=np.array(tf_idx, int), var_labels=labels,
             v_idx=np.array(v_idx, int).reshape(len(v_idx), -1) if v_idx else np.zeros((0, 0), int),
             z_blocks=z_blocks,

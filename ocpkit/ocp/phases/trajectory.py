@@ -43,6 +43,7 @@ from ...errors import OCPDefinitionError
 from ..problem import OCP
 from ..session.core import call_solver, default_start_key
 from ..session.diagnostics import VIOLATION_TOL, make_solution
+from ..statement.horizon import horizon_key
 from ..solution.sampling import attach_sampling
 from ..solution.solution import Solution, Violation
 from ..solvers.base import Solver
@@ -145,6 +146,11 @@ class Trajectory:
             o.set_parameter(name, value)
 
     # -- building -------------------------------------------------------------------------
+    def phase_transcriptions(self, transcription: Any) -> list[Transcription]:
+        """One transcription per phase from `transcription` (one for all, or a list of one
+        per phase), checked."""
+        return self._transcriptions(transcription)
+
     def _transcriptions(self, transcription) -> list[Transcription]:
         n = len(self.phases)
         if isinstance(transcription, Transcription):
@@ -169,7 +175,7 @@ class Trajectory:
         """Build (or fetch the cached) NLP of all phases."""
         trs = self._transcriptions(transcription)
         key = (tuple((id(o), o.statement.version, o.statement.bounded_states,
-                      o.horizon if not o.horizon.free else "free") for o in self.phases),
+                      horizon_key(o.horizon)) for o in self.phases),
                tuple(tr.key() for tr in trs), solver, repr(solver_options),
                len(self._links), self.continuity)
         built = self._cache.get(key)

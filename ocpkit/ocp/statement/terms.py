@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ...errors import OCPDefinitionError
+from .horizon import ParametricTime
 from .relations import Rows
 
 __all__ = ["Terms", "DesignVariable", "scalar_expression"]
@@ -263,6 +264,9 @@ def build_spec(ocp, measured_initial: bool = False):
     v, t, x0, E = terms.v, terms.t, terms.x0, terms.E
     x, u, xf, tf = ocp._x_sym, ocp._u_sym, ocp._xf_sym, ocp._tf_sym
     pg, plb, pub, peq = stack_rows(ocp._path)
+    sizes = np.cumsum([0] + [r.size for r in ocp._path])
+    substeps = tuple(int(i) for r, at, a in zip(ocp._path, ocp._path_at, sizes)
+                     if at == "substeps" for i in range(a, a + r.size))
     fg, flb, fub, feq = stack_rows(ocp._final_cons + terms.boundary)
     integrand = ca.vertcat(*[e for _, e in terms.integrals]) if terms.integrals else None
     node_in, end_in = [x, u, t, p, v], [xf, tf, x0, E, p, v]
@@ -296,6 +300,12 @@ def build_spec(ocp, measured_initial: bool = False):
     uses_x0 = any(e is not None and e.numel() and ca.depends_on(e, x0)
                   for e in (ocp._terminal, fg))
 
+    tf_param = None
+    if isinstance(ocp.horizon, ParametricTime):  # its entry of p
+        names = list(ocp._params)
+        before = names[:names.index(ocp.horizon.name)]
+        tf_param = sum(int(ocp._params[k].numel()) for k in before)
+
     def fun(name, ins, expr):
         return ca.Function(name, ins, [expr]) if expr is not None else None
 
@@ -308,7 +318,8 @@ def build_spec(ocp, measured_initial: bool = False):
                      else tuple(sorted(ocp._initial))),
         final_idx=tuple(sorted(ocp._final)), path_at_initial=not measured_initial,
         bounded_idx=ocp._bounded_states(), free_time=ocp.horizon.free,
-        tf_fixed=None if ocp.horizon.free else float(ocp.horizon.tf),
+        tf_fixed=None if ocp.horizon.free or tf_param is not None else float(ocp.horizon.tf),
+        tf_param=tf_param, path_substeps=substeps,
         v=v, dynamics=dynamics, integrand=fun("Q", node_in, integrand),
         uses_time=uses_time, uses_x0=uses_x0, variable_layout=terms.variable_layout(),
         n_boundary=sum(r.size for r in terms.boundary), dynamics_z=dynamics_z, alg=alg,

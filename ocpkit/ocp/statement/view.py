@@ -23,6 +23,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from .horizon import horizon_key
 from .spec import ProblemSpec
 from .terms import build_spec
 
@@ -58,8 +59,13 @@ class StatementView:
 
     @property
     def horizon(self) -> Any:
-        """The horizon (`FixedTime` or `FreeTime`)."""
+        """The horizon (`FixedTime`, `FreeTime` or `ParametricTime`)."""
         return self._ocp.horizon
+
+    @property
+    def tf_guess(self) -> float:
+        """The horizon's guess [s]: a `ParametricTime`'s current value, else its guess."""
+        return self._ocp._tf_guess()
 
     @property
     def version(self) -> int:
@@ -164,9 +170,8 @@ class StatementView:
         """The cache key of the NLP of this statement for a transcription's `key`, a solver
         and its resolved options: structure only (no numbers but a fixed horizon).
         """
-        horizon = self.horizon
         return (self.version, transcription_key, solver, repr(sorted(options.items())),
-                horizon if not horizon.free else "free", self.bounded_states, jit)
+                horizon_key(self.horizon), self.bounded_states, jit)
 
     def bounds(self, nlp: Any) -> tuple[np.ndarray, ...]:
         """``(lbx, ubx, lbg, ubg)`` of `nlp` (built from this statement) for its numbers."""

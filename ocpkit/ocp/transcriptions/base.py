@@ -110,6 +110,9 @@ class Transcription:
     path_at_nodes = True
     #: The polynomial degree of a method that has one (`with_degree` changes it), else None.
     degree: int | None = None
+    #: The controls' shape inside an interval: "constant", or "linear" / "cubic" for a
+    #: method that takes `controls=` (`control_shapes`), "collocated" for collocation's own.
+    controls: str = "constant"
 
     @property
     def needs_mx(self) -> bool:
@@ -204,6 +207,8 @@ class Transcription:
             else:
                 T = nlp.variable(1, "tf", 0, label="final time")
                 Ts = [T] * (N + 1)
+        elif spec.tf_param is not None:  # a parametric horizon: an entry of p, no variable
+            Ts = [nlp.p[spec.tf_param]] * (N + 1)
         else:
             Ts = [None] * (N + 1)
         gl = Globals(self.tau, spec, nlp, Ts, stagewise)
@@ -217,7 +222,7 @@ class Transcription:
                 nlp.constrain(gaps[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
                               labels=[f"final time continuity at interval {k}"])
         x0, E, v_end = gl.close(nlp, X, Q)
-        tf = Ts[-1] if spec.free_time else nlp.sym(spec.tf_fixed)
+        tf = Ts[-1] if Ts[-1] is not None else nlp.sym(spec.tf_fixed)
         names = spec.model.state_names
         if spec.initial_idx:
             idx = list(spec.initial_idx)
@@ -232,7 +237,9 @@ class Transcription:
                               source=("state_bounds", idx))
         if spec.path is not None and self.path_at_nodes:
             m = spec.path_lb.size
-            U_nodes = ca.horzcat(U, U[:, N - 1])  # the last node takes the last control
+            U_nodes = nlp.node_controls  # a shaped control's node values, else:
+            if U_nodes is None:  # the last node takes the last control
+                U_nodes = ca.horzcat(U, U[:, N - 1])
             nodes = range(N + 1)
             if isinstance(X, ca.SX):  # every node in one symbolic call
                 values = ca.horzsplit(spec.path.map(N + 1)(X, U_nodes, gl.T(nodes), nlp.p,

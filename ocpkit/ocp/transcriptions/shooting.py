@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+from functools import partial
+
 import casadi as ca
+import numpy as np
 from numpy.typing import ArrayLike
 
 from ..._validation import check_int
 from ...errors import OCPDefinitionError
 from ..nlp.builder import NLP, PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
 from ..solvers.base import Solver
+from .control_shapes import check_shape, shaped_interval_function, transcribe_shaped
+from .substeps import check_substeps, constrain_substeps
 from ..statement.spec import ProblemSpec
 from .base import Transcription
 from .globals import Globals
@@ -26,21 +31,27 @@ class _Shooting(Transcription):
     default_integrator = "rk4"
 
     def __init__(self, N: int, integrator: str | None = None, substeps: int = 1,
-                 mesh: ArrayLike | None = None) -> None:
+                 mesh: ArrayLike | None = None, controls: str = "constant") -> None:
         super().__init__(N, mesh)
         self.integrator = check_integrator(self.default_integrator if integrator is None
                                            else integrator)
         self.substeps = check_int(substeps, "substeps", 1)
+        self.controls = check_shape(controls, self.N)
 
     @property
     def needs_mx(self) -> bool:
         return self.integrator == "cvodes"
 
     def method_key(self) -> tuple:
-        return super().method_key() + (self.integrator, self.substeps)
+        shape = () if self.controls == "constant" else (self.controls,)
+        return super().method_key() + (self.integrator, self.substeps) + shape
 
     def interpolant(self, nlp: NLP) -> Interpolant:
-        """The states between the nodes follow this method's integrator (`interval_step`)."""
+        """The states between the nodes follow this method's integrator (`interval_step`),
+        with a shaped control through its coefficients at ``nlp.control_roots``."""
+        if self.controls != "constant":
+            return Interpolant(step=partial(self._shaped_step,
+                                            np.asarray(nlp.control_roots, dtype=float)))
         return Interpolant(step=self.interval_step)
 
     def interval_step(self, spec: ProblemSpec) -> ca.Function | None:
@@ -52,7 +63,15 @@ class _Shooting(Transcription):
             return None
         return interval_function(spec, self.integrator, self.substeps)
 
+    def _shaped_step(self, roots: np.ndarray, spec: ProblemSpec) -> ca.Function | None:
+        """`interval_step` with a shaped control: ``Phi(x, Uk, h, t0, p, v, frac)``
+        (`control_shapes.shaped_interval_function`); None for a DAE."""
+        if spec.nz:
+            return None
+        return shaped_interval_function(spec, self.integrator, self.substeps, roots)
+
     def check_spec(self, spec: ProblemSpec) -> None:
+        check_substeps(self, spec)
         if spec.nz and self.integrator not in ("euler", "rk4", "cvodes"):
             raise OCPDefinitionError(
                 f"{type(self).__name__}(integrator={self.integrator!r}) cannot hold a DAE "
@@ -68,8 +87,9 @@ class _Shooting(Transcription):
         return {}
 
     def __repr__(self) -> str:
+        shape = "" if self.controls == "constant" else f", controls={self.controls!r}"
         return (f"{type(self).__name__}(N={self.N}, integrator={self.integrator!r}, "
-                f"substeps={self.substeps})")
+                f"substeps={self.substeps}{shape})")
 
 
 class MultipleShooting(_Shooting):
@@ -89,11 +109,17 @@ class MultipleShooting(_Shooting):
         Fixed integrator steps per interval (default 1).
     mesh : array_like, shape (N,), optional
         Interval fractions of the horizon, positive, summing to 1 (default uniform).
+    controls : {"constant", "linear", "cubic"}, optional
+        The control's shape (`ocpkit.ocp.transcriptions.control_shapes`): piecewise
+        constant (default), continuous piecewise linear (the node values are variables)
+        or a C² cubic B-spline over the mesh (N >= 3); bounds hold everywhere.
     """
 
     name = "ms"
 
     def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list, gl: Globals) -> tuple:
+        if self.controls != "constant":
+            return transcribe_shaped(self, spec, nlp, Ts, gl, states=True)
         model, N, tau = spec.model, self.N, self.tau
         hs = self.step_lengths(spec, Ts)
         xs = [nlp.variable(model.nx, "x", k, tau=tau[k], label="state", node=k) for k in range(N + 1)]
@@ -121,6 +147,7 @@ class MultipleShooting(_Shooting):
         for k in range(N):
             nlp.constrain(defects[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
                           labels=[f"continuity of {n} at interval {k}" for n in names])
+        constrain_substeps(self, spec, nlp, ca.horzcat(*xs), hs, gl, lambda k: us[k])
         return ca.horzcat(*xs), ca.horzcat(*us), J, (Q if spec.nE else None)
 
     def _transcribe_dae(self, spec: ProblemSpec, nlp: NLPBuilder, gl: Globals, xs, us, hs):
@@ -144,6 +171,7 @@ class MultipleShooting(_Shooting):
                                   for s in range(stages) for n in alg_names])
             J = J + q[0]
             Q.append(q[1:])
+        constrain_substeps(self, spec, nlp, ca.horzcat(*xs), hs, gl, lambda k: us[k])
         return ca.horzcat(*xs), ca.horzcat(*us), J, (Q if spec.nE else None)
 
 
@@ -164,6 +192,8 @@ class SingleShooting(_Shooting):
         Fixed integrator steps per interval (default 1).
     mesh : array_like, shape (N,), optional
         Interval fractions of the horizon.
+    controls : {"constant", "linear", "cubic"}, optional
+        The control's shape, as for `MultipleShooting`.
 
     Notes
     -----
@@ -175,6 +205,7 @@ class SingleShooting(_Shooting):
     stagewise_capable = False
 
     def check_spec(self, spec: ProblemSpec) -> None:
+        check_substeps(self, spec)
         if spec.nz:
             raise OCPDefinitionError(
                 f"SingleShooting cannot hold a DAE (the model has algebraic states "
@@ -183,6 +214,8 @@ class SingleShooting(_Shooting):
                 f"DirectCollocation")
 
     def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list, gl: Globals) -> tuple:
+        if self.controls != "constant":
+            return transcribe_shaped(self, spec, nlp, Ts, gl, states=False)
         model, N, tau = spec.model, self.N, self.tau
         hs = self.step_lengths(spec, Ts)
         phi = interval_function(spec, self.integrator, self.substeps)
