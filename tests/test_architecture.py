@@ -26,7 +26,7 @@ ROOT = Path(ocpkit.__file__).parent
 #: itself), except inside `ocpkit.ocp`, where every module must be placed: the prefix
 #: ``ocpkit.ocp`` stands for the package's ``__init__`` only (`PACKAGE_ONLY`).
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("ocpkit.errors", "ocpkit._validation", "ocpkit._repr", "ocpkit._casadi"),
+    ("ocpkit.errors", "ocpkit._validation", "ocpkit._repr", "ocpkit._casadi", "ocpkit._parallel"),
     ("ocpkit.dynamics",),
     ("ocpkit.ocp.statement",),
     ("ocpkit.ocp.solvers",),
@@ -34,6 +34,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("ocpkit.ocp.transcriptions",),
     ("ocpkit.ocp.solution",),
     ("ocpkit.ocp.session",),
+    ("ocpkit.ocp.refine_shooting",),
     ("ocpkit.ocp.refine", "ocpkit.ocp.export"),
     ("ocpkit.ocp.problem",),
     ("ocpkit.ocp.phases",),

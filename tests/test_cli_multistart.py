@@ -8,7 +8,8 @@ from ocpkit.cli import main
 
 
 def test_starts_json_lists_both_passages_of_p1(capsys):
-    assert main(["solve", "unicycle", "--starts", "4", "--workers", "2", "--json"]) == 0
+    assert main(["solve", "unicycle", "--starts", "4", "--workers", "2", "--json",
+                 "--integrator", "euler"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["starts"] == 4 and out["failures"] == []
     assert [round(o["tf"], 4) for o in out["optima"]] == [14.5959, 14.652]
@@ -17,7 +18,7 @@ def test_starts_json_lists_both_passages_of_p1(capsys):
 
 
 def test_starts_table(capsys):
-    assert main(["solve", "unicycle", "--starts", "3", "--workers", "1"]) == 0
+    assert main(["solve", "unicycle", "--starts", "3", "--workers", "1", "--integrator", "euler"]) == 0
     captured = capsys.readouterr()
     assert "unicycle: multi-start: 3 starts, 2 distinct optima, 0 failed" in captured.out
     assert "18.967733" in captured.out and "3/3 starts done" in captured.err

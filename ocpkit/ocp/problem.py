@@ -10,6 +10,7 @@ change of structure (a new constraint, another set of fixed states) builds a new
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -109,6 +110,13 @@ class OCP(StatementOwner):
     def n_builds(self) -> int:
         """How many NLPs this OCP has built."""
         return self._builds.n_builds
+
+    def unbuilt_copy(self) -> OCP:
+        """A shallow copy of this OCP without the NLPs it built (for another process, which
+        builds its own: the statement is shared, the build cache is new)."""
+        clone = copy.copy(self)
+        clone._builds = BuildCache()
+        return clone
 
     # -- boundary conditions and bounds ---------------------------------------------------
     def _values(self, values: ArrayLike | None, named: Mapping[str, float], what: str) -> dict[int, float]:

@@ -8,7 +8,6 @@ machine or on a Dask cluster (`run`), and groups the converged solutions into op
 
 from __future__ import annotations
 
-import copy
 import os
 import socket
 import sys
@@ -263,13 +262,7 @@ def multistart(
 
 def _portable(problem: Any) -> Any:
     """A shallow copy of `problem` without its built NLPs (the workers build their own)."""
-    clone = copy.copy(problem)
-    if isinstance(problem, Trajectory):
-        clone.phases = [_portable(o) for o in problem.phases]
-    else:
-        clone._quick = {}
-    clone._cache, clone.n_builds = {}, 0
-    return clone
+    return problem.unbuilt_copy()
 
 
 def _assemble(starts: list[Start], outcomes: dict[int, Outcome], seed: Any, wall: float, where: str,

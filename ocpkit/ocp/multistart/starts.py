@@ -15,7 +15,6 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from ..session.core import repaired_guess
 from ..session.guess import resolve_guess
 
 __all__ = ["DEFAULT_SPREAD", "Start", "make_starts"]
@@ -210,7 +209,7 @@ def make_starts(ocp: Any, nlp: Any, n: int, seed: int | np.random.Generator, spr
     resolved = resolve_guess(guess, default, tau, nx, nu)  # checks the guess's shapes
     line = _Base("guess", resolved.X(tau), resolved.U(tau[:-1]), float(resolved.tf))
     if guess is None:
-        fixed = repaired_guess(ocp, resolved, nlp.spec, tau)
+        fixed = ocp.statement.repair_guess(resolved, nlp.spec, tau)
         base = _Base("guess", fixed.X(tau), fixed.U(tau[:-1]), float(fixed.tf))
     else:
         base = line

@@ -29,6 +29,8 @@ Examples
 
 from __future__ import annotations
 
+import copy
+
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -106,6 +108,13 @@ class Trajectory:
         self._links: list[_Link] = []
         self._cache: dict[tuple, BuiltTrajectory] = {}
         self.n_builds = 0
+
+    def unbuilt_copy(self) -> Trajectory:
+        """A shallow copy without the NLPs built, its phases' included (`OCP.unbuilt_copy`)."""
+        clone = copy.copy(self)
+        clone.phases = [o.unbuilt_copy() for o in self.phases]
+        clone._cache, clone.n_builds = {}, 0
+        return clone
 
     def _prefixes(self) -> list[str]:
         if self.names is None:
