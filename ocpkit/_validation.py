@@ -101,13 +101,27 @@ def check_positive(value: float, name: str, *, strict: bool = True) -> float:
     return v
 
 
-def check_int(value: int, name: str, minimum: int = 1) -> int:
-    """Return `value` if it is an integer >= `minimum`."""
+def check_int(value: int, name: str, minimum: int = 1, maximum: int | None = None) -> int:
+    """Return `value` if it is an integer >= `minimum` (and <= `maximum`, when given: a size
+    past it would take more memory or time than a solve can have, so it is refused here
+    instead of ending minutes later in an allocation error)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise TypeError(f"`{name}` must be an integer, got {value!r}")
     if value < minimum:
         raise ValueError(f"`{name}` must be >= {minimum}, got {value}")
+    if maximum is not None and value > maximum:
+        raise ValueError(
+            f"`{name}` must be <= {maximum:,} (a larger size would need more memory and time "
+            f"than a solve can take), got {value:,}"
+        )
     return int(value)
+
+
+#: The largest number of intervals, of integrator steps (intervals x substeps) and of sampled
+#: points a transcription or a fine grid may have: at a few hundred bytes of expression graph
+#: and of solver memory per step, 10 million steps already take gigabytes.
+MAX_INTERVALS = 1_000_000
+MAX_STEPS = 10_000_000
 
 
 def check_options(given: dict, valid: Iterable[str], what: str) -> None:

@@ -608,6 +608,39 @@ case(WindField.gaussian_process, ([0, 1], [0, 1]), ValueError, r"`variance`",
      dict(variance=NAN))
 
 
+# -- option values, sizes and model parameters that used to hang or pass silently (issue 22)
+case(solve, (ms(N=3), "ipopt", {"max_iter": 2 ** 40}), OptionError, r"`max_iter`.*2\*\*31")
+case(solve, (ms(N=3), "sqpmethod", {"max_iter": 2 ** 40}), OptionError, r"`max_iter`.*32 bits")
+case(solve, (ms(N=3), "fatrop", {"fatrop.max_iter": 2 ** 33}), OptionError,
+     r"`max_iter`.*32 bits")
+case(solve, (ms(N=3), "ipopt", {"ipopt.mu_init": NAN}), OptionError, r"`mu_init`.*finite")
+case(solve, (ms(N=3), "ipopt", {"ipopt.bound_push": INF}), OptionError, r"`bound_push`.*finite")
+case(solve, (ms(N=3), "fatrop", {"fatrop.mu_init": NAN}), OptionError,
+     r"fatrop option `mu_init`.*finite")
+case(solve, (ms(N=3), "sqpmethod", {"qpsol_options": {"nWSR": 2 ** 35}}), OptionError,
+     r"`qpsol_options.nWSR`")
+case(solve, (ms(N=3), "ipopt", {"linear_solver": "ma27"}), OptionError,
+     r"`linear_solver` 'ma27' is not available")
+case(MultipleShooting, (10 ** 9,), ValueError, r"`N` must be <= 1,000,000")
+case(DirectCollocation, (10 ** 9,), ValueError, r"`N` must be <= 1,000,000")
+case(MultipleShooting, (3,), ValueError, r"`substeps` must be <= 10,000,000",
+     dict(substeps=10 ** 10))
+case(MultipleShooting, (10 ** 5,), ValueError, r"`N` x `substeps`", dict(substeps=10 ** 3))
+case(ro, (), ValueError, r"`steps` must be <=",
+     dict(model=di(), x0=np.zeros(4), dt=0.1, controls=lambda t, x: np.zeros(2), steps=10 ** 9))
+case(sim, (), ValueError, r"`steps` must be <=",
+     dict(steps=10 ** 9, controller=lambda t, x: np.zeros(2)))
+case(Model, ({"pos", "vel"}, ["f"], _ode2), OCPDefinitionError, r"`states` must be an ordered")
+case(Model, (["pos", "vel"], {"f"}, _ode2), OCPDefinitionError, r"`controls` must be an ordered")
+case(PlanarQuadrotor, (), OCPDefinitionError, r"`m` must be finite and > 0", dict(m=0))
+case(PlanarQuadrotor, (), OCPDefinitionError, r"`Iyy` must be finite and > 0", dict(Iyy=-1.0))
+case(PlanarQuadrotor, (), OCPDefinitionError, r"`l` must be finite", dict(l=NAN))
+case(PlanarQuadrotor, (), OCPDefinitionError, r"`Cd_v` must be finite and >= 0",
+     dict(Cd_v=-0.1))
+case(call, (PlanarQuadrotor, "with_params"), OCPDefinitionError, r"`m` must be finite",
+     dict(m=0.0))
+
+
 @pytest.mark.parametrize("fun, args, kwargs, exception, match", CASES)
 def test_bad_input(fun, args, kwargs, exception, match):
     with pytest.raises(exception, match=match):

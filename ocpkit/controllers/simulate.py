@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import check_int, check_name
+from .._validation import MAX_STEPS, check_int, check_name
 from ..dynamics.model import Model
 from ..dynamics.rollout import rollout
 from ..errors import DimensionError
@@ -147,7 +147,7 @@ def simulate(
     True
     """
     check_model(model)
-    steps = check_int(steps, "steps", 1)
+    steps = check_int(steps, "steps", 1, MAX_STEPS)
     try:
         x0 = np.asarray(x0, dtype=float)
     except (TypeError, ValueError):

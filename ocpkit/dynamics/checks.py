@@ -21,7 +21,17 @@ __all__ = ["check_ode_output"]
 def _check_names(names: Sequence[str], what: str) -> tuple[str, ...]:
     if isinstance(names, str):
         raise OCPDefinitionError(f"`{what}` must be a list of names, got the string {names!r}")
-    names = tuple(names)
+    if isinstance(names, (set, frozenset)):
+        # a set has no order (it changes with the hash seed), and the order is the layout
+        raise OCPDefinitionError(
+            f"`{what}` must be an ordered sequence of names (a list or tuple), got a "
+            f"{type(names).__name__}: its order would change from run to run"
+        )
+    try:
+        names = tuple(names)
+    except TypeError:
+        raise OCPDefinitionError(
+            f"`{what}` must be a list of names, got {type(names).__name__}") from None
     for n in names:
         if not isinstance(n, str) or not n.isidentifier():
             raise OCPDefinitionError(f"`{what}` entries must be identifiers, got {n!r}")

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import casadi as ca
+import numpy as np
 
+from ..errors import OCPDefinitionError
 from .model import Model
 
 __all__ = ["Unicycle", "DoubleIntegrator", "PlanarQuadrotor"]
@@ -47,6 +49,23 @@ class DoubleIntegrator(Model):
         )
 
 
+def _check_quadrotor_params(values: dict) -> None:
+    """Mass, arm and inertia divide the dynamics: finite and > 0; gravity and drag finite and
+    >= 0 (``m = 0`` gave NaN or inf dynamics that a solve then ran on)."""
+    for name, value in values.items():
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise TypeError(f"PlanarQuadrotor parameter `{name}` must be a number, "
+                            f"got {value!r}") from None
+        strict = name in ("m", "l", "Iyy")
+        if not np.isfinite(v) or (v <= 0 if strict else v < 0):
+            rel = "> 0" if strict else ">= 0"
+            raise OCPDefinitionError(
+                f"PlanarQuadrotor parameter `{name}` must be finite and {rel}, got {value!r}"
+            )
+
+
 class PlanarQuadrotor(Model):
     """Planar quadrotor of reference problem P3.
 
@@ -71,6 +90,7 @@ class PlanarQuadrotor(Model):
                 f"valid: {', '.join(values)}"
             )
         values.update(params)
+        _check_quadrotor_params(values)
         t_max = 0.75 * values["m"] * values["g"]
         super().__init__(
             states=["x", "vx", "y", "vy", "phi", "om"],
@@ -98,6 +118,7 @@ class PlanarQuadrotor(Model):
         """A copy with other parameter values; the thrust bounds follow ``0.75 m g``."""
         new = super().with_params(**params)
         p = new.params
+        _check_quadrotor_params(p)
         t_max = 0.75 * p["m"] * p["g"]
         new.control_bounds = {"T1": (0.0, t_max), "T2": (0.0, t_max)}
         return new

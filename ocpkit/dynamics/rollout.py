@@ -24,7 +24,8 @@ from typing import Any, Union
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import as_vector, check_bool, check_int, check_name, check_positive, check_seed
+from .._validation import (MAX_STEPS, as_vector, check_bool, check_int, check_name,
+                           check_positive, check_seed)
 from ..errors import DimensionError
 from .disturbance import step_disturbance
 from .model import Model
@@ -307,10 +308,13 @@ def rollout(
     """
     if not isinstance(model, Model):
         raise TypeError(f"`model` must be an ocpkit Model, got {type(model).__name__}")
-    R = check_int(n_rollouts, "n_rollouts", 1)
+    R = check_int(n_rollouts, "n_rollouts", 1, MAX_STEPS)
     dt = check_positive(dt, "dt")
     if steps is not None:
-        steps = check_int(steps, "steps", 1)
+        steps = check_int(steps, "steps", 1, MAX_STEPS)
+        if R * steps > MAX_STEPS:
+            raise ValueError(f"`n_rollouts` x `steps` must be <= {MAX_STEPS:,} states, got "
+                             f"{R:,} x {steps:,} = {R * steps:,}")
     X0 = _initial(model, x0, R)
     if callable(controls):
         if steps is None:

@@ -216,28 +216,38 @@ def test_fatrop_soft_restoration_is_what_hangs():
 
 
 INF_DERIVATIVE = textwrap.dedent("""
+    import json, sys, time
     import casadi as ca
     from ocpkit.dynamics import Model
-    from ocpkit.ocp import OCP, MultipleShooting
+    from ocpkit.ocp import OCP, MultipleShooting, DirectCollocation
     m = Model(["pos", "vel"], ["force"],
               ode=lambda x, u, p: ca.vertcat(x["vel"], u["force"] + 0.1 * (1.3 - x["pos"]) ** 0.5))
     o = OCP(m, 2.0); o.initial_state([0, 0]); o.final_state([0.5, 0])
     o.minimize(running=lambda x, u: 0.01 * u["force"] ** 2 - 100 * x["pos"])
     # about iteration 92 an RK4 stage lands on pos = 1.3: finite values, infinite Jacobian
-    s = o.solve(MultipleShooting(N=10, integrator="rk4"), solver="fatrop")
-    print(s.success)
+    tr = (MultipleShooting(N=10, integrator="rk4") if sys.argv[1] == "ms"
+          else DirectCollocation(N=10))
+    o.build(tr, solver="fatrop")
+    t0 = time.perf_counter()
+    s = o.solve(tr, solver="fatrop")
+    print(json.dumps({"seconds": time.perf_counter() - t0, "success": s.success,
+                      "status": s.status, "message": s.message}))
 """)
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, raises=subprocess.TimeoutExpired, reason=(
-    "fatrop hangs where the values are finite but a derivative is not: its inertia "
-    "correction (IpSearchDirImpl::compute_search_dir) has no bound and CasADi's fatrop "
-    "interface stops on no failed Jacobian or Hessian evaluation (ocpkit/ocp/sanitize.py)"))
-def test_fatrop_inf_derivative_hang():
-    proc = subprocess.run([sys.executable, "-c", INF_DERIVATIVE], capture_output=True,
-                          text=True, timeout=10)
-    assert proc.stdout.strip().splitlines()[-1] == "False"
+@pytest.mark.parametrize("transcription", [
+    "ms", pytest.param("collocation", marks=pytest.mark.slow)])
+def test_fatrop_inf_derivative_ends_in_a_named_failure(transcription):
+    # fatrop spins forever where the values are finite but a derivative is not: its inertia
+    # correction has no bound and ignores max_iter and signals. The watchdog
+    # (ocpkit/ocp/solvers/watchdog.py) kills the forked solve and names it.
+    proc = subprocess.run([sys.executable, "-c", INF_DERIVATIVE, transcription],
+                          capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["seconds"] < 10.0
+    assert out["success"] is False and out["status"] == "Watchdog_Timeout"
+    assert "fatrop did not return within 8 s" in out["message"]
 
 
 @pytest.mark.parametrize("transcription, solver", [

@@ -18,6 +18,7 @@ from ..._casadi.fastcall import BufferedCall
 from ..solvers.quiet import build_nlpsol, no_banner
 from ..solvers.repeatable import fresh_instance, needs_fresh_instance
 from ..solvers.scaling import wrap_call
+from ..solvers.watchdog import guarded_call, needs_watchdog
 
 __all__ = ["NLP", "WARM_OPTIONS"]
 
@@ -167,8 +168,15 @@ class NLP:
         if caller is None or caller.fn is not solver:
             caller = self._calls[warm] = wrap_call(BufferedCall(solver), self.scaling)
             with no_banner(self.preset is not None and self.preset.plugin == "sqpmethod"):
-                return caller(inputs)  # the first call makes the call memory (and qpOASES)
-        return caller(inputs)
+                return self._run(caller, inputs)  # the first call makes the call memory
+        return self._run(caller, inputs)
+
+    def _run(self, caller: Any, inputs: dict[str, np.ndarray]) -> tuple[dict, dict]:
+        """``caller(inputs)``, under a watchdog for a solver that can spin forever."""
+        plugin = None if self.preset is None else self.preset.plugin
+        if not needs_watchdog(plugin):
+            return caller(inputs)
+        return guarded_call(lambda: caller(inputs), name=self.preset.name)
 
     def trajectory(self, w: np.ndarray, pv: np.ndarray) -> list[np.ndarray]:
         """`traj` evaluated at the variables `w` (nw,) and parameters `pv` (np,): ``X (nx, N+1),

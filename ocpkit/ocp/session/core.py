@@ -196,6 +196,7 @@ def call_solver(nlp: NLP, w0: np.ndarray, pv: np.ndarray, bounds: tuple,
     from ...errors import OptionError
     from .guard import check_start
     from ..solvers.registry import is_option_error
+    from ..solvers.watchdog import WATCHDOG_STATUS, SolverHang
 
     lbx, ubx, lbg, ubg = bounds
     error = None
@@ -207,6 +208,8 @@ def call_solver(nlp: NLP, w0: np.ndarray, pv: np.ndarray, bounds: tuple,
         else:
             res, stats = nlp.call(dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv,
                                        **duals), warm=bool(duals))
+    except SolverHang as exc:  # killed by the watchdog: a named failure, not a hang
+        res, stats, error = None, {"return_status": WATCHDOG_STATUS}, str(exc)
     except RuntimeError as exc:
         msg = str(exc)
         if is_option_error(msg):

@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from ..._validation import check_int
+from ..._validation import MAX_STEPS, check_int
 from ...errors import OCPDefinitionError
 from ..transcriptions.intervals import CVODES_OPTIONS
 
@@ -152,7 +152,13 @@ def resimulate(sol: Any, method: str = "cvodes", refine: int = 10) -> Resimulati
     if method not in RESIM_METHODS:
         raise OCPDefinitionError(
             f"`method` must be one of {', '.join(map(repr, RESIM_METHODS))}, got {method!r}")
-    refine = check_int(refine, "refine", 1)
+    refine = check_int(refine, "refine", 1, MAX_STEPS)
+    intervals = max(len(sol.t) - 1, 1)
+    if intervals * refine > MAX_STEPS:
+        raise ValueError(
+            f"`refine` x intervals must be <= {MAX_STEPS:,} fine-grid points, got {refine:,} x "
+            f"{intervals:,} = {refine * intervals:,}"
+        )
     model = sol.model
     if model is None:
         spec = sol._model_spec

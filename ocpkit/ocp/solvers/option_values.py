@@ -12,6 +12,11 @@ wrong one raises `OptionError` naming the option and what it takes, instead of a
   options and its output captured: IPOPT's documented range or list of settings is the
   message.
 - fatrop's options (not listed by CasADi): the same rules for limits and tolerances.
+- Every number, at any depth: finite (a NaN option makes fatrop spin and IPOPT run on
+  garbage), and an integer within the 32-bit range the solvers store it in (``2**40``
+  iterations used to wrap around modulo ``2**32``).
+- IPOPT's ``linear_solver``: one this IPOPT can load (a one-variable solve with it), so an
+  HSL solver that is not installed is refused before the build.
 """
 
 from __future__ import annotations
@@ -62,6 +67,48 @@ def _range_rule(name: str, value: Any, where: str) -> None:
         if (isinstance(value, (bool, np.bool_)) or not isinstance(value, _REAL)
                 or not math.isfinite(float(value)) or value <= 0):
             raise OptionError(f"{where} option `{name}` must be a finite number > 0, got {value!r}")
+
+
+_INT_MIN, _INT_MAX = -(2 ** 31), 2 ** 31 - 1
+
+
+def _check_number(name: str, value: Any, where: str) -> None:
+    """Any number, nested or not: finite, and an integer within the solvers' 32-bit range."""
+    if isinstance(value, Mapping):
+        for key, inner in value.items():
+            _check_number(f"{name}.{key}", inner, where)
+    elif isinstance(value, (bool, np.bool_)):
+        return
+    elif isinstance(value, _INTEGER):
+        if not _INT_MIN <= int(value) <= _INT_MAX:
+            raise OptionError(
+                f"{where} option `{name}` must be an integer within [-2**31, 2**31 - 1] "
+                f"(the solvers store it in 32 bits), got {value!r}"
+            )
+    elif isinstance(value, _REAL) and not math.isfinite(float(value)):
+        raise OptionError(
+            f"{where} option `{name}` must be a finite number, got {value!r} "
+            "(for 'no limit' give a large finite value, such as 1e19)"
+        )
+
+
+def _check_linear_solver(inner: Mapping[str, Any], where: str) -> None:
+    """IPOPT's `linear_solver`: one this IPOPT can load, tried on a one-variable solve."""
+    name = inner.get("linear_solver")
+    if not isinstance(name, str) or name == "mumps":
+        return
+    x = ca.SX.sym("x")
+    solver = ca.nlpsol("ocpkit_linear_solver_check", "ipopt", {"x": x, "f": (x - 1) ** 2},
+                       {"ipopt": {"print_level": 0, "sb": "yes", "linear_solver": name},
+                        "print_time": False, "error_on_fail": False})
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer):
+        solver(x0=0)
+    if solver.stats().get("return_status") == "Invalid_Option":
+        raise OptionError(
+            f"{where} option `linear_solver` {name!r} is not available in this IPOPT build "
+            "(its library cannot be loaded); use 'mumps' (always there) or install it"
+        )
 
 
 def _check_casadi(plugin: str, name: str, value: Any, where: str) -> None:
@@ -158,8 +205,11 @@ def check_option_values(plugin: str, opts: Mapping[str, Any], user: Mapping[str,
         The solver's name, for messages.
     """
     for name, value in user.items():
-        if name == plugin:
+        if name == plugin and isinstance(value, Mapping):  # named as the user wrote them
+            for inner_name, inner_value in value.items():
+                _check_number(inner_name, inner_value, solver)
             continue
+        _check_number(name, value, solver)
         _check_casadi(plugin, name, value, solver)
     inner = user.get(plugin)
     if not inner:
@@ -170,3 +220,4 @@ def check_option_values(plugin: str, opts: Mapping[str, Any], user: Mapping[str,
         reason = _ipopt_reason(inner)
         if reason is not None:
             raise OptionError(f"{solver} {reason}")
+        _check_linear_solver(inner, solver)

@@ -15,7 +15,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..._validation import check_int
+from ..._validation import MAX_INTERVALS, check_int
 from ...errors import OCPDefinitionError
 from ..statement.spec import ProblemSpec
 from .globals import Globals
@@ -80,7 +80,7 @@ class Transcription:
         return False
 
     def __init__(self, N: int, mesh: ArrayLike | None = None) -> None:
-        self.N = check_int(N, "N", 1)
+        self.N = check_int(N, "N", 1, MAX_INTERVALS)
         self.mesh = check_mesh(mesh, self.N)
 
     def solver_defaults(self, solver: str) -> dict:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import casadi as ca
 from numpy.typing import ArrayLike
 
-from ..._validation import check_int
+from ..._validation import MAX_STEPS, check_int
 from ...errors import OCPDefinitionError
 from .intervals import check_integrator, dae_interval_function, interval_function
 from .globals import Globals
@@ -26,7 +26,13 @@ class _Shooting(Transcription):
         super().__init__(N, mesh)
         self.integrator = check_integrator(self.default_integrator if integrator is None
                                            else integrator)
-        self.substeps = check_int(substeps, "substeps", 1)
+        self.substeps = check_int(substeps, "substeps", 1, MAX_STEPS)
+        if self.N * self.substeps > MAX_STEPS:
+            raise ValueError(
+                f"`N` x `substeps` must be <= {MAX_STEPS:,} integrator steps (more would need "
+                f"more memory and time than a solve can take), got {self.N:,} x "
+                f"{self.substeps:,} = {self.N * self.substeps:,}"
+            )
 
     @property
     def needs_mx(self) -> bool:
