@@ -639,6 +639,9 @@ case(PlanarQuadrotor, (), OCPDefinitionError, r"`Cd_v` must be finite and >= 0",
      dict(Cd_v=-0.1))
 case(call, (PlanarQuadrotor, "with_params"), OCPDefinitionError, r"`m` must be finite",
      dict(m=0.0))
+case(Model, (["x"], ["u"], lambda x, u, p: [u["u"]]), OCPDefinitionError,
+     r"`alg` must determine every algebraic state.*structural rank 1, expected 2.*z2",
+     dict(algebraics=["z1", "z2"], alg=lambda x, u, p: [x["x"] - 1, x["x"] + x["z1"]]))
 
 
 @pytest.mark.parametrize("fun, args, kwargs, exception, match", CASES)

@@ -49,6 +49,15 @@ def build_dae(model: Any, named: Any) -> None:
     if isinstance(xdot, ca.MX) or isinstance(res, ca.MX):
         raise OCPDefinitionError("a DAE's `ode` and `alg` must have an SX form (got MX); "
                                  "MX models are supported as ODEs")
+    rank = ca.sprank(ca.jacobian(res, z).sparsity())
+    if rank < nz:  # Newton would stop in "Rootfinder::init: singularity" at the first use
+        free = [n for j, n in enumerate(model.algebraic_names)
+                if not ca.depends_on(res, z[j])]
+        which = f" (`alg` does not depend on {', '.join(free)})" if free else ""
+        raise OCPDefinitionError(
+            f"`alg` must determine every algebraic state: its Jacobian with respect to "
+            f"`algebraics` has structural rank {rank}, expected {nz}{which}; an index-1 DAE "
+            "needs as many independent algebraic equations as algebraic states")
     ins, names = [x, z, u, p, d], ["x", "z", "u", "p", "d"]
     model.f_z = ca.Function(f"{name}_ode_z", ins, [xdot], names, ["xdot"])
     model.g = ca.Function(f"{name}_alg", ins, [res], names, ["residual"])

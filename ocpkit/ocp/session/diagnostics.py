@@ -10,6 +10,8 @@ import numpy as np
 
 from ..transcriptions.globals import variable_values
 from ..solvers.sanitize import restore_nonfinite
+from ..solvers.status import named_status
+from ..solution.dae_check import DAE_STATUS, dae_violations
 from ..solution.solution import Solution, SolveStats, Violation
 
 if TYPE_CHECKING:
@@ -141,6 +143,10 @@ def make_solution(ocp: SolvedStatement, nlp: "NLP", res: dict | None, stats: dic
     status = stats.get("return_status", "exception" if error else "unknown")
     if not isinstance(status, str):  # fatrop returns a number; its unified status is a word
         status = str(stats.get("unified_return_status", status))
+    raw_status = status
+    if res is not None and error is None and not success:  # fatrop's catch-all, named
+        status = named_status(status, nlp.preset.plugin, nlp.options or {},
+                              int(stats.get("iter_count", 0)), worst)
     if res is not None and not finite:  # whatever the solver said
         status = NAN_STATUS
     if error is not None:
@@ -154,7 +160,8 @@ def make_solution(ocp: SolvedStatement, nlp: "NLP", res: dict | None, stats: dic
     else:
         shown = "; ".join(str(v) for v in found[:8])
         more = f" and {len(found) - 8} more" if len(found) > 8 else ""
-        message = (f"{nlp.preset.name} did not converge: {status} after "
+        said = f" ({nlp.preset.name}: {raw_status})" if raw_status != status else ""
+        message = (f"{nlp.preset.name} did not converge: {status}{said} after "
                    f"{stats.get('iter_count', 0)} iterations"
                    + (f"; violated: {shown}{more}" if found else ""))
     sizes = nlp.sizes()
@@ -163,10 +170,29 @@ def make_solution(ocp: SolvedStatement, nlp: "NLP", res: dict | None, stats: dic
         max_violation=worst, solver=nlp.preset.name, transcription=repr(nlp.transcription), **sizes,
         objective_scale=float(stats.get("objective_scale", 1.0)),
     )
-    return Solution(
+    sol = Solution(
         t=t, x=x, u=u, tf=tf, cost=cost, success=success, status=status, message=message,
         stats=st, state_names=model.state_names, control_names=model.control_names,
         violations=found, params=ocp.parameters, model=model, u_points=u_points,
         _w=w, _lam_x=lam_x, _lam_g=lam_g, _layout=nlp.layout, _problem=(nlp.spec, pv),
         _origin=ocp._origin, _nlp=weakref.ref(nlp), variables=variable_values(nlp, w),
     )
+    if success and getattr(model, "nz", 0):  # a DAE: a root of g at every node, not only
+        _check_algebraic_roots(sol)        # where the transcription placed z
+    return sol
+
+
+def _check_algebraic_roots(sol: Solution) -> None:
+    """Withdraw the success of a DAE plan whose algebraic equations have no regular root
+    at some node (`ocpkit.ocp.solution.dae_check`)."""
+    found = dae_violations(sol)
+    if not found:
+        return
+    sol.success = False
+    sol.status = DAE_STATUS
+    sol.violations = found + list(sol.violations)
+    sol.stats.max_violation = max([sol.stats.max_violation] + [v.amount for v in found])
+    shown = "; ".join(str(v) for v in found[:8])
+    more = f" and {len(found) - 8} more" if len(found) > 8 else ""
+    sol.message = (f"{sol.stats.solver} converged, but the plan is not a solution of the DAE: "
+                   f"{shown}{more}")
