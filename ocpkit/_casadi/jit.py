@@ -7,12 +7,18 @@ the symbolic problem. The same problem, built again in another process, finds th
 in the cache and compiles nothing. Without a compiler it warns and returns None, and the
 caller keeps the interpreted functions.
 
-The cache is private (a 0700 folder of this user; any other is refused with a warning),
-and a library is loaded only if its SHA-256 matches the one stored when it was built.
+The cache is private (a 0700 folder of this user, under folders that nobody else can
+rename it in: any other is refused with a warning), and a library is loaded only if its
+SHA-256 matches the one stored when it was built. The check and the load use one file
+descriptor, never the path twice: the library is opened once (``O_NOFOLLOW``), its bytes
+are read from that descriptor and hashed, and what CasADi loads is a private copy of those
+very bytes (in a folder of this process inside the cache), so a file swapped in after the
+check is never the one loaded. The stored hash is read with a size bound.
 """
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import hmac
 import os
@@ -34,7 +40,10 @@ JIT_FLAGS = ("-O1", "-fPIC", "-shared")  # -O2 compiles 2-3x longer for ~no gain
 def jit_cache_dir() -> Path:
     """The folder of compiled NLPs: ``$OCPKIT_JIT_CACHE`` or ``~/.cache/ocpkit/jit``."""
     base = os.environ.get("OCPKIT_JIT_CACHE")
-    return Path(base) if base else Path.home() / ".cache" / "ocpkit" / "jit"
+    # absolute: the compiler runs in a temporary working folder, where a relative path
+    # would name another place
+    return (Path(os.path.abspath(os.path.expanduser(base))) if base
+            else Path.home() / ".cache" / "ocpkit" / "jit")
 
 
 def find_compiler() -> str | None:
@@ -55,6 +64,10 @@ def private_cache_dir() -> Path | None:
     their code: it is refused, and the interpreted functions are used.
     """
     cache = jit_cache_dir()
+    unsafe = _unsafe_parent(cache)
+    if unsafe is not None:
+        _fallback(unsafe)
+        return None
     try:
         cache.parent.mkdir(parents=True, exist_ok=True)
         cache.mkdir(mode=0o700, exist_ok=True)
@@ -85,6 +98,30 @@ def private_cache_dir() -> Path | None:
     return cache
 
 
+def _unsafe_parent(cache: Path) -> str | None:
+    """Why a folder above `cache` lets someone else replace the cache (it is writable by
+    others without the sticky bit, or owned by another user than this one or root), or
+    None. Checked on the real path, so a symlinked parent is judged by its target."""
+    real = Path(os.path.realpath(cache.parent))
+    uid = os.getuid()
+    for folder in (real, *real.parents):
+        try:
+            st = os.stat(folder)
+        except FileNotFoundError:
+            continue  # created below, 0700 by this user
+        except OSError as exc:
+            return f"the folder {folder} above the cache cannot be checked ({exc})"
+        sticky = bool(st.st_mode & stat.S_ISVTX)
+        if st.st_mode & 0o022 and not sticky:
+            return (f"the folder {folder} above the cache is writable by others (mode "
+                    f"{stat.S_IMODE(st.st_mode):04o}, no sticky bit): anyone could swap the "
+                    "cache; set $OCPKIT_JIT_CACHE to a folder under a private one")
+        if st.st_uid not in (0, uid):
+            return (f"the folder {folder} above the cache is owned by uid {st.st_uid}, "
+                    f"neither this user (uid {uid}) nor root")
+    return None
+
+
 def _fallback(why: str) -> None:
     warnings.warn(f"jit=True: {why}; using interpreted functions", RuntimeWarning, stacklevel=4)
 
@@ -103,32 +140,72 @@ def _code(functions: list[ca.Function], name: str) -> bytes:
     return gen.dump().encode()
 
 
-def _sha256_file(path: Path) -> str | None:
-    """The SHA-256 of a regular file owned by this user and writable by nobody else."""
+_MAX_LIBRARY_BYTES = 1 << 30  # 1 GiB: far above any generated NLP library
+_STAMP_BYTES = 128  # a hex SHA-256 and a newline, with room to spare
+
+
+def _read_own_file(path: Path, limit: int) -> bytes | None:
+    """The bytes of `path`, read from one descriptor opened without following a symlink:
+    a regular file owned by this user, writable by nobody else, of at most `limit` bytes;
+    else None."""
     try:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
     except OSError:
         return None
     with os.fdopen(fd, "rb") as f:
         st = os.fstat(f.fileno())
-        if not stat.S_ISREG(st.st_mode) or st.st_uid != os.getuid() or st.st_mode & 0o022:
+        if (not stat.S_ISREG(st.st_mode) or st.st_uid != os.getuid() or st.st_mode & 0o022
+                or st.st_size > limit):
             return None
-        h = hashlib.sha256()
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+        data = f.read(limit + 1)
+    return data if len(data) <= limit else None
+
+
+def _sha256_file(path: Path) -> str | None:
+    """The SHA-256 of a regular file owned by this user and writable by nobody else."""
+    data = _read_own_file(path, _MAX_LIBRARY_BYTES)
+    return None if data is None else hashlib.sha256(data).hexdigest()
+
+
+def _stamp(library: Path) -> str | None:
+    """The hash stored beside `library`, read with a size bound (a link to ``/dev/zero``
+    or a huge file is no stamp)."""
+    data = _read_own_file(library.with_name(library.name + ".sha256"), _STAMP_BYTES)
+    if data is None:
+        return None
+    text = data.decode("ascii", errors="replace").strip()
+    return text if len(text) == 64 else None
+
+
+def _verified_bytes(library: Path) -> bytes | None:
+    """The bytes of `library` (read once, from one descriptor) if they match its stamp."""
+    expected = _stamp(library)
+    if expected is None:
+        return None
+    data = _read_own_file(library, _MAX_LIBRARY_BYTES)
+    if data is None or not hmac.compare_digest(hashlib.sha256(data).hexdigest(), expected):
+        return None
+    return data
 
 
 def verified(library: Path) -> bool:
     """Whether `library` matches the hash stored beside it when it was built (a corrupt,
     truncated or foreign file does not, and is never loaded)."""
-    stamp = library.with_name(library.name + ".sha256")
-    try:
-        expected = stamp.read_text().strip()
-    except OSError:
-        return False
-    actual = _sha256_file(library)
-    return actual is not None and len(expected) == 64 and hmac.compare_digest(actual, expected)
+    return _verified_bytes(library) is not None
+
+
+def _private_copy(cache: Path, name: str, data: bytes) -> str:
+    """Write the checked bytes `data` to a new file in this process's own folder inside
+    `cache` (made with ``mkdtemp``: 0700, a fresh name; removed at exit) and return its
+    path, the one CasADi loads: nobody else can write there, and nothing was read twice."""
+    folder = tempfile.mkdtemp(prefix=f"loaded-{os.getpid()}-", dir=cache)
+    atexit.register(shutil.rmtree, folder, True)
+    path = os.path.join(folder, name)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0),
+                 0o700)
+    with os.fdopen(fd, "wb") as f:
+        f.write(data)
+    return path
 
 
 def compiled_source(solver: ca.Function, name: str) -> str | None:
@@ -180,8 +257,9 @@ def _compiled(make_code, name: str) -> str | None:
         return None
     digest = hashlib.sha256(code + " ".join(JIT_FLAGS).encode() + ca.__version__.encode())
     target = cache / f"{name}_{digest.hexdigest()[:16]}.so"
-    if verified(target):
-        return str(target)
+    data = _verified_bytes(target)
+    if data is not None:
+        return _private_copy(cache, target.name, data)
     with tempfile.TemporaryDirectory(dir=cache) as tmp:
         c_file = Path(tmp) / f"{name}.c"
         c_file.write_bytes(code)
@@ -199,7 +277,8 @@ def _compiled(make_code, name: str) -> str | None:
         # beside an old file (or the reverse) finds no match and rebuilds
         os.replace(stamp, target.with_name(target.name + ".sha256"))
         os.replace(tmp_so, target)
-    if not verified(target):  # replaced under us in between: do not load it
+    data = _verified_bytes(target)
+    if data is None:  # replaced under us in between: do not load it
         _fallback(f"the compiled library {target} changed after it was built")
         return None
-    return str(target)
+    return _private_copy(cache, target.name, data)

@@ -150,3 +150,79 @@ def test_code_generation_leaves_the_working_directory_alone(cache, tmp_path, mon
     monkeypatch.chdir(work)
     _solve_jit()
     assert os.getcwd() == str(work) and not list(work.iterdir())
+
+
+# -- issue 22: one descriptor for the check and the load; parents; bounded stamp; relative path
+def test_what_is_loaded_is_a_private_copy_of_the_checked_bytes(cache):
+    _solve_jit()
+    lib = _library(cache)
+    copy = jitmod._private_copy(cache, lib.name, lib.read_bytes())
+    assert os.path.dirname(copy) != str(cache)
+    assert os.path.basename(os.path.dirname(copy)).startswith(f"loaded-{os.getpid()}-")
+    assert stat.S_IMODE(os.stat(os.path.dirname(copy)).st_mode) == 0o700
+    with open(copy, "rb") as f:
+        assert f.read() == lib.read_bytes()
+
+
+def test_a_library_swapped_after_the_check_is_not_what_is_loaded(cache, monkeypatch):
+    _solve_jit()
+    lib = _library(cache)
+    good = lib.read_bytes()
+    real_read = jitmod._read_own_file
+
+    def read_then_swap(path, limit):
+        data = real_read(path, limit)
+        if path == lib:  # an attacker swaps the file right after ocpkit has read it
+            lib.write_bytes(b"\x7fELF not the library that was checked")
+        return data
+
+    monkeypatch.setattr(jitmod, "_read_own_file", read_then_swap)
+    data = jitmod._verified_bytes(lib)
+    assert data == good
+    copy = jitmod._private_copy(cache, lib.name, data)
+    with open(copy, "rb") as f:
+        assert f.read() == good  # the checked bytes, not the swapped file
+
+
+def test_a_stamp_linked_to_dev_zero_is_no_stamp(cache):
+    _solve_jit()
+    lib = _library(cache)
+    stamp = lib.with_name(lib.name + ".sha256")
+    stamp.unlink()
+    stamp.symlink_to("/dev/zero")
+    assert not jitmod.verified(lib)  # no MemoryError: not followed, not read
+    stamp.unlink()
+    stamp.write_bytes(b"0" * 10_000_000)  # a huge stamp: read to its bound only
+    assert not jitmod.verified(lib)
+    sol = _solve_jit()  # rebuilt
+    assert sol.success and jitmod.verified(lib)
+
+
+def test_a_parent_folder_others_can_write_is_refused(tmp_path, monkeypatch):
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    os.chmod(shared, 0o777)  # no sticky bit: anyone could rename the cache away
+    monkeypatch.setenv("OCPKIT_JIT_CACHE", str(shared / "jit"))
+    with pytest.warns(RuntimeWarning, match=r"above the cache is writable by others.*sticky"):
+        sol = build_p1(1.0).solve(MultipleShooting(N=N), jit=True)
+    assert sol.success
+    assert not (shared / "jit").exists()
+
+
+def test_a_sticky_parent_folder_is_accepted(tmp_path, monkeypatch):
+    shared = tmp_path / "sticky"
+    shared.mkdir()
+    os.chmod(shared, 0o1777)  # as /tmp: others cannot rename what this user owns
+    monkeypatch.setenv("OCPKIT_JIT_CACHE", str(shared / "jit"))
+    assert _solve_jit().success
+    assert list((shared / "jit").glob("*.so"))
+
+
+def test_a_relative_cache_path_is_made_absolute(tmp_path, monkeypatch):
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    monkeypatch.setenv("OCPKIT_JIT_CACHE", "rel/jit")
+    assert jitmod.jit_cache_dir() == work / "rel" / "jit"
+    assert _solve_jit().success  # it used to fail to compile, always
+    assert list((work / "rel" / "jit").glob("*.so"))
