@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._validation import check_int
 from ..errors import DimensionError, OptionError, SolveError
 from .._casadi.fastcall import PinnedCall
 from ..ocp.transcriptions.globals import fill_start
@@ -31,10 +32,12 @@ from ..ocp.solution.solution import Solution, SolveStats
 from ..ocp.transcriptions.base import Transcription
 from .base import as_states, check_time
 from .mpc_setup import (LIMITED, ON_FAILURE, WARM_STARTS, MeasuredBounds, MPCFailure,
-                        active_only, check_arguments, finite_result, warm_solver,
+                        active_only, check_arguments, check_unchanged, check_within_horizon,
+                        finite_result, warm_solver,
                         worst_violation)
 from .rti import CONVEXIFY, RealTimeIteration
 from .shift import Shifter
+from .window import RecentList
 
 __all__ = ["MPC", "MPCFailure", "ON_FAILURE"]
 
@@ -101,6 +104,9 @@ class MPC:
         Needs the same NLP layout as `solver` (not fatrop with another).
     jit : bool, optional
         Compile the NLP's functions (`OCP.build`).
+    stats_window : int or None, optional
+        How many of the latest re-plans `stats`, `step_times`, `failures` and `limited`
+        keep (default 10,000; None: all), so that memory stays flat over a long run.
 
     Attributes
     ----------
@@ -109,7 +115,7 @@ class MPC:
     plan_time : float or None
         Time at which `plan` starts [s].
     stats : list of SolveStats
-        One per re-plan since the last `reset`.
+        One per re-plan since the last `reset` (the latest `stats_window`).
     failures : list of MPCFailure
     limited : list of float
         Times of the re-plans stopped by the budget and applied.
@@ -158,8 +164,11 @@ class MPC:
         cold_solver: str | None = None,
         budget_tol: float = 1e-6,
         jit: bool = False,
+        stats_window: int | None = 10_000,
     ) -> None:
         check_arguments(ocp, sampling_time, max_iter, max_time, real_time, budget_tol, jit)
+        self.stats_window = (None if stats_window is None
+                             else check_int(stats_window, "stats_window", 1))
         if on_failure not in ON_FAILURE:
             raise ValueError(f"`on_failure` must be one of {ON_FAILURE}, got {on_failure!r}")
         if warm_start not in WARM_STARTS:
@@ -197,7 +206,9 @@ class MPC:
             sampling_time = float(horizon.tf) * float(transcription.mesh[0])
         if not (np.isfinite(sampling_time) and sampling_time > 0):
             raise ValueError(f"`sampling_time` must be > 0 [s], got {sampling_time!r}")
+        check_within_horizon(sampling_time, horizon)
         self.sampling_time = float(sampling_time)
+        self._ocp_version = ocp._version  # the statement the NLP was built from
         maps = nlp.maps
         self._x0_cols = maps.x_idx[0]
         self._u0_cols = maps.u_idx[0]
@@ -250,10 +261,10 @@ class MPC:
         self._pending: tuple | None = None  # what `plan` is made from, lazily
         self._plan: Solution | None = None
         self.plan_time: float | None = None
-        self.stats: list[SolveStats] = []
-        self.failures: list[MPCFailure] = []
-        self.limited: list[float] = []
-        self._step_times: list[float] = []
+        self.stats: list[SolveStats] = RecentList(self.stats_window)
+        self.failures: list[MPCFailure] = RecentList(self.stats_window)
+        self.limited: list[float] = RecentList(self.stats_window)
+        self._step_times: list[float] = RecentList(self.stats_window)
 
     @property
     def step_times(self) -> NDArray[np.float64]:
@@ -318,6 +329,7 @@ class MPC:
 
     def _replan(self, t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
         t_start = time.perf_counter()
+        check_unchanged(self.ocp, self._ocp_version)
         if self.time_parameter is not None:
             self.ocp.set_parameter(self.time_parameter, t)
         pv = self.ocp._p_value()
@@ -393,7 +405,7 @@ class MPC:
         return u.copy()
 
     def _solve_stats(self, stats: dict, solve_time: float, worst: float) -> SolveStats:
-        first = len(self.stats) == 0
+        first = len(self.stats) == 0 and not self.stats.dropped
         return SolveStats(
             iterations=int(stats.get("iter_count", 0)), solve_time=solve_time,
             build_time=self.build_time if first else 0.0, max_violation=worst,

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._validation import check_bool, check_int, check_positive
-from ..errors import OptionError
+from ..errors import OCPDefinitionError, OptionError
 from ..ocp.nlp.built import NLP, WARM_OPTIONS, _derivative_options
 from ..ocp.solvers.sanitize import all_finite
 
@@ -91,6 +91,25 @@ def check_arguments(ocp: Any, sampling_time: Any, max_iter: Any, max_time: Any,
     check_bool(real_time, "real_time")
     check_positive(budget_tol, "budget_tol", strict=False)
     check_bool(jit, "jit")
+
+
+def check_within_horizon(sampling_time: float, horizon: Any) -> None:
+    """`sampling_time` must not pass a fixed horizon: a plan covers ``[t, t + tf]`` only,
+    and holding its first control past that drives the state anywhere."""
+    if not horizon.free and float(sampling_time) > float(horizon.tf) * (1 + 1e-12):
+        raise ValueError(
+            f"`sampling_time` must be <= the horizon tf = {float(horizon.tf):g} s (a plan "
+            f"covers one horizon), got {float(sampling_time):g} s")
+
+
+def check_unchanged(ocp: Any, version: int) -> None:
+    """Refuse a re-plan of an OCP that changed (a constraint, a cost, a bound) after the
+    MPC built its NLP: the NLP would silently ignore the change."""
+    if ocp._version != version:
+        raise OCPDefinitionError(
+            "`ocp` changed after the MPC was made (a constraint, cost, bound or state was "
+            "added or set): the MPC's NLP does not have it; make a new MPC from the OCP "
+            "(`MPC.set_parameter` changes parameters without a rebuild)")
 
 
 def _budget_options(plugin: str, max_iter: int | None, max_time: float | None) -> dict:

@@ -16,6 +16,8 @@ from typing import TYPE_CHECKING, Any, get_args, get_type_hints
 
 import numpy as np
 
+from .archive import check_archive
+
 if TYPE_CHECKING:
     from ...dynamics.model import Model
 
@@ -140,11 +142,17 @@ def load_solution(cls: type, path: str | Path, *, stats_type: type | None = None
         if "x_roots" in data:
             extra["x_points"] = (data["x_roots"].copy(), data["x_values"].copy())
         t, x, u = data["t"].copy(), data["x"].copy(), data["u"].copy()
+    check_archive(meta, t, x, u, str(path))
     spec = meta.get("model")
+    try:
+        stats = stats_type(**meta["stats"])
+    except TypeError as exc:
+        raise ValueError(f"`path` {str(path)!r} is not a valid Solution archive: its 'stats' "
+                         f"do not fit {stats_type.__name__} ({exc})") from None
     return cls(
         t=t, x=x, u=u, tf=float(meta["tf"]), cost=float(meta["cost"]),
         success=bool(meta["success"]), status=meta["status"], message=meta["message"],
-        stats=stats_type(**meta["stats"]), state_names=tuple(meta["state_names"]),
+        stats=stats, state_names=tuple(meta["state_names"]),
         control_names=tuple(meta["control_names"]),
         violations=[violation_type(n, float(a)) for n, a in meta["violations"]],
         params=meta["params"], model=model_from_spec(spec), _model_spec=spec,
