@@ -10,12 +10,16 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
+import socket
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 from .errors import OCPDefinitionError
 
-__all__ = ["SOLVE_DEFAULTS", "check_solve_args", "check_bench_cases"]
+__all__ = ["SOLVE_DEFAULTS", "check_solve_args", "check_bench_cases", "check_out_folder",
+           "check_scheduler"]
 
 #: The defaults of the ``ocpkit solve`` options that apply to some choices only. The parser
 #: leaves them None so that `check_solve_args` can tell a given option from a default.
@@ -99,3 +103,33 @@ def check_bench_cases(specs: Sequence[Mapping[str, Any]], solvers: Sequence[str]
         if not ca.has_nlpsol(name):
             raise OCPDefinitionError(
                 f"`--solver {name}`: this CasADi ({ca.__version__}) has no {name} plugin")
+
+
+_ADDRESS = re.compile(r"^(?:(?P<scheme>tcp|tls|ws|wss)://)?(?P<host>[\w.\-]+|\[[0-9a-fA-F:]+\])"
+                      r":(?P<port>\d{1,5})$")
+
+
+def check_out_folder(out: Path) -> None:
+    """Refuse an ``--out`` that names something other than a folder (a file, say)."""
+    if out.exists() and not out.is_dir():
+        raise OCPDefinitionError(f"`--out` must be a folder, got the file {str(out)!r}")
+
+
+def check_scheduler(address: str, timeout: float = 5.0) -> None:
+    """Refuse a ``--scheduler`` that is no Dask address (``tcp://host:port``) or that
+    cannot be reached within `timeout` seconds (instead of Dask's 30 s and a traceback)."""
+    m = _ADDRESS.match(address.strip())
+    if m is None or not 0 < int(m.group("port")) < 65536:
+        raise OCPDefinitionError(
+            f"`--scheduler` must be a Dask scheduler address such as tcp://host:8786, got "
+            f"{address!r}")
+    if m.group("scheme") not in (None, "tcp"):
+        return  # TLS and websockets: left to Dask
+    host = m.group("host").strip("[]")
+    try:
+        with socket.create_connection((host, int(m.group("port"))), timeout=timeout):
+            pass
+    except OSError as exc:
+        raise OCPDefinitionError(
+            f"`--scheduler` {address!r} cannot be reached ({exc.strerror or exc}); is the "
+            "scheduler running?") from None

@@ -81,8 +81,19 @@ def _load_problems(items: Sequence[str] | None) -> list[str | Problem] | None:
             out.append(item)
             continue
         module, _, attr = item.partition(":")
-        obj = getattr(importlib.import_module(module), attr)
-        found = [obj] if isinstance(obj, Problem) else list(obj)
+        try:
+            obj = getattr(importlib.import_module(module), attr)
+        except ImportError as exc:
+            raise ImportError(f"`--problem {item}`: cannot import {module!r} ({exc})") from None
+        except AttributeError:
+            raise AttributeError(f"`--problem {item}`: module {module!r} has no {attr!r}") from None
+        if isinstance(obj, Problem):
+            found = [obj]
+        elif isinstance(obj, (list, tuple)):
+            found = list(obj)
+        else:
+            raise TypeError(f"`--problem {item}` must name a Problem or a list of them, got "
+                            f"a {type(obj).__name__}")
         for p in found:
             if not isinstance(p, Problem):
                 raise TypeError(f"`--problem {item}` must name a Problem or a list of them, got {p!r}")
@@ -172,7 +183,7 @@ def run_bench(args: argparse.Namespace) -> int:
         else:
             _print_listing(info)
         return 0
-    from .._cli_checks import check_bench_cases
+    from .._cli_checks import check_bench_cases, check_out_folder, check_scheduler
 
     try:
         jobs = args.jobs if args.jobs is not None else max(1, min(2, os.cpu_count() or 1))
@@ -189,10 +200,13 @@ def run_bench(args: argparse.Namespace) -> int:
         )
         if jobs < 1:
             raise ValueError(f"`--jobs` must be >= 1, got {jobs}")
+        out = args.out if args.out is not None else _default_out()
+        check_out_folder(out)
+        if args.scheduler is not None:
+            check_scheduler(args.scheduler)
     except (ValueError, TypeError, ImportError, AttributeError) as exc:
         print(f"ocpkit bench: error: {exc}", file=sys.stderr)
         return 2
-    out = args.out if args.out is not None else _default_out()
     t0 = time.perf_counter()
     try:
         records = study.run(
@@ -202,6 +216,16 @@ def run_bench(args: argparse.Namespace) -> int:
     except ImportError as exc:
         print(f"ocpkit bench: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"ocpkit bench: interrupted; the finished cases are kept in "
+              f"{study_results_path(out)} (run the same command again to resume)",
+              file=sys.stderr)
+        return 130
+    except OSError as exc:  # a read-only folder, a full disk
+        print(f"ocpkit bench: error: cannot write the results in {out}: "
+              f"{exc.strerror or exc} (the finished cases are kept; free space or fix the "
+              "folder's permissions, then run again to resume)", file=sys.stderr)
+        return 1
     elapsed = time.perf_counter() - t0
     paths = write_report(records, out, figures=not args.no_figures)
     solved = sum(bool(r.get("success")) for r in records)

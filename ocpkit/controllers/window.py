@@ -13,21 +13,26 @@ class RecentList(list):
     """A ``list`` that drops its oldest entries past `maxlen` (indexing and slicing as for
     any list: ``[0]`` is the oldest kept, ``[-1]`` the newest).
 
+    The oldest entries are dropped in batches of ``maxlen // 16`` (so that an append costs
+    no copy of the whole list): between `maxlen` and ``maxlen + maxlen // 16`` entries are
+    kept, the latest always; exactly `maxlen` below 16.
+
     Parameters
     ----------
     maxlen : int or None
-        The most entries kept; None keeps all.
+        The most entries kept (up to the batch); None keeps all.
     """
 
     def __init__(self, maxlen: int | None) -> None:
         super().__init__()
         self.maxlen = maxlen
+        self._slack = 0 if maxlen is None else maxlen // 16
         #: How many entries were dropped since the list was made.
         self.dropped = 0
 
     def append(self, item: Any) -> None:
         super().append(item)
-        if self.maxlen is not None and len(self) > self.maxlen:
+        if self.maxlen is not None and len(self) > self.maxlen + self._slack:
             extra = len(self) - self.maxlen
             del self[:extra]
             self.dropped += extra

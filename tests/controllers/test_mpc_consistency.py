@@ -72,3 +72,8 @@ def test_recent_list_keeps_the_newest_entries_in_order():
     for i in range(5):
         unbounded.append(i)
     assert unbounded == [0, 1, 2, 3, 4] and unbounded.dropped == 0
+    big = RecentList(32)  # dropped in batches of 32 // 16 = 2: 32 to 34 kept, newest last
+    for i in range(100):
+        big.append(i)
+        assert 32 <= len(big) <= 34 or i < 32
+        assert big[-1] == i and big == list(range(i + 1 - len(big), i + 1))
