@@ -75,7 +75,8 @@ def as_matrix(
 def check_name(name: str, valid: Sequence[str], what: str) -> int:
     """Return the index of `name` in `valid`, or raise `OCPDefinitionError` naming it."""
     if not isinstance(name, str):
-        raise OCPDefinitionError(f"a {what} name must be a string, got {name!r}")
+        raise OCPDefinitionError(f"a {what} name must be a string, got {name!r}; valid names: "
+                                 f"{', '.join(map(str, valid)) or 'none'}")
     try:
         return list(valid).index(name)
     except ValueError:
@@ -224,3 +225,9 @@ def call_user(fn: object, args: tuple, name: str, signature: str) -> object:
                 "Write two relations, `[x >= -1, x <= 1]`, or use casadi.if_else"
             ) from None
         raise
+    except (ArithmeticError, LookupError, AttributeError, AssertionError) as exc:
+        # the user's own code failed on the symbolic views: say which function, keep the
+        # original as the cause (ocpkit's errors, TypeError and ValueError pass unchanged)
+        raise OCPDefinitionError(
+            f"`{name}` raised {type(exc).__name__} when called with the symbolic "
+            f"{signature}: {exc}") from exc

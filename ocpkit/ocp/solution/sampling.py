@@ -158,6 +158,8 @@ def _shooting_interval(sol: Any) -> ca.Function | None:
 def sample_states(sol: Any, t: ArrayLike) -> NDArray[np.float64]:
     """`Solution.x_at`: states at `t`, shape (nx,) or (K, nx)."""
     flat, scalar = check_times(t, sol.t)
+    if flat.size == 0:  # no times: no rows (CasADi maps no zero-length batch)
+        return np.zeros((0, sol.x.shape[1]))
     k, s = _interval_of(sol.t, flat)
     poly = state_polynomial(sol)
     if poly is not None:
