@@ -23,6 +23,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ocpkit.controllers import LQR, MPC, simulate
+from ocpkit.errors import SolveError
 from ocpkit.dynamics import DoubleIntegrator, Model, PlanarQuadrotor, WindField, rollout
 from ocpkit.ocp import OCP, DirectCollocation, MultipleShooting, SingleShooting, Solution
 from ocpkit.ocp.solvers.registry import resolve_options, solver_preset
@@ -305,7 +306,14 @@ def prop_mpc(data):
     if mpc is not None:
         assert 0 < mpc.sampling_time <= 1.0
         x = data.draw(st.one_of(st.just([0.5, 0.0]), JUNK), "state")
-        u = _check_outcome(lambda: mpc(0.0, x))
+
+        def step():
+            try:
+                return mpc(0.0, x)
+            except SolveError as exc:  # asked for: on_failure="raise"
+                assert kw.get("on_failure") == "raise", exc
+                return None
+        u = _check_outcome(step)
         if u is not None:
             assert np.isfinite(u).all() and np.shape(u) == (1,)
 

@@ -109,6 +109,10 @@ def _watch_parent(parent: int) -> None:
 def _child_main(stream: Any, result_path: str) -> int:
     """Entry point of the child: read ``(parent pid, fn, args)``, write the outcome."""
     parent, fn, args = pickle.load(stream)
+    from .proctree import adopt_orphans, die_with_parent
+
+    die_with_parent(parent)  # killed by the kernel with the parent, even inside C code
+    adopt_orphans()  # a setsid grandchild stays in this tree, for `_kill_group`
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
     try:
         outcome = ("ok", fn(*args))
@@ -128,13 +132,11 @@ def _child_main(stream: Any, result_path: str) -> int:
 
 
 def _kill_group(proc: subprocess.Popen, wait: bool = True) -> None:
-    """SIGKILL the worker's whole process group (it leads its own session), then reap it."""
-    import signal
+    """SIGKILL the worker's whole tree (its process group, and descendants that left it
+    with ``setsid``: `ocpkit.bench.proctree.kill_tree`), then reap it."""
+    from .proctree import kill_tree
 
-    try:
-        os.killpg(proc.pid, signal.SIGKILL)
-    except (ProcessLookupError, PermissionError):  # the group is gone already
-        pass
+    kill_tree(proc.pid)
     if wait:
         proc.wait()
 

@@ -24,6 +24,8 @@ from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any, TextIO
 
+from .record_check import record_problem
+
 __all__ = ["ResultStore", "StoreWarning", "to_jsonable", "atomic_write"]
 
 
@@ -100,6 +102,10 @@ class ResultStore:
                     continue
                 if not isinstance(record, dict) or not isinstance(record.get("key"), str):
                     bad.append((number, line, "not a record: an object with a string 'key'"))
+                    continue
+                why = record_problem(record)
+                if why is not None:  # parses, but the report could not use it
+                    bad.append((number, line, f"not a usable record: {why}"))
                     continue
                 out.pop(record["key"], None)
                 out[record["key"]] = record
