@@ -411,3 +411,21 @@ def test_generated_slow(name):
 
 def test_the_default_draw_is_at_least_2000_cases():
     assert DRAWN >= 2000
+
+
+# -- what the draws found, each kept as a plain check -----------------------------------
+def test_sampling_at_no_times_gives_no_rows():
+    sol = _solution()  # it used to end in CasADi's "Degenerate map operation"
+    assert sol.x_at([]).shape == (0, 2) and sol.u_at([]).shape == (0, 1)
+
+
+def test_a_user_function_that_raises_is_named():
+    o = OCP(_good_model(), 1.0)
+    with pytest.raises(ValueError, match=r"`running` raised ZeroDivisionError"):
+        o.minimize(running=_raising)
+
+
+def test_a_name_that_is_no_string_lists_the_valid_names():
+    with pytest.raises(ValueError, match=r"a state name must be a string, got None; "
+                                         r"valid names: x, v"):
+        _solution().state(None)

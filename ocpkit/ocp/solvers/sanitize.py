@@ -26,10 +26,10 @@ Sanitizing the constraint rows instead was measured too expensive: every row mad
 fatrop solve 20 to 45 % slower and its build 3 times longer, ``F`` in the gap rows alone
 10 to 19 %.
 
-Not covered: NaN or inf in the derivatives only (finite values): at a point where, say,
-``sqrt(0)`` is evaluated, the Jacobian is infinite, fatrop's inertia correction has no
-bound, and it can still hang; the slow test ``test_fatrop_inf_derivative_hang`` in
-`tests/ocp/test_nan_honesty.py` keeps such a case.
+Not covered here: NaN or inf in the derivatives only (finite values): at a point where,
+say, ``sqrt(0)`` is evaluated, the Jacobian is infinite and fatrop's inertia correction has
+no bound. Such a solve is stopped by the watchdog (`ocpkit.ocp.solvers.watchdog`) and ends
+in a named failure (``Watchdog_Timeout``).
 """
 
 from __future__ import annotations
