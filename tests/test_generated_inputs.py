@@ -23,15 +23,16 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ocpkit.controllers import LQR, MPC, simulate
-from ocpkit.errors import SolveError
 from ocpkit.dynamics import DoubleIntegrator, Model, PlanarQuadrotor, WindField, rollout
+from ocpkit.errors import SolveError
 from ocpkit.ocp import OCP, DirectCollocation, MultipleShooting, SingleShooting, Solution
 from ocpkit.ocp.solvers.registry import resolve_options, solver_preset
 
 #: Seconds one drawn case may take (a solve of a tiny problem included).
 TIME_BOUND = 10.0
-#: Errors a bad argument may raise: ocpkit's errors subclass these builtins.
-ALLOWED = (TypeError, ValueError, KeyError, FileNotFoundError)
+#: Errors a bad argument may raise: ocpkit's own (`SolveError` for a problem with no solution,
+#: such as a Riccati equation without a stabilizing one), and the builtins they subclass.
+ALLOWED = (TypeError, ValueError, KeyError, FileNotFoundError, SolveError)
 # the argument in backticks, a quoted name, or the list of valid names
 _NAMED = re.compile(r"`[^`]+`|'[A-Za-z_][\w.]*'|valid names")
 
@@ -286,6 +287,61 @@ def prop_wind(data):
             assert np.isfinite(np.asarray(w, dtype=float)).all()
 
 
+def prop_feedback_on_a_plan(data):
+    from ocpkit.controllers import TVLQR, GainScheduledLQR
+
+    sol = _solution()
+    m = _good_model()
+    args = {"Q": np.eye(2), "R": np.eye(1)}
+    key = data.draw(st.sampled_from(["Q", "R", "plan", "model", "grid", "schedule"]), "argument")
+    value = data.draw(st.one_of(JUNK, st.just(-np.eye(2)), st.just(np.eye(3)),
+                                st.just(np.full((2, 2), np.nan)), st.integers(-2, 3),
+                                st.sampled_from(["time", "nearest", "state", "x"])), "value")
+    cls = data.draw(st.sampled_from([TVLQR, GainScheduledLQR]), "class")
+    model, plan = m, sol
+    kw = dict(args)
+    if key == "plan":
+        plan = value
+    elif key == "model":
+        model = value
+    elif key == "grid":
+        if cls is not TVLQR:
+            return
+        kw["grid"] = value
+    elif key == "schedule":
+        if cls is not GainScheduledLQR:
+            return
+        kw["schedule"] = value
+    else:
+        kw[key] = value
+    ctrl = _check_outcome(lambda: cls(model, plan, **kw))
+    if ctrl is not None:
+        u = ctrl(0.1, np.array([0.05, 0.0]))
+        assert np.isfinite(u).all() and np.shape(u) == (1,)
+
+
+def prop_trajectory(data):
+    from ocpkit.ocp import Trajectory
+
+    phases = data.draw(st.one_of(JUNK, st.just([]), st.just([_ocp(), "phase"]),
+                                 st.just((_ocp(), _ocp()))), "phases")
+    names = data.draw(st.one_of(st.none(), NAMES), "names")
+    continuity = data.draw(st.one_of(st.booleans(), JUNK), "continuity")
+    tr = _check_outcome(lambda: Trajectory(phases, continuity=continuity, names=names))
+    if tr is not None:
+        assert len(tr.phases) == len(phases)
+
+
+def prop_resimulate(data):
+    sol = _solution()
+    method = data.draw(st.sampled_from(["cvodes", "rk4", "euler", "", 3, None]), "method")
+    refine = data.draw(st.one_of(st.integers(-1, 4), SIZES), "refine")
+    res = _check_outcome(lambda: sol.resimulate(method, refine))
+    if res is not None:
+        assert np.isfinite(res.x).all() and res.x.shape == (4 * refine + 1, 2)
+        assert 0 <= res.node_error < 1.0  # Euler's own error at N = 4: finite, bounded
+
+
 _MPC_OCP: dict = {}
 
 
@@ -376,6 +432,9 @@ PROPERTIES = {
     "wind": (prop_wind, 150),
     "mpc": (prop_mpc, 60),
     "cli": (prop_cli, 80),
+    "feedback_on_a_plan": (prop_feedback_on_a_plan, 150),
+    "trajectory": (prop_trajectory, 100),
+    "resimulate": (prop_resimulate, 60),
 }
 DRAWN = sum(n for _, n in PROPERTIES.values())
 
