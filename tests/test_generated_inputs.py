@@ -51,8 +51,9 @@ def _check_outcome(call, *, name_required: bool = True):
         elapsed = time.monotonic() - t0
         assert elapsed < TIME_BOUND, f"took {elapsed:.1f} s to fail: {exc}"
         msg = str(exc)
-        assert "Traceback" not in msg and "casadi" not in msg.lower().split(":")[0], msg
-        for raw in ("SWIG", "Degenerate map", "Rootfinder::init", "Error in Function::"):
+        assert "Traceback" not in msg, msg
+        for raw in ("casadi/core", "SWIG", "Degenerate map", "Rootfinder::init",
+                    "Error in Function::"):
             assert raw not in msg, f"raw CasADi text: {msg}"
         if name_required:
             assert _NAMED.search(msg), f"the message names no argument: {type(exc).__name__}: {msg}"
