@@ -621,6 +621,10 @@ case(solve, (ms(N=3), "sqpmethod", {"qpsol_options": {"nWSR": 2 ** 35}}), Option
      r"`qpsol_options.nWSR`")
 case(solve, (ms(N=3), "ipopt", {"linear_solver": "ma27"}), OptionError,
      r"`linear_solver` 'ma27' is not available")
+case(solve, (ms(N=3), "ipopt", {"iteration_callback": lambda *a: 0}), OptionError,
+     r"`iteration_callback` must be a casadi.Function")
+case(solve, (ms(N=3), "ipopt", {"iteration_callback": "cb"}), OptionError,
+     r"`iteration_callback` must be a casadi.Function")
 case(MultipleShooting, (10 ** 9,), ValueError, r"`N` must be <= 1,000,000")
 case(DirectCollocation, (10 ** 9,), ValueError, r"`N` must be <= 1,000,000")
 case(MultipleShooting, (3,), ValueError, r"`substeps` must be <= 10,000,000",

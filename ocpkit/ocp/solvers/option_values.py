@@ -128,6 +128,9 @@ def _check_casadi(plugin: str, name: str, value: Any, where: str) -> None:
         bad = "a string"
     elif kind == "OT_DICT" and not isinstance(value, Mapping):
         bad = "a dict"
+    elif kind == "OT_FUNCTION" and not isinstance(value, ca.Function):
+        # a Python function here ended in SWIG's overload message at the build
+        bad = "a casadi.Function (such as an instance of a casadi.Callback subclass)"
     if bad:
         raise OptionError(f"{where} option `{name}` must be {bad}, got {value!r}")
     if kind == "OT_STRING":
