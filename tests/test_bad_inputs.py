@@ -54,6 +54,15 @@ def quad_lqr(**kw):
     return LQR(m, **args)
 
 
+def _di_plan():
+    """A feasible plan of the double integrator (solved once, for the TVLQR rows)."""
+    o = OCP(DoubleIntegrator(), 1.0)
+    o.initial_state([0.0, 0.0, 0.0, 0.0])
+    o.final_state([0.1, 0.0, 0.0, 0.0])
+    o.minimize(running=lambda x, u: u["ax"] ** 2 + u["ay"] ** 2)
+    return o.solve(MultipleShooting(N=4))
+
+
 def call(obj_factory, method, *args, **kw):
     """A row's `fun`: build a fresh object, then call `method` on it."""
     return getattr(obj_factory(), method)(*args, **kw)
@@ -626,6 +635,12 @@ case(solve, (ms(N=3), "ipopt", {"iteration_callback": lambda *a: 0}), OptionErro
 case(solve, (ms(N=3), "ipopt", {"iteration_callback": "cb"}), OptionError,
      r"`iteration_callback` must be a casadi.Function")
 case(MultipleShooting, (10 ** 9,), ValueError, r"`N` must be <= 1,000,000")
+case(lambda **kw: __import__("ocpkit.controllers", fromlist=["TVLQR"]).TVLQR(
+    DoubleIntegrator(), _di_plan(), np.eye(4), np.eye(2), **kw), (), ValueError,
+    r"`grid` must be <= 10,000,000", dict(grid=10 ** 9))
+case(lambda **kw: __import__("ocpkit.controllers", fromlist=["TVLQR"]).TVLQR(
+    DoubleIntegrator(), _di_plan(), np.eye(4), np.eye(2), **kw), (), ValueError,
+    r"`grid` x intervals x nx\*\*2", dict(grid=10 ** 6))
 case(DirectCollocation, (10 ** 9,), ValueError, r"`N` must be <= 1,000,000")
 case(MultipleShooting, (3,), ValueError, r"`substeps` must be <= 10,000,000",
      dict(substeps=10 ** 10))

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
-from .._validation import as_matrix, check_bool, check_int, check_positive
+from .._validation import MAX_STEPS, as_matrix, check_bool, check_int, check_positive
 from ..dynamics.model import Model
 from ..errors import SolveError
 from .._casadi.fastcall import BufferedCall
@@ -102,7 +102,12 @@ class TVLQR:
         self.t_nominal, self.x_nominal, self.u_nominal = _plan_arrays(plan, model)
         self.Q, self.R = check_weights(Q, R, model.nx, model.nu)
         self.Qf = self.Q.copy() if Qf is None else _check_terminal_weight(Qf, model.nx)
-        self.grid = check_int(grid, "grid", 1)
+        self.grid = check_int(grid, "grid", 1, MAX_STEPS)
+        points = self.u_nominal.shape[0] * self.grid * model.nx ** 2
+        if points > MAX_STEPS:  # S and the gains: (N*grid+1, nx, nx) numbers each
+            raise ValueError(
+                f"`grid` x intervals x nx**2 must be <= {MAX_STEPS:,} Riccati values, got "
+                f"{self.grid:,} x {self.u_nominal.shape[0]:,} x {model.nx ** 2:,} = {points:,}")
         self.saturate = check_bool(saturate, "saturate")
         rtol, atol = check_positive(rtol, "rtol"), check_positive(atol, "atol")
         self.u_lower, self.u_upper = model.control_bounds_arrays()

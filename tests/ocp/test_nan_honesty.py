@@ -4,6 +4,7 @@ timeout (a hang fails the test instead of freezing CI), and the diagnostics on N
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 import textwrap
@@ -247,7 +248,8 @@ def test_fatrop_inf_derivative_ends_in_a_named_failure(transcription):
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["seconds"] < 10.0
     assert out["success"] is False and out["status"] == "Watchdog_Timeout"
-    assert "fatrop did not return within 8 s" in out["message"]
+    assert re.search(r"fatrop did not return within 8(\.\d+)? s", out["message"]), out
+    assert out["seconds"] > 8.0  # the limit of a small NLP: 8 s and 1 ms a variable
 
 
 @pytest.mark.parametrize("transcription, solver", [

@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from ocpkit.ocp.solvers.watchdog import SolverHang, guarded_call, needs_watchdog
+from ocpkit.ocp.solvers.watchdog import SolverHang, guarded_call, needs_watchdog, watchdog_limit
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
 
@@ -49,3 +49,9 @@ def test_only_fatrop_runs_under_the_watchdog():
     assert needs_watchdog("fatrop")
     assert not needs_watchdog("ipopt") and not needs_watchdog("sqpmethod")
     assert not needs_watchdog(None)
+
+
+def test_the_limit_grows_with_the_nlp():
+    assert watchdog_limit(0) == 8.0
+    assert watchdog_limit(50) == pytest.approx(8.05)
+    assert watchdog_limit(16_000) == pytest.approx(24.0)  # P1 at N = 3200: solves in ~0.5 s

@@ -18,7 +18,7 @@ from ..._casadi.fastcall import BufferedCall
 from ..solvers.quiet import build_nlpsol, no_banner
 from ..solvers.repeatable import fresh_instance, needs_fresh_instance
 from ..solvers.scaling import wrap_call
-from ..solvers.watchdog import guarded_call, needs_watchdog
+from ..solvers.watchdog import guarded_call, needs_watchdog, watchdog_limit
 
 __all__ = ["NLP", "WARM_OPTIONS"]
 
@@ -176,7 +176,8 @@ class NLP:
         plugin = None if self.preset is None else self.preset.plugin
         if not needs_watchdog(plugin):
             return caller(inputs)
-        return guarded_call(lambda: caller(inputs), name=self.preset.name)
+        return guarded_call(lambda: caller(inputs), watchdog_limit(self.maps.nw),
+                            name=self.preset.name)
 
     def trajectory(self, w: np.ndarray, pv: np.ndarray) -> list[np.ndarray]:
         """`traj` evaluated at the variables `w` (nw,) and parameters `pv` (np,): ``X (nx, N+1),

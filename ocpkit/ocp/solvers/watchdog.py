@@ -25,12 +25,16 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["SolverHang", "WATCHDOG_SECONDS", "WATCHDOG_STATUS", "needs_watchdog", "guarded_call"]
+__all__ = ["SolverHang", "WATCHDOG_SECONDS", "WATCHDOG_STATUS", "needs_watchdog",
+           "watchdog_limit", "guarded_call"]
 
-#: The default limit [s] of a watched call: a hanging fatrop call ends in a named failure
-#: within about this long. A stage-wise OCP that fatrop solves takes well under a second
-#: here (P1 at N = 3200: about 0.5 s), so the margin is wide.
+#: The limit [s] of a watched call of a small NLP: a hanging fatrop call ends in a named
+#: failure within about this long. A stage-wise OCP that fatrop solves takes well under a
+#: second here (P1 at N = 3200, 16,000 variables: about 0.5 s), so the margin is wide.
 WATCHDOG_SECONDS = 8.0
+#: Added to the limit per NLP variable [s] (`watchdog_limit`), so that a large NLP on a busy
+#: machine is not stopped: 1 ms a variable is some 30 times fatrop's own pace.
+WATCHDOG_SECONDS_PER_VARIABLE = 1e-3
 
 #: The status of a solve the watchdog stopped.
 WATCHDOG_STATUS = "Watchdog_Timeout"
@@ -45,6 +49,11 @@ class SolverHang(RuntimeError):
 def needs_watchdog(plugin: str | None) -> bool:
     """Whether calls of the ``nlpsol`` plugin `plugin` run under `guarded_call`."""
     return plugin in _WATCHED_PLUGINS and hasattr(os, "fork") and sys.platform != "win32"
+
+
+def watchdog_limit(n_variables: int) -> float:
+    """The limit [s] of a watched call on an NLP of `n_variables` variables."""
+    return WATCHDOG_SECONDS + WATCHDOG_SECONDS_PER_VARIABLE * max(int(n_variables), 0)
 
 
 def _child(write_fd: int, call: Callable[[], Any]) -> None:
@@ -136,7 +145,7 @@ def guarded_call(call: Callable[[], Any], seconds: float = WATCHDOG_SECONDS,
             os.waitpid(pid, 0)
     if payload is None:
         raise SolverHang(
-            f"{name} did not return within {seconds:g} s and was stopped (watchdog): it "
+            f"{name} did not return within {seconds:.3g} s and was stopped (watchdog): it "
             "spins when a derivative is NaN or inf at an iterate; check the model where the "
             "iterates go (sqrt, log or a power of a quantity that can reach 0 or below)"
         )
