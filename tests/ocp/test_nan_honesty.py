@@ -209,11 +209,14 @@ def test_fatrop_nan_dynamics_mid_solve_returns():
 @pytest.mark.slow
 def test_fatrop_soft_restoration_is_what_hangs():
     # The cause, kept as evidence: with fatrop's soft restoration back on (fatrop's own
-    # default), the first case spins forever and the subprocess times out.
+    # default), the first case spins forever in fatrop; the watchdog now stops it and names
+    # it (it used to time the subprocess out).
     extra = '{"fatrop.soft_rest_pd_error_reduction_factor": 0.9999}'
-    with pytest.raises(subprocess.TimeoutExpired):
-        subprocess.run([sys.executable, "-c", MID_SOLVE, extra, "1"], capture_output=True,
-                       text=True, timeout=10)
+    proc = subprocess.run([sys.executable, "-c", MID_SOLVE, extra, "1"], capture_output=True,
+                          text=True, timeout=30)
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["status"] == "Watchdog_Timeout" and out["success"] is False
+    assert 8.0 < out["seconds"] < 10.0
 
 
 INF_DERIVATIVE = textwrap.dedent("""
