@@ -75,7 +75,8 @@ def as_matrix(
 def check_name(name: str, valid: Sequence[str], what: str) -> int:
     """Return the index of `name` in `valid`, or raise `OCPDefinitionError` naming it."""
     if not isinstance(name, str):
-        raise OCPDefinitionError(f"a {what} name must be a string, got {name!r}")
+        raise OCPDefinitionError(f"a {what} name must be a string, got {name!r}; valid names: "
+                                 f"{', '.join(map(str, valid)) or 'none'}")
     try:
         return list(valid).index(name)
     except ValueError:
@@ -101,13 +102,27 @@ def check_positive(value: float, name: str, *, strict: bool = True) -> float:
     return v
 
 
-def check_int(value: int, name: str, minimum: int = 1) -> int:
-    """Return `value` if it is an integer >= `minimum`."""
+def check_int(value: int, name: str, minimum: int = 1, maximum: int | None = None) -> int:
+    """Return `value` if it is an integer >= `minimum` (and <= `maximum`, when given: a size
+    past it would take more memory or time than a solve can have, so it is refused here
+    instead of ending minutes later in an allocation error)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise TypeError(f"`{name}` must be an integer, got {value!r}")
     if value < minimum:
         raise ValueError(f"`{name}` must be >= {minimum}, got {value}")
+    if maximum is not None and value > maximum:
+        raise ValueError(
+            f"`{name}` must be <= {maximum:,} (a larger size would need more memory and time "
+            f"than a solve can take), got {value:,}"
+        )
     return int(value)
+
+
+#: The largest number of intervals, of integrator steps (intervals x substeps) and of sampled
+#: points a transcription or a fine grid may have: at a few hundred bytes of expression graph
+#: and of solver memory per step, 10 million steps already take gigabytes.
+MAX_INTERVALS = 1_000_000
+MAX_STEPS = 10_000_000
 
 
 def check_options(given: dict, valid: Iterable[str], what: str) -> None:
@@ -215,3 +230,9 @@ def call_user(fn: object, args: tuple, name: str, signature: str) -> object:
                 "Write two relations, `[x >= -1, x <= 1]`, or use casadi.if_else"
             ) from None
         raise
+    except (ArithmeticError, LookupError, AttributeError, AssertionError) as exc:
+        # the user's own code failed on the symbolic views: say which function, keep the
+        # original as the cause (ocpkit's errors, TypeError and ValueError pass unchanged)
+        raise OCPDefinitionError(
+            f"`{name}` raised {type(exc).__name__} when called with the symbolic "
+            f"{signature}: {exc}") from exc

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._casadi.fastcall import PinnedCall
+from .._validation import check_int
 from ..errors import DimensionError, OCPDefinitionError, OptionError, SolveError
 from ..ocp.problem import OCP
 from ..ocp.session.guess import resolve_guess, straight_line_guess
@@ -39,6 +40,8 @@ from .mpc_setup import (
     MPCFailure,
     active_only,
     check_arguments,
+    check_unchanged,
+    check_within_horizon,
     finite_result,
     real_time_options,
     warm_solver,
@@ -47,6 +50,7 @@ from .mpc_setup import (
 from ..ocp.solvers.quiet import no_banner
 from .rti import CONVEXIFY, RealTimeIteration
 from .shift import Shifter
+from .window import RecentList
 
 __all__ = ["MPC", "MPCFailure", "ON_FAILURE"]
 
@@ -122,6 +126,9 @@ class MPC:
         search). Default ``"cold"``: from `guess` or the straight line.
     starts : int, optional
         Starts of the ``"multistart"`` search (default 16).
+    stats_window : int or None, optional
+        How many of the latest re-plans `stats`, `step_times`, `failures` and `limited`
+        keep (default 10,000; None: all), so that memory stays flat over a long run.
 
     Attributes
     ----------
@@ -130,7 +137,7 @@ class MPC:
     plan_time : float or None
         Time at which `plan` starts [s].
     stats : list of SolveStats
-        One per re-plan since the last `reset`.
+        One per re-plan since the last `reset` (the latest `stats_window`).
     failures : list of MPCFailure
     limited : list of float
         Times of the re-plans stopped by the budget and applied.
@@ -181,9 +188,12 @@ class MPC:
         jit: bool = False,
         first_solve: str = "cold",
         starts: int = 16,
+        stats_window: int | None = 10_000,
     ) -> None:
         check_arguments(ocp, sampling_time, max_iter, max_time, real_time, budget_tol, jit)
-        if transcription.controls == "cubic":  # see control_shapes
+        self.stats_window = (None if stats_window is None
+                             else check_int(stats_window, "stats_window", 1))
+        if isinstance(transcription, Transcription) and transcription.controls == "cubic":
             raise OCPDefinitionError(
                 "`transcription` has controls='cubic', whose first coefficient is not the "
                 "control at the horizon's start that MPC applies; use controls='linear' "
@@ -230,7 +240,9 @@ class MPC:
             sampling_time = ocp.statement.tf_guess * float(transcription.mesh[0])
         if not (np.isfinite(sampling_time) and sampling_time > 0):
             raise ValueError(f"`sampling_time` must be > 0 [s], got {sampling_time!r}")
+        check_within_horizon(sampling_time, horizon)
         self.sampling_time = float(sampling_time)
+        self._ocp_version = ocp.statement.version  # the statement the NLP was built from
         maps = nlp.maps
         self._x0_cols = maps.x_idx[0]
         self._u0_cols = maps.u_idx[0]
@@ -292,10 +304,10 @@ class MPC:
         self._pending: tuple | None = None  # what `plan` is made from, lazily
         self._plan: Solution | None = None
         self.plan_time: float | None = None
-        self.stats: list[SolveStats] = []
-        self.failures: list[MPCFailure] = []
-        self.limited: list[float] = []
-        self._step_times: list[float] = []
+        self.stats: list[SolveStats] = RecentList(self.stats_window)
+        self.failures: list[MPCFailure] = RecentList(self.stats_window)
+        self.limited: list[float] = RecentList(self.stats_window)
+        self._step_times: list[float] = RecentList(self.stats_window)
 
     @property
     def step_times(self) -> NDArray[np.float64]:
@@ -361,6 +373,7 @@ class MPC:
 
     def _replan(self, t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
         t_start = time.perf_counter()
+        check_unchanged(self.ocp, self._ocp_version)
         if self.time_parameter is not None:
             self.ocp.set_parameter(self.time_parameter, t)
         pv = self.ocp.statement.parameter_values
@@ -434,7 +447,7 @@ class MPC:
         return u.copy()
 
     def _solve_stats(self, stats: dict, solve_time: float, worst: float) -> SolveStats:
-        first = len(self.stats) == 0
+        first = len(self.stats) == 0 and not self.stats.dropped
         return SolveStats(
             iterations=int(stats.get("iter_count", 0)), solve_time=solve_time,
             build_time=self.build_time if first else 0.0, max_violation=worst,

@@ -8,7 +8,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..._validation import check_int
+from ..._validation import MAX_STEPS, check_int
 from ...errors import OCPDefinitionError
 from ..nlp.builder import NLP, PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
 from ..solvers.base import Solver
@@ -35,7 +35,13 @@ class _Shooting(Transcription):
         super().__init__(N, mesh)
         self.integrator = check_integrator(self.default_integrator if integrator is None
                                            else integrator)
-        self.substeps = check_int(substeps, "substeps", 1)
+        self.substeps = check_int(substeps, "substeps", 1, MAX_STEPS)
+        if self.N * self.substeps > MAX_STEPS:
+            raise ValueError(
+                f"`N` x `substeps` must be <= {MAX_STEPS:,} integrator steps (more would need "
+                f"more memory and time than a solve can take), got {self.N:,} x "
+                f"{self.substeps:,} = {self.N * self.substeps:,}"
+            )
         self.controls = check_shape(controls, self.N)
 
     @property
