@@ -31,7 +31,8 @@ def run(make_transcription, refinement: Refinement, repeats: int) -> dict:
         sol = swing_up().solve(make_transcription(), solver_options=QUIET, refine=refinement)
         times.append(time.perf_counter() - t0)
     last = sol.stats.mesh_history[-1]
-    return {"N": sol.N, "wall_time": statistics.median(times), "rounds": len(sol.stats.mesh_history),
+    return {"N": sol.N, "wall_time": statistics.median(times),
+            "rounds": len(sol.stats.mesh_history),
             "success": bool(sol.success), "status": sol.status, "cost": sol.cost,
             "max_error": last["max_error"], "control_error": last.get("control_error"),
             "substeps": last.get("substeps"), "final_miss": sol.verdict.final_error}

@@ -47,7 +47,8 @@ def main() -> None:
     print(f"{'case':20s} {'build A ms':>11s} {'build B ms':>11s} {'B/A':>6s}   "
           f"{'solve A ms':>11s} {'solve B ms':>11s} {'B/A':>6s}")
     for case in runs["a"][0]:
-        med = {s: {q: statistics.median(r[case][q] for r in runs[s]) for q in ("build_s", "solve_s")}
+        med = {s: {q: statistics.median(r[case][q] for r in runs[s]) for q in ("build_s",
+                                                                               "solve_s")}
                for s in runs}
         costs = {s: runs[s][-1][case]["cost"] for s in runs}
         same = "" if abs(costs["a"] - costs["b"]) < 1e-9 * max(1.0, abs(costs["a"])) else \

@@ -56,7 +56,8 @@ def main(argv: list[str] | None = None) -> dict:
     p1 = multistart(p1_ocp(), TR, 8, seed=args.seed, progress=False)
     tfs = sorted(round(o.tf, 4) for o in p1.optima)
     out["p1"] = {"starts": p1.n, "optima_tf": tfs,
-                 "both_passages": all(any(abs(tf - ref) < 1e-4 for tf in tfs) for ref in P1_PASSAGES)}
+                 "both_passages": all(
+                     any(abs(tf - ref) < 1e-4 for tf in tfs) for ref in P1_PASSAGES)}
 
     walls: dict[int, list[float]] = {1: [], 2: []}
     for _ in range(args.repeats):

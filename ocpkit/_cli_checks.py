@@ -124,7 +124,8 @@ def check_out_folder(out: Path) -> None:
 
 def check_scheduler(address: str, timeout: float = 5.0) -> None:
     """Refuse a ``--scheduler`` that is no Dask address (``tcp://host:port``) or that
-    cannot be reached within `timeout` seconds (instead of Dask's 30 s and a traceback)."""
+    cannot be reached within `timeout` seconds (instead of Dask's 30 s and a traceback).
+    """
     m = _ADDRESS.match(address.strip())
     if m is None or not 0 < int(m.group("port")) < 65536:
         raise OCPDefinitionError(

@@ -1,5 +1,6 @@
 """``ocpkit solve PROBLEM --starts K [--scheduler ADDR]``: a multi-start search of a problem,
-its distinct optima printed as a table (or one JSON object)."""
+its distinct optima printed as a table (or one JSON object).
+"""
 
 from __future__ import annotations
 
@@ -18,7 +19,8 @@ def add_multistart_arguments(parser: argparse.ArgumentParser) -> None:
                              "around obstacles, random ones); prints the distinct optima (default: one solve)")
     parser.add_argument("--scheduler", default=None, metavar="ADDR",
                         help="with --starts: run on this Dask scheduler, tcp://host:8786 (default: local processes)")
-    parser.add_argument("--seed", type=int, default=0, help="with --starts: the starts' seed (default 0)")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="with --starts: the starts' seed (default 0)")
     parser.add_argument("--workers", type=int, default=None,
                         help="with --starts: local worker processes (default: one per core)")
     parser.add_argument("--start-timeout", type=float, default=60.0, metavar="S",
@@ -57,7 +59,8 @@ def run_multistart(args: argparse.Namespace, ocp: Any, transcription: Any) -> in
         print(json.dumps({
             "problem": args.problem, "starts": ms.n, "seed": args.seed, "where": ms.where,
             "optima": [_optimum_dict(k, o) for k, o in enumerate(ms.optima)],
-            "failures": [{"start": f.start, "kind": f.kind, "reason": f.reason} for f in ms.failures],
+            "failures": [{"start": f.start, "kind": f.kind,
+                          "reason": f.reason} for f in ms.failures],
             "best": None if ms.best is None else ms.best.summary(),
         }, default=float))
     else:

@@ -119,7 +119,8 @@ def solve_problem(args: argparse.Namespace, spec: dict[str, Any]) -> Any:
 
 def print_trajectory(label: str, tsol: Any, judged: bool) -> None:
     """The human-readable output for a `TrajectorySolution`: a first line, then its report
-    (without the verdict unless `judged`: ``--no-resim`` skips the re-simulation)."""
+    (without the verdict unless `judged`: ``--no-resim`` skips the re-simulation).
+    """
     plan = ("" if not judged
             else f"; plan {'accurate' if tsol.verdict.accurate else 'INACCURATE'} by re-simulation")
     print(f"{label}: {'converged' if tsol.success else 'FAILED'} ({tsol.status}){plan}")
@@ -151,7 +152,8 @@ def trajectory_json(label: str, tsol: Any, judged: bool) -> dict[str, Any]:
 
 def save_plot(sol: Any, path: str, resimulated: bool, bounds: dict | None = None) -> str:
     """Draw `sol` (`ocpkit.plotting.plot_solution`, with its re-simulation when there is one,
-    and `bounds`) to the file `path`; returns the path written."""
+    and `bounds`) to the file `path`; returns the path written.
+    """
     from pathlib import Path
 
     import matplotlib

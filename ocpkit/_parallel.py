@@ -136,7 +136,8 @@ def _child_main(stream: Any, result_path: str) -> int:
 
 def _kill_group(proc: subprocess.Popen, wait: bool = True) -> None:
     """SIGKILL the worker's whole tree (its process group, and descendants that left it
-    with ``setsid``: `ocpkit._proctree.kill_tree`), then reap it."""
+    with ``setsid``: `ocpkit._proctree.kill_tree`), then reap it.
+    """
     from ._proctree import kill_tree
 
     kill_tree(proc.pid)

@@ -1,5 +1,6 @@
 """The distinct local optima of a multi-start search, overlaid: paths in a plane, or every
-state over time, each optimum labelled with its cost and how many starts reached it."""
+state over time, each optimum labelled with its cost and how many starts reached it.
+"""
 
 from __future__ import annotations
 

@@ -38,7 +38,8 @@ def _prctl(option: int, value: int) -> bool:
 
 def die_with_parent(parent: int | None = None) -> bool:
     """Have the kernel SIGKILL this process when its parent dies; True if set. With
-    `parent` (the pid it should have), exit at once if that parent is already gone."""
+    `parent` (the pid it should have), exit at once if that parent is already gone.
+    """
     ok = _prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL))
     if ok and parent is not None and os.getppid() != parent:
         os._exit(1)  # the parent died before the setting took: nobody waits for us
@@ -81,7 +82,8 @@ def descendants(pid: int) -> list[int]:
 
 def kill_tree(pid: int) -> None:
     """SIGKILL `pid`'s descendants and its process group (a group led by `pid`), then
-    `pid`: the worker is stopped first, so that it starts no new process meanwhile."""
+    `pid`: the worker is stopped first, so that it starts no new process meanwhile.
+    """
     try:
         os.kill(pid, signal.SIGSTOP)
     except (ProcessLookupError, PermissionError):

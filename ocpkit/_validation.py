@@ -105,7 +105,8 @@ def check_positive(value: float, name: str, *, strict: bool = True) -> float:
 def check_int(value: int, name: str, minimum: int = 1, maximum: int | None = None) -> int:
     """Return `value` if it is an integer >= `minimum` (and <= `maximum`, when given: a size
     past it would take more memory or time than a solve can have, so it is refused here
-    instead of ending minutes later in an allocation error)."""
+    instead of ending minutes later in an allocation error).
+    """
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise TypeError(f"`{name}` must be an integer, got {value!r}")
     if value < minimum:

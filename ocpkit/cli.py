@@ -82,7 +82,8 @@ def _figure_folder(result: Any) -> str:
 # -- solve --------------------------------------------------------------------------------
 def _spec(method: str, N: int, integrator: str | None, degree: int, scheme: str) -> dict:
     """The transcription spec the `solve` options name (shooting defaults to RK4, as
-    `MultipleShooting` and `SingleShooting` do)."""
+    `MultipleShooting` and `SingleShooting` do).
+    """
     spec: dict[str, Any] = {"method": method, "N": N}
     if method == "dc":
         spec.update(degree=degree, scheme=scheme)
@@ -131,7 +132,8 @@ def solve_reference(problem: str, *, alpha: float = 1.0, N: int = 50, method: st
 
 def _reference_ocp(args: argparse.Namespace) -> tuple:
     """The OCP (or Trajectory) and transcription ``ocpkit solve`` names (for ``--starts``):
-    a reference problem, a library problem or ``MODULE:ATTR``."""
+    a reference problem, a library problem or ``MODULE:ATTR``.
+    """
     from ._cli_solve import resolve_problem
     from .bench.reference import p1_ocp, p3_ocp
 
@@ -150,7 +152,8 @@ def _print_solution(problem: str, sol) -> None:
     print(f"  tf          {s['tf']:.6f} s")
     print(f"  cost        {s['cost']:.8g}")
     print(f"  iterations  {s['iterations']}")
-    print(f"  solve time  {1e3 * s['solve_time']:.2f} ms   build time {1e3 * s['build_time']:.1f} ms")
+    print(
+        f"  solve time  {1e3 * s['solve_time']:.2f} ms   build time {1e3 * s['build_time']:.1f} ms")
     print(f"  NLP         {s['n_variables']} variables, {s['n_constraints']} constraints")
     print(f"  max violation {s['max_violation']:.2e}")
     if "resim" in s:
@@ -171,10 +174,9 @@ def _print_verdict(v) -> None:
 
 
 def run_solve(args: argparse.Namespace) -> int:
+    from . import _cli_solve
     from ._cli_checks import check_solve_args
     from .errors import OCPDefinitionError, OptionError
-
-    from . import _cli_solve
 
     try:
         check_solve_args(args)

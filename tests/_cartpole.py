@@ -1,6 +1,7 @@
 """A cart-pole swing-up written as a user would (tests of the verdict, the refinement, the
 CLI): the cart at ``p`` [m] with speed ``v``, the pole at angle ``theta`` [rad] from hanging
-down, force ``F`` [N] on the cart; 2 s from rest to upright 1 m further on."""
+down, force ``F`` [N] on the cart; 2 s from rest to upright 1 m further on.
+"""
 
 from __future__ import annotations
 

@@ -18,7 +18,8 @@ def test_starts_json_lists_both_passages_of_p1(capsys):
 
 
 def test_starts_table(capsys):
-    assert main(["solve", "unicycle", "--starts", "3", "--workers", "1", "--integrator", "euler"]) == 0
+    assert main(["solve", "unicycle", "--starts", "3", "--workers", "1", "--integrator",
+                 "euler"]) == 0
     captured = capsys.readouterr()
     assert "unicycle: multi-start: 3 starts, 2 distinct optima, 0 failed" in captured.out
     assert "18.967733" in captured.out and "3/3 starts done" in captured.err
@@ -27,7 +28,8 @@ def test_starts_table(capsys):
 @pytest.mark.parametrize("argv, message", [
     (["--starts", "0"], "`--starts` must be an integer >= 1"),
     (["--scheduler", "tcp://127.0.0.1:9"], "`--starts` must be an integer >= 1"),
-    (["--starts", "2", "--scheduler", "tcp://127.0.0.1:9"], "`scheduler` 'tcp://127.0.0.1:9' is not reachable"),
+    (["--starts", "2", "--scheduler", "tcp://127.0.0.1:9"],
+     "`scheduler` 'tcp://127.0.0.1:9' is not reachable"),
     (["--starts", "2", "--workers", "0"], "`workers` must be >= 1"),
     (["--starts", "2", "--start-timeout", "-1"], "`start_timeout` must be finite and > 0"),
 ])

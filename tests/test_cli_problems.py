@@ -1,5 +1,6 @@
 """`ocpkit solve` for any problem (issue 24): every library problem by name, and MODULE:ATTR
-naming an OCP, a Problem or a callable returning one, written in the test's own folder."""
+naming an OCP, a Problem or a callable returning one, written in the test's own folder.
+"""
 
 from __future__ import annotations
 

@@ -442,7 +442,8 @@ DRAWN = sum(n for _, n in PROPERTIES.values())
 
 def _run(prop, n) -> int:
     """Run `prop` on `n` drawn cases; return how many were drawn (the last, shrunk
-    failure, if any, raises)."""
+    failure, if any, raises).
+    """
     count = [0]
 
     @_profile(n)

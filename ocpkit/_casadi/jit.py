@@ -101,7 +101,8 @@ def private_cache_dir() -> Path | None:
 def _unsafe_parent(cache: Path) -> str | None:
     """Why a folder above `cache` lets someone else replace the cache (it is writable by
     others without the sticky bit, or owned by another user than this one or root), or
-    None. Checked on the real path, so a symlinked parent is judged by its target."""
+    None. Checked on the real path, so a symlinked parent is judged by its target.
+    """
     real = Path(os.path.realpath(cache.parent))
     uid = os.getuid()
     for folder in (real, *real.parents):
@@ -148,7 +149,8 @@ _STAMP_BYTES = 128  # a hex SHA-256 and a newline, with room to spare
 def _read_own_file(path: Path, limit: int) -> bytes | None:
     """The bytes of `path`, read from one descriptor opened without following a symlink:
     a regular file owned by this user, writable by nobody else, of at most `limit` bytes;
-    else None."""
+    else None.
+    """
     try:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
     except OSError:
@@ -170,7 +172,8 @@ def _sha256_file(path: Path) -> str | None:
 
 def _stamp(library: Path) -> str | None:
     """The hash stored beside `library`, read with a size bound (a link to ``/dev/zero``
-    or a huge file is no stamp)."""
+    or a huge file is no stamp).
+    """
     data = _read_own_file(library.with_name(library.name + ".sha256"), _STAMP_BYTES)
     if data is None:
         return None
@@ -191,14 +194,16 @@ def _verified_bytes(library: Path) -> bytes | None:
 
 def verified(library: Path) -> bool:
     """Whether `library` matches the hash stored beside it when it was built (a corrupt,
-    truncated or foreign file does not, and is never loaded)."""
+    truncated or foreign file does not, and is never loaded).
+    """
     return _verified_bytes(library) is not None
 
 
 def _private_copy(cache: Path, name: str, data: bytes) -> str:
     """Write the checked bytes `data` to a new file in this process's own folder inside
     `cache` (made with ``mkdtemp``: 0700, a fresh name; removed at exit) and return its
-    path, the one CasADi loads: nobody else can write there, and nothing was read twice."""
+    path, the one CasADi loads: nobody else can write there, and nothing was read twice.
+    """
     folder = tempfile.mkdtemp(prefix=f"loaded-{os.getpid()}-", dir=cache)
     atexit.register(shutil.rmtree, folder, True)
     path = os.path.join(folder, name)

@@ -56,7 +56,8 @@ def add_bench_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
                         help=f"mesh sizes (intervals); default: {' '.join(map(str, DEFAULT_MESHES))}")
     parser.add_argument("--solver", nargs="+", metavar="S",
                         help=f"solvers: {', '.join(SOLVERS)}; default: ipopt")
-    parser.add_argument("--repeats", type=int, default=3, metavar="R", help="solves per case (default 3)")
+    parser.add_argument("--repeats", type=int, default=3, metavar="R",
+                        help="solves per case (default 3)")
     parser.add_argument("--jobs", type=int, default=None, metavar="J",
                         help="cases at once on local processes (default: min(2, CPU count))")
     parser.add_argument("--scheduler", metavar="ADDR",
@@ -68,8 +69,10 @@ def add_bench_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     parser.add_argument("--retry-failed", action="store_true",
                         help="re-run cases recorded as timeout, crashed or error")
     parser.add_argument("--no-figures", action="store_true", help="write the tables only")
-    parser.add_argument("--list", action="store_true", help="list problems, methods and solvers, then exit")
-    parser.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
+    parser.add_argument("--list", action="store_true",
+                        help="list problems, methods and solvers, then exit")
+    parser.add_argument("--json", action="store_true",
+                        help="print one JSON object instead of tables")
     parser.add_argument("--refine", type=float, default=None, metavar="TOL", help=(
         "refine each case's mesh to relative state error TOL (N is the first mesh; the "
         "table's final N the last)"))
@@ -129,7 +132,8 @@ def _load_problems(items: Sequence[str] | None) -> list[str | Problem] | None:
                             f"a {type(obj).__name__}")
         for p in found:
             if not isinstance(p, Problem):
-                raise TypeError(f"`--problem {item}` must name a Problem or a list of them, got {p!r}")
+                raise TypeError(
+                    f"`--problem {item}` must name a Problem or a list of them, got {p!r}")
         out.extend(found)
     return out
 
@@ -183,7 +187,8 @@ def _print_listing(info: dict[str, Any]) -> None:
         state = "available" if d["available"] else "not in this ocpkit"
         print(f"  {m}  {d['class']:18s} defaults {d['defaults']}  ({state})")
     print("Default methods: " + " ".join(info["default_methods"]))
-    print("Solvers: " + ", ".join(f"{s} ({'yes' if ok else 'plugin missing'})" for s, ok in info["solvers"].items()))
+    print("Solvers: " + ", ".join(f"{s} ({'yes' if ok else 'plugin missing'})" for s,
+                                  ok in info["solvers"].items()))
 
 
 def _with_refine(specs: list[dict[str, Any]], tol: float | None) -> list[dict[str, Any]]:

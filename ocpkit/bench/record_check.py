@@ -14,7 +14,8 @@ from typing import Any
 __all__ = ["record_problem"]
 
 _STRINGS = ("status",)
-_OPTIONAL_STRINGS = ("problem", "method", "solver", "solver_status", "reason", "reference_label", "reference_kind",
+_OPTIONAL_STRINGS = ("problem", "method", "solver", "solver_status", "reason", "reference_label",
+                     "reference_kind",
                      "reference_source", "resim_error", "host")
 _NUMBERS = ("objective", "reference_objective", "objective_error", "objective_rel_error",
             "tf", "reference_tf", "tf_error", "objective_spread", "max_violation",

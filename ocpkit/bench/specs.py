@@ -21,7 +21,8 @@ from typing import Any
 from .._validation import check_int
 from ..ocp.transcriptions.registry import Method, format_label, parse_label, transcriptions
 
-__all__ = ["METHODS", "normalize_spec", "method_label", "parse_method", "make_transcription", "grid"]
+__all__ = ["METHODS", "normalize_spec", "method_label", "parse_method", "make_transcription",
+           "grid"]
 
 # method: (class in ocpkit.ocp, defaults of its options), from the transcription registry
 METHODS: Mapping[str, tuple[str, Mapping[str, Any]]] = MappingProxyType({
@@ -119,5 +120,6 @@ def make_transcription(spec: Mapping[str, Any],
     """
     table = transcriptions() if methods is None else methods
     spec = normalize_spec(spec, table)
-    kwargs = {k: v for k, v in spec.items() if k not in ("method", "refine")}  # refine: a solve option
+    kwargs = {k: v for k,
+              v in spec.items() if k not in ("method", "refine")}  # refine: a solve option
     return table[spec["method"]].cls(**kwargs)

@@ -19,7 +19,8 @@ def check_first_solve(first_solve: str, starts: int) -> None:
     check_int(starts, "starts")
 
 
-def first_search(ocp: Any, transcription: Any, solver: str, solver_options: Mapping[str, Any] | None,
+def first_search(ocp: Any, transcription: Any, solver: str,
+                 solver_options: Mapping[str, Any] | None,
                  guess: Any, first_solve: str, starts: int) -> Any:
     """Search `ocp`, as stated (its own initial state), from `starts` starts.
 

@@ -27,6 +27,7 @@ from ..ocp.problem import OCP
 from ..ocp.session.guess import resolve_guess, straight_line_guess
 from ..ocp.solution.solution import Solution, SolveStats
 from ..ocp.solvers.base import Solver
+from ..ocp.solvers.quiet import no_banner
 from ..ocp.solvers.registry import solver_choices, solver_preset
 from ..ocp.solvers.scaling import wrap_call
 from ..ocp.transcriptions.base import Transcription
@@ -47,7 +48,6 @@ from .mpc_setup import (
     warm_solver,
     worst_violation,
 )
-from ..ocp.solvers.quiet import no_banner
 from .rti import CONVEXIFY, RealTimeIteration
 from .shift import Shifter
 from .window import RecentList

@@ -91,7 +91,8 @@ def check_arguments(ocp: Any, sampling_time: Any, max_iter: Any, max_time: Any,
 
 def check_within_horizon(sampling_time: float, horizon: Any) -> None:
     """`sampling_time` must not pass a fixed horizon: a plan covers ``[t, t + tf]`` only,
-    and holding its first control past that drives the state anywhere."""
+    and holding its first control past that drives the state anywhere.
+    """
     if not horizon.free and float(sampling_time) > float(horizon.tf) * (1 + 1e-12):
         raise ValueError(
             f"`sampling_time` must be <= the horizon tf = {float(horizon.tf):g} s (a plan "
@@ -100,7 +101,8 @@ def check_within_horizon(sampling_time: float, horizon: Any) -> None:
 
 def check_unchanged(ocp: Any, version: int) -> None:
     """Refuse a re-plan of an OCP that changed (a constraint, a cost, a bound) after the
-    MPC built its NLP: the NLP would silently ignore the change."""
+    MPC built its NLP: the NLP would silently ignore the change.
+    """
     if ocp.statement.version != version:
         raise OCPDefinitionError(
             "`ocp` changed after the MPC was made (a constraint, cost, bound or state was "
@@ -197,7 +199,8 @@ class MeasuredBounds:
 
 def real_time_options(solver_options: Mapping[str, Any] | None) -> dict[str, Any]:
     """The sqpmethod options of a real-time `MPC`: `solver_options` with ``qpsol`` set to
-    `REAL_TIME_QPSOL` unless they name one (the user's choice is kept as given)."""
+    `REAL_TIME_QPSOL` unless they name one (the user's choice is kept as given).
+    """
     out = dict(solver_options or {})
     if "qpsol" not in out:
         out["qpsol"] = REAL_TIME_QPSOL

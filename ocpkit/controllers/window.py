@@ -1,6 +1,7 @@
 """`RecentList`: a list that keeps only its last `maxlen` entries, for the records a
 long-running controller appends at every step (an MPC over 100,000 re-plans must not grow
-by a few hundred bytes a step)."""
+by a few hundred bytes a step).
+"""
 
 from __future__ import annotations
 

@@ -53,7 +53,8 @@ class DoubleIntegrator(Model):
 
 def _check_quadrotor_params(values: dict) -> None:
     """Mass, arm and inertia divide the dynamics: finite and > 0; gravity and drag finite and
-    >= 0 (``m = 0`` gave NaN or inf dynamics that a solve then ran on)."""
+    >= 0 (``m = 0`` gave NaN or inf dynamics that a solve then ran on).
+    """
     for name, value in values.items():
         try:
             v = float(value)

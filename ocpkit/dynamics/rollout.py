@@ -23,8 +23,15 @@ from typing import Any, Union
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import (MAX_STEPS, as_vector, check_bool, check_int, check_name,
-                           check_positive, check_seed)
+from .._validation import (
+    MAX_STEPS,
+    as_vector,
+    check_bool,
+    check_int,
+    check_name,
+    check_positive,
+    check_seed,
+)
 from ..errors import DimensionError
 from .disturbance import step_disturbance
 from .model import Model

@@ -1,5 +1,6 @@
 """What we want and how it becomes an NLP: problems, transcriptions, solvers, solutions."""
 
+from .multistart import MultiStart, multistart
 from .phases.trajectory import Trajectory, TrajectorySolution
 from .problem import OCP
 from .refine import Refinement
@@ -10,7 +11,6 @@ from .statement.horizon import FixedTime, FreeTime, ParametricTime
 from .transcriptions.base import Transcription
 from .transcriptions.collocation import DirectCollocation
 from .transcriptions.shooting import MultipleShooting, SingleShooting
-from .multistart import MultiStart, multistart
 
 __all__ = [
     "OCP",

@@ -21,8 +21,6 @@ from numpy.typing import ArrayLike, NDArray
 from .._validation import as_vector, call_user, check_bool, check_bounds_pair, check_name
 from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError
-from .statement.horizon import FixedTime, FreeTime, ParametricTime, as_horizon
-from .statement.horizon import check_horizon_value
 from .nlp.builder import NLP
 from .refine import Refinement
 from .session.core import BuildCache, call_solver, other_mesh_duals, repaired_guess, start_point
@@ -33,6 +31,7 @@ from .solution.solution import Solution
 from .solvers.base import Solver
 from .solvers.registry import CODEGEN_SOLVER
 from .statement.checks import check_cost_term, parameter_value
+from .statement.horizon import FixedTime, FreeTime, ParametricTime, as_horizon, check_horizon_value
 from .statement.relations import Rows, check_symbols, parse_relations
 from .statement.spec import ProblemSpec
 from .statement.terms import Terms, build_spec, scalar_expression
@@ -113,13 +112,15 @@ class OCP(StatementOwner):
 
     def unbuilt_copy(self) -> OCP:
         """A shallow copy of this OCP without the NLPs it built (for another process, which
-        builds its own: the statement is shared, the build cache is new)."""
+        builds its own: the statement is shared, the build cache is new).
+        """
         clone = copy.copy(self)
         clone._builds = BuildCache()
         return clone
 
     # -- boundary conditions and bounds ---------------------------------------------------
-    def _values(self, values: ArrayLike | None, named: Mapping[str, float], what: str) -> dict[int, float]:
+    def _values(self, values: ArrayLike | None, named: Mapping[str, float],
+                what: str) -> dict[int, float]:
         names = self.model.state_names
         if values is not None and named:
             raise OCPDefinitionError(f"give `{what}` as a full vector or by name, not both")
@@ -127,7 +128,8 @@ class OCP(StatementOwner):
             vec = as_vector(values, self.model.nx, what)
             return dict(enumerate(vec.tolist()))
         if not named:
-            raise OCPDefinitionError(f"`{what}` needs a vector of length {self.model.nx} or state names")
+            raise OCPDefinitionError(
+                f"`{what}` needs a vector of length {self.model.nx} or state names")
         out = {}
         for name, v in named.items():
             out[check_name(name, names, "state")] = float(as_vector(v, 1, f"{what}[{name!r}]")[0])
@@ -163,7 +165,8 @@ class OCP(StatementOwner):
 
     def bounds(self) -> dict[str, tuple[float, float]]:
         """The finite state and control bounds by name, ``{name: (lower, upper)}`` (an
-        infinite side stays ``-inf`` / ``inf``); what `ocpkit.plotting.plot_solution` draws."""
+        infinite side stays ``-inf`` / ``inf``); what `ocpkit.plotting.plot_solution` draws.
+        """
         out: dict[str, tuple[float, float]] = {}
         for names, lo, hi in ((self.model.state_names, self._x_lb, self._x_ub),
                               (self.model.control_names, self._u_lb, self._u_ub)):
@@ -279,7 +282,8 @@ class OCP(StatementOwner):
     # -- cost and constraints -------------------------------------------------------------
     def _views(self):
         m = self.model
-        return Named(self._x_sym, m.state_names, "state"), Named(self._u_sym, m.control_names, "control")
+        return Named(self._x_sym, m.state_names, "state"), Named(self._u_sym, m.control_names,
+                                                                 "control")
 
     def _scalar(self, fn: Callable, args: tuple, what: str) -> ca.SX:
         if not callable(fn):
@@ -328,7 +332,8 @@ class OCP(StatementOwner):
         if not isinstance(at, str) or at not in ("nodes", "substeps"):
             raise OCPDefinitionError(f"`at` must be 'nodes' or 'substeps', got {at!r}")
         if not callable(constraint):
-            raise OCPDefinitionError("`constraint` must be a function of (x, u) returning a relation")
+            raise OCPDefinitionError(
+                "`constraint` must be a function of (x, u) returning a relation")
         what = f"path constraint {len(self._path)}"
         rows = parse_relations(call_user(constraint, self._views(), "constraint", "(x, u)"),
                                what)
@@ -341,7 +346,8 @@ class OCP(StatementOwner):
     def subject_to_final(self, constraint: Callable) -> None:
         """Add a final constraint ``constraint(xf, tf)`` (a relation)."""
         if not callable(constraint):
-            raise OCPDefinitionError("`constraint` must be a function of (xf, tf) returning a relation")
+            raise OCPDefinitionError(
+                "`constraint` must be a function of (xf, tf) returning a relation")
         xf = Named(self._xf_sym, self.model.state_names, "state")
         what = f"final constraint {len(self._final_cons)}"
         rows = parse_relations(call_user(constraint, (xf, self._tf_sym), "constraint",
@@ -363,7 +369,8 @@ class OCP(StatementOwner):
         return build_spec(self, measured_initial)
 
     def _bounded_states(self) -> tuple[int, ...]:
-        return tuple(int(i) for i in np.nonzero(np.isfinite(self._x_lb) | np.isfinite(self._x_ub))[0])
+        return tuple(
+            int(i) for i in np.nonzero(np.isfinite(self._x_lb) | np.isfinite(self._x_ub))[0])
 
     def build(self, transcription: Transcription, solver: str | Solver = "ipopt",
               solver_options: Mapping[str, Any] | None = None, *, jit: bool = False,

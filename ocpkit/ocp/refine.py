@@ -42,10 +42,17 @@ from numpy.typing import NDArray
 
 from .._validation import check_int
 from ..errors import OCPDefinitionError
+from .refine_shooting import (
+    PROGRESS_AFTER,
+    SHOOTING_STRATEGIES,
+    _integrate,
+    control_errors,
+    progress_line,
+    refine_shooting,
+    shooting_errors,
+)
 from .statement.view import StatementOwner
 from .transcriptions.base import Transcription
-from .refine_shooting import (PROGRESS_AFTER, SHOOTING_STRATEGIES, _integrate,
-                              control_errors, progress_line, refine_shooting, shooting_errors)
 
 if TYPE_CHECKING:
     from .solution.solution import Solution
@@ -225,7 +232,8 @@ def solve_refined(ocp: StatementOwner, transcription: Transcription, solver: str
     """`OCP.solve` with mesh refinement (see the module's docstring)."""
     spec = as_refinement(refine)
     if not isinstance(transcription, Transcription):
-        raise OCPDefinitionError(f"`refine` needs a transcription with a mesh, got {transcription!r}")
+        raise OCPDefinitionError(
+            f"`refine` needs a transcription with a mesh, got {transcription!r}")
     tr, history = transcription, []
     sol = None
     status_note = None
@@ -303,7 +311,8 @@ def solve_refined(ocp: StatementOwner, transcription: Transcription, solver: str
         tr, guess = tr.with_mesh(mesh), sol
     sol.stats.mesh_history = history
     if status_note is None:
-        sol.message = (f"{sol.message}; mesh refined to a relative error of {history[-1]['max_error']:.2g}"
+        sol.message = (
+            f"{sol.message}; mesh refined to a relative error of {history[-1]['max_error']:.2g}"
                        f" <= {spec.tol:g} in {len(history)} round(s), N = {sol.N}"
                        + (f" ({tr.integrator}, {tr.substeps} substep(s); controls "
                           f"{history[-1]['control_error']:.2g} <= {control_tol:.2g})"

@@ -38,7 +38,8 @@ MAX_SUBSTEPS = 16
 def _integrate(model: Any, points: int, roots: np.ndarray, x0: np.ndarray, c: np.ndarray,
                h: np.ndarray, param_values: np.ndarray) -> NDArray[np.float64]:
     """States at ``s = j / points`` (j = 1..points) of every interval, (N, points, nx):
-    CVODES from `x0` (N, nx) with the control polynomial through `c` (N, d, nu) at `roots`."""
+    CVODES from `x0` (N, nx) with the control polynomial through `c` (N, d, nu) at `roots`.
+    """
     from .solution.resimulate import _interval_map
 
     N = x0.shape[0]
@@ -50,7 +51,8 @@ def _integrate(model: Any, points: int, roots: np.ndarray, x0: np.ndarray, c: np
 
 def _node_controls(t: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Piecewise-constant controls (N, nu) as values at the N+1 nodes: the line through the
-    intervals' midpoints, extrapolated linearly at both ends (N = 1: constant)."""
+    intervals' midpoints, extrapolated linearly at both ends (N = 1: constant).
+    """
     if u.shape[0] == 1:
         return np.vstack([u, u])
     mid = 0.5 * (t[:-1] + t[1:])
@@ -66,7 +68,8 @@ def control_errors(sol: "Solution", points: int, exact: np.ndarray, scale: np.nd
                     pm: np.ndarray) -> NDArray[np.float64]:
     """Each interval's error of piecewise-constant controls, (N,): the accurate integration
     with the controls interpolated linearly between the intervals against `exact` (the
-    constant ones), scaled by `scale`."""
+    constant ones), scaled by `scale`.
+    """
     nodes = _node_controls(sol.t, sol.u)
     smooth = _integrate(sol.model, points, np.array([0.0, 1.0]), sol.x[:-1],
                         np.stack([nodes[:-1], nodes[1:]], axis=1), np.diff(sol.t), pm)

@@ -1,6 +1,7 @@
 """`ocpkit bench` ends in one clear line and an exit code, never a traceback: bad
 ``--scheduler``, ``--out`` naming a file, a ``--problem`` that is no problem, an unreachable
-scheduler, and a study stopped by a read-only folder, a full disk or Ctrl-C."""
+scheduler, and a study stopped by a read-only folder, a full disk or Ctrl-C.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
 """Workers die with their parent (PR_SET_PDEATHSIG), and a timeout ends the worker's whole
-tree, a grandchild that left the process group with ``setsid`` included."""
+tree, a grandchild that left the process group with ``setsid`` included.
+"""
 
 from __future__ import annotations
 
@@ -11,8 +12,8 @@ import time
 
 import pytest
 
-from ocpkit.bench.executors import CaseTimeout, run_isolated
 from ocpkit._proctree import descendants
+from ocpkit.bench.executors import CaseTimeout, run_isolated
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux /proc, prctl")
 

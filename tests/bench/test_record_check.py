@@ -1,5 +1,6 @@
 """A results line that parses, with the right key but garbage fields, is rejected like a
-torn line: it does not count as a finished case, and the report never sees it."""
+torn line: it does not count as a finished case, and the report never sees it.
+"""
 
 from __future__ import annotations
 

@@ -113,7 +113,8 @@ def test_an_infeasible_real_time_step_applies_the_shifted_plan_and_is_recorded()
     cap = ocp.parameter("x_max", 10.0)
     ocp.minimize(running=lambda x, u: (x["x"] - 1.0) ** 2 + 0.1 * (u["ax"] ** 2 + u["ay"] ** 2))
     ocp.subject_to_path(lambda x, u: x["x"] <= cap)
-    mpc = MPC(ocp, MultipleShooting(N=10, integrator="euler"), solver="sqpmethod", solver_options={"qpsol": "qrqp"},
+    mpc = MPC(ocp, MultipleShooting(N=10, integrator="euler"), solver="sqpmethod",
+              solver_options={"qpsol": "qrqp"},
               real_time=True)
     x = np.array([0.0, 0.0, 0.5, 0.0])
     mpc(0.0, x)
@@ -248,7 +249,8 @@ def test_measured_initial_state_skips_state_path_rows_at_node_zero_only():
     assert "path constraint 1 at node 0" in labels  # involves u_0
     assert "path constraint 0 at node 1" in labels
     # The statement itself is unchanged: a plain solve still has every row.
-    assert "path constraint 0 at node 0" in ocp.build(MultipleShooting(N=4, integrator="euler")).maps.row_labels
+    assert "path constraint 0 at node 0" in ocp.build(MultipleShooting(N=4,
+                                                                       integrator="euler")).maps.row_labels
     mpc = MPC(ocp, MultipleShooting(N=4, integrator="euler"))
     u = mpc(0.0, np.array([1.0 - 1e-5]))  # a measured state just inside the constraint
     assert mpc.plan.success and u[0] > 0

@@ -1,5 +1,6 @@
 """An MPC stays consistent with its OCP: a change after it was made is refused, the sampling
-time lies within the horizon, and its records keep a bounded window."""
+time lies within the horizon, and its records keep a bounded window.
+"""
 
 from __future__ import annotations
 
@@ -9,9 +10,9 @@ import pytest
 from ocpkit.controllers import MPC, simulate
 from ocpkit.controllers.window import RecentList
 from ocpkit.errors import OCPDefinitionError
+from ocpkit.ocp import MultipleShooting
 
 from .test_mpc import H, N, _linear_mpc_ocp, _riccati_gain
-from ocpkit.ocp import MultipleShooting
 
 
 def test_an_ocp_changed_after_the_mpc_was_made_is_refused():

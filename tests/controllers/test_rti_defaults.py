@@ -1,5 +1,6 @@
 """A real-time MPC is quiet and fast by default (issue 24): qrqp unless the options name a QP
-solver, and no qpOASES licence banner from any MPC built on sqpmethod."""
+solver, and no qpOASES licence banner from any MPC built on sqpmethod.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
 """A DAE plan is a success only if its algebraic equations have a regular root at every node
-(`ocpkit.ocp.solution.dae_check`), not only where the transcription placed algebraic states."""
+(`ocpkit.ocp.solution.dae_check`), not only where the transcription placed algebraic states.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
 """One default integrator for the shooting transcriptions, everywhere (issue 24): RK4 in
-`MultipleShooting`, `SingleShooting`, the bench's method specs and ``ocpkit solve``."""
+`MultipleShooting`, `SingleShooting`, the bench's method specs and ``ocpkit solve``.
+"""
 
 from __future__ import annotations
 

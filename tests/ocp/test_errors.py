@@ -64,10 +64,14 @@ def test_bad_definitions(call, exception, match):
         (lambda: OCP("unicycle", horizon=1.0), TypeError, "`model` must be an ocpkit Model"),
         (lambda: MultipleShooting(N=0, integrator="euler"), ValueError, "`N` must be >= 1"),
         (lambda: MultipleShooting(N=2.5, integrator="euler"), TypeError, "`N` must be an integer"),
-        (lambda: MultipleShooting(N=10, integrator="rk45"), OCPDefinitionError, "`integrator` must be one of"),
-        (lambda: MultipleShooting(N=10, substeps=0, integrator="euler"), ValueError, "`substeps` must be >= 1"),
-        (lambda: MultipleShooting(N=3, mesh=[0.5, 0.5], integrator="euler"), OCPDefinitionError, r"`mesh` must have shape \(3,\)"),
-        (lambda: MultipleShooting(N=2, mesh=[0.5, 0.6], integrator="euler"), OCPDefinitionError, "must sum to 1"),
+        (lambda: MultipleShooting(N=10, integrator="rk45"), OCPDefinitionError,
+         "`integrator` must be one of"),
+        (lambda: MultipleShooting(N=10, substeps=0, integrator="euler"), ValueError,
+         "`substeps` must be >= 1"),
+        (lambda: MultipleShooting(N=3, mesh=[0.5, 0.5], integrator="euler"), OCPDefinitionError,
+         r"`mesh` must have shape \(3,\)"),
+        (lambda: MultipleShooting(N=2, mesh=[0.5, 0.6], integrator="euler"), OCPDefinitionError,
+         "must sum to 1"),
     ],
 )
 def test_bad_constructors(make, exception, match):

@@ -50,7 +50,8 @@ def test_same_optimum_as_plain_opti_to_1e8():
     tau = np.linspace(0, 1, N + 1)
     gx = np.array([g["x"](s * g["tf"]) for s in tau])
     u0 = [0.255, 0.0]
-    sol = ocp.solve(MultipleShooting(N=N, integrator="euler"), guess={"x": gx, "u": u0, "tf": g["tf"]},
+    sol = ocp.solve(MultipleShooting(N=N, integrator="euler"),
+                    guess={"x": gx, "u": u0, "tf": g["tf"]},
                     solver_options=TIGHT)
     J, X = plain_opti_p1(N, gx, g["tf"], u0)
     assert sol.cost == pytest.approx(J, rel=1e-8)
@@ -91,4 +92,5 @@ def test_jit_without_compiler_warns_and_falls_back(monkeypatch):
     ocp = build_p1(1.0)
     with pytest.warns(RuntimeWarning, match="no C compiler"):
         sol = ocp.solve(MultipleShooting(N=10, integrator="euler"), jit=True)
-    assert sol.success and sol.cost == pytest.approx(ocp.solve(MultipleShooting(N=10, integrator="euler")).cost)
+    assert sol.success and sol.cost == pytest.approx(ocp.solve(MultipleShooting(N=10,
+                                                                                integrator="euler")).cost)

@@ -71,7 +71,8 @@ def test_set_parameter_resolves_without_rebuilding(p1):
     assert first.stats.build_time > 0
     assert p1.n_builds == 1
     p1.set_parameter("alpha", 10.0)
-    again = p1.solve(MultipleShooting(N=50, integrator="euler"))  # an equal transcription object hits the cache
+    again = p1.solve(MultipleShooting(N=50,
+                                      integrator="euler"))  # an equal transcription object hits the cache
     assert p1.n_builds == 1
     assert again.stats.build_time == 0.0
     assert again.tf == pytest.approx(14.4681, rel=1e-3)
@@ -174,7 +175,8 @@ def test_guess_from_another_mesh_and_functions(p1):
     coarse = p1.solve(MultipleShooting(N=25, integrator="euler"))
     fine = p1.solve(MultipleShooting(N=100, integrator="euler"), guess=coarse)
     assert fine.success
-    f = p1.solve(MultipleShooting(N=50, integrator="euler"), guess={"tf": 12.0, "x": lambda t: [0.4 * t, 0.4 * t, 1.57]})
+    f = p1.solve(MultipleShooting(N=50, integrator="euler"),
+                 guess={"tf": 12.0, "x": lambda t: [0.4 * t, 0.4 * t, 1.57]})
     assert f.success and f.tf == pytest.approx(14.652, rel=1e-3)
     c = p1.solve(MultipleShooting(N=50, integrator="euler"), guess={"u": [0.3, 0.0]})
     assert c.success

@@ -1,5 +1,6 @@
 """Multi-start search: the distinct optima of a double well, reproducibility, failures as
-data, bad input, P1's two passages and the same optima on Dask."""
+data, bad input, P1's two passages and the same optima on Dask.
+"""
 
 import os
 import time
@@ -124,7 +125,8 @@ def test_a_crashing_start_is_a_failure_with_its_reason():
 @pytest.mark.parametrize("kwargs, error, match", [
     ({"n": 0}, ValueError, "`n` must be >= 1"),
     ({"spread": -0.1}, ValueError, "`spread` must be finite and >= 0"),
-    ({"guess": {"x": np.zeros((7, 1))}}, DimensionError, r"`guess\['x'\]` must have shape \(11, 1\)"),
+    ({"guess": {"x": np.zeros((7, 1))}}, DimensionError,
+     r"`guess\['x'\]` must have shape \(11, 1\)"),
     ({"scheduler": 42}, OptionError, "`scheduler` must be an address"),
     ({"scheduler": "tcp://nowhere"}, OptionError, "`scheduler` must be an address"),
     ({"workers": 0}, ValueError, "`workers` must be >= 1"),
@@ -161,7 +163,9 @@ def test_p1_lists_both_passages():
                     progress=False)
     tfs = sorted(round(o.tf, 4) for o in ms.optima)
     assert tfs == [14.5959, 14.652]
-    assert ms.best.tf == pytest.approx(14.5959, abs=1e-4) and ms.best.cost == pytest.approx(18.967733, abs=1e-5)
+    assert ms.best.tf == pytest.approx(14.5959,
+                                       abs=1e-4) and ms.best.cost == pytest.approx(18.967733,
+                                                                                   abs=1e-5)
     # the left passage: the path goes north-west of the obstacle at (2.5, 2.5)
     left = ms.best.x[np.argmin(np.abs(ms.best.x[:, 0] - 2.5))]
     assert left[1] > 2.5
@@ -187,9 +191,11 @@ def test_dask_local_cluster_gives_the_same_optima_as_local_workers():
     local = multistart(ocp, TR, 8, seed=5, workers=2, progress=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
-        on_dask = multistart(ocp, TR, 8, seed=5, scheduler=cluster.scheduler_address, progress=False)
+        on_dask = multistart(ocp, TR, 8, seed=5, scheduler=cluster.scheduler_address,
+                             progress=False)
     assert on_dask.where.startswith("dask")
-    assert [(o.cost, o.starts) for o in on_dask.optima] == [(o.cost, o.starts) for o in local.optima]
+    assert [(o.cost, o.starts) for o in on_dask.optima] == [(o.cost,
+                                                             o.starts) for o in local.optima]
 
 
 def test_plot_optima_overlays_the_optima_labelled_with_units():
@@ -227,5 +233,6 @@ def test_trajectory_double_well_in_two_phases():
     assert [o.cost for o in ms.optima] == pytest.approx([j for _, j in _wells()], abs=1e-7)
     left = tuple(i for i, s in enumerate(ms.solutions) if s.x[-1, 0] < 0)
     assert ms.optima[0].starts == left and sum(o.count for o in ms.optima) == 10
-    assert ms.solutions[0].cost == pytest.approx(traj.solve(MultipleShooting(N=5, integrator="euler")).cost,
+    assert ms.solutions[0].cost == pytest.approx(traj.solve(MultipleShooting(N=5,
+                                                                             integrator="euler")).cost,
                                                  abs=1e-12)

@@ -425,7 +425,8 @@ def test_a_nan_junction_row_is_never_success(monkeypatch):
         res["g"] = g
         return res, stats, error, t
 
-    assert traj.solve(MultipleShooting(N=6, integrator="euler")).success  # the same problem, untouched
+    assert traj.solve(MultipleShooting(N=6,
+                                       integrator="euler")).success  # the same problem, untouched
     monkeypatch.setattr(phases_mod, "call_solver", nan_junctions)
     tsol = traj.solve(MultipleShooting(N=6, integrator="euler"))
     assert not tsol.success and tsol.status == "Invalid_Number_Detected"

@@ -1,6 +1,7 @@
 """Shooting refinement that stays cheap (issue 24): the integration error raises the
 integrator's order, only the controls' error splits intervals; a time budget ends it with
-``mesh_tolerance_not_met``; long runs print their rounds."""
+``mesh_tolerance_not_met``; long runs print their rounds.
+"""
 
 from __future__ import annotations
 

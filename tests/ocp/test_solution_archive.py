@@ -1,5 +1,6 @@
 """`Solution.load` checks an archive against its own metadata: shapes, types, names and
-finiteness (a tampered or corrupt archive never loads as a good solution)."""
+finiteness (a tampered or corrupt archive never loads as a good solution).
+"""
 
 from __future__ import annotations
 

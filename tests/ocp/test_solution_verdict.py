@@ -1,5 +1,6 @@
 """`Solution.verdict`, `check`, `report` and the repr (issue 24): an exact plan is accurate,
-the cart-pole's MS-RK4 plan at N = 50 is not, and its final miss is named."""
+the cart-pole's MS-RK4 plan at N = 50 is not, and its final miss is named.
+"""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ from tests._cartpole import swing_up
 
 def _cubic_ocp() -> OCP:
     """x'' = u from rest at 0 to rest at 1 in 1 s, min int u^2: x = 3t^2 - 2t^3 (a cubic),
-    u = 6 - 12t, cost 12; Radau collocation of degree 3 holds it exactly."""
+    u = 6 - 12t, cost 12; Radau collocation of degree 3 holds it exactly.
+    """
     di = Model(states=["x", "v"], controls=["u"], ode=lambda x, u, p: [x["v"], u["u"]])
     ocp = OCP(di, horizon=1.0)
     ocp.initial_state([0.0, 0.0])

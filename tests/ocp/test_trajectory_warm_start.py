@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ocpkit.dynamics import Model
-from ocpkit.ocp import DirectCollocation, FreeTime, MultipleShooting, OCP, Trajectory
+from ocpkit.ocp import OCP, DirectCollocation, FreeTime, MultipleShooting, Trajectory
 
 DI = Model(states=["x", "v"], controls=["u"], ode=lambda x, u, p: [x["v"], u["u"]],
            control_bounds={"u": (-1.0, 1.0)}, name="di")

@@ -63,7 +63,8 @@ def test_p1_single_shooting_cvodes(p1_ms):
 
 
 @pytest.mark.parametrize("qpsol", ["qpoases", "osqp"])
-@pytest.mark.parametrize("transcription", [MultipleShooting(N=50, integrator="euler"), DirectCollocation(N=20),
+@pytest.mark.parametrize("transcription",
+                         [MultipleShooting(N=50, integrator="euler"), DirectCollocation(N=20),
                                            SingleShooting(N=30)], ids=repr)
 def test_sqpmethod_from_a_converged_neighbour(qpsol, transcription):
     # SQP is a warm-start solver here (PERFORMANCE.md). From IPOPT's optimum, with its
@@ -91,7 +92,8 @@ def test_sqpmethod_from_a_converged_neighbour(qpsol, transcription):
     "transcription, solver, exception, match",
     [
         (SingleShooting(N=20), "fatrop", OCPDefinitionError, "fatrop needs a stage-wise NLP"),
-        (MultipleShooting(N=20, integrator="euler"), "sqpmethod", OptionError, "`qpsol` must be one of"),
+        (MultipleShooting(N=20, integrator="euler"), "sqpmethod", OptionError,
+         "`qpsol` must be one of"),
     ],
     ids=["fatrop-single-shooting", "sqp-unknown-qp"],
 )

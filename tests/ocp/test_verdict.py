@@ -39,7 +39,8 @@ def test_a_refined_plan_without_path_constraints_is_accurate():
 
 
 def test_cli_prints_the_verdict_next_to_the_status(capsys):
-    assert main(["solve", "quadrotor", "--integrator", "euler"]) == 0  # the solver converged: exit code 0
+    assert main(["solve", "quadrotor", "--integrator",
+                 "euler"]) == 0  # the solver converged: exit code 0
     out = capsys.readouterr().out
     first = out.splitlines()[0]
     assert first == "quadrotor: converged (Solve_Succeeded); plan INACCURATE by re-simulation"

@@ -34,7 +34,9 @@ def test_costate_interpolates_between_meshes():
     ocp = build_p1()
     coarse = ocp.solve(MultipleShooting(N=50, integrator="euler"))
     fine = ocp.solve(MultipleShooting(N=100, integrator="euler"))
-    old, new = ocp.build(MultipleShooting(N=50, integrator="euler")), ocp.build(MultipleShooting(N=100, integrator="euler"))
+    old, new = ocp.build(MultipleShooting(N=50,
+                                          integrator="euler")), ocp.build(MultipleShooting(N=100,
+                                                                                           integrator="euler"))
     lam_x, lam_g = transfer_duals(old.dual_layout(), coarse._lam_x, coarse._lam_g,
                                   new.dual_layout())
     rows = np.char.startswith(new.dual_layout().row_family, "continuity")

@@ -103,7 +103,8 @@ def group_optima(solutions: list[Solution | None], cost_tol: float = COST_TOL,
                 break
         else:
             groups.append([item])
-    return [Optimum(float(g[0][0]), g[0][2], len(g), tuple(sorted(i for _, i, _ in g))) for g in groups]
+    return [Optimum(float(g[0][0]), g[0][2], len(g),
+                    tuple(sorted(i for _, i, _ in g))) for g in groups]
 
 
 @dataclass(frozen=True)

@@ -147,7 +147,8 @@ def run_batch(problem: bytes, starts: list[tuple[int, Any]], start_timeout: floa
         with tempfile.TemporaryDirectory(prefix="ocpkit-multistart-") as tmp:
             folder = Path(tmp)
             box: dict[str, BaseException] = {}
-            limit = None if start_timeout is None else BUILD_ALLOWANCE + start_timeout * len(remaining)
+            limit = None if start_timeout is None else BUILD_ALLOWANCE + start_timeout * len(
+                remaining)
 
             def target(todo=remaining, folder=folder, limit=limit, box=box) -> None:
                 try:
@@ -186,7 +187,8 @@ def run_batch(problem: bytes, starts: list[tuple[int, Any]], start_timeout: floa
         if not started and killed is None:
             # The child died before its first start (unpickling, building): all fail.
             for index, _ in left:
-                outcomes[index] = Outcome(index, "crashed", f"worker failed before its first start: {error}")
+                outcomes[index] = Outcome(index, "crashed",
+                                          f"worker failed before its first start: {error}")
             break
         if killed is not None:
             kind, reason = "timeout", f"start ran past its time limit of {start_timeout:g} s; worker killed"

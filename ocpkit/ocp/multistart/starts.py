@@ -56,15 +56,18 @@ class _Base:
         return {"x": self.x.copy(), "u": self.u.copy(), "tf": float(self.tf)}
 
 
-def _ranges(values: NDArray[np.float64], lb: NDArray[np.float64], ub: NDArray[np.float64]) -> NDArray[np.float64]:
+def _ranges(values: NDArray[np.float64], lb: NDArray[np.float64],
+            ub: NDArray[np.float64]) -> NDArray[np.float64]:
     """Each column's range: its finite bounds, else the guess's extent (at least 1)."""
-    extent = np.maximum(values.max(axis=0) - values.min(axis=0), 1.0) if values.size else np.ones(len(lb))
+    extent = np.maximum(values.max(axis=0) - values.min(axis=0),
+                        1.0) if values.size else np.ones(len(lb))
     finite = np.isfinite(lb) & np.isfinite(ub)
     span = np.where(finite, ub, 0.0) - np.where(finite, lb, 0.0)
     return np.where(finite & (span > 0), span, extent)
 
 
-def _path_values(ocp: Any, spec: Any, x: np.ndarray, u: np.ndarray, tf: float, tau: np.ndarray) -> np.ndarray:
+def _path_values(ocp: Any, spec: Any, x: np.ndarray, u: np.ndarray, tf: float,
+                 tau: np.ndarray) -> np.ndarray:
     """The path constraint rows at every node, shape (N+1, ng)."""
     st = ocp.statement
     pv, v0 = st.parameter_values, st.variable_guess
@@ -103,7 +106,8 @@ def _routes(ocp: Any, spec: Any, line: _Base, tau: np.ndarray) -> list[_Base]:
         delta = line.x[-1, states] - line.x[0, states]
         length = float(np.linalg.norm(delta))
         if states.size == 2:
-            normal = np.array([-delta[1], delta[0]]) / length if length > 0 else np.array([1.0, 0.0])
+            normal = np.array([-delta[1], delta[0]]) / length if length > 0 else np.array([1.0,
+                                                                                           0.0])
         else:
             normal = np.array([1.0])
         scale = max(length, float(np.max(np.abs(line.x[:, states]))), 1.0)
@@ -125,7 +129,8 @@ _GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
 
 def _tf_draws(ocp: Any, tf0: float, m: int, spread: float, rng: np.random.Generator) -> np.ndarray:
     """`m` horizon guesses spread over the free horizon's range in log scale: a golden-ratio
-    sequence from a random offset, so that the first k of any m are the same k."""
+    sequence from a random offset, so that the first k of any m are the same k.
+    """
     horizon = ocp.horizon
     offset = rng.random()  # drawn always: the other draws do not depend on the horizon
     if not horizon.free or m == 0:
@@ -154,7 +159,8 @@ def _state_modes(tau: np.ndarray, fixed_start: bool, fixed_end: bool) -> np.ndar
 
 
 def _perturbed(ocp: Any, base: _Base, tau: np.ndarray, tf: float, spread: float,
-               x_range: np.ndarray, u_range: np.ndarray, rng: np.random.Generator) -> dict[str, Any]:
+               x_range: np.ndarray, u_range: np.ndarray, rng: np.random.Generator) -> dict[str,
+                                                                                           Any]:
     nx, nu = base.x.shape[1], base.u.shape[1]
     modes = np.arange(1, _MODES + 1)
     a = rng.standard_normal((_MODES, nx)) / modes[:, None]
@@ -243,7 +249,8 @@ def make_trajectory_starts(traj: Any, transcriptions: list, n: int,
     if isinstance(seed, np.random.Generator):
         streams = seed.spawn(len(traj.phases))
     else:
-        streams = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(len(traj.phases))]
+        streams = [
+            np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(len(traj.phases))]
     per_phase = [make_starts(o, o.build(tr), n, rng, spread, g)
                  for o, tr, rng, g in zip(traj.phases, transcriptions, streams, given)]
     starts = [Start(0, "guess", guess)]

@@ -133,9 +133,11 @@ class NLPBuilder:
         plugin, equality flags, NaN-safe and scaled cost) and the index maps.
         """
         spec = solver
-        order = sorted(range(len(self.vars)), key=lambda i: (self.vars[i].stage, self.vars[i].prio, i))
+        order = sorted(range(len(self.vars)),
+                       key=lambda i: (self.vars[i].stage, self.vars[i].prio, i))
         blocks = [self.vars[i] for i in order]
-        corder = sorted(range(len(self.cons)), key=lambda i: (self.cons[i].stage, self.cons[i].prio, i))
+        corder = sorted(range(len(self.cons)),
+                        key=lambda i: (self.cons[i].stage, self.cons[i].prio, i))
         cblocks = [self.cons[i] for i in corder]
         w = ca.vertcat(*[b.sym for b in blocks])
         g = ca.vertcat(*[c.expr for c in cblocks]) if cblocks else self.sym(0, 1)

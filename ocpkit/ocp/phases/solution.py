@@ -114,7 +114,8 @@ class TrajectorySolution:
     def verdict(self) -> Verdict:
         """The re-simulation verdict over all phases (`Solution.verdict` of each, with this
         trajectory's tolerances): accurate when every phase is; warnings name the phase.
-        Computed on first access, then kept."""
+        Computed on first access, then kept.
+        """
         if self._verdict is None:
             verdicts = [s.check(*self._tolerances) for s in self.phases]
             self._verdict = combine(verdicts, [f"phase {k}: " for k in range(len(verdicts))])
@@ -123,7 +124,8 @@ class TrajectorySolution:
     def check(self, path_tol: float | None = None, final_tol: float | None = None) -> Verdict:
         """Judge every phase with other tolerances (`Solution.check`), keep them and return
         the trajectory's verdict; raises `ValueError` for a tolerance that is not a positive
-        finite number."""
+        finite number.
+        """
         path = self._tolerances[0] if path_tol is None else path_tol
         final = self._tolerances[1] if final_tol is None else final_tol
         self._tolerances = check_tolerances(path, final)
@@ -132,7 +134,8 @@ class TrajectorySolution:
 
     def report(self) -> str:
         """A few lines for a person: status, cost, tf, NLP size, iterations, times, each
-        phase, the worst violations by name and the verdict (computed if it is not yet)."""
+        phase, the worst violations by name and the verdict (computed if it is not yet).
+        """
         from ..solution.report import trajectory_report
 
         return trajectory_report(self)

@@ -30,7 +30,6 @@ Examples
 from __future__ import annotations
 
 import copy
-
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -45,11 +44,11 @@ from ...errors import OCPDefinitionError
 from ..problem import OCP
 from ..session.core import call_solver, default_start_key
 from ..session.diagnostics import VIOLATION_TOL, make_solution
-from ..statement.horizon import horizon_key
 from ..solution.sampling import attach_sampling
 from ..solution.solution import Solution, Violation
 from ..solvers.base import Solver
 from ..solvers.sanitize import restore_nonfinite
+from ..statement.horizon import horizon_key
 from ..statement.relations import Rows, parse_relations
 from ..transcriptions.base import Transcription
 from .assembly import BuiltTrajectory, assemble
@@ -157,7 +156,8 @@ class Trajectory:
     # -- building -------------------------------------------------------------------------
     def phase_transcriptions(self, transcription: Any) -> list[Transcription]:
         """One transcription per phase from `transcription` (one for all, or a list of one
-        per phase), checked."""
+        per phase), checked.
+        """
         return self._transcriptions(transcription)
 
     def _transcriptions(self, transcription) -> list[Transcription]:

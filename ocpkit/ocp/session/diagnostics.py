@@ -8,9 +8,9 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 
 from ..solution.dae_check import DAE_STATUS, dae_violations
-from ..solvers.status import named_status
 from ..solution.solution import Solution, SolveStats, Violation
 from ..solvers.sanitize import restore_nonfinite
+from ..solvers.status import named_status
 from ..transcriptions.globals import variable_values
 
 if TYPE_CHECKING:
@@ -98,7 +98,8 @@ def _word(value: float) -> str:
 def feasibility_note(nlp: Any, success: bool) -> str:
     """What a solve's message adds when the NLP has no objective (``f`` is zero): a
     feasibility problem, and on failure a hint (a solver may stall without a cost to go
-    down, IPOPT with ``Search_Direction_Becomes_Too_Small``); else ``""``."""
+    down, IPOPT with ``Search_Direction_Becomes_Too_Small``); else ``""``.
+    """
     f = getattr(nlp, "f", None)
     if f is None or not hasattr(f, "is_zero") or not f.is_zero():
         return ""
@@ -198,7 +199,8 @@ def make_solution(statement: SolvedStatement, nlp: "NLP", res: dict | None, stat
 
 def _check_algebraic_roots(sol: Solution) -> None:
     """Withdraw the success of a DAE plan whose algebraic equations have no regular root
-    at some node (`ocpkit.ocp.solution.dae_check`)."""
+    at some node (`ocpkit.ocp.solution.dae_check`).
+    """
     found = dae_violations(sol)
     if not found:
         return

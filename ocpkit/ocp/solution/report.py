@@ -75,7 +75,8 @@ def solution_report(sol: Any) -> str:
 
 def trajectory_report(traj: Any) -> str:
     """The report of a `TrajectorySolution` (``TrajectorySolution.report``): the trajectory's
-    numbers, then one line per phase, then the verdict over all phases."""
+    numbers, then one line per phase, then the verdict over all phases.
+    """
     return "\n".join(trajectory_report_lines(traj) + verdict_lines(traj))
 
 

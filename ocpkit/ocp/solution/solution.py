@@ -270,7 +270,8 @@ class Solution:
 
     def report(self) -> str:
         """A few lines for a person: status, message, cost, tf, NLP size, iterations, times,
-        the worst violations by name and the verdict (computed if it is not yet)."""
+        the worst violations by name and the verdict (computed if it is not yet).
+        """
         from .report import solution_report
 
         return solution_report(self)

@@ -123,7 +123,8 @@ def verdict(sol: Any, path_tol: float = PATH_TOL, final_tol: float = FINAL_TOL,
 
 def check_tolerances(path_tol: float, final_tol: float) -> tuple[float, float]:
     """``(path_tol, final_tol)`` as floats; raises `ValueError` naming one that is not a
-    positive finite number."""
+    positive finite number.
+    """
     return check_positive(path_tol, "path_tol"), check_positive(final_tol, "final_tol")
 
 

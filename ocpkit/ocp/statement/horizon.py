@@ -1,5 +1,6 @@
 """Horizons: a fixed final time, a free one (`FreeTime`) or a parameter (`ParametricTime`),
-as small value objects."""
+as small value objects.
+"""
 
 from __future__ import annotations
 

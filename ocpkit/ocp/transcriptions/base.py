@@ -37,7 +37,8 @@ def check_mesh(mesh: ArrayLike | None, N: int) -> NDArray[np.float64]:
     except (TypeError, ValueError):
         raise OCPDefinitionError(f"`mesh` must be {N} numeric fractions, got {mesh!r}") from None
     if m.shape != (N,):
-        raise OCPDefinitionError(f"`mesh` must have shape ({N},) (one fraction per interval), got {m.shape}")
+        raise OCPDefinitionError(
+            f"`mesh` must have shape ({N},) (one fraction per interval), got {m.shape}")
     if not np.all(np.isfinite(m)) or np.any(m <= 0):
         raise OCPDefinitionError("`mesh` fractions must be finite and > 0")
     if abs(m.sum() - 1.0) > 1e-9:

@@ -17,9 +17,9 @@ from numpy.typing import ArrayLike
 from ..._validation import check_bool, check_int
 from ...errors import OCPDefinitionError
 from ..nlp.builder import NLP, PRIO_AUX, PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
-from .control_shapes import ControlShape, check_shape
 from ..statement.spec import ProblemSpec
 from .base import Transcription
+from .control_shapes import ControlShape, check_shape
 from .globals import Globals
 from .interpolant import Interpolant
 
@@ -219,7 +219,8 @@ class DirectCollocation(Transcription):
                 U.append(sum(B[j] * uc[j] for j in range(1, d + 1)))
                 Uc.extend(uc[1:])
             xc = [xs[k]] + [
-                nlp.variable(nx, "x", k, tau=tj[j], label="collocation state", node=k, prio=PRIO_AUX)
+                nlp.variable(nx, "x", k, tau=tj[j], label="collocation state", node=k,
+                             prio=PRIO_AUX)
                 for j in range(1, d + 1)
             ]
             h = hs[k]
@@ -239,7 +240,8 @@ class DirectCollocation(Transcription):
                     xdot = f(xc[j], uc[j], nlp.p, vk)
                 nlp.constrain(h * xdot - xp, 0.0, 0.0, stage=k,
                               prio=PRIO_PATH, equality=True,
-                              labels=[f"collocation of {n} at interval {k}, point {j}" for n in names])
+                              labels=[
+                                  f"collocation of {n} at interval {k}, point {j}" for n in names])
                 if spec.running is not None:
                     J = J + B[j] * h * spec.running(xc[j], uc[j], t_j, nlp.p, vk)
                 if spec.integrand is not None:

@@ -47,7 +47,8 @@ MIN_INTERVALS = {"constant": 1, "linear": 1, "cubic": 3}
 
 def check_shape(shape: object, N: int) -> str:
     """`shape` if it is a known control shape that `N` intervals can hold, else
-    `OCPDefinitionError` naming ``controls``."""
+    `OCPDefinitionError` naming ``controls``.
+    """
     if not isinstance(shape, str) or shape not in SHAPES:
         raise OCPDefinitionError(
             f"`controls` must be one of {', '.join(map(repr, SHAPES))}, got {shape!r}")
@@ -99,7 +100,8 @@ class ControlShape:
 
     def local_matrix(self, roots: NDArray[np.float64]) -> NDArray[np.float64]:
         """``W[k]`` (len(roots), p+1): the control at `roots` (in [0, 1]) of interval k
-        from the p+1 coefficients acting there, shape (N, len(roots), p+1)."""
+        from the p+1 coefficients acting there, shape (N, len(roots), p+1).
+        """
         tau, p, d = self.tau, self.degree, roots.size
         pts = (tau[:-1, None] + roots[None, :] * np.diff(tau)[:, None]).ravel()
         pts = np.clip(pts, tau[0], tau[-1])
@@ -115,7 +117,8 @@ class ControlShape:
 
     def coefficient_tau(self, tau: NDArray[np.float64]) -> NDArray[np.float64]:
         """Where each coefficient acts most (its basis' centre), clipped to the horizon,
-        shape (n_coef,): guesses are placed there."""
+        shape (n_coef,): guesses are placed there.
+        """
         centres = np.array([self.knots[j + 1:j + self.degree + 1].mean()
                             for j in range(self.n_coef)])
         return np.clip(centres, tau[0], tau[-1])
@@ -126,13 +129,15 @@ class ControlShape:
 
     def values(self, C: list, k: int, W: NDArray[np.float64] | None = None):
         """The control at the roots of interval `k`, shape (nu, d), from the coefficients
-        `C` (a list of (nu, 1) symbols); `W` another `local_matrix` (default: `roots`)."""
+        `C` (a list of (nu, 1) symbols); `W` another `local_matrix` (default: `roots`).
+        """
         local = ca.horzcat(*C[k:k + self.degree + 1])  # (nu, p+1)
         return ca.mtimes(local, ca.DM((self.W if W is None else W)[k].T))
 
     def attach(self, nlp, C: list) -> None:
         """Set ``nlp.control_points`` (the control at `roots` of every interval, for
-        sampling) and ``nlp.node_controls`` (the control at each node)."""
+        sampling) and ``nlp.node_controls`` (the control at each node).
+        """
         points = [self.values(C, k) for k in range(self.N)]
         nlp.control_points = (self.roots.copy(), ca.horzcat(*points))
         nlp.node_controls = ca.horzcat(*[P[:, 0] for P in points], points[-1][:, -1])

@@ -12,13 +12,13 @@ from ..._validation import MAX_STEPS, check_int
 from ...errors import OCPDefinitionError
 from ..nlp.builder import NLP, PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
 from ..solvers.base import Solver
-from .control_shapes import check_shape, shaped_interval_function, transcribe_shaped
-from .substeps import check_substeps, constrain_substeps
 from ..statement.spec import ProblemSpec
 from .base import Transcription
+from .control_shapes import check_shape, shaped_interval_function, transcribe_shaped
 from .globals import Globals
 from .interpolant import Interpolant
 from .intervals import check_integrator, dae_interval_function, interval_function
+from .substeps import check_substeps, constrain_substeps
 
 __all__ = ["MultipleShooting", "SingleShooting"]
 
@@ -54,7 +54,8 @@ class _Shooting(Transcription):
 
     def interpolant(self, nlp: NLP) -> Interpolant:
         """The states between the nodes follow this method's integrator (`interval_step`),
-        with a shaped control through its coefficients at ``nlp.control_roots``."""
+        with a shaped control through its coefficients at ``nlp.control_roots``.
+        """
         if self.controls != "constant":
             return Interpolant(step=partial(self._shaped_step,
                                             np.asarray(nlp.control_roots, dtype=float)))
@@ -71,7 +72,8 @@ class _Shooting(Transcription):
 
     def _shaped_step(self, roots: np.ndarray, spec: ProblemSpec) -> ca.Function | None:
         """`interval_step` with a shaped control: ``Phi(x, Uk, h, t0, p, v, frac)``
-        (`control_shapes.shaped_interval_function`); None for a DAE."""
+        (`control_shapes.shaped_interval_function`); None for a DAE.
+        """
         if spec.nz:
             return None
         return shaped_interval_function(spec, self.integrator, self.substeps, roots)
@@ -128,7 +130,8 @@ class MultipleShooting(_Shooting):
             return transcribe_shaped(self, spec, nlp, Ts, gl, states=True)
         model, N, tau = spec.model, self.N, self.tau
         hs = self.step_lengths(spec, Ts)
-        xs = [nlp.variable(model.nx, "x", k, tau=tau[k], label="state", node=k) for k in range(N + 1)]
+        xs = [nlp.variable(model.nx, "x", k, tau=tau[k], label="state",
+                           node=k) for k in range(N + 1)]
         us = [nlp.variable(model.nu, "u", k, tau=tau[k], label="control", node=k) for k in range(N)]
         if spec.nz:
             return self._transcribe_dae(spec, nlp, gl, xs, us, hs)

@@ -11,8 +11,14 @@ import pytest
 from ocpkit.controllers import LQR, MPC
 from ocpkit.dynamics import Model
 from ocpkit.errors import OCPDefinitionError
-from ocpkit.ocp import (OCP, DirectCollocation, FreeTime, MultipleShooting, SingleShooting,
-                        Trajectory)
+from ocpkit.ocp import (
+    OCP,
+    DirectCollocation,
+    FreeTime,
+    MultipleShooting,
+    SingleShooting,
+    Trajectory,
+)
 
 from . import _opti
 from .conftest import TIGHT, combos

@@ -99,7 +99,8 @@ def test_variable_in_path_constraint_and_running_cost():
     a = ocp.variable("a", guess=3.0, lower=0.0, upper=10.0)
     ocp.minimize(running=lambda x, u: 1e-3 * u["u"] ** 2 + a)
     ocp.subject_to_path(lambda x, u: x["pos"] <= a)
-    for tr, solver in ((MultipleShooting(N=10, integrator="euler"), "ipopt"), (MultipleShooting(N=10, integrator="euler"), "fatrop"),
+    for tr, solver in ((MultipleShooting(N=10, integrator="euler"), "ipopt"),
+                       (MultipleShooting(N=10, integrator="euler"), "fatrop"),
                        (DirectCollocation(N=10), "ipopt")):
         sol = ocp.solve(tr, solver)
         assert sol.success, sol.message
