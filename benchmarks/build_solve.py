@@ -3,9 +3,10 @@
 Medians of ``--repeats`` fresh builds (a new OCP each, so nothing is cached) and of
 ``--repeats`` re-solves of one built NLP: P1 with multiple shooting (Euler, N = 50) on IPOPT
 and fatrop and collocation (N = 50) on IPOPT; P3 with multiple shooting (Euler, N = 50) on
-IPOPT and fatrop. The integrator is named, so a change of the default does not change the case. Compare two commits on a loaded machine by running
-this script alternately against each (``PYTHONPATH=<other tree> python
-benchmarks/build_solve.py``), several rounds, and comparing medians of the same round.
+IPOPT and fatrop. The integrator is named, so a change of the default does not change the
+case. Compare two commits on a loaded machine by running this script alternately against
+each (``PYTHONPATH=<other tree> python benchmarks/build_solve.py``), several rounds, and
+comparing medians of the same round.
 
 Run: ``python benchmarks/build_solve.py [--repeats R] [--json]``.
 """

@@ -19,15 +19,15 @@ from __future__ import annotations
 
 import _timing as T
 
-T.pin_blas_env(1)
+T.pin_blas_env(1)  # before numpy loads OpenBLAS (kept if the user set the variables)
 
-import argparse
-import json
-import os
-import time
+import argparse  # noqa: E402
+import json  # noqa: E402
+import os  # noqa: E402
+import time  # noqa: E402
 
-from ocpkit.bench.reference import p1_ocp, p3_ocp
-from ocpkit.ocp import MultipleShooting, multistart
+from ocpkit.bench.reference import p1_ocp, p3_ocp  # noqa: E402
+from ocpkit.ocp import MultipleShooting, multistart  # noqa: E402
 
 SPEC_P3, BEST_KNOWN_P3 = 11.172333, 11.1687
 P1_PASSAGES = (14.5959, 14.6520)
@@ -105,7 +105,8 @@ def main(argv: list[str] | None = None) -> dict:
     if "dask" in out:
         r = out["dask"]
         print(f"Dask LocalCluster (2 workers): {r['optima']} optima, same as local: "
-              f"{'yes' if r['same_optima'] else 'NO'} ({r['wall_s']:.1f} s, local {r['local_wall_s']:.1f} s)")
+              f"{'yes' if r['same_optima'] else 'NO'} "
+              f"({r['wall_s']:.1f} s, local {r['local_wall_s']:.1f} s)")
     return out
 
 

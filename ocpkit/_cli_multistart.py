@@ -16,9 +16,11 @@ def add_multistart_arguments(parser: argparse.ArgumentParser) -> None:
     """The multi-start options of ``ocpkit solve``."""
     parser.add_argument("--starts", type=int, default=None, metavar="K",
                         help="multi-start search from K starts (the default guess, routings "
-                             "around obstacles, random ones); prints the distinct optima (default: one solve)")
+                             "around obstacles, random ones); prints the distinct optima "
+                             "(default: one solve)")
     parser.add_argument("--scheduler", default=None, metavar="ADDR",
-                        help="with --starts: run on this Dask scheduler, tcp://host:8786 (default: local processes)")
+                        help="with --starts: run on this Dask scheduler, tcp://host:8786 "
+                             "(default: local processes)")
     parser.add_argument("--seed", type=int, default=0,
                         help="with --starts: the starts' seed (default 0)")
     parser.add_argument("--workers", type=int, default=None,

@@ -20,7 +20,8 @@ __all__ = ["plot_optima"]
 
 def _label(k: int, optimum: Any) -> str:
     starts = "start" if optimum.count == 1 else "starts"
-    return f"optimum {k}: J = {optimum.cost:.6f}, tf = {optimum.tf:.4f} s ({optimum.count} {starts})"
+    return (f"optimum {k}: J = {optimum.cost:.6f}, tf = {optimum.tf:.4f} s "
+            f"({optimum.count} {starts})")
 
 
 def plot_optima(
@@ -38,6 +39,8 @@ def plot_optima(
     Parameters
     ----------
     result : MultiStart
+        The search (`ocpkit.ocp.multistart`); its distinct optima are drawn, the lowest
+        cost first.
     xy : (str, str), optional
         Two state names: draw the paths in that plane. Default: ``("x", "y")`` where the
         model has both, else every state over time (one panel per state).
@@ -48,6 +51,7 @@ def plot_optima(
     ax : Axes, optional
         For paths: the axes to draw on.
     title : str, optional
+        The figure's title (default: how many distinct optima of how many starts).
     units : mapping of str to str, optional
         Units by state name for the axis labels (ocpkit's models' names have theirs).
 

@@ -74,6 +74,7 @@ def plot_solution(sol: Any, *, resimulate: bool = False,
     units : mapping of str to str, optional
         Units by name for the axis labels (``{"F": "N"}``), over ocpkit's `UNITS`.
     title : str, optional
+        A title over the first axes (default: none).
 
     Returns
     -------

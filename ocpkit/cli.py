@@ -146,7 +146,8 @@ def _reference_ocp(args: argparse.Namespace) -> tuple:
 def _print_solution(problem: str, sol) -> None:
     s = sol.summary()
     v = sol.verdict if sol.stats.resim is not None else None
-    plan = "" if v is None else f"; plan {'accurate' if v.accurate else 'INACCURATE'} by re-simulation"
+    plan = ("" if v is None
+            else f"; plan {'accurate' if v.accurate else 'INACCURATE'} by re-simulation")
     print(f"{problem}: {'converged' if sol.success else 'FAILED'} ({sol.status}){plan}")
     print(f"  {sol.stats.transcription} on {sol.stats.solver}")
     print(f"  tf          {s['tf']:.6f} s")
@@ -224,6 +225,7 @@ def run_solve(args: argparse.Namespace) -> int:
 
 # -- parser -------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
+    """The ``ocpkit`` command-line parser, with its subcommands and their options."""
     from . import __version__
 
     p = argparse.ArgumentParser(prog="ocpkit", description="Optimal control on CasADi.")

@@ -48,12 +48,14 @@ def _default_out() -> Path:
 def add_bench_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the ``ocpkit bench`` options to `parser` and return it."""
     parser.add_argument("--problem", nargs="+", metavar="P", help=(
-        "problems by name, or MODULE:ATTR for a user Problem (or a list of them); default: all built-ins"))
+        "problems by name, or MODULE:ATTR for a user Problem (or a list of them); "
+        "default: all built-ins"))
     parser.add_argument("--method", nargs="+", metavar="M", help=(
         f"method labels: {_grammar(', ')}; "
         f"default: {' '.join(_DEFAULT_METHODS)} (those this ocpkit has)"))
     parser.add_argument("--N", nargs="+", type=int, metavar="N", dest="N",
-                        help=f"mesh sizes (intervals); default: {' '.join(map(str, DEFAULT_MESHES))}")
+                        help="mesh sizes (intervals); "
+                             f"default: {' '.join(map(str, DEFAULT_MESHES))}")
     parser.add_argument("--solver", nargs="+", metavar="S",
                         help=f"solvers: {', '.join(SOLVERS)}; default: ipopt")
     parser.add_argument("--repeats", type=int, default=3, metavar="R",
@@ -65,7 +67,8 @@ def add_bench_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     parser.add_argument("--timeout", type=float, default=120.0, metavar="S",
                         help="time limit per case in seconds (default 120)")
     parser.add_argument("--out", type=Path, default=None, metavar="DIR",
-                        help="output folder (default: $OCPKIT_OUT/bench or out/bench); results.jsonl there is resumed")
+                        help="output folder (default: $OCPKIT_OUT/bench or out/bench); "
+                             "results.jsonl there is resumed")
     parser.add_argument("--retry-failed", action="store_true",
                         help="re-run cases recorded as timeout, crashed or error")
     parser.add_argument("--no-figures", action="store_true", help="write the tables only")
@@ -111,7 +114,8 @@ def load_attribute(item: str, option: str) -> Any:
     try:
         return getattr(mod, attr)
     except AttributeError:
-        raise ValueError(f"`{option} {item}`: module {module!r} has no attribute {attr!r}") from None
+        raise ValueError(
+            f"`{option} {item}`: module {module!r} has no attribute {attr!r}") from None
 
 
 def _load_problems(items: Sequence[str] | None) -> list[str | Problem] | None:

@@ -105,9 +105,13 @@ class WindAwareMPC:
         self.mpc, self.wind = mpc, wind
 
     def reset(self) -> None:
+        """Reset the MPC (`MPC.reset`): no warm start, no held control, no records."""
         self.mpc.reset()
 
     def __call__(self, t: float, x: ArrayLike) -> NDArray[np.float64]:
+        """The MPC's control at time `t` in state `x` (shape (nx,)), re-planned with the
+        wind measured at the vehicle's position ``(x[0], x[2])``; shape (nu,).
+        """
         x = np.asarray(x, dtype=float).reshape(-1)
         wx, wy = np.asarray(self.wind.wind(x[0], x[2]), dtype=float).reshape(-1)
         self.mpc.set_parameter("wx", wx)

@@ -55,7 +55,8 @@ def normalize_spec(spec: Mapping[str, Any],
     method = spec.get("method")
     if not isinstance(method, str) or method not in table:
         raise ValueError(
-            f"`method` of transcription spec {dict(spec)} must be one of {', '.join(table)}, got {method!r}"
+            f"`method` of transcription spec {dict(spec)} must be one of {', '.join(table)}, "
+            f"got {method!r}"
         )
     if "N" not in spec:
         raise ValueError(f"transcription spec {dict(spec)} has no `N` (number of intervals)")

@@ -158,7 +158,8 @@ class MPC:
     >>> from ocpkit.dynamics import DoubleIntegrator
     >>> from ocpkit.ocp import OCP, MultipleShooting
     >>> ocp = OCP(DoubleIntegrator(), horizon=2.0)      # no initial state: MPC measures it
-    >>> ocp.minimize(running=lambda x, u: x["x"] ** 2 + x["y"] ** 2 + 0.1 * u["ax"] ** 2 + 0.1 * u["ay"] ** 2)
+    >>> ocp.minimize(running=lambda x, u: x["x"] ** 2 + x["y"] ** 2
+    ...              + 0.1 * u["ax"] ** 2 + 0.1 * u["ay"] ** 2)
     >>> mpc = MPC(ocp, MultipleShooting(N=20, integrator="rk4"))
     >>> u = mpc(0.0, np.array([1.0, 0.0, 0.0, 0.0]))   # re-plan from x at t = 0
     >>> u.shape, mpc.plan.success, round(float(u[0]), 6)   # pushes back at the 0.5 m/s^2 bound
@@ -311,6 +312,7 @@ class MPC:
 
     @property
     def step_times(self) -> NDArray[np.float64]:
+        """Wall time [s] of each recent re-plan (the latest `stats_window`), oldest first."""
         return np.array(self._step_times)
 
     def set_parameter(self, name: str, value: ArrayLike) -> None:
@@ -326,6 +328,7 @@ class MPC:
         t : float
             Time [s].
         x : array_like, shape (nx,) or (1, nx)
+            The measured state, from which the plan starts.
 
         Returns
         -------

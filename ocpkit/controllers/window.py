@@ -32,6 +32,7 @@ class RecentList(list):
         self.dropped = 0
 
     def append(self, item: Any) -> None:
+        """Append `item`, dropping the oldest entries once past ``maxlen`` plus the batch."""
         super().append(item)
         if self.maxlen is not None and len(self) > self.maxlen + self._slack:
             extra = len(self) - self.maxlen

@@ -49,7 +49,9 @@ def to_function(
     Parameters
     ----------
     ocp : OCP
+        The problem; its initial state and parameters become the function's inputs.
     transcription : Transcription
+        How the plan is transcribed (`OCP.build`).
     solver : {"sqpmethod", "ipopt", "fatrop"} or Solver
         A registered name or a `Solver`.
     solver_options : dict, optional
@@ -161,10 +163,13 @@ def generate_c(
     Parameters
     ----------
     ocp : OCP
+        The problem, as for `to_function`.
     transcription : Transcription
+        How the plan is transcribed, as for `to_function`.
     directory : str or Path
         Where ``<name>.c`` (and ``<name>.h``) go; created if missing.
     name : str, optional
+        The function's name, its C symbol and the files' stem (default ``"ocp_plan"``).
     solver_options : dict, optional
         sqpmethod options; ``qpsol`` must stay ``"qrqp"`` (the QP solvers qpOASES and OSQP
         are libraries CasADi does not generate).

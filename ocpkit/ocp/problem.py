@@ -182,7 +182,9 @@ class OCP(StatementOwner):
         Parameters
         ----------
         name : str
+            The parameter's name, an identifier (`set_parameter` and the solutions use it).
         value : float or array_like, shape (n,)
+            Its first value; its size fixes the symbol's.
 
         Returns
         -------
@@ -390,7 +392,10 @@ class OCP(StatementOwner):
 
     def to_function(self, transcription: Transcription, solver: str | Solver = CODEGEN_SOLVER,
                     solver_options: Mapping[str, Any] | None = None, **kwargs: Any) -> ca.Function:
-        """The plan as a ``casadi.Function`` ``(x0, p) -> (u0, X, U, tf)``; see `ocpkit.ocp.export`."""
+        """The plan as a ``casadi.Function`` ``(x0, p) -> (u0, X, U, tf)``.
+
+        See `ocpkit.ocp.export.to_function`.
+        """
         from .export import to_function
 
         return to_function(self, transcription, solver, solver_options, **kwargs)

@@ -139,7 +139,8 @@ class Refinement:
         object.__setattr__(self, "points", check_int(self.points, "points", 1))
         if self.strategy not in STRATEGIES:
             raise OCPDefinitionError(
-                f"`strategy` must be one of {', '.join(map(repr, STRATEGIES))}, got {self.strategy!r}")
+                f"`strategy` must be one of {', '.join(map(repr, STRATEGIES))}, "
+                f"got {self.strategy!r}")
         max_degree = check_int(self.max_degree, "max_degree", 1)
         if max_degree > 9:
             raise OCPDefinitionError(f"`max_degree` must be <= 9, got {max_degree}")

@@ -122,10 +122,15 @@ def refine_shooting(transcription: Any, integration: NDArray[np.float64],
     Parameters
     ----------
     transcription : MultipleShooting or SingleShooting
+        The last round's transcription.
     integration, controls : ndarray, shape (N,)
         `shooting_errors` of the last round.
-    tol, control_tol : float
+    tol : float
+        The integration error the refinement aims at.
+    control_tol : float
+        The control error above which an interval is split.
     max_split : int
+        The most parts an interval is split into in one round.
 
     Returns
     -------

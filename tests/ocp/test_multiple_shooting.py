@@ -71,8 +71,8 @@ def test_set_parameter_resolves_without_rebuilding(p1):
     assert first.stats.build_time > 0
     assert p1.n_builds == 1
     p1.set_parameter("alpha", 10.0)
-    again = p1.solve(MultipleShooting(N=50,
-                                      integrator="euler"))  # an equal transcription object hits the cache
+    # An equal transcription object hits the cache.
+    again = p1.solve(MultipleShooting(N=50, integrator="euler"))
     assert p1.n_builds == 1
     assert again.stats.build_time == 0.0
     assert again.tf == pytest.approx(14.4681, rel=1e-3)

@@ -142,7 +142,9 @@ def multistart(
     Parameters
     ----------
     ocp : OCP or Trajectory
-    transcription : Transcription (or a list of them, one per phase, for a Trajectory)
+        The problem to solve from every start.
+    transcription : Transcription or sequence of Transcription
+        How to transcribe it: one transcription, or for a Trajectory one per phase.
     n : int
         Number of starts (>= 1). Start 0 is `guess` itself, so ``best`` is never worse than
         ``ocp.solve(transcription, solver, solver_options, guess)``.

@@ -147,7 +147,8 @@ class MultiStart:
     def table(self) -> str:
         """A printable summary: one row per distinct optimum, then the failures by kind."""
         head = (f"multi-start: {self.n} starts, {len(self.optima)} distinct optima, "
-                f"{len(self.failures)} failed ({self.where}, {self.wall_time:.1f} s, seed {self.seed})")
+                f"{len(self.failures)} failed "
+                f"({self.where}, {self.wall_time:.1f} s, seed {self.seed})")
         lines = [head]
         if self.optima:
             lines.append(f"{'#':>3}  {'cost':>14}  {'tf':>10}  {'count':>5}  first start")

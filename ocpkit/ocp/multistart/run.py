@@ -132,6 +132,8 @@ def run_batch(problem: bytes, starts: list[tuple[int, Any]], start_timeout: floa
     problem : bytes
         ``pack((ocp, transcription, solver, solver_options))``.
     starts : list of (int, guess)
+        The starts to solve: each start's index in the search and its guess (a dict, as
+        `make_starts` makes them).
     start_timeout : float or None
         Seconds one start may run before its child is killed.
     report : callable, optional
@@ -170,7 +172,8 @@ def run_batch(problem: bytes, starts: list[tuple[int, Any]], start_timeout: floa
                     index, began, pid = pickle.loads(current.read_bytes())
                 except (OSError, EOFError, pickle.UnpicklingError):
                     continue
-                if time.time() - began > start_timeout and not (folder / f"{index}.outcome").exists():
+                if (time.time() - began > start_timeout
+                        and not (folder / f"{index}.outcome").exists()):
                     killed = (index, time.time() - began)
                     _kill_child(pid)
             runner.join()
@@ -191,7 +194,8 @@ def run_batch(problem: bytes, starts: list[tuple[int, Any]], start_timeout: floa
                                           f"worker failed before its first start: {error}")
             break
         if killed is not None:
-            kind, reason = "timeout", f"start ran past its time limit of {start_timeout:g} s; worker killed"
+            kind = "timeout"
+            reason = f"start ran past its time limit of {start_timeout:g} s; worker killed"
         elif isinstance(error, CaseTimeout):
             kind, reason = "timeout", f"worker ran past its time limit: {error}"
         elif isinstance(error, WorkerError):

@@ -187,22 +187,28 @@ def make_starts(ocp: Any, nlp: Any, n: int, seed: int | np.random.Generator, spr
     the routings in turn, each state moved by ``spread * range * sum_k a_k phi_k(tau) / k``
     (k = 1..3, ``a_k ~ N(0, 1)``; ``phi_k`` sines that vanish where the state is fixed:
     ``sin(k pi tau)`` with both ends fixed, ``sin((k - 1/2) pi tau)`` with the start only,
-    ``cos((k - 1/2) pi tau)`` with the end only, ``cos((k - 1) pi tau)`` with neither), each control by a cosine series of the
-    same size clipped to its bounds, and a free horizon's guess spread in log scale over its
-    bounds (finite, positive ones; else over ``[tf / (1 + 4 spread), tf (1 + 4 spread)]``)
-    by a golden-ratio sequence. The first k starts of a search of n > k are those of a
-    search of k: more starts never find less.
+    ``cos((k - 1/2) pi tau)`` with the end only, ``cos((k - 1) pi tau)`` with neither), each
+    control by a cosine series of the same size clipped to its bounds, and a free horizon's
+    guess spread in log scale over its bounds (finite, positive ones; else over
+    ``[tf / (1 + 4 spread), tf (1 + 4 spread)]``) by a golden-ratio sequence. The first k
+    starts of a search of n > k are those of a search of k: more starts never find less.
     A range is a state's or control's finite bounds, else the guess's extent (at least 1).
 
     Parameters
     ----------
     ocp : OCP
+        The problem: its model's sizes, bounds, fixed boundary states and default guess.
     nlp : NLP
         The built NLP (its nodes and path constraints).
     n : int
+        Number of starts (>= 1).
     seed : int or numpy.random.Generator
+        The random perturbations' seed, or the generator to draw them from; the same seed
+        gives the same starts.
     spread : float
+        Size of the random perturbations, a fraction of each state's and control's range.
     guess : Solution or dict, optional
+        The guess the starts perturb, as `OCP.solve` takes it (None: the default guess).
 
     Returns
     -------

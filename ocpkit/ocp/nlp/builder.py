@@ -38,6 +38,10 @@ PRIO_DYNAMICS, PRIO_INITIAL, PRIO_PATH, PRIO_FINAL = 0, 1, 2, 3
 
 @dataclass
 class VarBlock:
+    """A block of decision variables declared by `NLPBuilder.variable`: its symbol and
+    where it goes in the stage-wise ordering.
+    """
+
     sym: ca.SX
     kind: str  # "x" (state-like), "u" (control), "tf" (final time), "v" (design
     # variable), "c" (a carried copy: the initial state or an integral, see `globals`),
@@ -51,6 +55,8 @@ class VarBlock:
 
 @dataclass
 class ConBlock:
+    """A block of constraint rows ``lb <= expr <= ub`` added by `NLPBuilder.constrain`."""
+
     expr: ca.SX
     lb: np.ndarray
     ub: np.ndarray
@@ -123,6 +129,7 @@ class NLPBuilder:
         self.cons.append(ConBlock(expr, lb, ub, eq, stage, prio, list(labels), source))
 
     def add_objective(self, expr: ca.SX) -> None:
+        """Add the scalar term `expr` to the objective."""
         self.f = self.f + expr
 
     def finish(
@@ -216,8 +223,12 @@ class _IndexMaps:
 
         Parameters
         ----------
-        x_bounds, u_bounds : (ndarray (nx,), ndarray (nx,)), (ndarray (nu,), ndarray (nu,))
+        x_bounds : (ndarray, ndarray), each shape (nx,)
+            Lower and upper bounds of the states.
+        u_bounds : (ndarray, ndarray), each shape (nu,)
+            Lower and upper bounds of the controls.
         tf_bounds : (float, float)
+            Lower and upper bounds of the final time.
         initial, final : dict of state index to value
             The fixed boundary states.
         v_bounds : (ndarray (nv,), ndarray (nv,)), optional
@@ -268,7 +279,10 @@ class _IndexMaps:
             if c.source is not None:
                 sources.append((c.source[0], np.arange(r, r + n), np.asarray(c.source[1], int)))
             r += n
-        cat = (lambda a: np.concatenate(a) if a else np.zeros(0))
+
+        def cat(a: list) -> np.ndarray:
+            return np.concatenate(a) if a else np.zeros(0)
+
         return cls(
             nw=offset, ng=r,
             x_idx=np.array(x_idx, int).reshape(-1, nx), x_tau=np.array(x_tau, float),

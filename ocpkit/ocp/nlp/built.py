@@ -52,7 +52,8 @@ class NLP:
     carried: tuple | None = field(default=None, repr=False)
     #: What the solvers are built from: the symbolic problem, or a compiled library's path.
     source: Any = field(default=None, repr=False)
-    #: The objective scaling the solver needs from its caller (`ocpkit.ocp.solvers.scaling`), or None.
+    #: The objective scaling the solver needs from its caller
+    #: (`ocpkit.ocp.solvers.scaling`), or None.
     scaling: Any = field(default=None, repr=False)
     _warm: ca.Function | None = field(default=None, repr=False)
     _sizes: dict | None = field(default=None, repr=False)
@@ -185,9 +186,13 @@ class NLP:
         return int(ca.triu(ca.DM.ones(sp)).nnz()) if fname == "nlp_hess_l" else int(sp.nnz())
 
     def row_label(self, i: int) -> str:
+        """What constraint row `i` of ``g`` is ("continuity of x at interval 3", ...)."""
         return self.maps.row_labels[i]
 
     def var_label(self, i: int, state_names, control_names) -> str:
+        """What the bound on variable `i` of ``w`` is, naming the state or control by
+        `state_names` and `control_names`.
+        """
         for start, n, label, node, kind in self.maps.var_labels:
             if start <= i < start + n:
                 j = i - start

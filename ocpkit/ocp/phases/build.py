@@ -66,8 +66,12 @@ def build_phase(ocp, transcription, preset, prefix: str, t0: ca.SX | None) -> Ph
     Parameters
     ----------
     ocp : OCP
+        The phase's problem.
     transcription : Transcription
+        How the phase is transcribed.
     preset : Solver
+        The solver the trajectory's NLP is built for (a stage-wise one needs a stage-wise
+        transcription).
     prefix : str
         Prepended to every row label ("phase 1 (glide): ").
     t0 : casadi.SX or None

@@ -208,6 +208,7 @@ class Trajectory:
         solver : {"ipopt", "fatrop", "sqpmethod"} or Solver
             A registered name (`ocpkit.ocp.SOLVERS`) or a `Solver` object.
         solver_options : dict, optional
+            Options of the solver, as for `OCP.solve`.
         guess : TrajectorySolution or list, optional
             A previous solution of this trajectory (primal and dual values: a warm start)
             or one guess per phase (each a `Solution`, a dict as `OCP.solve` takes, or None).

@@ -205,8 +205,11 @@ def call_solver(nlp: NLP, w0: np.ndarray, pv: np.ndarray, bounds: tuple,
     Parameters
     ----------
     nlp : NLP
+        The built NLP whose solver runs.
     w0 : ndarray, shape (nw,)
+        The start point.
     pv : ndarray, shape (np,)
+        The parameter values.
     bounds : tuple of ndarray
         ``lbx, ubx, lbg, ubg``.
     duals : dict

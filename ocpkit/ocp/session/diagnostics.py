@@ -170,7 +170,8 @@ def make_solution(statement: SolvedStatement, nlp: "NLP", res: dict | None, stat
         message = (f"{nlp.preset.name} was not started: NaN or inf at the start point"
                    + (f"; {shown}" if found else ""))
     elif success:
-        message = f"{nlp.preset.name} converged ({status}) in {stats.get('iter_count', 0)} iterations"
+        message = (f"{nlp.preset.name} converged ({status}) "
+                   f"in {stats.get('iter_count', 0)} iterations")
     else:
         shown = "; ".join(str(v) for v in found[:8])
         more = f" and {len(found) - 8} more" if len(found) > 8 else ""

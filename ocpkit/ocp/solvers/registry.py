@@ -117,6 +117,7 @@ def resolve_options(
     Parameters
     ----------
     preset : Solver
+        The solver whose defaults and option names apply.
     solver_options : mapping or None
         The user's options (see the module docstring for the accepted forms).
     suggested : mapping, optional

@@ -125,14 +125,17 @@ class ParametricTime:
 
     @property
     def guess(self) -> float:
+        """The first value, as `tf` (the horizon is no decision variable)."""
         return float(self.value)
 
     @property
     def lower(self) -> float:
+        """The first value, as `tf`: a fixed horizon's lower bound is its value."""
         return float(self.value)
 
     @property
     def upper(self) -> float:
+        """The first value, as `tf`: a fixed horizon's upper bound is its value."""
         return float(self.value)
 
 

@@ -140,6 +140,7 @@ class DirectCollocation(Transcription):
         self.controls = controls if controls == "collocated" else check_shape(controls, N)
 
     def check_spec(self, spec: ProblemSpec) -> None:
+        """Refuse ``at="substeps"`` path constraints with ``path_at="nodes"``."""
         if spec.path_substeps and self.path_at == "nodes":
             raise OCPDefinitionError(
                 "`at='substeps'` holds a path constraint at the collocation points, which "
@@ -147,6 +148,7 @@ class DirectCollocation(Transcription):
                 "default) or 'nodes+points'")
 
     def method_key(self) -> tuple:
+        """The class name, degree, scheme, ``path_at`` and control shape."""
         return super().method_key() + (self.degree, self.scheme, self.path_at, self.controls)
 
     def interpolant(self, nlp: NLP) -> Interpolant:

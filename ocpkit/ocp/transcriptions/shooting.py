@@ -214,6 +214,9 @@ class SingleShooting(_Shooting):
     stagewise_capable = False
 
     def check_spec(self, spec: ProblemSpec) -> None:
+        """Refuse what single shooting cannot hold: ``at="substeps"`` path constraints its
+        integrator has no points for (`check_substeps`), and a DAE.
+        """
         check_substeps(self, spec)
         if spec.nz:
             raise OCPDefinitionError(

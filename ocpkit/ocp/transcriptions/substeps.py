@@ -45,10 +45,18 @@ def constrain_substeps(tr, spec: ProblemSpec, nlp, X, hs: list, gl, control) -> 
 
     Parameters
     ----------
+    tr : MultipleShooting or SingleShooting
+        The transcription: its integrator, substeps and ``N``.
+    spec : ProblemSpec
+        The problem, with its ``at="substeps"`` path constraint rows.
+    nlp : NLPBuilder
+        Where the rows are added.
     X : SX or MX, shape (nx, N+1)
         The node states.
     hs : list of N
         The interval lengths.
+    gl : Globals
+        The design variables and times of each stage.
     control : callable
         ``control(k)``: the control of interval k, shape (nu, 1) (piecewise constant), or
         ``(Uk, roots, shaped)`` for a shaped control: its values at `roots` and
