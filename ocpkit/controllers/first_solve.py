@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .._validation import check_int
+
+if TYPE_CHECKING:
+    from ..ocp.solvers.base import Solver
 
 __all__ = ["FIRST_SOLVES", "check_first_solve", "first_search"]
 
@@ -19,7 +22,7 @@ def check_first_solve(first_solve: str, starts: int) -> None:
     check_int(starts, "starts")
 
 
-def first_search(ocp: Any, transcription: Any, solver: str,
+def first_search(ocp: Any, transcription: Any, solver: str | Solver,
                  solver_options: Mapping[str, Any] | None,
                  guess: Any, first_solve: str, starts: int) -> Any:
     """Search `ocp`, as stated (its own initial state), from `starts` starts.

@@ -286,6 +286,7 @@ class MPC:
         """
         opts = nlp.options
         if self.real_time and opts.get("convexify_strategy", "regularize") in CONVEXIFY:
+            assert max_iter is not None  # real-time iterations: 1 unless given (__init__)
             rti = RealTimeIteration(
                 nlp.w, nlp.p, nlp.f, nlp.g, qpsol=opts.get("qpsol", "qpoases"),
                 qpsol_options=opts.get("qpsol_options"),
@@ -305,10 +306,10 @@ class MPC:
         self._pending: tuple | None = None  # what `plan` is made from, lazily
         self._plan: Solution | None = None
         self.plan_time: float | None = None
-        self.stats: list[SolveStats] = RecentList(self.stats_window)
-        self.failures: list[MPCFailure] = RecentList(self.stats_window)
-        self.limited: list[float] = RecentList(self.stats_window)
-        self._step_times: list[float] = RecentList(self.stats_window)
+        self.stats: RecentList[SolveStats] = RecentList(self.stats_window)
+        self.failures: RecentList[MPCFailure] = RecentList(self.stats_window)
+        self.limited: RecentList[float] = RecentList(self.stats_window)
+        self._step_times: RecentList[float] = RecentList(self.stats_window)
 
     @property
     def step_times(self) -> NDArray[np.float64]:
@@ -349,7 +350,11 @@ class MPC:
         eps = 1e-9 * max(1.0, abs(t))
         due = (self._t_replan is None or t < self._t_replan - eps  # time went back: re-plan
                or t + eps >= self._t_replan + self.sampling_time)
-        u = self._replan(t, X) if due else self._held.copy()
+        if due:
+            u = self._replan(t, X)
+        else:
+            assert self._held is not None  # held since the first re-plan, which was due
+            u = self._held.copy()
         return u if single else u[None, :]
 
     def _cold_start(self, x: NDArray[np.float64],
@@ -408,7 +413,7 @@ class MPC:
         status = self.nlp.preset.status(stats, "exception" if error else "unknown")
         # A NaN or inf anywhere (fatrop's NaN-safe cost sentinel included) is never success.
         finite = res is not None and finite_result(res)
-        worst = worst_violation(res, bounds) if finite else float("nan")
+        worst = worst_violation(res, bounds) if res is not None and finite else float("nan")
         converged = finite and error is None and bool(stats.get("success", False))
         # A warm re-plan stopped by its budget: applied if its iterate is feasible (always
         # in real-time mode), else a failure.
@@ -419,6 +424,7 @@ class MPC:
         if budget:
             self.limited.append(t)
         if ok:
+            assert res is not None  # a converged or applied plan is a finite result
             w_new = res["x"]
             tf = (float(w_new[self.nlp.maps.tf_idx[-1]]) if self.ocp.horizon.free
                   else self.ocp.statement.tf_guess)  # a ParametricTime: its current value
@@ -435,7 +441,7 @@ class MPC:
                 raise SolveError(f"MPC re-plan at t = {t:g} failed: {message}")
             if self.on_failure == "shift" and shifted is not None:
                 u, applied = shifted[self._u0_cols].copy(), "shifted plan"
-            elif finite:
+            elif res is not None and finite:
                 u, applied = res["x"][self._u0_cols].copy(), "iterate"
             else:
                 u, applied = w0[self._u0_cols].copy(), "initial guess"

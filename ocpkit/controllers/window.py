@@ -5,12 +5,14 @@ by a few hundred bytes a step).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Generic, TypeVar
 
 __all__ = ["RecentList"]
 
+_T = TypeVar("_T")
 
-class RecentList(list):
+
+class RecentList(list[_T], Generic[_T]):
     """A ``list`` that drops its oldest entries past `maxlen` (indexing and slicing as for
     any list: ``[0]`` is the oldest kept, ``[-1]`` the newest).
 
@@ -31,7 +33,7 @@ class RecentList(list):
         #: How many entries were dropped since the list was made.
         self.dropped = 0
 
-    def append(self, item: Any) -> None:
+    def append(self, item: _T) -> None:
         """Append `item`, dropping the oldest entries once past ``maxlen`` plus the batch."""
         super().append(item)
         if self.maxlen is not None and len(self) > self.maxlen + self._slack:
