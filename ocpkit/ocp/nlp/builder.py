@@ -116,8 +116,12 @@ class NLPBuilder:
         n = int(expr.numel())
         if n == 0:
             return
-        lb = np.full(n, float(lb)) if np.isscalar(lb) else np.array(lb, dtype=float).reshape(n)
-        ub = np.full(n, float(ub)) if np.isscalar(ub) else np.array(ub, dtype=float).reshape(n)
+        # np.isscalar narrows to numpy's scalar union (complex and bytes included), which
+        # float() refuses at run time as it always did.
+        lb = (np.full(n, float(lb)) if np.isscalar(lb)  # type: ignore[arg-type]
+              else np.array(lb, dtype=float).reshape(n))
+        ub = (np.full(n, float(ub)) if np.isscalar(ub)  # type: ignore[arg-type]
+              else np.array(ub, dtype=float).reshape(n))
         if equality is None:
             eq = lb == ub
         elif np.isscalar(equality):
@@ -154,7 +158,7 @@ class NLPBuilder:
             opts["equality"] = [bool(e) for e in maps.equality]
         problem, scaling = solver_problem(w, self.f, g, self.p, spec)
         solver = build_nlpsol(name, spec, problem, opts)
-        source = problem
+        source: dict | str = problem  # the symbolic problem, or a compiled library's path
         if jit:
             from ..._casadi.jit import compiled_source
 
@@ -239,6 +243,7 @@ class _IndexMaps:
         lbx[self.u_idx], ubx[self.u_idx] = u_bounds
         lbx[self.tf_idx], ubx[self.tf_idx] = tf_bounds
         if self.v_idx.size:
+            assert v_bounds is not None  # an NLP with design variables needs their bounds
             lbx[self.v_idx], ubx[self.v_idx] = v_bounds
         lbg, ubg = self.lbg.copy(), self.ubg.copy()
         for kind, rows, idx in self.sources:
@@ -259,9 +264,11 @@ class _IndexMaps:
             n = int(b.sym.numel())
             idx = np.arange(offset, offset + n)
             if b.kind == "x":
-                x_idx.append(idx), x_tau.append(b.tau)
+                x_idx.append(idx)
+                x_tau.append(b.tau)
             elif b.kind == "u":
-                u_idx.append(idx), u_tau.append(b.tau)
+                u_idx.append(idx)
+                u_tau.append(b.tau)
             elif b.kind == "tf":
                 tf_idx.extend(idx.tolist())
             elif b.kind == "v":
@@ -275,7 +282,9 @@ class _IndexMaps:
         for c in cblocks:
             n = int(c.expr.numel())
             rows.extend(c.labels)
-            lbg.append(c.lb), ubg.append(c.ub), eq.append(c.equality)
+            lbg.append(c.lb)
+            ubg.append(c.ub)
+            eq.append(c.equality)
             if c.source is not None:
                 sources.append((c.source[0], np.arange(r, r + n), np.asarray(c.source[1], int)))
             r += n

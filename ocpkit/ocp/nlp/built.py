@@ -9,7 +9,7 @@ values builds nothing.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal, TypedDict
 
 import casadi as ca
 import numpy as np
@@ -22,6 +22,15 @@ from ..solvers.scaling import wrap_call
 from ..solvers.watchdog import guarded_call, needs_watchdog, watchdog_limit
 
 __all__ = ["NLP"]
+
+
+class NLPSizes(TypedDict):
+    """The sizes of an NLP (`NLP.sizes`), as `SolveStats` takes them."""
+
+    n_variables: int
+    n_constraints: int
+    nnz_jacobian: int
+    nnz_hessian: int
 
 
 @dataclass
@@ -56,7 +65,7 @@ class NLP:
     #: (`ocpkit.ocp.solvers.scaling`), or None.
     scaling: Any = field(default=None, repr=False)
     _warm: ca.Function | None = field(default=None, repr=False)
-    _sizes: dict | None = field(default=None, repr=False)
+    _sizes: NLPSizes | None = field(default=None, repr=False)
     _calls: dict = field(default_factory=dict, repr=False)  # BufferedCall per instance
     _node_tau: np.ndarray | None = field(default=None, repr=False)
     _duals: Any = field(default=None, repr=False)
@@ -151,17 +160,18 @@ class NLP:
         """`traj` evaluated at the variables `w` (nw,) and parameters `pv` (np,): ``X (nx, N+1),
         U (nu, N), tf (1, 1)`` and, for interpolated controls, their samples (nu, N*d).
         """
-        caller = self._calls.get("traj")
+        caller: BufferedCall | Literal[False] | None = self._calls.get("traj")
         if caller is None:
             dense = all(self.traj.sparsity_out(i).is_dense() for i in range(self.traj.n_out()))
-            caller = self._calls["traj"] = BufferedCall(self.traj) if dense else False
+            caller = BufferedCall(self.traj) if dense else False
+            self._calls["traj"] = caller
         if caller is False:  # structural zeros: the plain call keeps the shapes right
             return [np.asarray(v, dtype=float) for v in self.traj(w, pv)]
         outs, _ = caller(dict(zip(self.traj.name_in(), (w, pv))))
         return [outs[name].reshape(self.traj.size_out(i), order="F")
                 for i, name in enumerate(self.traj.name_out())]
 
-    def sizes(self) -> dict[str, int]:
+    def sizes(self) -> NLPSizes:
         """Numbers of variables, constraints and Jacobian / Hessian nonzeros (computed once)."""
         if self._sizes is None:
             jac = self._nnz("nlp_jac_g")
