@@ -88,7 +88,7 @@ def to_function(
     x0 = ca.MX.sym("x0", nx)
     p = ca.MX.sym("p", int(nlp.p.numel()))
     sel = ca.DM(maps.ng, nx)
-    if rows is not None:
+    if rows is not None and idx is not None:  # both set, or neither
         lbg[rows], ubg[rows] = 0.0, 0.0
         for r, i in zip(rows.tolist(), idx.tolist()):
             sel[r, i] = 1.0

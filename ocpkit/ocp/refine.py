@@ -56,6 +56,7 @@ from .transcriptions.base import Transcription
 
 if TYPE_CHECKING:
     from .solution.solution import Solution
+    from .solvers.base import Solver
 
 __all__ = ["Refinement", "as_refinement", "interval_errors", "refine_mesh", "solve_refined",
            "NOT_MET", "STRATEGIES", "SHOOTING_STRATEGIES", "shooting_errors", "refine_shooting"]
@@ -227,7 +228,7 @@ def refine_mesh(mesh: NDArray[np.float64], errors: NDArray[np.float64], tol: flo
     return np.repeat(mesh / parts, parts)
 
 
-def solve_refined(ocp: StatementOwner, transcription: Transcription, solver: str,
+def solve_refined(ocp: StatementOwner, transcription: Transcription, solver: str | Solver,
                   solver_options: Mapping[str, Any] | None, guess: Any, jit: bool,
                   refine: float | Refinement) -> "Solution":
     """`OCP.solve` with mesh refinement (see the module's docstring)."""
@@ -263,6 +264,7 @@ def solve_refined(ocp: StatementOwner, transcription: Transcription, solver: str
             "warm": rnd > 1, "degree": tr.degree,
         })
         if by_order:
+            assert isinstance(tr, (MultipleShooting, SingleShooting))  # kept by_order
             history[-1].update(integrator=tr.integrator, substeps=tr.substeps,
                                control_error=control_error)
         elapsed = time.perf_counter() - started
@@ -272,7 +274,9 @@ def solve_refined(ocp: StatementOwner, transcription: Transcription, solver: str
         if not sol.success:
             status_note = f"round {rnd} (N = {sol.N}) failed: {sol.message}"
             break
-        if worst <= spec.tol and (control_error is None or control_error <= control_tol):
+        # A control error is measured by_order only, where control_tol is set.
+        if worst <= spec.tol and (control_error is None or (
+                control_tol is not None and control_error <= control_tol)):
             break
         if spec.max_time is not None and elapsed > spec.max_time:
             status_note = (f"mesh refinement stopped after {elapsed:.1f} s, past `max_time` = "
@@ -285,6 +289,7 @@ def solve_refined(ocp: StatementOwner, transcription: Transcription, solver: str
                            f"{worst:.3g} at N = {sol.N}")
             break
         if by_order:
+            assert control_tol is not None  # set with by_order
             nxt = refine_shooting(tr, errors, controls, spec.tol, control_tol, spec.max_split)
             if nxt.N > spec.max_intervals:
                 status_note = (f"mesh refinement stopped at N = {sol.N} (largest relative error "
@@ -310,14 +315,17 @@ def solve_refined(ocp: StatementOwner, transcription: Transcription, solver: str
                            f"{spec.max_intervals}")
             break
         tr, guess = tr.with_mesh(mesh), sol
+    assert sol is not None  # max_rounds >= 1: one round at least
     sol.stats.mesh_history = history
     if status_note is None:
+        shooting_note = ""
+        if by_order:
+            assert isinstance(tr, (MultipleShooting, SingleShooting))  # kept by_order
+            shooting_note = (f" ({tr.integrator}, {tr.substeps} substep(s); controls "
+                             f"{history[-1]['control_error']:.2g} <= {control_tol:.2g})")
         sol.message = (
             f"{sol.message}; mesh refined to a relative error of {history[-1]['max_error']:.2g}"
-                       f" <= {spec.tol:g} in {len(history)} round(s), N = {sol.N}"
-                       + (f" ({tr.integrator}, {tr.substeps} substep(s); controls "
-                          f"{history[-1]['control_error']:.2g} <= {control_tol:.2g})"
-                          if by_order else ""))
+            f" <= {spec.tol:g} in {len(history)} round(s), N = {sol.N}" + shooting_note)
     else:
         if sol.success:
             sol.status = NOT_MET

@@ -25,6 +25,7 @@ from ...errors import OptionError
 from ..phases.trajectory import Trajectory
 from ..problem import OCP
 from ..solution.solution import Solution
+from ..solvers.base import Solver
 from ..transcriptions.base import Transcription
 from .result import COST_TOL, STATE_TOL, Failure, MultiStart, Optimum, group_optima
 from .run import Outcome, pack, run_batch, unpack
@@ -82,8 +83,10 @@ def _check_scheduler(scheduler: Any) -> None:
     try:
         import distributed
     except ImportError:
-        distributed = None
-    if distributed is None or not isinstance(scheduler, distributed.Client):
+        is_client = False
+    else:
+        is_client = isinstance(scheduler, distributed.Client)
+    if not is_client:
         raise OptionError(f"`scheduler` must be an address like 'tcp://host:8786' or a "
                           f"dask.distributed.Client, got {type(scheduler).__name__}")
 
@@ -126,7 +129,7 @@ def multistart(
     n: int,
     *,
     seed: int | np.random.Generator = 0,
-    solver: str = "ipopt",
+    solver: str | Solver = "ipopt",
     solver_options: Mapping[str, Any] | None = None,
     guess: Solution | Mapping[str, Any] | None = None,
     spread: float = DEFAULT_SPREAD,
@@ -206,9 +209,10 @@ def multistart(
                         f"got {type(transcription).__name__}")
     n = check_int(n, "n")
     if not isinstance(seed, np.random.Generator):
-        seed = check_seed(seed)
-        if seed is None:
+        checked = check_seed(seed)
+        if checked is None:
             raise TypeError("`seed` must be an integer >= 0 or a numpy Generator, got None")
+        seed = checked
     spread = check_positive(spread, "spread", strict=False)
     if workers is not None:
         workers = check_int(workers, "workers")
@@ -225,6 +229,7 @@ def multistart(
         trs = ocp.phase_transcriptions(transcription)
         starts = make_trajectory_starts(ocp, trs, n, seed, spread, guess)
     else:
+        assert isinstance(transcription, Transcription)  # checked above for an OCP
         nlp = ocp.build(transcription, solver, options)  # checks solver, options, transcription
         starts = make_starts(ocp, nlp, n, seed, spread, guess)
 

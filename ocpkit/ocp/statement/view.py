@@ -204,13 +204,15 @@ class StatementOwner(ABC):
         """The read-only view of the statement."""
 
     @abstractmethod
-    def build(self, transcription: Any, solver: str = "ipopt",
+    def build(self, transcription: Any, solver: Any = "ipopt",
               solver_options: Mapping[str, Any] | None = None, *, jit: bool = False,
               measured_initial: bool = False, start_time: bool = False) -> Any:
-        """Build (or fetch the cached) NLP for a transcription and a solver."""
+        """Build (or fetch the cached) NLP for a transcription and a solver (a registered
+        name or a `Solver`, typed Any here: the solvers are a layer above the statement).
+        """
 
     @abstractmethod
-    def solve(self, transcription: Any, solver: str = "ipopt",
+    def solve(self, transcription: Any, solver: Any = "ipopt",
               solver_options: Mapping[str, Any] | None = None, guess: Any = None, *,
               jit: bool = False, refine: Any = None) -> Any:
-        """Transcribe (once) and solve; a `Solution`."""
+        """Transcribe (once) and solve; a `Solution`. The solver as for `build`."""
