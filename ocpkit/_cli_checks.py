@@ -106,10 +106,10 @@ def check_bench_cases(specs: Sequence[Mapping[str, Any]], solvers: Sequence[str]
         except (ValueError, TypeError) as exc:
             raise type(exc)(f"`--method {method_label(spec)}`: {exc}") from None
     for name in solvers:
-        spec = solver_preset(name)
-        if not spec.available():
+        preset = solver_preset(name)
+        if not preset.available():
             raise OCPDefinitionError(
-                f"`--solver {name}`: this CasADi ({ca.__version__}) has no {spec.plugin} plugin")
+                f"`--solver {name}`: this CasADi ({ca.__version__}) has no {preset.plugin} plugin")
 
 
 _ADDRESS = re.compile(r"^(?:(?P<scheme>tcp|tls|ws|wss)://)?(?P<host>[\w.\-]+|\[[0-9a-fA-F:]+\])"

@@ -117,6 +117,7 @@ def _child_main(stream: Any, result_path: str) -> int:
     die_with_parent(parent)  # killed by the kernel with the parent, even inside C code
     adopt_orphans()  # a setsid grandchild stays in this tree, for `_kill_group`
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+    outcome: tuple[Any, ...]  # ("ok", value) or ("error", type, message, traceback)
     try:
         outcome = ("ok", fn(*args))
     except BaseException as exc:  # noqa: BLE001 - reported to the parent, then re-raised there
@@ -221,6 +222,7 @@ def run_isolated(
                 env=child_env,
                 start_new_session=True,  # its own process group: a kill takes its children
             )
+            assert proc.stdin is not None  # stdin=subprocess.PIPE
             try:
                 proc.stdin.write(payload)
                 proc.stdin.close()

@@ -10,13 +10,16 @@ the plan's controls (CVODES) over it. Public as `ocpkit.plotting.plot_solution`.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
 from ._plot_style import axis_label, legend_outside
 from .errors import DimensionError
+
+if TYPE_CHECKING:
+    from .ocp.solution.resimulate import Resimulation
 
 __all__ = ["plot_solution"]
 
@@ -96,7 +99,7 @@ def plot_solution(sol: Any, *, resimulate: bool = False,
         if np.shape(pair) != (2,):
             raise DimensionError(f"`bounds[{name!r}]` must be (lower, upper), got {pair!r}")
         drawn[name] = (float(pair[0]), float(pair[1]))
-    resims = [None] * len(plans)
+    resims: list[Resimulation | None] = [None] * len(plans)
     if resimulate:
         from .ocp.solution.resimulate import resimulate as run
 

@@ -271,7 +271,7 @@ def _solve_built(traj: Trajectory, built: BuiltTrajectory, guess,
     guesses = [None] * len(traj.phases) if reuse else _phase_guesses(traj, guess)
     lbx, ubx = np.full(nw, -np.inf), np.full(nw, np.inf)
     lbg, ubg = np.zeros(ng), np.zeros(ng)
-    w0 = cached[1].copy() if reuse else np.zeros(nw)
+    w0 = cached[1].copy() if reuse and cached is not None else np.zeros(nw)
     local = []
     for o, P, sl, rmap, gs in zip(traj.phases, built.phases, built.var_slices, built.row_maps,
                                   guesses):
@@ -311,6 +311,7 @@ def _make(traj, built, res, stats, error, w0, local, bounds, solve_time,
         if res is not None:
             outs, _ = P.cost({"w": w[sl], "p": pv_k, "t0": np.array([start])})
             cost_k = float(outs["f"][0])
+            assert lam_x is not None and lam_g is not None  # read from `res` with `w`
             sub = {"x": w[sl], "g": g[rmap], "f": np.array([cost_k]),
                    "lam_x": lam_x[sl], "lam_g": lam_g[rmap]}
         sol = make_solution(o.statement, P.view, sub, stats, error, w0[sl], local[k], pv_k,

@@ -41,7 +41,8 @@ VIOLATION_TOL = 1e-6
 NAN_STATUS = "Invalid_Number_Detected"
 
 
-def violations(nlp: "NLP", w: np.ndarray, g: np.ndarray, bounds, tol: float = VIOLATION_TOL):
+def violations(nlp: "NLP", w: np.ndarray, g: np.ndarray, bounds,
+               tol: float = VIOLATION_TOL) -> tuple[list[Violation], float]:
     """Constraints and bounds violated at ``(w, g)`` by more than `tol`, largest first.
 
     A NaN or inf in the iterate `w` or in the constraint values `g` counts as an infinite
@@ -63,7 +64,7 @@ def violations(nlp: "NLP", w: np.ndarray, g: np.ndarray, bounds, tol: float = VI
         vx = np.where(bad_x, np.inf, np.nan_to_num(vx, nan=np.inf))
         vg = np.where(bad_g, np.inf, np.nan_to_num(vg, nan=np.inf))
     worst = max(float(vx.max(initial=0.0)), float(vg.max(initial=0.0)))
-    out = []
+    out: list[Violation] = []
     if worst <= tol:  # the common case: nothing to name
         return out, worst
     model = nlp.spec.model
@@ -193,8 +194,9 @@ def make_solution(statement: SolvedStatement, nlp: "NLP", res: dict | None, stat
         _w=w, _lam_x=lam_x, _lam_g=lam_g, _layout=nlp.layout, _problem=(nlp.spec, pv),
         _origin=statement.origin, _nlp=weakref.ref(nlp), variables=variable_values(nlp, w),
     )
-    if success and getattr(model, "nz", 0):  # a DAE: a root of g at every node, not only
-        _check_algebraic_roots(sol)        # where the transcription placed z
+    nz = getattr(model, "nz", 0)
+    if success and nz:  # a DAE: a root of g at every node, not only
+        _check_algebraic_roots(sol)  # where the transcription placed z
     return sol
 
 

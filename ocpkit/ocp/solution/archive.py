@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -21,7 +21,7 @@ __all__ = ["check_archive"]
 _NUMBER = (int, float)
 
 
-def _fail(path: str, what: str) -> None:
+def _fail(path: str, what: str) -> NoReturn:
     raise ValueError(f"`path` {path!r} is not a valid Solution archive: {what}")
 
 

@@ -278,6 +278,7 @@ class Transcription:
     def step_lengths(self, spec: ProblemSpec, Ts: list) -> list:
         """Interval lengths ``h_k`` as SX (free time) or floats."""
         if Ts[0] is None:
+            assert spec.tf_fixed is not None  # no final-time symbol: a fixed horizon
             return [float(spec.tf_fixed) * m for m in self.mesh]
         if Ts[0] is Ts[-1]:  # one final time for the whole horizon: one product
             return ca.horzsplit(Ts[0] * ca.DM(self.mesh).T)

@@ -178,8 +178,10 @@ class DirectCollocation(Transcription):
             raise OCPDefinitionError(f"`degree` must be <= {MAX_DEGREE}, got {degree}")
         return new
 
+    # The base's plain class attribute is a flag that a subclass may set or compute; a
+    # property here keeps it in step with `path_at` (the base is read, never written).
     @property
-    def path_at_nodes(self) -> bool:
+    def path_at_nodes(self) -> bool:  # type: ignore[override]
         """Whether the base class places path constraints at the nodes."""
         return self.path_at != "points"
 
@@ -231,6 +233,7 @@ class DirectCollocation(Transcription):
                 xp = sum(C[r, j] * xc[r] for r in range(d + 1))
                 t_j = gl.t(k) + root[j] * h if spec.uses_time else 0.0
                 if spec.nz:  # a DAE: algebraic states at the point, their equations there
+                    assert spec.dynamics_z is not None and spec.alg is not None  # nz > 0
                     zj = nlp.variable(spec.nz, "z", k, tau=tj[j], label="algebraic state",
                                       node=k, prio=PRIO_AUX)
                     xdot = spec.dynamics_z(xc[j], zj, uc[j], nlp.p, vk)
@@ -239,6 +242,7 @@ class DirectCollocation(Transcription):
                                   labels=[f"algebraic equation of {n} at interval {k}, point {j}"
                                           for n in model.algebraic_names])
                 else:
+                    assert f is not None  # an ODE has its dynamics function
                     xdot = f(xc[j], uc[j], nlp.p, vk)
                 nlp.constrain(h * xdot - xp, 0.0, 0.0, stage=k,
                               prio=PRIO_PATH, equality=True,

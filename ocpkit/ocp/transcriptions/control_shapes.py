@@ -187,6 +187,7 @@ def shaped_interval_function(spec: ProblemSpec, integrator: str, substeps: int,
         s = frac * s_norm
         u = sum((b * U[:, j] for j, b in enumerate(_lagrange(roots, s))), sym.zeros(nu))
         t = t0 + h * s
+        assert spec.dynamics is not None  # an ODE: a DAE's shaped step is not built
         return ca.vertcat(span * spec.dynamics(xs, u, p, v),
                           span * spec.quadrature(xs, u, t, p, v))
 

@@ -85,6 +85,7 @@ def constrain_substeps(tr, spec: ProblemSpec, nlp, X, hs: list, gl, control) -> 
                         nlp.p, v)[0]
                 u = ck
             t = t0 + frac * h if spec.uses_time else 0.0
+            assert spec.path is not None  # `rows` are rows of it
             g = spec.path(x, u, t, nlp.p, v)[rows]
             nlp.constrain(g, lb, ub, equality=eq, stage=k, prio=PRIO_PATH,
                           labels=[f"path constraint {i} at interval {k}, substep {j}"
