@@ -35,7 +35,7 @@ def _ocp(x_final, model=None):
 def test_a_plan_driven_where_the_algebraic_equation_has_no_root_is_not_success():
     # Euler shooting imposes g = 0 at the start of each interval only: the final node,
     # x = -1, is free of it, and sqpmethod reported success on this plan.
-    sol = _ocp(-1.0).solve(MultipleShooting(N=5), solver="sqpmethod")
+    sol = _ocp(-1.0).solve(MultipleShooting(N=5, integrator="euler"), solver="sqpmethod")
     assert sol.success is False
     assert sol.status == DAE_STATUS
     assert sol.violations[0].name.startswith("algebraic equations have no real root at node 5")
