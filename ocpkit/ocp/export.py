@@ -83,7 +83,8 @@ def to_function(
     maps = nlp.maps
     initial = {i: st.initial.get(i, 0.0) for i in range(nx)} if measured_initial else st.initial
     lbx, ubx, lbg, ubg = maps.bounds(st.state_bounds, st.control_bounds,
-                                     (st.horizon.lower, st.horizon.upper), initial, st.final)
+                                     (st.horizon.lower, st.horizon.upper), initial, st.final,
+                                     v_bounds=st.variable_bounds)
     (rows, idx), = [(r, i) for kind, r, i in maps.sources if kind == "initial"] or [(None, None)]
     x0 = ca.MX.sym("x0", nx)
     p = ca.MX.sym("p", int(nlp.p.numel()))

@@ -113,3 +113,22 @@ def test_measured_initial_export_skips_state_path_rows_at_node_zero():
     out = f(x0=[0.0, 0.8 + 1e-4, 0.0], p=ca.DM(0, 1))  # starts just outside y <= 0.8
     X = np.array(out["X"])
     assert X[1, 0] == pytest.approx(0.8 + 1e-4) and X[1, 1:].max() <= 0.8 + 1e-7
+
+
+def test_exported_function_of_an_ocp_with_a_design_variable_matches_solve():
+    # min ∫u² + (x(1) - k)² + (k - 2)² with x' = u, x(0) = 0: x(1) = k/2 and k = 4/3 (cost 4/3)
+    from ocpkit.dynamics import Model
+
+    m = Model(states=["x"], controls=["u"], ode=lambda x, u, p: [u["u"]])
+    ocp = OCP(m, 1.0)
+    k = ocp.variable("k", guess=1.0, lower=0.0, upper=5.0)
+    ocp.initial_state([0.0])
+    ocp.minimize(running=lambda x, u: u["u"] ** 2,
+                 terminal=lambda xf, tf: (xf["x"] - k) ** 2 + (k - 2.0) ** 2)
+    tr = MultipleShooting(N=10, integrator="rk4")
+    sol = ocp.solve(tr)
+    assert sol.success and abs(sol.variables["k"][0] - 4.0 / 3.0) < 1e-6
+    f = ocp.to_function(tr, "ipopt")
+    X = np.asarray(f(np.array([0.0]), ocp.statement.parameter_values)[1])
+    np.testing.assert_allclose(X.ravel(), sol.x[:, 0], atol=1e-7)
+    assert abs(X.ravel()[-1] - 2.0 / 3.0) < 1e-6
