@@ -16,9 +16,9 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-from .._validation import as_vector, call_user, check_bool, check_bounds_pair, check_name
+from .._validation import call_user, check_bool
 from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError
 from .nlp.builder import NLP
@@ -30,8 +30,9 @@ from .solution.sampling import attach_sampling
 from .solution.solution import Solution
 from .solvers.base import Solver
 from .solvers.registry import CODEGEN_SOLVER
-from .statement.checks import check_cost_term, parameter_value
-from .statement.horizon import FixedTime, FreeTime, ParametricTime, as_horizon, check_horizon_value
+from .statement.checks import check_cost_term
+from .statement.horizon import FixedTime, FreeTime, ParametricTime, as_horizon
+from .statement.numbers import NumberDeclarations
 from .statement.relations import Rows, check_symbols, parse_relations
 from .statement.spec import ProblemSpec
 from .statement.terms import Terms, build_spec, scalar_expression
@@ -41,7 +42,7 @@ from .transcriptions.base import Transcription
 __all__ = ["OCP"]
 
 
-class OCP(StatementOwner):
+class OCP(StatementOwner, NumberDeclarations):
     """An optimal control problem on a `Model`.
 
     Parameters
@@ -117,107 +118,6 @@ class OCP(StatementOwner):
         clone = copy.copy(self)
         clone._builds = BuildCache()
         return clone
-
-    # -- boundary conditions and bounds ---------------------------------------------------
-    def _values(self, values: ArrayLike | None, named: Mapping[str, float],
-                what: str) -> dict[int, float]:
-        names = self.model.state_names
-        if values is not None and named:
-            raise OCPDefinitionError(f"give `{what}` as a full vector or by name, not both")
-        if values is not None:
-            vec = as_vector(values, self.model.nx, what)
-            return dict(enumerate(vec.tolist()))
-        if not named:
-            raise OCPDefinitionError(
-                f"`{what}` needs a vector of length {self.model.nx} or state names")
-        out = {}
-        for name, v in named.items():
-            out[check_name(name, names, "state")] = float(as_vector(v, 1, f"{what}[{name!r}]")[0])
-        return out
-
-    def initial_state(self, values: ArrayLike | None = None, **named: float) -> None:
-        """Fix the initial state: a full vector, shape (nx,), or some states by name."""
-        new = self._values(values, named, "initial_state")
-        if set(new) != set(self._initial):
-            self._version += 1
-        self._initial = new
-
-    def final_state(self, values: ArrayLike | None = None, **named: float) -> None:
-        """Fix the final state: a full vector, shape (nx,), or some states by name (others free)."""
-        new = self._values(values, named, "final_state")
-        if set(new) != set(self._final):
-            self._version += 1
-        self._final = new
-
-    @staticmethod
-    def _pair(lower: float, upper: float, what: str) -> tuple[float, float]:
-        return check_bounds_pair(lower, upper, what)
-
-    def bound_state(self, name: str, lower: float = -np.inf, upper: float = np.inf) -> None:
-        """Bound state `name` at every node: ``lower <= x[name] <= upper``."""
-        i = check_name(name, self.model.state_names, "state")
-        self._x_lb[i], self._x_ub[i] = self._pair(lower, upper, f"bound_state({name!r})")
-
-    def bound_control(self, name: str, lower: float = -np.inf, upper: float = np.inf) -> None:
-        """Bound control `name` (overrides the model's default bounds)."""
-        i = check_name(name, self.model.control_names, "control")
-        self._u_lb[i], self._u_ub[i] = self._pair(lower, upper, f"bound_control({name!r})")
-
-    def bounds(self) -> dict[str, tuple[float, float]]:
-        """The finite state and control bounds by name, ``{name: (lower, upper)}`` (an
-        infinite side stays ``-inf`` / ``inf``); what `ocpkit.plotting.plot_solution` draws.
-        """
-        out: dict[str, tuple[float, float]] = {}
-        for names, lo, hi in ((self.model.state_names, self._x_lb, self._x_ub),
-                              (self.model.control_names, self._u_lb, self._u_ub)):
-            for name, a, b in zip(names, lo, hi):
-                if np.isfinite(a) or np.isfinite(b):
-                    out[name] = (float(a), float(b))
-        return out
-
-    # -- parameters -----------------------------------------------------------------------
-    def parameter(self, name: str, value: ArrayLike) -> ca.SX:
-        """Declare a parameter: a symbol for cost and constraints, re-set without rebuilding.
-
-        Parameters
-        ----------
-        name : str
-            The parameter's name, an identifier (`set_parameter` and the solutions use it).
-        value : float or array_like, shape (n,)
-            Its first value; its size fixes the symbol's.
-
-        Returns
-        -------
-        casadi.SX, shape (n, 1)
-
-        Notes
-        -----
-        A parameter named like one of the model's parameters replaces it in the dynamics:
-        `set_parameter` then changes the model's value without a rebuild.
-        """
-        self._terms.check_new_name(name, "parameter", self._params)
-        vec = parameter_value(value, name)
-        if name in self.model.param_names:  # replaces the model's parameter in the dynamics
-            self._terms.replace_parameter(name, vec.size)
-        sym = ca.SX.sym(name, vec.size)
-        self._params[name] = sym
-        self._param_values[name] = vec
-        self._version += 1
-        return sym
-
-    def set_parameter(self, name: str, value: ArrayLike) -> None:
-        """Set a parameter's value for the next solve (nothing is rebuilt)."""
-        check_name(name, list(self._params), "parameter")
-        n = self._param_values[name].size
-        vec = as_vector(value, n, f"parameter {name!r} value")
-        if isinstance(self.horizon, ParametricTime) and name == self.horizon.name:
-            check_horizon_value(vec[0], f"set_parameter({name!r}) value")  # a horizon: > 0
-        self._param_values[name] = vec
-
-    @property
-    def parameters(self) -> dict[str, NDArray[np.float64]]:
-        """Current parameter values by name (copies)."""
-        return {k: v.copy() for k, v in self._param_values.items()}
 
     # -- time, design variables, integrals, boundary relations ---------------------------
     @property
