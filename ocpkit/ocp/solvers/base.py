@@ -24,6 +24,7 @@ top-level ``nlpsol`` option, ``"ipopt.max_iter"`` one inside the plugin's own di
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
 from types import MappingProxyType
@@ -83,6 +84,19 @@ def derivative_options(solver: ca.Function, names: Mapping[str, str]) -> dict[st
 def _no_extra(options: dict[str, Any]) -> dict[str, Any]:
     return options
 
+
+
+def merge_options(base: dict, extra: Mapping) -> dict:
+    """`base` updated by `extra`, nested mappings merged key by key (deep copies: neither
+    argument is changed).
+    """
+    out = copy.deepcopy(base)
+    for k, v in extra.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), dict):
+            out[k] = merge_options(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v) if isinstance(v, Mapping) else v
+    return out
 
 @dataclass(frozen=True, eq=False)
 class Solver:

@@ -12,14 +12,13 @@ Adding a solver is one module defining its `Solver` and one line in `SOLVERS` be
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Any
 
 from ..._validation import check_options, closest
 from ...errors import OptionError
-from .base import Solver, thawed
+from .base import Solver, merge_options, thawed
 from .fatrop import FATROP
 from .ipopt import IPOPT
 from .option_values import check_option_values
@@ -89,22 +88,12 @@ def budget_options(solver: Solver, max_iter: int | None,
         if solver.iteration_option is None:
             raise OptionError(f"`max_iter` needs {solver_choices('iteration_option')}; "
                               f"{solver.name} has no iteration limit")
-        out = _merge(out, solver.option(solver.iteration_option, max_iter))
+        out = merge_options(out, solver.option(solver.iteration_option, max_iter))
     if max_time is not None:
         if solver.time_option is None:
             raise OptionError(f"`max_time` needs {solver_choices('time_option')} (a wall-time "
                               f"limit); {solver.name} has no time limit: use `max_iter`")
-        out = _merge(out, solver.option(solver.time_option, max_time))
-    return out
-
-
-def _merge(base: dict, extra: Mapping) -> dict:
-    out = copy.deepcopy(base)
-    for k, v in extra.items():
-        if isinstance(v, Mapping) and isinstance(out.get(k), dict):
-            out[k] = _merge(out[k], v)
-        else:
-            out[k] = copy.deepcopy(v) if isinstance(v, Mapping) else v
+        out = merge_options(out, solver.option(solver.time_option, max_time))
     return out
 
 
@@ -154,11 +143,11 @@ def resolve_options(
                 raise OptionError(
                     f"option {key!r} is for {head!r}, but the solver is {preset.name!r}"
                 )
-            user = _merge(user, {plugin: {name: value}})
+            user = merge_options(user, {plugin: {name: value}})
         elif key in top_valid:
-            user = _merge(user, {key: value})
+            user = merge_options(user, {key: value})
         elif preset.plugin_options is not None and key in preset.plugin_options:
-            user = _merge(user, {plugin: {key: value}})
+            user = merge_options(user, {plugin: {key: value}})
         else:
             pool = set(top_valid) | set(preset.plugin_options or ())
             hint = closest(key, pool)
@@ -168,7 +157,7 @@ def resolve_options(
         raise OptionError(f"option {plugin!r} must be a dict of {plugin} options")
     if preset.plugin_options is not None and plugin in user:
         check_options(user[plugin], preset.plugin_options, f"{plugin} option")
-    opts = _merge(thawed(preset.defaults), user)
+    opts = merge_options(thawed(preset.defaults), user)
     check_option_values(preset, opts, user)
     return preset.finish_options(opts)
 

@@ -18,7 +18,6 @@ What ocpkit sets around it:
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Mapping
 from typing import Any
 
@@ -26,7 +25,7 @@ import casadi as ca
 
 from ..._validation import check_options
 from ...errors import OptionError
-from .base import Solver
+from .base import Solver, merge_options
 
 __all__ = ["SQPMETHOD", "QPSOLS", "QPSOL_DEFAULTS", "STATEFUL_QPSOLS"]
 
@@ -48,16 +47,6 @@ QPSOL_DEFAULTS: dict[str, dict[str, Any]] = {
 }
 
 
-def _merge(base: dict, extra: Mapping) -> dict:
-    out = copy.deepcopy(base)
-    for k, v in extra.items():
-        if isinstance(v, Mapping) and isinstance(out.get(k), dict):
-            out[k] = _merge(out[k], v)
-        else:
-            out[k] = copy.deepcopy(v) if isinstance(v, Mapping) else v
-    return out
-
-
 def finish_options(opts: dict[str, Any]) -> dict[str, Any]:
     """Check ``qpsol`` and the QP solver's option names; add its quiet defaults."""
     qpsol = opts.get("qpsol")
@@ -68,7 +57,7 @@ def finish_options(opts: dict[str, Any]) -> dict[str, Any]:
     qp_user = opts.get("qpsol_options", {})
     valid = set(ca.conic_options(qpsol)) | _GENERAL_CONIC
     check_options(qp_user, valid, f"{qpsol} option")
-    opts["qpsol_options"] = _merge(QPSOL_DEFAULTS[qpsol], qp_user)
+    opts["qpsol_options"] = merge_options(QPSOL_DEFAULTS[qpsol], qp_user)
     return opts
 
 
