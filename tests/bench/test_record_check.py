@@ -46,5 +46,6 @@ def test_the_store_skips_and_repairs_a_garbage_record_like_a_torn_line(tmp_path)
     messages = [str(w.message) for w in caught]
     assert any("line 2: skipped, not a usable record: field 'success'" in m for m in messages)
     assert any("line 3: skipped, not a whole JSON line" in m for m in messages)
-    assert store.repair() == 2
+    with pytest.warns(StoreWarning, match="2 line\\(s\\) that were not records moved"):
+        assert store.repair() == 2
     assert [json.loads(x)["key"] for x in store.path.read_text().splitlines()] == [GOOD["key"]]
