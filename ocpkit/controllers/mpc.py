@@ -24,14 +24,12 @@ from .._casadi.fastcall import PinnedCall
 from .._validation import check_int
 from ..errors import DimensionError, OCPDefinitionError, OptionError, SolveError
 from ..ocp.problem import OCP
-from ..ocp.session.guess import resolve_guess, straight_line_guess
 from ..ocp.solution.solution import Solution, SolveStats
 from ..ocp.solvers.base import Solver
 from ..ocp.solvers.quiet import no_banner
 from ..ocp.solvers.registry import solver_choices, solver_preset
 from ..ocp.solvers.scaling import wrap_call
 from ..ocp.transcriptions.base import Transcription
-from ..ocp.transcriptions.globals import fill_start
 from .base import as_states, check_time
 from .first_solve import check_first_solve, first_search
 from .mpc_setup import (
@@ -43,12 +41,12 @@ from .mpc_setup import (
     check_arguments,
     check_unchanged,
     check_within_horizon,
+    cold_start,
     finite_result,
     real_time_options,
-    warm_solver,
+    warm_caller,
     worst_violation,
 )
-from .rti import CONVEXIFY, RealTimeIteration
 from .shift import Shifter
 from .window import RecentList
 
@@ -252,7 +250,8 @@ class MPC:
         self._nx, self._nu = ocp.model.nx, ocp.model.nu
         t0 = time.perf_counter()
         self._shifter = Shifter(nlp.dual_layout())
-        self._warm, self._warm_call = self._warm_caller(nlp, max_iter, max_time, jit)
+        self._warm, self._warm_call = warm_caller(nlp, self.real_time, max_iter, max_time,
+                                                  jit)
         cold = nlp
         if cold_spec is not spec:
             cold = ocp.build(transcription, cold_spec, None, jit=jit,
@@ -278,24 +277,6 @@ class MPC:
         if self.first_search is not None and self.first_search.best is not None:
             self.guess = self.first_search.best
         self.reset()
-
-    def _warm_caller(self, nlp: Any, max_iter: int | None, max_time: float | None,
-                     jit: bool) -> tuple:
-        """``(solver, caller)`` of the warm re-plans: real-time iterations as one function
-        (`RealTimeIteration`: the solver is None), else a second instance of the solver.
-        """
-        opts = nlp.options
-        if self.real_time and opts.get("convexify_strategy", "regularize") in CONVEXIFY:
-            assert max_iter is not None  # real-time iterations: 1 unless given (__init__)
-            rti = RealTimeIteration(
-                nlp.w, nlp.p, nlp.f, nlp.g, qpsol=opts.get("qpsol", "qpoases"),
-                qpsol_options=opts.get("qpsol_options"),
-                convexify=opts.get("convexify_strategy", "regularize"),
-                margin=float(opts.get("convexify_margin", 1e-7)), steps=max_iter, jit=jit)
-            return None, rti
-        warm = warm_solver(nlp, max_iter, max_time)
-        with no_banner():
-            return warm, wrap_call(PinnedCall(warm), nlp.scaling)
 
     # -- set-up ---------------------------------------------------------------------------
     def reset(self) -> None:
@@ -357,28 +338,6 @@ class MPC:
             u = self._held.copy()
         return u if single else u[None, :]
 
-    def _cold_start(self, x: NDArray[np.float64],
-                    pv: NDArray[np.float64]) -> tuple[np.ndarray, dict]:
-        """Start of a cold re-plan from state `x`: `guess`, else the straight line to the
-        final state, with the design variables at their guesses and the carried copies
-        (`ocpkit.ocp.transcriptions.globals.fill_start`) computed from it with the parameters `pv`.
-        """
-        st, nlp = self.ocp.statement, self.nlp
-        if self.guess is not None:
-            return st.start(nlp, self.guess)
-        m, tau = nlp.maps, nlp.node_tau
-        g = straight_line_guess(dict(enumerate(x.tolist())), st.final, st.state_bounds,
-                                st.control_bounds, st.tf_guess)
-        g = st.repair_guess(resolve_guess(None, g, tau, self._nx, self._nu), nlp.spec, tau)
-        w0 = np.zeros(m.nw)
-        if m.x_idx.size:
-            w0[m.x_idx] = g.X(m.x_tau)
-        w0[m.u_idx] = g.U(m.u_tau)
-        w0[m.tf_idx] = g.tf
-        w0[self._x0_cols] = x
-        fill_start(nlp, w0, st.variable_guess, pv)
-        return w0, {}
-
     def _replan(self, t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
         t_start = time.perf_counter()
         check_unchanged(self.ocp, self._ocp_version)
@@ -400,7 +359,8 @@ class MPC:
         elif shifted is not None and self.warm_start == "primal":
             w0, duals, caller = shifted.copy(), {}, self._cold_call
         else:
-            w0, duals = self._cold_start(x, pv)
+            w0, duals = cold_start(self.ocp.statement, self.nlp, self.guess, x, pv,
+                                      self._x0_cols)
             caller = self._cold_call
         w0[self._x0_cols] = x
         error, res, stats = None, None, {}

@@ -16,17 +16,22 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from .._casadi.fastcall import PinnedCall
 from .._validation import check_bool, check_int, check_positive
 from ..errors import OCPDefinitionError
 from ..ocp.nlp.built import NLP
+from ..ocp.session.guess import resolve_guess, straight_line_guess
 from ..ocp.solvers.base import derivative_options
-from ..ocp.solvers.quiet import build_nlpsol
+from ..ocp.solvers.quiet import build_nlpsol, no_banner
 from ..ocp.solvers.registry import budget_options
 from ..ocp.solvers.sanitize import all_finite
+from ..ocp.solvers.scaling import wrap_call
+from ..ocp.transcriptions.globals import fill_start
+from .rti import CONVEXIFY, RealTimeIteration
 
 __all__ = ["MPCFailure", "ON_FAILURE", "WARM_STARTS", "MeasuredBounds", "warm_solver",
            "active_only", "finite_result", "worst_violation", "check_arguments",
-           "REAL_TIME_QPSOL", "real_time_options"]
+           "REAL_TIME_QPSOL", "real_time_options", "warm_caller", "cold_start"]
 
 #: The QP solver of real-time iterations unless the options name one: CasADi's own active-set
 #: solver, quiet, and compiled whole with ``jit=True`` (P3: 0.75 ms a step, against 6.7 ms
@@ -205,3 +210,81 @@ def real_time_options(solver_options: Mapping[str, Any] | None) -> dict[str, Any
     if "qpsol" not in out:
         out["qpsol"] = REAL_TIME_QPSOL
     return out
+
+
+def warm_caller(nlp: NLP, real_time: bool, max_iter: int | None, max_time: float | None,
+                jit: bool) -> tuple[Any, Any]:
+    """``(solver, caller)`` of an `MPC`'s warm re-plans.
+
+    Parameters
+    ----------
+    nlp : NLP
+        The MPC's built NLP (measured initial state).
+    real_time : bool
+        Real-time iterations: the SQP step as one function (`RealTimeIteration`; the solver
+        is then None) when the convexification allows it, else a second solver instance.
+    max_iter : int or None
+        The iteration budget of a re-plan (real-time iterations: the steps; set by `MPC`).
+    max_time : float or None
+        The wall-time budget of a re-plan [s], for a solver that has one.
+    jit : bool
+        Compile the functions (`ocpkit._casadi.jit`).
+
+    Returns
+    -------
+    (casadi.Function or None, callable)
+    """
+    opts = nlp.options
+    if real_time and opts.get("convexify_strategy", "regularize") in CONVEXIFY:
+        assert max_iter is not None  # real-time iterations: 1 unless given (MPC.__init__)
+        rti = RealTimeIteration(
+            nlp.w, nlp.p, nlp.f, nlp.g, qpsol=opts.get("qpsol", "qpoases"),
+            qpsol_options=opts.get("qpsol_options"),
+            convexify=opts.get("convexify_strategy", "regularize"),
+            margin=float(opts.get("convexify_margin", 1e-7)), steps=max_iter, jit=jit)
+        return None, rti
+    warm = warm_solver(nlp, max_iter, max_time)
+    with no_banner():
+        return warm, wrap_call(PinnedCall(warm), nlp.scaling)
+
+
+def cold_start(statement: Any, nlp: NLP, guess: Any, x: NDArray[np.float64],
+               pv: NDArray[np.float64], x0_cols: NDArray[np.int64]) -> tuple[np.ndarray, dict]:
+    """Start of an `MPC`'s cold re-plan from the measured state `x`.
+
+    Parameters
+    ----------
+    statement : StatementView
+        The OCP's statement (`OCP.statement`).
+    nlp : NLP
+        The MPC's built NLP.
+    guess : Solution or dict or None
+        The MPC's `guess`; None: the straight line from `x` to the final state.
+    x : ndarray, shape (nx,)
+        The measured state.
+    pv : ndarray, shape (np,)
+        The NLP's parameter values (for the carried copies, `fill_start`).
+    x0_cols : ndarray of int, shape (nx,)
+        The columns of the node-0 states in the NLP's variables.
+
+    Returns
+    -------
+    (ndarray, shape (nw,), dict)
+        The start vector, with the design variables at their guesses and the carried copies
+        (`ocpkit.ocp.transcriptions.globals.fill_start`) computed from it, and no duals.
+    """
+    if guess is not None:
+        return statement.start(nlp, guess)
+    m, tau = nlp.maps, nlp.node_tau
+    nx, nu = statement.model.nx, statement.model.nu
+    g = straight_line_guess(dict(enumerate(x.tolist())), statement.final, statement.state_bounds,
+                            statement.control_bounds, statement.tf_guess)
+    g = statement.repair_guess(resolve_guess(None, g, tau, nx, nu), nlp.spec, tau)
+    w0 = np.zeros(m.nw)
+    if m.x_idx.size:
+        w0[m.x_idx] = g.X(m.x_tau)
+    w0[m.u_idx] = g.U(m.u_tau)
+    w0[m.tf_idx] = g.tf
+    w0[x0_cols] = x
+    fill_start(nlp, w0, statement.variable_guess, pv)
+    return w0, {}
