@@ -30,7 +30,6 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import BSpline
 
 from ...errors import OCPDefinitionError
 from ..statement.spec import ProblemSpec
@@ -105,6 +104,8 @@ class ControlShape:
         tau, p, d = self.tau, self.degree, roots.size
         pts = (tau[:-1, None] + roots[None, :] * np.diff(tau)[:, None]).ravel()
         pts = np.clip(pts, tau[0], tau[-1])
+        from scipy.interpolate import BSpline  # here: importing scipy.interpolate costs 0.6 s
+
         M = BSpline.design_matrix(pts, self.knots, p, extrapolate=p > 1).toarray()
         return np.stack([M[k * d:(k + 1) * d, k:k + p + 1] for k in range(self.N)])
 
