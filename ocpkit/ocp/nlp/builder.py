@@ -136,6 +136,14 @@ class NLPBuilder:
         """Add the scalar term `expr` to the objective."""
         self.f = self.f + expr
 
+    def stage_ordered(self) -> tuple[list, list]:
+        """The variable and constraint blocks in stage order (then priority, then the order
+        they were added): the layout of the NLP, whatever the declaration order.
+        """
+        blocks = sorted(self.vars, key=lambda b: (b.stage, b.prio))
+        cblocks = sorted(self.cons, key=lambda c: (c.stage, c.prio))
+        return blocks, cblocks
+
     def finish(
         self, X: ca.SX, U: ca.SX, tf: ca.SX, *, solver: Solver, options: dict, name: str,
         nx: int, nu: int, jit: bool = False,
@@ -144,12 +152,7 @@ class NLPBuilder:
         plugin, equality flags, NaN-safe and scaled cost) and the index maps.
         """
         spec = solver
-        order = sorted(range(len(self.vars)),
-                       key=lambda i: (self.vars[i].stage, self.vars[i].prio, i))
-        blocks = [self.vars[i] for i in order]
-        corder = sorted(range(len(self.cons)),
-                        key=lambda i: (self.cons[i].stage, self.cons[i].prio, i))
-        cblocks = [self.cons[i] for i in corder]
+        blocks, cblocks = self.stage_ordered()
         w = ca.vertcat(*[b.sym for b in blocks])
         g = ca.vertcat(*[c.expr for c in cblocks]) if cblocks else self.sym(0, 1)
         maps = _IndexMaps.from_blocks(blocks, cblocks, nx, nu)

@@ -89,12 +89,7 @@ def build_phase(ocp, transcription, preset, prefix: str, t0: ca.SX | None) -> Ph
     builder = NLPBuilder(spec.p)
     builder.t0 = t0
     X, U, tf = transcription.transcribe(spec, builder, stagewise=preset.stagewise)
-    vorder = sorted(range(len(builder.vars)),
-                    key=lambda i: (builder.vars[i].stage, builder.vars[i].prio, i))
-    blocks = [builder.vars[i] for i in vorder]
-    corder = sorted(range(len(builder.cons)),
-                    key=lambda i: (builder.cons[i].stage, builder.cons[i].prio, i))
-    cblocks = [builder.cons[i] for i in corder]
+    blocks, cblocks = builder.stage_ordered()
     w = ca.vertcat(*[b.sym for b in blocks])
     g = ca.vertcat(*[c.expr for c in cblocks]) if cblocks else ca.SX(0, 1)
     maps = _IndexMaps.from_blocks(blocks, cblocks, ocp.model.nx, ocp.model.nu)

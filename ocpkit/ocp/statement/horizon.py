@@ -163,11 +163,7 @@ def _number(value: float, name: str) -> float:
 
 
 def _finite_positive(value: float, name: str) -> None:
-    _number(value, name)
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise OCPDefinitionError(f"`{name}` must be a number, got {value!r}") from None
+    v = _number(value, name)
     if not math.isfinite(v) or v <= 0:
         raise OCPDefinitionError(f"`{name}` must be finite and > 0, got {value!r}")
 
