@@ -173,6 +173,7 @@ def run_isolated(
     *,
     timeout: float | None = None,
     env: Mapping[str, str] | None = None,
+    started: Callable[[int], None] | None = None,
 ) -> Any:
     """Call ``fn(*args)`` in a fresh Python process and return its result.
 
@@ -188,6 +189,10 @@ def run_isolated(
     env : mapping of str to str, optional
         Extra environment variables for the child, on top of this process's environment
         and `THREAD_ENV` (variables already set keep their values unless given here).
+    started : callable, optional
+        Called with the child's pid as soon as it runs (before ``fn`` starts), so that a
+        watching thread can end it early: the child leads its own process group, which
+        ``os.killpg(pid, signal.SIGKILL)`` ends; `run_isolated` then raises `WorkerCrashed`.
 
     Returns
     -------
@@ -224,10 +229,15 @@ def run_isolated(
             )
             assert proc.stdin is not None  # stdin=subprocess.PIPE
             try:
+                if started is not None:
+                    started(proc.pid)
                 proc.stdin.write(payload)
                 proc.stdin.close()
             except BrokenPipeError:
                 pass  # the child died at once; its exit code tells why below
+            except BaseException:
+                _kill_group(proc)
+                raise
             try:
                 proc.wait(timeout=timeout)
             except subprocess.TimeoutExpired:

@@ -51,8 +51,10 @@ def test_double_well_both_optima_with_their_counts():
     assert ms.best is ms.optima[0].solution and ms.best.cost == min(s.cost for s in ms.solutions)
     # start 0 is the plain solve
     assert ms.solutions[0].cost == pytest.approx(double_well().solve(TR).cost, abs=1e-12)
-    # one build per worker: the other starts re-solve the worker's NLP
-    assert sum(s.stats.build_time > 0 for s in ms.solutions) == 2
+    # each worker builds its NLP before it claims a start: no start (re)builds one
+    assert all(s.stats.build_time == 0 for s in ms.solutions)
+    assert len(ms.busy) == 2 and all(0 <= f <= 1 for f in ms.busy_fraction)
+    assert sum(ms.busy) >= sum(s.stats.solve_time for s in ms.solutions) > 0
     table = ms.table()
     assert "2 distinct optima" in table and f"{j_left:.6f}" in table
 

@@ -19,7 +19,7 @@ from urllib.parse import urlsplit
 
 import numpy as np
 
-from ..._parallel import DaskExecutor, LocalExecutor
+from ..._parallel import DaskExecutor
 from ..._validation import check_bool, check_int, check_positive, check_seed
 from ...errors import OptionError
 from ..phases.trajectory import Trajectory
@@ -28,6 +28,7 @@ from ..solution.solution import Solution
 from ..solvers.base import Solver
 from ..transcriptions.base import Transcription
 from .result import COST_TOL, STATE_TOL, Failure, MultiStart, Optimum, group_optima
+from .queue import WorkQueue
 from .run import Outcome, pack, run_batch, unpack
 from .starts import DEFAULT_SPREAD, Start, make_starts, make_trajectory_starts
 
@@ -224,35 +225,55 @@ def multistart(
     _check_scheduler(scheduler)
     options = dict(solver_options or {})
     problem = pack((_portable(ocp), transcription, solver, options or None))
-    if isinstance(ocp, Trajectory):
-        ocp.build(transcription, solver, options)  # checks solver, options, transcriptions
-        trs = ocp.phase_transcriptions(transcription)
-        starts = make_trajectory_starts(ocp, trs, n, seed, spread, guess)
-    else:
-        assert isinstance(transcription, Transcription)  # checked above for an OCP
-        nlp = ocp.build(transcription, solver, options)  # checks solver, options, transcription
-        starts = make_starts(ocp, nlp, n, seed, spread, guess)
-
     t0 = time.perf_counter()
     if scheduler is None:
+        # The workers start now: their start-up and builds overlap this process's build.
         slots = min(workers or os.cpu_count() or 1, n)
-        executor: Any = LocalExecutor(slots)
+        with WorkQueue(problem, slots, start_timeout) as queue:
+            starts = _make_starts(ocp, transcription, solver, options, n, seed, spread, guess)
+            queue.publish([(s.index, s.guess) for s in starts])
+            outcomes = queue.wait(_Progress(n, progress))
         where = f"{slots} local worker{'s' if slots > 1 else ''}"
     else:
-        try:
-            executor = DaskExecutor(scheduler)
-        except (OSError, TimeoutError) as exc:  # it answered, then the connection failed
-            raise OptionError(f"`scheduler` {scheduler!r}: no Dask client could connect "
-                              f"({type(exc).__name__}: {exc})") from None
-        slots = min(workers or _dask_slots(executor), n)
-        where = f"dask {executor.client.scheduler.address}, {slots} batches"
+        starts = _make_starts(ocp, transcription, solver, options, n, seed, spread, guess)
+        slots, where, outcomes = _on_dask(scheduler, workers, problem, starts, start_timeout,
+                                          _Progress(n, progress))
+    busy = [0.0] * slots
+    for o in outcomes.values():
+        if 0 <= o.slot < slots:
+            busy[o.slot] += o.seconds
+    return _assemble(starts, outcomes, seed, time.perf_counter() - t0, where, cost_tol, state_tol,
+                     tuple(busy))
+
+
+def _make_starts(ocp: OCP | Trajectory, transcription: Any, solver: Any,
+                 options: dict[str, Any], n: int, seed: Any, spread: float,
+                 guess: Any) -> list[Start]:
+    """Build `ocp` here (checking solver, options, transcriptions) and make its starts."""
+    if isinstance(ocp, Trajectory):
+        ocp.build(transcription, solver, options)
+        trs = ocp.phase_transcriptions(transcription)
+        return make_trajectory_starts(ocp, trs, n, seed, spread, guess)
+    nlp = ocp.build(transcription, solver, options)
+    return make_starts(ocp, nlp, n, seed, spread, guess)
+
+
+def _on_dask(scheduler: Any, workers: int | None, problem: bytes, starts: list[Start],
+             start_timeout: float | None,
+             shown: _Progress) -> tuple[int, str, dict[int, Outcome]]:
+    """Run the starts in batches (round robin) on a Dask cluster, each in isolated children."""
+    try:
+        executor = DaskExecutor(scheduler)
+    except (OSError, TimeoutError) as exc:  # it answered, then the connection failed
+        raise OptionError(f"`scheduler` {scheduler!r}: no Dask client could connect "
+                          f"({type(exc).__name__}: {exc})") from None
+    slots = min(workers or _dask_slots(executor), len(starts))
+    where = f"dask {executor.client.scheduler.address}, {slots} batches"
     batches = [[(s.index, s.guess) for s in starts[k::slots]] for k in range(slots)]
     outcomes: dict[int, Outcome] = {}
-    shown = _Progress(n, progress)
-    report = shown if scheduler is None else None  # a Dask batch reports when it is done
     try:
-        futures = {executor.submit(run_batch, problem, batch, start_timeout, report): batch
-                   for batch in batches if batch}
+        futures = {executor.submit(run_batch, problem, batch, start_timeout, None, k): batch
+                   for k, batch in enumerate(batches) if batch}
         for future in executor.as_completed(list(futures)):
             try:
                 got = future.result()
@@ -264,7 +285,7 @@ def multistart(
                 shown(o)
     finally:
         executor.shutdown()
-    return _assemble(starts, outcomes, seed, time.perf_counter() - t0, where, cost_tol, state_tol)
+    return slots, where, outcomes
 
 
 def _portable(problem: Any) -> Any:
@@ -273,7 +294,7 @@ def _portable(problem: Any) -> Any:
 
 
 def _assemble(starts: list[Start], outcomes: dict[int, Outcome], seed: Any, wall: float, where: str,
-              cost_tol: float, state_tol: float) -> MultiStart:
+              cost_tol: float, state_tol: float, busy: tuple[float, ...]) -> MultiStart:
     solutions: list[Solution | None] = []
     failures: list[Failure] = []
     for s in starts:
@@ -286,5 +307,5 @@ def _assemble(starts: list[Start], outcomes: dict[int, Outcome], seed: Any, wall
     best = optima[0].solution if optima else None
     shown_seed = seed if not isinstance(seed, np.random.Generator) else "Generator"
     return MultiStart(best, optima, solutions, failures, tuple(s.label for s in starts),
-                      shown_seed, wall, where)
+                      shown_seed, wall, where, busy)
 

@@ -128,6 +128,8 @@ class MultiStart:
         Seconds for the whole search.
     where : str
         Where it ran (``"2 local workers"``, ``"dask tcp://..."``).
+    busy : tuple of float
+        Seconds each worker (each batch, on a cluster) spent in solves, one per worker.
     """
 
     best: Solution | None
@@ -138,6 +140,12 @@ class MultiStart:
     seed: Any
     wall_time: float
     where: str
+    busy: tuple[float, ...] = ()
+
+    @property
+    def busy_fraction(self) -> tuple[float, ...]:
+        """Each worker's time in solves over the search's wall time (1: never idle)."""
+        return tuple(b / self.wall_time if self.wall_time > 0 else 0.0 for b in self.busy)
 
     @property
     def n(self) -> int:

@@ -25,7 +25,7 @@ import casadi as ca
 
 from ..._parallel import CaseTimeout, WorkerCrashed, WorkerError, _dumps, run_isolated
 
-__all__ = ["Outcome", "pack", "run_batch"]
+__all__ = ["Outcome", "pack", "run_batch", "solve_one", "unpack"]
 
 _POLL = 0.05
 #: Seconds a child may take to start, unpickle and build before its first start.
@@ -46,6 +46,10 @@ class Outcome:
     solution : bytes or None
         The pickled `Solution` (CaSaDi objects inside, so pickled in its context).
     worker_pid : int or None
+    seconds : float
+        Wall time of the solve in the worker (0 where the start did not return).
+    slot : int
+        Which worker slot (a local worker, or a batch on a cluster) ran it.
     """
 
     index: int
@@ -53,6 +57,8 @@ class Outcome:
     reason: str
     solution: bytes | None = None
     worker_pid: int | None = None
+    seconds: float = 0.0
+    slot: int = 0
 
 
 def pack(obj: Any) -> bytes:
@@ -80,21 +86,29 @@ def _portable_solution(sol: Any) -> Any:
     return dataclasses.replace(sol, _nlp=None)
 
 
-def _solve_starts(problem: bytes, starts: list[tuple[int, Any]], folder: str) -> int:
+def solve_one(problem: tuple[Any, Any, Any, Any], index: int, guess: Any, slot: int) -> Outcome:
+    """In a worker: solve start `index` of the unpacked `problem` from `guess`."""
+    ocp, transcription, solver, options = problem
+    t0 = time.perf_counter()
+    try:
+        sol = ocp.solve(transcription, solver=solver, solver_options=options, guess=guess)
+    except Exception as exc:  # noqa: BLE001 - a start's error is data, the search goes on
+        return Outcome(index, "error", f"{type(exc).__name__}: {exc}", None, os.getpid(),
+                       time.perf_counter() - t0, slot)
+    seconds = time.perf_counter() - t0
+    kind = "ok" if sol.success else "not-converged"
+    reason = "" if sol.success else f"{sol.status}: {sol.message}"
+    return Outcome(index, kind, reason, pack(_portable_solution(sol)), os.getpid(), seconds,
+                   slot)
+
+
+def _solve_starts(problem: bytes, starts: list[tuple[int, Any]], folder: str, slot: int) -> int:
     """In the child: build once, solve each start, record each outcome in `folder`."""
-    ocp, transcription, solver, options = unpack(problem)
+    unpacked = unpack(problem)
     out = Path(folder)
     for index, guess in starts:
         _write(out / "current", pickle.dumps((index, time.time(), os.getpid())))
-        try:
-            sol = ocp.solve(transcription, solver=solver, solver_options=options, guess=guess)
-        except Exception as exc:  # noqa: BLE001 - a start's error is data, the batch goes on
-            outcome = Outcome(index, "error", f"{type(exc).__name__}: {exc}", None, os.getpid())
-        else:
-            kind = "ok" if sol.success else "not-converged"
-            reason = "" if sol.success else f"{sol.status}: {sol.message}"
-            outcome = Outcome(index, kind, reason, pack(_portable_solution(sol)),
-                              os.getpid())
+        outcome = solve_one(unpacked, index, guess, slot)
         _write(out / f"{index}.outcome", pickle.dumps(outcome))
     return len(starts)
 
@@ -124,7 +138,7 @@ def _report_new(folder: Path, seen: set[int], report: Callable[[Outcome], None] 
 
 
 def run_batch(problem: bytes, starts: list[tuple[int, Any]], start_timeout: float | None,
-              report: Callable[[Outcome], None] | None = None) -> list[Outcome]:
+              report: Callable[[Outcome], None] | None = None, slot: int = 0) -> list[Outcome]:
     """Solve `starts` (``(index, guess)`` pairs) in child processes; one outcome per start.
 
     Parameters
@@ -138,6 +152,8 @@ def run_batch(problem: bytes, starts: list[tuple[int, Any]], start_timeout: floa
         Seconds one start may run before its child is killed.
     report : callable, optional
         Called with each start's outcome as it is recorded (progress, on this machine).
+    slot : int, optional
+        The batch's number, recorded in its outcomes.
 
     Returns
     -------
@@ -154,7 +170,8 @@ def run_batch(problem: bytes, starts: list[tuple[int, Any]], start_timeout: floa
 
             def target(todo=remaining, folder=folder, limit=limit, box=box) -> None:
                 try:
-                    run_isolated(_solve_starts, (problem, todo, str(folder)), timeout=limit)
+                    run_isolated(_solve_starts, (problem, todo, str(folder), slot),
+                                 timeout=limit)
                 except BaseException as exc:  # noqa: BLE001 - handed to the watching thread
                     box["error"] = exc
 
@@ -191,7 +208,8 @@ def run_batch(problem: bytes, starts: list[tuple[int, Any]], start_timeout: floa
             # The child died before its first start (unpickling, building): all fail.
             for index, _ in left:
                 outcomes[index] = Outcome(index, "crashed",
-                                          f"worker failed before its first start: {error}")
+                                          f"worker failed before its first start: {error}",
+                                          slot=slot)
             break
         if killed is not None:
             kind = "timeout"
@@ -201,11 +219,11 @@ def run_batch(problem: bytes, starts: list[tuple[int, Any]], start_timeout: floa
         elif isinstance(error, WorkerError):
             # The child failed outside a solve (unpickling, building): every start fails.
             for index, _ in left:
-                outcomes[index] = Outcome(index, "error", str(error))
+                outcomes[index] = Outcome(index, "error", str(error), slot=slot)
             break
         else:
             kind, reason = "crashed", str(error)
-        outcomes[culprit] = Outcome(culprit, kind, reason)
+        outcomes[culprit] = Outcome(culprit, kind, reason, slot=slot)
         if report is not None:
             report(outcomes[culprit])
         remaining = [s for s in left if s[0] != culprit]
