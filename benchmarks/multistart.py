@@ -7,7 +7,10 @@
 - P1 from its default guess: both passages (tf 14.6520 and 14.5959) among the optima;
 - throughput: the same ``--throughput-starts`` P3 starts on 1 and on 2 local worker
   processes, median wall time of ``--repeats`` runs each in this run, ratio 1 / 2 workers
-  (target: >= 1.8x; it needs two idle cores: on a loaded machine it says how loaded);
+  (target: >= 1.8x; it needs two idle cores: on a loaded machine it says how loaded), and
+  each worker's busy fraction (its seconds in solves over the search's wall time, median
+  over the repeats), which shows idle tails and start-up without depending on the load as
+  much as the wall times do;
 - Dask: the P3 search on a ``distributed.LocalCluster`` (2 worker processes) against the
   local one with the same seed: the same optima (costs and the starts that reached them).
 
@@ -60,17 +63,21 @@ def main(argv: list[str] | None = None) -> dict:
                      any(abs(tf - ref) < 1e-4 for tf in tfs) for ref in P1_PASSAGES)}
 
     walls: dict[int, list[float]] = {1: [], 2: []}
+    busy: dict[int, list[tuple[float, ...]]] = {1: [], 2: []}
     for _ in range(args.repeats):
         for workers in (1, 2):
             t0 = time.perf_counter()
-            multistart(p3_ocp(), TR, args.throughput_starts, seed=args.seed, workers=workers,
-                       progress=False)
+            ms = multistart(p3_ocp(), TR, args.throughput_starts, seed=args.seed,
+                            workers=workers, progress=False)
             walls[workers].append(time.perf_counter() - t0)
+            busy[workers].append(ms.busy_fraction)
     m1, m2 = T.median(walls[1]), T.median(walls[2])
+    fractions = {str(k): [T.median([b[w] for b in v]) for w in range(k)] for k, v in busy.items()}
     out["throughput"] = {"starts": args.throughput_starts, "repeats": args.repeats,
                          "wall_1_worker_s": m1, "wall_2_workers_s": m2, "speedup": m1 / m2,
                          "starts_per_s_1": args.throughput_starts / m1,
                          "starts_per_s_2": args.throughput_starts / m2,
+                         "busy_fraction": fractions,
                          "walls": {str(k): v for k, v in walls.items()}}
 
     if not args.no_dask:
@@ -102,6 +109,9 @@ def main(argv: list[str] | None = None) -> dict:
           f"{r['wall_1_worker_s']:.2f} s ({r['starts_per_s_1']:.1f}/s), 2 workers "
           f"{r['wall_2_workers_s']:.2f} s ({r['starts_per_s_2']:.1f}/s): {r['speedup']:.2f}x "
           f"(target >= 1.8x)")
+    busy_1, busy_2 = r["busy_fraction"]["1"], r["busy_fraction"]["2"]
+    print(f"busy fraction (time in solves / wall, median): 1 worker {busy_1[0]:.2f}, 2 workers "
+          + " and ".join(f"{b:.2f}" for b in busy_2))
     if "dask" in out:
         r = out["dask"]
         print(f"Dask LocalCluster (2 workers): {r['optima']} optima, same as local: "

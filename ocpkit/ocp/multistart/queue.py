@@ -33,9 +33,9 @@ from .run import BUILD_ALLOWANCE, Outcome, pack, solve_one, unpack
 
 __all__ = ["WorkQueue"]
 
-_POLL = 0.05  # the caller's watch, seconds
+_POLL = 0.02  # the caller's watch, seconds
 _WAIT = 0.005  # a built child's wait for the starts, seconds
-_STARTS, _NEXT, _LOCK, _STOP = "starts.pickle", "next", "lock", "stop"
+_STARTS, _LOCK, _STOP = "starts.pickle", "lock", "stop"
 
 
 def _write(path: Path, data: bytes) -> None:
@@ -56,30 +56,31 @@ def _ready_path(folder: Path, slot: int) -> Path:
     return folder / f"slot{slot}.ready"
 
 
-def _claim(folder: Path, indices: list[int], slot: int) -> int | None:
+def _claim(folder: Path, lock: int, indices: list[int], slot: int) -> int | None:
     """The position in `indices` of the next start nobody has claimed, or None.
 
-    Under an exclusive lock: the claim is written to this slot's ``current`` file (with the
-    time and this process's pid, for the caller's watch) before the counter moves on, and
-    a start that already has an outcome (a failure the caller recorded) is skipped.
+    `lock` is the open file descriptor of the folder's lock file, which also holds the
+    counter (8 bytes). Under an exclusive lock on it: the claim is written to this slot's
+    ``current`` file (with the time and this process's pid, for the caller's watch) before
+    the counter moves on, and a start that already has an outcome (a failure the caller
+    recorded) is skipped.
     """
     import fcntl  # POSIX; imported here so that the module imports everywhere
 
-    with open(folder / _LOCK, "a+b") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        try:
-            counter = folder / _NEXT
-            position = int(counter.read_bytes() or b"0") if counter.exists() else 0
-            while position < len(indices) and _outcome_path(folder, indices[position]).exists():
-                position += 1
-            if position >= len(indices):
-                return None
-            _write(_current_path(folder, slot),
-                   pickle.dumps((indices[position], time.time(), os.getpid())))
-            _write(counter, str(position + 1).encode())
-            return position
-        finally:
-            fcntl.flock(lock, fcntl.LOCK_UN)
+    fcntl.flock(lock, fcntl.LOCK_EX)
+    try:
+        raw = os.pread(lock, 8, 0)
+        position = int.from_bytes(raw, "little") if len(raw) == 8 else 0
+        while position < len(indices) and _outcome_path(folder, indices[position]).exists():
+            position += 1
+        if position >= len(indices):
+            return None
+        _write(_current_path(folder, slot),
+               pickle.dumps((indices[position], time.time(), os.getpid())))
+        os.pwrite(lock, (position + 1).to_bytes(8, "little"), 0)
+        return position
+    finally:
+        fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 def _serve(problem: bytes, folder: str, slot: int) -> int:
@@ -98,11 +99,15 @@ def _serve(problem: bytes, folder: str, slot: int) -> int:
     starts: list[tuple[int, Any]] = unpack((out / _STARTS).read_bytes())
     indices = [index for index, _ in starts]
     solved = 0
-    while (position := _claim(out, indices, slot)) is not None:
-        index, guess = starts[position]
-        outcome = solve_one(unpacked, index, guess, slot)
-        _write(_outcome_path(out, index), pickle.dumps(outcome))
-        solved += 1
+    lock = os.open(out / _LOCK, os.O_RDWR | os.O_CREAT, 0o600)
+    try:
+        while (position := _claim(out, lock, indices, slot)) is not None:
+            index, guess = starts[position]
+            outcome = solve_one(unpacked, index, guess, slot)
+            _write(_outcome_path(out, index), pickle.dumps(outcome))
+            solved += 1
+    finally:
+        os.close(lock)
     return solved
 
 
@@ -198,7 +203,7 @@ class WorkQueue:
         `report` is called once with each outcome as it is recorded.
         """
         seen: set[int] = set()
-        while True:
+        while len(seen) < len(self._indices):  # then the workers left have nothing to do
             busy = False
             for slot in self._slots:
                 if slot.finished:
@@ -283,13 +288,13 @@ class WorkQueue:
         return outcomes
 
     def _report(self, seen: set[int], report: Callable[[Outcome], None] | None) -> None:
-        if report is None:
-            return
+        """Add the starts recorded since the last call to `seen`, and `report` them."""
         for path in self.folder.glob("*.outcome"):
             index = int(path.stem)
             if index not in seen:
                 seen.add(index)
-                report(pickle.loads(path.read_bytes()))
+                if report is not None:
+                    report(pickle.loads(path.read_bytes()))
 
     def close(self) -> None:
         """End every worker still running and remove the shared folder."""

@@ -71,11 +71,11 @@ def _path_values(ocp: Any, spec: Any, x: np.ndarray, u: np.ndarray, tf: float,
     """The path constraint rows at every node, shape (N+1, ng)."""
     st = ocp.statement
     pv, v0 = st.parameter_values, st.variable_guess
-    rows = []
-    for k, s in enumerate(tau):
-        uk = u[min(k, len(u) - 1)] if len(u) else np.zeros(0)
-        rows.append(np.asarray(spec.path(x[k], uk, s * tf, pv, v0)).ravel())
-    return np.array(rows)
+    nodes = len(tau)
+    uk = u[np.minimum(np.arange(nodes), len(u) - 1)] if len(u) else np.zeros((nodes, 0))
+    # one call of the row function mapped over the nodes (the parameters are shared)
+    g = spec.path.map(nodes)(x.T, uk.T, (tau * tf)[None, :], pv, v0)
+    return np.asarray(g).T.reshape(nodes, -1)
 
 
 def _violated(g: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
