@@ -67,10 +67,19 @@ def test_same_seed_same_starts_and_results_on_any_number_of_workers():
         np.testing.assert_array_equal(sa.guess["x"], sb.guess["x"])
         np.testing.assert_array_equal(sa.guess["u"], sb.guess["u"])
     assert not np.allclose(a[1].guess["x"], c[1].guess["x"])
-    one = multistart(ocp, TR, 6, seed=7, workers=1, progress=False)
-    two = multistart(ocp, TR, 6, seed=7, workers=2, progress=False)
+    # start 0 is slow in a worker: on 2 workers it finishes last, on 1 first
+    kw = {"seed": 7, "guess": {"x": SlowInWorker(0.5)}, "progress": False}
+    one = multistart(ocp, TR, 6, workers=1, **kw)
+    two = multistart(ocp, TR, 6, workers=2, **kw)
+    assert one.where == "1 local worker" and two.where == "2 local workers"
+    assert not one.failures and not two.failures
     assert [s.cost for s in one.solutions] == [s.cost for s in two.solutions]
-    assert [(o.cost, o.starts) for o in one.optima] == [(o.cost, o.starts) for o in two.optima]
+    for a, b in zip(one.solutions, two.solutions):
+        np.testing.assert_array_equal(a.x, b.x)
+        np.testing.assert_array_equal(a.u, b.u)
+    assert [(o.cost, o.count, o.starts) for o in one.optima] == [(o.cost, o.count, o.starts)
+                                                                 for o in two.optima]
+    assert len(two.busy) == 2 and sum(two.busy) >= 0.5  # the slow start's half second counts
 
 
 def test_free_horizon_starts_spread_over_the_bounds_and_more_starts_extend_fewer():
@@ -91,6 +100,19 @@ def test_free_horizon_starts_spread_over_the_bounds_and_more_starts_extend_fewer
         np.testing.assert_array_equal(small.guess["x"], large.guess["x"])
 
 
+class SlowInWorker:
+    """A guess x(t) that takes `delay` seconds in a worker (at once in the test's process)."""
+
+    def __init__(self, delay: float) -> None:
+        self.parent, self.delay, self.slept = os.getpid(), delay, False
+
+    def __call__(self, t):
+        if os.getpid() != self.parent and not self.slept:
+            self.slept = True  # once in each worker that unpickled it
+            time.sleep(self.delay)
+        return [0.5 * t]
+
+
 class HangInWorker:
     """A guess x(t) that hangs (or kills its process) anywhere but in the test's process."""
 
@@ -105,23 +127,30 @@ class HangInWorker:
         return [0.5 * t]
 
 
-def test_a_hanging_start_is_killed_and_counted_the_search_goes_on():
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_hanging_start_is_killed_and_counted_the_search_goes_on(workers):
+    from ocpkit._proctree import descendants
+
     t0 = time.perf_counter()
-    ms = multistart(double_well(), TR, 4, seed=0, workers=1, guess={"x": HangInWorker()},
+    ms = multistart(double_well(), TR, 4, seed=0, workers=workers, guess={"x": HangInWorker()},
                     start_timeout=2.0, progress=False)
     assert time.perf_counter() - t0 < 40
     assert [(f.start, f.kind) for f in ms.failures] == [(0, "timeout")]
     assert "time limit of 2 s" in ms.failures[0].reason
     assert ms.solutions[0] is None and all(s.success for s in ms.solutions[1:])
     assert sum(o.count for o in ms.optima) == 3
+    assert not descendants(os.getpid())  # the killed worker and the others are gone
 
 
 def test_a_crashing_start_is_a_failure_with_its_reason():
-    ms = multistart(double_well(), TR, 3, seed=0, workers=1, guess={"x": HangInWorker(crash=True)},
-                    progress=False)
+    from ocpkit._proctree import descendants
+
+    ms = multistart(double_well(), TR, 3, seed=0, workers=1,
+                    guess={"x": HangInWorker(crash=True)}, progress=False)
     assert [(f.start, f.kind) for f in ms.failures] == [(0, "crashed")]
     assert "exit code 9" in ms.failures[0].reason
     assert all(s.success for s in ms.solutions[1:])
+    assert not descendants(os.getpid())
 
 
 @pytest.mark.parametrize("kwargs, error, match", [

@@ -27,8 +27,8 @@ from ..problem import OCP
 from ..solution.solution import Solution
 from ..solvers.base import Solver
 from ..transcriptions.base import Transcription
-from .result import COST_TOL, STATE_TOL, Failure, MultiStart, Optimum, group_optima
 from .queue import WorkQueue
+from .result import COST_TOL, STATE_TOL, Failure, MultiStart, Optimum, group_optima
 from .run import Outcome, pack, run_batch, unpack
 from .starts import DEFAULT_SPREAD, Start, make_starts, make_trajectory_starts
 

@@ -174,7 +174,8 @@ class WorkQueue:
             raise
 
     def _spawn(self, slot: _Slot) -> None:
-        for path in (_current_path(self.folder, slot.number), _ready_path(self.folder, slot.number)):
+        for path in (_current_path(self.folder, slot.number),
+                     _ready_path(self.folder, slot.number)):
             path.unlink(missing_ok=True)
         slot.pid, slot.error, slot.killed, slot.spawned = None, None, None, time.time()
 
