@@ -49,8 +49,14 @@ def test_double_well_both_optima_with_their_counts():
     assert ms.optima[0].starts == tuple(left) and ms.optima[1].starts == tuple(right)
     assert ms.optima[0].count == len(left) > 0 and ms.optima[1].count == len(right) > 0
     assert ms.best is ms.optima[0].solution and ms.best.cost == min(s.cost for s in ms.solutions)
-    # start 0 is the plain solve
-    assert ms.solutions[0].cost == pytest.approx(double_well().solve(TR).cost, abs=1e-12)
+    # start 0 is the plain solve, and behaves as one (its model and problem came back)
+    plain = double_well().solve(TR)
+    assert ms.solutions[0].cost == pytest.approx(plain.cost, abs=1e-12)
+    t = np.linspace(0.0, 1.0, 7)
+    np.testing.assert_allclose(ms.solutions[0].x_at(t), plain.x_at(t), atol=1e-9)
+    mine, theirs = ms.solutions[0].check(), plain.check()  # re-simulates with the model
+    assert mine.node_error == pytest.approx(theirs.node_error, rel=1e-6, abs=1e-12)
+    assert mine.accurate == theirs.accurate
     # each worker builds its NLP before it claims a start: no start (re)builds one
     assert all(s.stats.build_time == 0 for s in ms.solutions)
     assert len(ms.busy) == 2 and all(0 <= f <= 1 for f in ms.busy_fraction)

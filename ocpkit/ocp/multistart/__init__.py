@@ -29,7 +29,7 @@ from ..solvers.base import Solver
 from ..transcriptions.base import Transcription
 from .queue import WorkQueue
 from .result import COST_TOL, STATE_TOL, Failure, MultiStart, Optimum, group_optima
-from .run import Outcome, pack, run_batch, unpack
+from .run import Outcome, pack, run_batch, unpack, with_problem
 from .starts import DEFAULT_SPREAD, Start, make_starts, make_trajectory_starts
 
 __all__ = [
@@ -230,12 +230,14 @@ def multistart(
         # The workers start now: their start-up and builds overlap this process's build.
         slots = min(workers or os.cpu_count() or 1, n)
         with WorkQueue(problem, slots, start_timeout) as queue:
-            starts = _make_starts(ocp, transcription, solver, options, n, seed, spread, guess)
+            starts, shared = _make_starts(ocp, transcription, solver, options, n, seed,
+                                          spread, guess)
             queue.publish([(s.index, s.guess) for s in starts])
             outcomes = queue.wait(_Progress(n, progress))
         where = f"{slots} local worker{'s' if slots > 1 else ''}"
     else:
-        starts = _make_starts(ocp, transcription, solver, options, n, seed, spread, guess)
+        starts, shared = _make_starts(ocp, transcription, solver, options, n, seed, spread,
+                                      guess)
         slots, where, outcomes = _on_dask(scheduler, workers, problem, starts, start_timeout,
                                           _Progress(n, progress))
     busy = [0.0] * slots
@@ -243,19 +245,23 @@ def multistart(
         if 0 <= o.slot < slots:
             busy[o.slot] += o.seconds
     return _assemble(starts, outcomes, seed, time.perf_counter() - t0, where, cost_tol, state_tol,
-                     tuple(busy))
+                     tuple(busy), shared)
 
 
 def _make_starts(ocp: OCP | Trajectory, transcription: Any, solver: Any,
                  options: dict[str, Any], n: int, seed: Any, spread: float,
-                 guess: Any) -> list[Start]:
-    """Build `ocp` here (checking solver, options, transcriptions) and make its starts."""
+                 guess: Any) -> tuple[list[Start], tuple[Any, Any] | None]:
+    """Build `ocp` here (checking solver, options, transcriptions) and make its starts.
+
+    Also the model and NLP spec that the workers' solutions leave out (None for a
+    Trajectory's, which keep theirs).
+    """
     if isinstance(ocp, Trajectory):
         ocp.build(transcription, solver, options)
         trs = ocp.phase_transcriptions(transcription)
-        return make_trajectory_starts(ocp, trs, n, seed, spread, guess)
+        return make_trajectory_starts(ocp, trs, n, seed, spread, guess), None
     nlp = ocp.build(transcription, solver, options)
-    return make_starts(ocp, nlp, n, seed, spread, guess)
+    return make_starts(ocp, nlp, n, seed, spread, guess), (ocp.statement.model, nlp.spec)
 
 
 def _on_dask(scheduler: Any, workers: int | None, problem: bytes, starts: list[Start],
@@ -294,12 +300,15 @@ def _portable(problem: Any) -> Any:
 
 
 def _assemble(starts: list[Start], outcomes: dict[int, Outcome], seed: Any, wall: float, where: str,
-              cost_tol: float, state_tol: float, busy: tuple[float, ...]) -> MultiStart:
+              cost_tol: float, state_tol: float, busy: tuple[float, ...],
+              shared: tuple[Any, Any] | None) -> MultiStart:
     solutions: list[Solution | None] = []
     failures: list[Failure] = []
     for s in starts:
         o = outcomes[s.index]
         sol = unpack(o.solution) if o.solution is not None else None
+        if sol is not None and shared is not None:
+            sol = with_problem(sol, *shared)
         solutions.append(sol)
         if o.kind != "ok":
             failures.append(Failure(s.index, s.label, o.kind, o.reason, sol))

@@ -25,7 +25,7 @@ import casadi as ca
 
 from ..._parallel import CaseTimeout, WorkerCrashed, WorkerError, _dumps, run_isolated
 
-__all__ = ["Outcome", "pack", "run_batch", "solve_one", "unpack"]
+__all__ = ["Outcome", "pack", "run_batch", "solve_one", "unpack", "with_problem"]
 
 _POLL = 0.05
 #: Seconds a child may take to start, unpickle and build before its first start.
@@ -79,11 +79,27 @@ def _write(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
-def _portable_solution(sol: Any) -> Any:
-    """`sol` without the weak reference to its NLP (a trajectory's: its phases')."""
+def _portable_solution(sol: Any, top: bool = True) -> Any:
+    """`sol` without the weak reference to its NLP (a trajectory's: its phases').
+
+    An OCP's solution also leaves out its model and its problem's CasADi functions, the
+    same for every start (deserializing them was most of the caller's time per start):
+    `with_problem` puts the caller's own back.
+    """
     if hasattr(sol, "phases"):
-        return dataclasses.replace(sol, phases=[_portable_solution(p) for p in sol.phases])
-    return dataclasses.replace(sol, _nlp=None)
+        return dataclasses.replace(sol, phases=[_portable_solution(p, False)
+                                                for p in sol.phases])
+    if not top or sol._problem is None:
+        return dataclasses.replace(sol, _nlp=None)
+    return dataclasses.replace(sol, _nlp=None, model=None, _problem=(None, sol._problem[1]))
+
+
+def with_problem(sol: Any, model: Any, spec: Any) -> Any:
+    """`sol` (unpacked) with the `model` and NLP `spec` that `_portable_solution` left out."""
+    problem = getattr(sol, "_problem", None)
+    if problem is None or problem[0] is not None:
+        return sol  # a trajectory's solution, or one that kept them
+    return dataclasses.replace(sol, model=model, _problem=(spec, problem[1]))
 
 
 def solve_one(problem: tuple[Any, Any, Any, Any], index: int, guess: Any, slot: int) -> Outcome:
