@@ -1,9 +1,9 @@
 """Multi-start search: many starts of one OCP, solved in parallel, and the distinct local
 optima they reach.
 
-`multistart` builds the starts (`starts`), runs them in batches in worker processes on this
-machine or on a Dask cluster (`run`), and groups the converged solutions into optima
-(`result`).
+`multistart` builds the starts (`starts`), runs them in worker processes on this machine
+that claim one start after another from a shared queue (`queue`), or in batches on a Dask
+cluster (`run`), and groups the converged solutions into optima (`result`).
 """
 
 from __future__ import annotations
