@@ -125,8 +125,8 @@ class MultiStart:
         How each start was made.
     seed : int or None
     wall_time : float
-        Seconds for the whole search, from the workers' start (this process builds its NLP
-        and makes the starts meanwhile) to the last outcome.
+        Seconds for the whole search, from building this process's NLP and making the
+        starts (local workers start up meanwhile) to the last outcome.
     where : str
         Where it ran (``"2 local workers"``, ``"dask tcp://..."``).
     busy : tuple of float
