@@ -136,6 +136,7 @@ class _Slot:
     spawned: float = 0.0
     error: BaseException | None = None
     killed: str | None = None  # why this side killed the current child
+    killed_start: int | None = None  # the start it was killed for
     finished: bool = False
     fatal: tuple[str, str] | None = None  # (kind, reason): it failed before its first claim
 
@@ -178,6 +179,7 @@ class WorkQueue:
                      _ready_path(self.folder, slot.number)):
             path.unlink(missing_ok=True)
         slot.pid, slot.error, slot.killed, slot.spawned = None, None, None, time.time()
+        slot.killed_start = None
 
         def record(pid: int) -> None:
             slot.pid = pid
@@ -244,6 +246,7 @@ class WorkQueue:
         index, began, _ = current
         if time.time() - began > self._timeout and not _outcome_path(self.folder, index).exists():
             slot.killed = f"start ran past its time limit of {self._timeout:g} s; worker killed"
+            slot.killed_start = index
             _kill(slot.pid)
 
     def _after_exit(self, slot: _Slot) -> None:
@@ -265,7 +268,12 @@ class WorkQueue:
             slot.finished = True
             return
         if culprit is not None:
-            if slot.killed is not None:
+            if slot.killed is not None and slot.killed_start not in (None, culprit):
+                # the start it was killed for finished as the kill came: this one is collateral
+                kind = "crashed"
+                reason = (f"worker killed for start {slot.killed_start} past its time limit, "
+                          f"which finished as the kill came")
+            elif slot.killed is not None:
                 kind, reason = "timeout", slot.killed
             elif isinstance(error, WorkerError):
                 kind, reason = "error", str(error)
