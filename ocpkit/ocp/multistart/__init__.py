@@ -1,9 +1,9 @@
 """Multi-start search: many starts of one OCP, solved in parallel, and the distinct local
 optima they reach.
 
-`multistart` builds the starts (`starts`), runs them in batches in worker processes on this
-machine or on a Dask cluster (`run`), and groups the converged solutions into optima
-(`result`).
+`multistart` builds the starts (`starts`), runs them in worker processes on this machine
+that claim one start after another from a shared queue (`queue`), or in batches on a Dask
+cluster (`run`), and groups the converged solutions into optima (`result`).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from urllib.parse import urlsplit
 
 import numpy as np
 
-from ..._parallel import DaskExecutor, LocalExecutor
+from ..._parallel import DaskExecutor
 from ..._validation import check_bool, check_int, check_positive, check_seed
 from ...errors import OptionError
 from ..phases.trajectory import Trajectory
@@ -27,8 +27,9 @@ from ..problem import OCP
 from ..solution.solution import Solution
 from ..solvers.base import Solver
 from ..transcriptions.base import Transcription
+from .queue import WorkQueue
 from .result import COST_TOL, STATE_TOL, Failure, MultiStart, Optimum, group_optima
-from .run import Outcome, pack, run_batch, unpack
+from .run import Outcome, pack, run_batch, unpack, with_problem
 from .starts import DEFAULT_SPREAD, Start, make_starts, make_trajectory_starts
 
 __all__ = [
@@ -224,35 +225,61 @@ def multistart(
     _check_scheduler(scheduler)
     options = dict(solver_options or {})
     problem = pack((_portable(ocp), transcription, solver, options or None))
-    if isinstance(ocp, Trajectory):
-        ocp.build(transcription, solver, options)  # checks solver, options, transcriptions
-        trs = ocp.phase_transcriptions(transcription)
-        starts = make_trajectory_starts(ocp, trs, n, seed, spread, guess)
-    else:
-        assert isinstance(transcription, Transcription)  # checked above for an OCP
-        nlp = ocp.build(transcription, solver, options)  # checks solver, options, transcription
-        starts = make_starts(ocp, nlp, n, seed, spread, guess)
-
     t0 = time.perf_counter()
     if scheduler is None:
+        # The workers start now: their start-up and builds overlap this process's build.
         slots = min(workers or os.cpu_count() or 1, n)
-        executor: Any = LocalExecutor(slots)
+        with WorkQueue(problem, slots, start_timeout) as queue:
+            starts, shared = _make_starts(ocp, transcription, solver, options, n, seed,
+                                          spread, guess)
+            queue.publish([(s.index, s.guess) for s in starts])
+            outcomes = queue.wait(_Progress(n, progress))
         where = f"{slots} local worker{'s' if slots > 1 else ''}"
     else:
-        try:
-            executor = DaskExecutor(scheduler)
-        except (OSError, TimeoutError) as exc:  # it answered, then the connection failed
-            raise OptionError(f"`scheduler` {scheduler!r}: no Dask client could connect "
-                              f"({type(exc).__name__}: {exc})") from None
-        slots = min(workers or _dask_slots(executor), n)
-        where = f"dask {executor.client.scheduler.address}, {slots} batches"
+        starts, shared = _make_starts(ocp, transcription, solver, options, n, seed, spread,
+                                      guess)
+        slots, where, outcomes = _on_dask(scheduler, workers, problem, starts, start_timeout,
+                                          _Progress(n, progress))
+    busy = [0.0] * slots
+    for o in outcomes.values():
+        if 0 <= o.slot < slots:
+            busy[o.slot] += o.seconds
+    return _assemble(starts, outcomes, seed, time.perf_counter() - t0, where, cost_tol, state_tol,
+                     tuple(busy), shared)
+
+
+def _make_starts(ocp: OCP | Trajectory, transcription: Any, solver: Any,
+                 options: dict[str, Any], n: int, seed: Any, spread: float,
+                 guess: Any) -> tuple[list[Start], tuple[Any, Any] | None]:
+    """Build `ocp` here (checking solver, options, transcriptions) and make its starts.
+
+    Also the model and NLP spec that the workers' solutions leave out (None for a
+    Trajectory's, which keep theirs).
+    """
+    if isinstance(ocp, Trajectory):
+        ocp.build(transcription, solver, options)
+        trs = ocp.phase_transcriptions(transcription)
+        return make_trajectory_starts(ocp, trs, n, seed, spread, guess), None
+    nlp = ocp.build(transcription, solver, options)
+    return make_starts(ocp, nlp, n, seed, spread, guess), (ocp.statement.model, nlp.spec)
+
+
+def _on_dask(scheduler: Any, workers: int | None, problem: bytes, starts: list[Start],
+             start_timeout: float | None,
+             shown: _Progress) -> tuple[int, str, dict[int, Outcome]]:
+    """Run the starts in batches (round robin) on a Dask cluster, each in isolated children."""
+    try:
+        executor = DaskExecutor(scheduler)
+    except (OSError, TimeoutError) as exc:  # it answered, then the connection failed
+        raise OptionError(f"`scheduler` {scheduler!r}: no Dask client could connect "
+                          f"({type(exc).__name__}: {exc})") from None
+    slots = min(workers or _dask_slots(executor), len(starts))
+    where = f"dask {executor.client.scheduler.address}, {slots} batches"
     batches = [[(s.index, s.guess) for s in starts[k::slots]] for k in range(slots)]
     outcomes: dict[int, Outcome] = {}
-    shown = _Progress(n, progress)
-    report = shown if scheduler is None else None  # a Dask batch reports when it is done
     try:
-        futures = {executor.submit(run_batch, problem, batch, start_timeout, report): batch
-                   for batch in batches if batch}
+        futures = {executor.submit(run_batch, problem, batch, start_timeout, None, k): batch
+                   for k, batch in enumerate(batches) if batch}
         for future in executor.as_completed(list(futures)):
             try:
                 got = future.result()
@@ -264,7 +291,7 @@ def multistart(
                 shown(o)
     finally:
         executor.shutdown()
-    return _assemble(starts, outcomes, seed, time.perf_counter() - t0, where, cost_tol, state_tol)
+    return slots, where, outcomes
 
 
 def _portable(problem: Any) -> Any:
@@ -273,12 +300,15 @@ def _portable(problem: Any) -> Any:
 
 
 def _assemble(starts: list[Start], outcomes: dict[int, Outcome], seed: Any, wall: float, where: str,
-              cost_tol: float, state_tol: float) -> MultiStart:
+              cost_tol: float, state_tol: float, busy: tuple[float, ...],
+              shared: tuple[Any, Any] | None) -> MultiStart:
     solutions: list[Solution | None] = []
     failures: list[Failure] = []
     for s in starts:
         o = outcomes[s.index]
         sol = unpack(o.solution) if o.solution is not None else None
+        if sol is not None and shared is not None:
+            sol = with_problem(sol, *shared)
         solutions.append(sol)
         if o.kind != "ok":
             failures.append(Failure(s.index, s.label, o.kind, o.reason, sol))
@@ -286,5 +316,5 @@ def _assemble(starts: list[Start], outcomes: dict[int, Outcome], seed: Any, wall
     best = optima[0].solution if optima else None
     shown_seed = seed if not isinstance(seed, np.random.Generator) else "Generator"
     return MultiStart(best, optima, solutions, failures, tuple(s.label for s in starts),
-                      shown_seed, wall, where)
+                      shown_seed, wall, where, busy)
 

@@ -125,9 +125,12 @@ class MultiStart:
         How each start was made.
     seed : int or None
     wall_time : float
-        Seconds for the whole search.
+        Seconds for the whole search, from building this process's NLP and making the
+        starts (local workers start up meanwhile) to the last outcome.
     where : str
         Where it ran (``"2 local workers"``, ``"dask tcp://..."``).
+    busy : tuple of float
+        Seconds each worker (each batch, on a cluster) spent in solves, one per worker.
     """
 
     best: Solution | None
@@ -138,6 +141,12 @@ class MultiStart:
     seed: Any
     wall_time: float
     where: str
+    busy: tuple[float, ...] = ()
+
+    @property
+    def busy_fraction(self) -> tuple[float, ...]:
+        """Each worker's time in solves over the search's wall time (1: never idle)."""
+        return tuple(b / self.wall_time if self.wall_time > 0 else 0.0 for b in self.busy)
 
     @property
     def n(self) -> int:
