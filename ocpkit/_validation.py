@@ -19,6 +19,7 @@ __all__ = [
     "check_options",
     "closest",
     "check_bool",
+    "check_jit",
     "check_seed",
     "check_bounds_pair",
     "call_user",
@@ -145,6 +146,17 @@ def check_bool(value: bool, name: str) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise TypeError(f"`{name}` must be True or False, got {value!r}")
     return bool(value)
+
+
+def check_jit(value: bool | str, name: str = "jit") -> bool | str:
+    """Return `value` if it is True, False (numpy's too) or ``"auto"``, else raise
+    `OptionError` (a `TypeError`) naming it.
+    """
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, str) and value == "auto":
+        return "auto"
+    raise OptionError(f"`{name}` must be True, False or 'auto', got {value!r}")
 
 
 def check_seed(seed: int | None, name: str = "seed") -> int | None:

@@ -5,10 +5,16 @@ import matplotlib
 matplotlib.use("Agg")
 
 import importlib.util
+import os
 import sys
 from pathlib import Path
 
 import pytest
+
+# jit="auto" (the default) compiles in the background: not in the default suite, whose
+# thousands of small solves on 2 cores must not spawn compilers (and whose subprocesses,
+# the examples and the CLI, inherit this). tests/ocp/test_jit_auto.py opts in.
+os.environ["OCPKIT_JIT"] = "off"
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

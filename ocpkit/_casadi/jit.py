@@ -248,6 +248,42 @@ def compiled_functions(functions: list[ca.Function], name: str) -> str | None:
     return _compiled(lambda: _code(functions, name), name)
 
 
+def library_path(cache: Path, name: str, code: bytes) -> Path:
+    """Where the library of the C `code` lives in `cache`: named by the hash of the code,
+    the compiler flags (`JIT_FLAGS`) and the CasADi version.
+    """
+    digest = hashlib.sha256(code + " ".join(JIT_FLAGS).encode() + ca.__version__.encode())
+    return cache / f"{name}_{digest.hexdigest()[:16]}.so"
+
+
+def build_library(compiler: str, code: bytes, target: Path) -> str | None:
+    """Compile the C `code` into `target` (in a temporary folder beside it, renamed into
+    place with its SHA-256 stamp); the compiler's message on failure, else None.
+    """
+    with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
+        c_file = Path(tmp) / (target.stem + ".c")
+        c_file.write_bytes(code)
+        tmp_so = Path(tmp) / target.name
+        proc = subprocess.run([compiler, *JIT_FLAGS, str(c_file), "-o", str(tmp_so), "-lm"],
+                              capture_output=True, text=True, cwd=tmp)
+        if proc.returncode != 0:
+            return proc.stderr.strip()[:300]
+        os.chmod(tmp_so, 0o700)
+        stamp = Path(tmp) / (target.name + ".sha256")
+        stamp.write_text(_sha256_file(tmp_so) or "")
+        # atomic: a concurrent build sees all or nothing; a reader that sees a new stamp
+        # beside an old file (or the reverse) finds no match and rebuilds
+        os.replace(stamp, target.with_name(target.name + ".sha256"))
+        os.replace(tmp_so, target)
+    return None
+
+
+def load_verified(cache: Path, target: Path) -> str | None:
+    """The path of a private copy of `target` if its bytes match its stamp, else None."""
+    data = _verified_bytes(target)
+    return None if data is None else _private_copy(cache, target.name, data)
+
+
 def _compiled(make_code, name: str) -> str | None:
     compiler = find_compiler()
     if compiler is None:
@@ -262,28 +298,15 @@ def _compiled(make_code, name: str) -> str | None:
     except RuntimeError as exc:  # a plugin without code generation (qpOASES, say)
         _fallback(f"no C code for it ({str(exc).strip().splitlines()[-1][:200]})")
         return None
-    digest = hashlib.sha256(code + " ".join(JIT_FLAGS).encode() + ca.__version__.encode())
-    target = cache / f"{name}_{digest.hexdigest()[:16]}.so"
+    target = library_path(cache, name, code)
     data = _verified_bytes(target)
     if data is not None:
         return _private_copy(cache, target.name, data)
-    with tempfile.TemporaryDirectory(dir=cache) as tmp:
-        c_file = Path(tmp) / f"{name}.c"
-        c_file.write_bytes(code)
-        tmp_so = Path(tmp) / target.name
-        proc = subprocess.run([compiler, *JIT_FLAGS, str(c_file), "-o", str(tmp_so), "-lm"],
-                              capture_output=True, text=True, cwd=tmp)
-        if proc.returncode != 0:
-            warnings.warn(f"jit=True: compilation failed ({proc.stderr.strip()[:300]}); "
-                          "using interpreted functions", RuntimeWarning, stacklevel=4)
-            return None
-        os.chmod(tmp_so, 0o700)
-        stamp = Path(tmp) / (target.name + ".sha256")
-        stamp.write_text(_sha256_file(tmp_so) or "")
-        # atomic: a concurrent build sees all or nothing; a reader that sees a new stamp
-        # beside an old file (or the reverse) finds no match and rebuilds
-        os.replace(stamp, target.with_name(target.name + ".sha256"))
-        os.replace(tmp_so, target)
+    failure = build_library(compiler, code, target)
+    if failure is not None:
+        warnings.warn(f"jit=True: compilation failed ({failure}); "
+                      "using interpreted functions", RuntimeWarning, stacklevel=4)
+        return None
     data = _verified_bytes(target)
     if data is None:  # replaced under us in between: do not load it
         _fallback(f"the compiled library {target} changed after it was built")

@@ -44,6 +44,7 @@ from .mpc_setup import (
     cold_start,
     finite_result,
     real_time_options,
+    switch_compiled,
     warm_caller,
     worst_violation,
 )
@@ -115,8 +116,10 @@ class MPC:
         Solver of the cold solves (the first call of a run), when not `solver`: with
         ``real_time=True``, ``"ipopt"`` gives the single SQP steps a converged start.
         Needs the same NLP layout as `solver` (not fatrop with another).
-    jit : bool, optional
-        Compile the NLP's functions (`OCP.build`).
+    jit : bool or "auto", optional
+        Compile the NLP's functions (`OCP.build`); ``"auto"`` (default): the first re-plans
+        run interpreted while they compile in the background, later ones switch to them.
+        The real-time iteration step is compiled with ``jit=True`` only.
     first_solve : {"cold", "multistart"}, optional
         ``"multistart"``: before the loop, search the OCP as stated (its own initial state)
         from `starts` starts (`ocpkit.ocp.multistart`, on local worker processes); the first
@@ -184,7 +187,7 @@ class MPC:
         guess: Solution | Mapping[str, Any] | None = None,
         cold_solver: str | Solver | None = None,
         budget_tol: float = 1e-6,
-        jit: bool = False,
+        jit: bool | str = "auto",
         first_solve: str = "cold",
         starts: int = 16,
         stats_window: int | None = 10_000,
@@ -251,7 +254,7 @@ class MPC:
         t0 = time.perf_counter()
         self._shifter = Shifter(nlp.dual_layout())
         self._warm, self._warm_call = warm_caller(nlp, self.real_time, max_iter, max_time,
-                                                  jit)
+                                                  jit is True)
         cold = nlp
         if cold_spec is not spec:
             cold = ocp.build(transcription, cold_spec, None, jit=jit,
@@ -259,6 +262,7 @@ class MPC:
             if cold.layout[2:] != nlp.layout[2:] or cold.preset.stagewise != nlp.preset.stagewise:
                 raise OptionError(f"`cold_solver` {cold_spec.name!r} lays the NLP out otherwise "
                                   f"than {spec.name!r}; pick one of the same kind")
+        self._cold_nlp = cold
         with no_banner():  # qpOASES's licence, printed when a solver's memory is made
             self._cold_call = wrap_call(PinnedCall(cold.solver), cold.scaling)
         # An interior point's multipliers of inactive constraints are tiny, not zero; an SQP
@@ -341,6 +345,8 @@ class MPC:
     def _replan(self, t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
         t_start = time.perf_counter()
         check_unchanged(self.ocp, self._ocp_version)
+        if self.nlp.compiling is not None or self._cold_nlp.compiling is not None:
+            self._switch_compiled()
         if self.time_parameter is not None:
             self.ocp.set_parameter(self.time_parameter, t)
         pv = self.ocp.statement.parameter_values
@@ -414,6 +420,15 @@ class MPC:
         self._step_times.append(wall)
         self.stats.append(self._solve_stats(stats, solve_time, worst))
         return u.copy()
+
+    def _switch_compiled(self) -> None:
+        """``jit="auto"``: the re-plan callers on the compiled library once it is ready."""
+        new = switch_compiled(self.nlp, self._cold_nlp, self._warm is not None,
+                              self.max_iter, self.max_time)
+        if new is not None:
+            if self._warm is not None:
+                self._warm, self._warm_call = new[0], new[1]
+            self._cold_call = new[2]
 
     def _solve_stats(self, stats: dict, solve_time: float, worst: float) -> SolveStats:
         first = len(self.stats) == 0 and not self.stats.dropped

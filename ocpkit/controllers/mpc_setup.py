@@ -17,8 +17,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._casadi.fastcall import PinnedCall
-from .._validation import check_bool, check_int, check_positive
+from .._validation import check_bool, check_int, check_jit, check_positive
 from ..errors import OCPDefinitionError
+from ..ocp.nlp.autojit import switch_when_ready
 from ..ocp.nlp.built import NLP
 from ..ocp.session.guess import resolve_guess, straight_line_guess
 from ..ocp.solvers.base import derivative_options
@@ -70,7 +71,8 @@ def check_arguments(ocp: Any, sampling_time: Any, max_iter: Any, max_time: Any,
     Raises
     ------
     TypeError
-        `ocp` is no OCP; `max_iter` is no integer; `real_time` or `jit` is no bool.
+        `ocp` is no OCP; `max_iter` is no integer; `real_time` is no bool; `jit` is none
+        of True, False, "auto" (`OptionError`, a `TypeError`).
     ValueError
         `sampling_time` or `max_time` is not a finite number > 0, `max_iter` < 1, or
         `budget_tol` is not a finite number >= 0.
@@ -91,7 +93,7 @@ def check_arguments(ocp: Any, sampling_time: Any, max_iter: Any, max_time: Any,
         check_positive(max_time, "max_time")
     check_bool(real_time, "real_time")
     check_positive(budget_tol, "budget_tol", strict=False)
-    check_bool(jit, "jit")
+    check_jit(jit, "jit")
 
 
 def check_within_horizon(sampling_time: float, horizon: Any) -> None:
@@ -246,6 +248,23 @@ def warm_caller(nlp: NLP, real_time: bool, max_iter: int | None, max_time: float
     warm = warm_solver(nlp, max_iter, max_time)
     with no_banner():
         return warm, wrap_call(PinnedCall(warm), nlp.scaling)
+
+
+def switch_compiled(nlp: NLP, cold: NLP, warm: bool, max_iter: int | None,
+                    max_time: float | None) -> tuple[Any, Any, Any] | None:
+    """``jit="auto"``: start or poll the background compile of an `MPC`'s NLPs (`nlp`, and
+    `cold` when the cold solver is another) and, once a library is ready, the re-plan
+    callers rebuilt on it: ``(warm solver, warm caller, cold caller)`` (the first two None
+    unless `warm`: real-time iterations keep their step function), else None. Never waits.
+    """
+    switched = switch_when_ready(nlp)
+    if cold is not nlp:
+        switched = switch_when_ready(cold) or switched
+    if not switched:
+        return None
+    solver, caller = warm_caller(nlp, False, max_iter, max_time, False) if warm else (None, None)
+    with no_banner():
+        return solver, caller, wrap_call(PinnedCall(cold.solver), cold.scaling)
 
 
 def cold_start(statement: Any, nlp: NLP, guess: Any, x: NDArray[np.float64],

@@ -18,7 +18,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import call_user, check_bool
+from .._validation import call_user, check_jit
 from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError
 from .nlp.builder import NLP
@@ -275,18 +275,20 @@ class OCP(StatementOwner, NumberDeclarations):
             int(i) for i in np.nonzero(np.isfinite(self._x_lb) | np.isfinite(self._x_ub))[0])
 
     def build(self, transcription: Transcription, solver: str | Solver = "ipopt",
-              solver_options: Mapping[str, Any] | None = None, *, jit: bool = False,
+              solver_options: Mapping[str, Any] | None = None, *, jit: bool | str = "auto",
               measured_initial: bool = False, start_time: bool = False) -> NLP:
         """Build (or fetch the cached) NLP for `transcription` and `solver`.
 
         With ``jit=True`` the NLP's functions are compiled by the system C compiler and
         cached on disk (`ocpkit._casadi.jit`); without a compiler this warns and falls back.
-        With ``measured_initial=True`` (`ocpkit.controllers.MPC`) every state is fixed at
+        With ``jit="auto"`` (the default) they are compiled in the background from the
+        first solve on and used once ready (`ocpkit.ocp.nlp.autojit`); ``jit=False`` never
+        compiles. With ``measured_initial=True`` (`ocpkit.controllers.MPC`) every state is fixed at
         node 0 (values set at solve time) and path constraints skip node 0. With
         ``start_time=True`` (`ocpkit.controllers.MPC`) `t` is ``t0 + time in the
         horizon``, ``t0`` the NLP's last parameter.
         """
-        check_bool(jit, "jit")
+        jit = check_jit(jit, "jit")
         return build_nlp(self.statement, self._builds, transcription, solver, solver_options,
                          jit=jit, measured_initial=measured_initial, start_time=start_time)
 
@@ -332,7 +334,7 @@ class OCP(StatementOwner, NumberDeclarations):
         solver_options: Mapping[str, Any] | None = None,
         guess: Solution | Mapping[str, Any] | None = None,
         *,
-        jit: bool = False,
+        jit: bool | str = "auto",
         refine: float | Refinement | None = None,
     ) -> Solution:
         """Transcribe (once) and solve.
@@ -352,9 +354,11 @@ class OCP(StatementOwner, NumberDeclarations):
             they are interpolated, the multipliers matched by constraint label
             (`ocpkit.ocp.nlp.duals`); from another method only the states, controls and tf
             are. Or a dict with any of ``"x"``, ``"u"``, ``"tf"``, ``"variables"``.
-        jit : bool, optional
-            Compile the NLP's functions with the system C compiler (cached on disk; falls
-            back with a warning when no compiler is present).
+        jit : bool or "auto", optional
+            ``"auto"`` (default): the first solve runs interpreted while the NLP's functions
+            compile in the background (cached on disk); later solves use them once ready.
+            ``True``: compile first, waiting. ``False``: never compile. Without a C
+            compiler: interpreted, with a warning.
         refine : float or Refinement, optional
             Refine the mesh until the relative state error between nodes is below this
             tolerance (`ocpkit.ocp.refine`); ``sol.stats.mesh_history`` lists the rounds.

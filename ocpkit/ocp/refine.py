@@ -229,7 +229,7 @@ def refine_mesh(mesh: NDArray[np.float64], errors: NDArray[np.float64], tol: flo
 
 
 def solve_refined(ocp: StatementOwner, transcription: Transcription, solver: str | Solver,
-                  solver_options: Mapping[str, Any] | None, guess: Any, jit: bool,
+                  solver_options: Mapping[str, Any] | None, guess: Any, jit: bool | str,
                   refine: float | Refinement) -> "Solution":
     """`OCP.solve` with mesh refinement (see the module's docstring)."""
     spec = as_refinement(refine)
@@ -246,6 +246,8 @@ def solve_refined(ocp: StatementOwner, transcription: Transcription, solver: str
     control_tol = (spec.control_tol if spec.control_tol is not None else math.sqrt(spec.tol)
                    ) if by_order else None
     started = time.perf_counter()
+    # each mesh is solved once: a background compile (jit="auto") would never pay
+    jit = False if jit == "auto" else jit
     for rnd in range(1, spec.max_rounds + 1):
         sol = ocp.solve(tr, solver, solver_options, guess, jit=jit)
         t0 = time.perf_counter()

@@ -20,6 +20,7 @@ from ..solvers.quiet import build_nlpsol, no_banner
 from ..solvers.repeatable import fresh_instance, needs_fresh_instance
 from ..solvers.scaling import wrap_call
 from ..solvers.watchdog import guarded_call, needs_watchdog, watchdog_limit
+from .autojit import switch_when_ready
 
 __all__ = ["NLP"]
 
@@ -71,6 +72,9 @@ class NLP:
     _duals: Any = field(default=None, repr=False)
     #: For `ocpkit.ocp.solution.sampling`: the transcription's `Interpolant` (asked once).
     sampling: Any = field(default=None, repr=False)
+    #: ``jit="auto"``: the background compile to switch to (`ocpkit.ocp.nlp.autojit`),
+    #: None once switched or when there is none.
+    compiling: Any = field(default=None, repr=False)
 
     def dual_layout(self) -> Any:
         """Where each multiplier sits (`ocpkit.ocp.nlp.duals.DualLayout`), computed once."""
@@ -137,6 +141,8 @@ class NLP:
         stats : dict
             The solver's statistics of this call.
         """
+        if self.compiling is not None:
+            switch_when_ready(self)  # jit="auto": the compiled library once it is ready
         solver = self.warm_solver() if warm else self.solver
         caller = self._calls.get(warm)
         if self.preset is not None and needs_fresh_instance(self.preset, self.options):

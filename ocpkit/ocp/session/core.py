@@ -19,6 +19,8 @@ import casadi as ca
 import numpy as np
 
 from ...errors import OCPDefinitionError
+from ..._casadi.background import auto_enabled
+from ..nlp.autojit import pending_compile
 from ..nlp.builder import NLP, NLPBuilder
 from ..solution.algebraic import algebraic_start
 from ..solution.solution import Solution
@@ -49,13 +51,15 @@ class BuildCache:
 
 def build(statement: StatementView, cache: BuildCache, transcription: Transcription,
           solver: str | Solver = "ipopt", solver_options: Mapping[str, Any] | None = None, *,
-          jit: bool = False, measured_initial: bool = False, start_time: bool = False) -> NLP:
+          jit: bool | str = False, measured_initial: bool = False,
+          start_time: bool = False) -> NLP:
     """Build (or fetch from `cache`) the NLP of `statement` for `transcription` and `solver`
     (a registered name or a `Solver`).
 
     With ``jit=True`` the NLP's functions are compiled by the system C compiler and
     cached on disk (`ocpkit._casadi.jit`); without a compiler this warns and falls back.
-    With ``measured_initial=True`` (`ocpkit.controllers.MPC`) every state is fixed at
+    With ``jit="auto"`` they are compiled in the background from the first solve on and
+    used once ready (`ocpkit.ocp.nlp.autojit`). With ``measured_initial=True`` (`ocpkit.controllers.MPC`) every state is fixed at
     node 0 (values set at solve time) and state path constraints skip node 0.
     With ``start_time=True`` (`ocpkit.controllers.MPC`) `ocp.t` is ``t0 + time in the
     horizon``, ``t0`` a last entry of the NLP's parameters (a number at each solve).
@@ -65,9 +69,11 @@ def build(statement: StatementView, cache: BuildCache, transcription: Transcript
             f"`transcription` must be a Transcription such as MultipleShooting(N=50), "
             f"got {type(transcription).__name__}"
         )
+    if jit == "auto" and not auto_enabled():  # $OCPKIT_JIT=off: never compile
+        jit = False
     try:  # the re-solve path: the same request as before, nothing to check again
         quick = (statement.version, transcription.key(), solver, repr(solver_options),
-                 bool(jit), statement.bounded_states, bool(measured_initial), bool(start_time))
+                 jit, statement.bounded_states, bool(measured_initial), bool(start_time))
         nlp = cache.quick.get(quick)
     except TypeError:  # unhashable options: take the full path
         quick, nlp = None, None
@@ -82,7 +88,7 @@ def build(statement: StatementView, cache: BuildCache, transcription: Transcript
             f"{type(transcription).__name__} has none. Use MultipleShooting or "
             f"DirectCollocation with {preset.name}, or solver='ipopt'."
         )
-    key = statement.build_key(transcription.key(), preset, options, bool(jit)) + (
+    key = statement.build_key(transcription.key(), preset, options, jit) + (
         bool(measured_initial),)
     if start_time:
         key = key + ("start time",)
@@ -103,8 +109,10 @@ def build(statement: StatementView, cache: BuildCache, transcription: Transcript
         builder.p = ca.vertcat(p, builder.t0)
     nlp = builder.finish(
         X, U, tf, solver=preset, options=options, name=f"ocp_{transcription.name}",
-        nx=statement.model.nx, nu=statement.model.nu, jit=bool(jit),
+        nx=statement.model.nx, nu=statement.model.nu, jit=jit is True,
     )
+    if jit == "auto":
+        nlp.compiling = pending_compile()
     nlp.key, nlp.spec, nlp.transcription, nlp.preset = key, spec, transcription, preset
     nlp.warm_solver()  # built now, so that a warm start builds nothing
     nlp.build_time = time.perf_counter() - t0

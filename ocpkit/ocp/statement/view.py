@@ -166,7 +166,7 @@ class StatementView:
 
     # -- what a built NLP needs -------------------------------------------------------------
     def build_key(self, transcription_key: tuple, solver: Any, options: Mapping[str, Any],
-                  jit: bool) -> tuple:
+                  jit: bool | str) -> tuple:
         """The cache key of the NLP of this statement for a transcription's `key`, a solver
         and its resolved options: structure only (no numbers but a fixed horizon).
         """
@@ -205,7 +205,7 @@ class StatementOwner(ABC):
 
     @abstractmethod
     def build(self, transcription: Any, solver: Any = "ipopt",
-              solver_options: Mapping[str, Any] | None = None, *, jit: bool = False,
+              solver_options: Mapping[str, Any] | None = None, *, jit: bool | str = "auto",
               measured_initial: bool = False, start_time: bool = False) -> Any:
         """Build (or fetch the cached) NLP for a transcription and a solver (a registered
         name or a `Solver`, typed Any here: the solvers are a layer above the statement).
@@ -214,5 +214,5 @@ class StatementOwner(ABC):
     @abstractmethod
     def solve(self, transcription: Any, solver: Any = "ipopt",
               solver_options: Mapping[str, Any] | None = None, guess: Any = None, *,
-              jit: bool = False, refine: Any = None) -> Any:
+              jit: bool | str = "auto", refine: Any = None) -> Any:
         """Transcribe (once) and solve; a `Solution`. The solver as for `build`."""

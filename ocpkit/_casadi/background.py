@@ -1,0 +1,254 @@
+"""Compiling without waiting (``jit="auto"``): a detached child compiles into the JIT cache.
+
+`BackgroundCompile.start` looks the solver up in the cache of `ocpkit._casadi.jit` and,
+if it is not there, forks a child that generates the C code of the solver's functions,
+compiles it (niced, in its own session, its output to ``/dev/null``) and renames the
+library into the cache, where `BackgroundCompile.poll` finds it without waiting. The
+parent does only what is cheap: the index key (the SHA-256 of the serialized expressions
+``solver.oracle()``, a few ms, where generating the C code takes as long as a solve) and
+one ``fork``. The cache's rules hold: the private 0700 folder, the library named by the
+hash of its C code, the compiler flags and the CasADi version (the name ``jit=True``
+gives it too, so either finds the other's library), its SHA-256 stamp, loaded from a
+checked private copy. The index key names a small file (``<name>_<key>.ref``) that holds
+the library's file name once it is built.
+
+One compile per key at a time, across processes (multi-start workers build the same
+NLP): a lock file ``<name>_<key>.lock`` made with ``O_EXCL`` holds the child's pid; the
+others wait for the ``.ref``. A lock whose child is gone or that is older than
+`LOCK_STALE_S` is taken over. The child is reaped by `poll` (no zombie while the parent
+lives); one that outlives its parent finishes its compile and is reaped by the system.
+
+``$OCPKIT_JIT=off`` (also ``0``, ``false``, ``no``) turns ``jit="auto"`` into
+``jit=False`` for the process (the test suite sets it); ``jit=True`` still compiles.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import re
+import time
+import warnings
+from pathlib import Path
+
+import casadi as ca
+
+from . import jit
+
+__all__ = ["BackgroundCompile", "auto_enabled", "JIT_ENV", "LOCK_STALE_S", "warn_once"]
+
+JIT_ENV = "OCPKIT_JIT"
+_OFF = frozenset({"off", "0", "false", "no"})
+#: Seconds after which a lock file is taken to be left over by a compile that died.
+LOCK_STALE_S = 600.0
+_REF_BYTES = 256
+_EXIT_WAIT_S = 2.0  # a child that has published its library exits within microseconds
+_LIBRARY_NAME = re.compile(r"[A-Za-z0-9_.-]{1,200}\.so")
+
+
+def auto_enabled() -> bool:
+    """Whether ``jit="auto"`` compiles at all: not when ``$OCPKIT_JIT`` is ``off``."""
+    return os.environ.get(JIT_ENV, "").strip().lower() not in _OFF
+
+
+@functools.cache
+def warn_once(message: str) -> None:
+    """Warn with `message` once per process (a `RuntimeWarning`)."""
+    warnings.warn(message, RuntimeWarning, stacklevel=5)
+
+
+class BackgroundCompile:
+    """The library of one solver, compiled by a detached child; `poll` never waits.
+
+    Attributes
+    ----------
+    ref : pathlib.Path
+        The index file that names the library once it is built.
+    pid : int or None
+        The child compiling it, while this process has one running.
+    failed : bool
+        The compile ended without a library (`poll` then returns None for good).
+    """
+
+    __slots__ = ("cache", "ref", "lock", "pid", "failed", "_solver", "_name", "_compiler",
+                 "_ready")
+
+    def __init__(self, cache: Path, ref: Path, solver: ca.Function, name: str,
+                 compiler: str) -> None:
+        self.cache, self.ref = cache, ref
+        self.lock = ref.with_suffix(".lock")
+        self.pid: int | None = None
+        self.failed = False
+        self._ready: str | None = None
+        self._solver, self._name, self._compiler = solver, name, compiler
+
+    @classmethod
+    def start(cls, solver: ca.Function, name: str, extra: bytes = b"") -> BackgroundCompile | None:
+        """Look `solver` up in the cache, and start compiling it if it is not there.
+
+        Parameters
+        ----------
+        solver : casadi.Function
+            A built ``nlpsol``.
+        name : str
+            A readable stem for the file names.
+        extra : bytes, optional
+            What else decides the solver's derivative functions (its plugin and options):
+            part of the index key.
+
+        Returns
+        -------
+        BackgroundCompile or None
+            None (with one warning per process) without a C compiler, without ``fork``, or
+            when the cache folder is not private (`ocpkit._casadi.jit.private_cache_dir`).
+        """
+        compiler = jit.find_compiler()
+        if compiler is None:
+            warn_once('jit="auto": no C compiler found (set $CC); using interpreted functions')
+            return None
+        if not hasattr(os, "fork"):
+            warn_once('jit="auto": no fork() on this platform; using interpreted functions '
+                      "(jit=True compiles, waiting)")
+            return None
+        cache = jit.private_cache_dir()
+        if cache is None:
+            return None
+        digest = hashlib.sha256(solver.oracle().serialize().encode())
+        digest.update(extra + name.encode() + ca.__version__.encode())
+        digest.update(" ".join(jit.JIT_FLAGS).encode())
+        job = cls(cache, cache / f"{name}_{digest.hexdigest()[:24]}.ref", solver, name,
+                  compiler)
+        if job._load() is None:
+            job._launch()
+        return job
+
+    def poll(self) -> str | None:
+        """The path of a checked private copy of the library if it is ready, else None
+        (still compiling, or `failed`). Costs a failed ``open`` while not ready.
+        """
+        if self._ready is not None or self.failed:
+            return self._ready
+        path = self._load()
+        if path is not None:
+            if self.pid is not None:  # it has published the library: it is exiting now
+                self._reap(_EXIT_WAIT_S)
+            return path
+        if self.pid is not None:
+            if self._reap(0.0):
+                path = self._load()
+                self.failed = path is None
+            return path
+        if self._stale():  # another process's compile died: take it over
+            self._launch()
+        return None
+
+    def wait(self, timeout: float) -> str | None:
+        """`poll` until the library is ready or `timeout` seconds have passed (for tests and
+        benchmarks; a solve never waits).
+        """
+        end = time.monotonic() + timeout
+        while True:
+            path = self.poll()
+            if path is not None or self.failed or time.monotonic() > end:
+                return path
+            time.sleep(0.02)
+
+    def _reap(self, within: float) -> bool:
+        """Reap the child if it has exited (waiting up to `within` seconds); whether it has."""
+        end = time.monotonic() + within
+        while self.pid is not None:
+            try:
+                done, _ = os.waitpid(self.pid, os.WNOHANG)
+            except ChildProcessError:  # reaped elsewhere
+                done = self.pid
+            if done:
+                self.pid = None
+            elif time.monotonic() >= end:
+                return False
+            else:
+                time.sleep(0.001)
+        return True
+
+    def _load(self) -> str | None:
+        data = jit._read_own_file(self.ref, _REF_BYTES)
+        if data is None:
+            return None
+        name = data.decode("ascii", errors="replace").strip()
+        if not _LIBRARY_NAME.fullmatch(name):
+            return None
+        self._ready = jit.load_verified(self.cache, self.cache / name)
+        return self._ready
+
+    def _stale(self) -> bool:
+        """Whether no live compile holds the lock (none there, its pid gone, or too old)."""
+        try:
+            st = os.lstat(self.lock)
+        except FileNotFoundError:
+            return True
+        if time.time() - st.st_mtime > LOCK_STALE_S:
+            return True
+        data = jit._read_own_file(self.lock, 32)
+        text = data.decode("ascii", errors="replace").strip() if data else ""
+        if not text.isdigit():
+            return False  # just made, the pid not written yet
+        try:
+            os.kill(int(text), 0)
+        except ProcessLookupError:
+            return True
+        except PermissionError:
+            return False
+        return False
+
+    def _launch(self) -> None:
+        """Take the lock and fork the compiling child; nothing if another compile holds it."""
+        flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0)
+        try:
+            fd = os.open(self.lock, flags, 0o600)
+        except FileExistsError:
+            if not self._stale():
+                return
+            try:
+                os.unlink(self.lock)
+                fd = os.open(self.lock, flags, 0o600)
+            except OSError:  # another process took it over first
+                return
+        pid = os.fork()
+        if pid == 0:  # the child: never returns
+            os.close(fd)
+            _compile_child(self._solver, self._name, self.cache, self.ref, self.lock,
+                           self._compiler)
+        os.write(fd, str(pid).encode())
+        os.close(fd)
+        self.pid = pid
+
+
+def _compile_child(solver: ca.Function, name: str, cache: Path, ref: Path, lock: Path,
+                   compiler: str) -> None:
+    """In the forked child: generate, compile, publish the ``.ref``, drop the lock, exit
+    (``os._exit``: none of the parent's exit handlers or buffers run here).
+    """
+    status = 1
+    try:
+        os.setsid()  # the parent's Ctrl-C is not ours: a compile started finishes
+        devnull = os.open(os.devnull, os.O_RDWR)
+        for fd in (0, 1, 2):
+            os.dup2(devnull, fd)
+        os.nice(10)
+        warnings.simplefilter("ignore")
+        code = jit.generated_code(solver, name)
+        target = jit.library_path(cache, name, code)
+        if jit.verified(target) or jit.build_library(compiler, code, target) is None:
+            tmp = ref.with_name(f"{ref.name}.{os.getpid()}.tmp")
+            tmp.write_text(target.name)
+            os.chmod(tmp, 0o600)
+            os.replace(tmp, ref)
+            status = 0
+    except Exception:  # noqa: BLE001 - a child has nobody to tell; the parent sees no .ref
+        status = 2
+    finally:
+        try:
+            os.unlink(lock)
+        except OSError:
+            status = max(status, 3)
+        os._exit(status)

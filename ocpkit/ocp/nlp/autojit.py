@@ -1,0 +1,97 @@
+"""``jit="auto"`` on a built NLP: solve interpreted, switch to the compiled functions when ready.
+
+The rule (what keeps it cheap where it does not pay):
+
+- nothing happens at build: a built NLP that is never solved costs nothing;
+- at the NLP's first solve, if it has at least `MIN_VARIABLES` variables, the cache is
+  looked up (a few ms: the hash of the serialized expressions) and, on a miss, a detached
+  child starts compiling (`ocpkit._casadi.background`) while this solve runs interpreted;
+  a hit is used by that first solve;
+- every later solve polls (one failed ``open`` while not ready) and, once the library is
+  there, rebuilds the solver from it as ``jit=True`` does and keeps it;
+- no C compiler: interpreted, with one warning per process; ``$OCPKIT_JIT=off``: never.
+
+The compiled functions are the same expressions in C: a solve gives the same iterations
+and the same optimum up to round-off.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+from ..._casadi.background import BackgroundCompile, auto_enabled
+from ..solvers.quiet import build_nlpsol
+
+__all__ = ["MIN_VARIABLES", "AutoJit", "pending_compile", "switch_when_ready"]
+
+#: Below this many variables an NLP is not compiled by ``jit="auto"``: its interpreted
+#: solve takes milliseconds, and a compile (about a second of CPU) pays only after
+#: hundreds of solves.
+MIN_VARIABLES = 100
+
+
+class AutoJit:
+    """The background compile of one NLP: not started, running (`job`), or over."""
+
+    __slots__ = ("started", "job")
+
+    def __init__(self) -> None:
+        self.started = False
+        self.job: BackgroundCompile | None = None
+
+
+def pending_compile() -> AutoJit | None:
+    """What `NLP.compiling` starts with under ``jit="auto"`` (None when ``$OCPKIT_JIT`` is off)."""
+    return AutoJit() if auto_enabled() else None
+
+
+def _options_key(options: object) -> bytes:
+    """A canonical text of solver options (sorted at every level)."""
+    if isinstance(options, dict):
+        return b"{" + b",".join(repr(k).encode() + b":" + _options_key(v)
+                                for k, v in sorted(options.items(), key=lambda kv: str(kv[0])))\
+            + b"}"
+    return repr(options).encode()
+
+
+def switch_when_ready(nlp: Any) -> bool:
+    """Start (at the first solve) or poll `nlp`'s (an `NLP`'s) background compile; once the library is
+    ready, rebuild `nlp`'s solvers from it. Never waits.
+
+    Returns
+    -------
+    bool
+        Whether the solvers were switched to the compiled library by this call.
+    """
+    auto = nlp.compiling
+    if auto is None:
+        return False
+    if not auto.started:
+        auto.started = True
+        if nlp.maps.nw < MIN_VARIABLES or nlp.preset is None:
+            nlp.compiling = None
+            return False
+        extra = nlp.preset.plugin.encode() + _options_key(nlp.options)
+        auto.job = BackgroundCompile.start(nlp.solver, nlp.solver.name(), extra)
+    if auto.job is None:
+        nlp.compiling = None
+        return False
+    library = auto.job.poll()
+    if library is None:
+        if auto.job.failed:
+            nlp.compiling = None
+        return False
+    nlp.compiling = None
+    try:
+        solver = build_nlpsol(nlp.solver.name(), nlp.preset, library, nlp.options)
+    except RuntimeError as exc:  # a library without the functions, say
+        warnings.warn(f'jit="auto": the compiled library cannot be used '
+                      f"({str(exc).strip().splitlines()[-1][:200]}); using interpreted "
+                      "functions", RuntimeWarning, stacklevel=3)
+        return False
+    nlp.solver, nlp.source = solver, library
+    nlp._warm = None
+    nlp._calls = {k: v for k, v in nlp._calls.items() if k == "traj"}
+    nlp.warm_solver()
+    return True

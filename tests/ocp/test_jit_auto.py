@@ -1,0 +1,204 @@
+"""``jit="auto"``: the first solve runs interpreted while a detached child compiles; later
+solves switch to the library, with the same iterations and optimum; a cached problem is
+compiled from its first solve; no compiler means one warning; bad values are refused.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import warnings
+
+import numpy as np
+import pytest
+
+from ocpkit._casadi import background
+from ocpkit._casadi import jit as jitmod
+from ocpkit.controllers import MPC
+from ocpkit.errors import OptionError
+from ocpkit.ocp import MultipleShooting
+from ocpkit.ocp.nlp import autojit
+
+from .conftest import build_p1
+
+N = 8
+COMPILE_S = 120.0  # the test waits for the child (the solves never do)
+needs_cc = pytest.mark.skipif(jitmod.find_compiler() is None, reason="no C compiler")
+
+
+@pytest.fixture
+def auto(tmp_path, monkeypatch):
+    """jit="auto" on (the suite turns it off), a private tmp cache, and small NLPs compiled."""
+    folder = tmp_path / "jit"
+    monkeypatch.setenv("OCPKIT_JIT_CACHE", str(folder))
+    monkeypatch.setenv("OCPKIT_JIT", "on")
+    monkeypatch.setattr(autojit, "MIN_VARIABLES", 0)
+    return folder
+
+
+def _tr():
+    return MultipleShooting(N=N, integrator="euler")
+
+
+@contextlib.contextmanager
+def _strict():
+    """No fallback warning expected."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        yield
+
+
+@needs_cc
+def test_the_switch_keeps_iterations_and_optimum(auto):
+    ocp = build_p1(1.0)
+    nlp = ocp.build(_tr())
+    assert nlp.compiling is not None and not nlp.compiling.started  # nothing at build
+    first = ocp.solve(_tr())
+    assert isinstance(nlp.source, dict)  # interpreted
+    job = nlp.compiling.job
+    assert job is not None and job.pid is not None  # a child compiles meanwhile
+    assert job.wait(COMPILE_S) is not None
+    second = ocp.solve(_tr())
+    assert isinstance(nlp.source, str) and nlp.compiling is None  # switched
+    third = ocp.solve(_tr())
+    plain = build_p1(1.0).solve(_tr(), jit=False)
+    for sol in (first, second, third):
+        assert sol.success
+        assert sol.stats.iterations == plain.stats.iterations
+        assert sol.cost == pytest.approx(plain.cost, rel=1e-10)
+        np.testing.assert_allclose(sol.x, plain.x, atol=1e-9)
+        np.testing.assert_allclose(sol.u, plain.u, atol=1e-9)
+    assert job.pid is None  # the child was reaped
+    assert not job.lock.exists()
+    assert (auto.stat().st_mode & 0o777) == 0o700
+    (lib,) = auto.glob("*.so")
+    assert jitmod.verified(lib)
+
+
+@needs_cc
+def test_a_cached_problem_is_compiled_from_its_first_solve(auto):
+    ocp = build_p1(1.0)
+    ocp.solve(_tr())
+    assert ocp.build(_tr()).compiling.job.wait(COMPILE_S) is not None
+    (lib,) = auto.glob("*.so")
+    stamp = lib.stat().st_mtime_ns
+    other = build_p1(1.0)  # a new build of the same problem (another process, say)
+    with _strict():
+        sol = other.solve(_tr())
+    nlp = other.build(_tr())
+    assert isinstance(nlp.source, str) and nlp.compiling is None
+    assert sol.cost == pytest.approx(ocp.solve(_tr()).cost, rel=1e-10)
+    assert lib.stat().st_mtime_ns == stamp and len(list(auto.glob("*.so"))) == 1
+    # jit=True finds the same library (named by its C code) and compiles nothing
+    with _strict():
+        build_p1(1.0).solve(_tr(), jit=True)
+    assert lib.stat().st_mtime_ns == stamp and len(list(auto.glob("*.so"))) == 1
+
+
+@needs_cc
+def test_the_key_is_the_expressions_not_the_numbers(auto):
+    a, b, c = build_p1(1.0), build_p1(2.0), build_p1(1.0)
+    a.solve(_tr())
+    b.solve(_tr())  # another weight: a parameter value, the same expressions
+    c.solve(MultipleShooting(N=N + 1, integrator="euler"))  # other expressions
+    for ocp, tr in ((a, _tr()), (b, _tr()), (c, MultipleShooting(N=N + 1, integrator="euler"))):
+        assert ocp.build(tr).compiling.job.wait(COMPILE_S) is not None
+    assert len(list(auto.glob("*.ref"))) == 2 and len(list(auto.glob("*.so"))) == 2
+    for alpha, ocp in ((1.0, a), (2.0, b)):
+        sol = ocp.solve(_tr())
+        assert isinstance(ocp.build(_tr()).source, str)
+        assert sol.cost == pytest.approx(build_p1(alpha).solve(_tr(), jit=False).cost,
+                                         rel=1e-10)
+    assert a.solve(_tr()).cost != pytest.approx(b.solve(_tr()).cost, rel=1e-6)
+
+
+@needs_cc
+def test_one_compile_per_key_at_a_time(auto):
+    ocp = build_p1(1.0)
+    nlp = ocp.build(_tr())
+    ocp.solve(_tr())
+    first = nlp.compiling.job
+    assert first.pid is not None and first.lock.exists()
+    second = background.BackgroundCompile.start(nlp.solver, nlp.solver.name(),
+                                                nlp.preset.plugin.encode()
+                                                + autojit._options_key(nlp.options))
+    assert second is not None and second.ref == first.ref
+    assert second.pid is None  # the lock is held: no second compiler
+    assert first.wait(COMPILE_S) is not None
+    assert second.wait(COMPILE_S) is not None  # it finds the one library
+    assert len(list(auto.glob("*.so"))) == 1
+
+
+def test_a_stale_lock_is_taken_over(auto):
+    job = background.BackgroundCompile(auto, auto / "x.ref", None, "x", "cc")
+    auto.mkdir(mode=0o700)
+    job.lock.write_text("999999999")  # no such process
+    assert job._stale()
+    job.lock.write_text(str(os.getpid()))  # alive
+    assert not job._stale()
+    old = background.time.time() - background.LOCK_STALE_S - 1
+    os.utime(job.lock, (old, old))
+    assert job._stale()
+
+
+def test_no_compiler_warns_once_and_solves_interpreted(auto, monkeypatch):
+    monkeypatch.setattr(jitmod, "find_compiler", lambda: None)
+    background.warn_once.cache_clear()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sols = [build_p1(1.0).solve(_tr()) for _ in range(2)]
+        sols.append(build_p1(2.0).solve(_tr()))
+    background.warn_once.cache_clear()
+    messages = [str(w.message) for w in caught if issubclass(w.category, RuntimeWarning)]
+    assert len(messages) == 1 and "no C compiler" in messages[0]
+    plain = build_p1(1.0).solve(_tr(), jit=False)
+    assert all(s.success for s in sols)
+    assert sols[0].cost == pytest.approx(plain.cost, rel=1e-12)
+    assert not auto.exists() or not list(auto.glob("*.so"))
+
+
+def test_off_and_small_nlps_never_compile(tmp_path, monkeypatch):
+    monkeypatch.setenv("OCPKIT_JIT_CACHE", str(tmp_path / "jit"))
+    monkeypatch.setenv("OCPKIT_JIT", "off")
+    ocp = build_p1(1.0)
+    ocp.solve(_tr())
+    assert ocp.build(_tr()).compiling is None
+    assert ocp.build(_tr()) is ocp.build(_tr(), jit=False)  # "auto" is False when off
+    monkeypatch.setenv("OCPKIT_JIT", "on")  # on, but below MIN_VARIABLES
+    small = build_p1(1.0)
+    nlp = small.build(_tr())
+    assert nlp.maps.nw < autojit.MIN_VARIABLES
+    small.solve(_tr())
+    assert nlp.compiling is None and isinstance(nlp.source, dict)
+    assert not (tmp_path / "jit").exists()
+
+
+@needs_cc
+def test_mpc_replans_switch_to_the_compiled_library(auto):
+    ocp = build_p1(1.0, horizon=20.0)
+    mpc = MPC(ocp, _tr(), sampling_time=2.5)
+    ref = MPC(build_p1(1.0, horizon=20.0), _tr(), sampling_time=2.5, jit=False)
+    x = np.array([0.0, 0.0, 0.0])
+    u0 = mpc(0.0, x)
+    assert mpc.nlp.compiling is not None
+    assert mpc.nlp.compiling.job.wait(COMPILE_S) is not None
+    us = [u0, mpc(2.5, x + 0.1), mpc(5.0, x + 0.2)]
+    assert isinstance(mpc.nlp.source, str) and mpc.nlp.compiling is None
+    refs = [ref(0.0, x), ref(2.5, x + 0.1), ref(5.0, x + 0.2)]
+    np.testing.assert_allclose(us, refs, atol=1e-9)
+    assert [s.iterations for s in mpc.stats] == [s.iterations for s in ref.stats]
+
+
+BAD = [("no", OptionError), ("on", OptionError), (1, OptionError), (None, OptionError),
+       ("AUTO", OptionError)]
+
+
+@pytest.mark.parametrize("value, error", BAD)
+def test_a_bad_jit_value_is_refused(value, error):
+    ocp = build_p1(1.0)
+    for call in (lambda: ocp.solve(_tr(), jit=value), lambda: ocp.build(_tr(), jit=value),
+                 lambda: MPC(build_p1(1.0, horizon=20.0), _tr(), sampling_time=2.5,
+                             jit=value)):
+        with pytest.raises(error, match=r"`jit` must be True, False or 'auto'"):
+            call()
+    assert ocp.n_builds == 0
