@@ -56,8 +56,8 @@ def _options_key(options: object) -> bytes:
 
 
 def switch_when_ready(nlp: Any) -> bool:
-    """Start (at the first solve) or poll `nlp`'s (an `NLP`'s) background compile; once the library is
-    ready, rebuild `nlp`'s solvers from it. Never waits.
+    """Start (at the first solve) or poll the background compile of `nlp` (an `NLP`); once
+    the library is ready, rebuild `nlp`'s solvers from it. Never waits.
 
     Returns
     -------

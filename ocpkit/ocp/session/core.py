@@ -18,8 +18,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ...errors import OCPDefinitionError
 from ..._casadi.background import auto_enabled
+from ...errors import OCPDefinitionError
 from ..nlp.autojit import pending_compile
 from ..nlp.builder import NLP, NLPBuilder
 from ..solution.algebraic import algebraic_start
@@ -59,7 +59,8 @@ def build(statement: StatementView, cache: BuildCache, transcription: Transcript
     With ``jit=True`` the NLP's functions are compiled by the system C compiler and
     cached on disk (`ocpkit._casadi.jit`); without a compiler this warns and falls back.
     With ``jit="auto"`` they are compiled in the background from the first solve on and
-    used once ready (`ocpkit.ocp.nlp.autojit`). With ``measured_initial=True`` (`ocpkit.controllers.MPC`) every state is fixed at
+    used once ready (`ocpkit.ocp.nlp.autojit`).
+    With ``measured_initial=True`` (`ocpkit.controllers.MPC`) every state is fixed at
     node 0 (values set at solve time) and state path constraints skip node 0.
     With ``start_time=True`` (`ocpkit.controllers.MPC`) `ocp.t` is ``t0 + time in the
     horizon``, ``t0`` a last entry of the NLP's parameters (a number at each solve).
