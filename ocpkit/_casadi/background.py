@@ -1,15 +1,15 @@
 """Compiling without waiting (``jit="auto"``): a detached child compiles into the JIT cache.
 
-`BackgroundCompile.start` looks the solver up in the cache of `ocpkit._casadi.jit` and,
-if it is not there, forks a child that generates the C code of the solver's functions,
+`BackgroundCompile.start` looks functions up in the cache of `ocpkit._casadi.jit` by an
+index key and, if they are not there, forks a child that generates their C code,
 compiles it (niced, in its own session, its output to ``/dev/null``) and renames the
 library into the cache, where `BackgroundCompile.poll` finds it without waiting. The
-parent does only what is cheap: the index key (the SHA-256 of the serialized expressions
-``solver.oracle()``, a few ms, where generating the C code takes as long as a solve) and
-one ``fork``. The cache's rules hold: the private 0700 folder, the library named by the
-hash of its C code, the compiler flags and the CasADi version (the name ``jit=True``
-gives it too, so either finds the other's library), its SHA-256 stamp, loaded from a
-checked private copy. The index key names a small file (``<name>_<key>.ref``) that holds
+parent does only what is cheap: the index key (its caller's bytes that decide the
+functions, an NLP's serialized expressions ``solver.oracle()`` say: a few ms, where
+generating the C code takes as long as a solve), hashed, and one ``fork``. The cache's
+rules hold: the private 0700 folder, the library named by the hash of its C code, the
+compiler flags and the CasADi version (the name ``jit=True`` gives it too, so either finds
+the other's library), its SHA-256 stamp, loaded from a checked private copy. The index key names a small file (``<name>_<key>.ref``) that holds
 the library's file name once it is built.
 
 One compile per key at a time, across processes (multi-start workers build the same
@@ -30,6 +30,7 @@ import os
 import re
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
@@ -71,31 +72,32 @@ class BackgroundCompile:
         The compile ended without a library (`poll` then returns None for good).
     """
 
-    __slots__ = ("cache", "ref", "lock", "pid", "failed", "_solver", "_name", "_compiler",
+    __slots__ = ("cache", "ref", "lock", "pid", "failed", "_make_code", "_name", "_compiler",
                  "_ready")
 
-    def __init__(self, cache: Path, ref: Path, solver: ca.Function, name: str,
+    def __init__(self, cache: Path, ref: Path, make_code: Callable[[], bytes], name: str,
                  compiler: str) -> None:
         self.cache, self.ref = cache, ref
         self.lock = ref.with_suffix(".lock")
         self.pid: int | None = None
         self.failed = False
         self._ready: str | None = None
-        self._solver, self._name, self._compiler = solver, name, compiler
+        self._make_code, self._name, self._compiler = make_code, name, compiler
 
     @classmethod
-    def start(cls, solver: ca.Function, name: str, extra: bytes = b"") -> BackgroundCompile | None:
-        """Look `solver` up in the cache, and start compiling it if it is not there.
+    def start(cls, key: bytes, name: str,
+              make_code: Callable[[], bytes]) -> BackgroundCompile | None:
+        """Look the library of `key` up in the cache, and start compiling it if it is not there.
 
         Parameters
         ----------
-        solver : casadi.Function
-            A built ``nlpsol``.
+        key : bytes
+            What decides the functions (their serialized expressions, the options they
+            were made with); hashed with `name`, the CasADi version and the flags.
         name : str
             A readable stem for the file names.
-        extra : bytes, optional
-            What else decides the solver's derivative functions (its plugin and options):
-            part of the index key.
+        make_code : callable () -> bytes
+            Their C code (`ocpkit._casadi.jit.generated_code`, say): called in the child.
 
         Returns
         -------
@@ -114,10 +116,10 @@ class BackgroundCompile:
         cache = jit.private_cache_dir()
         if cache is None:
             return None
-        digest = hashlib.sha256(solver.oracle().serialize().encode())
-        digest.update(extra + name.encode() + ca.__version__.encode())
+        digest = hashlib.sha256(key)
+        digest.update(name.encode() + ca.__version__.encode())
         digest.update(" ".join(jit.JIT_FLAGS).encode())
-        job = cls(cache, cache / f"{name}_{digest.hexdigest()[:24]}.ref", solver, name,
+        job = cls(cache, cache / f"{name}_{digest.hexdigest()[:24]}.ref", make_code, name,
                   compiler)
         if job._load() is None:
             job._launch()
@@ -216,15 +218,15 @@ class BackgroundCompile:
         pid = os.fork()
         if pid == 0:  # the child: never returns
             os.close(fd)
-            _compile_child(self._solver, self._name, self.cache, self.ref, self.lock,
+            _compile_child(self._make_code, self._name, self.cache, self.ref, self.lock,
                            self._compiler)
         os.write(fd, str(pid).encode())
         os.close(fd)
         self.pid = pid
 
 
-def _compile_child(solver: ca.Function, name: str, cache: Path, ref: Path, lock: Path,
-                   compiler: str) -> None:
+def _compile_child(make_code: Callable[[], bytes], name: str, cache: Path, ref: Path,
+                   lock: Path, compiler: str) -> None:
     """In the forked child: generate, compile, publish the ``.ref``, drop the lock, exit
     (``os._exit``: none of the parent's exit handlers or buffers run here).
     """
@@ -236,7 +238,7 @@ def _compile_child(solver: ca.Function, name: str, cache: Path, ref: Path, lock:
             os.dup2(devnull, fd)
         os.nice(10)
         warnings.simplefilter("ignore")
-        code = jit.generated_code(solver, name)
+        code = make_code()
         target = jit.library_path(cache, name, code)
         if jit.verified(target) or jit.build_library(compiler, code, target) is None:
             tmp = ref.with_name(f"{ref.name}.{os.getpid()}.tmp")

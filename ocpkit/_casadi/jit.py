@@ -32,7 +32,8 @@ from pathlib import Path
 import casadi as ca
 
 __all__ = ["compiled_source", "compiled_functions", "jit_cache_dir", "private_cache_dir",
-           "verified", "find_compiler", "JIT_FLAGS"]
+           "verified", "find_compiler", "JIT_FLAGS", "generated_code", "functions_code",
+           "library_path", "build_library", "load_verified"]
 
 JIT_FLAGS = ("-O1", "-fPIC", "-shared")  # -O2 compiles 2-3x longer for ~no gain here
 
@@ -133,6 +134,11 @@ def generated_code(solver: ca.Function, name: str) -> bytes:
     """
     return _code([solver.oracle(), *(solver.get_function(f) for f in solver.get_function())],
                  name)
+
+
+def functions_code(functions: list[ca.Function], name: str) -> bytes:
+    """C code of `functions`, generated in memory (what `compiled_functions` compiles)."""
+    return _code(functions, name)
 
 
 def _code(functions: list[ca.Function], name: str) -> bytes:

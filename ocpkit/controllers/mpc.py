@@ -119,7 +119,7 @@ class MPC:
     jit : bool or "auto", optional
         Compile the NLP's functions (`OCP.build`); ``"auto"`` (default): the first re-plans
         run interpreted while they compile in the background, later ones switch to them.
-        The real-time iteration step is compiled with ``jit=True`` only.
+        Real-time iterations: the step function likewise (qrqp; `RealTimeIteration`).
     first_solve : {"cold", "multistart"}, optional
         ``"multistart"``: before the loop, search the OCP as stated (its own initial state)
         from `starts` starts (`ocpkit.ocp.multistart`, on local worker processes); the first
@@ -254,7 +254,7 @@ class MPC:
         t0 = time.perf_counter()
         self._shifter = Shifter(nlp.dual_layout())
         self._warm, self._warm_call = warm_caller(nlp, self.real_time, max_iter, max_time,
-                                                  jit is True)
+                                                  jit)
         cold = nlp
         if cold_spec is not spec:
             cold = ocp.build(transcription, cold_spec, None, jit=jit,

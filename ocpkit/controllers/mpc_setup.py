@@ -215,7 +215,7 @@ def real_time_options(solver_options: Mapping[str, Any] | None) -> dict[str, Any
 
 
 def warm_caller(nlp: NLP, real_time: bool, max_iter: int | None, max_time: float | None,
-                jit: bool) -> tuple[Any, Any]:
+                jit: bool | str) -> tuple[Any, Any]:
     """``(solver, caller)`` of an `MPC`'s warm re-plans.
 
     Parameters
@@ -229,8 +229,8 @@ def warm_caller(nlp: NLP, real_time: bool, max_iter: int | None, max_time: float
         The iteration budget of a re-plan (real-time iterations: the steps; set by `MPC`).
     max_time : float or None
         The wall-time budget of a re-plan [s], for a solver that has one.
-    jit : bool
-        Compile the functions (`ocpkit._casadi.jit`).
+    jit : bool or "auto"
+        Compile the functions (`ocpkit._casadi.jit`; ``"auto"``: in the background).
 
     Returns
     -------

@@ -16,7 +16,9 @@ step alone, as one function of the NLP's numbers:
 
 With ``jit=True`` the whole function is compiled, the QP solver included when CasADi
 generates its C code (qrqp); with another QP solver (qpOASES, OSQP) the derivatives are
-compiled and the QP solver is called from the library. Where the Hessian needs no
+compiled and the QP solver is called from the library. With ``jit="auto"`` (qrqp only)
+the first calls run interpreted while a detached child compiles the whole function into
+the cache (`ocpkit._casadi.background`); a later call switches to it. Where the Hessian needs no
 regularization the step is sqpmethod's full step; there is no line search: a real-time
 iteration takes the full step. A QP that fails leaves its linearized constraints violated;
 the step reports it (``qp_violation``) and `MPC` treats it as a failed re-plan.
@@ -28,13 +30,16 @@ sqpmethod's loop compiled.
 from __future__ import annotations
 
 import contextlib
+import functools
 from collections.abc import Mapping
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from .._casadi.background import BackgroundCompile, auto_enabled
 from .._casadi.fastcall import PinnedCall
+from .._casadi.jit import functions_code
 from ..errors import OptionError
 from ..ocp.solvers.quiet import no_banner
 
@@ -79,9 +84,10 @@ class RealTimeIteration:
         ``convexify_margin``).
     steps : int
         SQP steps per call (each re-linearizes; 1 for real-time iterations).
-    jit : bool
+    jit : bool or "auto"
         Compile the step (`ocpkit._casadi.jit.compiled_functions`); falls back, with a warning,
-        to the interpreted function.
+        to the interpreted function. ``"auto"``: compile the whole step in the background
+        (qrqp; with another QP solver: interpreted) and switch to it once ready.
     qp_tol : float
         Largest violation of the QP's linearized constraints and bounds at its solution for
         the step to count as taken.
@@ -95,7 +101,7 @@ class RealTimeIteration:
 
     def __init__(self, w: ca.SX, p: ca.SX, f: ca.SX, g: ca.SX, *, qpsol: str = "qrqp",
                  qpsol_options: Mapping[str, Any] | None = None, convexify: str = "regularize",
-                 margin: float = 1e-7, steps: int = 1, jit: bool = False,
+                 margin: float = 1e-7, steps: int = 1, jit: bool | str = False,
                  qp_tol: float = 1e-6) -> None:
         if convexify not in CONVEXIFY:
             raise OptionError(f"`convexify_strategy` {convexify!r}: real-time iterations "
@@ -110,8 +116,8 @@ class RealTimeIteration:
         J = ca.jacobian(g, w)
         data = ca.Function("rti_qp_data", [w, p, lam], [H, ca.gradient(f, w), g, J, f])
         fg = ca.Function("rti_fg", [w, p], [f, g])
-        whole = jit and qpsol in CODEGEN_QPSOLS  # else compile the derivatives only
-        if jit and not whole:
+        whole = jit is True and qpsol in CODEGEN_QPSOLS  # else compile the derivatives only
+        if jit is True and not whole:
             from .._casadi.jit import compiled_functions
 
             library = compiled_functions([data, fg], "rti_data")
@@ -142,6 +148,29 @@ class RealTimeIteration:
         self.fn = fn
         self._call = PinnedCall(fn, stats=False)
         self._first = True  # qpOASES prints its banner again at the first solve
+        #: jit="auto": what decides the step (its derivatives, the QP's plugin and options),
+        #: then its background compile; None when there is none (any more)
+        self._auto: Any = None
+        if jit == "auto" and qpsol in CODEGEN_QPSOLS and auto_enabled():
+            self._auto = (data, fg, repr((qpsol, sorted(opts.items()))))
+
+    def _switch_when_ready(self) -> None:
+        """``jit="auto"``: start (first call) or poll the compile; use the library once ready."""
+        if isinstance(self._auto, tuple):
+            data, fg, extra = self._auto
+            key = data.serialize().encode() + fg.serialize().encode() + extra.encode()
+            self._auto = BackgroundCompile.start(
+                key, "rti_step", functools.partial(functions_code, [self.fn], "rti_step"))
+            if self._auto is None:
+                return
+        library = self._auto.poll()
+        if library is None:
+            if self._auto.failed:
+                self._auto = None
+            return
+        self._auto = None
+        self.fn = ca.external("rti_step", library)
+        self._call = PinnedCall(self.fn, stats=False)
 
     def __call__(self, inputs: Mapping[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict]:
         """Take the steps from ``inputs["x0"]`` with the multipliers ``lam_x0, lam_g0``.
@@ -155,6 +184,8 @@ class RealTimeIteration:
             (`RTI_STATUS`, or `QP_FAILED` when a QP left its constraints violated by more
             than `qp_tol`), ``unified_return_status``, ``iter_count``.
         """
+        if self._auto is not None:
+            self._switch_when_ready()
         status, k, call = RTI_STATUS, 0, self._call
         x, lam_x, lam_g, worst = (call.arrays_out[i] for i in (0, 1, 2, 5))
         quiet = no_banner() if self._first else contextlib.nullcontext()

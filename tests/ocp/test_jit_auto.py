@@ -9,12 +9,14 @@ import contextlib
 import os
 import warnings
 
+import casadi as ca
 import numpy as np
 import pytest
 
 from ocpkit._casadi import background
 from ocpkit._casadi import jit as jitmod
 from ocpkit.controllers import MPC
+from ocpkit.controllers.rti import RealTimeIteration
 from ocpkit.errors import OptionError
 from ocpkit.ocp import MultipleShooting
 from ocpkit.ocp.nlp import autojit
@@ -119,9 +121,8 @@ def test_one_compile_per_key_at_a_time(auto):
     ocp.solve(_tr())
     first = nlp.compiling.job
     assert first.pid is not None and first.lock.exists()
-    second = background.BackgroundCompile.start(nlp.solver, nlp.solver.name(),
-                                                nlp.preset.plugin.encode()
-                                                + autojit._options_key(nlp.options))
+    second = background.BackgroundCompile.start(autojit.solver_key(nlp), nlp.solver.name(),
+                                                lambda: b"never called: the lock is held")
     assert second is not None and second.ref == first.ref
     assert second.pid is None  # the lock is held: no second compiler
     assert first.wait(COMPILE_S) is not None
@@ -202,3 +203,45 @@ def test_a_bad_jit_value_is_refused(value, error):
         with pytest.raises(error, match=r"`jit` must be True, False or 'auto'"):
             call()
     assert ocp.n_builds == 0
+
+
+@needs_cc
+def test_a_real_time_step_switches_to_its_compiled_function(auto):
+    w, p = ca.SX.sym("w", 3), ca.SX.sym("p", 1)
+    f = (w[0] - 1) ** 2 + (w[1] - p[0]) ** 2 + 0.5 * w[0] * w[1] ** 2
+    g = ca.vertcat(w[0] + w[1] ** 2 - w[2], w[0] * w[2])
+    inputs = dict(x0=np.array([0.4, 0.6, 0.3]), p=np.array([2.0]), lam_x0=np.zeros(3),
+                  lam_g0=np.zeros(2), lbx=np.array([-5, -1.5, -5.0]),
+                  ubx=np.array([5, 1.5, 5.0]), lbg=np.array([0.5, 0.1]),
+                  ubg=np.array([0.5, np.inf]))
+    qrqp = {"print_iter": False, "print_header": False, "print_info": False}
+    rti = RealTimeIteration(w, p, f, g, qpsol="qrqp", qpsol_options=qrqp, steps=3, jit="auto")
+    plain = RealTimeIteration(w, p, f, g, qpsol="qrqp", qpsol_options=qrqp, steps=3)
+    first, _ = rti(inputs)
+    job = rti._auto
+    assert isinstance(job, background.BackgroundCompile) and job.wait(COMPILE_S) is not None
+    second, stats = rti(inputs)
+    assert rti._auto is None and rti.fn is not plain.fn and rti.fn.class_name() != "MXFunction"
+    ref, ref_stats = plain(inputs)
+    assert stats == ref_stats
+    for res in (first, second):
+        for name in ("x", "lam_x", "lam_g", "f", "g"):
+            np.testing.assert_allclose(res[name], ref[name], atol=1e-12, rtol=0)
+
+
+@needs_cc
+def test_a_trajectory_switches_too(auto):
+    from ocpkit.ocp import Trajectory
+
+    traj = Trajectory([build_p1(1.0)])
+    first = traj.solve(_tr())
+    built = traj.build(_tr())
+    assert built.nlp.compiling.job.wait(COMPILE_S) is not None
+    second = traj.solve(_tr())
+    assert isinstance(built.nlp.source, str) and built.nlp.compiling is None
+    plain = Trajectory([build_p1(1.0)]).solve(_tr(), jit=False)
+    for sol in (first, second):
+        assert sol.success and sol.stats.iterations == plain.stats.iterations
+        assert sol.cost == pytest.approx(plain.cost, rel=1e-10)
+    with pytest.raises(OptionError, match=r"`jit`"):
+        traj.solve(_tr(), jit="yes")

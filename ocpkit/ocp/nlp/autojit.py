@@ -17,13 +17,16 @@ and the same optimum up to round-off.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from typing import Any
 
 from ..._casadi.background import BackgroundCompile, auto_enabled
+from ..._casadi.jit import compiled_source, generated_code
 from ..solvers.quiet import build_nlpsol
 
-__all__ = ["MIN_VARIABLES", "AutoJit", "pending_compile", "switch_when_ready"]
+__all__ = ["MIN_VARIABLES", "AutoJit", "pending_compile", "switch_when_ready", "attach_jit",
+           "solver_key"]
 
 #: Below this many variables an NLP is not compiled by ``jit="auto"``: its interpreted
 #: solve takes milliseconds, and a compile (about a second of CPU) pays only after
@@ -55,6 +58,14 @@ def _options_key(options: object) -> bytes:
     return repr(options).encode()
 
 
+def solver_key(nlp: Any) -> bytes:
+    """What decides the functions of `nlp`'s solver: its serialized expressions (the
+    oracle), its plugin and its options.
+    """
+    return (nlp.solver.oracle().serialize().encode() + nlp.preset.plugin.encode()
+            + _options_key(nlp.options))
+
+
 def switch_when_ready(nlp: Any) -> bool:
     """Start (at the first solve) or poll the background compile of `nlp` (an `NLP`); once
     the library is ready, rebuild `nlp`'s solvers from it. Never waits.
@@ -72,8 +83,9 @@ def switch_when_ready(nlp: Any) -> bool:
         if nlp.maps.nw < MIN_VARIABLES or nlp.preset is None:
             nlp.compiling = None
             return False
-        extra = nlp.preset.plugin.encode() + _options_key(nlp.options)
-        auto.job = BackgroundCompile.start(nlp.solver, nlp.solver.name(), extra)
+        auto.job = BackgroundCompile.start(solver_key(nlp), nlp.solver.name(),
+                                           functools.partial(generated_code, nlp.solver,
+                                                             nlp.solver.name()))
     if auto.job is None:
         nlp.compiling = None
         return False
@@ -83,12 +95,30 @@ def switch_when_ready(nlp: Any) -> bool:
             nlp.compiling = None
         return False
     nlp.compiling = None
+    return _use(nlp, library, "auto")
+
+
+def attach_jit(nlp: Any, jit: bool | str) -> None:
+    """Give a freshly built `nlp` (an `NLP` with its `preset`) compiled functions:
+    ``True`` compiles them now, waiting (`ocpkit._casadi.jit.compiled_source`);
+    ``"auto"`` in the background from its first solve on (`switch_when_ready`).
+    """
+    if jit == "auto":
+        nlp.compiling = pending_compile()
+    elif jit is True:
+        library = compiled_source(nlp.solver, nlp.solver.name())
+        if library is not None:
+            _use(nlp, library, "True")
+
+
+def _use(nlp: Any, library: str, how: str) -> bool:
+    """Rebuild `nlp`'s solvers from the compiled `library`; whether that worked."""
     try:
         solver = build_nlpsol(nlp.solver.name(), nlp.preset, library, nlp.options)
     except RuntimeError as exc:  # a library without the functions, say
-        warnings.warn(f'jit="auto": the compiled library cannot be used '
+        warnings.warn(f'jit={how}: the compiled library cannot be used '
                       f"({str(exc).strip().splitlines()[-1][:200]}); using interpreted "
-                      "functions", RuntimeWarning, stacklevel=3)
+                      "functions", RuntimeWarning, stacklevel=4)
         return False
     nlp.solver, nlp.source = solver, library
     nlp._warm = None

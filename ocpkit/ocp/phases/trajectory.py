@@ -38,9 +38,11 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..._validation import call_user
+from ..._casadi.background import auto_enabled
+from ..._validation import call_user, check_jit
 from ...dynamics.model import Named
 from ...errors import OCPDefinitionError
+from ..nlp.autojit import attach_jit
 from ..problem import OCP
 from ..session.core import call_solver, default_start_key
 from ..session.diagnostics import VIOLATION_TOL, make_solution
@@ -180,16 +182,21 @@ class Trajectory:
 
     def build(self, transcription: Transcription | Sequence[Transcription],
               solver: str | Solver = "ipopt",
-              solver_options: Mapping[str, Any] | None = None) -> BuiltTrajectory:
-        """Build (or fetch the cached) NLP of all phases."""
+              solver_options: Mapping[str, Any] | None = None, *,
+              jit: bool | str = "auto") -> BuiltTrajectory:
+        """Build (or fetch the cached) NLP of all phases; `jit` as for `OCP.build`."""
         trs = self._transcriptions(transcription)
+        jit = check_jit(jit, "jit")
+        if jit == "auto" and not auto_enabled():  # $OCPKIT_JIT=off
+            jit = False
         key = (tuple((id(o), o.statement.version, o.statement.bounded_states,
                       horizon_key(o.horizon)) for o in self.phases),
                tuple(tr.key() for tr in trs), solver, repr(solver_options),
-               len(self._links), self.continuity)
+               len(self._links), self.continuity, jit)
         built = self._cache.get(key)
         if built is None:
             built = assemble(self, trs, solver, solver_options)
+            attach_jit(built.nlp, jit)
             built.key = key
             self._cache[key] = built
             self.n_builds += 1
@@ -198,7 +205,8 @@ class Trajectory:
     # -- solving --------------------------------------------------------------------------
     def solve(self, transcription: Transcription | Sequence[Transcription],
               solver: str | Solver = "ipopt", solver_options: Mapping[str, Any] | None = None,
-              guess: TrajectorySolution | Sequence[Any] | None = None) -> TrajectorySolution:
+              guess: TrajectorySolution | Sequence[Any] | None = None, *,
+              jit: bool | str = "auto") -> TrajectorySolution:
         """Transcribe (once) and solve all phases as one NLP.
 
         Parameters
@@ -212,6 +220,9 @@ class Trajectory:
         guess : TrajectorySolution or list, optional
             A previous solution of this trajectory (primal and dual values: a warm start)
             or one guess per phase (each a `Solution`, a dict as `OCP.solve` takes, or None).
+        jit : bool or "auto", optional
+            As for `OCP.solve`: ``"auto"`` (default) compiles in the background and switches
+            once ready, ``True`` compiles first, ``False`` never.
 
         Returns
         -------
@@ -219,7 +230,7 @@ class Trajectory:
             Also when the solver fails (``success=False``).
         """
         n_before = self.n_builds
-        built = self.build(transcription, solver, solver_options)
+        built = self.build(transcription, solver, solver_options, jit=jit)
         build_time = built.nlp.build_time if self.n_builds > n_before else 0.0
         return _solve_built(self, built, guess, build_time)
 
