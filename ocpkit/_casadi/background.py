@@ -9,8 +9,9 @@ functions, an NLP's serialized expressions ``solver.oracle()`` say: a few ms, wh
 generating the C code takes as long as a solve), hashed, and one ``fork``. The cache's
 rules hold: the private 0700 folder, the library named by the hash of its C code, the
 compiler flags and the CasADi version (the name ``jit=True`` gives it too, so either finds
-the other's library), its SHA-256 stamp, loaded from a checked private copy. The index key names a small file (``<name>_<key>.ref``) that holds
-the library's file name once it is built.
+the other's library), its SHA-256 stamp, loaded from a checked private copy. The index
+key names a small file (``<name>_<key>.ref``) that holds the library's file name once it
+is built.
 
 One compile per key at a time, across processes (multi-start workers build the same
 NLP): a lock file ``<name>_<key>.lock`` made with ``O_EXCL`` holds the child's pid; the
