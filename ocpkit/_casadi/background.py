@@ -73,8 +73,8 @@ class BackgroundCompile:
         The compile ended without a library (`poll` then returns None for good).
     """
 
-    __slots__ = ("cache", "ref", "lock", "pid", "failed", "_make_code", "_name", "_compiler",
-                 "_ready")
+    __slots__ = ("cache", "ref", "lock", "pid", "failed", "launched", "_make_code", "_name",
+                 "_compiler", "_ready")
 
     def __init__(self, cache: Path, ref: Path, make_code: Callable[[], bytes], name: str,
                  compiler: str) -> None:
@@ -82,13 +82,15 @@ class BackgroundCompile:
         self.lock = ref.with_suffix(".lock")
         self.pid: int | None = None
         self.failed = False
+        self.launched = False
         self._ready: str | None = None
         self._make_code, self._name, self._compiler = make_code, name, compiler
 
     @classmethod
-    def start(cls, key: bytes, name: str,
-              make_code: Callable[[], bytes]) -> BackgroundCompile | None:
-        """Look the library of `key` up in the cache, and start compiling it if it is not there.
+    def start(cls, key: bytes, name: str, make_code: Callable[[], bytes], *,
+              launch: bool = True) -> BackgroundCompile | None:
+        """Look the library of `key` up in the cache, and start compiling it if it is not there
+        (unless not `launch`: then `launch` starts it later).
 
         Parameters
         ----------
@@ -99,6 +101,8 @@ class BackgroundCompile:
             A readable stem for the file names.
         make_code : callable () -> bytes
             Their C code (`ocpkit._casadi.jit.generated_code`, say): called in the child.
+        launch : bool, optional
+            Fork the compiling child now on a miss (default), or leave it to `launch`.
 
         Returns
         -------
@@ -122,9 +126,15 @@ class BackgroundCompile:
         digest.update(" ".join(jit.JIT_FLAGS).encode())
         job = cls(cache, cache / f"{name}_{digest.hexdigest()[:24]}.ref", make_code, name,
                   compiler)
-        if job._load() is None:
-            job._launch()
+        if job._load() is None and launch:
+            job.launch()
         return job
+
+    def launch(self) -> None:
+        """Fork the compiling child unless the library is there or a compile is running."""
+        if not self.launched and self._ready is None:
+            self.launched = True
+            self._launch()
 
     def poll(self) -> str | None:
         """The path of a checked private copy of the library if it is ready, else None
@@ -133,6 +143,8 @@ class BackgroundCompile:
         if self._ready is not None or self.failed:
             return self._ready
         path = self._load()
+        if not self.launched:
+            return path
         if path is not None:
             if self.pid is not None:  # it has published the library: it is exiting now
                 self._reap(_EXIT_WAIT_S)
@@ -147,9 +159,10 @@ class BackgroundCompile:
         return None
 
     def wait(self, timeout: float) -> str | None:
-        """`poll` until the library is ready or `timeout` seconds have passed (for tests and
-        benchmarks; a solve never waits).
+        """`launch`, then `poll` until the library is ready or `timeout` seconds have passed
+        (for tests and benchmarks; a solve never waits).
         """
+        self.launch()
         end = time.monotonic() + timeout
         while True:
             path = self.poll()

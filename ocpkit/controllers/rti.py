@@ -159,10 +159,13 @@ class RealTimeIteration:
         if isinstance(self._auto, tuple):
             data, fg, extra = self._auto
             key = data.serialize().encode() + fg.serialize().encode() + extra.encode()
-            self._auto = BackgroundCompile.start(
-                key, "rti_step", functools.partial(functions_code, [self.fn], "rti_step"))
+            self._auto = BackgroundCompile.start(  # launched at the next call: not in this one
+                key, "rti_step", functools.partial(functions_code, [self.fn], "rti_step"),
+                launch=False)
             if self._auto is None:
                 return
+        else:
+            self._auto.launch()
         library = self._auto.poll()
         if library is None:
             if self._auto.failed:

@@ -97,6 +97,7 @@ def test_a_cached_problem_is_compiled_from_its_first_solve(auto):
     assert lib.stat().st_mtime_ns == stamp and len(list(auto.glob("*.so"))) == 1
 
 
+@pytest.mark.slow  # compiles in the background: the default suite has enough of it
 @needs_cc
 def test_the_key_is_the_expressions_not_the_numbers(auto):
     a, b, c = build_p1(1.0), build_p1(2.0), build_p1(1.0)
@@ -114,6 +115,7 @@ def test_the_key_is_the_expressions_not_the_numbers(auto):
     assert a.solve(_tr()).cost != pytest.approx(b.solve(_tr()).cost, rel=1e-6)
 
 
+@pytest.mark.slow  # compiles in the background: the default suite has enough of it
 @needs_cc
 def test_one_compile_per_key_at_a_time(auto):
     ocp = build_p1(1.0)
@@ -229,6 +231,7 @@ def test_a_real_time_step_switches_to_its_compiled_function(auto):
             np.testing.assert_allclose(res[name], ref[name], atol=1e-12, rtol=0)
 
 
+@pytest.mark.slow  # compiles in the background: the default suite has enough of it
 @needs_cc
 def test_a_trajectory_switches_too(auto):
     from ocpkit.ocp import Trajectory
