@@ -6,7 +6,8 @@ For each problem (multiple shooting, N = 50, IPOPT), in one run:
   ``jit="auto"`` (a fresh empty cache each round, the two alternating; after an ``"auto"``
   round its compiling child is killed, so that it does not slow the next row).
   ``"auto"`` must be no slower: the ratio is auto / interpreted. **auto's part**: the time
-  the first solve spent starting the compile (the index key and the fork), measured inside;
+  the first solve spent on ``jit="auto"`` (the index key, the cache look-up and the fork),
+  measured inside;
 - **compile**: how long after the first solve the compiled library was ready (wall time;
   the child is niced);
 - **first solve, cached**: a new OCP's build + solve with ``jit="auto"`` when the library is
@@ -52,12 +53,14 @@ def _first(problem, jit):
 
 
 class _Timed:
-    """`built.switch_when_ready` wrapped: the seconds each call took, listed."""
+    """A function of `built` (``switch_when_ready``, ``launch_compile``) wrapped: the
+    seconds each call took, appended to `times`.
+    """
 
-    def __init__(self) -> None:
-        self.inner, self.times = built.switch_when_ready, []
+    def __init__(self, name: str, times: list) -> None:
+        self.name, self.inner, self.times = name, getattr(built, name), times
 
-    def __call__(self, nlp) -> bool:
+    def __call__(self, nlp):
         t0 = time.perf_counter()
         try:
             return self.inner(nlp)
@@ -87,23 +90,27 @@ def _ready(ocp) -> float:
 def measure(name: str, repeats: int) -> dict:
     problem = PROBLEMS[name]
     interp, auto, part = [], [], []
-    timed = built.switch_when_ready = _Timed()
+    times: list[float] = []
+    wrapped = [_Timed(name, times) for name in ("switch_when_ready", "launch_compile")]
+    for w in wrapped:
+        setattr(built, w.name, w)
     try:
         for k in range(repeats):
             with tempfile.TemporaryDirectory() as cache:
                 os.environ["OCPKIT_JIT_CACHE"] = cache
                 order = (False, "auto") if k % 2 == 0 else ("auto", False)
                 for jit in order:
-                    timed.times.clear()
+                    times.clear()
                     t, ocp, _ = _first(problem, jit)
                     if jit == "auto":
                         auto.append(t)
-                        part.append(sum(timed.times))
+                        part.append(sum(times))
                         _kill(ocp)
                     else:
                         interp.append(t)
     finally:
-        built.switch_when_ready = timed.inner
+        for w in wrapped:
+            setattr(built, w.name, w.inner)
     with tempfile.TemporaryDirectory() as cache:
         os.environ["OCPKIT_JIT_CACHE"] = cache
         t, ocp_auto, _ = _first(problem, "auto")
