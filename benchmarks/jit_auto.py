@@ -26,6 +26,7 @@ import _timing as T
 T.pin_blas_env(1)
 
 import argparse  # noqa: E402
+import contextlib  # noqa: E402
 import json  # noqa: E402
 import os  # noqa: E402
 import signal  # noqa: E402
@@ -69,12 +70,24 @@ class _Timed:
 
 
 def _kill(ocp) -> None:
-    """Stop the background compile of `ocp`'s NLP (a benchmark round's, not to be used)."""
+    """Stop the background compile of `ocp`'s NLP (a benchmark round's, not to be used):
+    the compiler's process group (its pid is in the lock file once it runs).
+    """
     job = ocp.build(_tr(), jit="auto").compiling.job
-    if job is not None and job.pid is not None:
-        os.kill(job.pid, signal.SIGKILL)
-        os.waitpid(job.pid, 0)
-        job.pid = None
+    if job is None or not job.forked:
+        return
+    end = time.monotonic() + 5.0
+    text = ""
+    while time.monotonic() < end and not text.isdigit():
+        with contextlib.suppress(OSError):
+            text = job.lock.read_text().strip()
+        time.sleep(0.005)
+    if not text.isdigit():
+        return
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(int(text), signal.SIGKILL)
+    while time.monotonic() < end and os.path.exists(f"/proc/{text}"):
+        time.sleep(0.005)  # adopted by the system, which reaps it
 
 
 def _ready(ocp) -> float:

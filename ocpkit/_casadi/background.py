@@ -16,8 +16,9 @@ is built.
 One compile per key at a time, across processes (multi-start workers build the same
 NLP): a lock file ``<name>_<key>.lock`` made with ``O_EXCL`` holds the child's pid; the
 others wait for the ``.ref``. A lock whose child is gone or that is older than
-`LOCK_STALE_S` is taken over. The child is reaped by `poll` (no zombie while the parent
-lives); one that outlives its parent finishes its compile and is reaped by the system.
+`LOCK_STALE_S` is taken over. The compiler is forked twice (a grandchild, adopted by the
+system at once): it is never a zombie of the parent, and one that outlives its parent
+finishes its compile into the cache and ends.
 
 ``$OCPKIT_JIT=off`` (also ``0``, ``false``, ``no``) turns ``jit="auto"`` into
 ``jit=False`` for the process (the test suite sets it); ``jit=True`` still compiles.
@@ -25,6 +26,7 @@ lives); one that outlives its parent finishes its compile and is reaped by the s
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import os
@@ -45,7 +47,6 @@ _OFF = frozenset({"off", "0", "false", "no"})
 #: Seconds after which a lock file is taken to be left over by a compile that died.
 LOCK_STALE_S = 600.0
 _REF_BYTES = 256
-_EXIT_WAIT_S = 2.0  # a child that has published its library exits within microseconds
 _LIBRARY_NAME = re.compile(r"[A-Za-z0-9_.-]{1,200}\.so")
 
 
@@ -67,20 +68,23 @@ class BackgroundCompile:
     ----------
     ref : pathlib.Path
         The index file that names the library once it is built.
-    pid : int or None
-        The child compiling it, while this process has one running.
+    forked : int
+        How many compiling children this object started (0: the library was there, or
+        another process compiles it).
+    launched : bool
+        Whether `launch` ran (a compile was started or found running).
     failed : bool
         The compile ended without a library (`poll` then returns None for good).
     """
 
-    __slots__ = ("cache", "ref", "lock", "pid", "failed", "launched", "_make_code", "_name",
+    __slots__ = ("cache", "ref", "lock", "forked", "failed", "launched", "_make_code", "_name",
                  "_compiler", "_ready")
 
     def __init__(self, cache: Path, ref: Path, make_code: Callable[[], bytes], name: str,
                  compiler: str) -> None:
         self.cache, self.ref = cache, ref
         self.lock = ref.with_suffix(".lock")
-        self.pid: int | None = None
+        self.forked = 0
         self.failed = False
         self.launched = False
         self._ready: str | None = None
@@ -138,25 +142,21 @@ class BackgroundCompile:
 
     def poll(self) -> str | None:
         """The path of a checked private copy of the library if it is ready, else None
-        (still compiling, or `failed`). Costs a failed ``open`` while not ready.
+        (still compiling, or `failed`). Costs a failed ``open`` and an ``lstat`` while not
+        ready.
         """
         if self._ready is not None or self.failed:
             return self._ready
         path = self._load()
-        if not self.launched:
+        if path is not None or not self.launched:
             return path
-        if path is not None:
-            if self.pid is not None:  # it has published the library: it is exiting now
-                self._reap(_EXIT_WAIT_S)
-            return path
-        if self.pid is not None:
-            if self._reap(0.0):
-                path = self._load()
-                self.failed = path is None
-            return path
-        if self._stale():  # another process's compile died: take it over
-            self._launch()
-        return None
+        if self._stale():  # the compile ended (or its process died) without a library
+            path = self._load()  # published just before the lock went?
+            if path is None and self.forked:
+                self.failed = True  # ours failed: interpreted for good
+            elif path is None:
+                self._launch()  # another process's compile died: take it over
+        return path
 
     def wait(self, timeout: float) -> str | None:
         """`launch`, then `poll` until the library is ready or `timeout` seconds have passed
@@ -169,22 +169,6 @@ class BackgroundCompile:
             if path is not None or self.failed or time.monotonic() > end:
                 return path
             time.sleep(0.02)
-
-    def _reap(self, within: float) -> bool:
-        """Reap the child if it has exited (waiting up to `within` seconds); whether it has."""
-        end = time.monotonic() + within
-        while self.pid is not None:
-            try:
-                done, _ = os.waitpid(self.pid, os.WNOHANG)
-            except ChildProcessError:  # reaped elsewhere
-                done = self.pid
-            if done:
-                self.pid = None
-            elif time.monotonic() >= end:
-                return False
-            else:
-                time.sleep(0.001)
-        return True
 
     def _load(self) -> str | None:
         data = jit._read_own_file(self.ref, _REF_BYTES)
@@ -229,23 +213,33 @@ class BackgroundCompile:
                 fd = os.open(self.lock, flags, 0o600)
             except OSError:  # another process took it over first
                 return
+        # Fork twice: the compiler is a grandchild, adopted by the system at once, so it is
+        # never left as a zombie of this process, however long this process lives.
         pid = os.fork()
-        if pid == 0:  # the child: never returns
-            os.close(fd)
-            _compile_child(self._make_code, self._name, self.cache, self.ref, self.lock,
-                           self._compiler)
-        os.write(fd, str(pid).encode())
+        if pid == 0:  # the intermediate child: fork the compiler and exit
+            try:
+                if os.fork() == 0:
+                    _compile_child(self._make_code, self._name, self.cache, self.ref,
+                                   self.lock, self._compiler, fd)  # never returns
+            except OSError:
+                with contextlib.suppress(OSError):
+                    os.unlink(self.lock)
+            os._exit(0)
         os.close(fd)
-        self.pid = pid
+        os.waitpid(pid, 0)  # the intermediate child exits right after its fork
+        self.forked += 1
 
 
 def _compile_child(make_code: Callable[[], bytes], name: str, cache: Path, ref: Path,
-                   lock: Path, compiler: str) -> None:
-    """In the forked child: generate, compile, publish the ``.ref``, drop the lock, exit
-    (``os._exit``: none of the parent's exit handlers or buffers run here).
+                   lock: Path, compiler: str, lock_fd: int) -> None:
+    """In the forked compiler: note its pid in the lock, generate, compile, publish the
+    ``.ref``, drop the lock, exit (``os._exit``: none of the parent's exit handlers or
+    buffers run here).
     """
     status = 1
     try:
+        os.write(lock_fd, str(os.getpid()).encode())
+        os.close(lock_fd)
         os.setsid()  # the parent's Ctrl-C is not ours: a compile started finishes
         devnull = os.open(os.devnull, os.O_RDWR)
         for fd in (0, 1, 2):

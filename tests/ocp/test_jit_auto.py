@@ -8,6 +8,7 @@ from __future__ import annotations
 import contextlib
 import os
 import warnings
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -50,6 +51,17 @@ def _strict():
         yield
 
 
+def _zombie_children() -> list[str]:
+    """The pids of this process's children that have exited and not been reaped."""
+    out = []
+    for task in Path("/proc/self/task").iterdir():
+        for pid in (task / "children").read_text().split():
+            with contextlib.suppress(OSError):
+                if Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z":
+                    out.append(pid)
+    return out
+
+
 @needs_cc
 def test_the_switch_keeps_iterations_and_optimum(auto):
     ocp = build_p1(1.0)
@@ -58,7 +70,7 @@ def test_the_switch_keeps_iterations_and_optimum(auto):
     first = ocp.solve(_tr())
     assert isinstance(nlp.source, dict)  # interpreted
     job = nlp.compiling.job
-    assert job is not None and job.pid is not None  # a child compiles meanwhile
+    assert job is not None and job.forked == 1 and job.lock.exists()  # a child compiles
     assert job.wait(COMPILE_S) is not None
     second = ocp.solve(_tr())
     assert isinstance(nlp.source, str) and nlp.compiling is None  # switched
@@ -70,8 +82,8 @@ def test_the_switch_keeps_iterations_and_optimum(auto):
         assert sol.cost == pytest.approx(plain.cost, rel=1e-10)
         np.testing.assert_allclose(sol.x, plain.x, atol=1e-9)
         np.testing.assert_allclose(sol.u, plain.u, atol=1e-9)
-    assert job.pid is None  # the child was reaped
     assert not job.lock.exists()
+    assert not _zombie_children()
     assert (auto.stat().st_mode & 0o777) == 0o700
     (lib,) = auto.glob("*.so")
     assert jitmod.verified(lib)
@@ -122,11 +134,11 @@ def test_one_compile_per_key_at_a_time(auto):
     nlp = ocp.build(_tr())
     ocp.solve(_tr())
     first = nlp.compiling.job
-    assert first.pid is not None and first.lock.exists()
+    assert first.forked == 1 and first.lock.exists()
     second = background.BackgroundCompile.start(autojit.solver_key(nlp), nlp.solver.name(),
                                                 lambda: b"never called: the lock is held")
     assert second is not None and second.ref == first.ref
-    assert second.pid is None  # the lock is held: no second compiler
+    assert second.forked == 0  # the lock is held: no second compiler
     assert first.wait(COMPILE_S) is not None
     assert second.wait(COMPILE_S) is not None  # it finds the one library
     assert len(list(auto.glob("*.so"))) == 1
