@@ -16,9 +16,12 @@ is built.
 One compile per key at a time, across processes (multi-start workers build the same
 NLP): a lock file ``<name>_<key>.lock`` made with ``O_EXCL`` holds the child's pid; the
 others wait for the ``.ref``. A lock whose child is gone or that is older than
-`LOCK_STALE_S` is taken over. The compiler is forked twice (a grandchild, adopted by the
-system at once): it is never a zombie of the parent, and one that outlives its parent
-finishes its compile into the cache and ends.
+`LOCK_STALE_S` is taken over. A compile that fails (no C code for a function: a
+CVODES integrator, say; a compiler error) leaves a note ``<name>_<key>.failed`` saying
+why: that key is not compiled again (interpreted, one warning), until the note is
+deleted. The compiler is forked twice (a grandchild, adopted by the system at once): it is
+never a zombie of the parent, and one that outlives its parent finishes its compile into
+the cache and ends.
 
 ``$OCPKIT_JIT=off`` (also ``0``, ``false``, ``no``) turns ``jit="auto"`` into
 ``jit=False`` for the process (the test suite sets it); ``jit=True`` still compiles.
@@ -47,6 +50,7 @@ _OFF = frozenset({"off", "0", "false", "no"})
 #: Seconds after which a lock file is taken to be left over by a compile that died.
 LOCK_STALE_S = 600.0
 _REF_BYTES = 256
+_NOTE_BYTES = 600
 _LIBRARY_NAME = re.compile(r"[A-Za-z0-9_.-]{1,200}\.so")
 
 
@@ -130,9 +134,24 @@ class BackgroundCompile:
         digest.update(" ".join(jit.JIT_FLAGS).encode())
         job = cls(cache, cache / f"{name}_{digest.hexdigest()[:24]}.ref", make_code, name,
                   compiler)
-        if job._load() is None and launch:
+        if job._load() is None and job._known_failure():
+            return job
+        if job._ready is None and launch:
             job.launch()
         return job
+
+    def _known_failure(self) -> bool:
+        """Whether a compile of this key failed before (its ``.failed`` note, which says
+        why): then it is not tried again (delete the note to retry), and `failed` is set.
+        """
+        data = jit._read_own_file(self.ref.with_suffix(".failed"), _NOTE_BYTES)
+        if data is None:
+            return False
+        self.failed = True
+        why = data.decode("utf-8", errors="replace").strip()
+        warn_once(f'jit="auto": {self._name} could not be compiled ({why}; noted in '
+                  f"{self.ref.with_suffix('.failed')}); using interpreted functions")
+        return True
 
     def launch(self) -> None:
         """Fork the compiling child unless the library is there or a compile is running."""
@@ -153,6 +172,7 @@ class BackgroundCompile:
         if self._stale():  # the compile ended (or its process died) without a library
             path = self._load()  # published just before the lock went?
             if path is None and self.forked:
+                self._known_failure()
                 self.failed = True  # ours failed: interpreted for good
             elif path is None:
                 self._launch()  # another process's compile died: take it over
@@ -230,13 +250,21 @@ class BackgroundCompile:
         self.forked += 1
 
 
+def _publish(path: Path, text: str) -> None:
+    """Write `text` to `path` atomically (a temporary file of this process, renamed)."""
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.chmod(tmp, 0o600)
+    os.replace(tmp, path)
+
+
 def _compile_child(make_code: Callable[[], bytes], name: str, cache: Path, ref: Path,
                    lock: Path, compiler: str, lock_fd: int) -> None:
     """In the forked compiler: note its pid in the lock, generate, compile, publish the
     ``.ref``, drop the lock, exit (``os._exit``: none of the parent's exit handlers or
     buffers run here).
     """
-    status = 1
+    status, why = 1, "no library"
     try:
         os.write(lock_fd, str(os.getpid()).encode())
         os.close(lock_fd)
@@ -248,15 +276,18 @@ def _compile_child(make_code: Callable[[], bytes], name: str, cache: Path, ref: 
         warnings.simplefilter("ignore")
         code = make_code()
         target = jit.library_path(cache, name, code)
-        if jit.verified(target) or jit.build_library(compiler, code, target) is None:
-            tmp = ref.with_name(f"{ref.name}.{os.getpid()}.tmp")
-            tmp.write_text(target.name)
-            os.chmod(tmp, 0o600)
-            os.replace(tmp, ref)
+        failure = None if jit.verified(target) else jit.build_library(compiler, code, target)
+        if failure is None:
+            _publish(ref, target.name)
             status = 0
-    except Exception:  # noqa: BLE001 - a child has nobody to tell; the parent sees no .ref
-        status = 2
+        else:
+            why = f"the compiler failed: {failure}"
+    except Exception as exc:  # noqa: BLE001 - the parent reads the note, not a traceback
+        status, why = 2, f"{type(exc).__name__}: {(str(exc).strip().splitlines() or [''])[-1]}"
     finally:
+        if status:
+            with contextlib.suppress(OSError):
+                _publish(ref.with_suffix(".failed"), why[:_NOTE_BYTES - 40])
         try:
             os.unlink(lock)
         except OSError:

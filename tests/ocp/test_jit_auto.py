@@ -260,3 +260,25 @@ def test_a_trajectory_switches_too(auto):
         assert sol.cost == pytest.approx(plain.cost, rel=1e-10)
     with pytest.raises(OptionError, match=r"`jit`"):
         traj.solve(_tr(), jit="yes")
+
+
+def _no_code() -> bytes:
+    raise RuntimeError("'cvodes' does not support code generation")
+
+
+@needs_cc
+def test_a_failed_compile_is_noted_and_not_tried_again(auto):
+    background.warn_once.cache_clear()
+    job = background.BackgroundCompile.start(b"an NLP", "broken", _no_code)
+    assert job is not None and job.forked == 1
+    with pytest.warns(RuntimeWarning, match="could not be compiled.*code generation"):
+        assert job.wait(COMPILE_S) is None and job.failed
+    note = job.ref.with_suffix(".failed")
+    assert "does not support code generation" in note.read_text()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        again = background.BackgroundCompile.start(b"an NLP", "broken", _no_code)
+    background.warn_once.cache_clear()
+    assert not caught  # one warning per process
+    assert again.failed and again.forked == 0 and again.poll() is None
+    assert not job.lock.exists() and not list(auto.glob("*.so"))
