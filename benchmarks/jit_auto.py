@@ -4,12 +4,12 @@ For each problem (multiple shooting, N = 50, IPOPT), in one run:
 
 - **first solve, empty cache**: a new OCP's build + solve, with ``jit=False`` and with
   ``jit="auto"`` (a fresh empty cache each round, the two alternating; after an ``"auto"``
-  round its compiling child is killed, so that it does not slow the next row).
+  round its compiling child, if any, is killed, so that it does not slow the next row).
   ``"auto"`` must be no slower: the ratio is auto / interpreted. **auto's part**: the time
-  the first solve spent on ``jit="auto"`` (the index key, the cache look-up and the fork),
-  measured inside;
-- **compile**: how long after the first solve the compiled library was ready (wall time;
-  the child is niced);
+  the first solve spent on ``jit="auto"`` (the index key and the cache look-up; the
+  compile starts at the second solve), measured inside;
+- **compile**: how long after the first solve the compiled library was ready, the compile
+  started right after it (wall time; the child is niced);
 - **first solve, cached**: a new OCP's build + solve with ``jit="auto"`` when the library is
   in the cache (it is used by that first solve);
 - **re-solve**: medians of re-solves after the switch against interpreted re-solves of the
@@ -54,8 +54,8 @@ def _first(problem, jit):
 
 
 class _Timed:
-    """A function of `built` (``switch_when_ready``, ``launch_compile``) wrapped: the
-    seconds each call took, appended to `times`.
+    """A function of `built` (``switch_when_ready``) wrapped: the seconds each call took,
+    appended to `times`.
     """
 
     def __init__(self, name: str, times: list) -> None:
@@ -104,7 +104,7 @@ def measure(name: str, repeats: int) -> dict:
     problem = PROBLEMS[name]
     interp, auto, part = [], [], []
     times: list[float] = []
-    wrapped = [_Timed(name, times) for name in ("switch_when_ready", "launch_compile")]
+    wrapped = [_Timed(name, times) for name in ("switch_when_ready",)]
     for w in wrapped:
         setattr(built, w.name, w)
     try:

@@ -70,11 +70,13 @@ def test_the_switch_keeps_iterations_and_optimum(auto):
     first = ocp.solve(_tr())
     assert isinstance(nlp.source, dict)  # interpreted
     job = nlp.compiling.job
-    assert job is not None and job.forked == 1 and job.lock.exists()  # a child compiles
-    assert job.wait(COMPILE_S) is not None
+    assert job is not None and job.forked == 0  # a single solve never compiles
     second = ocp.solve(_tr())
-    assert isinstance(nlp.source, str) and nlp.compiling is None  # switched
+    assert isinstance(nlp.source, dict)
+    assert job.forked == 1 and job.lock.exists()  # from the second solve: a child compiles
+    assert job.wait(COMPILE_S) is not None
     third = ocp.solve(_tr())
+    assert isinstance(nlp.source, str) and nlp.compiling is None  # switched
     plain = build_p1(1.0).solve(_tr(), jit=False)
     for sol in (first, second, third):
         assert sol.success
@@ -132,6 +134,7 @@ def test_the_key_is_the_expressions_not_the_numbers(auto):
 def test_one_compile_per_key_at_a_time(auto):
     ocp = build_p1(1.0)
     nlp = ocp.build(_tr())
+    ocp.solve(_tr())
     ocp.solve(_tr())
     first = nlp.compiling.job
     assert first.forked == 1 and first.lock.exists()

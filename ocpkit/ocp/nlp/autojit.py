@@ -4,11 +4,11 @@ The rule (what keeps it cheap where it does not pay):
 
 - nothing happens at build: a built NLP that is never solved costs nothing;
 - at the NLP's first solve, if it has at least `MIN_VARIABLES` variables, the cache is
-  looked up (the hash of the serialized expressions: 5-50 ms) and a hit is used by that
-  solve; on a miss the solve runs interpreted and, once it is done (so that the compiler
-  does not compete with it), a detached child starts compiling
-  (`ocpkit._casadi.background`; a caller that does not tell when a solve is done, the
-  MPC, starts it at the next solve);
+  looked up (the hash of the serialized expressions: 10-50 ms) and a hit is used by that
+  solve; on a miss it runs interpreted, and nothing else happens: an NLP solved once
+  never pays for a compiler, and its first solve does not share the CPU with one;
+- at its second solve (an MPC's second re-plan) a detached, niced child starts
+  compiling (`ocpkit._casadi.background`) while that solve runs interpreted;
 - every later solve polls (one failed ``open`` while not ready) and, once the library is
   there, rebuilds the solver from it as ``jit=True`` does and keeps it;
 - no C compiler: interpreted, with one warning per process; ``$OCPKIT_JIT=off``: never.
@@ -28,7 +28,7 @@ from ..._casadi.jit import compiled_source, generated_code
 from ..solvers.quiet import build_nlpsol
 
 __all__ = ["MIN_VARIABLES", "AutoJit", "pending_compile", "switch_when_ready", "attach_jit",
-           "solver_key", "launch_compile"]
+           "solver_key"]
 
 #: Below this many variables an NLP is not compiled by ``jit="auto"``: its interpreted
 #: solve takes milliseconds, and a compile (about a second of CPU) pays only after
@@ -89,7 +89,7 @@ def switch_when_ready(nlp: Any) -> bool:
                                            functools.partial(generated_code, nlp.solver,
                                                              nlp.solver.name()), launch=False)
     elif auto.job is not None:
-        auto.job.launch()  # a no-op once launched
+        auto.job.launch()  # from the second solve on; a no-op once launched
     if auto.job is None:
         nlp.compiling = None
         return False
@@ -100,15 +100,6 @@ def switch_when_ready(nlp: Any) -> bool:
         return False
     nlp.compiling = None
     return _use(nlp, library, "auto")
-
-
-def launch_compile(nlp: Any) -> None:
-    """After `nlp`'s first solve: start the background compile that `switch_when_ready`
-    prepared (nothing if the library was in the cache or the compile runs already).
-    """
-    auto = nlp.compiling
-    if auto is not None and auto.job is not None:
-        auto.job.launch()
 
 
 def attach_jit(nlp: Any, jit: bool | str) -> None:

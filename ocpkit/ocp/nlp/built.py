@@ -20,7 +20,7 @@ from ..solvers.quiet import build_nlpsol, no_banner
 from ..solvers.repeatable import fresh_instance, needs_fresh_instance
 from ..solvers.scaling import wrap_call
 from ..solvers.watchdog import guarded_call, needs_watchdog, watchdog_limit
-from .autojit import launch_compile, switch_when_ready
+from .autojit import switch_when_ready
 
 __all__ = ["NLP"]
 
@@ -151,12 +151,8 @@ class NLP:
         if caller is None or caller.fn is not solver:
             caller = self._calls[warm] = wrap_call(BufferedCall(solver), self.scaling)
             with no_banner(self.preset is not None and self.preset.banner):
-                out = self._run(caller, inputs)  # the first call makes the call memory
-        else:
-            out = self._run(caller, inputs)
-        if self.compiling is not None:
-            launch_compile(self)  # jit="auto": after the solve, which it would slow
-        return out
+                return self._run(caller, inputs)  # the first call makes the call memory
+        return self._run(caller, inputs)
 
     def _run(self, caller: Any, inputs: dict[str, np.ndarray]) -> tuple[dict, dict]:
         """``caller(inputs)``, under a watchdog for a solver that can spin forever."""
