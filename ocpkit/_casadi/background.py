@@ -34,6 +34,7 @@ import functools
 import hashlib
 import os
 import re
+import signal
 import time
 import warnings
 from collections.abc import Callable
@@ -269,6 +270,9 @@ def _compile_child(make_code: Callable[[], bytes], name: str, cache: Path, ref: 
         os.write(lock_fd, str(os.getpid()).encode())
         os.close(lock_fd)
         os.setsid()  # the parent's Ctrl-C is not ours: a compile started finishes
+        # ... but not forever: a child stuck (on a lock some thread of the parent held at
+        # the fork, say) is ended by the alarm, when its lock counts as stale anyway
+        signal.alarm(int(LOCK_STALE_S))
         devnull = os.open(os.devnull, os.O_RDWR)
         for fd in (0, 1, 2):
             os.dup2(devnull, fd)
