@@ -345,8 +345,10 @@ class MPC:
     def _replan(self, t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
         t_start = time.perf_counter()
         check_unchanged(self.ocp, self._ocp_version)
-        if self.nlp.compiling is not None or self._cold_nlp.compiling is not None:
-            self._switch_compiled()
+        new = switch_compiled(self.nlp, self._cold_nlp, self._warm, self._warm_call,
+                              self.max_iter, self.max_time)  # jit="auto"
+        if new is not None:
+            self._warm, self._warm_call, self._cold_call = new
         if self.time_parameter is not None:
             self.ocp.set_parameter(self.time_parameter, t)
         pv = self.ocp.statement.parameter_values
@@ -420,15 +422,6 @@ class MPC:
         self._step_times.append(wall)
         self.stats.append(self._solve_stats(stats, solve_time, worst))
         return u.copy()
-
-    def _switch_compiled(self) -> None:
-        """``jit="auto"``: the re-plan callers on the compiled library once it is ready."""
-        new = switch_compiled(self.nlp, self._cold_nlp, self._warm is not None,
-                              self.max_iter, self.max_time)
-        if new is not None:
-            if self._warm is not None:
-                self._warm, self._warm_call = new[0], new[1]
-            self._cold_call = new[2]
 
     def _solve_stats(self, stats: dict, solve_time: float, worst: float) -> SolveStats:
         first = len(self.stats) == 0 and not self.stats.dropped

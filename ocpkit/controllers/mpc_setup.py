@@ -250,19 +250,23 @@ def warm_caller(nlp: NLP, real_time: bool, max_iter: int | None, max_time: float
         return warm, wrap_call(PinnedCall(warm), nlp.scaling)
 
 
-def switch_compiled(nlp: NLP, cold: NLP, warm: bool, max_iter: int | None,
+def switch_compiled(nlp: NLP, cold: NLP, warm: Any, warm_call: Any, max_iter: int | None,
                     max_time: float | None) -> tuple[Any, Any, Any] | None:
     """``jit="auto"``: start or poll the background compile of an `MPC`'s NLPs (`nlp`, and
     `cold` when the cold solver is another) and, once a library is ready, the re-plan
-    callers rebuilt on it: ``(warm solver, warm caller, cold caller)`` (the first two None
-    unless `warm`: real-time iterations keep their step function), else None. Never waits.
+    callers rebuilt on it: ``(warm solver, warm caller, cold caller)`` (`warm` and
+    `warm_call` as they are when `warm` is None: real-time iterations switch their step
+    function themselves), else None. Never waits; nothing once there is nothing to compile.
     """
+    if nlp.compiling is None and cold.compiling is None:
+        return None
     switched = switch_when_ready(nlp)
     if cold is not nlp:
         switched = switch_when_ready(cold) or switched
     if not switched:
         return None
-    solver, caller = warm_caller(nlp, False, max_iter, max_time, False) if warm else (None, None)
+    solver, caller = (warm_caller(nlp, False, max_iter, max_time, False) if warm is not None
+                      else (warm, warm_call))
     with no_banner():
         return solver, caller, wrap_call(PinnedCall(cold.solver), cold.scaling)
 
