@@ -44,6 +44,7 @@ from .mpc_setup import (
     cold_start,
     finite_result,
     real_time_options,
+    switch_compiled,
     warm_caller,
     worst_violation,
 )
@@ -115,8 +116,10 @@ class MPC:
         Solver of the cold solves (the first call of a run), when not `solver`: with
         ``real_time=True``, ``"ipopt"`` gives the single SQP steps a converged start.
         Needs the same NLP layout as `solver` (not fatrop with another).
-    jit : bool, optional
-        Compile the NLP's functions (`OCP.build`).
+    jit : bool or "auto", optional
+        Compile the NLP's functions (`OCP.build`); ``"auto"`` (default): the first re-plans
+        run interpreted while they compile in the background, later ones switch to them.
+        Real-time iterations: the step function likewise (qrqp; `RealTimeIteration`).
     first_solve : {"cold", "multistart"}, optional
         ``"multistart"``: before the loop, search the OCP as stated (its own initial state)
         from `starts` starts (`ocpkit.ocp.multistart`, on local worker processes); the first
@@ -184,7 +187,7 @@ class MPC:
         guess: Solution | Mapping[str, Any] | None = None,
         cold_solver: str | Solver | None = None,
         budget_tol: float = 1e-6,
-        jit: bool = False,
+        jit: bool | str = "auto",
         first_solve: str = "cold",
         starts: int = 16,
         stats_window: int | None = 10_000,
@@ -259,6 +262,7 @@ class MPC:
             if cold.layout[2:] != nlp.layout[2:] or cold.preset.stagewise != nlp.preset.stagewise:
                 raise OptionError(f"`cold_solver` {cold_spec.name!r} lays the NLP out otherwise "
                                   f"than {spec.name!r}; pick one of the same kind")
+        self._cold_nlp = cold
         with no_banner():  # qpOASES's licence, printed when a solver's memory is made
             self._cold_call = wrap_call(PinnedCall(cold.solver), cold.scaling)
         # An interior point's multipliers of inactive constraints are tiny, not zero; an SQP
@@ -341,6 +345,10 @@ class MPC:
     def _replan(self, t: float, x: NDArray[np.float64]) -> NDArray[np.float64]:
         t_start = time.perf_counter()
         check_unchanged(self.ocp, self._ocp_version)
+        new = switch_compiled(self.nlp, self._cold_nlp, self._warm, self._warm_call,
+                              self.max_iter, self.max_time)  # jit="auto"
+        if new is not None:
+            self._warm, self._warm_call, self._cold_call = new
         if self.time_parameter is not None:
             self.ocp.set_parameter(self.time_parameter, t)
         pv = self.ocp.statement.parameter_values
