@@ -26,6 +26,7 @@ from ..solvers.base import Solver
 from ..solvers.quiet import build_nlpsol
 from ..solvers.scaling import solver_problem
 from .built import NLP
+from .stages import with_stage_structure
 
 __all__ = ["NLPBuilder", "NLP", "VarBlock", "ConBlock"]
 
@@ -156,11 +157,19 @@ class NLPBuilder:
         w = ca.vertcat(*[b.sym for b in blocks])
         g = ca.vertcat(*[c.expr for c in cblocks]) if cblocks else self.sym(0, 1)
         maps = _IndexMaps.from_blocks(blocks, cblocks, nx, nu)
-        opts = dict(options)
+        opts = with_stage_structure(options, blocks, cblocks)
         if spec.equality_flags:
             opts["equality"] = [bool(e) for e in maps.equality]
         problem, scaling = solver_problem(w, self.f, g, self.p, spec)
-        solver = build_nlpsol(name, spec, problem, opts)
+        try:
+            solver = build_nlpsol(name, spec, problem, opts)
+        except RuntimeError:
+            if "N" not in opts or "N" in options:  # not the structure ocpkit added
+                raise
+            # CasADi refuses the structure read off the layout: let it detect one.
+            opts = {k: v for k, v in opts.items() if k not in ("N", "nx", "nu", "ng")}
+            opts["structure_detection"] = "auto"
+            solver = build_nlpsol(name, spec, problem, opts)
         source: dict | str = problem  # the symbolic problem, or a compiled library's path
         if jit:
             from ..._casadi.jit import compiled_source

@@ -19,6 +19,7 @@ import numpy as np
 
 from ...errors import OCPDefinitionError
 from ..nlp.builder import NLP
+from ..nlp.stages import with_stage_structure
 from ..solvers.quiet import build_nlpsol
 from ..solvers.registry import resolve_options, solver_preset
 from ..solvers.scaling import solver_problem
@@ -212,7 +213,7 @@ def _solver(w, f, g, p, preset, options: dict, eq: np.ndarray) -> NLP:
     makes them (`solver_problem`: fatrop's NaN-safe, scaled cost; equality flags where the
     solver takes them).
     """
-    opts = dict(options)
+    opts = with_stage_structure(options, None, None)  # phases: CasADi detects the stages
     if preset.equality_flags:
         opts["equality"] = [bool(e) for e in eq]
     problem, scaling = solver_problem(w, f, g, p, preset)

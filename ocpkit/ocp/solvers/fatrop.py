@@ -2,8 +2,14 @@
 
 What ocpkit sets around it:
 
-- The NLP laid out stage by stage (``structure_detection = "auto"``), every constraint
-  row flagged as an equality or not, a free final time carried as a state.
+- The NLP laid out stage by stage, every constraint row flagged as an equality or not, a
+  free final time carried as a state. ``structure_detection = "manual"``: the builder
+  hands fatrop the stage sizes read off its layout (`ocpkit.ocp.nlp.stages`) instead of
+  CasADi detecting them from the Jacobian's sparsity; where the layout is not known (a
+  `Trajectory`'s phases) or not stage-wise, CasADi detects them (``"auto"``). Either way
+  CasADi 3.8's plugin then builds its block sparsities in time quadratic in N
+  (``FatropInterface::blocksparsity``), so the manual structure does not shorten the
+  build (``benchmarks/fatrop_build.py``).
 - No soft restoration (``soft_rest_pd_error_reduction_factor = 0``): its trial step skips
   the evaluation check, so a point with NaN dynamics could be accepted and fatrop then spun
   forever (`ocpkit.ocp.solvers.sanitize`). P1 at N = 50 and 200, P3 at N = 50: the same
@@ -31,7 +37,7 @@ FATROP = Solver(
     defaults={
         "print_time": False,
         "error_on_fail": False,
-        "structure_detection": "auto",
+        "structure_detection": "manual",
         "fatrop": {"print_level": 0, "tol": 1e-8, "max_iter": 3000,
                    "soft_rest_pd_error_reduction_factor": 0.0},
     },
