@@ -19,6 +19,7 @@ from ...errors import OCPDefinitionError
 from ..nlp.builder import NLP, PRIO_AUX, PRIO_DYNAMICS, PRIO_PATH, NLPBuilder
 from ..statement.spec import ProblemSpec
 from .base import Transcription
+from .collocation_map import IntervalTerms, all_intervals, as_row, interval_function
 from .control_shapes import ControlShape, check_shape
 from .globals import Globals
 from .interpolant import Interpolant
@@ -190,24 +191,31 @@ class DirectCollocation(Transcription):
         extra += "" if self.path_at == "points" else f", path_at={self.path_at!r}"
         return f"DirectCollocation(N={self.N}, degree={self.degree}, scheme={self.scheme!r}{extra})"
 
+    #: Build every interval's expressions with one mapped SX function
+    #: (`ocpkit.ocp.transcriptions.collocation_map`); False: interval by interval (always so
+    #: for an MX problem). Both give the same expressions.
+    vectorized = True
+
     def _transcribe(self, spec: ProblemSpec, nlp: NLPBuilder, Ts: list, gl: Globals) -> tuple:
         model, N, d = spec.model, self.N, self.degree
         nx = model.nx
-        root, C, D, B = collocation_coefficients(d, self.scheme)
+        coefficients = collocation_coefficients(d, self.scheme)
+        root, C, D, B = coefficients
         hs = self.step_lengths(spec, Ts)
         tau = self.tau
-        f = spec.dynamics
         xs = [nlp.variable(nx, "x", k, tau=tau[k], label="state", node=k) for k in range(N + 1)]
         names = model.state_names
-        J, Q = 0, []
-        U, Uc = [], []
+        U: list = []
+        Uc: list = []
+        UC: list = []  # the control at each point, interval after interval
+        XC: list = []  # the collocation states
+        ZC: list = []  # the algebraic states (DAE)
         shape = None
         if self.controls in ("linear", "cubic"):  # a B-spline seen at the points
             shape = ControlShape(self.controls, tau)
             shape.check_layout("DirectCollocation", nlp, gl)
             coef, W = shape.coefficients(nlp, model.nu), shape.local_matrix(root[1:])
-        for k in range(N):
-            vk = gl.v(k)
+        for k in range(N):  # the variables, in the order the layout keeps
             tj = [tau[k] + root[j] * self.mesh[k] for j in range(d + 1)]
             if shape is not None:
                 Pk = shape.values(coef, k, W)  # (nu, d)
@@ -222,49 +230,83 @@ class DirectCollocation(Transcription):
                                for j in range(1, d + 1)]
                 U.append(sum(B[j] * uc[j] for j in range(1, d + 1)))
                 Uc.extend(uc[1:])
-            xc = [xs[k]] + [
-                nlp.variable(nx, "x", k, tau=tj[j], label="collocation state", node=k,
-                             prio=PRIO_AUX)
-                for j in range(1, d + 1)
-            ]
-            h = hs[k]
+            XC.extend(nlp.variable(nx, "x", k, tau=tj[j], label="collocation state", node=k,
+                                   prio=PRIO_AUX) for j in range(1, d + 1))
+            UC.extend(uc[1:])
+            if spec.nz:
+                ZC.extend(nlp.variable(spec.nz, "z", k, tau=tj[j], label="algebraic state",
+                                       node=k, prio=PRIO_AUX) for j in range(1, d + 1))
+        if self.vectorized and isinstance(xs[0], ca.SX):
+            fn = interval_function(spec, coefficients, path=self.path_at_collocation)
+            terms = all_intervals(
+                fn, N, d, ca.horzcat(*xs[:N]), ca.horzcat(*XC), ca.horzcat(*UC),
+                ca.horzcat(*ZC) if ZC else ca.SX(0, N * d),
+                as_row([hs[k] for k in range(N)]),
+                as_row([gl.t(k) if spec.uses_time else 0.0 for k in range(N)]),
+                nlp.p, gl.V(range(N)))
+        else:
+            terms = self._intervals(spec, nlp, gl, xs, XC, UC, ZC, hs, coefficients)
+        J = 0
+        for k in range(N):
+            for j in range(1, d + 1):
+                if spec.nz:
+                    nlp.constrain(terms.alg[k][j - 1], 0.0, 0.0, stage=k,
+                                  prio=PRIO_PATH, equality=True,
+                                  labels=[f"algebraic equation of {n} at interval {k}, point {j}"
+                                          for n in model.algebraic_names])
+                nlp.constrain(terms.defects[k][j - 1], 0.0, 0.0, stage=k,
+                              prio=PRIO_PATH, equality=True,
+                              labels=[
+                                  f"collocation of {n} at interval {k}, point {j}" for n in names])
+                if spec.running is not None:
+                    J = J + terms.cost[k][j - 1]
+                if self.path_at_collocation and spec.path is not None:
+                    m = spec.path_lb.size
+                    nlp.constrain(terms.path[k][j - 1], spec.path_lb, spec.path_ub,
+                                  equality=spec.path_eq, stage=k, prio=PRIO_PATH,
+                                  labels=[f"path constraint {i} at interval {k}, point {j}"
+                                          for i in range(m)])
+            nlp.constrain(xs[k + 1] - terms.x_end[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
+                          labels=[f"continuity of {n} at interval {k}" for n in names])
+        if Uc:
+            nlp.control_points = (root[1:], ca.horzcat(*Uc))
+        if shape is not None:
+            shape.attach(nlp, coef)
+        return ca.horzcat(*xs), ca.horzcat(*U), J, (terms.q if spec.nE else None)
+
+    def _intervals(self, spec: ProblemSpec, nlp: NLPBuilder, gl: Globals, xs: list, XC: list,
+                   UC: list, ZC: list, hs: list, coefficients: tuple) -> IntervalTerms:
+        """Every interval's expressions, interval by interval (MX problems)."""
+        N, d = self.N, self.degree
+        root, C, D, B = coefficients
+        f = spec.dynamics
+        out = IntervalTerms([], [], [], [], [], [])
+        for k in range(N):
+            vk, h = gl.v(k), hs[k]
+            xc = [xs[k]] + XC[k * d:(k + 1) * d]
+            uc = [None] + UC[k * d:(k + 1) * d]
+            defects, alg, path, cost = [], [], [], []
             qk = 0
             for j in range(1, d + 1):
                 xp = sum(C[r, j] * xc[r] for r in range(d + 1))
                 t_j = gl.t(k) + root[j] * h if spec.uses_time else 0.0
                 if spec.nz:  # a DAE: algebraic states at the point, their equations there
                     assert spec.dynamics_z is not None and spec.alg is not None  # nz > 0
-                    zj = nlp.variable(spec.nz, "z", k, tau=tj[j], label="algebraic state",
-                                      node=k, prio=PRIO_AUX)
+                    zj = ZC[k * d + j - 1]
                     xdot = spec.dynamics_z(xc[j], zj, uc[j], nlp.p, vk)
-                    nlp.constrain(spec.alg(xc[j], zj, uc[j], nlp.p, vk), 0.0, 0.0, stage=k,
-                                  prio=PRIO_PATH, equality=True,
-                                  labels=[f"algebraic equation of {n} at interval {k}, point {j}"
-                                          for n in model.algebraic_names])
+                    alg.append(spec.alg(xc[j], zj, uc[j], nlp.p, vk))
                 else:
                     assert f is not None  # an ODE has its dynamics function
                     xdot = f(xc[j], uc[j], nlp.p, vk)
-                nlp.constrain(h * xdot - xp, 0.0, 0.0, stage=k,
-                              prio=PRIO_PATH, equality=True,
-                              labels=[
-                                  f"collocation of {n} at interval {k}, point {j}" for n in names])
+                defects.append(h * xdot - xp)
                 if spec.running is not None:
-                    J = J + B[j] * h * spec.running(xc[j], uc[j], t_j, nlp.p, vk)
+                    cost.append(B[j] * h * spec.running(xc[j], uc[j], t_j, nlp.p, vk))
                 if spec.integrand is not None:
                     qk = qk + B[j] * h * spec.integrand(xc[j], uc[j], t_j, nlp.p, vk)
                 if self.path_at_collocation and spec.path is not None:
-                    m = spec.path_lb.size
-                    nlp.constrain(spec.path(xc[j], uc[j], t_j, nlp.p, vk), spec.path_lb,
-                                  spec.path_ub,
-                                  equality=spec.path_eq, stage=k, prio=PRIO_PATH,
-                                  labels=[f"path constraint {i} at interval {k}, point {j}"
-                                          for i in range(m)])
-            x_end = sum(D[r] * xc[r] for r in range(d + 1))
-            Q.append(qk)
-            nlp.constrain(xs[k + 1] - x_end, 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
-                          labels=[f"continuity of {n} at interval {k}" for n in names])
-        if Uc:
-            nlp.control_points = (root[1:], ca.horzcat(*Uc))
-        if shape is not None:
-            shape.attach(nlp, coef)
-        return ca.horzcat(*xs), ca.horzcat(*U), J, (Q if spec.nE else None)
+                    path.append(spec.path(xc[j], uc[j], t_j, nlp.p, vk))
+            for part, value in zip(out[:4], (defects, alg, path, cost)):
+                part.append(value)
+            out.q.append(qk)
+            out.x_end.append(sum(D[r] * xc[r] for r in range(d + 1)))
+        return out
