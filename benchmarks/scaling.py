@@ -19,8 +19,11 @@ over the successful points with N >= 100; "per iteration" divides by IPOPT's/fat
 iteration count first. A log-log figure and the raw numbers go to ``--out``
 (default ``$OCPKIT_OUT/scaling`` or ``out/scaling``).
 
-Run: ``python benchmarks/scaling.py [--max-N 3200] [--repeats 3] [--rounds 1] [--baselines]
-[--json]``.
+``--auto`` adds fatrop with CasADi's structure detection (``structure_detection = "auto"``)
+beside the structure ocpkit gives it; ``--quick`` runs N = 100 ... 800 with one re-solve.
+
+Run: ``python benchmarks/scaling.py [--quick] [--max-N 3200] [--repeats 3] [--rounds 1]
+[--baselines] [--auto] [--series ...] [--json]``.
 """
 
 from __future__ import annotations
@@ -42,11 +45,16 @@ import numpy as np  # noqa: E402
 
 N_VALUES = (25, 50, 100, 200, 400, 800, 1600, 3200)
 OCPKIT_SERIES = ("ocpkit ms ipopt", "ocpkit ms fatrop", "ocpkit dc ipopt", "ocpkit dc fatrop")
+#: fatrop with CasADi's structure detection instead of the structure ocpkit gives it.
+AUTO_SERIES = ("ocpkit ms fatrop auto", "ocpkit dc fatrop auto")
+QUICK_N = (100, 200, 400, 800)
 BASELINE_SERIES = ("opti ipopt expand", "opti fatrop")
 # series -> (who, transcription or Opti layout, solver)
 _SERIES = {
     "ocpkit ms ipopt": ("ocpkit", "ms", "ipopt"), "ocpkit ms fatrop": ("ocpkit", "ms", "fatrop"),
     "ocpkit dc ipopt": ("ocpkit", "dc", "ipopt"), "ocpkit dc fatrop": ("ocpkit", "dc", "fatrop"),
+    "ocpkit ms fatrop auto": ("ocpkit", "ms", "fatrop"),
+    "ocpkit dc fatrop auto": ("ocpkit", "dc", "fatrop"),
     "opti ipopt expand": ("opti", "matrix", "ipopt"),
     "opti fatrop": ("opti", "stagewise", "fatrop"),
 }
@@ -83,8 +91,10 @@ def _solver_for(series: str, N: int):
         ocp, _, _ = R.ocpkit_problem(B.P1)
         tr = R.ocpkit_transcription(kind, N)
 
+        options = {"structure_detection": "auto"} if series in AUTO_SERIES else None
+
         def solve():
-            return ocp.solve(tr, solver=solver)
+            return ocp.solve(tr, solver=solver, solver_options=options)
 
         def read(sol):
             return (sol.stats.build_time, sol.stats.iterations, float(sol.tf),
@@ -207,7 +217,11 @@ def _print_point(name: str, n: int, point: dict, round_: int, args: argparse.Nam
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--max-N", type=int, default=3200, help="largest N (default 3200)")
-    parser.add_argument("--repeats", type=int, default=3, help="re-solves per point")
+    parser.add_argument("--repeats", type=int, default=None,
+                        help="re-solves per point (default 3; --quick: 1)")
+    parser.add_argument("--quick", action="store_true", help="N = 100 ... 800, one re-solve")
+    parser.add_argument("--auto", action="store_true",
+                        help="add fatrop with CasADi's structure detection")
     parser.add_argument("--rounds", type=int, default=1,
                         help="run every point this many times, rounds one after the other, "
                              "and keep each point's fastest round (default 1)")
@@ -220,6 +234,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--child", nargs=2, metavar=("SERIES", "N"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.repeats is None:
+        args.repeats = 1 if args.quick else 3
     if args.repeats < 1:
         parser.error("`--repeats` must be >= 1")
     if args.rounds < 1:
@@ -230,8 +246,9 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     import _runners as R
 
-    known = OCPKIT_SERIES + BASELINE_SERIES
-    series = list(args.series or OCPKIT_SERIES + (BASELINE_SERIES if args.baselines else ()))
+    known = OCPKIT_SERIES + AUTO_SERIES + BASELINE_SERIES
+    series = list(args.series or OCPKIT_SERIES + (AUTO_SERIES if args.auto else ())
+                  + (BASELINE_SERIES if args.baselines else ()))
     unknown = [s for s in series if s not in known]
     if unknown:
         parser.error(f"unknown `--series` {unknown}; valid: {list(known)}")
@@ -246,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
             for name in [s for s in series if _SERIES[s][1] == "dc"]:
                 notes[name] = "skipped: ocpkit.ocp has no DirectCollocation yet"
     series = [s for s in series if s not in notes]
-    ns = [n for n in N_VALUES if n <= args.max_N]
+    ns = [n for n in (QUICK_N if args.quick else N_VALUES) if n <= args.max_N]
     out = args.out or Path(os.environ.get("OCPKIT_OUT", "out")) / "scaling"
     out.mkdir(parents=True, exist_ok=True)
     best: dict[str, dict[int, dict]] = {name: {} for name in series}
