@@ -228,7 +228,7 @@ class DirectCollocation(Transcription):
             else:
                 uc = [None] + [nlp.variable(model.nu, "u", k, tau=tj[j], label="control", node=k)
                                for j in range(1, d + 1)]
-                U.append(sum(B[j] * uc[j] for j in range(1, d + 1)))
+                U.append(None)  # the points' average, with the other interval terms
                 Uc.extend(uc[1:])
             XC.extend(nlp.variable(nx, "x", k, tau=tj[j], label="collocation state", node=k,
                                    prio=PRIO_AUX) for j in range(1, d + 1))
@@ -246,7 +246,9 @@ class DirectCollocation(Transcription):
                 nlp.p, gl.V(range(N)))
         else:
             terms = self._intervals(spec, nlp, gl, xs, XC, UC, ZC, hs, coefficients)
-        J = 0
+        if self.controls == "collocated":
+            U = terms.u_avg
+        J = terms.running
         for k in range(N):
             for j in range(1, d + 1):
                 if spec.nz:
@@ -258,8 +260,6 @@ class DirectCollocation(Transcription):
                               prio=PRIO_PATH, equality=True,
                               labels=[
                                   f"collocation of {n} at interval {k}, point {j}" for n in names])
-                if spec.running is not None:
-                    J = J + terms.cost[k][j - 1]
                 if self.path_at_collocation and spec.path is not None:
                     m = spec.path_lb.size
                     nlp.constrain(terms.path[k][j - 1], spec.path_lb, spec.path_ub,
@@ -280,12 +280,12 @@ class DirectCollocation(Transcription):
         N, d = self.N, self.degree
         root, C, D, B = coefficients
         f = spec.dynamics
-        out = IntervalTerms([], [], [], [], [], [])
+        out = IntervalTerms([], [], [], 0, [], [], [])
         for k in range(N):
             vk, h = gl.v(k), hs[k]
             xc = [xs[k]] + XC[k * d:(k + 1) * d]
             uc = [None] + UC[k * d:(k + 1) * d]
-            defects, alg, path, cost = [], [], [], []
+            defects, alg, path = [], [], []
             qk = 0
             for j in range(1, d + 1):
                 xp = sum(C[r, j] * xc[r] for r in range(d + 1))
@@ -300,13 +300,15 @@ class DirectCollocation(Transcription):
                     xdot = f(xc[j], uc[j], nlp.p, vk)
                 defects.append(h * xdot - xp)
                 if spec.running is not None:
-                    cost.append(B[j] * h * spec.running(xc[j], uc[j], t_j, nlp.p, vk))
+                    out = out._replace(running=out.running + B[j] * h * spec.running(
+                        xc[j], uc[j], t_j, nlp.p, vk))
                 if spec.integrand is not None:
                     qk = qk + B[j] * h * spec.integrand(xc[j], uc[j], t_j, nlp.p, vk)
                 if self.path_at_collocation and spec.path is not None:
                     path.append(spec.path(xc[j], uc[j], t_j, nlp.p, vk))
-            for part, value in zip(out[:4], (defects, alg, path, cost)):
+            for part, value in zip(out[:3], (defects, alg, path)):
                 part.append(value)
             out.q.append(qk)
             out.x_end.append(sum(D[r] * xc[r] for r in range(d + 1)))
+            out.u_avg.append(sum(B[j] * uc[j] for j in range(1, d + 1)))
         return out

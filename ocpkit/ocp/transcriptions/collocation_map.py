@@ -13,7 +13,7 @@ expressions evaluate to the same numbers.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -32,21 +32,24 @@ class IntervalTerms(NamedTuple):
         Per interval, per collocation point ``j = 1..d``: the defect (nx, 1), the algebraic
         equations (nz, 1) and the path constraint values (m, 1) (empty lists when the
         problem has none).
-    cost : list of list of SX
-        Per interval, per point: the running cost's quadrature term ``B[j] h L`` (1, 1)
-        (empty lists without a running cost).
+    running : SX or 0
+        The running cost: the sum of the quadrature terms ``B[j] h L`` of every point,
+        interval after interval, point after point (0 without a running cost).
     q : list of SX
         Per interval: the quadrature of the integrals (nE, 1).
     x_end : list of SX
         Per interval: the polynomial's end value (nx, 1).
+    u_avg : list of SX
+        Per interval: the quadrature average of the points' controls (nu, 1).
     """
 
     defects: list
     alg: list
     path: list
-    cost: list
+    running: Any
     q: list
     x_end: list
+    u_avg: list
 
 
 def interval_function(spec: ProblemSpec, coefficients: tuple, *, path: bool) -> ca.Function:
@@ -66,7 +69,7 @@ def interval_function(spec: ProblemSpec, coefficients: tuple, *, path: bool) -> 
     casadi.Function
         Inputs: ``xk`` (nx, 1), ``Xc`` (nx, d), ``Uc`` (nu, d), ``Zc`` (nz, d), ``h``, ``tk``
         (1, 1), ``p`` (np, 1), ``v`` (nv, 1). Outputs: ``defects`` (nx, d), ``alg`` (nz, d),
-        ``path`` (m, d), ``cost`` (1, d), ``q`` (nE, 1), ``x_end`` (nx, 1).
+        ``path`` (m, d), ``cost`` (1, d), ``q`` (nE, 1), ``x_end`` (nx, 1), ``u_avg`` (nu, 1).
     """
     root, C, D, B = coefficients
     d = len(root) - 1
@@ -104,16 +107,17 @@ def interval_function(spec: ProblemSpec, coefficients: tuple, *, path: bool) -> 
             assert spec.path is not None  # m > 0
             paths.append(spec.path(xc[j], uj, t_j, p, v))
     x_end = sum(D[r] * xc[r] for r in range(d + 1))
+    u_avg = sum(B[j] * Uc[:, j - 1] for j in range(1, d + 1))
     nE = int(spec.nE)
     q = ca.reshape(ca.SX(qk), nE, 1) if nE else ca.SX(0, 1)
     out = [ca.horzcat(*defects),
            ca.horzcat(*alg) if alg else ca.SX(0, d),
            ca.horzcat(*paths) if paths else ca.SX(0, d),
            ca.horzcat(*cost) if cost else ca.SX(0, d),
-           q, x_end]
+           q, x_end, u_avg]
     return ca.Function("collocation_interval", [xk, Xc, Uc, Zc, h, tk, p, v], out,
                        ["xk", "Xc", "Uc", "Zc", "h", "tk", "p", "v"],
-                       ["defects", "alg", "path", "cost", "q", "x_end"])
+                       ["defects", "alg", "path", "cost", "q", "x_end", "u_avg"])
 
 
 def _columns(M: ca.SX, N: int, width: int) -> list:
@@ -146,12 +150,14 @@ def all_intervals(fn: ca.Function, N: int, d: int, xk: ca.SX, Xc: ca.SX, Uc: ca.
         The design variables (one column shared, or one per interval).
     """
     out = fn.map(N)(xk, Xc, Uc, Zc, h, tk, p, v)
-    defects, alg, path, cost, q, x_end = out
+    defects, alg, path, cost, q, x_end, u_avg = out
+    # sum2 adds the terms left to right, as ``J = J + term`` point after point does
+    running = ca.sum2(cost) if cost.size1() else 0
     return IntervalTerms(
         defects=_columns(defects, N, d), alg=_columns(alg, N, d), path=_columns(path, N, d),
-        cost=[[c[0, 0] for c in block] for block in _columns(cost, N, d)],
-        q=[col for col in ca.horzsplit(q)] if q.size1() else [ca.SX(0, 1)] * N,
-        x_end=ca.horzsplit(x_end))
+        running=running,
+        q=list(ca.horzsplit(q)) if q.size1() else [ca.SX(0, 1)] * N,
+        x_end=ca.horzsplit(x_end), u_avg=ca.horzsplit(u_avg))
 
 
 def as_row(values: list) -> ca.SX:
