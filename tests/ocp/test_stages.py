@@ -150,3 +150,30 @@ def test_fatrop_manual_and_auto_structure_reach_the_same_solution(make, tr):
     np.testing.assert_allclose(manual.x, auto.x, atol=1e-8)
     np.testing.assert_allclose(manual.u, auto.u, atol=1e-8)
     assert abs(manual.tf - auto.tf) <= 1e-8
+
+
+def test_a_structure_casadi_refuses_falls_back_to_detection(monkeypatch):
+    # a wrong structure (one state moved into the controls of every stage): CasADi's check
+    # of the Jacobian against it fails, and the build detects the structure instead
+    def wrong(blocks, cblocks):
+        s = stage_structure(blocks, cblocks)
+        return StageStructure(N=s.N, nx=tuple(n - 1 for n in s.nx),
+                              nu=tuple(n + 1 for n in s.nu), ng=s.ng)
+
+    monkeypatch.setattr(stages, "stage_structure", wrong)
+    ocp = p1_ocp(1.0)
+    tr = MultipleShooting(N=10, integrator="euler")
+    nlp = ocp.build(tr, solver="fatrop")
+    assert nlp.options["structure_detection"] == "auto" and "N" not in nlp.options
+    sol = ocp.solve(tr, solver="fatrop")
+    assert sol.success and sol.cost == pytest.approx(
+        ocp.solve(tr, solver="ipopt").cost, rel=1e-6)
+
+
+def test_the_users_own_structure_is_passed_as_it_is():
+    blocks, cblocks, _, _ = _layout(p1_ocp(1.0), MultipleShooting(N=6, integrator="euler"))
+    mine = stage_structure(blocks, cblocks).options()
+    ocp = p1_ocp(1.0)
+    nlp = ocp.build(MultipleShooting(N=6, integrator="euler"), solver="fatrop",
+                    solver_options=mine)
+    assert {k: nlp.options[k] for k in mine} == mine
