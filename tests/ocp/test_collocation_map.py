@@ -49,7 +49,9 @@ def _nlp(ocp: OCP, tr: DirectCollocation, stagewise: bool) -> tuple[ca.Function,
     w = ca.vertcat(*[v.sym for v in blocks])
     g = ca.vertcat(*[c.expr for c in cblocks])
     labels = [lab for c in cblocks for lab in c.labels] + [f"{v.stage} {v.label}" for v in blocks]
-    return ca.Function("F", [w, b.p], [b.f, g, ca.vec(X), ca.vec(U)]), labels
+    bounds = [np.concatenate([getattr(c, a) for c in cblocks]).astype(float)
+              for a in ("lb", "ub", "equality")]
+    return ca.Function("F", [w, b.p], [b.f, g, ca.vec(X), ca.vec(U)]), labels + bounds
 
 
 @pytest.mark.parametrize("make", [lambda: p1_ocp(1.0), lambda: p1_ocp(1.0, horizon=20.0), _dae,
@@ -63,7 +65,10 @@ def _nlp(ocp: OCP, tr: DirectCollocation, stagewise: bool) -> tuple[ca.Function,
 def test_mapped_intervals_give_the_same_nlp(make, options, stagewise):
     fa, la = _nlp(make(), DirectCollocation(N=5, **options), stagewise)
     fb, lb = _nlp(make(), _IntervalByInterval(N=5, **options), stagewise)
-    assert la == lb  # the same rows and variables, in the same order
+    # the same rows and variables, in the same order, with the same bounds and flags
+    assert la[:-3] == lb[:-3]
+    for a, b in zip(la[-3:], lb[-3:]):
+        np.testing.assert_array_equal(a, b)
     rng = np.random.default_rng(3)
     w = rng.uniform(0.5, 1.5, fa.size1_in(0))
     p = rng.uniform(0.5, 1.5, fa.size1_in(1))

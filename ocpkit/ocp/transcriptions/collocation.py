@@ -249,23 +249,33 @@ class DirectCollocation(Transcription):
         if self.controls == "collocated":
             U = terms.u_avg
         J = terms.running
-        for k in range(N):
+        path = self.path_at_collocation and spec.path is not None
+        m = spec.path_lb.size if path else 0
+        for k in range(N):  # the interval's rows, point after point, in one block
+            exprs, lbs, ubs, eqs, labels = [], [], [], [], []
             for j in range(1, d + 1):
-                if spec.nz:
-                    nlp.constrain(terms.alg[k][j - 1], 0.0, 0.0, stage=k,
-                                  prio=PRIO_PATH, equality=True,
-                                  labels=[f"algebraic equation of {n} at interval {k}, point {j}"
-                                          for n in model.algebraic_names])
-                nlp.constrain(terms.defects[k][j - 1], 0.0, 0.0, stage=k,
-                              prio=PRIO_PATH, equality=True,
-                              labels=[
-                                  f"collocation of {n} at interval {k}, point {j}" for n in names])
-                if self.path_at_collocation and spec.path is not None:
-                    m = spec.path_lb.size
-                    nlp.constrain(terms.path[k][j - 1], spec.path_lb, spec.path_ub,
-                                  equality=spec.path_eq, stage=k, prio=PRIO_PATH,
-                                  labels=[f"path constraint {i} at interval {k}, point {j}"
-                                          for i in range(m)])
+                parts = [(terms.alg[k][j - 1] if spec.nz else None, None,
+                          [f"algebraic equation of {n} at interval {k}, point {j}"
+                           for n in model.algebraic_names]),
+                         (terms.defects[k][j - 1], None,
+                          [f"collocation of {n} at interval {k}, point {j}" for n in names]),
+                         (terms.path[k][j - 1] if path else None,
+                          (spec.path_lb, spec.path_ub, spec.path_eq),
+                          [f"path constraint {i} at interval {k}, point {j}"
+                           for i in range(m)])]
+                for expr, bounds, rows in parts:
+                    if expr is None:
+                        continue
+                    n = len(rows)
+                    lb, ub, eq = bounds if bounds is not None else (
+                        np.zeros(n), np.zeros(n), np.ones(n, bool))
+                    exprs.append(expr)
+                    lbs.append(np.asarray(lb, float).reshape(n))
+                    ubs.append(np.asarray(ub, float).reshape(n))
+                    eqs.append(np.asarray(eq, bool).reshape(n))
+                    labels.extend(rows)
+            nlp.constrain(ca.vertcat(*exprs), np.concatenate(lbs), np.concatenate(ubs),
+                          equality=np.concatenate(eqs), stage=k, prio=PRIO_PATH, labels=labels)
             nlp.constrain(xs[k + 1] - terms.x_end[k], 0.0, 0.0, stage=k, prio=PRIO_DYNAMICS,
                           labels=[f"continuity of {n} at interval {k}" for n in names])
         if Uc:
