@@ -17,7 +17,12 @@ from ocpkit.ocp import OCP, DirectCollocation, MultipleShooting
 from ocpkit.ocp.nlp import builder as nlp_builder
 from ocpkit.ocp.nlp import stages
 from ocpkit.ocp.nlp.builder import NLPBuilder
-from ocpkit.ocp.nlp.stages import StageStructure, stage_structure, with_stage_structure
+from ocpkit.ocp.nlp.stages import (
+    StageStructure,
+    stage_structure,
+    try_stage_structure,
+    with_stage_structure,
+)
 
 pytestmark = pytest.mark.skipif(not ca.has_nlpsol("fatrop"), reason="no fatrop plugin")
 
@@ -112,7 +117,8 @@ def test_layouts_that_are_not_stage_wise_are_refused(blocks, cblocks, match):
     with pytest.raises(OCPDefinitionError, match=match):
         stage_structure(blocks, cblocks)
     # and the builder's options fall back to CasADi's detection
-    opts = with_stage_structure({"structure_detection": "manual"}, blocks, cblocks)
+    assert try_stage_structure(blocks, cblocks) is None
+    opts = with_stage_structure({"structure_detection": "manual"}, None)
     assert opts == {"structure_detection": "auto"}
 
 
@@ -128,11 +134,15 @@ def test_bad_structures_are_refused(kwargs, match):
 
 def test_options_left_alone_unless_manual_without_sizes():
     user = {"structure_detection": "manual", "N": 3, "nx": [1] * 4, "nu": [1] * 4, "ng": [0] * 4}
-    assert with_stage_structure(user, None, None) == user
-    assert with_stage_structure({"structure_detection": "auto"}, None, None) == {
+    s = StageStructure(N=1, nx=(2, 2), nu=(1, 0), ng=(0, 2))
+    assert with_stage_structure(user, s) == user
+    assert with_stage_structure({"structure_detection": "auto"}, s) == {
         "structure_detection": "auto"}
-    assert with_stage_structure({"structure_detection": "manual"}, None, None) == {
+    assert with_stage_structure({"structure_detection": "manual"}, None) == {
         "structure_detection": "auto"}
+    assert with_stage_structure({"structure_detection": "manual", "print_time": False}, s) == {
+        "structure_detection": "manual", "print_time": False, "N": 1, "nx": [2, 2],
+        "nu": [1, 0], "ng": [0, 2]}
 
 
 @pytest.mark.parametrize("make, tr", [
@@ -142,7 +152,11 @@ def test_options_left_alone_unless_manual_without_sizes():
 def test_fatrop_manual_and_auto_structure_reach_the_same_solution(make, tr):
     ocp = make()
     manual = ocp.solve(tr, solver="fatrop")
-    assert ocp.build(tr, solver="fatrop").options["structure_detection"] == "manual"
+    nlp = ocp.build(tr, solver="fatrop")
+    assert nlp.options["structure_detection"] == "manual"
+    assert nlp.stages is not None and nlp.stages.N == tr.N
+    assert nlp.stages.n_variables == nlp.maps.nw and nlp.stages.n_constraints == nlp.maps.ng
+    assert ocp.build(tr, solver="ipopt").stages is None  # not laid out stage-wise
     auto = ocp.solve(tr, solver="fatrop", solver_options={"structure_detection": "auto"})
     assert manual.success and auto.success
     assert manual.stats.iterations == auto.stats.iterations
@@ -165,6 +179,7 @@ def test_a_structure_casadi_refuses_falls_back_to_detection(monkeypatch):
     tr = MultipleShooting(N=10, integrator="euler")
     nlp = ocp.build(tr, solver="fatrop")
     assert nlp.options["structure_detection"] == "auto" and "N" not in nlp.options
+    assert nlp.stages is None  # not the structure CasADi works with
     sol = ocp.solve(tr, solver="fatrop")
     assert sol.success and sol.cost == pytest.approx(
         ocp.solve(tr, solver="ipopt").cost, rel=1e-6)

@@ -26,7 +26,7 @@ from ..solvers.base import Solver
 from ..solvers.quiet import build_nlpsol
 from ..solvers.scaling import solver_problem
 from .built import NLP
-from .stages import with_stage_structure
+from .stages import try_stage_structure, with_stage_structure
 
 __all__ = ["NLPBuilder", "NLP", "VarBlock", "ConBlock"]
 
@@ -157,7 +157,8 @@ class NLPBuilder:
         w = ca.vertcat(*[b.sym for b in blocks])
         g = ca.vertcat(*[c.expr for c in cblocks]) if cblocks else self.sym(0, 1)
         maps = _IndexMaps.from_blocks(blocks, cblocks, nx, nu)
-        opts = with_stage_structure(options, blocks, cblocks)
+        stages = try_stage_structure(blocks, cblocks) if spec.stagewise else None
+        opts = with_stage_structure(options, stages)
         if spec.equality_flags:
             opts["equality"] = [bool(e) for e in maps.equality]
         problem, scaling = solver_problem(w, self.f, g, self.p, spec)
@@ -169,6 +170,7 @@ class NLPBuilder:
             # CasADi refuses the structure read off the layout: let it detect one.
             opts = {k: v for k, v in opts.items() if k not in ("N", "nx", "nu", "ng")}
             opts["structure_detection"] = "auto"
+            stages = None
             solver = build_nlpsol(name, spec, problem, opts)
         source: dict | str = problem  # the symbolic problem, or a compiled library's path
         if jit:
@@ -198,7 +200,8 @@ class NLPBuilder:
                                         [ca.vertcat(*[e for _, e in self.carried])]))
         return NLP(solver=solver, traj=traj, maps=maps, w=w, g=g, f=self.f, p=self.p,
                    options=opts, source=source, picks=picks, carried=carried, scaling=scaling,
-                   control_roots=None if self.control_points is None else self.control_points[0])
+                   control_roots=None if self.control_points is None else self.control_points[0],
+                   stages=stages)
 
 
 # IPOPT's derivative functions by their names inside a solver, and the options that take them.

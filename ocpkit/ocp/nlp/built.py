@@ -71,6 +71,9 @@ class NLP:
     _duals: Any = field(default=None, repr=False)
     #: For `ocpkit.ocp.solution.sampling`: the transcription's `Interpolant` (asked once).
     sampling: Any = field(default=None, repr=False)
+    #: The stage structure of a stage-wise layout (`ocpkit.ocp.nlp.stages.StageStructure`),
+    #: for solvers that take it; None: not laid out stage-wise (or not stage-wise).
+    stages: Any = field(default=None, repr=False)
 
     def dual_layout(self) -> Any:
         """Where each multiplier sits (`ocpkit.ocp.nlp.duals.DualLayout`), computed once."""

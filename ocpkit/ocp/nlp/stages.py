@@ -23,7 +23,7 @@ from typing import Any
 
 from ...errors import OCPDefinitionError
 
-__all__ = ["StageStructure", "stage_structure", "with_stage_structure"]
+__all__ = ["StageStructure", "stage_structure", "try_stage_structure", "with_stage_structure"]
 
 # The builder's priorities (`ocpkit.ocp.nlp.builder`): below PRIO_CONTROL a variable block is
 # a state; rows of priority PRIO_DYNAMICS close the gap to the next stage.
@@ -154,8 +154,16 @@ def stage_structure(blocks: Sequence[Any], cblocks: Sequence[Any]) -> StageStruc
     return StageStructure(N=N, nx=tuple(nx), nu=tuple(nu), ng=tuple(ng))
 
 
-def with_stage_structure(options: Mapping[str, Any], blocks: Sequence[Any] | None,
-                         cblocks: Sequence[Any] | None) -> dict[str, Any]:
+def try_stage_structure(blocks: Sequence[Any], cblocks: Sequence[Any]) -> StageStructure | None:
+    """`stage_structure` of the layout, or None where it is not stage-wise."""
+    try:
+        return stage_structure(blocks, cblocks)
+    except OCPDefinitionError:
+        return None
+
+
+def with_stage_structure(options: Mapping[str, Any],
+                         structure: StageStructure | None) -> dict[str, Any]:
     """`options` with the stage structure filled in where they ask for it.
 
     Parameters
@@ -163,24 +171,21 @@ def with_stage_structure(options: Mapping[str, Any], blocks: Sequence[Any] | Non
     options : mapping
         Merged ``nlpsol`` options. Only ``structure_detection = "manual"`` without ``N``
         is completed; anything else (the user's own structure, ``"auto"``) is kept.
-    blocks, cblocks : sequence or None
-        The layout (`stage_structure`); None: not known (an NLP assembled elsewhere).
+    structure : StageStructure or None
+        The layout's structure (`try_stage_structure`); None: not known (an NLP assembled
+        elsewhere) or not stage-wise.
 
     Returns
     -------
     dict
-        A new dict: the structure's `StageStructure.options` added, or
-        ``structure_detection = "auto"`` (CasADi detects it from the Jacobian) when the
-        layout is not known or not stage-wise.
+        A new dict: `structure`'s `StageStructure.options` added, or
+        ``structure_detection = "auto"`` (CasADi detects it from the Jacobian) without one.
     """
     out = dict(options)
     if out.get("structure_detection") != "manual" or "N" in out:
         return out
-    if blocks is None or cblocks is None:
+    if structure is None:
         out["structure_detection"] = "auto"
-        return out
-    try:
-        out.update(stage_structure(blocks, cblocks).options())
-    except OCPDefinitionError:
-        out["structure_detection"] = "auto"
+    else:
+        out.update(structure.options())
     return out

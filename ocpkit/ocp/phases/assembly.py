@@ -213,7 +213,7 @@ def _solver(w, f, g, p, preset, options: dict, eq: np.ndarray) -> NLP:
     makes them (`solver_problem`: fatrop's NaN-safe, scaled cost; equality flags where the
     solver takes them).
     """
-    opts = with_stage_structure(options, None, None)  # phases: CasADi detects the stages
+    opts = with_stage_structure(options, None)  # phases: CasADi detects the stages
     if preset.equality_flags:
         opts["equality"] = [bool(e) for e in eq]
     problem, scaling = solver_problem(w, f, g, p, preset)
