@@ -5,7 +5,10 @@ For P1 (alpha = 1, MultipleShooting Euler, stage-wise, ocpkit's default fatrop o
 each N it solves from ocpkit's default guess, re-solves ``--repeats`` times and reports per
 iteration (the fastest re-solve): fatrop's own timers (``compute_sd``: the search direction,
 its Riccati factorization and solve; ``eval_hess``, ``eval_jac``, ``eval_cv``, ``eval_grad``,
-``eval_obj``: CasADi's functions as fatrop calls them) and the rest of the solve. Then it
+``eval_obj``: CasADi's functions as fatrop calls them) and the rest of the solve; ``CPU per
+iteration`` is the CPU time of a whole solve, the process's and its forked child's (less
+sensitive than wall time to other processes on a shared machine, not to their use of the
+caches; ``os.times`` counts in clock ticks, 10 ms). Then it
 times one call of each of the solver's NLP functions alone (fastest of 7 x 20 calls) with
 its instruction count and work vector (``sz_w``, doubles): the time per instruction shows
 whether a function slows down per operation as N grows (its data leaving the caches).
@@ -19,7 +22,12 @@ so about ten values per stage stay live (``sz_w`` ~ 11 N: 17,612 doubles at N = 
 9 for the Jacobian alone), and their time per instruction grows with N (3.7 ns at N = 100,
 10.7 ns at N = 1600) while ``nlp_g``'s (``sz_w`` 11) does not. fatrop's own
 ``compute_sd`` grows too. Neither is in ocpkit's code: the functions are made by CasADi's
-fatrop interface, which takes no derivative functions from its caller.
+fatrop interface, which takes no derivative functions from its caller. And every fatrop
+solve runs in a forked child (`ocpkit.ocp.solvers.watchdog`): the fork of a process that
+holds the built NLP costs more as N grows (an empty watched call: 8 ms at N = 100, 18 ms at
+400, 51 ms at 1600, the process's resident size 64, 80 and 146 MiB), and the child's writes
+into memory shared with the parent fault page by page; at N = 100 the watchdog was about
+half of a fatrop solve (0.84 ms an iteration without it, 4.4 ms with it, one run).
 
 Run: ``python benchmarks/fatrop_iteration.py [--quick] [--N 100 400 1600] [--repeats 3]
 [--json]``.
@@ -33,6 +41,7 @@ T.pin_blas_env(1)
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+import os  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -40,10 +49,17 @@ import numpy as np  # noqa: E402
 from ocpkit.bench.reference import p1_ocp  # noqa: E402
 from ocpkit.ocp import MultipleShooting  # noqa: E402
 from ocpkit.ocp.nlp.built import NLP  # noqa: E402
+from ocpkit.ocp.solvers.watchdog import guarded_call  # noqa: E402
 
 TIMERS = ("compute_sd_time", "eval_hess_time", "eval_jac_time", "eval_cv_time",
           "eval_grad_time", "eval_obj_time")
 FUNCTIONS = ("nlp_hess_l", "nlp_jac_g", "nlp_g", "nlp_grad_f", "nlp_f")
+
+
+def _cpu() -> float:
+    """CPU seconds of this process and its waited-for children (the watchdog's forks)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
 
 
 def _call_time(fn, seed: int = 0) -> float:
@@ -80,9 +96,11 @@ def measure(N: int, repeats: int) -> dict:
         ocp = p1_ocp(1.0)
         tr = MultipleShooting(N=N, integrator="euler")
         ocp.solve(tr, solver="fatrop")
-        best = None
+        best, cpu = None, float("inf")
         for _ in range(repeats):
+            c0 = _cpu()
             sol = ocp.solve(tr, solver="fatrop")
+            cpu = min(cpu, _cpu() - c0)
             if best is None or sol.stats.solve_time < best[0]:
                 best = (sol.stats.solve_time, sol.stats.iterations, captured["stats"])
     finally:
@@ -91,6 +109,7 @@ def measure(N: int, repeats: int) -> dict:
     solve, iterations, stats = best
     timers = {k[:-5]: float(stats["fatrop"][k]) / iterations for k in TIMERS}
     out = {"N": N, "iterations": iterations, "solve per iteration": solve / iterations,
+           "CPU per iteration": cpu / iterations,
            **timers, "rest": solve / iterations - sum(timers.values())}
     solver = ocp.build(tr, solver="fatrop").solver
     functions = {}
@@ -101,6 +120,12 @@ def measure(N: int, repeats: int) -> dict:
                            "sz_w": int(fn.sz_w()),
                            "ns_per_instruction": t / max(fn.n_instructions(), 1) * 1e9}
     out["functions"] = functions
+    forks = []
+    for _ in range(5):  # the watchdog's fork, pipe and wait around an empty call
+        t0 = time.perf_counter()
+        guarded_call(lambda: None, 30.0)
+        forks.append(time.perf_counter() - t0)
+    out["watchdog per solve"] = float(np.median(forks))
     return out
 
 
@@ -119,7 +144,7 @@ def main() -> None:
     if args.repeats < 1 or len(set(args.N)) < 2:
         ap.error("`--repeats` must be >= 1 and `--N` must hold at least two horizons")
     rows = [measure(N, args.repeats) for N in args.N]
-    parts = ["solve per iteration", *[k[:-5] for k in TIMERS], "rest"]
+    parts = ["solve per iteration", "CPU per iteration", *[k[:-5] for k in TIMERS], "rest"]
     ns = [r["N"] for r in rows]
     slopes = {k: T.loglog_slope(ns, [max(r[k], 1e-9) for r in rows]) for k in parts}
     fslopes = {f: T.loglog_slope(ns, [r["functions"][f]["call"] for r in rows])
@@ -133,6 +158,8 @@ def main() -> None:
         ["per iteration"] + [f"N = {N}" for N in ns] + ["exponent"],
         [[k] + [T.fmt_time(r[k]) for r in rows] + [f"{slopes[k]:.2f}"] for k in parts]
         + [["iterations"] + [str(r["iterations"]) for r in rows] + [""]]))
+    print("\nThe watchdog around each fatrop solve (fork, pipe, wait; in `rest`): "
+          + ", ".join(f"N = {r['N']}: {T.fmt_time(r['watchdog per solve'])}" for r in rows))
     print("\nOne call of each NLP function alone: time, ns per instruction, work vector sz_w")
     print(T.format_table(
         ["function"] + [f"N = {N}" for N in ns] + ["exponent"],
