@@ -76,6 +76,10 @@ class NLP:
     #: None once switched or when there is none.
     compiling: Any = field(default=None, repr=False)
 
+    #: The stage structure of a stage-wise layout (`ocpkit.ocp.nlp.stages.StageStructure`),
+    #: for solvers that take it; None: not laid out stage-wise (or not stage-wise).
+    stages: Any = field(default=None, repr=False)
+
     def dual_layout(self) -> Any:
         """Where each multiplier sits (`ocpkit.ocp.nlp.duals.DualLayout`), computed once."""
         if self._duals is None:
