@@ -75,7 +75,6 @@ class NLP:
     #: ``jit="auto"``: the background compile to switch to (`ocpkit.ocp.nlp.autojit`),
     #: None once switched or when there is none.
     compiling: Any = field(default=None, repr=False)
-
     #: The stage structure of a stage-wise layout (`ocpkit.ocp.nlp.stages.StageStructure`),
     #: for solvers that take it; None: not laid out stage-wise (or not stage-wise).
     stages: Any = field(default=None, repr=False)
