@@ -25,6 +25,7 @@ from ocpkit.ocp import (
     DirectCollocation,
     FreeTime,
     MultipleShooting,
+    ParametricTime,
     SingleShooting,
     Trajectory,
 )
@@ -79,6 +80,14 @@ def with_parameter(name="w", value=(0.0, 0.0)):
     return o
 
 
+def parametric_horizon(value):
+    """A regulator on a `ParametricTime` horizon of 1 s, set to `value` before the MPC."""
+    o = OCP(cart(), ParametricTime("T", 1.0))
+    o.minimize(running=lambda x, u: x["pos"] ** 2 + 0.1 * u["force"] ** 2)
+    o.set_parameter("T", value)
+    return o
+
+
 X2 = [1.0, 0.0]
 
 # -- MPC: constructor -------------------------------------------------------------------
@@ -98,6 +107,13 @@ case(mpc, (), ValueError, r"`sampling_time`", dict(sampling_time="0.1"))
 case(mpc, (), ValueError, r"`sampling_time`", dict(sampling_time=True))
 case(mpc, (), ValueError, r"`sampling_time`.*free horizon",
      dict(ocp=OCP(cart(), FreeTime(guess=1.0))))
+case(mpc, (), ValueError, r"`sampling_time`.*guess 1 s.*got 5 s",
+     dict(ocp=OCP(cart(), FreeTime(guess=1.0)), sampling_time=5.0))
+case(mpc, (), ValueError, r"`sampling_time`.*upper bound 2 s.*got 3 s",
+     dict(ocp=OCP(cart(), FreeTime(guess=1.5, upper=2.0)), sampling_time=3.0))
+case(mpc, (), ValueError, r"`sampling_time`.*tf = 1 s.*got 5 s", dict(sampling_time=5.0))
+case(mpc, (), ValueError, r"`sampling_time`.*tf = 0.5 s.*got 0.8 s",
+     dict(ocp=parametric_horizon(0.5), sampling_time=0.8))
 case(mpc, (), ValueError, r"`max_iter`", dict(max_iter=0))
 case(mpc, (), TypeError, r"`max_iter`", dict(max_iter=2.5))
 case(mpc, (), TypeError, r"`max_iter`", dict(max_iter=True))

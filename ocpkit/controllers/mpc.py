@@ -239,7 +239,7 @@ class MPC:
             sampling_time = ocp.statement.tf_guess * float(transcription.mesh[0])
         if not (np.isfinite(sampling_time) and sampling_time > 0):
             raise ValueError(f"`sampling_time` must be > 0 [s], got {sampling_time!r}")
-        check_within_horizon(sampling_time, horizon)
+        check_within_horizon(sampling_time, horizon, ocp.statement.tf_guess)
         self.sampling_time = float(sampling_time)
         self._ocp_version = ocp.statement.version  # the statement the NLP was built from
         maps = nlp.maps

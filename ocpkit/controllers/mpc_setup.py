@@ -94,14 +94,44 @@ def check_arguments(ocp: Any, sampling_time: Any, max_iter: Any, max_time: Any,
     check_bool(jit, "jit")
 
 
-def check_within_horizon(sampling_time: float, horizon: Any) -> None:
-    """`sampling_time` must not pass a fixed horizon: a plan covers ``[t, t + tf]`` only,
-    and holding its first control past that drives the state anywhere.
+def check_within_horizon(sampling_time: float, horizon: Any, tf: float | None = None) -> None:
+    """`sampling_time` must not pass the horizon: a plan covers ``[t, t + tf]`` only, and
+    holding its first control past that drives the state anywhere.
+
+    Parameters
+    ----------
+    sampling_time : float
+        The MPC's sampling time [s], finite and > 0.
+    horizon : FixedTime or FreeTime or ParametricTime
+        The OCP's horizon.
+    tf : float, optional
+        The horizon's current value [s] (a `ParametricTime`'s parameter, a free horizon's
+        guess); default: the horizon's own ``tf`` or guess.
+
+    Raises
+    ------
+    ValueError
+        A fixed horizon shorter than `sampling_time`; a free one whose upper bound or guess
+        is.
     """
-    if not horizon.free and float(sampling_time) > float(horizon.tf) * (1 + 1e-12):
+    ts = float(sampling_time)
+    if not horizon.free:
+        value = float(horizon.tf if tf is None else tf)
+        if ts > value * (1 + 1e-12):
+            raise ValueError(
+                f"`sampling_time` must be <= the horizon tf = {value:g} s (a plan covers "
+                f"one horizon), got {ts:g} s")
+        return
+    upper, guess = float(horizon.upper), float(horizon.guess if tf is None else tf)
+    if ts > upper * (1 + 1e-12):
         raise ValueError(
-            f"`sampling_time` must be <= the horizon tf = {float(horizon.tf):g} s (a plan "
-            f"covers one horizon), got {float(sampling_time):g} s")
+            f"`sampling_time` must be <= the free horizon's upper bound {upper:g} s (no plan "
+            f"covers more), got {ts:g} s")
+    if ts > guess * (1 + 1e-12):
+        raise ValueError(
+            f"`sampling_time` must be <= the free horizon's guess {guess:g} s (the first plan "
+            f"covers about that long; raise FreeTime(guess=) if plans are longer), "
+            f"got {ts:g} s")
 
 
 def check_unchanged(ocp: Any, version: int) -> None:
