@@ -6,7 +6,7 @@ Each subclasses the builtin that a caller would catch anyway (as python-control'
 
 from __future__ import annotations
 
-__all__ = ["DimensionError", "OCPDefinitionError", "SolveError", "OptionError"]
+__all__ = ["DimensionError", "OCPDefinitionError", "SolveError", "OptionError", "StoreError"]
 
 
 class DimensionError(ValueError):
@@ -23,3 +23,22 @@ class SolveError(RuntimeError):
 
 class OptionError(TypeError):
     """An unknown keyword argument or solver option name."""
+
+
+class StoreError(OSError):
+    """A study's result file cannot be read or written (a read-only folder, a full disk).
+
+    One line naming the folder and the system's reason; ``errno`` is the system's. What the
+    file holds is kept: the same study run again resumes from it. ``unsaved`` holds the
+    records finished but not written (re-run on resume).
+    """
+
+    def __init__(self, message: str, errno: int | None = None, folder: str | None = None
+                 ) -> None:
+        super().__init__(message)
+        self.errno = errno
+        self.folder = folder
+        self.unsaved: list = []
+
+    def __str__(self) -> str:
+        return str(self.args[0])

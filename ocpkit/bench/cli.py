@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ..errors import StoreError
 from ..ocp.solvers.registry import SOLVERS
 from ..ocp.transcriptions.registry import transcriptions
 from .problems import Problem, problems
@@ -259,7 +260,10 @@ def run_bench(args: argparse.Namespace) -> int:
               f"{study_results_path(out)} (run the same command again to resume)",
               file=sys.stderr)
         return 130
-    except OSError as exc:  # a read-only folder, a full disk
+    except StoreError as exc:  # a read-only folder, a full disk: the line names the folder
+        print(f"ocpkit bench: error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
         print(f"ocpkit bench: error: cannot write the results in {out}: "
               f"{exc.strerror or exc} (the finished cases are kept; free space or fix the "
               "folder's permissions, then run again to resume)", file=sys.stderr)

@@ -24,6 +24,7 @@ from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any, TextIO
 
+from ..errors import StoreError
 from .record_check import record_problem
 
 __all__ = ["ResultStore", "StoreWarning", "to_jsonable", "atomic_write"]
@@ -33,6 +34,24 @@ class StoreWarning(UserWarning):
     """A line of a result file that is not a record (cut short, or malformed) was skipped."""
 
 RESULTS_NAME = "results.jsonl"
+
+
+@contextlib.contextmanager
+def _system_errors(path: Path, doing: str) -> Iterator[None]:
+    """Turn an `OSError` of the block (a read-only folder, a full disk) into one
+    `StoreError` line naming the folder of `path`; a `StoreError` passes as it is.
+    """
+    try:
+        yield
+    except StoreError:
+        raise
+    except OSError as exc:
+        reason = exc.strerror or str(exc) or type(exc).__name__
+        folder = str(path.parent)
+        raise StoreError(
+            f"cannot {doing} the results in {folder}: {reason} (the finished cases are "
+            f"kept in {path}; free space or fix the folder's permissions, then run the "
+            "same study again to resume)", exc.errno, folder) from None
 
 
 def to_jsonable(value: Any) -> Any:
@@ -87,6 +106,10 @@ class ResultStore:
 
     def _scan(self) -> tuple[dict[str, dict[str, Any]], list[tuple[int, str, str]]]:
         """Records by key and the rejected lines ``(line number, text, why)``."""
+        with _system_errors(self.path, "read"):
+            return self._scan_file()
+
+    def _scan_file(self) -> tuple[dict[str, dict[str, Any]], list[tuple[int, str, str]]]:
         out: dict[str, dict[str, Any]] = {}
         bad: list[tuple[int, str, str]] = []
         if not self.path.exists():
@@ -133,8 +156,15 @@ class ResultStore:
         _, bad = self._scan()
         if not bad:
             return 0
-        drop = {number for number, _, _ in bad}
         rejected = self.path.with_name(self.path.name + ".rejected")
+        with _system_errors(self.path, "write"):
+            self._move_aside(bad, rejected)
+        warnings.warn(f"{self.path}: {len(bad)} line(s) that were not records moved to "
+                      f"{rejected}", StoreWarning, stacklevel=2)
+        return len(bad)
+
+    def _move_aside(self, bad: list[tuple[int, str, str]], rejected: Path) -> None:
+        drop = {number for number, _, _ in bad}
         with open(rejected, "a", encoding="utf-8") as fh:
             for number, line, why in bad:
                 fh.write(json.dumps({"line": number, "why": why, "text": line}) + "\n")
@@ -148,9 +178,6 @@ class ResultStore:
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, self.path)
-        warnings.warn(f"{self.path}: {len(bad)} line(s) that were not records moved to "
-                      f"{rejected}", StoreWarning, stacklevel=2)
-        return len(bad)
 
     @contextlib.contextmanager
     def locked(self, progress: TextIO | None = None) -> Iterator["ResultStore"]:
@@ -160,9 +187,11 @@ class ResultStore:
         """
         import fcntl
 
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         lock_path = self.path.with_name(self.path.name + ".lock")
-        with open(lock_path, "a+") as fh:
+        with _system_errors(self.path, "write"):
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            fh = open(lock_path, "a+")  # noqa: SIM115 - closed by the `with fh` below
+        with fh:
             try:
                 fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
@@ -173,10 +202,11 @@ class ResultStore:
                           "to finish", file=progress, flush=True)
                 fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
             try:
-                fh.seek(0)
-                fh.truncate()
-                fh.write(f"pid {os.getpid()}\n")
-                fh.flush()
+                with _system_errors(self.path, "write"):
+                    fh.seek(0)
+                    fh.truncate()
+                    fh.write(f"pid {os.getpid()}\n")
+                    fh.flush()
                 yield self
             finally:
                 fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
@@ -186,11 +216,21 @@ class ResultStore:
         return list(self.load().values())
 
     def append(self, record: Mapping[str, Any]) -> None:
-        """Write one record as a line and flush it to the operating system."""
+        """Write one record as a line and flush it to the operating system.
+
+        Raises
+        ------
+        StoreError
+            The folder is read-only or the disk full (one line naming the folder).
+        """
         if "key" not in record:
             raise ValueError("`record` must have a 'key'")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         line = json.dumps(to_jsonable(record), sort_keys=False, allow_nan=False)
+        with _system_errors(self.path, "write"):
+            self._append_line(line)
+
+    def _append_line(self, line: str) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
         with open(self.path, "a+b") as fh:
             # A previous run killed mid-line left no newline: start a fresh line.
             fh.seek(0, os.SEEK_END)

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from .._validation import check_int, check_positive
+from ..errors import StoreError
 from .executors import CaseTimeout, WorkerCrashed, WorkerError, make_executor, run_isolated
 from .problems import Problem, resolve_problems
 from .specs import method_label, normalize_spec
@@ -261,6 +262,13 @@ class Study:
         -------
         list of dict
             One record per case of the study that the file holds, in `cases` order.
+
+        Raises
+        ------
+        StoreError
+            The results folder is read-only or the disk full: one line naming the folder;
+            the cases finished before stay in the file (run again to resume), the one that
+            could not be written is in the error's ``unsaved``.
         """
         store = out if isinstance(out, ResultStore) else ResultStore(out)
         with store.locked(progress):
@@ -286,7 +294,11 @@ class Study:
                 for fut in ex.as_completed(futures):
                     case = futures[fut]
                     record = _outcome(case, fut)
-                    store.append(record)
+                    try:
+                        store.append(record)
+                    except StoreError as exc:  # the finished ones stay in the file
+                        exc.unsaved.append(record)
+                        raise
                     bar.update(case, record)
                 interrupted = False
             finally:

@@ -13,6 +13,7 @@ import pytest
 
 from ocpkit.bench import cli as bench_cli
 from ocpkit.cli import main
+from ocpkit.errors import StoreError
 
 BASE = ["bench", "--problem", "p1-alpha1", "--method", "ms-euler", "--N", "5", "--repeats", "1",
         "--no-figures", "--quiet"]
@@ -61,6 +62,9 @@ def test_an_unreachable_scheduler_is_refused_at_once(capsys, tmp_path):
      r"Read-only file system"),
     (OSError(errno.ENOSPC, "No space left on device"), 1, r"No space left on device"),
     (KeyboardInterrupt(), 130, r"interrupted; the finished cases are kept"),
+    (StoreError("cannot write the results in /x/o: No space left on device (the finished "
+                "cases are kept in /x/o/results.jsonl; ...)", errno.ENOSPC, "/x/o"), 1,
+     r"^ocpkit bench: error: cannot write the results in /x/o: No space left on device"),
 ])
 def test_a_study_stopped_by_the_system_ends_in_one_line(raised, code, match, capsys,
                                                         tmp_path, monkeypatch):
