@@ -29,6 +29,7 @@ from ..ocp.solvers.base import Solver
 from ..ocp.solvers.quiet import no_banner
 from ..ocp.solvers.registry import solver_choices, solver_preset
 from ..ocp.solvers.scaling import wrap_call
+from ..ocp.solvers.watchdog import WATCHDOG_STATUS, SolverHang
 from ..ocp.transcriptions.base import Transcription
 from .base import as_states, check_time
 from .first_solve import check_first_solve, first_search
@@ -260,7 +261,7 @@ class MPC:
                 raise OptionError(f"`cold_solver` {cold_spec.name!r} lays the NLP out otherwise "
                                   f"than {spec.name!r}; pick one of the same kind")
         with no_banner():  # qpOASES's licence, printed when a solver's memory is made
-            self._cold_call = wrap_call(PinnedCall(cold.solver), cold.scaling)
+            self._cold_call = cold.watched(wrap_call(PinnedCall(cold.solver), cold.scaling))
         # An interior point's multipliers of inactive constraints are tiny, not zero; an SQP
         # active-set QP started from them takes every bound as active (the first warm step
         # of P3 with real-time iterations: 26 ms against 0.6 ms).
@@ -367,6 +368,8 @@ class MPC:
         t0 = time.perf_counter()
         try:
             res, stats = caller(dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv, **duals))
+        except SolverHang as exc:  # stopped by the watchdog: a named failure, not a hang
+            error, stats = str(exc), {"return_status": WATCHDOG_STATUS}
         except RuntimeError as exc:
             error = str(exc).strip().splitlines()[-1] if str(exc).strip() else "error"
         solve_time = time.perf_counter() - t0

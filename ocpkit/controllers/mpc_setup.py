@@ -263,6 +263,8 @@ def warm_caller(nlp: NLP, real_time: bool, max_iter: int | None, max_time: float
     Returns
     -------
     (casadi.Function or None, callable)
+        The caller raises `ocpkit.ocp.solvers.watchdog.SolverHang` when a solve that can
+        spin forever (`NLP.watchdog_reason`) is stopped.
     """
     opts = nlp.options
     if real_time and opts.get("convexify_strategy", "regularize") in CONVEXIFY:
@@ -272,10 +274,10 @@ def warm_caller(nlp: NLP, real_time: bool, max_iter: int | None, max_time: float
             qpsol_options=opts.get("qpsol_options"),
             convexify=opts.get("convexify_strategy", "regularize"),
             margin=float(opts.get("convexify_margin", 1e-7)), steps=max_iter, jit=jit)
-        return None, rti
+        return None, nlp.watched(rti)
     warm = warm_solver(nlp, max_iter, max_time)
-    with no_banner():
-        return warm, wrap_call(PinnedCall(warm), nlp.scaling)
+    with no_banner():  # under the watchdog where the NLP needs it (`NLP.watched`)
+        return warm, nlp.watched(wrap_call(PinnedCall(warm), nlp.scaling))
 
 
 def cold_start(statement: Any, nlp: NLP, guess: Any, x: NDArray[np.float64],

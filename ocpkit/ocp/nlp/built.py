@@ -16,6 +16,7 @@ import numpy as np
 
 from ..._casadi.fastcall import BufferedCall
 from ..solvers.base import derivative_options
+from ..solvers.hazard import nan_hazard
 from ..solvers.quiet import build_nlpsol, no_banner
 from ..solvers.repeatable import fresh_instance, needs_fresh_instance
 from ..solvers.scaling import wrap_call
@@ -69,6 +70,7 @@ class NLP:
     _calls: dict = field(default_factory=dict, repr=False)  # BufferedCall per instance
     _node_tau: np.ndarray | None = field(default=None, repr=False)
     _duals: Any = field(default=None, repr=False)
+    _hazard: tuple | None = field(default=None, repr=False)  # (reason or None,), once asked
     #: For `ocpkit.ocp.solution.sampling`: the transcription's `Interpolant` (asked once).
     sampling: Any = field(default=None, repr=False)
 
@@ -150,11 +152,34 @@ class NLP:
 
     def _run(self, caller: Any, inputs: dict[str, np.ndarray]) -> tuple[dict, dict]:
         """``caller(inputs)``, under a watchdog for a solver that can spin forever."""
+        return self.watched(caller)(inputs)
+
+    def watchdog_reason(self) -> str | None:
+        """Why this NLP's solves run under the watchdog (`ocpkit.ocp.solvers.watchdog`), or
+        None when they do not: a solver that can spin forever on a NaN or inf
+        (`needs_watchdog`) and an NLP where one can appear (`nan_hazard`: a ``sqrt``, a
+        ``log`` or a division by a variable in a constraint, say). Found once per NLP.
+        """
         plugin = None if self.preset is None else self.preset.plugin
         if not needs_watchdog(plugin):
-            return caller(inputs)
-        return guarded_call(lambda: caller(inputs), watchdog_limit(self.maps.nw),
-                            name=self.preset.name)
+            return None
+        if self._hazard is None:
+            self._hazard = (nan_hazard(self.w, self.p, self.f, self.g),)
+        return self._hazard[0]
+
+    def watched(self, caller: Any) -> Any:
+        """`caller` (``inputs -> (outputs, stats)``), run under the watchdog when
+        `watchdog_reason` says so: a hang then raises `SolverHang` after
+        `watchdog_limit` of this NLP's size.
+        """
+        if self.watchdog_reason() is None:
+            return caller
+        limit, name = watchdog_limit(self.maps.nw), self.preset.name
+
+        def guarded(inputs: dict[str, np.ndarray]) -> tuple[dict, dict]:
+            return guarded_call(lambda: caller(inputs), limit, name=name)
+
+        return guarded
 
     def trajectory(self, w: np.ndarray, pv: np.ndarray) -> list[np.ndarray]:
         """`traj` evaluated at the variables `w` (nw,) and parameters `pv` (np,): ``X (nx, N+1),
