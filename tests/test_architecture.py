@@ -26,7 +26,8 @@ ROOT = Path(ocpkit.__file__).parent
 #: itself), except inside `ocpkit.ocp`, where every module must be placed: the prefix
 #: ``ocpkit.ocp`` stands for the package's ``__init__`` only (`PACKAGE_ONLY`).
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("ocpkit.errors", "ocpkit._validation", "ocpkit._repr", "ocpkit._casadi", "ocpkit._proctree"),
+    ("ocpkit.errors", "ocpkit._validation", "ocpkit._repr", "ocpkit._casadi", "ocpkit._proctree",
+     "ocpkit._resources"),
     ("ocpkit._parallel",),
     ("ocpkit.dynamics",),
     ("ocpkit.ocp.statement",),

@@ -645,6 +645,24 @@ case(DirectCollocation, (10 ** 9,), ValueError, r"`N` must be <= 1,000,000")
 case(MultipleShooting, (3,), ValueError, r"`substeps` must be <= 10,000,000",
      dict(substeps=10 ** 10))
 case(MultipleShooting, (10 ** 5,), ValueError, r"`N` x `substeps`", dict(substeps=10 ** 3))
+case(lambda: ocp().build(MultipleShooting(N=10 ** 6, substeps=10)), (), ValueError,
+     r"^MultipleShooting\(`N` = 1,000,000, `substeps` = 10; nx = 2, nu = 1\) is too large: "
+     r"it needs about .* of memory \(an NLP of about .* expression nodes .*\), more than the "
+     r".* available")
+case(lambda: ocp().solve(DirectCollocation(N=10 ** 6, degree=9)), (), ValueError,
+     r"^DirectCollocation\(`N` = 1,000,000, `degree` = 9; .*\) is too large")
+
+
+def _wide_model(n=2000):
+    """A model of `n` states (x' = u): its rollout arrays are n times a scalar one's."""
+    return Model([f"x{i}" for i in range(n)], ["u"], lambda x, u, p: ca.vertcat(
+        *[u["u"]] * n))
+
+
+case(lambda: rollout(_wide_model(), np.zeros(2000), np.zeros((1000, 1)), 0.1,
+                     n_rollouts=10_000), (), ValueError,
+     r"^`n_rollouts` = 10,000 x `steps` = 1,000 \(nx = 2000, nu = 1\) is too large: it needs "
+     r"about .* GiB of memory \(states, noise and controls\), more than the .* available")
 case(ro, (), ValueError, r"`steps` must be <=",
      dict(model=di(), x0=np.zeros(4), dt=0.1, controls=lambda t, x: np.zeros(2), steps=10 ** 9))
 case(sim, (), ValueError, r"`steps` must be <=",

@@ -32,6 +32,7 @@ from .._validation import (
     check_positive,
     check_seed,
 )
+from .._resources import check_budget
 from ..errors import DimensionError
 from .disturbance import step_disturbance
 from .model import Model
@@ -228,6 +229,24 @@ def _closed_loop(controls: Callable, vectorized: bool, nu: int):
     return evaluate
 
 
+
+def check_rollout_memory(R: int, steps: int, nx: int, nu: int,
+                         memory: int | None = None) -> None:
+    """Refuse `rollout` arrays that pass the memory the system has (`ocpkit._resources`).
+
+    The states ``(R, steps+1, nx)``, the noise ``(R, steps, nx)``, the controls
+    ``(R, steps, nu)`` and a working copy of the states: 8 bytes each.
+
+    Raises
+    ------
+    ValueError
+        With the estimate and the limit.
+    """
+    nbytes = 8.0 * R * ((steps + 1) * nx * 2 + steps * (nx + nu))
+    check_budget(f"`n_rollouts` = {R:,} x `steps` = {steps:,} (nx = {nx}, nu = {nu})", nbytes,
+                 detail="states, noise and controls", memory=memory,
+                 hint="fewer `n_rollouts` or `steps`")
+
 def rollout(
     model: Model,
     x0: ArrayLike,
@@ -325,6 +344,7 @@ def rollout(
         if R * steps > MAX_STEPS:
             raise ValueError(f"`n_rollouts` x `steps` must be <= {MAX_STEPS:,} states, got "
                              f"{R:,} x {steps:,} = {R * steps:,}")
+        check_rollout_memory(R, steps, model.nx, model.nu)
     X0 = _initial(model, x0, R)
     if callable(controls):
         if steps is None:
@@ -345,6 +365,8 @@ def rollout(
             raise ValueError("`vectorized` only applies to a callable `controls`")
         table, K = _open_loop(model, controls, steps, R)
         policy = None
+        if steps is None:  # the length came with the controls
+            check_rollout_memory(R, K, model.nx, model.nu)
     p = _params(model, params)
     W = _noise(model, R, K, noise_std, noise, seed, rng)
     dist = step_disturbance(disturbance, model, K, disturbance_mode, disturbance_states)

@@ -29,6 +29,7 @@ from ..statement.view import StatementView
 from ..transcriptions.base import Transcription
 from ..transcriptions.globals import fill_start
 from .guess import Guess, repair_guess, resolve_guess
+from .size_guard import check_nlp_size
 
 __all__ = ["BuildCache", "build", "start_point", "other_mesh_duals", "repaired_guess",
            "default_start_key"]
@@ -91,6 +92,7 @@ def build(statement: StatementView, cache: BuildCache, transcription: Transcript
         if quick is not None:
             cache.quick[quick] = nlp
         return nlp
+    check_nlp_size(transcription, statement.model)  # memory and time, before any work
     t0 = time.perf_counter()
     spec = statement.spec(bool(measured_initial))
     mx = transcription.needs_mx or spec.mx
