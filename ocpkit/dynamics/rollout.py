@@ -23,6 +23,7 @@ from typing import Any, Union
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._resources import check_budget
 from .._validation import (
     MAX_STEPS,
     as_vector,
@@ -32,7 +33,6 @@ from .._validation import (
     check_positive,
     check_seed,
 )
-from .._resources import check_budget
 from ..errors import DimensionError
 from .disturbance import step_disturbance
 from .model import Model
@@ -236,6 +236,17 @@ def check_rollout_memory(R: int, steps: int, nx: int, nu: int,
 
     The states ``(R, steps+1, nx)``, the noise ``(R, steps, nx)``, the controls
     ``(R, steps, nu)`` and a working copy of the states: 8 bytes each.
+
+    Parameters
+    ----------
+    R : int
+        Rollouts.
+    steps : int
+        Steps of each.
+    nx, nu : int
+        The model's states and controls.
+    memory : int, optional
+        The limit [bytes]; default what the system has available.
 
     Raises
     ------

@@ -65,7 +65,7 @@ def nlp_estimate(transcription: Any, model: Any) -> tuple[int, int, str]:
         what = f"`N` = {N:,}, `degree` = {int(degree)}"
     else:
         steps = int(substeps or 1)
-        evals = N * steps * _STAGES.get(getattr(transcription, "integrator", None), 1)
+        evals = N * steps * _STAGES.get(str(getattr(transcription, "integrator", "")), 1)
         variables = (N + 1) * nx + N * nu
         what = f"`N` = {N:,}" + (f", `substeps` = {steps:,}" if substeps else "")
     return evals * per_eval, variables, f"{what}; nx = {nx}, nu = {nu}"
@@ -77,7 +77,9 @@ def check_nlp_size(transcription: Any, model: Any, memory: int | None = None) ->
     Parameters
     ----------
     transcription : Transcription
+        The transcription about to be built.
     model : Model
+        The OCP's model.
     memory : int, optional
         The memory limit [bytes]; default what the system has available.
 

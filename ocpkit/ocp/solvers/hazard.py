@@ -159,8 +159,8 @@ def _step(op: int, ins: list[int], varies: list[bool], nonfinite: list[str | Non
         return True, bad or _POLE[op], inherited or why
     if op in (ca.OP_POW, ca.OP_CONSTPOW):
         expo = ins[1]
-        creating, why = _power(None if varies[expo] else const[expo])
-        return True, bad or ("a power" if creating else None), inherited or why
+        creating, singular = _power(None if varies[expo] else const[expo])
+        return True, bad or ("a power" if creating else None), inherited or singular
     if op not in _TOTAL and op not in _CREATING and op not in _SATURATING:
         why = f"operation {_op_name(op)} (not looked into)"
         return True, bad or why, inherited or why
