@@ -76,7 +76,25 @@ def check_solve_args(args: argparse.Namespace) -> argparse.Namespace:
         raise OCPDefinitionError(
             f"`--alpha` must be a finite number > 0 (P1's weight on time: the time term of "
             f"the cost is alpha * tf), got {args.alpha}")
+    plot = getattr(args, "plot", None)
+    if plot is not None:  # before the solve: a figure that cannot be written
+        check_plot_path(plot)
     return args
+
+
+def check_plot_path(plot: str) -> None:
+    """Refuse a ``--plot`` FILE that is a folder, or whose folders pass through a file."""
+    from pathlib import Path
+
+    path = Path(plot)
+    if str(plot).strip() == "" or path.is_dir():
+        raise OCPDefinitionError(f"`--plot` must name a file, got {str(plot)!r}")
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise OCPDefinitionError(
+                    f"`--plot` {str(plot)!r}: {str(parent)!r} is a file, not a folder")
+            break
 
 
 def check_bench_cases(specs: Sequence[Mapping[str, Any]], solvers: Sequence[str]) -> None:

@@ -41,6 +41,10 @@ def _examples_dir() -> Path:
 def run_demo(out: Path | None) -> int:
     """Run the reference examples headless and say where their figures went."""
     os.environ.setdefault("MPLBACKEND", "Agg")
+    if out is not None and out.exists() and not out.is_dir():  # before minutes of solves
+        print(f"ocpkit demo: error: `--out` must be a folder, got the file {str(out)!r}",
+              file=sys.stderr)
+        return 2
     folder = _examples_dir()
     if not folder.is_dir():
         print(f"ocpkit demo: no example scripts in {folder} (a broken install?)", file=sys.stderr)

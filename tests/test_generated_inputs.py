@@ -412,6 +412,111 @@ def prop_cli(data):
         assert text.strip(), (argv, code)
 
 
+#: ``__file__`` in a drawn argument stands for a file that exists (made per case in a
+#: temporary folder): an ``--out`` or ``--plot`` under it must be refused.
+_SOLVE_FLAGS = {
+    "--N": ["2", "3", "0", "-1", "x", "1e9", "nan", "", "2.5"],
+    "--method": ["ms", "dc", "ss", "zz", ""],
+    "--solver": ["ipopt", "fatrop", "sqpmethod", "snopt", "", "ma27"],
+    "--degree": ["2", "0", "10", "x", "-3"],
+    "--integrator": ["euler", "rk4", "rk5", ""],
+    "--alpha": ["1", "0", "-1", "nan", "inf", "x"],
+    "--refine": ["nan", "-1", "0", "inf", "x"],
+    "--side": ["left", "right", "up"],
+    "--starts": ["0", "-2", "x", "2.5"],
+    "--seed": ["x", "-1", "1.5"],
+    "--workers": ["0", "-1", "x"],
+    "--start-timeout": ["0", "nan", "-1", "x"],
+    "--plot": ["__file__/fig.png"],
+}
+_BENCH_FLAGS = {
+    "--problem": ["nope", "os:path", "json:dumps", "no_such_mod:x", "", "p1-alpha1"],
+    "--method": ["zz", "ms-q", "", "ms-euler"],
+    "--N": ["0", "-1", "x", "1e9", "5"],
+    "--solver": ["snopt", "", "ipopt"],
+    "--repeats": ["0", "-1", "x", "1"],
+    "--jobs": ["0", "-1", "x"],
+    "--timeout": ["0", "nan", "-1", "x", "inf"],
+    "--scheduler": ["not-an-address", "tcp://host:99999", "udp://a:1", ""],
+    "--out": ["__file__"],
+    "--refine": ["nan", "-1", "0", "x"],
+}
+#: A value of each bench flag that a study takes: a draw made only of these would run one.
+_BENCH_VALID = {"p1-alpha1", "ms-euler", "5", "ipopt", "1"}
+
+
+def _argv(data, flags: dict, n_max: int) -> list[str]:
+    argv: list[str] = []
+    for flag in data.draw(st.lists(st.sampled_from(sorted(flags)), max_size=n_max,
+                                   unique=True)):
+        argv += [flag, data.draw(st.sampled_from(flags[flag]))]
+    return argv
+
+
+def prop_cli_commands(data):
+    """`ocpkit demo`, `solve` and `bench` with drawn arguments, run in the process: exit 0,
+    or 1 / 2 with one clean error line, never a traceback.
+    """
+    from ocpkit.cli import main
+
+    command = data.draw(st.sampled_from(["demo", "solve", "solve", "bench"]))
+    if command == "demo":  # its valid runs take minutes: draw its refusals only
+        argv = ["demo", *data.draw(st.sampled_from(
+            [["--out", "__file__"], ["--out"], ["--bogus"], ["--out", "__file__", "x"],
+             ["--N", "3"]]))]
+    elif command == "solve":
+        problem = data.draw(st.sampled_from(
+            ["block-move", "di-min-time", "unicycle", "quadrotor", "nope", "os:path",
+             "json:dumps", "", "bryson-denham"]))
+        argv = ["solve", problem, "--no-resim", *_argv(data, _SOLVE_FLAGS, 3)]
+        if data.draw(st.booleans()):
+            argv.append("--json")
+        if "--N" not in argv:
+            argv += ["--N", "2"]  # tiny: a valid draw solves in a blink
+    else:
+        if data.draw(st.integers(0, 9)) == 0:
+            argv = ["bench", "--list", *data.draw(st.sampled_from([[], ["--json"]]))]
+        else:
+            argv = ["bench", "--quiet", "--no-figures", *_argv(data, _BENCH_FLAGS, 4)]
+            values = argv[4::2]
+            if all(v in _BENCH_VALID for v in values):  # a study that runs: minutes
+                argv += ["--repeats", "0"]
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as folder:
+        tmp_file = str(Path(folder) / "afile")
+        Path(tmp_file).write_text("not a folder")
+        argv = [a.replace("__file__", tmp_file) for a in argv]
+        _check_cli(main, argv)
+        assert Path(tmp_file).read_text() == "not a folder"  # nothing written over it
+
+
+def _check_cli(main, argv: list[str]) -> None:
+    import contextlib
+    import io
+
+    err, out = io.StringIO(), io.StringIO()
+    t0 = time.monotonic()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+        try:
+            code = main(argv)
+        except SystemExit as exc:  # argparse's own refusal: exit 2 with a usage line
+            code = exc.code
+    elapsed = time.monotonic() - t0
+    assert elapsed < TIME_BOUND, (argv, elapsed)
+    text = err.getvalue()
+    assert "Traceback" not in text and "Traceback" not in out.getvalue(), (argv, text)
+    assert code in (0, 1, 2), (argv, code, text)
+    lines = [ln for ln in text.splitlines() if ln.strip()]
+    assert code or not lines, (argv, text)  # a success says nothing on stderr
+    if code == 2 or lines:  # a failed solve (1) may say it on stdout alone
+        errors = [ln for ln in lines if re.match(r"ocpkit( \w+)?: ", ln)]
+        assert len(errors) == 1 and lines[-1] == errors[0], (argv, code, text)
+        for raw in ("casadi/core", "SWIG", "Error in Function::"):
+            assert raw not in text, (argv, text)
+
+
 def _finite_positive(text: str) -> bool:
     try:
         v = float(text)
@@ -433,6 +538,7 @@ PROPERTIES = {
     "wind": (prop_wind, 150),
     "mpc": (prop_mpc, 60),
     "cli": (prop_cli, 80),
+    "cli_commands": (prop_cli_commands, 150),
     "feedback_on_a_plan": (prop_feedback_on_a_plan, 150),
     "trajectory": (prop_trajectory, 100),
     "resimulate": (prop_resimulate, 60),
@@ -490,3 +596,40 @@ def test_a_name_that_is_no_string_lists_the_valid_names():
     with pytest.raises(ValueError, match=r"a state name must be a string, got None; "
                                          r"valid names: x, v"):
         _solution().state(None)
+
+
+def test_demo_out_naming_a_file_is_refused_at_once(tmp_path, capsys):
+    from ocpkit.cli import main
+
+    f = tmp_path / "afile"
+    f.write_text("x")
+    t0 = time.monotonic()
+    assert main(["demo", "--out", str(f)]) == 2  # it used to run every example, then fail
+    assert time.monotonic() - t0 < 2.0 and f.read_text() == "x"
+    assert capsys.readouterr().err.strip() == (
+        f"ocpkit demo: error: `--out` must be a folder, got the file {str(f)!r}")
+
+
+def test_a_plot_under_a_file_is_refused_before_the_solve(tmp_path, capsys):
+    from ocpkit.cli import main
+
+    f = tmp_path / "afile"
+    f.write_text("x")
+    # it used to solve, then end in a FileExistsError traceback
+    assert main(["solve", "block-move", "--N", "2", "--plot", str(f / "fig.png")]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"ocpkit solve: `--plot` {str(f / 'fig.png')!r}: {str(f)!r} is a file, not a folder")
+
+
+def test_an_over_constrained_nlp_starts_no_solver():
+    # quadrotor at N = 2 (`ocpkit solve quadrotor --N 2`) used to print CasADi's warning and
+    # an iteration count IPOPT never set (1936615796)
+    o = OCP(_good_model(), 1.0)
+    o.initial_state([0.0, 0.0])
+    o.final_state([1.0, 0.0])
+    o.minimize(running=lambda x, u: u["f"] ** 2)
+    sol = o.solve(MultipleShooting(N=1))
+    assert not sol.success and sol.status == "Not_Enough_Degrees_Of_Freedom"
+    assert sol.stats.iterations == 0
+    assert re.search(r"^ipopt was not started: the NLP has \d+ equality constraints but only "
+                     r"\d+ free variables \(over-constrained\); raise `N` \(now 1\)", sol.message)

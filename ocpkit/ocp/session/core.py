@@ -227,12 +227,15 @@ def call_solver(nlp: NLP, w0: np.ndarray, pv: np.ndarray, bounds: tuple,
     from ...errors import OptionError
     from ..solvers.registry import is_option_error
     from ..solvers.watchdog import WATCHDOG_STATUS, SolverHang
-    from .guard import check_start
+    from .guard import OVER_CONSTRAINED, check_start, over_constrained
 
     lbx, ubx, lbg, ubg = bounds
     error = None
     t0 = time.perf_counter()
-    guarded = check_start(nlp, w0, pv, (lbx, ubx))
+    guarded: tuple[dict | None, dict] | None = check_start(nlp, w0, pv, (lbx, ubx))
+    over = None if guarded is not None else over_constrained(nlp, bounds)
+    if over is not None:  # more equalities than free variables: no solver is started
+        guarded = None, {"return_status": OVER_CONSTRAINED, "not_started": over}
     try:
         if guarded is not None:  # NaN or inf at the start point: no solver is started
             res, stats = guarded

@@ -166,6 +166,8 @@ def make_solution(statement: SolvedStatement, nlp: "NLP", res: dict | None, stat
         status = NAN_STATUS
     if error is not None:
         message = f"the solver raised an error: {error.strip().splitlines()[-1]}"
+    elif stats.get("not_started"):  # `ocpkit.ocp.session.guard.over_constrained`
+        message = f"{nlp.preset.name} was not started: {stats['not_started']}"
     elif stats.get("guard"):
         shown = "; ".join(str(v) for v in found[:8])
         message = (f"{nlp.preset.name} was not started: NaN or inf at the start point"

@@ -28,7 +28,7 @@ from ..solvers.sanitize import SENTINEL, restore_nonfinite
 if TYPE_CHECKING:
     from ..nlp.builder import NLP
 
-__all__ = ["check_start", "pushed_start"]
+__all__ = ["check_start", "pushed_start", "over_constrained", "OVER_CONSTRAINED"]
 
 #: IPOPT's default ``bound_push`` and ``bound_frac``.
 _PUSH, _FRAC = 1e-2, 1e-2
@@ -226,3 +226,38 @@ def _unevaluable(nlp: "NLP", w: np.ndarray, exc: RuntimeError) -> tuple[dict, di
     stats = {"success": False, "return_status": "Invalid_Number_Detected", "iter_count": 0,
              "nonfinite": named, "guard": True}
     return result, stats
+
+
+#: The status of a solve that was not started because the NLP is over-constrained (IPOPT's
+#: word for it).
+OVER_CONSTRAINED = "Not_Enough_Degrees_Of_Freedom"
+
+
+def over_constrained(nlp: "NLP", bounds: tuple) -> str | None:
+    """Why `nlp` with `bounds` has more equality constraints than free variables, or None.
+
+    Such an NLP has no solution unless equalities repeat each other; IPOPT stops at once
+    (with a raw warning and an iteration count it never set), so no solver is started
+    (a tiny `N` with boundary conditions and equality path constraints, say).
+
+    Parameters
+    ----------
+    nlp : NLP
+        The built NLP.
+    bounds : tuple of ndarray
+        ``lbx, ubx, lbg, ubg``.
+
+    Returns
+    -------
+    str or None
+        The counts and what to change.
+    """
+    lbx, ubx, lbg, ubg = bounds
+    n_eq = int(np.count_nonzero(np.asarray(lbg) == np.asarray(ubg)))
+    n_free = int(np.count_nonzero(np.asarray(lbx) < np.asarray(ubx)))
+    if n_eq <= n_free:
+        return None
+    n = getattr(nlp.transcription, "N", None)
+    where = f"raise `N` (now {n}) or" if n is not None else ""
+    return (f"the NLP has {n_eq} equality constraints but only {n_free} free variables "
+            f"(over-constrained); {where} drop boundary conditions or equality constraints")

@@ -28,8 +28,10 @@ fatrop solve 20 to 45 % slower and its build 3 times longer, ``F`` in the gap ro
 
 Not covered here: NaN or inf in the derivatives only (finite values): at a point where,
 say, ``sqrt(0)`` is evaluated, the Jacobian is infinite and fatrop's inertia correction has
-no bound. Such a solve is stopped by the watchdog (`ocpkit.ocp.solvers.watchdog`) and ends
-in a named failure (``Watchdog_Timeout``).
+no bound; nor NaN constraint values that fatrop keeps evaluating without end
+(``log(1.3 - pos)`` in RK4 dynamics). Such a solve is stopped by the watchdog
+(`ocpkit.ocp.solvers.watchdog`) and ends in a named failure (``Watchdog_Timeout``); an NLP
+where neither can happen (`ocpkit.ocp.solvers.hazard`) is solved without it.
 """
 
 from __future__ import annotations

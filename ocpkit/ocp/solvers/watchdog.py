@@ -10,6 +10,10 @@ waits for its result on a pipe and, past the limit, kills the child and raises
 `SolverHang`, a ``RuntimeError`` that the solve turns into ``success=False`` with the
 reason as its message.
 
+Only the solves of an NLP where a NaN or inf can appear at all run so
+(`ocpkit.ocp.solvers.hazard`, asked by ``NLP.watchdog_reason``): the fork costs 1 to 90 ms
+by the size of the process, a solve of P1 about 1 ms.
+
 Where ``fork`` is not available (not POSIX) the call runs in this process, unguarded.
 """
 
