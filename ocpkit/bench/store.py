@@ -9,7 +9,9 @@ A line cut short by a kill, or a record that is not an object with a string ``ke
 skipped on reading with a `StoreWarning` naming its line; `ResultStore.repair` (run by
 `Study.run` before it writes) moves such lines aside, to ``<file>.rejected``. A study
 holds an advisory lock (``fcntl.flock`` on ``<file>.lock``) while it runs, so a second
-study on the same file waits for the first, then finds its cases done.
+study on the same file waits for the first, then finds its cases done. A folder that cannot
+be written or read (read-only, a full disk) raises `ocpkit.errors.StoreError`, one line
+naming the folder; what the file holds is kept.
 """
 
 from __future__ import annotations
