@@ -31,6 +31,15 @@ class StoreError(OSError):
     One line naming the folder and the system's reason; ``errno`` is the system's. What the
     file holds is kept: the same study run again resumes from it. ``unsaved`` holds the
     records finished but not written (re-run on resume).
+
+    Parameters
+    ----------
+    message : str
+        The one line.
+    errno : int, optional
+        The system's error number (``errno.ENOSPC``, ``errno.EROFS``, ...).
+    folder : str, optional
+        The results folder.
     """
 
     def __init__(self, message: str, errno: int | None = None, folder: str | None = None
