@@ -21,7 +21,19 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-__all__ = ["BufferedCall", "PinnedCall"]
+__all__ = ["BufferedCall", "PinnedCall", "read_stats"]
+
+
+def read_stats(buffer: Any) -> dict:
+    """``buffer.stats()``, or for statistics CasADi cannot read (sqpmethod with an eigenvalue
+    convexification leaves its return status unset when it stops inside an iteration, and
+    reading it raises) ``{"return_status": "unknown", "success": False}``: the call's outputs
+    stand, the failure is data.
+    """
+    try:
+        return buffer.stats()
+    except RuntimeError:
+        return {"return_status": "unknown", "success": False}
 
 
 class BufferedCall:
@@ -105,7 +117,7 @@ class BufferedCall:
             for i, o in enumerate(outs):
                 buf.set_res(i, o.data)
             self._eval()
-            stats = buf.stats()
+            stats = read_stats(buf)
         return dict(zip(self.names_out, outs)), stats
 
 
@@ -163,7 +175,7 @@ class PinnedCall(BufferedCall):
     def run(self) -> dict:
         """Evaluate on `arrays_in` into `arrays_out`; return the statistics ({} without)."""
         self._eval()
-        return self._buffer.stats() if self._stats else {}
+        return read_stats(self._buffer) if self._stats else {}
 
     def __call__(self, inputs: Mapping[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict]:
         """Evaluate once (see `BufferedCall.__call__`)."""

@@ -211,7 +211,7 @@ class MPC:
                 raise OptionError(f"`max_time` needs {solver_choices('time_option')} (a "
                                   f"wall-time limit); real-time iterations take `max_iter` steps")
             max_iter = 1 if max_iter is None else max_iter
-            solver_options = real_time_options(solver_options)  # qrqp unless named
+            solver_options = real_time_options(solver_options, spec)  # qrqp unless named
         if time_parameter is not None:
             if time_parameter not in ocp.parameters:
                 raise OptionError(f"`time_parameter` {time_parameter!r} is not a parameter of "

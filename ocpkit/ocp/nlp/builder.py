@@ -22,10 +22,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..solvers.base import Solver
+from ..solvers.base import Solver, merge_options
 from ..solvers.quiet import build_nlpsol
 from ..solvers.scaling import solver_problem
 from .built import NLP
+from .stages import structure_of
 
 __all__ = ["NLPBuilder", "NLP", "VarBlock", "ConBlock"]
 
@@ -159,6 +160,11 @@ class NLPBuilder:
         opts = dict(options)
         if spec.equality_flags:
             opts["equality"] = [bool(e) for e in maps.equality]
+        stages = _stage_tags(blocks, cblocks) if spec.stagewise else None
+        if stages is not None and spec.structure_options is not None:
+            structure = structure_of(w, g, *stages, maps.row_labels)
+            opts = merge_options(opts, spec.structure_options(structure))
+            stages = structure
         problem, scaling = solver_problem(w, self.f, g, self.p, spec)
         solver = build_nlpsol(name, spec, problem, opts)
         source: dict | str = problem  # the symbolic problem, or a compiled library's path
@@ -189,7 +195,23 @@ class NLPBuilder:
                                         [ca.vertcat(*[e for _, e in self.carried])]))
         return NLP(solver=solver, traj=traj, maps=maps, w=w, g=g, f=self.f, p=self.p,
                    options=opts, source=source, picks=picks, carried=carried, scaling=scaling,
-                   control_roots=None if self.control_points is None else self.control_points[0])
+                   control_roots=None if self.control_points is None else self.control_points[0],
+                   stages=stages)
+
+
+def _stage_tags(blocks: list[VarBlock], cblocks: list[ConBlock]) -> tuple[np.ndarray, ...]:
+    """``(var_stage, is_state, row_stage)``: the stage of each variable, whether it is
+    state-like (a node state, a final time or a carried copy: closed by the previous stage's
+    gap rows) and the stage of each constraint row.
+    """
+    var_stage = [np.full(int(b.sym.numel()), b.stage) for b in blocks]
+    is_state = [np.full(int(b.sym.numel()), b.prio < PRIO_CONTROL) for b in blocks]
+    row_stage = [np.full(int(c.expr.numel()), c.stage) for c in cblocks]
+
+    def cat(a: list, dtype: type) -> np.ndarray:
+        return np.concatenate(a).astype(dtype) if a else np.zeros(0, dtype)
+
+    return cat(var_stage, int), cat(is_state, bool), cat(row_stage, int)
 
 
 # IPOPT's derivative functions by their names inside a solver, and the options that take them.

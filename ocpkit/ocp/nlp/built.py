@@ -71,6 +71,9 @@ class NLP:
     _duals: Any = field(default=None, repr=False)
     #: For `ocpkit.ocp.solution.sampling`: the transcription's `Interpolant` (asked once).
     sampling: Any = field(default=None, repr=False)
+    #: A stage-wise NLP's stages (`ocpkit.ocp.nlp.stages.stage_structure` reads them): its
+    #: `StageStructure` where the solver took it, else the stage tags of variables and rows.
+    stages: Any = field(default=None, repr=False)
 
     def dual_layout(self) -> Any:
         """Where each multiplier sits (`ocpkit.ocp.nlp.duals.DualLayout`), computed once."""

@@ -175,6 +175,14 @@ class Solver:
     codegen_options : mapping or None
         Options under which CasADi generates self-contained C for this solver
         (`ocpkit.ocp.export.generate_c`); None: no code generation.
+    structure_options : callable or None
+        ``f(structure) -> options``: what the solver needs from a stage-wise NLP's stage
+        structure (a `StageStructure` of `ocpkit.ocp.nlp.stages`: ``N, nx, nu, ng``), merged
+        into its options at build (a Riccati QP's block sizes, say); None: nothing. A layout
+        that does not fit raises `OCPDefinitionError` before the solver is built.
+    real_time_qpsol : str or None
+        The QP solver (``qpsol``) of MPC real-time iterations unless the user names one;
+        None: the solver's own (`defaults`).
     """
 
     name: str
@@ -204,6 +212,8 @@ class Solver:
     finish_options: Callable[[dict[str, Any]], dict[str, Any]] = _no_extra
     check_values: Callable[[Mapping[str, Any]], str | None] | None = None
     codegen_options: Mapping[str, Any] | None = None
+    structure_options: Callable[[Any], Mapping[str, Any]] | None = None
+    real_time_qpsol: str | None = None
 
     def __post_init__(self) -> None:
         for name in ("name", "plugin"):

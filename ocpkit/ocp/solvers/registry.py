@@ -22,6 +22,7 @@ from .base import Solver, merge_options, thawed
 from .fatrop import FATROP
 from .ipopt import IPOPT
 from .option_values import check_option_values
+from .sqp_hpipm import SQP_HPIPM
 from .sqpmethod import SQPMETHOD
 
 __all__ = ["Solver", "SolverPreset", "SOLVERS", "solver_preset", "resolve_options",
@@ -32,6 +33,7 @@ SOLVERS: Mapping[str, Solver] = MappingProxyType({
     "ipopt": IPOPT,
     "fatrop": FATROP,
     "sqpmethod": SQPMETHOD,
+    "sqp_hpipm": SQP_HPIPM,
 })
 
 #: Former name of `Solver`.

@@ -1,0 +1,101 @@
+"""sqp_hpipm: CasADi's SQP with HPIPM, a Riccati-based interior-point QP solver that uses
+the NLP's stage structure.
+
+What ocpkit sets around it:
+
+- The NLP laid out stage by stage, as for fatrop, and its stage structure (``N``, ``nx``,
+  ``nu``, ``ng`` of `ocpkit.ocp.nlp.stages`) handed to HPIPM at build: each QP costs
+  O(N) Riccati steps. A layout HPIPM cannot take (a shaped control, whose next-node value
+  enters an interval's gap rows; a transcription without states at every node) is refused
+  with `OCPDefinitionError` before anything is built.
+- The exact Hessian of the Lagrangian, convexified by sqpmethod's ``"regularize"`` (a
+  multiple of the identity where its Gershgorin bound is not positive; the identity keeps
+  the stage blocks), and sqpmethod's line search on its merit function.
+- HPIPM's infinite bounds replaced by +-1e4 (``inf``): it bounds every variable, and at its
+  default of 1e8 its complementarity test stops short of its tolerance (max iterations)
+  whenever a variable is fixed. 1e4 bounds each QP step, which sqpmethod's steps never
+  reach on a scaled problem. Its residual tolerances at 1e-10, under sqpmethod's 1e-8.
+- HPIPM keeps no workspace between calls: identical solves repeat themselves (no fresh
+  instance) and it is an interior point (no zeroed multipliers for warm starts).
+- It runs the MPC's real-time iterations with HPIPM as their QP solver.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as ca
+
+from ..._validation import check_options
+from ...errors import OptionError
+from .base import Solver, merge_options
+
+__all__ = ["SQP_HPIPM", "HPIPM_DEFAULTS"]
+
+_STRUCTURE = frozenset({"N", "nx", "nu", "ng"})
+_GENERAL_CONIC = frozenset({"error_on_fail", "print_time", "record_time", "verbose",
+                            "print_problem", "print_info", "print_out", "print_in"})
+#: HPIPM's options under ocpkit's defaults (see the module docstring).
+HPIPM_DEFAULTS: dict[str, Any] = {
+    "error_on_fail": False,
+    "inf": 1e4,
+    "hpipm": {"mode": "balance", "res_g_max": 1e-10, "res_b_max": 1e-10, "res_d_max": 1e-10,
+              "res_m_max": 1e-10, "iter_max": 100},
+}
+
+
+def finish_options(opts: dict[str, Any]) -> dict[str, Any]:
+    """Check that ``qpsol`` is HPIPM and the names of its options; add ocpkit's defaults.
+
+    Raises
+    ------
+    OptionError
+        For another ``qpsol``, an unknown HPIPM option, or a stage structure of the user's
+        (``N``, ``nx``, ``nu``, ``ng``: ocpkit computes it from the NLP).
+    """
+    qpsol = opts.get("qpsol")
+    if qpsol != "hpipm" or not ca.has_conic("hpipm"):
+        raise OptionError(f"`qpsol` must be 'hpipm' for sqp_hpipm, got {qpsol!r} (another QP "
+                          "solver: solver='sqpmethod')")
+    user = opts.get("qpsol_options", {})
+    given = sorted(_STRUCTURE & set(user))
+    if given:
+        raise OptionError(f"`qpsol_options` {given}: the stage structure is computed from the "
+                          "NLP; leave it out")
+    check_options(user, set(ca.conic_options("hpipm")) | _GENERAL_CONIC, "hpipm option")
+    opts["qpsol_options"] = merge_options(HPIPM_DEFAULTS, user)
+    return opts
+
+
+def structure_options(structure: Any) -> dict[str, Any]:
+    """The HPIPM options of a stage structure (`ocpkit.ocp.nlp.stages.StageStructure`)."""
+    return {"qpsol_options": {"N": int(structure.N), "nx": list(structure.nx),
+                              "nu": list(structure.nu), "ng": list(structure.ng)}}
+
+
+SQP_HPIPM = Solver(
+    name="sqp_hpipm",
+    plugin="sqpmethod",
+    description="CasADi SQP with HPIPM (Riccati interior-point QPs on the stage structure)",
+    defaults={
+        "print_time": False,
+        "error_on_fail": False,
+        "print_header": False,
+        "print_iteration": False,
+        "print_status": False,
+        "qpsol": "hpipm",
+        "convexify_strategy": "eigen-clip",
+        "max_iter_eig": 1000,
+        "max_iter": 500,
+        "tol_pr": 1e-8,
+        "tol_du": 1e-8,
+    },
+    stagewise=True,
+    equality_flags=True,
+    real_time=True,
+    iteration_option="max_iter",
+    success_statuses=frozenset({"Solve_Succeeded"}),
+    limit_statuses=frozenset({"Maximum_Iterations_Exceeded"}),
+    finish_options=finish_options,
+    structure_options=structure_options,
+)
