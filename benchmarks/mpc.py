@@ -120,6 +120,13 @@ def _policies(only):
         ("ocpkit MPC + SQP-RTI (qrqp), jit", lambda: OcpkitPolicy(
             "ocpkit MPC + SQP-RTI (qrqp), jit", "sqpmethod", {"qpsol": "qrqp"},
             real_time=True, cold_solver="ipopt", jit=True)),
+        ("ocpkit MPC + sqp_hpipm", lambda: OcpkitPolicy("ocpkit MPC + sqp_hpipm",
+                                                        "sqp_hpipm")),
+        ("ocpkit MPC + SQP-RTI (hpipm)", lambda: OcpkitPolicy(
+            "ocpkit MPC + SQP-RTI (hpipm)", "sqp_hpipm", real_time=True, cold_solver="fatrop")),
+        ("ocpkit MPC + SQP-RTI (hpipm), jit", lambda: OcpkitPolicy(
+            "ocpkit MPC + SQP-RTI (hpipm), jit", "sqp_hpipm", real_time=True,
+            cold_solver="fatrop", jit=True)),
     ]
     others = [(c.name, (lambda c=c: PeerPolicy(c())))
               for c in (peers.OptiLoop, peers.RockitLoop, peers.DoMPCLoop)]

@@ -21,7 +21,7 @@ from .._validation import check_bool, check_int, check_positive
 from ..errors import OCPDefinitionError
 from ..ocp.nlp.built import NLP
 from ..ocp.session.guess import resolve_guess, straight_line_guess
-from ..ocp.solvers.base import Solver, derivative_options
+from ..ocp.solvers.base import Solver, derivative_options, thawed
 from ..ocp.solvers.quiet import build_nlpsol, no_banner
 from ..ocp.solvers.registry import budget_options
 from ..ocp.solvers.sanitize import all_finite
@@ -204,16 +204,12 @@ class MeasuredBounds:
 
 def real_time_options(solver_options: Mapping[str, Any] | None,
                       solver: Solver | None = None) -> dict[str, Any]:
-    """The sqpmethod options of a real-time `MPC`: `solver_options` with ``qpsol`` set to
-    the solver's `Solver.real_time_qpsol` (`REAL_TIME_QPSOL` without a `solver`) unless
-    they name one (the user's choice is kept as given); a solver whose
-    ``real_time_qpsol`` is None keeps its own QP solver.
+    """The sqpmethod options of a real-time `MPC`: `solver_options` over the solver's
+    `Solver.real_time_defaults` (without a `solver`: ``qpsol`` set to `REAL_TIME_QPSOL`
+    unless they name one); the user's choices are kept as given.
     """
-    out = dict(solver_options or {})
-    qpsol = REAL_TIME_QPSOL if solver is None else solver.real_time_qpsol
-    if "qpsol" not in out and qpsol is not None:
-        out["qpsol"] = qpsol
-    return out
+    base = {"qpsol": REAL_TIME_QPSOL} if solver is None else thawed(solver.real_time_defaults)
+    return {**base, **dict(solver_options or {})}
 
 
 def warm_caller(nlp: NLP, real_time: bool, max_iter: int | None, max_time: float | None,

@@ -22,11 +22,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ...errors import OCPDefinitionError
 from ..solvers.base import Solver, merge_options
 from ..solvers.quiet import build_nlpsol
 from ..solvers.scaling import solver_problem
 from .built import NLP
-from .stages import structure_of
+from .stages import StageStructure, structure_of
 
 __all__ = ["NLPBuilder", "NLP", "VarBlock", "ConBlock"]
 
@@ -160,13 +161,25 @@ class NLPBuilder:
         opts = dict(options)
         if spec.equality_flags:
             opts["equality"] = [bool(e) for e in maps.equality]
-        stages = _stage_tags(blocks, cblocks) if spec.stagewise else None
-        if stages is not None and spec.structure_options is not None:
-            structure = structure_of(w, g, *stages, maps.row_labels)
-            opts = merge_options(opts, spec.structure_options(structure))
-            stages = structure
+        stages: tuple | StageStructure | None = None
+        if spec.stagewise:
+            var_stage, is_state, row_stage = _stage_tags(blocks, cblocks)
+            stages = (var_stage, is_state, row_stage)
+            if spec.structure_options is not None:
+                stages = structure_of(w, g, var_stage, is_state, row_stage, maps.row_labels)
+                opts = merge_options(opts, spec.structure_options(stages))
         problem, scaling = solver_problem(w, self.f, g, self.p, spec)
-        solver = build_nlpsol(name, spec, problem, opts)
+        try:
+            solver = build_nlpsol(name, spec, problem, opts)
+        except RuntimeError as exc:
+            if not isinstance(stages, StageStructure):
+                raise
+            # the QP solver refused the blocks: a Hessian coupling non-adjacent stages, say
+            said = str(exc).strip().splitlines()[-1][:300]
+            raise OCPDefinitionError(
+                f"{spec.name} cannot take this NLP's stage structure (each stage's cost and "
+                f"rows may couple its own variables only, and the next stage's states through "
+                f"the interval's gap rows): {said}") from None
         source: dict | str = problem  # the symbolic problem, or a compiled library's path
         if jit:
             from ..._casadi.jit import compiled_source
@@ -199,7 +212,8 @@ class NLPBuilder:
                    stages=stages)
 
 
-def _stage_tags(blocks: list[VarBlock], cblocks: list[ConBlock]) -> tuple[np.ndarray, ...]:
+def _stage_tags(blocks: list[VarBlock],
+                cblocks: list[ConBlock]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(var_stage, is_state, row_stage)``: the stage of each variable, whether it is
     state-like (a node state, a final time or a carried copy: closed by the previous stage's
     gap rows) and the stage of each constraint row.

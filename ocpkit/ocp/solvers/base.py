@@ -180,9 +180,9 @@ class Solver:
         structure (a `StageStructure` of `ocpkit.ocp.nlp.stages`: ``N, nx, nu, ng``), merged
         into its options at build (a Riccati QP's block sizes, say); None: nothing. A layout
         that does not fit raises `OCPDefinitionError` before the solver is built.
-    real_time_qpsol : str or None
-        The QP solver (``qpsol``) of MPC real-time iterations unless the user names one;
-        None: the solver's own (`defaults`).
+    real_time_defaults : mapping
+        Options of MPC real-time iterations unless the user sets them (their QP solver,
+        their convexification); empty: the solver's own `defaults`.
     """
 
     name: str
@@ -213,7 +213,7 @@ class Solver:
     check_values: Callable[[Mapping[str, Any]], str | None] | None = None
     codegen_options: Mapping[str, Any] | None = None
     structure_options: Callable[[Any], Mapping[str, Any]] | None = None
-    real_time_qpsol: str | None = None
+    real_time_defaults: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for name in ("name", "plugin"):
@@ -221,7 +221,7 @@ class Solver:
             if not isinstance(value, str) or not value.isidentifier():
                 raise ValueError(f"`Solver.{name}` must be a non-empty identifier, got {value!r}")
         for name in ("defaults", "quasi_newton", "warm_options", "warm_derivatives",
-                     "mpc_warm_options", "codegen_options"):
+                     "mpc_warm_options", "codegen_options", "real_time_defaults"):
             value = getattr(self, name)
             if value is None and name == "codegen_options":
                 continue

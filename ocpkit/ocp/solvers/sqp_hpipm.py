@@ -98,4 +98,6 @@ SQP_HPIPM = Solver(
     limit_statuses=frozenset({"Maximum_Iterations_Exceeded"}),
     finish_options=finish_options,
     structure_options=structure_options,
+    # one step per re-plan: the Gershgorin shift that RealTimeIteration builds as one function
+    real_time_defaults={"convexify_strategy": "regularize"},
 )

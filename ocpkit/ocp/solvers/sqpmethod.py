@@ -96,5 +96,5 @@ SQPMETHOD = Solver(
     fresh_derivatives={"nlp_hess_l": "hess_lag", "nlp_jac_fg": "jac_fg"},
     finish_options=finish_options,
     codegen_options={"qpsol": "qrqp"},
-    real_time_qpsol="qrqp",
+    real_time_defaults={"qpsol": "qrqp"},
 )
