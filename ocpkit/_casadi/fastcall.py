@@ -21,19 +21,23 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-__all__ = ["BufferedCall", "PinnedCall", "read_stats"]
+__all__ = ["BufferedCall", "PinnedCall", "read_stats", "UNREADABLE_STATUS"]
+
+
+#: The status of a call whose statistics CasADi cannot read (`read_stats`).
+UNREADABLE_STATUS = "Stopped_Without_Status"
 
 
 def read_stats(buffer: Any) -> dict:
-    """``buffer.stats()``, or for statistics CasADi cannot read (sqpmethod with an eigenvalue
-    convexification leaves its return status unset when it stops inside an iteration, and
-    reading it raises) ``{"return_status": "unknown", "success": False}``: the call's outputs
-    stand, the failure is data.
+    """``buffer.stats()``, or ``{"return_status": UNREADABLE_STATUS, "success": False}`` for
+    statistics CasADi cannot read: sqpmethod that stops inside an iteration (its eigenvalue
+    convexification failed, an evaluation failed) leaves its return status unset, and reading
+    it raises. The call's outputs stand; the failure is data.
     """
     try:
         return buffer.stats()
     except RuntimeError:
-        return {"return_status": "unknown", "success": False}
+        return {"return_status": UNREADABLE_STATUS, "success": False}
 
 
 class BufferedCall:

@@ -133,3 +133,21 @@ def test_real_time_iterations_with_hpipm_take_qrqps_steps():
     np.testing.assert_allclose(u_hp, u_qr, atol=1e-6)
     assert not hp.failures and not qr.failures
     assert abs(xs[-1][0] - 1.0) < abs(xs[0][0] - 1.0) - 0.3  # tracking x = 1
+
+
+def test_unreadable_statistics_are_a_named_failure():
+    from ocpkit._casadi.fastcall import UNREADABLE_STATUS, read_stats
+
+    class Broken:
+        def stats(self):
+            raise RuntimeError("basic_string: construction from null is not valid")
+
+    class Fine:
+        def stats(self):
+            return {"return_status": "Solve_Succeeded", "success": True}
+
+    assert read_stats(Broken()) == {"return_status": UNREADABLE_STATUS, "success": False}
+    assert read_stats(Fine())["success"] is True
+    with pytest.raises(OptionError, match="elastic_mode"):
+        p1_ocp().solve(MultipleShooting(N=5), solver="sqp_hpipm",
+                       solver_options={"elastic_mode": True})

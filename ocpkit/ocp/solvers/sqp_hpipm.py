@@ -5,19 +5,26 @@ What ocpkit sets around it:
 
 - The NLP laid out stage by stage, as for fatrop, and its stage structure (``N``, ``nx``,
   ``nu``, ``ng`` of `ocpkit.ocp.nlp.stages`) handed to HPIPM at build: each QP costs
-  O(N) Riccati steps. A layout HPIPM cannot take (a shaped control, whose next-node value
-  enters an interval's gap rows; a transcription without states at every node) is refused
-  with `OCPDefinitionError` before anything is built.
-- The exact Hessian of the Lagrangian, convexified by sqpmethod's ``"regularize"`` (a
-  multiple of the identity where its Gershgorin bound is not positive; the identity keeps
-  the stage blocks), and sqpmethod's line search on its merit function.
+  O(N) Riccati steps. A layout HPIPM cannot take is refused before anything is built: a
+  transcription without states at every node (single shooting) or with shaped controls
+  (the next node's control coefficients enter an interval) by the stage-wise checks, any
+  other row or cost coupling non-adjacent stages by `OCPDefinitionError` naming the row;
+  ``elastic_mode`` (slack variables) and a limited-memory Hessian (dense) by `OptionError`.
+- The exact Hessian of the Lagrangian with sqpmethod's ``"eigen-clip"`` convexification
+  (each block's eigenvalues below ``convexify_margin`` lifted to it; the blocks are the
+  stage blocks, so HPIPM's structure is kept) and sqpmethod's line search. P1 at N = 50:
+  10 iterations; with ``"regularize"`` (one Gershgorin shift of the whole Hessian) 500
+  iterations and not converged. CasADi's eigenvalue routine fails on some blocks (P3,
+  collocation of P1, ``max_iter_eig`` does not help): sqpmethod then stops without a
+  status, which ocpkit reports as ``Stopped_Without_Status`` (a failure, with the iterate).
 - HPIPM's infinite bounds replaced by +-1e4 (``inf``): it bounds every variable, and at its
-  default of 1e8 its complementarity test stops short of its tolerance (max iterations)
-  whenever a variable is fixed. 1e4 bounds each QP step, which sqpmethod's steps never
-  reach on a scaled problem. Its residual tolerances at 1e-10, under sqpmethod's 1e-8.
+  default of 1e8 it stops at its iteration limit whenever a variable is fixed at a nonzero
+  value (the answer right, the status a failure). 1e4 bounds each QP step. Its residual
+  tolerances at 1e-10, under sqpmethod's 1e-8.
 - HPIPM keeps no workspace between calls: identical solves repeat themselves (no fresh
   instance) and it is an interior point (no zeroed multipliers for warm starts).
-- It runs the MPC's real-time iterations with HPIPM as their QP solver.
+- It runs the MPC's real-time iterations with HPIPM as their QP solver and the Gershgorin
+  shift that `ocpkit.controllers.rti` builds as one function (``real_time_defaults``).
 """
 
 from __future__ import annotations
@@ -57,6 +64,12 @@ def finish_options(opts: dict[str, Any]) -> dict[str, Any]:
     if qpsol != "hpipm" or not ca.has_conic("hpipm"):
         raise OptionError(f"`qpsol` must be 'hpipm' for sqp_hpipm, got {qpsol!r} (another QP "
                           "solver: solver='sqpmethod')")
+    if opts.get("elastic_mode"):
+        raise OptionError("`elastic_mode` adds slack variables outside the stage structure "
+                          "HPIPM takes; use solver='sqpmethod' for it")
+    if opts.get("hessian_approximation", "exact") != "exact":
+        raise OptionError("`hessian_approximation` must be 'exact' for sqp_hpipm (a "
+                          "limited-memory Hessian is dense, outside the stage blocks)")
     user = opts.get("qpsol_options", {})
     given = sorted(_STRUCTURE & set(user))
     if given:
