@@ -47,6 +47,7 @@ BASELINE_SERIES = ("opti ipopt expand", "opti fatrop")
 _SERIES = {
     "ocpkit ms ipopt": ("ocpkit", "ms", "ipopt"), "ocpkit ms fatrop": ("ocpkit", "ms", "fatrop"),
     "ocpkit dc ipopt": ("ocpkit", "dc", "ipopt"), "ocpkit dc fatrop": ("ocpkit", "dc", "fatrop"),
+    "ocpkit ms sqp_hpipm": ("ocpkit", "ms", "sqp_hpipm"),  # on request (--series)
     "opti ipopt expand": ("opti", "matrix", "ipopt"),
     "opti fatrop": ("opti", "stagewise", "fatrop"),
 }
