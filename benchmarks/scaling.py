@@ -43,11 +43,12 @@ import numpy as np  # noqa: E402
 N_VALUES = (25, 50, 100, 200, 400, 800, 1600, 3200)
 OCPKIT_SERIES = ("ocpkit ms ipopt", "ocpkit ms fatrop", "ocpkit dc ipopt", "ocpkit dc fatrop")
 BASELINE_SERIES = ("opti ipopt expand", "opti fatrop")
+EXTRA_SERIES = ("ocpkit ms sqp_hpipm",)  # only when named in --series
 # series -> (who, transcription or Opti layout, solver)
 _SERIES = {
     "ocpkit ms ipopt": ("ocpkit", "ms", "ipopt"), "ocpkit ms fatrop": ("ocpkit", "ms", "fatrop"),
     "ocpkit dc ipopt": ("ocpkit", "dc", "ipopt"), "ocpkit dc fatrop": ("ocpkit", "dc", "fatrop"),
-    "ocpkit ms sqp_hpipm": ("ocpkit", "ms", "sqp_hpipm"),  # on request (--series)
+    "ocpkit ms sqp_hpipm": ("ocpkit", "ms", "sqp_hpipm"),
     "opti ipopt expand": ("opti", "matrix", "ipopt"),
     "opti fatrop": ("opti", "stagewise", "fatrop"),
 }
@@ -213,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="run every point this many times, rounds one after the other, "
                              "and keep each point's fastest round (default 1)")
     parser.add_argument("--series", nargs="+", default=None,
-                        help=f"subset of {OCPKIT_SERIES + BASELINE_SERIES}")
+                        help=f"subset of {OCPKIT_SERIES + BASELINE_SERIES + EXTRA_SERIES}")
     parser.add_argument("--baselines", action="store_true", help="add the plain Opti series")
     parser.add_argument("--tracemalloc", action="store_true", help="add Python-heap peaks")
     parser.add_argument("--case-timeout", type=float, default=300.0, help="seconds per point")
@@ -231,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     import _runners as R
 
-    known = OCPKIT_SERIES + BASELINE_SERIES
+    known = OCPKIT_SERIES + BASELINE_SERIES + EXTRA_SERIES
     series = list(args.series or OCPKIT_SERIES + (BASELINE_SERIES if args.baselines else ()))
     unknown = [s for s in series if s not in known]
     if unknown:

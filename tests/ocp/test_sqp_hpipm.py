@@ -151,3 +151,12 @@ def test_unreadable_statistics_are_a_named_failure():
     with pytest.raises(OptionError, match="elastic_mode"):
         p1_ocp().solve(MultipleShooting(N=5), solver="sqp_hpipm",
                        solver_options={"elastic_mode": True})
+
+
+def test_a_stage_without_its_closing_rows_is_refused():
+    x = ca.SX.sym("x", 3)
+    with pytest.raises(OCPDefinitionError, match="0 rows close its interval for 1 states"):
+        structure_of(x, ca.vertcat(x[2] - x[1]), [0, 1, 2], np.ones(3, bool), [1])
+    with pytest.raises(OCPDefinitionError, match="do not come first \\(at 'gap 0'\\)"):
+        structure_of(x, ca.vertcat(x[0], x[1] - x[0], x[2] - x[1]), [0, 1, 2], np.ones(3, bool),
+                     [0, 0, 1], ["x0 bound", "gap 0", "gap 1"])

@@ -144,11 +144,12 @@ def structure_of(w: ca.SX | ca.MX, g: ca.SX | ca.MX, var_stage: np.ndarray,
         n_gap = int(np.sum(gap_rows[mine]))
         want = nx[k + 1] if k < N else 0
         if n_gap != want or not np.all(gap_rows[mine[:n_gap]]):
-            r = int(mine[np.argmax(gap_rows[mine][n_gap:])] if n_gap else mine[0])
+            late = mine[n_gap:][gap_rows[mine[n_gap:]]]  # closing rows after another row
+            where = f" (at {labels[int(late[0])]!r})" if late.size else ""
             raise OCPDefinitionError(
-                f"stage {k}: its interval has {n_gap} closing rows for {want} states, or they "
-                f"do not come first (at {labels[r]!r}): the stage structure a Riccati QP needs "
-                "is x_{k+1} - F(x_k, u_k) = 0 first in each stage")
+                f"stage {k}: {n_gap} rows close its interval for {want} states of stage "
+                f"{k + 1}, or they do not come first{where}: a Riccati QP needs "
+                "x_{k+1} - F(x_k, u_k) = 0 first in each stage")
         if k < N and n_gap:
             sel = nxt & np.isin(rows, mine[:n_gap])
             local_r = rows[sel] - mine[0]
