@@ -17,6 +17,8 @@ What ocpkit sets around it:
   iterations and not converged. CasADi's eigenvalue routine fails on some blocks (P3,
   collocation of P1, ``max_iter_eig`` does not help): sqpmethod then stops without a
   status, which ocpkit reports as ``Stopped_Without_Status`` (a failure, with the iterate).
+  At most 100 iterations: the converged solves of the bench library take 2 to 14, and a
+  diverging one (the isoperimetric problem) then fails in 0.2 s instead of 1 s.
 - HPIPM's infinite bounds replaced by +-1e4 (``inf``): it bounds every variable, and at its
   default of 1e8 it stops at its iteration limit whenever a variable is fixed at a nonzero
   value (the answer right, the status a failure). 1e4 bounds each QP step. Its residual
@@ -99,7 +101,7 @@ SQP_HPIPM = Solver(
         "qpsol": "hpipm",
         "convexify_strategy": "eigen-clip",
         "max_iter_eig": 1000,
-        "max_iter": 500,
+        "max_iter": 100,
         "tol_pr": 1e-8,
         "tol_du": 1e-8,
     },
