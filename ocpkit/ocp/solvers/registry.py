@@ -1,6 +1,6 @@
 """The registered solvers and option checking: the one place that lists solvers by name.
 
-A user passes ``solver="ipopt" | "fatrop" | "sqpmethod"`` (a name in `SOLVERS`) or a
+A user passes ``solver="ipopt" | "fatrop" | "sqpmethod" | "sqp_hpipm"`` (a name in `SOLVERS`) or a
 `Solver` object of their own, and a flat ``solver_options`` dict. Keys may be CasADi
 ``nlpsol`` options (``"print_time"``), plugin options in dotted form (``"ipopt.tol"``),
 nested (``{"ipopt": {"tol": 1e-6}}``) or bare when the name is unambiguous (``"tol"`` for
