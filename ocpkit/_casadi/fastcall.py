@@ -21,7 +21,23 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-__all__ = ["BufferedCall", "PinnedCall"]
+__all__ = ["BufferedCall", "PinnedCall", "read_stats", "UNREADABLE_STATUS"]
+
+
+#: The status of a call whose statistics CasADi cannot read (`read_stats`).
+UNREADABLE_STATUS = "Stopped_Without_Status"
+
+
+def read_stats(buffer: Any) -> dict:
+    """``buffer.stats()``, or ``{"return_status": UNREADABLE_STATUS, "success": False}`` for
+    statistics CasADi cannot read: sqpmethod that stops inside an iteration (its eigenvalue
+    convexification failed, an evaluation failed) leaves its return status unset, and reading
+    it raises. The call's outputs stand; the failure is data.
+    """
+    try:
+        return buffer.stats()
+    except RuntimeError:
+        return {"return_status": UNREADABLE_STATUS, "success": False}
 
 
 class BufferedCall:
@@ -105,7 +121,7 @@ class BufferedCall:
             for i, o in enumerate(outs):
                 buf.set_res(i, o.data)
             self._eval()
-            stats = buf.stats()
+            stats = read_stats(buf)
         return dict(zip(self.names_out, outs)), stats
 
 
@@ -163,7 +179,7 @@ class PinnedCall(BufferedCall):
     def run(self) -> dict:
         """Evaluate on `arrays_in` into `arrays_out`; return the statistics ({} without)."""
         self._eval()
-        return self._buffer.stats() if self._stats else {}
+        return read_stats(self._buffer) if self._stats else {}
 
     def __call__(self, inputs: Mapping[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict]:
         """Evaluate once (see `BufferedCall.__call__`)."""

@@ -22,7 +22,7 @@ from ..errors import OCPDefinitionError
 from ..ocp.nlp.autojit import switch_when_ready
 from ..ocp.nlp.built import NLP
 from ..ocp.session.guess import resolve_guess, straight_line_guess
-from ..ocp.solvers.base import derivative_options
+from ..ocp.solvers.base import Solver, derivative_options, thawed
 from ..ocp.solvers.quiet import build_nlpsol, no_banner
 from ..ocp.solvers.registry import budget_options
 from ..ocp.solvers.sanitize import all_finite
@@ -234,14 +234,14 @@ class MeasuredBounds:
         return lbx, ubx, lbg, ubg
 
 
-def real_time_options(solver_options: Mapping[str, Any] | None) -> dict[str, Any]:
-    """The sqpmethod options of a real-time `MPC`: `solver_options` with ``qpsol`` set to
-    `REAL_TIME_QPSOL` unless they name one (the user's choice is kept as given).
+def real_time_options(solver_options: Mapping[str, Any] | None,
+                      solver: Solver | None = None) -> dict[str, Any]:
+    """The sqpmethod options of a real-time `MPC`: `solver_options` over the solver's
+    `Solver.real_time_defaults` (without a `solver`: ``qpsol`` set to `REAL_TIME_QPSOL`
+    unless they name one); the user's choices are kept as given.
     """
-    out = dict(solver_options or {})
-    if "qpsol" not in out:
-        out["qpsol"] = REAL_TIME_QPSOL
-    return out
+    base = {"qpsol": REAL_TIME_QPSOL} if solver is None else thawed(solver.real_time_defaults)
+    return {**base, **dict(solver_options or {})}
 
 
 def warm_caller(nlp: NLP, real_time: bool, max_iter: int | None, max_time: float | None,

@@ -22,11 +22,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..solvers.base import Solver
+from ...errors import OCPDefinitionError
+from ..solvers.base import Solver, merge_options
 from ..solvers.quiet import build_nlpsol
 from ..solvers.scaling import solver_problem
 from .built import NLP
-from .stages import try_stage_structure, with_stage_structure
+from .stages import stage_tags, structure_of, try_stage_structure, with_stage_structure
 
 __all__ = ["NLPBuilder", "NLP", "VarBlock", "ConBlock"]
 
@@ -158,13 +159,23 @@ class NLPBuilder:
         g = ca.vertcat(*[c.expr for c in cblocks]) if cblocks else self.sym(0, 1)
         maps = _IndexMaps.from_blocks(blocks, cblocks, nx, nu)
         stages = try_stage_structure(blocks, cblocks) if spec.stagewise else None
-        opts = with_stage_structure(options, stages)
+        opts = with_stage_structure(options, stages)  # fatrop's manual structure
         if spec.equality_flags:
             opts["equality"] = [bool(e) for e in maps.equality]
+        if spec.stagewise and spec.structure_options is not None:  # checked on the sparsity
+            stages = structure_of(w, g, *stage_tags(blocks, cblocks), maps.row_labels)
+            opts = merge_options(opts, spec.structure_options(stages))
         problem, scaling = solver_problem(w, self.f, g, self.p, spec)
         try:
             solver = build_nlpsol(name, spec, problem, opts)
-        except RuntimeError:
+        except RuntimeError as exc:
+            if spec.structure_options is not None and stages is not None:
+                # the QP solver refused the blocks: a Hessian coupling non-adjacent stages, say
+                said = str(exc).strip().splitlines()[-1][:300]
+                raise OCPDefinitionError(
+                    f"{spec.name} cannot take this NLP's stage structure (each stage's cost "
+                    f"and rows may couple its own variables only, and the next stage's states "
+                    f"through the interval's gap rows): {said}") from None
             if "N" not in opts or "N" in options:  # not the structure ocpkit added
                 raise
             # CasADi refuses the structure read off the layout: let it detect one.

@@ -13,6 +13,11 @@ A state is any variable block with a priority below a control's: the node states
 time carried as a state (``T_{k+1} = T_k``), design variables and carried copies (initial
 state, integrals) with their continuity rows. The gap-closing rows of stage ``k`` are its rows
 of dynamics priority; there must be exactly as many as the next stage has states.
+
+A Riccati-based QP solver (HPIPM) needs more than the sizes: each row may touch its own stage
+and, for the gap rows only, the next stage's states one to one (a diagonal on ``x_{k+1}``).
+`structure_of` checks that on the constraint Jacobian's sparsity and names the first row that
+does not fit.
 """
 
 from __future__ import annotations
@@ -21,9 +26,13 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import casadi as ca
+import numpy as np
+
 from ...errors import OCPDefinitionError
 
-__all__ = ["StageStructure", "stage_structure", "try_stage_structure", "with_stage_structure"]
+__all__ = ["StageStructure", "stage_structure", "try_stage_structure", "with_stage_structure",
+           "structure_of", "stage_tags"]
 
 # The builder's priorities (`ocpkit.ocp.nlp.builder`): below PRIO_CONTROL a variable block is
 # a state; rows of priority PRIO_DYNAMICS close the gap to the next stage.
@@ -81,6 +90,12 @@ class StageStructure:
         """
         return {"structure_detection": "manual", "N": self.N, "nx": list(self.nx),
                 "nu": list(self.nu), "ng": list(self.ng)}
+
+    def qp_options(self) -> dict[str, Any]:
+        """The structure as the options of CasADi's ``hpipm`` QP solver (``N``, ``nx``,
+        ``nu``, ``ng``; each a list of N+1 numbers).
+        """
+        return {"N": self.N, "nx": list(self.nx), "nu": list(self.nu), "ng": list(self.ng)}
 
 
 def _size(block: Any) -> int:
@@ -189,3 +204,103 @@ def with_stage_structure(options: Mapping[str, Any],
     else:
         out.update(structure.options())
     return out
+
+
+def structure_of(w: ca.SX | ca.MX, g: ca.SX | ca.MX, var_stage: np.ndarray,
+                 is_state: np.ndarray, row_stage: np.ndarray,
+                 row_labels: list[str] | None = None) -> StageStructure:
+    """The stage structure of the NLP ``(w, g)`` from the stage of each variable and row.
+
+    Parameters
+    ----------
+    w : casadi.SX or casadi.MX, shape (nw, 1)
+        The decision variables, in stage order.
+    g : casadi.SX or casadi.MX, shape (ng, 1)
+        The constraint rows, in stage order.
+    var_stage : ndarray of int, shape (nw,)
+        The stage of each variable (non-decreasing).
+    is_state : ndarray of bool, shape (nw,)
+        Whether each variable is state-like (comes before the stage's controls).
+    row_stage : ndarray of int, shape (ng,)
+        The stage of each row (non-decreasing).
+    row_labels : list of str, optional
+        The rows' names, for messages.
+
+    Returns
+    -------
+    StageStructure
+
+    Raises
+    ------
+    OCPDefinitionError
+        For a layout that does not fit (see the module docstring), naming the row.
+    """
+    var_stage = np.asarray(var_stage, int)
+    row_stage = np.asarray(row_stage, int)
+    is_state = np.asarray(is_state, bool)
+    N = int(var_stage.max()) if var_stage.size else 0
+    if np.any(np.diff(var_stage) < 0) or np.any(np.diff(row_stage) < 0):
+        raise OCPDefinitionError("the NLP is not laid out stage by stage")
+    if row_stage.size and (row_stage.min() < 0 or row_stage.max() > N):
+        raise OCPDefinitionError("a constraint row belongs to no stage of the variables")
+    start = np.searchsorted(var_stage, np.arange(N + 2))  # first column of each stage
+    nx = [int(np.sum(is_state[start[k]:start[k + 1]])) for k in range(N + 1)]
+    for k in range(N + 1):
+        block = is_state[start[k]:start[k + 1]]
+        if block.size and np.any(block[nx[k]:]):
+            raise OCPDefinitionError(f"stage {k}: a state-like variable after a control")
+    nu = [int(start[k + 1] - start[k]) - nx[k] for k in range(N + 1)]
+    sp = ca.jacobian_sparsity(g, w) if g.numel() else ca.Sparsity(0, int(w.numel()))
+    rows, cols = (np.asarray(a, int) for a in sp.get_triplet())
+    labels = row_labels or [f"row {i}" for i in range(int(g.numel()))]
+    col_stage = var_stage[cols]
+    own = row_stage[rows]
+    # a row touches its own stage and, for the gap rows, the next stage's states
+    bad = (col_stage != own) & (col_stage != own + 1)
+    if np.any(bad):
+        r = int(rows[np.argmax(bad)])
+        raise OCPDefinitionError(f"constraint {labels[r]!r} couples stage {row_stage[r]} with a "
+                                 "stage other than the next one")
+    nxt = col_stage == own + 1
+    gap_rows = np.zeros(int(g.numel()), bool)
+    gap_rows[rows[nxt]] = True
+    ng = []
+    for k in range(N + 1):
+        mine = np.flatnonzero(row_stage == k)
+        n_gap = int(np.sum(gap_rows[mine]))
+        want = nx[k + 1] if k < N else 0
+        if n_gap != want or not np.all(gap_rows[mine[:n_gap]]):
+            late = mine[n_gap:][gap_rows[mine[n_gap:]]]  # closing rows after another row
+            where = f" (at {labels[int(late[0])]!r})" if late.size else ""
+            raise OCPDefinitionError(
+                f"stage {k}: {n_gap} rows close its interval for {want} states of stage "
+                f"{k + 1}, or they do not come first{where}: a Riccati QP needs "
+                "x_{k+1} - F(x_k, u_k) = 0 first in each stage")
+        if k < N and n_gap:
+            sel = nxt & np.isin(rows, mine[:n_gap])
+            local_r = rows[sel] - mine[0]
+            local_c = cols[sel] - start[k + 1]
+            if not (sel.sum() == n_gap and np.array_equal(np.sort(local_r), np.arange(n_gap))
+                    and np.array_equal(local_r, local_c)):
+                raise OCPDefinitionError(
+                    f"stage {k}: its closing rows do not depend on the next stage's states "
+                    "one to one (a diagonal on x_{k+1}): controls of the next node in the "
+                    "interval (a shaped control, say) do not fit")
+        ng.append(int(mine.size) - n_gap)
+    return StageStructure(N=N, nx=tuple(nx), nu=tuple(nu), ng=tuple(ng))
+
+
+def stage_tags(blocks: Sequence[Any],
+               cblocks: Sequence[Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(var_stage, is_state, row_stage)`` of a layout, for `structure_of`: the stage of each
+    variable, whether it is state-like (a block of priority below a control's: closed by the
+    previous stage's gap rows) and the stage of each constraint row.
+    """
+    var_stage = [np.full(_size(b), b.stage) for b in blocks]
+    is_state = [np.full(_size(b), b.prio < _PRIO_CONTROL) for b in blocks]
+    row_stage = [np.full(_size(c), c.stage) for c in cblocks]
+
+    def cat(a: list, dtype: type) -> np.ndarray:
+        return np.concatenate(a).astype(dtype) if a else np.zeros(0, dtype)
+
+    return cat(var_stage, int), cat(is_state, bool), cat(row_stage, int)

@@ -1,6 +1,6 @@
 """The registered solvers and option checking: the one place that lists solvers by name.
 
-A user passes ``solver="ipopt" | "fatrop" | "sqpmethod"`` (a name in `SOLVERS`) or a
+A user passes ``solver="ipopt" | "fatrop" | "sqpmethod" | "sqp_hpipm"`` (a name in `SOLVERS`) or a
 `Solver` object of their own, and a flat ``solver_options`` dict. Keys may be CasADi
 ``nlpsol`` options (``"print_time"``), plugin options in dotted form (``"ipopt.tol"``),
 nested (``{"ipopt": {"tol": 1e-6}}``) or bare when the name is unambiguous (``"tol"`` for
@@ -22,6 +22,7 @@ from .base import Solver, merge_options, thawed
 from .fatrop import FATROP
 from .ipopt import IPOPT
 from .option_values import check_option_values
+from .sqp_hpipm import SQP_HPIPM
 from .sqpmethod import SQPMETHOD
 
 __all__ = ["Solver", "SolverPreset", "SOLVERS", "solver_preset", "resolve_options",
@@ -32,6 +33,7 @@ SOLVERS: Mapping[str, Solver] = MappingProxyType({
     "ipopt": IPOPT,
     "fatrop": FATROP,
     "sqpmethod": SQPMETHOD,
+    "sqp_hpipm": SQP_HPIPM,
 })
 
 #: Former name of `Solver`.
