@@ -23,11 +23,14 @@ from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError
 from .nlp.builder import NLP
 from .refine import Refinement
+from .session.auto import resolve as resolve_auto
+from .session.auto import with_fallback
 from .session.core import BuildCache, call_solver, other_mesh_duals, repaired_guess, start_point
 from .session.core import build as build_nlp
 from .session.guess import Guess, straight_line_guess
 from .solution.sampling import attach_sampling
 from .solution.solution import Solution
+from .solvers.auto import AUTO, is_auto
 from .solvers.base import Solver
 from .solvers.registry import CODEGEN_SOLVER
 from .statement.checks import check_cost_term
@@ -274,10 +277,11 @@ class OCP(StatementOwner, NumberDeclarations):
         return tuple(
             int(i) for i in np.nonzero(np.isfinite(self._x_lb) | np.isfinite(self._x_ub))[0])
 
-    def build(self, transcription: Transcription, solver: str | Solver = "ipopt",
+    def build(self, transcription: Transcription, solver: str | Solver = AUTO,
               solver_options: Mapping[str, Any] | None = None, *, jit: bool = False,
               measured_initial: bool = False, start_time: bool = False) -> NLP:
-        """Build (or fetch the cached) NLP for `transcription` and `solver`.
+        """Build (or fetch the cached) NLP for `transcription` and `solver` (``"auto"``:
+        the solver `ocpkit.ocp.solvers.auto` picks for the problem).
 
         With ``jit=True`` the NLP's functions are compiled by the system C compiler and
         cached on disk (`ocpkit._casadi.jit`); without a compiler this warns and falls back.
@@ -287,6 +291,9 @@ class OCP(StatementOwner, NumberDeclarations):
         horizon``, ``t0`` the NLP's last parameter.
         """
         check_bool(jit, "jit")
+        if is_auto(solver):
+            solver = resolve_auto(self.statement, self._builds.choices, transcription,
+                                  solver_options).solver
         return build_nlp(self.statement, self._builds, transcription, solver, solver_options,
                          jit=jit, measured_initial=measured_initial, start_time=start_time)
 
@@ -328,7 +335,7 @@ class OCP(StatementOwner, NumberDeclarations):
     def solve(
         self,
         transcription: Transcription,
-        solver: str | Solver = "ipopt",
+        solver: str | Solver = AUTO,
         solver_options: Mapping[str, Any] | None = None,
         guess: Solution | Mapping[str, Any] | None = None,
         *,
@@ -341,9 +348,9 @@ class OCP(StatementOwner, NumberDeclarations):
         ----------
         transcription : Transcription
             ``MultipleShooting(N=50)``, say.
-        solver : {"ipopt", "fatrop", "sqpmethod"} or Solver
-            A registered name (`ocpkit.ocp.SOLVERS`) or a `Solver` object of one's own
-            (`ocpkit.ocp.solvers.base`), used without registering it.
+        solver : {"auto", "ipopt", "fatrop", "sqpmethod"} or Solver
+            ``"auto"``: picked by `ocpkit.ocp.solvers.auto`, IPOPT again if it fails
+            (``sol.stats.solver_choice`` says why); a registered name or a `Solver`.
         solver_options : dict, optional
             Options checked against the solver's option names (see `ocpkit.ocp.solvers.registry`).
         guess : Solution or dict, optional
@@ -368,6 +375,11 @@ class OCP(StatementOwner, NumberDeclarations):
             from .refine import solve_refined
 
             return solve_refined(self, transcription, solver, solver_options, guess, jit, refine)
+        if is_auto(solver):
+            choice = resolve_auto(self.statement, self._builds.choices, transcription,
+                                  solver_options)
+            return with_fallback(lambda s: self.solve(transcription, s, solver_options, guess,
+                                                      jit=jit), choice)
         n_before = self.n_builds
         nlp = self.build(transcription, solver, solver_options, jit=jit)
         build_time = nlp.build_time if self.n_builds > n_before else 0.0

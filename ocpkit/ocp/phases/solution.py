@@ -24,7 +24,7 @@ class TrajectoryStats:
 
     ``objective_scale`` is the factor the solver's objective was scaled by (fatrop: IPOPT's
     gradient-based rule, `ocpkit.ocp.solvers.scaling`; 1 when unscaled or scaled inside the solver),
-    as in `SolveStats`.
+    as in `SolveStats`; so is ``solver_choice`` (why `solver` ran).
     """
 
     iterations: int
@@ -37,6 +37,7 @@ class TrajectoryStats:
     nnz_jacobian: int
     nnz_hessian: int
     objective_scale: float = 1.0
+    solver_choice: str = "requested"
 
 
 @dataclass

@@ -36,15 +36,17 @@ __all__ = ["BuildCache", "build", "start_point", "other_mesh_duals", "repaired_g
 
 class BuildCache:
     """The NLPs built for one statement: by full key, by the request as given (for
-    re-solves), and how many were built.
+    re-solves), how many were built, and the automatic solver choices made
+    (`ocpkit.ocp.session.auto.resolve`).
     """
 
-    __slots__ = ("full", "quick", "n_builds")
+    __slots__ = ("full", "quick", "n_builds", "choices")
 
     def __init__(self) -> None:
         self.full: dict[tuple, NLP] = {}
         self.quick: dict[tuple, NLP] = {}
         self.n_builds = 0
+        self.choices: dict[tuple, Any] = {}
 
 
 def build(statement: StatementView, cache: BuildCache, transcription: Transcription,

@@ -50,6 +50,9 @@ class SolveStats:
     objective_scale : float
         The factor the solver's objective was scaled by (fatrop: IPOPT's gradient-based
         rule, `ocpkit.ocp.solvers.scaling`; 1 when unscaled or scaled inside the solver).
+    solver_choice : str
+        Why `solver` ran: ``"requested"`` when the user named it, else the reason of
+        ``solver="auto"`` (`ocpkit.ocp.solvers.auto`), a fallback included.
     """
 
     iterations: int = 0
@@ -65,6 +68,7 @@ class SolveStats:
     resim: dict | None = None
     mesh_history: list | None = None
     objective_scale: float = 1.0
+    solver_choice: str = "requested"
 
 
 @dataclass(frozen=True)

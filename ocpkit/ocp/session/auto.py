@@ -1,0 +1,98 @@
+"""``solver="auto"`` around a solve: the problem's structure, the pick, and the fallback.
+
+`structure` reads what the rule of `ocpkit.ocp.solvers.auto` needs from a statement and a
+transcription; `resolve` turns ``"auto"`` into the `Choice` (kept per statement version,
+transcription and options, so that a re-solve does not decide again); `with_fallback`
+runs a solve with the picked solver and, when it ends with a failure or a spent budget or
+the solver cannot take the problem (an `OCPDefinitionError` or `OptionError` of its
+build), solves again with the fallback solver from the same start. The returned
+solution's ``stats.solver`` names the solver that produced it and ``stats.solver_choice``
+says why, the fallback included.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any, TypeVar
+
+from ...errors import OCPDefinitionError, OptionError
+from ..solvers.auto import Choice, Structure, choose, is_auto
+from ..solvers.base import Solver
+from ..statement.view import StatementView
+from ..transcriptions.base import Transcription
+
+__all__ = ["REQUESTED", "structure", "resolve", "with_fallback", "is_auto"]
+
+#: `SolveStats.solver_choice` of a solve whose solver the user named.
+REQUESTED = "requested"
+
+S = TypeVar("S")
+
+
+def structure(statement: StatementView, transcription: Transcription,
+              needs: tuple[str, ...] = ()) -> Structure:
+    """The `Structure` of `statement` under `transcription` (one phase)."""
+    return Structure(stagewise_capable=bool(transcription.stagewise_capable),
+                     free_time=bool(statement.horizon.free), N=int(transcription.N),
+                     needs=tuple(needs))
+
+
+def resolve(statement: StatementView, cache: dict | None, transcription: Transcription,
+            solver_options: Mapping[str, Any] | None,
+            needs: tuple[str, ...] = ()) -> Choice:
+    """The automatic `Choice` for `statement` under `transcription`, kept in `cache` (a
+    dict, or None to decide afresh) per statement version, transcription and options.
+    """
+    key = None
+    if cache is not None:
+        try:
+            key = (statement.version, transcription.key(), repr(solver_options), needs)
+            hit = cache.get(key)
+        except TypeError:
+            key, hit = None, None
+        if hit is not None:
+            return hit
+    choice = choose(structure(statement, transcription, needs), solver_options)
+    if key is not None and cache is not None:
+        cache[key] = choice
+    return choice
+
+
+def _status(sol: Any) -> str:
+    return str(getattr(sol, "status", "unknown"))
+
+
+def with_fallback(solve: Callable[[Solver | str], S], choice: Choice) -> S:
+    """``solve(choice.solver)``, solved again by ``choice.fallback`` if that fails.
+
+    Parameters
+    ----------
+    solve : callable
+        ``solve(solver) -> solution``: one solve from the caller's start (its guess), a
+        solution with ``success``, ``status`` and ``stats`` (``solver``, ``solver_choice``).
+    choice : Choice
+        From `resolve` or `ocpkit.ocp.solvers.auto.choose`.
+
+    Returns
+    -------
+    solution
+        The picked solver's if it succeeded (or no fallback is set), else the fallback's;
+        ``stats.solver_choice`` set to the reason.
+    """
+    first = choice.solver
+    try:
+        sol = solve(first)
+    except (OCPDefinitionError, OptionError) as exc:
+        if choice.fallback is None:
+            raise
+        why = f"{first.name} cannot take it ({type(exc).__name__}: {str(exc).splitlines()[0]})"
+    else:
+        if bool(getattr(sol, "success", False)) or choice.fallback is None:
+            sol.stats.solver_choice = choice.reason  # type: ignore[attr-defined]
+            return sol
+        why = f"{first.name} failed (status {_status(sol)})"
+    fallback = choice.fallback
+    sol = solve(fallback)
+    sol.stats.solver_choice = (  # type: ignore[attr-defined]
+        f"{choice.reason}; {why}; fell back to {fallback.name}")
+    return sol

@@ -1,0 +1,196 @@
+"""``solver="auto"``: which registered solver to try first for a problem, and why.
+
+The rule is a table of data, `RULES`: a problem class (from the problem's `Structure`)
+to the solver names to try, in order. The first one that CasADi has, that has every
+field the caller needs (`Structure.needs`: a wall-time budget, real-time iterations, code
+generation) and that accepts the user's ``solver_options`` is picked; a candidate that
+rejects the options (a bare IPOPT option name, ``"ipopt.tol"``) is passed over. A solve
+that the picked solver ends with a failure or a spent budget is solved again by
+`FALLBACK` from the same start (`ocpkit.ocp.session.auto`). Adding a solver to the rule
+is one name in one row of `RULES`.
+
+Why the table is what it is (measured on the bench library, ``ocpkit.bench.problems()``,
+each problem under ms-euler, ms-rk4, ss-rk4 and dc-radau3 at N = 50, both solvers from the
+same default start; ``benchmarks/default_path.py`` repeats the comparison):
+
+- Free final time: IPOPT. fatrop reaches a worse local optimum on the P3 plan (11.2014
+  against IPOPT's 11.1723 with ms-euler, 11.2903 against 11.2412 with ms-rk4) and on a
+  minimum-time problem (1.1688 against 1.1497); on P1, the double integrator and the
+  brachistochrone it reached the same one. A faster solve of a worse optimum is no win.
+- Not stage-wise (single shooting has no states as variables): IPOPT, the only one that
+  takes it.
+- Phases: fatrop, then IPOPT. The two-phase brachistochrone: the same optimum (to 1.2e-8)
+  in 22-46 iterations against IPOPT's 32-60, 1.2-2.3x faster.
+- Large (more than `LARGE_N` intervals): IPOPT. fatrop's cost per iteration grows as
+  N^1.30 against IPOPT's N^0.90 (P1 at N = 1600: 407 ms against 323 ms a solve).
+- Fixed-time, stage-wise (design variables, integrals, boundary relations and DAEs
+  included): fatrop, then IPOPT. Every such library problem (block-move, bryson-denham,
+  hypersensitive, isoperimetric, dae-index1, hull, lq-smooth) reached IPOPT's optimum to
+  1e-9 relative with fatrop; the P1 runs that fatrop fails (dc-radau3 at alpha = 10:
+  Numerical_Difficulties) are solved again by IPOPT.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any
+
+from ...errors import OptionError
+from .base import Solver
+from .registry import SOLVERS, resolve_options
+
+__all__ = ["AUTO", "FALLBACK", "LARGE_N", "RULES", "REASONS", "Structure", "Choice",
+           "classify", "choose", "is_auto"]
+
+#: The name users pass for the automatic choice.
+AUTO = "auto"
+
+#: The solver that solves again what the picked one could not.
+FALLBACK = "ipopt"
+
+#: Above this many intervals a stage-wise problem counts as large (see the docstring).
+LARGE_N = 400
+
+#: Problem class -> registered solver names to try, in order (see the module docstring).
+RULES: Mapping[str, tuple[str, ...]] = MappingProxyType({
+    "not stage-wise": ("ipopt",),
+    "phases": ("fatrop", "ipopt"),
+    "free time": ("ipopt",),
+    "large": ("ipopt",),
+    "stage-wise": ("fatrop", "ipopt"),
+})
+
+#: Problem class -> what the reason line says about it.
+REASONS: Mapping[str, str] = MappingProxyType({
+    "not stage-wise": "the transcription has no stage-wise NLP",
+    "phases": "a multi-phase trajectory",
+    "free time": "a free final time (fatrop reaches worse local optima there)",
+    "large": f"a stage-wise NLP of more than {LARGE_N} intervals",
+    "stage-wise": "a fixed-time stage-wise NLP",
+})
+
+
+@dataclass(frozen=True)
+class Structure:
+    """What the automatic choice reads of a problem.
+
+    Attributes
+    ----------
+    stagewise_capable : bool
+        The transcription lays states out at every node (not single shooting).
+    free_time : bool
+        The final time is a decision variable.
+    N : int
+        Intervals (all phases together).
+    phases : int
+        Number of phases (1: a single `OCP`).
+    needs : tuple of str
+        `Solver` fields the caller needs set (``"time_option"`` for a wall-time budget,
+        ``"real_time"``, ``"codegen_options"``, ``"iteration_option"``).
+    """
+
+    stagewise_capable: bool = True
+    free_time: bool = False
+    N: int = 0
+    phases: int = 1
+    needs: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The outcome of `choose`.
+
+    Attributes
+    ----------
+    solver : Solver
+        The solver to try first.
+    reason : str
+        One line: the class, the pick and why.
+    fallback : Solver or None
+        What solves again after a failure of `solver` (None when `solver` is it).
+    """
+
+    solver: Solver
+    reason: str
+    fallback: Solver | None
+
+
+def is_auto(solver: Any) -> bool:
+    """Whether `solver` asks for the automatic choice."""
+    return isinstance(solver, str) and solver == AUTO
+
+
+def classify(structure: Structure) -> str:
+    """The problem class of `structure`: a key of `RULES`."""
+    if not structure.stagewise_capable:
+        return "not stage-wise"
+    if structure.phases > 1:
+        return "phases"
+    if structure.free_time:
+        return "free time"
+    if structure.N > LARGE_N:
+        return "large"
+    return "stage-wise"
+
+
+def _has(solver: Solver, needs: tuple[str, ...]) -> bool:
+    return all(getattr(solver, f) is not None and getattr(solver, f) is not False
+               for f in needs)
+
+
+def _accepts(solver: Solver, solver_options: Mapping[str, Any] | None) -> bool:
+    if not solver_options:
+        return True
+    try:
+        resolve_options(solver, solver_options)
+    except OptionError:
+        return False
+    return True
+
+
+def choose(structure: Structure, solver_options: Mapping[str, Any] | None = None) -> Choice:
+    """The solver to try first for a problem of `structure`, and why.
+
+    Parameters
+    ----------
+    structure : Structure
+        The problem's structure.
+    solver_options : mapping, optional
+        The user's options: a candidate that rejects them is passed over.
+
+    Returns
+    -------
+    Choice
+
+    Raises
+    ------
+    OptionError
+        When no registered solver has what `structure.needs` or takes the options (the
+        message of the fallback's own rejection).
+    """
+    cls = classify(structure)
+    names = RULES[cls]
+    skipped = []
+    for name in names:
+        solver = SOLVERS[name]
+        if not (solver.available() and _has(solver, structure.needs)
+                and _accepts(solver, solver_options)):
+            skipped.append(name)
+            continue
+        fallback = SOLVERS[FALLBACK]
+        why = f"auto: {REASONS[cls]} -> {name}"
+        if skipped:
+            why += f" ({', '.join(skipped)} passed over: not available, lacking " \
+                   f"{', '.join(structure.needs) or 'nothing'} or rejecting the options)"
+        return Choice(solver, why, None if fallback is solver else fallback)
+    # none fits: another registered solver with the needed fields, else the fallback raises
+    for name, solver in SOLVERS.items():
+        if name not in names and solver.available() and _has(solver, structure.needs) \
+                and _accepts(solver, solver_options):
+            return Choice(solver, f"auto: {REASONS[cls]}; only {name} has "
+                                  f"{', '.join(structure.needs) or 'the options'}", None)
+    fallback = SOLVERS[FALLBACK]
+    resolve_options(fallback, solver_options)  # raises the option error, if that is it
+    return Choice(fallback, f"auto: {REASONS[cls]} -> {FALLBACK}", None)
