@@ -106,6 +106,8 @@ def _policies(only):
     import _mpc_peers as peers
 
     ocpkit = [
+        ("ocpkit MPC, defaults (solver='auto')", lambda: OcpkitPolicy(
+            "ocpkit MPC, defaults (solver='auto')", "auto")),
         ("ocpkit MPC + IPOPT", lambda: OcpkitPolicy("ocpkit MPC + IPOPT", "ipopt")),
         ("ocpkit MPC + IPOPT, shifted primal only", lambda: OcpkitPolicy(
             "ocpkit MPC + IPOPT, shifted primal only", "ipopt", warm_start="primal")),

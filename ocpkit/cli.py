@@ -107,7 +107,7 @@ def _transcription(method: str, N: int, integrator: str | None, degree: int, sch
 
 def solve_reference(problem: str, *, alpha: float = 1.0, N: int = 50, method: str = "ms",
                     integrator: str | None = None, degree: int = 3, scheme: str = "radau",
-                    solver: str = "ipopt", side: str = "right", resim: bool = True,
+                    solver: str = "auto", side: str = "right", resim: bool = True,
                     refine: float | None = None):
     """Solve reference problem P1 ("unicycle") or the P3 plan ("quadrotor").
 
@@ -261,8 +261,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="dc only: collocation points (default radau)")
     from .ocp.solvers.registry import SOLVERS
 
-    solve.add_argument("--solver", default="ipopt",
-                       help=f"{', '.join(SOLVERS)} (default ipopt)")
+    solve.add_argument("--solver", default="auto",
+                       help=f"auto, {', '.join(SOLVERS)} (default auto: picked for the "
+                            "problem, IPOPT again if it fails)")
     solve.add_argument("--side", choices=["right", "left"], default=None,
                        help="unicycle only: pass the obstacle right (south-east) or left "
                             "(default right)")

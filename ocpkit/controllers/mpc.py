@@ -24,6 +24,7 @@ from .._casadi.fastcall import PinnedCall
 from .._validation import check_int
 from ..errors import DimensionError, OCPDefinitionError, OptionError, SolveError
 from ..ocp.problem import OCP
+from ..ocp.session.auto import budget_needs, pick
 from ..ocp.solution.solution import Solution, SolveStats
 from ..ocp.solvers.base import Solver
 from ..ocp.solvers.quiet import no_banner
@@ -65,8 +66,10 @@ class MPC:
         plan's values.
     transcription : Transcription
         ``MultipleShooting(N=20, integrator="rk4")``, say.
-    solver : {"ipopt", "fatrop", "sqpmethod"} or Solver
-        A registered name or a `Solver` object (as for `OCP.solve`).
+    solver : {"auto", "ipopt", "fatrop", "sqpmethod"} or Solver
+        A registered name or a `Solver` object (as for `OCP.solve`); ``"auto"`` (the
+        default): the rule's pick among the solvers with what the settings need
+        (`real_time`, `max_iter`, `max_time`), kept for every re-plan; `solver_choice` says why.
     solver_options : dict, optional
         As for `OCP.solve`; they apply to every call.
     sampling_time : float, optional
@@ -171,7 +174,7 @@ class MPC:
         self,
         ocp: OCP,
         transcription: Transcription,
-        solver: str | Solver = "ipopt",
+        solver: str | Solver = "auto",
         solver_options: Mapping[str, Any] | None = None,
         *,
         sampling_time: float | None = None,
@@ -201,6 +204,8 @@ class MPC:
             raise ValueError(f"`on_failure` must be one of {ON_FAILURE}, got {on_failure!r}")
         if warm_start not in WARM_STARTS:
             raise ValueError(f"`warm_start` must be one of {WARM_STARTS}, got {warm_start!r}")
+        solver, self.solver_choice = pick(ocp.statement, transcription, solver, solver_options,
+                                          budget_needs(real_time, max_iter, max_time), True)
         spec = solver_preset(solver)
         cold_spec = solver_preset(cold_solver) if cold_solver is not None else spec
         if real_time:
@@ -421,7 +426,8 @@ class MPC:
             iterations=int(stats.get("iter_count", 0)), solve_time=solve_time,
             build_time=self.build_time if first else 0.0, max_violation=worst,
             solver=self.nlp.preset.name, transcription=self._transcription_repr, **self._sizes,
-            objective_scale=float(stats.get("objective_scale", 1.0)))
+            objective_scale=float(stats.get("objective_scale", 1.0)),
+            solver_choice=self.solver_choice)
 
     @property
     def plan(self) -> Solution | None:
@@ -432,6 +438,7 @@ class MPC:
             res, stats, error, w0, bounds, pv, solve_time = self._pending
             self._plan = make_solution(self.ocp.statement, self.nlp, res, stats, error, w0,
                                        bounds, pv, solve_time, 0.0)
+            self._plan.stats.solver_choice = self.solver_choice
             if self._start_time:  # the statement's functions take the OCP's parameters
                 self._plan._problem = (self.nlp.spec, pv[:-1])
         return self._plan

@@ -20,6 +20,8 @@ import numpy as np
 
 from .._validation import check_bool
 from ..errors import OptionError
+from .session.auto import structure
+from .solvers.auto import AUTO, choose, is_auto
 from .solvers.base import Solver
 from .solvers.registry import CODEGEN_SOLVER, SOLVERS, registered
 from .solvers.scaling import MAX_GRADIENT, MIN_SCALE
@@ -37,7 +39,7 @@ CODEGEN_SOLVERS = registered("codegen_options")
 def to_function(
     ocp: StatementOwner,
     transcription: "Transcription",
-    solver: str | Solver = CODEGEN_SOLVER,
+    solver: str | Solver = AUTO,
     solver_options: Mapping[str, Any] | None = None,
     *,
     name: str = "ocp_plan",
@@ -52,8 +54,9 @@ def to_function(
         The problem; its initial state and parameters become the function's inputs.
     transcription : Transcription
         How the plan is transcribed (`OCP.build`).
-    solver : {"sqpmethod", "ipopt", "fatrop"} or Solver
-        A registered name or a `Solver`.
+    solver : {"auto", "sqpmethod", "ipopt", "fatrop"} or Solver
+        A registered name or a `Solver`; ``"auto"`` (the default): the automatic choice
+        among the solvers CasADi generates C code for (`Solver.codegen_options`).
     solver_options : dict, optional
         As for `OCP.solve`.
     name : str, optional
@@ -79,6 +82,9 @@ def to_function(
     nx = st.model.nx
     if measured_initial is None:
         measured_initial = set(st.initial) != set(range(nx))
+    if is_auto(solver):
+        solver = choose(structure(st, transcription, ("codegen_options",)),
+                        solver_options).solver
     nlp = ocp.build(transcription, solver, solver_options, measured_initial=measured_initial)
     maps = nlp.maps
     initial = {i: st.initial.get(i, 0.0) for i in range(nx)} if measured_initial else st.initial

@@ -32,7 +32,6 @@ from .solution.sampling import attach_sampling
 from .solution.solution import Solution
 from .solvers.auto import AUTO, is_auto
 from .solvers.base import Solver
-from .solvers.registry import CODEGEN_SOLVER
 from .statement.checks import check_cost_term
 from .statement.horizon import FixedTime, FreeTime, ParametricTime, as_horizon
 from .statement.numbers import NumberDeclarations
@@ -297,7 +296,7 @@ class OCP(StatementOwner, NumberDeclarations):
         return build_nlp(self.statement, self._builds, transcription, solver, solver_options,
                          jit=jit, measured_initial=measured_initial, start_time=start_time)
 
-    def to_function(self, transcription: Transcription, solver: str | Solver = CODEGEN_SOLVER,
+    def to_function(self, transcription: Transcription, solver: str | Solver = AUTO,
                     solver_options: Mapping[str, Any] | None = None, **kwargs: Any) -> ca.Function:
         """The plan as a ``casadi.Function`` ``(x0, p) -> (u0, X, U, tf)``.
 

@@ -42,10 +42,12 @@ from ..._validation import call_user
 from ...dynamics.model import Named
 from ...errors import OCPDefinitionError
 from ..problem import OCP
+from ..session.auto import phases_structure, with_fallback
 from ..session.core import call_solver, default_start_key
 from ..session.diagnostics import VIOLATION_TOL, make_solution
 from ..solution.sampling import attach_sampling
 from ..solution.solution import Solution, Violation
+from ..solvers.auto import AUTO, Choice, choose, is_auto
 from ..solvers.base import Solver
 from ..solvers.sanitize import restore_nonfinite
 from ..statement.horizon import horizon_key
@@ -179,10 +181,12 @@ class Trajectory:
         return list(transcription)
 
     def build(self, transcription: Transcription | Sequence[Transcription],
-              solver: str | Solver = "ipopt",
+              solver: str | Solver = AUTO,
               solver_options: Mapping[str, Any] | None = None) -> BuiltTrajectory:
-        """Build (or fetch the cached) NLP of all phases."""
+        """Build (or fetch the cached) NLP of all phases (``"auto"``: see `solve`)."""
         trs = self._transcriptions(transcription)
+        if is_auto(solver):
+            solver = self._auto(trs, solver_options).solver
         key = (tuple((id(o), o.statement.version, o.statement.bounded_states,
                       horizon_key(o.horizon)) for o in self.phases),
                tuple(tr.key() for tr in trs), solver, repr(solver_options),
@@ -197,7 +201,7 @@ class Trajectory:
 
     # -- solving --------------------------------------------------------------------------
     def solve(self, transcription: Transcription | Sequence[Transcription],
-              solver: str | Solver = "ipopt", solver_options: Mapping[str, Any] | None = None,
+              solver: str | Solver = AUTO, solver_options: Mapping[str, Any] | None = None,
               guess: TrajectorySolution | Sequence[Any] | None = None) -> TrajectorySolution:
         """Transcribe (once) and solve all phases as one NLP.
 
@@ -205,8 +209,10 @@ class Trajectory:
         ----------
         transcription : Transcription or list of Transcription
             One for every phase, or one per phase.
-        solver : {"ipopt", "fatrop", "sqpmethod"} or Solver
-            A registered name (`ocpkit.ocp.SOLVERS`) or a `Solver` object.
+        solver : {"auto", "ipopt", "fatrop", "sqpmethod"} or Solver
+            ``"auto"``: picked for the phases' structure (`ocpkit.ocp.solvers.auto`), IPOPT
+            again from the same start if it fails (``sol.stats.solver_choice`` says why);
+            or a registered name (`ocpkit.ocp.SOLVERS`) or a `Solver` object.
         solver_options : dict, optional
             Options of the solver, as for `OCP.solve`.
         guess : TrajectorySolution or list, optional
@@ -218,10 +224,19 @@ class Trajectory:
         TrajectorySolution
             Also when the solver fails (``success=False``).
         """
+        if is_auto(solver):
+            choice = self._auto(self._transcriptions(transcription), solver_options)
+            return with_fallback(
+                lambda s: self.solve(transcription, s, solver_options, guess), choice)
         n_before = self.n_builds
         built = self.build(transcription, solver, solver_options)
         build_time = built.nlp.build_time if self.n_builds > n_before else 0.0
         return _solve_built(self, built, guess, build_time)
+
+    def _auto(self, trs: list[Transcription],
+              solver_options: Mapping[str, Any] | None) -> Choice:
+        """The automatic solver choice for the phases under `trs`."""
+        return choose(phases_structure([o.statement for o in self.phases], trs), solver_options)
 
 
 def _parameter_values(traj: Trajectory, built: BuiltTrajectory) -> np.ndarray:

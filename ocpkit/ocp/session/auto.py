@@ -16,12 +16,13 @@ from collections.abc import Callable, Mapping
 from typing import Any, TypeVar
 
 from ...errors import OCPDefinitionError, OptionError
-from ..solvers.auto import Choice, Structure, choose, is_auto
+from ..solvers.auto import FALLBACK, Choice, Structure, choose, is_auto
 from ..solvers.base import Solver
 from ..statement.view import StatementView
 from ..transcriptions.base import Transcription
 
-__all__ = ["REQUESTED", "structure", "resolve", "with_fallback", "is_auto"]
+__all__ = ["REQUESTED", "structure", "phases_structure", "resolve", "with_fallback", "pick",
+           "budget_needs", "is_auto"]
 
 #: `SolveStats.solver_choice` of a solve whose solver the user named.
 REQUESTED = "requested"
@@ -30,11 +31,23 @@ S = TypeVar("S")
 
 
 def structure(statement: StatementView, transcription: Transcription,
-              needs: tuple[str, ...] = ()) -> Structure:
-    """The `Structure` of `statement` under `transcription` (one phase)."""
+              needs: tuple[str, ...] = (), replans: bool = False) -> Structure:
+    """The `Structure` of `statement` under `transcription` (one phase; `replans`: solved
+    again and again from the last plan, as an MPC does).
+    """
     return Structure(stagewise_capable=bool(transcription.stagewise_capable),
                      free_time=bool(statement.horizon.free), N=int(transcription.N),
-                     needs=tuple(needs))
+                     needs=tuple(needs), replans=bool(replans))
+
+
+def phases_structure(statements: list[StatementView],
+                     transcriptions: list[Transcription]) -> Structure:
+    """The `Structure` of a multi-phase trajectory: its phases' statements and
+    transcriptions together (stage-wise if every phase is, free time if any phase has it).
+    """
+    return Structure(stagewise_capable=all(bool(t.stagewise_capable) for t in transcriptions),
+                     free_time=any(bool(s.horizon.free) for s in statements),
+                     N=sum(int(t.N) for t in transcriptions), phases=len(transcriptions))
 
 
 def resolve(statement: StatementView, cache: dict | None, transcription: Transcription,
@@ -56,6 +69,32 @@ def resolve(statement: StatementView, cache: dict | None, transcription: Transcr
     if key is not None and cache is not None:
         cache[key] = choice
     return choice
+
+
+def budget_needs(real_time: bool = False, max_iter: int | None = None,
+                 max_time: float | None = None) -> tuple[str, ...]:
+    """The `Solver` fields a controller's settings need: real-time iterations, an
+    iteration budget, a wall-time budget.
+    """
+    wanted = (("real_time", real_time), ("iteration_option", max_iter is not None),
+              ("time_option", max_time is not None))
+    return tuple(name for name, on in wanted if on)
+
+
+def pick(statement: StatementView, transcription: Any, solver: str | Solver,
+         solver_options: Mapping[str, Any] | None, needs: tuple[str, ...] = (),
+         replans: bool = False) -> tuple[str | Solver, str]:
+    """``(solver, why)``: `solver` as given with `REQUESTED`, or for ``"auto"`` the pick of
+    the rule for `statement` under `transcription` (no fallback: for a caller that runs
+    one solver throughout, an MPC say) and its reason. A `transcription` that is not one
+    gets the fallback solver, so that the caller's own check names the problem.
+    """
+    if not is_auto(solver):
+        return solver, REQUESTED
+    if not isinstance(transcription, Transcription):
+        return FALLBACK, f"auto: -> {FALLBACK}"
+    choice = choose(structure(statement, transcription, needs, replans), solver_options)
+    return choice.solver, choice.reason
 
 
 def _status(sol: Any) -> str:

@@ -21,6 +21,10 @@ same default start; ``benchmarks/default_path.py`` repeats the comparison):
   takes it.
 - Phases: fatrop, then IPOPT. The two-phase brachistochrone: the same optimum (to 1.2e-8)
   in 22-46 iterations against IPOPT's 32-60, 1.2-2.3x faster.
+- MPC re-plans: IPOPT. P3 in the wind (``benchmarks/mpc.py --repeats 1``, 100 steps):
+  median step 3.4 ms with IPOPT against 7.0 ms with fatrop (fatrop's warm start takes no
+  multipliers), both with 0 failed steps and the same closed loop (final error 0.162).
+  With real-time iterations or a budget the caller needs, the solver that has them.
 - Large (more than `LARGE_N` intervals): IPOPT. fatrop's cost per iteration grows as
   N^1.30 against IPOPT's N^0.90 (P1 at N = 1600: 407 ms against 323 ms a solve).
 - Fixed-time, stage-wise (design variables, integrals, boundary relations and DAEs
@@ -57,6 +61,7 @@ LARGE_N = 400
 RULES: Mapping[str, tuple[str, ...]] = MappingProxyType({
     "not stage-wise": ("ipopt",),
     "phases": ("fatrop", "ipopt"),
+    "re-plans": ("ipopt",),
     "free time": ("ipopt",),
     "large": ("ipopt",),
     "stage-wise": ("fatrop", "ipopt"),
@@ -66,6 +71,7 @@ RULES: Mapping[str, tuple[str, ...]] = MappingProxyType({
 REASONS: Mapping[str, str] = MappingProxyType({
     "not stage-wise": "the transcription has no stage-wise NLP",
     "phases": "a multi-phase trajectory",
+    "re-plans": "re-plans from the last plan (an MPC)",
     "free time": "a free final time (fatrop reaches worse local optima there)",
     "large": f"a stage-wise NLP of more than {LARGE_N} intervals",
     "stage-wise": "a fixed-time stage-wise NLP",
@@ -86,6 +92,8 @@ class Structure:
         Intervals (all phases together).
     phases : int
         Number of phases (1: a single `OCP`).
+    replans : bool
+        Solved again and again from the last plan (`ocpkit.controllers.MPC`).
     needs : tuple of str
         `Solver` fields the caller needs set (``"time_option"`` for a wall-time budget,
         ``"real_time"``, ``"codegen_options"``, ``"iteration_option"``).
@@ -95,6 +103,7 @@ class Structure:
     free_time: bool = False
     N: int = 0
     phases: int = 1
+    replans: bool = False
     needs: tuple[str, ...] = ()
 
 
@@ -109,7 +118,8 @@ class Choice:
     reason : str
         One line: the class, the pick and why.
     fallback : Solver or None
-        What solves again after a failure of `solver` (None when `solver` is it).
+        What solves again after a failure of `solver` (None when `solver` is it, or when
+        it rejects the user's options: those name `solver`'s own).
     """
 
     solver: Solver
@@ -128,6 +138,8 @@ def classify(structure: Structure) -> str:
         return "not stage-wise"
     if structure.phases > 1:
         return "phases"
+    if structure.replans:
+        return "re-plans"
     if structure.free_time:
         return "free time"
     if structure.N > LARGE_N:
@@ -180,11 +192,13 @@ def choose(structure: Structure, solver_options: Mapping[str, Any] | None = None
             skipped.append(name)
             continue
         fallback = SOLVERS[FALLBACK]
+        if fallback is solver or not _accepts(fallback, solver_options):
+            fallback = None  # options for this solver only: no fallback takes them
         why = f"auto: {REASONS[cls]} -> {name}"
         if skipped:
             why += f" ({', '.join(skipped)} passed over: not available, lacking " \
                    f"{', '.join(structure.needs) or 'nothing'} or rejecting the options)"
-        return Choice(solver, why, None if fallback is solver else fallback)
+        return Choice(solver, why, fallback)
     # none fits: another registered solver with the needed fields, else the fallback raises
     for name, solver in SOLVERS.items():
         if name not in names and solver.available() and _has(solver, structure.needs) \

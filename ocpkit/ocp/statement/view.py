@@ -204,7 +204,7 @@ class StatementOwner(ABC):
         """The read-only view of the statement."""
 
     @abstractmethod
-    def build(self, transcription: Any, solver: Any = "ipopt",
+    def build(self, transcription: Any, solver: Any = "auto",
               solver_options: Mapping[str, Any] | None = None, *, jit: bool = False,
               measured_initial: bool = False, start_time: bool = False) -> Any:
         """Build (or fetch the cached) NLP for a transcription and a solver (a registered
@@ -212,7 +212,7 @@ class StatementOwner(ABC):
         """
 
     @abstractmethod
-    def solve(self, transcription: Any, solver: Any = "ipopt",
+    def solve(self, transcription: Any, solver: Any = "auto",
               solver_options: Mapping[str, Any] | None = None, guess: Any = None, *,
               jit: bool = False, refine: Any = None) -> Any:
         """Transcribe (once) and solve; a `Solution`. The solver as for `build`."""
