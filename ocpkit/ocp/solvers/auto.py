@@ -191,8 +191,8 @@ def choose(structure: Structure, solver_options: Mapping[str, Any] | None = None
                 and _accepts(solver, solver_options)):
             skipped.append(name)
             continue
-        fallback = SOLVERS[FALLBACK]
-        if fallback is solver or not _accepts(fallback, solver_options):
+        fallback: Solver | None = SOLVERS[FALLBACK]
+        if fallback is solver or not _accepts(SOLVERS[FALLBACK], solver_options):
             fallback = None  # options for this solver only: no fallback takes them
         why = f"auto: {REASONS[cls]} -> {name}"
         if skipped:
