@@ -23,8 +23,7 @@ from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError
 from .nlp.builder import NLP
 from .refine import Refinement
-from .session.auto import resolve as resolve_auto
-from .session.auto import with_fallback
+from .session.auto import build_auto, solve_auto
 from .session.core import BuildCache, call_solver, other_mesh_duals, repaired_guess, start_point
 from .session.core import build as build_nlp
 from .session.guess import Guess, straight_line_guess
@@ -291,8 +290,10 @@ class OCP(StatementOwner, NumberDeclarations):
         """
         check_bool(jit, "jit")
         if is_auto(solver):
-            solver = resolve_auto(self.statement, self._builds.choices, transcription,
-                                  solver_options).solver
+            return build_auto(self.statement, self._builds.choices, transcription,
+                              solver_options, lambda s: self.build(
+                                  transcription, s, solver_options, jit=jit,
+                                  measured_initial=measured_initial, start_time=start_time))
         return build_nlp(self.statement, self._builds, transcription, solver, solver_options,
                          jit=jit, measured_initial=measured_initial, start_time=start_time)
 
@@ -375,10 +376,9 @@ class OCP(StatementOwner, NumberDeclarations):
 
             return solve_refined(self, transcription, solver, solver_options, guess, jit, refine)
         if is_auto(solver):
-            choice = resolve_auto(self.statement, self._builds.choices, transcription,
-                                  solver_options)
-            return with_fallback(lambda s: self.solve(transcription, s, solver_options, guess,
-                                                      jit=jit), choice)
+            return solve_auto(self.statement, self._builds.choices, transcription,
+                              solver_options, lambda s: self.solve(
+                                  transcription, s, solver_options, guess, jit=jit))
         n_before = self.n_builds
         nlp = self.build(transcription, solver, solver_options, jit=jit)
         build_time = nlp.build_time if self.n_builds > n_before else 0.0

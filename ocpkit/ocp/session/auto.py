@@ -21,13 +21,17 @@ from ..solvers.base import Solver
 from ..statement.view import StatementView
 from ..transcriptions.base import Transcription
 
-__all__ = ["REQUESTED", "structure", "phases_structure", "resolve", "with_fallback", "pick",
-           "budget_needs", "is_auto"]
+__all__ = ["REQUESTED", "CANNOT", "structure", "phases_structure", "resolve", "solve_auto",
+           "build_auto", "demoted", "with_fallback", "pick", "budget_needs", "is_auto"]
 
 #: `SolveStats.solver_choice` of a solve whose solver the user named.
 REQUESTED = "requested"
 
 S = TypeVar("S")
+
+#: What a solver that cannot take a problem raises at its build: ocpkit's own checks, or
+#: CasADi's (fatrop's structure detection rejects some collocation layouts).
+CANNOT = (OCPDefinitionError, OptionError, RuntimeError)
 
 
 def structure(statement: StatementView, transcription: Transcription,
@@ -50,25 +54,77 @@ def phases_structure(statements: list[StatementView],
                      N=sum(int(t.N) for t in transcriptions), phases=len(transcriptions))
 
 
+def _key(statement: StatementView, transcription: Transcription,
+         solver_options: Mapping[str, Any] | None, needs: tuple[str, ...]) -> tuple | None:
+    key = (statement.version, transcription.key(), repr(solver_options), needs)
+    try:
+        hash(key)
+    except TypeError:
+        return None
+    return key
+
+
 def resolve(statement: StatementView, cache: dict | None, transcription: Transcription,
             solver_options: Mapping[str, Any] | None,
             needs: tuple[str, ...] = ()) -> Choice:
     """The automatic `Choice` for `statement` under `transcription`, kept in `cache` (a
     dict, or None to decide afresh) per statement version, transcription and options.
     """
-    key = None
-    if cache is not None:
-        try:
-            key = (statement.version, transcription.key(), repr(solver_options), needs)
-            hit = cache.get(key)
-        except TypeError:
-            key, hit = None, None
+    key = None if cache is None else _key(statement, transcription, solver_options, needs)
+    if key is not None and cache is not None:
+        hit = cache.get(key)
         if hit is not None:
             return hit
     choice = choose(structure(statement, transcription, needs), solver_options)
     if key is not None and cache is not None:
         cache[key] = choice
     return choice
+
+
+def demoted(choice: Choice, why: str) -> Choice:
+    """`choice` after its solver could not take the problem: the fallback, for good."""
+    assert choice.fallback is not None
+    return Choice(choice.fallback, f"{choice.reason}; {why}; fell back to "
+                                   f"{choice.fallback.name}", None)
+
+
+def solve_auto(statement: StatementView, cache: dict, transcription: Transcription,
+               solver_options: Mapping[str, Any] | None, solve: Callable[[Solver], S]) -> S:
+    """`with_fallback` on the kept `resolve` choice; a pick that cannot take the problem
+    (its build raised) is replaced by the fallback in `cache`, so that re-solves do not
+    try it again.
+    """
+    choice = resolve(statement, cache, transcription, solver_options)
+    key = _key(statement, transcription, solver_options, ())
+
+    def demote(why: str) -> None:
+        if key is not None:
+            cache[key] = demoted(choice, why)
+
+    return with_fallback(solve, choice, demote)
+
+
+def build_auto(statement: StatementView, cache: dict, transcription: Transcription,
+               solver_options: Mapping[str, Any] | None, build: Callable[[Solver], S]) -> S:
+    """``build(pick)``, or ``build(fallback)`` when the pick cannot take the problem (kept
+    in `cache` as for `solve_auto`).
+    """
+    choice = resolve(statement, cache, transcription, solver_options)
+    try:
+        return build(choice.solver)
+    except CANNOT as exc:
+        if choice.fallback is None:
+            raise
+        key = _key(statement, transcription, solver_options, ())
+        fixed = demoted(choice, _cannot(choice.solver, exc))
+        if key is not None:
+            cache[key] = fixed
+        return build(fixed.solver)
+
+
+def _cannot(solver: Solver, exc: BaseException) -> str:
+    return (f"{solver.name} cannot take it ({type(exc).__name__}: "
+            f"{str(exc).strip().splitlines()[0] if str(exc).strip() else ''})")
 
 
 def budget_needs(real_time: bool = False, max_iter: int | None = None,
@@ -101,7 +157,8 @@ def _status(sol: Any) -> str:
     return str(getattr(sol, "status", "unknown"))
 
 
-def with_fallback(solve: Callable[[Solver | str], S], choice: Choice) -> S:
+def with_fallback(solve: Callable[[Solver], S], choice: Choice,
+                  demote: Callable[[str], None] | None = None) -> S:
     """``solve(choice.solver)``, solved again by ``choice.fallback`` if that fails.
 
     Parameters
@@ -111,6 +168,9 @@ def with_fallback(solve: Callable[[Solver | str], S], choice: Choice) -> S:
         solution with ``success``, ``status`` and ``stats`` (``solver``, ``solver_choice``).
     choice : Choice
         From `resolve` or `ocpkit.ocp.solvers.auto.choose`.
+    demote : callable, optional
+        ``demote(why)``, called when the pick raised (`CANNOT`: it cannot take the
+        problem), so that the caller stops trying it.
 
     Returns
     -------
@@ -121,10 +181,12 @@ def with_fallback(solve: Callable[[Solver | str], S], choice: Choice) -> S:
     first = choice.solver
     try:
         sol = solve(first)
-    except (OCPDefinitionError, OptionError) as exc:
+    except CANNOT as exc:
         if choice.fallback is None:
             raise
-        why = f"{first.name} cannot take it ({type(exc).__name__}: {str(exc).splitlines()[0]})"
+        why = _cannot(first, exc)
+        if demote is not None:
+            demote(why)
     else:
         if bool(getattr(sol, "success", False)) or choice.fallback is None:
             sol.stats.solver_choice = choice.reason  # type: ignore[attr-defined]
