@@ -5,7 +5,7 @@ bench library, stated as a user would, with the default transcription a user wou
 - ``min-time car``: a cart with quadratic drag, from rest at 0 to rest at 1 in minimum
   time, |u| <= 1 (free time, bang-bang), `MultipleShooting(N=50)`.
 - ``pendulum swing-up``: a damped, torque-limited pendulum from hanging (0) to upright
-  (pi) in 4 s, minimum control energy, `MultipleShooting(N=60)`.
+  (pi) in 5 s (|tau| <= 5), minimum control energy, `MultipleShooting(N=60)`.
 - ``oscillator, |v| <= 0.5``: a harmonic oscillator brought from x = 1 to rest in 6 s,
   minimum control energy, the velocity bounded (a state constraint that becomes active),
   `DirectCollocation(N=50)`.
@@ -36,9 +36,9 @@ def min_time_car() -> OCP:
 def pendulum_swing_up() -> OCP:
     pend = Model(["th", "om"], ["tau"],
                  lambda x, u, p: [x["om"], -p["g"] * ca.sin(x["th"]) - p["b"] * x["om"] + u["tau"]],
-                 params={"g": 9.81, "b": 0.1}, control_bounds={"tau": (-4.0, 4.0)},
+                 params={"g": 9.81, "b": 0.1}, control_bounds={"tau": (-5.0, 5.0)},
                  name="pendulum")
-    ocp = OCP(pend, horizon=4.0)
+    ocp = OCP(pend, horizon=5.0)
     ocp.initial_state([0.0, 0.0])
     ocp.final_state([ca.pi, 0.0])
     ocp.minimize(running=lambda x, u: u["tau"] ** 2)

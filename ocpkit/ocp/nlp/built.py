@@ -19,7 +19,8 @@ from ..solvers.base import derivative_options
 from ..solvers.quiet import build_nlpsol, no_banner
 from ..solvers.repeatable import fresh_instance, needs_fresh_instance
 from ..solvers.scaling import wrap_call
-from ..solvers.watchdog import guarded_call, needs_watchdog, watchdog_limit
+from ..solvers.watchdog import needs_watchdog, watchdog_limit
+from ..solvers.watched_worker import WatchedWorker
 
 __all__ = ["NLP"]
 
@@ -67,6 +68,8 @@ class NLP:
     _warm: ca.Function | None = field(default=None, repr=False)
     _sizes: NLPSizes | None = field(default=None, repr=False)
     _calls: dict = field(default_factory=dict, repr=False)  # BufferedCall per instance
+    #: The forked children that run a watched solver's calls (`WatchedWorker`), cold and warm.
+    _workers: dict = field(default_factory=dict, repr=False)
     _node_tau: np.ndarray | None = field(default=None, repr=False)
     _duals: Any = field(default=None, repr=False)
     #: For `ocpkit.ocp.solution.sampling`: the transcription's `Interpolant` (asked once).
@@ -145,16 +148,23 @@ class NLP:
         if caller is None or caller.fn is not solver:
             caller = self._calls[warm] = wrap_call(BufferedCall(solver), self.scaling)
             with no_banner(self.preset is not None and self.preset.banner):
-                return self._run(caller, inputs)  # the first call makes the call memory
-        return self._run(caller, inputs)
+                return self._run(caller, inputs, warm)  # the first call makes the call memory
+        return self._run(caller, inputs, warm)
 
-    def _run(self, caller: Any, inputs: dict[str, np.ndarray]) -> tuple[dict, dict]:
-        """``caller(inputs)``, under a watchdog for a solver that can spin forever."""
+    def _run(self, caller: Any, inputs: dict[str, np.ndarray],
+             warm: bool = False) -> tuple[dict, dict]:
+        """``caller(inputs)``, under a watchdog for a solver that can spin forever: in a
+        forked child kept for the instance (cold or `warm`), `WatchedWorker`.
+        """
         plugin = None if self.preset is None else self.preset.plugin
         if not needs_watchdog(plugin):
             return caller(inputs)
-        return guarded_call(lambda: caller(inputs), watchdog_limit(self.maps.nw),
-                            name=self.preset.name)
+        worker = self._workers.get(warm)
+        if worker is None or worker.call is not caller:  # one child per solver instance
+            if worker is not None:
+                worker.stop()
+            worker = self._workers[warm] = WatchedWorker(caller, self.preset.name)
+        return worker(inputs, watchdog_limit(self.maps.nw))
 
     def trajectory(self, w: np.ndarray, pv: np.ndarray) -> list[np.ndarray]:
         """`traj` evaluated at the variables `w` (nw,) and parameters `pv` (np,): ``X (nx, N+1),

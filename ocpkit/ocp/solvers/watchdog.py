@@ -26,7 +26,7 @@ from collections.abc import Callable
 from typing import Any
 
 __all__ = ["SolverHang", "WATCHDOG_SECONDS", "WATCHDOG_STATUS", "needs_watchdog",
-           "watchdog_limit", "guarded_call"]
+           "watchdog_limit", "guarded_call", "read_result", "hang_message"]
 
 #: The limit [s] of a watched call of a small NLP: a hanging fatrop call ends in a named
 #: failure within about this long. A stage-wise OCP that fatrop solves takes well under a
@@ -73,7 +73,7 @@ def _child(write_fd: int, call: Callable[[], Any]) -> None:
         os._exit(code)
 
 
-def _read_result(read_fd: int, deadline: float) -> bytes | None:
+def read_result(read_fd: int, deadline: float) -> bytes | None:
     """The child's payload, or None when the deadline passes first."""
     chunks: list[bytes] = []
     need: int | None = None
@@ -100,6 +100,13 @@ def _read_result(read_fd: int, deadline: float) -> bytes | None:
         got += len(data)
         if got >= need:
             return b"".join(chunks)
+
+
+def hang_message(name: str, seconds: float) -> str:
+    """The message of a watched call of solver `name` stopped after `seconds`."""
+    return (f"{name} did not return within {seconds:.3g} s and was stopped (watchdog): it "
+            "spins when a derivative is NaN or inf at an iterate; check the model where the "
+            "iterates go (sqrt, log or a power of a quantity that can reach 0 or below)")
 
 
 def guarded_call(call: Callable[[], Any], seconds: float = WATCHDOG_SECONDS,
@@ -137,18 +144,14 @@ def guarded_call(call: Callable[[], Any], seconds: float = WATCHDOG_SECONDS,
     os.close(write_fd)
     payload = None
     try:
-        payload = _read_result(read_fd, time.monotonic() + seconds)
+        payload = read_result(read_fd, time.monotonic() + seconds)
     finally:
         os.close(read_fd)
         if payload is None:  # timed out, died, or the parent was interrupted
             os.kill(pid, signal.SIGKILL)  # a zombie until waitpid: always there
             os.waitpid(pid, 0)
     if payload is None:
-        raise SolverHang(
-            f"{name} did not return within {seconds:.3g} s and was stopped (watchdog): it "
-            "spins when a derivative is NaN or inf at an iterate; check the model where the "
-            "iterates go (sqrt, log or a power of a quantity that can reach 0 or below)"
-        )
+        raise SolverHang(hang_message(name, seconds))
     # The child's exit (freeing its copy of the address space) takes milliseconds: reap it
     # on a thread rather than wait for it here.
     threading.Thread(target=os.waitpid, args=(pid, 0), daemon=True).start()
