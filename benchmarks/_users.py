@@ -24,7 +24,8 @@ from ocpkit.ocp import OCP, DirectCollocation, FreeTime, MultipleShooting
 
 
 def min_time_car() -> OCP:
-    car = Model(["x", "v"], ["u"], lambda x, u, p: [x["v"], u["u"] - p["c"] * x["v"] * ca.fabs(x["v"])],
+    car = Model(["x", "v"], ["u"],
+                lambda x, u, p: [x["v"], u["u"] - p["c"] * x["v"] * ca.fabs(x["v"])],
                 params={"c": 0.5}, control_bounds={"u": (-1.0, 1.0)}, name="car")
     ocp = OCP(car, horizon=FreeTime(guess=2.0, lower=0.1, upper=10.0))
     ocp.initial_state([0.0, 0.0])

@@ -55,7 +55,7 @@ import numpy as np  # noqa: E402
 from _users import USERS  # noqa: E402
 
 from ocpkit.bench import get_problem, make_transcription, parse_method, problems  # noqa: E402
-from ocpkit.ocp import OCP, MultipleShooting  # noqa: E402
+from ocpkit.ocp import OCP  # noqa: E402
 
 #: The library's transcription here (the first of the bench harness's defaults with RK4).
 LIBRARY_SPEC = {**parse_method("ms-rk4"), "N": 50}

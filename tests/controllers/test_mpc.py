@@ -228,7 +228,7 @@ def test_time_parameter_is_set_to_the_call_time():
     ({"warm_start": "lukewarm"}, ValueError, "warm_start"),
     ({"max_iter": 0}, ValueError, "max_iter"),
     ({"max_time": 0.001, "solver": "fatrop"}, OptionError, "max_time"),
-    ({"real_time": True}, OptionError, "real_time"),
+    ({"real_time": True, "solver": "ipopt"}, OptionError, "real_time"),
     ({"time_parameter": "clock"}, OptionError, "time_parameter"),
     ({"sampling_time": -1.0}, ValueError, "sampling_time"),
 ])

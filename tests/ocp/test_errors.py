@@ -86,7 +86,7 @@ def test_bad_constructors(make, exception, match):
         ({"solver_options": {"ipopt.max_iterations": 5}}, OptionError, "did you mean 'max_iter'"),
         ({"solver_options": {"mu_stratgy": "adaptive"}}, OptionError, "did you mean 'mu_strategy'"),
         ({"solver_options": {"print_tme": False}}, OptionError, "did you mean 'print_time'"),
-        ({"solver_options": {"fatrop.tol": 1e-6}}, OptionError,
+        ({"solver": "ipopt", "solver_options": {"fatrop.tol": 1e-6}}, OptionError,
          "is for 'fatrop', but the solver is 'ipopt'"),
         ({"solver": "sqpmethod", "solver_options": {"qpsol": "gurobi"}}, OptionError,
          "`qpsol` must be one of"),

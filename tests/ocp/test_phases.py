@@ -421,14 +421,15 @@ def test_a_nan_junction_row_is_never_success(monkeypatch):
         res, stats, error, t = real(nlp, w0, pv, bounds, duals)
         res = dict(res)
         g = np.asarray(res["g"], dtype=float).ravel().copy()
-        g[traj.build(MultipleShooting(N=6, integrator="euler")).junction_rows] = np.nan
+        g[traj.build(MultipleShooting(N=6, integrator="euler"),
+                     "ipopt").junction_rows] = np.nan
         res["g"] = g
         return res, stats, error, t
 
-    assert traj.solve(MultipleShooting(N=6,
-                                       integrator="euler")).success  # the same problem, untouched
+    assert traj.solve(MultipleShooting(N=6, integrator="euler"),
+                      "ipopt").success  # the same problem, untouched
     monkeypatch.setattr(phases_mod, "call_solver", nan_junctions)
-    tsol = traj.solve(MultipleShooting(N=6, integrator="euler"))
+    tsol = traj.solve(MultipleShooting(N=6, integrator="euler"), "ipopt")
     assert not tsol.success and tsol.status == "Invalid_Number_Detected"
     assert tsol.violations and tsol.violations[0].amount == np.inf
     assert "continuity" in tsol.violations[0].name

@@ -56,7 +56,7 @@ def test_ipopt_and_sqpmethod_are_not_rescaled():
     for solver in ("ipopt", "sqpmethod"):
         nlp = _ocp(1e-3).build(TR, solver)
         assert nlp.scaling is None
-    sol = _ocp().solve(TR)
+    sol = _ocp().solve(TR, "ipopt")
     assert sol.stats.objective_scale == 1.0
 
 

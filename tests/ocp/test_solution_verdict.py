@@ -41,7 +41,7 @@ def test_an_exact_plan_is_accurate_and_says_so_once_judged():
 
 
 def test_the_cartpole_shooting_plan_is_inaccurate_with_its_miss_named():
-    sol = swing_up().solve(MultipleShooting(N=50, integrator="rk4"))
+    sol = swing_up().solve(MultipleShooting(N=50, integrator="rk4"), solver="ipopt")
     assert sol.success
     v = sol.verdict
     assert not v.accurate and len(v.warnings) == 1 and v.path_violation is None

@@ -18,6 +18,7 @@ from typing import Any, TypeVar
 from ...errors import OCPDefinitionError, OptionError
 from ..solvers.auto import FALLBACK, Choice, Structure, choose, is_auto
 from ..solvers.base import Solver
+from ..solvers.registry import SOLVERS
 from ..statement.view import StatementView
 from ..transcriptions.base import Transcription
 
@@ -56,6 +57,8 @@ def phases_structure(statements: list[StatementView],
 
 def _key(statement: StatementView, transcription: Transcription,
          solver_options: Mapping[str, Any] | None, needs: tuple[str, ...]) -> tuple | None:
+    if not isinstance(transcription, Transcription):
+        return None
     key = (statement.version, transcription.key(), repr(solver_options), needs)
     try:
         hash(key)
@@ -69,7 +72,10 @@ def resolve(statement: StatementView, cache: dict | None, transcription: Transcr
             needs: tuple[str, ...] = ()) -> Choice:
     """The automatic `Choice` for `statement` under `transcription`, kept in `cache` (a
     dict, or None to decide afresh) per statement version, transcription and options.
+    Something other than a `Transcription` gets the fallback, whose build names the error.
     """
+    if not isinstance(transcription, Transcription):
+        return Choice(SOLVERS[FALLBACK], f"auto: -> {FALLBACK}", None)
     key = None if cache is None else _key(statement, transcription, solver_options, needs)
     if key is not None and cache is not None:
         hit = cache.get(key)
