@@ -164,17 +164,14 @@ def kkt_flops(N: int, nx: int, nu: int) -> float:
     return N * s ** 3 + 4 * N * s ** 2
 
 
-def _timing_statistics(ocp: OCP, tr: Any) -> dict[str, float]:
-    """IPOPT's own timing statistics of one solve (wall seconds by entry), read from its
-    output (it prints them at print level 3).
-    """
+def _captured(fn: Callable[[], Any]) -> tuple[Any, str]:
+    """``fn()`` and what it printed on file descriptor 1 (IPOPT prints there, not Python)."""
     fd, path = tempfile.mkstemp()
     saved = os.dup(1)
     sys.stdout.flush()
     os.dup2(fd, 1)
     try:
-        ocp.solve(tr, solver="ipopt", solver_options={"ipopt.print_timing_statistics": "yes",
-                                                      "ipopt.print_level": 3})
+        out = fn()
     finally:
         sys.stdout.flush()
         os.dup2(saved, 1)
@@ -183,34 +180,58 @@ def _timing_statistics(ocp: OCP, tr: Any) -> dict[str, float]:
     with open(path) as fh:
         text = fh.read()
     os.unlink(path)
+    return out, text
+
+
+def _timing_statistics(text: str) -> dict[str, float]:
+    """IPOPT's timing statistics (wall seconds by entry) from its printed output."""
     return {m.group(1): float(m.group(2)) for m in
             re.finditer(r"^\s*(\w+)\.+:\s+[\d.]+ \(sys:\s+[\d.]+ wall:\s+([\d.]+)\)", text, re.M)}
 
 
 def p1_breakdown(repeats: int) -> dict:
-    """One re-solve of P1's default path split into its parts [s], and the limit."""
+    """One re-solve of P1's default path split into its parts [s], and the limit.
+
+    Each repeat times ocpkit's re-solve, the bare solver call on the same NLP, and one
+    solver call with IPOPT's timing statistics on (an NLP built with them, the same
+    iterations): its function evaluations (``t_wall_nlp_*``), its linear algebra
+    (``LinearSystem*``) and its wall time give the solver's parts, the re-solve minus the
+    bare call gives Python. Medians over the repeats.
+    """
     make, make_tr = USERS["P1 (users)"]
     ocp, tr = make(), make_tr()
     sol = ocp.solve(tr)
-    nlp = ocp.build(tr, sol.stats.solver)
+    solver = sol.stats.solver
+    nlp = ocp.build(tr, solver)
+    timed = ocp.build(tr, solver, {"ipopt.print_timing_statistics": "yes",
+                                   "ipopt.print_level": 3})
     w0, _ = ocp.statement.start(nlp, None)
     lbx, ubx, lbg, ubg = ocp.statement.bounds(nlp)
     inputs = dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=ocp.statement.parameter_values)
-    whole, _ = T.repeat(lambda: ocp.solve(tr), repeats)
-    calls, _ = T.repeat(lambda: nlp.call(dict(inputs)), repeats)
-    _, stats = nlp.call(dict(inputs))
-    evals = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp"))
-    timing = _timing_statistics(ocp, tr)
-    linalg = sum(v for k, v in timing.items() if k.startswith("LinearSystem")
-                 and k != "LinearSystemStructureConverterInit")
-    call, total = T.median(calls), T.median(whole)
+    parts: dict[str, list[float]] = {k: [] for k in ("total", "call", "functions",
+                                                      "linear_algebra", "timed_call")}
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        ocp.solve(tr)
+        parts["total"].append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        nlp.call(dict(inputs))
+        parts["call"].append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        (_, stats), text = _captured(lambda: timed.call(dict(inputs)))
+        parts["timed_call"].append(time.perf_counter() - t0)
+        parts["functions"].append(sum(v for k, v in stats.items() if k.startswith("t_wall_nlp")))
+        parts["linear_algebra"].append(sum(v for k, v in _timing_statistics(text).items()
+                                           if k.startswith("LinearSystem")))
+    med = {k: float(np.median(v)) for k, v in parts.items()}
     model = ocp.model
     flops = kkt_flops(tr.N, model.nx, model.nu)
-    return {"solver": sol.stats.solver, "iterations": sol.stats.iterations, "total": total,
-            "functions": evals, "linear_algebra": linalg,
-            "solver_overhead": max(call - evals - linalg, 0.0), "python": max(total - call, 0.0),
-            "flops_per_step": flops,
-            "limit": sol.stats.iterations * flops / FLOP_RATE,
+    return {"solver": solver, "iterations": sol.stats.iterations, "total": med["total"],
+            "functions": med["functions"], "linear_algebra": med["linear_algebra"],
+            "solver_overhead": max(med["timed_call"] - med["functions"]
+                                   - med["linear_algebra"], 0.0),
+            "python": max(med["total"] - med["call"], 0.0),
+            "flops_per_step": flops, "limit": sol.stats.iterations * flops / FLOP_RATE,
             "N": tr.N, "nx": model.nx, "nu": model.nu}
 
 
@@ -253,6 +274,8 @@ def main(argv: list[str] | None = None) -> int:
     for part in ("functions", "linear_algebra", "solver_overhead", "python"):
         print(f"  {part.replace('_', ' '):16s} {_ms(b[part]):>8s} ms  "
               f"({100 * b[part] / b['total']:.0f} %)")
+    print("  (the solver's parts from a call with IPOPT's timing statistics on, whose "
+          "printing counts as overhead)")
     print(f"  limit: {b['iterations']} Newton steps x {b['flops_per_step']:.3g} flops "
           f"(N (2 nx + nu)^3 + 4 N (2 nx + nu)^2) at {FLOP_RATE:.0e} flop/s = "
           f"{1e6 * b['limit']:.0f} us ({b['total'] / b['limit']:.0f}x below today's re-solve)")

@@ -37,6 +37,7 @@ def _bryson(N=30):
     (Structure(phases=2, free_time=True, N=40), "phases"),
     (Structure(free_time=True, N=50), "free time"),
     (Structure(replans=True, N=20), "re-plans"),
+    (Structure(dae=True, N=20), "DAE"),
     (Structure(N=auto.LARGE_N + 1), "large"),
     (Structure(N=auto.LARGE_N), "stage-wise"),
 ])
@@ -188,7 +189,10 @@ def test_trajectory_auto_reaches_ipopts_optimum():
 def test_free_time_horizon_counts_as_free():
     ocp = OCP(get_problem("block-move").build().model, horizon=FreeTime(1.0))
     got = session_auto.structure(ocp.statement, MultipleShooting(N=5))
-    assert got.free_time and got.N == 5 and got.stagewise_capable
+    assert got.free_time and got.N == 5 and got.stagewise_capable and not got.dae
+    dae = get_problem("dae-index1").build()
+    assert session_auto.structure(dae.statement, MultipleShooting(N=5)).dae
+    assert dae.solve(MultipleShooting(N=10)).stats.solver == "ipopt"
 
 
 # -- the bench library ----------------------------------------------------------------------

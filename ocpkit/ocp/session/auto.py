@@ -4,8 +4,10 @@
 transcription; `resolve` turns ``"auto"`` into the `Choice` (kept per statement version,
 transcription and options, so that a re-solve does not decide again); `with_fallback`
 runs a solve with the picked solver and, when it ends with a failure or a spent budget or
-the solver cannot take the problem (an `OCPDefinitionError` or `OptionError` of its
-build), solves again with the fallback solver from the same start. The returned
+the solver cannot take the problem (`CANNOT`: an `OCPDefinitionError`, `OptionError` or
+CasADi's `RuntimeError` of its build), solves again with the fallback solver from the
+same start; `solve_auto` and `build_auto` then keep the fallback as the choice, so that
+re-solves do not try the pick again. The returned
 solution's ``stats.solver`` names the solver that produced it and ``stats.solver_choice``
 says why, the fallback included.
 """
@@ -42,7 +44,8 @@ def structure(statement: StatementView, transcription: Transcription,
     """
     return Structure(stagewise_capable=bool(transcription.stagewise_capable),
                      free_time=bool(statement.horizon.free), N=int(transcription.N),
-                     needs=tuple(needs), replans=bool(replans))
+                     needs=tuple(needs), replans=bool(replans),
+                     dae=bool(getattr(statement.model, "nz", 0)))
 
 
 def phases_structure(statements: list[StatementView],
@@ -52,6 +55,7 @@ def phases_structure(statements: list[StatementView],
     """
     return Structure(stagewise_capable=all(bool(t.stagewise_capable) for t in transcriptions),
                      free_time=any(bool(s.horizon.free) for s in statements),
+                     dae=any(bool(getattr(s.model, "nz", 0)) for s in statements),
                      N=sum(int(t.N) for t in transcriptions), phases=len(transcriptions))
 
 

@@ -25,13 +25,19 @@ same default start; ``benchmarks/default_path.py`` repeats the comparison):
   median step 3.4 ms with IPOPT against 7.0 ms with fatrop (fatrop's warm start takes no
   multipliers), both with 0 failed steps and the same closed loop (final error 0.162).
   With real-time iterations or a budget the caller needs, the solver that has them.
+- DAE: IPOPT. dae-index1 (MS RK4, N = 50): fatrop 24 ms a re-solve against 4.7 ms for
+  IPOPT (Opti) on the same NLP, the same 4 iterations and optimum
+  (``benchmarks/default_path.py``).
 - Large (more than `LARGE_N` intervals): IPOPT. fatrop's cost per iteration grows as
   N^1.30 against IPOPT's N^0.90 (P1 at N = 1600: 407 ms against 323 ms a solve).
-- Fixed-time, stage-wise (design variables, integrals, boundary relations and DAEs
-  included): fatrop, then IPOPT. Every such library problem (block-move, bryson-denham,
-  hypersensitive, isoperimetric, dae-index1, hull, lq-smooth) reached IPOPT's optimum to
-  1e-9 relative with fatrop; the P1 runs that fatrop fails (dc-radau3 at alpha = 10:
-  Numerical_Difficulties) are solved again by IPOPT.
+- Fixed-time, stage-wise (design variables, integrals and boundary relations included):
+  fatrop, then IPOPT. Every such library problem (block-move, bryson-denham,
+  hypersensitive, isoperimetric, hull, lq-smooth) reached IPOPT's optimum to 1e-9
+  relative with fatrop; re-solves (``benchmarks/default_path.py``, fatrop's calls in one
+  long-lived watched child) 1.0-1.8x plain Opti + IPOPT, a pendulum swing-up 2.1x, a
+  state-constrained oscillator 1.1x (fatrop 37 iterations against IPOPT's 16, the same
+  optimum). A fatrop failure (a pendulum swing-up with too little torque:
+  Infeasible_Point) is solved again by IPOPT.
 """
 
 from __future__ import annotations
@@ -63,6 +69,7 @@ RULES: Mapping[str, tuple[str, ...]] = MappingProxyType({
     "phases": ("fatrop", "ipopt"),
     "re-plans": ("ipopt",),
     "free time": ("ipopt",),
+    "DAE": ("ipopt",),
     "large": ("ipopt",),
     "stage-wise": ("fatrop", "ipopt"),
 })
@@ -73,6 +80,7 @@ REASONS: Mapping[str, str] = MappingProxyType({
     "phases": "a multi-phase trajectory",
     "re-plans": "re-plans from the last plan (an MPC)",
     "free time": "a free final time (fatrop reaches worse local optima there)",
+    "DAE": "a DAE (algebraic states at every node)",
     "large": f"a stage-wise NLP of more than {LARGE_N} intervals",
     "stage-wise": "a fixed-time stage-wise NLP",
 })
@@ -94,6 +102,8 @@ class Structure:
         Number of phases (1: a single `OCP`).
     replans : bool
         Solved again and again from the last plan (`ocpkit.controllers.MPC`).
+    dae : bool
+        The model has algebraic states.
     needs : tuple of str
         `Solver` fields the caller needs set (``"time_option"`` for a wall-time budget,
         ``"real_time"``, ``"codegen_options"``, ``"iteration_option"``).
@@ -104,6 +114,7 @@ class Structure:
     N: int = 0
     phases: int = 1
     replans: bool = False
+    dae: bool = False
     needs: tuple[str, ...] = ()
 
 
@@ -142,6 +153,8 @@ def classify(structure: Structure) -> str:
         return "re-plans"
     if structure.free_time:
         return "free time"
+    if structure.dae:
+        return "DAE"
     if structure.N > LARGE_N:
         return "large"
     return "stage-wise"
