@@ -19,8 +19,9 @@ Opti slightly.
 
 Columns: the solver the default path ran, iterations (ocpkit / Opti), the first solve
 (a new OCP: build + solve; Opti: statement + solve), the median re-solve (the same
-start; ocpkit's ``solve`` again, Opti's ``solve`` again), their ratio Opti / ocpkit, the
-cost of both. ``--jit`` adds ocpkit's re-solve with ``jit=True`` (compiled functions,
+start; ocpkit's ``solve`` again, Opti's ``solve`` again), their ratio Opti / ocpkit,
+ocpkit with ``solver="ipopt"`` (the default before ``"auto"``: first solve and re-solve),
+the cost of both. ``--jit`` adds ocpkit's re-solve with ``jit=True`` (compiled functions,
 standing in for ``jit="auto"``'s compiled re-solves; the first compile is not timed).
 The geometric mean of the ratios ends the table.
 
@@ -88,9 +89,15 @@ def ocpkit_side(make, make_tr, guess, repeats: int, jit: bool) -> dict:
     sol = ocp.solve(tr, guess=guess)
     first = time.perf_counter() - t0
     times, sol = T.repeat(lambda: ocp.solve(tr, guess=guess), repeats)
+    t0 = time.perf_counter()
+    ipopt_ocp = make()
+    ipopt_ocp.solve(tr, solver="ipopt", guess=guess)
+    ipopt_first = time.perf_counter() - t0
+    ipopt, _ = T.repeat(lambda: ipopt_ocp.solve(tr, solver="ipopt", guess=guess), repeats)
     out = {"solver": sol.stats.solver, "choice": sol.stats.solver_choice,
            "iterations": sol.stats.iterations, "first": first, "resolve": T.median(times),
-           "cost": sol.cost, "success": sol.success}
+           "cost": sol.cost, "success": sol.success, "ipopt_first": ipopt_first,
+           "ipopt_resolve": T.median(ipopt)}
     if jit:
         ocp.solve(tr, solver=sol.stats.solver, guess=guess, jit=True)  # compiles (cached)
         jt, _ = T.repeat(lambda: ocp.solve(tr, solver=sol.stats.solver, guess=guess,
@@ -256,13 +263,15 @@ def main(argv: list[str] | None = None) -> int:
         records.append({"problem": name, "ocpkit": ours, "opti": theirs, "ratio": ratio})
         rows.append([name, ours["solver"], f"{ours['iterations']} / {theirs['iterations']}",
                      f"{_ms(ours['first'])} / {_ms(theirs['first'])}",
-                     f"{_ms(ours['resolve'])} / {_ms(theirs['resolve'])}", f"{ratio:.2f}x"]
+                     f"{_ms(ours['resolve'])} / {_ms(theirs['resolve'])}", f"{ratio:.2f}x",
+                     f"{_ms(ours['ipopt_first'])} / {_ms(ours['ipopt_resolve'])}"]
                     + ([_ms(ours.get("resolve_jit"))] if args.jit else [])
                     + [f"{ours['cost']:.8g} / {theirs['cost']:.8g}"
                        + ("" if ours["success"] and theirs["success"] else " (a failure)")])
         print(f"  {name}: {ours['choice']}", flush=True)
     heads = ["problem", "default ran", "iterations ocpkit / Opti", "first ms ocpkit / Opti",
-             "re-solve ms ocpkit / Opti", "Opti / ocpkit"] + (
+             "re-solve ms ocpkit / Opti", "Opti / ocpkit",
+             "ocpkit IPOPT first / re-solve ms"] + (
         ["re-solve ms jit"] if args.jit else []) + ["cost ocpkit / Opti"]
     print(T.format_table(heads, rows))
     geo = math.exp(sum(math.log(r) for r in ratios) / len(ratios))

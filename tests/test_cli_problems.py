@@ -78,7 +78,8 @@ def test_a_user_problem_by_module_and_attribute(tmp_path, monkeypatch, capsys):
         assert code == 0 and out["cost"] == pytest.approx(12.0, rel=1e-8)
         assert out["verdict"]["accurate"] is True and out["N"] == 4
     figure = tmp_path / "fig" / "cubic.png"
-    assert main(["solve", "user_cubic:make", "--N", "8", "--plot", str(figure)]) == 0
+    assert main(["solve", "user_cubic:make", "--N", "8", "--solver", "ipopt",
+                 "--plot", str(figure)]) == 0
     text = capsys.readouterr().out
     first = text.splitlines()[0]
     # MS-RK4 (the default): with u constant on an interval, x is a quadratic there, which

@@ -20,8 +20,8 @@ import numpy as np
 
 from .._validation import check_bool
 from ..errors import OptionError
-from .session.auto import structure
-from .solvers.auto import AUTO, choose, is_auto
+from .session.auto import pick
+from .solvers.auto import AUTO
 from .solvers.base import Solver
 from .solvers.registry import CODEGEN_SOLVER, SOLVERS, registered
 from .solvers.scaling import MAX_GRADIENT, MIN_SCALE
@@ -82,9 +82,7 @@ def to_function(
     nx = st.model.nx
     if measured_initial is None:
         measured_initial = set(st.initial) != set(range(nx))
-    if is_auto(solver):
-        solver = choose(structure(st, transcription, ("codegen_options",)),
-                        solver_options).solver
+    solver = pick(st, transcription, solver, solver_options, ("codegen_options",))[0]
     nlp = ocp.build(transcription, solver, solver_options, measured_initial=measured_initial)
     maps = nlp.maps
     initial = {i: st.initial.get(i, 0.0) for i in range(nx)} if measured_initial else st.initial

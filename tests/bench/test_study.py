@@ -91,7 +91,7 @@ def test_small_study_records_every_field_right(small):
         assert r["tf_error"] == pytest.approx(abs(r["tf"] - r["reference_tf"]), abs=1e-15)
         # sizes against the NLP, solved here in this process
         problem = lib[r["problem"]]
-        sol = problem.build().solve(make_transcription(r["transcription"]),
+        sol = problem.build().solve(make_transcription(r["transcription"]), case.solver,
                                     guess=problem.initial_guess(r["transcription"]))
         free_tf = r["problem"] == "di-min-time"
         if method.startswith("ms"):
