@@ -25,6 +25,7 @@ from ...errors import OptionError
 from ..phases.trajectory import Trajectory
 from ..problem import OCP
 from ..solution.solution import Solution
+from ..solvers.auto import AUTO
 from ..solvers.base import Solver
 from ..transcriptions.base import Transcription
 from .result import COST_TOL, STATE_TOL, Failure, MultiStart, Optimum, group_optima
@@ -129,7 +130,7 @@ def multistart(
     n: int,
     *,
     seed: int | np.random.Generator = 0,
-    solver: str | Solver = "ipopt",
+    solver: str | Solver = AUTO,
     solver_options: Mapping[str, Any] | None = None,
     guess: Solution | Mapping[str, Any] | None = None,
     spread: float = DEFAULT_SPREAD,
@@ -155,7 +156,7 @@ def multistart(
         The starts depend on it alone (and on the problem): the same seed gives the same
         starts, and the same optima wherever they run.
     solver, solver_options
-        As for `OCP.solve`.
+        As for `OCP.solve` (``"auto"`` by default: each start falls back on its own).
     guess : Solution or dict, optional
         The guess the starts perturb (default: the OCP's default guess). For a Trajectory:
         a `TrajectorySolution` or one guess per phase, as `Trajectory.solve` takes.

@@ -31,6 +31,28 @@ DAE_STATUS = "Algebraic_Equation_Unsolvable"
 _COND_MAX = 1e12
 
 
+def _all_regular(model: Any, jac: ca.Function, x: np.ndarray, u: np.ndarray, pm: np.ndarray,
+                 d: np.ndarray, z0: np.ndarray, tol: float) -> bool:
+    """Whether every node has a regular root, found by one mapped call of each function
+    (the node-by-node loop of `dae_violations`, which names the failing nodes, costs a call
+    per node and function: dae-index1 at N = 50, 27 ms a solve against IPOPT's 7 ms).
+    False when any node fails or a Newton solve raised.
+    """
+    K, nz = x.shape[0], model.nz
+    P, D = np.tile(pm, (K, 1)).T, np.tile(d, (K, 1)).T
+    args = np.vstack([x.T, u.T, P, D])
+    try:
+        z = np.asarray(model.z_root.map(K)(z0, args), dtype=float).reshape(nz, K)
+    except RuntimeError:
+        return False
+    res = np.asarray(model.g.map(K)(x.T, z, u.T, P, D), dtype=float)
+    if res.size and not (np.max(np.abs(res)) <= tol):
+        return False
+    J = np.asarray(jac.map(K)(x.T, z, u.T, P, D), dtype=float).reshape(nz, K, nz)
+    J = J.transpose(1, 0, 2)  # (K, nz, nz): node k's dg/dz
+    return bool(np.isfinite(J).all() and np.all(np.linalg.cond(J) <= _COND_MAX))
+
+
 def dae_violations(sol: Any, tol: float = 1e-6) -> list[Violation]:
     """The nodes of `sol` where the algebraic equations have no regular root.
 
@@ -61,6 +83,8 @@ def dae_violations(sol: Any, tol: float = 1e-6) -> list[Violation]:
     dsym = ca.SX.sym("d", model.nd)
     jac = ca.Function("dg_dz", [xs, zsym, us, ps, dsym],
                       [ca.jacobian(model.g(xs, zsym, us, ps, dsym), zsym)])
+    if _all_regular(model, jac, sol.x, u, pm, d, z0, tol):
+        return []
     bad: list[Violation] = []
     for k in range(K):
         args = np.concatenate([sol.x[k], u[k], pm, d])
