@@ -36,7 +36,7 @@ SETTINGS = {
     "METIS (5)": {"mumps_pivot_order": 5},
     "scaling 77 (auto)": {"mumps_scaling": 77},
     "mem_percent 100": {"mumps_mem_percent": 100},
-    "dep_tol 0": {"mumps_dep_tol": 0.0},
+    "pivtol 1e-4": {"mumps_pivtol": 1e-4},
 }
 
 

@@ -33,10 +33,13 @@ same default start; ``benchmarks/default_path.py`` repeats the comparison):
 - Fixed-time, stage-wise (design variables, integrals and boundary relations included):
   fatrop, then IPOPT. Every such library problem (block-move, bryson-denham,
   hypersensitive, isoperimetric, hull, lq-smooth) reached IPOPT's optimum to 1e-9
-  relative with fatrop; re-solves (``benchmarks/default_path.py``, fatrop's calls in one
-  long-lived watched child) 1.0-1.8x plain Opti + IPOPT, a pendulum swing-up 2.1x, a
-  state-constrained oscillator 1.1x (fatrop 37 iterations against IPOPT's 16, the same
-  optimum). A fatrop failure (a pendulum swing-up with too little torque:
+  relative with fatrop. Re-solves against plain Opti + IPOPT on the same NLP
+  (``benchmarks/default_path.py``, fatrop's calls in one long-lived watched child):
+  bryson-denham 1.8x, a pendulum swing-up 2.1x, isoperimetric 1.0x, a state-constrained
+  oscillator 1.1x (fatrop 37 iterations against IPOPT's 16, the same optimum); the
+  one-iteration LQ problems (block-move, hull, lq-smooth, hypersensitive) 0.8-1.2x on a
+  quiet machine, but 0.1-0.5x on a loaded one, where the round trip to the watched child
+  waits for the scheduler. A fatrop failure (a pendulum swing-up with too little torque:
   Infeasible_Point) is solved again by IPOPT.
 """
 
