@@ -9,7 +9,14 @@ What ocpkit sets around it:
   maximum-transversal scaling is an analysis step repeated every solve). P1 multiple
   shooting at N = 3200: 0.94 -> 0.45 s a solve with the same iterations; collocation at
   N = 1600: 1.17 -> 0.94 s; N = 50: about 5 % less (``benchmarks/scaling.py``,
-  ``benchmarks/unicycle.py``). Any of them can be overridden.
+  ``benchmarks/unicycle.py``). Any of them can be overridden. Measured again against the
+  alternatives (``python benchmarks/mumps.py --quick --repeats 3``: five library problems
+  under MS RK4 and Radau 3 at N = 50, P1 at N = 400; geometric mean of the median solve
+  time against these defaults in the same run): IPOPT's own defaults 1.04 (1.50 on P1
+  collocation at N = 400), AMD 0.94, AMF 0.98, METIS 0.95, automatic scaling 1.02,
+  ``mumps_mem_percent = 100`` 0.90, ``mumps_pivtol = 1e-4`` 0.92, none changing an
+  iteration count or an optimum; every one also lost 1.5-2.9x on some problem, so on the
+  shared 2-core machine none wins beyond its noise and the defaults stay.
 - A warm start from a nearby solution starts at the given point and multipliers, pushed
   only slightly off the bounds, with a small barrier parameter: 1e-6, two decades above
   the tolerance, was the best of 1e-4 ... 1e-8 on P1 (alpha 1 -> 0.5 ... 3) and the P3
