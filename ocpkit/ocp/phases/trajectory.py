@@ -42,7 +42,7 @@ from ..._validation import call_user
 from ...dynamics.model import Named
 from ...errors import OCPDefinitionError
 from ..problem import OCP
-from ..session.auto import phases_structure, with_fallback
+from ..session.auto import CANNOT, phases_structure, with_fallback
 from ..session.core import call_solver, default_start_key
 from ..session.diagnostics import VIOLATION_TOL, make_solution
 from ..solution.sampling import attach_sampling
@@ -186,7 +186,13 @@ class Trajectory:
         """Build (or fetch the cached) NLP of all phases (``"auto"``: see `solve`)."""
         trs = self._transcriptions(transcription)
         if is_auto(solver):
-            solver = self._auto(trs, solver_options).solver
+            choice = self._auto(trs, solver_options)
+            try:
+                return self.build(transcription, choice.solver, solver_options)
+            except CANNOT:
+                if choice.fallback is None:
+                    raise
+                solver = choice.fallback
         key = (tuple((id(o), o.statement.version, o.statement.bounded_states,
                       horizon_key(o.horizon)) for o in self.phases),
                tuple(tr.key() for tr in trs), solver, repr(solver_options),
