@@ -209,3 +209,27 @@ def test_auto_reaches_ipopts_optimum_on_the_bench_library(name, method):
     sol = problem.build().solve(tr, guess=guess)
     assert ref.success and sol.success, (ref.status, sol.status, sol.stats.solver_choice)
     assert sol.cost <= ref.cost + 1e-6 * max(1.0, abs(ref.cost)), sol.stats.solver_choice
+
+
+@pytest.mark.skipif(not FATROP_OK, reason="fatrop not in this CasADi")
+def test_a_pick_whose_build_raises_falls_back_and_is_not_tried_again():
+    """fatrop's structure detection rejects collocation with path rows at the nodes only."""
+    from ocpkit.dynamics import Model
+
+    model = Model(["pos", "vel"], ["u"], lambda x, u, p: [x["vel"], u["u"]], name="dint")
+    ocp = OCP(model, horizon=2.0)
+    ocp.initial_state([0.0, 0.0])
+    ocp.final_state([0.5, 0.0])
+    ocp.minimize(running=lambda x, u: u["u"] ** 2)
+    ocp.subject_to_path(lambda x, u: u["u"] + 0.5 * x["vel"] <= 0.6)
+    tr = DirectCollocation(N=10, degree=3, path_at="nodes")
+    with pytest.raises(RuntimeError):
+        ocp.build(tr, "fatrop")
+    sol = ocp.solve(tr)
+    assert sol.success and sol.stats.solver == "ipopt"
+    assert "fatrop cannot take it (RuntimeError" in sol.stats.solver_choice
+    assert sol.cost == ocp.solve(tr, solver="ipopt").cost
+    kept = session_auto.resolve(ocp.statement, ocp._builds.choices, tr, None)
+    assert kept.solver is SOLVERS["ipopt"] and kept.fallback is None
+    assert ocp.solve(tr).stats.solver_choice == sol.stats.solver_choice
+    assert ocp.build(tr).preset is SOLVERS["ipopt"]

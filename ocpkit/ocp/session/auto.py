@@ -105,9 +105,9 @@ def solve_auto(statement: StatementView, cache: dict, transcription: Transcripti
     try it again.
     """
     choice = resolve(statement, cache, transcription, solver_options)
-    key = _key(statement, transcription, solver_options, ())
 
-    def demote(why: str) -> None:
+    def demote(why: str) -> None:  # rare: the key is made only then
+        key = _key(statement, transcription, solver_options, ())
         if key is not None:
             cache[key] = demoted(choice, why)
 
