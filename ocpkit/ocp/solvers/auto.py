@@ -33,14 +33,16 @@ same default start; ``benchmarks/default_path.py`` repeats the comparison):
 - Fixed-time, stage-wise (design variables, integrals and boundary relations included):
   fatrop, then IPOPT. Every such library problem (block-move, bryson-denham,
   hypersensitive, isoperimetric, hull, lq-smooth) reached IPOPT's optimum to 1e-9
-  relative with fatrop. Re-solves against plain Opti + IPOPT on the same NLP
-  (``benchmarks/default_path.py``, fatrop's calls in one long-lived watched child):
-  bryson-denham 1.8x, a pendulum swing-up 2.1x, isoperimetric 1.0x, a state-constrained
-  oscillator 1.1x (fatrop 37 iterations against IPOPT's 16, the same optimum); the
-  one-iteration LQ problems (block-move, hull, lq-smooth, hypersensitive) 0.8-1.2x on a
-  quiet machine, but 0.1-0.5x on a loaded one, where the round trip to the watched child
-  waits for the scheduler. A fatrop failure (a pendulum swing-up with too little torque:
-  Infeasible_Point) is solved again by IPOPT.
+  relative with fatrop. Re-solves, fatrop (its calls in one long-lived watched child)
+  against ocpkit's IPOPT in the same run (``benchmarks/default_path.py --repeats 7``,
+  load about 1): bryson-denham 4.2 against 7.3 ms, a pendulum swing-up 9.1 against
+  24.8 ms, isoperimetric 3.8 against 4.6 ms, the one-iteration LQ problems (block-move,
+  hull, lq-smooth, hypersensitive) even at 2.4-2.8 ms; a state-constrained oscillator
+  loses, 34.9 against 16.6 ms (fatrop 37 iterations, IPOPT 16, the same optimum). On a
+  loaded machine the round trip to the watched child waits for the scheduler and the
+  one-iteration problems lose 2-5x. fatrop's first solve (its build) costs about twice
+  IPOPT's (block-move 77 against 37 ms). A fatrop failure (a pendulum swing-up with too
+  little torque: Infeasible_Point) is solved again by IPOPT.
 """
 
 from __future__ import annotations
