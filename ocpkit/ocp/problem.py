@@ -23,13 +23,14 @@ from ..dynamics.model import Model, Named
 from ..errors import OCPDefinitionError
 from .nlp.builder import NLP
 from .refine import Refinement
+from .session.auto import build_auto, solve_auto
 from .session.core import BuildCache, call_solver, other_mesh_duals, repaired_guess, start_point
 from .session.core import build as build_nlp
 from .session.guess import Guess, straight_line_guess
 from .solution.sampling import attach_sampling
 from .solution.solution import Solution
+from .solvers.auto import AUTO, is_auto
 from .solvers.base import Solver
-from .solvers.registry import CODEGEN_SOLVER
 from .statement.checks import check_cost_term
 from .statement.horizon import FixedTime, FreeTime, ParametricTime, as_horizon
 from .statement.numbers import NumberDeclarations
@@ -274,10 +275,11 @@ class OCP(StatementOwner, NumberDeclarations):
         return tuple(
             int(i) for i in np.nonzero(np.isfinite(self._x_lb) | np.isfinite(self._x_ub))[0])
 
-    def build(self, transcription: Transcription, solver: str | Solver = "ipopt",
+    def build(self, transcription: Transcription, solver: str | Solver = AUTO,
               solver_options: Mapping[str, Any] | None = None, *, jit: bool | str = "auto",
               measured_initial: bool = False, start_time: bool = False) -> NLP:
-        """Build (or fetch the cached) NLP for `transcription` and `solver`.
+        """Build (or fetch the cached) NLP for `transcription` and `solver` (``"auto"``:
+        the solver `ocpkit.ocp.solvers.auto` picks for the problem).
 
         With ``jit=True`` the NLP's functions are compiled by the system C compiler and
         cached on disk (`ocpkit._casadi.jit`); without a compiler this warns and falls back.
@@ -289,10 +291,15 @@ class OCP(StatementOwner, NumberDeclarations):
         horizon``, ``t0`` the NLP's last parameter.
         """
         jit = check_jit(jit, "jit")
+        if is_auto(solver):
+            return build_auto(self.statement, self._builds.choices, transcription,
+                              solver_options, lambda s: self.build(
+                                  transcription, s, solver_options, jit=jit,
+                                  measured_initial=measured_initial, start_time=start_time))
         return build_nlp(self.statement, self._builds, transcription, solver, solver_options,
                          jit=jit, measured_initial=measured_initial, start_time=start_time)
 
-    def to_function(self, transcription: Transcription, solver: str | Solver = CODEGEN_SOLVER,
+    def to_function(self, transcription: Transcription, solver: str | Solver = AUTO,
                     solver_options: Mapping[str, Any] | None = None, **kwargs: Any) -> ca.Function:
         """The plan as a ``casadi.Function`` ``(x0, p) -> (u0, X, U, tf)``.
 
@@ -330,7 +337,7 @@ class OCP(StatementOwner, NumberDeclarations):
     def solve(
         self,
         transcription: Transcription,
-        solver: str | Solver = "ipopt",
+        solver: str | Solver = AUTO,
         solver_options: Mapping[str, Any] | None = None,
         guess: Solution | Mapping[str, Any] | None = None,
         *,
@@ -343,9 +350,9 @@ class OCP(StatementOwner, NumberDeclarations):
         ----------
         transcription : Transcription
             ``MultipleShooting(N=50)``, say.
-        solver : {"ipopt", "fatrop", "sqpmethod"} or Solver
-            A registered name (`ocpkit.ocp.SOLVERS`) or a `Solver` object of one's own
-            (`ocpkit.ocp.solvers.base`), used without registering it.
+        solver : {"auto", "ipopt", "fatrop", "sqpmethod"} or Solver
+            ``"auto"``: picked by `ocpkit.ocp.solvers.auto`, IPOPT again if it fails
+            (``sol.stats.solver_choice`` says why); a registered name or a `Solver`.
         solver_options : dict, optional
             Options checked against the solver's option names (see `ocpkit.ocp.solvers.registry`).
         guess : Solution or dict, optional
@@ -372,6 +379,10 @@ class OCP(StatementOwner, NumberDeclarations):
             from .refine import solve_refined
 
             return solve_refined(self, transcription, solver, solver_options, guess, jit, refine)
+        if is_auto(solver):
+            return solve_auto(self.statement, self._builds.choices, transcription,
+                              solver_options, lambda s: self.solve(
+                                  transcription, s, solver_options, guess, jit=jit))
         n_before = self.n_builds
         nlp = self.build(transcription, solver, solver_options, jit=jit)
         build_time = nlp.build_time if self.n_builds > n_before else 0.0

@@ -21,6 +21,7 @@ from ..solvers.quiet import build_nlpsol, no_banner
 from ..solvers.repeatable import fresh_instance, needs_fresh_instance
 from ..solvers.scaling import wrap_call
 from ..solvers.watchdog import guarded_call, needs_watchdog, watchdog_limit
+from ..solvers.watched_worker import WatchedWorker
 from .autojit import switch_when_ready
 
 __all__ = ["NLP"]
@@ -69,6 +70,8 @@ class NLP:
     _warm: ca.Function | None = field(default=None, repr=False)
     _sizes: NLPSizes | None = field(default=None, repr=False)
     _calls: dict = field(default_factory=dict, repr=False)  # BufferedCall per instance
+    #: The forked children that run a watched solver's calls (`WatchedWorker`), cold and warm.
+    _workers: dict = field(default_factory=dict, repr=False)
     _node_tau: np.ndarray | None = field(default=None, repr=False)
     _duals: Any = field(default=None, repr=False)
     _hazard: tuple | None = field(default=None, repr=False)  # (reason or None,), once asked
@@ -156,12 +159,23 @@ class NLP:
         if caller is None or caller.fn is not solver:
             caller = self._calls[warm] = wrap_call(BufferedCall(solver), self.scaling)
             with no_banner(self.preset is not None and self.preset.banner):
-                return self._run(caller, inputs)  # the first call makes the call memory
-        return self._run(caller, inputs)
+                return self._run(caller, inputs, warm)  # the first call makes the call memory
+        return self._run(caller, inputs, warm)
 
-    def _run(self, caller: Any, inputs: dict[str, np.ndarray]) -> tuple[dict, dict]:
-        """``caller(inputs)``, under a watchdog for a solver that can spin forever."""
-        return self.watched(caller)(inputs)
+    def _run(self, caller: Any, inputs: dict[str, np.ndarray],
+             warm: bool = False) -> tuple[dict, dict]:
+        """``caller(inputs)``, under a watchdog when `watchdog_reason` says so: in a forked
+        child kept for the solver instance (cold or `warm`), `WatchedWorker`, which raises
+        `SolverHang` after `watchdog_limit` of this NLP's size.
+        """
+        if self.watchdog_reason() is None:
+            return caller(inputs)
+        worker = self._workers.get(warm)
+        if worker is None or worker.call is not caller:  # one child per solver instance
+            if worker is not None:
+                worker.stop()
+            worker = self._workers[warm] = WatchedWorker(caller, self.preset.name)
+        return worker(inputs, watchdog_limit(self.maps.nw))
 
     def watchdog_reason(self) -> str | None:
         """Why this NLP's solves run under the watchdog (`ocpkit.ocp.solvers.watchdog`), or

@@ -44,10 +44,12 @@ from ...dynamics.model import Named
 from ...errors import OCPDefinitionError
 from ..nlp.autojit import attach_jit
 from ..problem import OCP
+from ..session.auto import CANNOT, phases_structure, with_fallback
 from ..session.core import call_solver, default_start_key
 from ..session.diagnostics import VIOLATION_TOL, make_solution
 from ..solution.sampling import attach_sampling
 from ..solution.solution import Solution, Violation
+from ..solvers.auto import AUTO, Choice, choose, is_auto
 from ..solvers.base import Solver
 from ..solvers.sanitize import restore_nonfinite
 from ..statement.horizon import horizon_key
@@ -181,14 +183,24 @@ class Trajectory:
         return list(transcription)
 
     def build(self, transcription: Transcription | Sequence[Transcription],
-              solver: str | Solver = "ipopt",
+              solver: str | Solver = AUTO,
               solver_options: Mapping[str, Any] | None = None, *,
               jit: bool | str = "auto") -> BuiltTrajectory:
-        """Build (or fetch the cached) NLP of all phases; `jit` as for `OCP.build`."""
+        """Build (or fetch the cached) NLP of all phases (``"auto"``: see `solve`); `jit` as
+        for `OCP.build`.
+        """
         trs = self._transcriptions(transcription)
         jit = check_jit(jit, "jit")
         if jit == "auto" and not auto_enabled():  # $OCPKIT_JIT=off
             jit = False
+        if is_auto(solver):
+            choice = self._auto(trs, solver_options)
+            try:
+                return self.build(transcription, choice.solver, solver_options, jit=jit)
+            except CANNOT:
+                if choice.fallback is None:
+                    raise
+                solver = choice.fallback
         key = (tuple((id(o), o.statement.version, o.statement.bounded_states,
                       horizon_key(o.horizon)) for o in self.phases),
                tuple(tr.key() for tr in trs), solver, repr(solver_options),
@@ -204,7 +216,7 @@ class Trajectory:
 
     # -- solving --------------------------------------------------------------------------
     def solve(self, transcription: Transcription | Sequence[Transcription],
-              solver: str | Solver = "ipopt", solver_options: Mapping[str, Any] | None = None,
+              solver: str | Solver = AUTO, solver_options: Mapping[str, Any] | None = None,
               guess: TrajectorySolution | Sequence[Any] | None = None, *,
               jit: bool | str = "auto") -> TrajectorySolution:
         """Transcribe (once) and solve all phases as one NLP.
@@ -213,8 +225,10 @@ class Trajectory:
         ----------
         transcription : Transcription or list of Transcription
             One for every phase, or one per phase.
-        solver : {"ipopt", "fatrop", "sqpmethod"} or Solver
-            A registered name (`ocpkit.ocp.SOLVERS`) or a `Solver` object.
+        solver : {"auto", "ipopt", "fatrop", "sqpmethod"} or Solver
+            ``"auto"``: picked for the phases' structure (`ocpkit.ocp.solvers.auto`), IPOPT
+            again from the same start if it fails (``sol.stats.solver_choice`` says why);
+            or a registered name (`ocpkit.ocp.SOLVERS`) or a `Solver` object.
         solver_options : dict, optional
             Options of the solver, as for `OCP.solve`.
         guess : TrajectorySolution or list, optional
@@ -229,10 +243,19 @@ class Trajectory:
         TrajectorySolution
             Also when the solver fails (``success=False``).
         """
+        if is_auto(solver):
+            choice = self._auto(self._transcriptions(transcription), solver_options)
+            return with_fallback(
+                lambda s: self.solve(transcription, s, solver_options, guess, jit=jit), choice)
         n_before = self.n_builds
         built = self.build(transcription, solver, solver_options, jit=jit)
         build_time = built.nlp.build_time if self.n_builds > n_before else 0.0
         return _solve_built(self, built, guess, build_time)
+
+    def _auto(self, trs: list[Transcription],
+              solver_options: Mapping[str, Any] | None) -> Choice:
+        """The automatic solver choice for the phases under `trs`."""
+        return choose(phases_structure([o.statement for o in self.phases], trs), solver_options)
 
 
 def _parameter_values(traj: Trajectory, built: BuiltTrajectory) -> np.ndarray:
