@@ -35,3 +35,14 @@ def _import_example(name: str):
 def import_example():
     """``import_example("03_unicycle_obstacle")`` -> the example's module."""
     return _import_example
+
+
+@pytest.fixture
+def processes_before() -> set[int]:
+    """The test process's descendants when a test starts (a Dask test's multiprocessing
+    resource tracker, say, lives on for the session): a test asserting that it leaves no
+    process behind compares against these.
+    """
+    from ocpkit._proctree import descendants
+
+    return set(descendants(os.getpid()))

@@ -134,7 +134,7 @@ class HangInWorker:
 
 
 @pytest.mark.parametrize("workers", [1, 2])
-def test_a_hanging_start_is_killed_and_counted_the_search_goes_on(workers):
+def test_a_hanging_start_is_killed_and_counted_the_search_goes_on(workers, processes_before):
     from ocpkit._proctree import descendants
 
     t0 = time.perf_counter()
@@ -145,10 +145,11 @@ def test_a_hanging_start_is_killed_and_counted_the_search_goes_on(workers):
     assert "time limit of 2 s" in ms.failures[0].reason
     assert ms.solutions[0] is None and all(s.success for s in ms.solutions[1:])
     assert sum(o.count for o in ms.optima) == 3
-    assert not descendants(os.getpid())  # the killed worker and the others are gone
+    # the killed worker and the others are gone
+    assert not set(descendants(os.getpid())) - processes_before
 
 
-def test_a_crashing_start_is_a_failure_with_its_reason():
+def test_a_crashing_start_is_a_failure_with_its_reason(processes_before):
     from ocpkit._proctree import descendants
 
     ms = multistart(double_well(), TR, 3, seed=0, workers=1,
@@ -156,7 +157,7 @@ def test_a_crashing_start_is_a_failure_with_its_reason():
     assert [(f.start, f.kind) for f in ms.failures] == [(0, "crashed")]
     assert "exit code 9" in ms.failures[0].reason
     assert all(s.success for s in ms.solutions[1:])
-    assert not descendants(os.getpid())
+    assert not set(descendants(os.getpid())) - processes_before
 
 
 @pytest.mark.parametrize("kwargs, error, match", [

@@ -26,7 +26,7 @@ class ExitOnLoad:
         return (os._exit, (9,))
 
 
-def test_a_slow_start_holds_one_worker_while_the_other_takes_the_rest():
+def test_a_slow_start_holds_one_worker_while_the_other_takes_the_rest(processes_before):
     ocp = double_well()
     starts = make_starts(ocp, ocp.build(TR), 8, 0, 0.25, {"x": SlowInWorker(1.0)})
     problem = run.pack((ocp.unbuilt_copy(), TR, DEFAULT_SOLVER, None))
@@ -42,10 +42,11 @@ def test_a_slow_start_holds_one_worker_while_the_other_takes_the_rest():
     # round-robin batches would give each worker 4 starts; the queue gives the slow one 1
     assert [i for i, o in outcomes.items() if o.slot == slow] == [0]
     assert outcomes[0].seconds >= 1.0 > max(o.seconds for i, o in outcomes.items() if i)
-    assert not descendants(os.getpid())
+    assert not set(descendants(os.getpid())) - processes_before
 
 
-def test_a_worker_that_dies_before_its_first_start_fails_its_starts_without_losing_them():
+def test_a_worker_that_dies_before_its_first_start_fails_its_starts_without_losing_them(
+        processes_before):
     ocp = double_well()
     ocp.worker_bomb = ExitOnLoad()  # pickled with the OCP: the workers die unpickling it
     t0 = time.perf_counter()
@@ -56,15 +57,15 @@ def test_a_worker_that_dies_before_its_first_start_fails_its_starts_without_losi
     for f in ms.failures:
         assert "worker failed before its first start" in f.reason and "exit code 9" in f.reason
     assert "5 failed" in ms.table() and "5 crashed" in ms.table()
-    assert not descendants(os.getpid())
+    assert not set(descendants(os.getpid())) - processes_before
 
 
 @pytest.mark.parametrize("workers", [1, 2])
-def test_close_before_publishing_ends_the_workers(workers):
+def test_close_before_publishing_ends_the_workers(workers, processes_before):
     """An error while the starts are made (a bad guess) leaves no worker behind."""
     problem = run.pack((double_well().unbuilt_copy(), TR, DEFAULT_SOLVER, None))
     with pytest.raises(RuntimeError, match="made up"):
         with queue.WorkQueue(problem, workers, 60.0):
             time.sleep(0.1)  # the workers are starting
             raise RuntimeError("made up")
-    assert not descendants(os.getpid())
+    assert not set(descendants(os.getpid())) - processes_before

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ocpkit.bench import get_problem
-from ocpkit.ocp import SOLVERS, MultipleShooting
+from ocpkit.ocp import SOLVERS, DirectCollocation, MultipleShooting
 from ocpkit.ocp.solvers.watchdog import SolverHang
 from ocpkit.ocp.solvers.watched_worker import WatchedWorker
 
@@ -80,13 +80,20 @@ def test_a_collected_worker_ends_its_child():
 
 @pytest.mark.skipif(not SOLVERS["fatrop"].available(), reason="fatrop not in this CasADi")
 def test_fatrop_resolves_reuse_one_child_and_give_the_same_result():
-    ocp = get_problem("bryson-denham").build()
-    tr = MultipleShooting(N=20)
+    # an exp in a constraint can overflow: this NLP's fatrop solves are watched
+    ocp = get_problem("dae-index1").build()
+    tr = DirectCollocation(N=20)
     a = ocp.solve(tr, solver="fatrop")
     nlp = ocp.build(tr, "fatrop")
+    assert nlp.watchdog_reason() == "exp in a constraint"
     (worker,) = nlp._workers.values()
     pid = worker._pid
     b = ocp.solve(tr, solver="fatrop")
     assert worker._pid == pid and a.success and b.success
     np.testing.assert_array_equal(a.x, b.x)
     assert a.cost == b.cost == pytest.approx(ocp.solve(tr, solver="ipopt").cost, rel=1e-8)
+    # a problem where no NaN or inf can appear runs in this process, with no child
+    clear, ms = get_problem("bryson-denham").build(), MultipleShooting(N=20)
+    assert clear.solve(ms, solver="fatrop").success
+    assert clear.build(ms, "fatrop").watchdog_reason() is None
+    assert not clear.build(ms, "fatrop")._workers
