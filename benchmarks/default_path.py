@@ -20,7 +20,10 @@ Opti slightly.
 Columns: the solver the default path ran, iterations (ocpkit / Opti), the first solve
 (a new OCP: build + solve; Opti: statement + solve), the median re-solve (the same
 start; ocpkit's ``solve`` again, Opti's ``solve`` again), their ratio Opti / ocpkit,
-ocpkit with ``solver="ipopt"`` (the default before ``"auto"``: first solve and re-solve),
+the default path's re-solve once ``jit="auto"``'s background compile has switched it to
+compiled functions (the benchmark waits for each compile before it goes on, so that no
+compiler runs beside a measurement) and its ratio to Opti, ocpkit with
+``solver="ipopt"`` (the default before ``"auto"``: first solve and re-solve),
 the cost of both. ``--jit`` adds ocpkit's re-solve with ``jit=True`` (compiled functions,
 standing in for ``jit="auto"``'s compiled re-solves; the first compile is not timed).
 The geometric mean of the ratios ends the table.
@@ -89,6 +92,7 @@ def ocpkit_side(make, make_tr, guess, repeats: int, jit: bool) -> dict:
     sol = ocp.solve(tr, guess=guess)
     first = time.perf_counter() - t0
     times, sol = T.repeat(lambda: ocp.solve(tr, guess=guess), repeats)
+    settled = _settled(ocp, tr, guess, repeats)
     t0 = time.perf_counter()
     ipopt_ocp = make()
     ipopt_ocp.solve(tr, solver="ipopt", guess=guess)
@@ -97,13 +101,31 @@ def ocpkit_side(make, make_tr, guess, repeats: int, jit: bool) -> dict:
     out = {"solver": sol.stats.solver, "choice": sol.stats.solver_choice,
            "iterations": sol.stats.iterations, "first": first, "resolve": T.median(times),
            "cost": sol.cost, "success": sol.success, "ipopt_first": ipopt_first,
-           "ipopt_resolve": T.median(ipopt)}
+           "ipopt_resolve": T.median(ipopt), "settled": settled}
     if jit:
         ocp.solve(tr, solver=sol.stats.solver, guess=guess, jit=True)  # compiles (cached)
         jt, _ = T.repeat(lambda: ocp.solve(tr, solver=sol.stats.solver, guess=guess,
                                            jit=True), repeats)
         out["resolve_jit"] = T.median(jt)
     return out
+
+
+def _settled(ocp: OCP, tr: Any, guess: Any, repeats: int) -> float | None:
+    """The default path's median re-solve once ``jit="auto"``'s background compile has
+    switched it to compiled functions [s]; None if nothing was compiled (a small NLP,
+    ``$OCPKIT_JIT=off``, no compiler). Waits for the compile (up to 15 min), so that it
+    never runs beside the next measurement.
+    """
+    nlp = ocp.build(tr)
+    auto = nlp.compiling
+    if auto is not None:  # still compiling (else switched already, or never compiled)
+        if auto.job is None or auto.job.wait(900.0) is None:
+            return None
+        ocp.solve(tr, guess=guess)  # switches
+    if not isinstance(nlp.source, str):  # a compiled library's path, else the expressions
+        return None
+    times, _ = T.repeat(lambda: ocp.solve(tr, guess=guess), repeats)
+    return T.median(times)
 
 
 # -- Opti -----------------------------------------------------------------------------------
@@ -199,11 +221,14 @@ def _timing_statistics(text: str) -> dict[str, float]:
 def p1_breakdown(repeats: int) -> dict:
     """One re-solve of P1's default path split into its parts [s], and the limit.
 
-    Each repeat times ocpkit's re-solve, the bare solver call on the same NLP, and one
-    solver call with IPOPT's timing statistics on (an NLP built with them, the same
-    iterations): its function evaluations (``t_wall_nlp_*``), its linear algebra
-    (``LinearSystem*``) and its wall time give the solver's parts, the re-solve minus the
-    bare call gives Python. Medians over the repeats.
+    All parts come from the same re-solves (medians over the repeats): ocpkit's
+    ``solve`` is timed whole, and its solver call inside it (`NLP.call`, wrapped with a
+    timer for the measurement), so Python (start point, bounds, the start-point guard,
+    the Solution) is the difference. Inside the solver call, CasADi's statistics give the
+    function evaluations (``t_wall_nlp_*``; through a ``FunctionBuffer`` they add up over
+    the calls, so each call's is the difference to the previous one's). The linear algebra
+    comes from one extra call per repeat on a second instance with IPOPT's timing statistics on
+    (``LinearSystem*``; the same iterations); the solver's own overhead is the rest.
     """
     make, make_tr = USERS["P1 (users)"]
     ocp, tr = make(), make_tr()
@@ -217,26 +242,43 @@ def p1_breakdown(repeats: int) -> dict:
     inputs = dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=ocp.statement.parameter_values)
     parts: dict[str, list[float]] = {k: [] for k in ("total", "call", "functions",
                                                       "linear_algebra", "timed_call")}
-    for _ in range(repeats):
+    inner: dict[str, Any] = {}
+    call = nlp.call
+
+    def timed_inner(inputs: dict, *, warm: bool = False) -> tuple[dict, dict]:
         t0 = time.perf_counter()
+        out = call(inputs, warm=warm)
+        inner["call"], inner["stats"] = time.perf_counter() - t0, out[1]
+        return out
+
+    def functions(stats: dict) -> float:
+        return sum(v for k, v in stats.items() if k.startswith("t_wall_nlp"))
+
+    nlp.call = timed_inner  # type: ignore[method-assign]
+    try:
         ocp.solve(tr)
-        parts["total"].append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        nlp.call(dict(inputs))
-        parts["call"].append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        (_, stats), text = _captured(lambda: timed.call(dict(inputs)))
-        parts["timed_call"].append(time.perf_counter() - t0)
-        parts["functions"].append(sum(v for k, v in stats.items() if k.startswith("t_wall_nlp")))
-        parts["linear_algebra"].append(sum(v for k, v in _timing_statistics(text).items()
-                                           if k.startswith("LinearSystem")))
+        before = functions(inner["stats"])
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            ocp.solve(tr)
+            parts["total"].append(time.perf_counter() - t0)
+            parts["call"].append(inner["call"])
+            now = functions(inner["stats"])
+            parts["functions"].append(now - before if now >= before else now)
+            before = now
+            t0 = time.perf_counter()
+            (_, stats), text = _captured(lambda: timed.call(dict(inputs)))
+            parts["timed_call"].append(time.perf_counter() - t0)
+            parts["linear_algebra"].append(sum(v for k, v in _timing_statistics(text).items()
+                                               if k.startswith("LinearSystem")))
+    finally:
+        del nlp.call
     med = {k: float(np.median(v)) for k, v in parts.items()}
     model = ocp.model
     flops = kkt_flops(tr.N, model.nx, model.nu)
     return {"solver": solver, "iterations": sol.stats.iterations, "total": med["total"],
             "functions": med["functions"], "linear_algebra": med["linear_algebra"],
-            "solver_overhead": max(med["timed_call"] - med["functions"]
-                                   - med["linear_algebra"], 0.0),
+            "solver_overhead": max(med["call"] - med["functions"] - med["linear_algebra"], 0.0),
             "python": max(med["total"] - med["call"], 0.0),
             "flops_per_step": flops, "limit": sol.stats.iterations * flops / FLOP_RATE,
             "N": tr.N, "nx": model.nx, "nu": model.nu}
@@ -254,37 +296,45 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true", help="print the records as JSON too")
     args = ap.parse_args(argv)
     print(T.blas_report())
-    records, rows, ratios = [], [], []
+    records, rows, ratios, settled_ratios = [], [], [], []
     for name, make, make_tr, guess in cases(args.quick):
         ours = ocpkit_side(make, make_tr, guess, args.repeats, args.jit)
         theirs = opti_side(same_nlp(make, make_tr, guess), args.repeats)
         ratio = theirs["resolve"] / ours["resolve"]
         ratios.append(ratio)
+        best = ours["settled"] if ours["settled"] is not None else ours["resolve"]
+        settled_ratios.append(theirs["resolve"] / best)
         records.append({"problem": name, "ocpkit": ours, "opti": theirs, "ratio": ratio})
         rows.append([name, ours["solver"], f"{ours['iterations']} / {theirs['iterations']}",
                      f"{_ms(ours['first'])} / {_ms(theirs['first'])}",
                      f"{_ms(ours['resolve'])} / {_ms(theirs['resolve'])}", f"{ratio:.2f}x",
+                     _ms(ours["settled"]), f"{settled_ratios[-1]:.2f}x",
                      f"{_ms(ours['ipopt_first'])} / {_ms(ours['ipopt_resolve'])}"]
                     + ([_ms(ours.get("resolve_jit"))] if args.jit else [])
                     + [f"{ours['cost']:.8g} / {theirs['cost']:.8g}"
                        + ("" if ours["success"] and theirs["success"] else " (a failure)")])
         print(f"  {name}: {ours['choice']}", flush=True)
     heads = ["problem", "default ran", "iterations ocpkit / Opti", "first ms ocpkit / Opti",
-             "re-solve ms ocpkit / Opti", "Opti / ocpkit",
+             "re-solve ms ocpkit / Opti", "Opti / ocpkit", "compiled re-solve ms",
+             "Opti / compiled",
              "ocpkit IPOPT first / re-solve ms"] + (
         ["re-solve ms jit"] if args.jit else []) + ["cost ocpkit / Opti"]
     print(T.format_table(heads, rows))
     geo = math.exp(sum(math.log(r) for r in ratios) / len(ratios))
     print(f"geometric mean of Opti / ocpkit re-solve: {geo:.2f}x over {len(ratios)} problems "
           f"(target >= 3x; each >= 2x: {sum(r >= 2 for r in ratios)} of {len(ratios)})")
+    geo_settled = math.exp(sum(math.log(r) for r in settled_ratios) / len(settled_ratios))
+    print(f"once jit='auto' has switched to compiled functions: {geo_settled:.2f}x "
+          f"(each >= 2x: {sum(r >= 2 for r in settled_ratios)} of {len(settled_ratios)}; "
+          "a problem with nothing compiled counts with its interpreted re-solve)")
     b = p1_breakdown(args.repeats)
     print(f"\nP1 (N = {b['N']}, nx = {b['nx']}, nu = {b['nu']}), one re-solve of the default "
           f"path ({b['solver']}, {b['iterations']} iterations): {_ms(b['total'])} ms")
     for part in ("functions", "linear_algebra", "solver_overhead", "python"):
         print(f"  {part.replace('_', ' '):16s} {_ms(b[part]):>8s} ms  "
               f"({100 * b[part] / b['total']:.0f} %)")
-    print("  (the solver's parts from a call with IPOPT's timing statistics on, whose "
-          "printing counts as overhead)")
+    print("  (functions and Python from the same re-solves; linear algebra from IPOPT's "
+          "timing statistics of an extra call, whole ms)")
     print(f"  limit: {b['iterations']} Newton steps x {b['flops_per_step']:.3g} flops "
           f"(N (2 nx + nu)^3 + 4 N (2 nx + nu)^2) at {FLOP_RATE:.0e} flop/s = "
           f"{1e6 * b['limit']:.0f} us ({b['total'] / b['limit']:.0f}x below today's re-solve)")

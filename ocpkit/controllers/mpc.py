@@ -377,15 +377,8 @@ class MPC:
                                       self._x0_cols)
             caller = self._cold_call
         w0[self._x0_cols] = x
-        error, res, stats = None, None, {}
-        t0 = time.perf_counter()
-        try:
-            res, stats = caller(dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv, **duals))
-        except SolverHang as exc:  # stopped by the watchdog: a named failure, not a hang
-            error, stats = str(exc), {"return_status": WATCHDOG_STATUS}
-        except RuntimeError as exc:
-            error = str(exc).strip().splitlines()[-1] if str(exc).strip() else "error"
-        solve_time = time.perf_counter() - t0
+        res, stats, error, solve_time = _called(
+            caller, dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv, **duals))
         status = self.nlp.preset.status(stats, "exception" if error else "unknown")
         # A NaN or inf anywhere (fatrop's NaN-safe cost sentinel included) is never success.
         finite = res is not None and finite_result(res)
@@ -457,3 +450,18 @@ class MPC:
     def __repr__(self) -> str:
         return (f"MPC({self.transcription!r}, solver={self.nlp.preset.name!r}, "
                 f"sampling_time={self.sampling_time:g})")
+
+
+def _called(caller: Any, inputs: dict) -> tuple[dict | None, dict, str | None, float]:
+    """``caller(inputs)`` as ``(outputs or None, stats, error message or None, seconds)``: a
+    re-plan stopped by the watchdog or raising is a named failure, not an exception.
+    """
+    error, res, stats = None, None, {}
+    t0 = time.perf_counter()
+    try:
+        res, stats = caller(inputs)
+    except SolverHang as exc:  # stopped by the watchdog: a named failure, not a hang
+        error, stats = str(exc), {"return_status": WATCHDOG_STATUS}
+    except RuntimeError as exc:
+        error = str(exc).strip().splitlines()[-1] if str(exc).strip() else "error"
+    return res, stats, error, time.perf_counter() - t0

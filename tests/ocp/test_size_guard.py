@@ -17,6 +17,7 @@ from ocpkit.ocp.session.size_guard import (
     BYTES_PER_NODE,
     SECONDS_PER_NODE,
     check_nlp_size,
+    check_phases_size,
     nlp_estimate,
 )
 
@@ -98,3 +99,35 @@ def test_rollout_arrays_past_the_memory_are_refused():
                                          r"\(nx = 3, nu = 2\) is too large: it needs about "
                                          r"84 MiB .* than the 1 MiB available; use fewer"):
         check_rollout_memory(1000, 1000, 3, 2, memory=2 ** 20)
+
+
+def test_phases_are_refused_on_their_summed_estimate_naming_each_phase():
+    m = Unicycle()
+    tr = MultipleShooting(N=10 ** 5)
+    nodes, _, _ = nlp_estimate(tr, m)
+    limit = int(1.5 * nodes * BYTES_PER_NODE)  # one phase fits, two do not
+    check_nlp_size(tr, m, memory=limit)
+    with pytest.raises(ValueError) as caught:
+        check_phases_size([tr, tr], [m, m], memory=limit)
+    msg = str(caught.value)
+    assert msg.startswith("phase 0: MultipleShooting(`N` = 100,000, `substeps` = 1; nx = 3, "
+                          "nu = 2); phase 1: MultipleShooting(`N` = 100,000, ")
+    assert f"is too large: it needs about {format_bytes(2 * nodes * BYTES_PER_NODE)}" in msg
+    check_phases_size([tr, tr], [m, m], memory=4 * limit)
+
+
+def test_a_trajectory_past_the_time_limit_is_refused_before_any_work():
+    from ocpkit.ocp import Trajectory
+
+    phases = []
+    for _ in range(2):
+        o = OCP(Unicycle(), 1.0)
+        o.minimize(running=lambda x, u: u["v"] ** 2)
+        phases.append(o)
+    traj = Trajectory(phases)
+    t0 = time.perf_counter()
+    with pytest.raises(ValueError, match=r"phase 1: MultipleShooting\(`N` = 1,000,000.*"
+                                         r"(is too large|would take about)"):
+        traj.solve([MultipleShooting(N=10), MultipleShooting(N=10 ** 6, substeps=10)],
+                   solver="ipopt")
+    assert time.perf_counter() - t0 < 5.0

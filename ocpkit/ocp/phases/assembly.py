@@ -20,6 +20,7 @@ import numpy as np
 from ...errors import OCPDefinitionError
 from ..nlp.builder import NLP
 from ..nlp.stages import with_stage_structure
+from ..session.size_guard import check_phases_size
 from ..solvers.quiet import build_nlpsol
 from ..solvers.registry import resolve_options, solver_preset
 from ..solvers.scaling import solver_problem
@@ -85,6 +86,7 @@ def _check_stagewise_time(ocps, prefixes) -> None:
 def assemble(traj, transcriptions, solver, solver_options) -> BuiltTrajectory:
     """Build the trajectory's NLP (see the module docstring)."""
     t_start = time.perf_counter()
+    check_phases_size(transcriptions, [o.statement.model for o in traj.phases])
     preset = solver_preset(solver)
     suggested: dict = {}
     for tr in transcriptions:

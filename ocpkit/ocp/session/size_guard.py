@@ -17,7 +17,8 @@ from typing import Any
 
 from ..._resources import check_budget
 
-__all__ = ["BYTES_PER_NODE", "SECONDS_PER_NODE", "nlp_estimate", "check_nlp_size"]
+__all__ = ["BYTES_PER_NODE", "SECONDS_PER_NODE", "nlp_estimate", "check_nlp_size",
+           "check_phases_size"]
 
 #: Memory per expression node of an NLP [bytes] (graph, derivatives, solver memory).
 BYTES_PER_NODE = 1024.0
@@ -91,5 +92,32 @@ def check_nlp_size(transcription: Any, model: Any, memory: int | None = None) ->
     nodes, variables, what = nlp_estimate(transcription, model)
     check_budget(f"{type(transcription).__name__}({what})", nodes * BYTES_PER_NODE,
                  nodes * SECONDS_PER_NODE,
+                 f"an NLP of about {nodes:.2g} expression nodes and {variables:,} variables",
+                 memory=memory, hint="a smaller `N`, fewer `substeps` or a lower `degree`")
+
+
+def check_phases_size(transcriptions: Any, models: Any, memory: int | None = None) -> None:
+    """Refuse a multi-phase build whose phases together pass the memory or the time limit.
+
+    Parameters
+    ----------
+    transcriptions : sequence of Transcription
+        One per phase.
+    models : sequence of Model
+        Each phase's model, in the same order.
+    memory : int, optional
+        The memory limit [bytes]; default what the system has available.
+
+    Raises
+    ------
+    ValueError
+        With the summed estimate, each phase's sizes named by its index, and the limit.
+    """
+    nodes, variables, parts = 0, 0, []
+    for k, (tr, model) in enumerate(zip(transcriptions, models)):
+        n, v, what = nlp_estimate(tr, model)
+        nodes, variables = nodes + n, variables + v
+        parts.append(f"phase {k}: {type(tr).__name__}({what})")
+    check_budget("; ".join(parts), nodes * BYTES_PER_NODE, nodes * SECONDS_PER_NODE,
                  f"an NLP of about {nodes:.2g} expression nodes and {variables:,} variables",
                  memory=memory, hint="a smaller `N`, fewer `substeps` or a lower `degree`")
