@@ -71,9 +71,12 @@ def test_the_switch_keeps_iterations_and_optimum(auto):
     assert isinstance(nlp.source, dict)  # interpreted
     job = nlp.compiling.job
     assert job is not None and job.forked == 0  # a single solve never compiles
-    second = ocp.solve(_tr())
+    for _ in range(autojit.LAUNCH_AT - 2):  # a few solves never compile
+        second = ocp.solve(_tr())
+    assert job.forked == 0
+    ocp.solve(_tr())
     assert isinstance(nlp.source, dict)
-    assert job.forked == 1 and job.lock.exists()  # from the second solve: a child compiles
+    assert job.forked == 1 and job.lock.exists()  # from the LAUNCH_AT-th solve: a child compiles
     assert job.wait(COMPILE_S) is not None
     third = ocp.solve(_tr())
     assert isinstance(nlp.source, str) and nlp.compiling is None  # switched
@@ -134,8 +137,8 @@ def test_the_key_is_the_expressions_not_the_numbers(auto):
 def test_one_compile_per_key_at_a_time(auto):
     ocp = build_p1(1.0)
     nlp = ocp.build(_tr())
-    ocp.solve(_tr())
-    ocp.solve(_tr())
+    for _ in range(autojit.LAUNCH_AT):
+        ocp.solve(_tr())
     first = nlp.compiling.job
     assert first.forked == 1 and first.lock.exists()
     second = background.BackgroundCompile.start(autojit.solver_key(nlp), nlp.solver.name(),

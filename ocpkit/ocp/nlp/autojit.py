@@ -7,8 +7,13 @@ The rule (what keeps it cheap where it does not pay):
   looked up (the hash of the serialized expressions: 10-50 ms) and a hit is used by that
   solve; on a miss it runs interpreted, and nothing else happens: an NLP solved once
   never pays for a compiler, and its first solve does not share the CPU with one;
-- at its second solve (an MPC's second re-plan) a detached, niced child starts
-  compiling (`ocpkit._casadi.background`) while that solve runs interpreted;
+- at its `LAUNCH_AT`-th solve (an MPC's re-plan) a detached, niced child starts compiling
+  (`ocpkit._casadi.background`) while that solve runs interpreted: a compile takes one
+  core for tens of seconds (P1: about 20 s, P3: about 45 s on the 2-core machine this was
+  measured on), and on such a machine the solves it runs beside took up to 2-3x longer
+  (``benchmarks/default_path.py``: brachistochrone 31 against 7 ms, dae-index1 23 against
+  9 ms), so a script that solves a problem a few times never pays for it; an MPC loop, a
+  sweep or a multi-start does, and switches within its first minute;
 - every later solve polls (one failed ``open`` while not ready) and, once the library is
   there, rebuilds the solver from it as ``jit=True`` does and keeps it;
 - no C compiler: interpreted, with one warning per process; ``$OCPKIT_JIT=off``: never.
@@ -27,23 +32,28 @@ from ..._casadi.background import BackgroundCompile, auto_enabled
 from ..._casadi.jit import compiled_source, generated_code
 from ..solvers.quiet import build_nlpsol
 
-__all__ = ["MIN_VARIABLES", "AutoJit", "pending_compile", "switch_when_ready", "attach_jit",
-           "solver_key"]
+__all__ = ["MIN_VARIABLES", "LAUNCH_AT", "AutoJit", "pending_compile", "switch_when_ready",
+           "attach_jit", "solver_key"]
 
 #: Below this many variables an NLP is not compiled by ``jit="auto"``: its interpreted
 #: solve takes milliseconds, and a compile (about a second of CPU) pays only after
 #: hundreds of solves.
 MIN_VARIABLES = 100
 
+#: The solve of an NLP (counting from 1) at which ``jit="auto"`` starts its background
+#: compile (see the module docstring).
+LAUNCH_AT = 10
+
 
 class AutoJit:
     """The background compile of one NLP: not started, running (`job`), or over."""
 
-    __slots__ = ("started", "job")
+    __slots__ = ("started", "job", "solves")
 
     def __init__(self) -> None:
         self.started = False
         self.job: BackgroundCompile | None = None
+        self.solves = 0  # the solves polled so far
 
 
 def pending_compile() -> AutoJit | None:
@@ -80,6 +90,7 @@ def switch_when_ready(nlp: Any) -> bool:
     auto = nlp.compiling
     if auto is None:
         return False
+    auto.solves += 1
     if not auto.started:
         auto.started = True
         if nlp.maps.nw < MIN_VARIABLES or nlp.preset is None:
@@ -88,8 +99,8 @@ def switch_when_ready(nlp: Any) -> bool:
         auto.job = BackgroundCompile.start(solver_key(nlp), nlp.solver.name(),
                                            functools.partial(generated_code, nlp.solver,
                                                              nlp.solver.name()), launch=False)
-    elif auto.job is not None:
-        auto.job.launch()  # from the second solve on; a no-op once launched
+    elif auto.job is not None and auto.solves >= LAUNCH_AT:
+        auto.job.launch()  # from the LAUNCH_AT-th solve on; a no-op once launched
     if auto.job is None:
         nlp.compiling = None
         return False
