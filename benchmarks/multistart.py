@@ -27,6 +27,8 @@ T.pin_blas_env(1)  # before numpy loads OpenBLAS (kept if the user set the varia
 import argparse  # noqa: E402
 import json  # noqa: E402
 import os  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
 
 from ocpkit.bench.reference import p1_ocp, p3_ocp  # noqa: E402
@@ -35,6 +37,38 @@ from ocpkit.ocp import MultipleShooting, multistart  # noqa: E402
 SPEC_P3, BEST_KNOWN_P3 = 11.172333, 11.1687
 P1_PASSAGES = (14.5959, 14.6520)
 TR = MultipleShooting(N=50, integrator="euler")
+
+
+_BURN = """
+import time
+from ocpkit.bench.reference import p3_ocp
+from ocpkit.ocp import MultipleShooting
+ocp, tr = p3_ocp(), MultipleShooting(N=50, integrator="euler")
+ocp.solve(tr, jit=False)
+t0 = time.perf_counter()
+for _ in range({n}):
+    ocp.solve(tr, jit=False)
+print(time.perf_counter() - t0)
+"""
+
+
+def _solve_rates(processes: int, n: int) -> list[float]:
+    """Solves per second of each of `processes` independent processes run at once, each
+    re-solving P3 `n` times.
+    """
+    env = dict(os.environ, OCPKIT_JIT="off")
+    procs = [subprocess.Popen([sys.executable, "-c", _BURN.format(n=n)], env=env,
+                              stdout=subprocess.PIPE, text=True) for _ in range(processes)]
+    return [n / float(p.communicate()[0].strip().splitlines()[-1]) for p in procs]
+
+
+def ceiling(repeats: int, n: int = 40) -> float:
+    """The machine's throughput of two independent processes over one (median of `repeats`)."""
+    ratios = []
+    for _ in range(repeats):
+        one = sum(_solve_rates(1, n))
+        ratios.append(sum(_solve_rates(2, n)) / one)
+    return T.median(ratios)
 
 
 def _optima(ms) -> list[tuple[float, tuple[int, ...]]]:
@@ -80,6 +114,8 @@ def main(argv: list[str] | None = None) -> dict:
                          "busy_fraction": fractions,
                          "walls": {str(k): v for k, v in walls.items()}}
 
+    out["throughput"]["machine_ceiling"] = ceiling(args.repeats)
+
     if not args.no_dask:
         import distributed
 
@@ -109,6 +145,8 @@ def main(argv: list[str] | None = None) -> dict:
           f"{r['wall_1_worker_s']:.2f} s ({r['starts_per_s_1']:.1f}/s), 2 workers "
           f"{r['wall_2_workers_s']:.2f} s ({r['starts_per_s_2']:.1f}/s): {r['speedup']:.2f}x "
           f"(target >= 1.8x)")
+    print(f"this machine's ceiling: two independent P3 solve loops at once give "
+          f"{r['machine_ceiling']:.2f}x one loop's throughput (median of {r['repeats']})")
     busy_1, busy_2 = r["busy_fraction"]["1"], r["busy_fraction"]["2"]
     print(f"busy fraction (time in solves / wall, median): 1 worker {busy_1[0]:.2f}, 2 workers "
           + " and ".join(f"{b:.2f}" for b in busy_2))

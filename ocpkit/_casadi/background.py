@@ -25,6 +25,8 @@ the cache and ends.
 
 ``$OCPKIT_JIT=off`` (also ``0``, ``false``, ``no``) turns ``jit="auto"`` into
 ``jit=False`` for the process (the test suite sets it); ``jit=True`` still compiles.
+``$OCPKIT_JIT=cached`` keeps the look-up (a library already in the cache is used) but starts
+no compile: a multi-start's workers run so, a compile would take a core from the search.
 """
 
 from __future__ import annotations
@@ -44,9 +46,12 @@ import casadi as ca
 
 from . import jit
 
-__all__ = ["BackgroundCompile", "auto_enabled", "JIT_ENV", "LOCK_STALE_S", "warn_once"]
+__all__ = ["BackgroundCompile", "auto_enabled", "compiles_allowed", "JIT_ENV", "JIT_CACHED",
+           "LOCK_STALE_S", "warn_once"]
 
 JIT_ENV = "OCPKIT_JIT"
+#: The value of ``$OCPKIT_JIT`` that uses cached libraries and compiles nothing.
+JIT_CACHED = "cached"
 _OFF = frozenset({"off", "0", "false", "no"})
 #: Seconds after which a lock file is taken to be left over by a compile that died.
 LOCK_STALE_S = 600.0
@@ -58,6 +63,13 @@ _LIBRARY_NAME = re.compile(r"[A-Za-z0-9_.-]{1,200}\.so")
 def auto_enabled() -> bool:
     """Whether ``jit="auto"`` compiles at all: not when ``$OCPKIT_JIT`` is ``off``."""
     return os.environ.get(JIT_ENV, "").strip().lower() not in _OFF
+
+
+def compiles_allowed() -> bool:
+    """Whether ``jit="auto"`` may start a background compile: not when ``$OCPKIT_JIT`` is
+    ``cached`` (or ``off``).
+    """
+    return auto_enabled() and os.environ.get(JIT_ENV, "").strip().lower() != JIT_CACHED
 
 
 @functools.cache

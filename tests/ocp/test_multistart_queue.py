@@ -69,3 +69,16 @@ def test_close_before_publishing_ends_the_workers(workers, processes_before):
             time.sleep(0.1)  # the workers are starting
             raise RuntimeError("made up")
     assert not set(descendants(os.getpid())) - processes_before
+
+
+def test_workers_use_cached_libraries_but_start_no_compile(monkeypatch):
+    from ocpkit._casadi import background
+
+    monkeypatch.delenv(background.JIT_ENV, raising=False)
+    assert background.compiles_allowed()
+    run.worker_jit()  # what a worker process does first
+    assert os.environ[background.JIT_ENV] == background.JIT_CACHED
+    assert background.auto_enabled() and not background.compiles_allowed()
+    monkeypatch.setenv(background.JIT_ENV, "off")  # a user's "off" stays off
+    run.worker_jit()
+    assert os.environ[background.JIT_ENV] == "off" and not background.auto_enabled()

@@ -1,8 +1,12 @@
 """Local workers that claim starts from a shared queue (work stealing).
 
 `WorkQueue` starts one isolated child process per worker slot at once, before the caller
-has built its own NLP or made the starts, so the children's interpreter start-up, imports
-and NLP builds overlap the caller's. Each child (`_serve`) unpickles the OCP, builds its
+has built its own NLP or made the starts, so the children's NLP builds overlap the caller's.
+On POSIX a child is a fork of the caller (`ocpkit._parallel.fork_child`, in the caller's
+thread): it starts with ocpkit and CasADi imported, where a fresh interpreter took 0.5-0.7 s
+to import them (64 P3 starts on 2 workers: busy fractions 0.67 -> 0.85, throughput 1.48-1.73x
+-> 1.80x one worker's, ``benchmarks/multistart.py``); elsewhere a fresh interpreter
+(`ocpkit._parallel.run_isolated`). Each child (`_serve`) unpickles the OCP, builds its
 NLP, waits for the starts to be published, then claims the next unclaimed start (a counter
 in a shared folder, under an exclusive file lock), solves it, records its outcome and claims
 again until none is left: the workers stay busy to the end, and a slow start holds up no
@@ -28,8 +32,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ..._parallel import WorkerError, run_isolated
-from .run import BUILD_ALLOWANCE, Outcome, pack, solve_one, unpack
+from ..._parallel import WorkerError, fork_child, run_isolated
+from .run import BUILD_ALLOWANCE, Outcome, pack, solve_one, unpack, worker_jit
 
 __all__ = ["WorkQueue"]
 
@@ -88,6 +92,7 @@ def _serve(problem: bytes, folder: str, slot: int) -> int:
     out = Path(folder)
     if (out / _STOP).exists():
         return 0
+    worker_jit()
     unpacked = unpack(problem)
     ocp, transcription, solver, options = unpacked
     ocp.build(transcription, solver, options)  # while the caller builds its own
@@ -181,15 +186,28 @@ class WorkQueue:
         slot.pid, slot.error, slot.killed, slot.spawned = None, None, None, time.time()
         slot.killed_start = None
 
-        def record(pid: int) -> None:
-            slot.pid = pid
+        if hasattr(os, "fork"):
+            # forked here, in the caller's thread, not in the waiting thread: a fork while
+            # another thread is inside the dynamic loader (CasADi loading a plugin) gives a
+            # child that dies in ld.so
+            child = fork_child(_serve, (self._problem, str(self.folder), slot.number))
+            slot.pid = child.pid
 
-        def target() -> None:
-            try:
-                run_isolated(_serve, (self._problem, str(self.folder), slot.number),
-                             started=record)
-            except BaseException as exc:  # noqa: BLE001 - read by the watching thread
-                slot.error = exc
+            def target() -> None:
+                try:
+                    child.result()
+                except BaseException as exc:  # noqa: BLE001 - read by the watching thread
+                    slot.error = exc
+        else:
+            def record(pid: int) -> None:
+                slot.pid = pid
+
+            def target() -> None:
+                try:
+                    run_isolated(_serve, (self._problem, str(self.folder), slot.number),
+                                 started=record)
+                except BaseException as exc:  # noqa: BLE001 - read by the watching thread
+                    slot.error = exc
 
         slot.thread = threading.Thread(target=target, daemon=True,
                                        name=f"ocpkit-multistart-{slot.number}")

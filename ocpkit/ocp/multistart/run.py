@@ -23,6 +23,7 @@ from typing import Any
 
 import casadi as ca
 
+from ..._casadi.background import JIT_CACHED, JIT_ENV, auto_enabled
 from ..._parallel import CaseTimeout, WorkerCrashed, WorkerError, _dumps, run_isolated
 
 __all__ = ["Outcome", "pack", "run_batch", "solve_one", "unpack", "with_problem"]
@@ -118,8 +119,18 @@ def solve_one(problem: tuple[Any, Any, Any, Any], index: int, guess: Any, slot: 
                    slot)
 
 
+def worker_jit() -> None:
+    """In a worker process: ``jit="auto"`` uses cached libraries but compiles nothing
+    (``$OCPKIT_JIT=cached``): a compile would take a core from the search (64 P3 starts on 2
+    workers: 1.35x one worker's throughput with a compile beside them, 1.75x without).
+    """
+    if auto_enabled():
+        os.environ[JIT_ENV] = JIT_CACHED
+
+
 def _solve_starts(problem: bytes, starts: list[tuple[int, Any]], folder: str, slot: int) -> int:
     """In the child: build once, solve each start, record each outcome in `folder`."""
+    worker_jit()
     unpacked = unpack(problem)
     out = Path(folder)
     for index, guess in starts:

@@ -16,7 +16,9 @@ The rule (what keeps it cheap where it does not pay):
   sweep or a multi-start does, and switches within its first minute;
 - every later solve polls (one failed ``open`` while not ready) and, once the library is
   there, rebuilds the solver from it as ``jit=True`` does and keeps it;
-- no C compiler: interpreted, with one warning per process; ``$OCPKIT_JIT=off``: never.
+- no C compiler: interpreted, with one warning per process; ``$OCPKIT_JIT=off``: never;
+  ``$OCPKIT_JIT=cached``: a cached library is used, nothing is compiled (a multi-start's
+  workers: a compile would take a core from the search).
 
 The compiled functions are the same expressions in C: a solve gives the same iterations
 and the same optimum up to round-off.
@@ -28,7 +30,7 @@ import functools
 import warnings
 from typing import Any
 
-from ..._casadi.background import BackgroundCompile, auto_enabled
+from ..._casadi.background import BackgroundCompile, auto_enabled, compiles_allowed
 from ..._casadi.jit import compiled_source, generated_code
 from ..solvers.quiet import build_nlpsol
 
@@ -99,7 +101,7 @@ def switch_when_ready(nlp: Any) -> bool:
         auto.job = BackgroundCompile.start(solver_key(nlp), nlp.solver.name(),
                                            functools.partial(generated_code, nlp.solver,
                                                              nlp.solver.name()), launch=False)
-    elif auto.job is not None and auto.solves >= LAUNCH_AT:
+    elif auto.job is not None and auto.solves >= LAUNCH_AT and compiles_allowed():
         auto.job.launch()  # from the LAUNCH_AT-th solve on; a no-op once launched
     if auto.job is None:
         nlp.compiling = None
