@@ -569,11 +569,15 @@ def test_generated(name):
     assert drawn >= n  # every case drawn (none exhausted, none filtered away)
 
 
+#: How many times the default draw the slow step draws (15,900 cases; CI's time budget).
+SLOW_FACTOR = 6
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(PROPERTIES))
 def test_generated_slow(name):
     prop, n = PROPERTIES[name]
-    assert _run(prop, 10 * n) >= 10 * n
+    assert _run(prop, SLOW_FACTOR * n) >= SLOW_FACTOR * n
 
 
 def test_the_default_draw_is_at_least_2000_cases():
