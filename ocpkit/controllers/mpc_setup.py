@@ -89,6 +89,9 @@ def check_arguments(ocp: Any, sampling_time: Any, max_iter: Any, max_time: Any,
         check_positive(sampling_time, "sampling_time")
     if max_iter is not None:
         check_int(max_iter, "max_iter", 1)
+        if max_iter > 2 ** 31 - 1:  # IPOPT refused it only at the build, in raw CasADi text
+            raise ValueError(f"`max_iter` must be <= 2**31 - 1 (the solvers count iterations "
+                             f"in 32 bits), got {max_iter:,}")
     if max_time is not None:
         check_positive(max_time, "max_time")
     check_bool(real_time, "real_time")
