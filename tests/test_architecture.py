@@ -29,6 +29,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("ocpkit.errors", "ocpkit._validation", "ocpkit._repr", "ocpkit._casadi", "ocpkit._proctree",
      "ocpkit._resources"),
     ("ocpkit._parallel",),
+    ("ocpkit._forked",),
     ("ocpkit.dynamics",),
     ("ocpkit.ocp.statement",),
     ("ocpkit.ocp.solvers",),

@@ -1,4 +1,4 @@
-"""`ocpkit._parallel.fork_child`: a call in a fork of the test process, with the same outcomes
+"""`ocpkit._forked.fork_child`: a call in a fork of the test process, with the same outcomes
 as `run_isolated` (a value, the child's exception, a crash with its output, a timeout), in its
 own process group, leaving no process behind.
 """
@@ -11,7 +11,8 @@ import time
 
 import pytest
 
-from ocpkit._parallel import CaseTimeout, WorkerCrashed, WorkerError, fork_child
+from ocpkit._forked import fork_child
+from ocpkit._parallel import CaseTimeout, WorkerCrashed, WorkerError
 from ocpkit._proctree import descendants
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")

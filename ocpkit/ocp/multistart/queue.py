@@ -2,7 +2,7 @@
 
 `WorkQueue` starts one isolated child process per worker slot at once, before the caller
 has built its own NLP or made the starts, so the children's NLP builds overlap the caller's.
-On POSIX a child is a fork of the caller (`ocpkit._parallel.fork_child`, in the caller's
+On POSIX a child is a fork of the caller (`ocpkit._forked.fork_child`, in the caller's
 thread): it starts with ocpkit and CasADi imported, where a fresh interpreter took 0.5-0.7 s
 to import them (64 P3 starts on 2 workers: busy fractions 0.67 -> 0.85, throughput 1.48-1.73x
 -> 1.80x one worker's, ``benchmarks/multistart.py``); elsewhere a fresh interpreter
@@ -32,7 +32,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ..._parallel import WorkerError, fork_child, run_isolated
+from ..._forked import fork_child
+from ..._parallel import WorkerError, run_isolated
 from .run import BUILD_ALLOWANCE, Outcome, pack, solve_one, unpack, worker_jit
 
 __all__ = ["WorkQueue"]
