@@ -32,7 +32,9 @@ For P1 one re-solve of the default path is broken down: function evaluations (IP
 ``t_wall_nlp_*``), linear algebra (IPOPT's ``LinearSystem*`` timing statistics), the rest
 of the solver call (solver overhead) and Python (ocpkit around the solver call: start
 point, bounds, the start-point guard, the Solution), next to the limit that the flop
-count of the KKT systems gives (see `kkt_flops`).
+count of the KKT systems gives (see `kkt_flops`). IPOPT's timers undercount MUMPS, so
+where Linux ``perf`` can sample, a loop of P1 re-solves is also broken down by where its
+CPU samples fall (`_perf_profile`: linear algebra, functions, solver, memory, Python).
 
 Run: ``python benchmarks/default_path.py [--repeats 7] [--quick] [--jit] [--json]``
 """
@@ -56,6 +58,7 @@ from typing import Any  # noqa: E402
 
 import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
+from _perf_profile import sampled_breakdown  # noqa: E402
 from _users import USERS  # noqa: E402
 
 from ocpkit.bench import get_problem, make_transcription, parse_method, problems  # noqa: E402
@@ -67,6 +70,8 @@ QUICK = ("p1-alpha1", "bryson-denham", "brachistochrone", "P1 (users)", "min-tim
          "oscillator, |v| <= 0.5")
 #: Sustained flop rate assumed for the limit [flop/s]: small dense blocks on one core.
 FLOP_RATE = 1e9
+#: Re-solves of P1 sampled by perf for the breakdown.
+SAMPLED_LOOPS = 300
 
 
 def cases(quick: bool) -> list[tuple[str, Callable[[], OCP], Callable[[], Any], Any]]:
@@ -335,6 +340,16 @@ def main(argv: list[str] | None = None) -> int:
               f"({100 * b[part] / b['total']:.0f} %)")
     print("  (functions and Python from the same re-solves; linear algebra from IPOPT's "
           "timing statistics of an extra call, whole ms)")
+    sampled = sampled_breakdown("P1 (users)", SAMPLED_LOOPS)
+    if sampled is None:
+        print("  (no sampled breakdown: Linux perf is not available here)")
+    else:
+        per_solve, pct = sampled
+        print(f"  sampled with perf over {SAMPLED_LOOPS} re-solves ({_ms(per_solve)} ms each; "
+              "IPOPT's timers above undercount MUMPS):")
+        for part, share in sorted(pct.items(), key=lambda kv: -kv[1]):
+            print(f"    {part:16s} {share:5.1f} %  ({1e3 * per_solve * share / 100:.2f} ms)")
+        b["sampled"] = {"per_solve": per_solve, "percent": pct}
     print(f"  limit: {b['iterations']} Newton steps x {b['flops_per_step']:.3g} flops "
           f"(N (2 nx + nu)^3 + 4 N (2 nx + nu)^2) at {FLOP_RATE:.0e} flop/s = "
           f"{1e6 * b['limit']:.0f} us ({b['total'] / b['limit']:.0f}x below today's re-solve)")
