@@ -11,7 +11,11 @@ at the start point moved inside the variable bounds as an interior-point method 
 constraint row or cost term.
 
 The check reuses the functions the solver itself generated (``nlp_grad``, ``nlp_hess_l``),
-called through a buffer: a few microseconds for P1 at N = 50.
+called through a buffer. Where the expression graph proves that nothing can be NaN or inf
+at finite variables (`ocpkit.ocp.solvers.hazard`, already run for the solvers that the
+watchdog guards, and a second pass over the cost), a start point that is finite and below
+`MODEST` in magnitude needs no evaluation: fatrop's one-iteration library problems spent
+0.11-0.13 ms of their 1.1-1.2 ms re-solves here.
 """
 
 from __future__ import annotations
@@ -23,7 +27,9 @@ import casadi as ca
 import numpy as np
 
 from ..solution.solution import Violation
+from ..solvers.hazard import nan_hazard
 from ..solvers.sanitize import SENTINEL, restore_nonfinite
+from ..solvers.watchdog import needs_watchdog
 
 if TYPE_CHECKING:
     from ..nlp.builder import NLP
@@ -32,6 +38,10 @@ __all__ = ["check_start", "pushed_start", "over_constrained", "OVER_CONSTRAINED"
 
 #: IPOPT's default ``bound_push`` and ``bound_frac``.
 _PUSH, _FRAC = 1e-2, 1e-2
+
+#: Start points and parameters at most this large in magnitude cannot overflow a product
+#: of finite values (the hazard analysis's one assumption), so a proven NLP skips the check.
+MODEST = 1e8
 
 
 def pushed_start(w0: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> np.ndarray:
@@ -112,6 +122,8 @@ class _Guard:
                 self.hess = _Eval(nlp.solver.get_function("nlp_hess_l"), None)
             except RuntimeError:
                 self.hess = None
+        #: No NaN or inf is possible at finite, `MODEST` points (see the module docstring).
+        self.proven = _proven_finite(nlp)
         self._bounds_key: bytes | None = None
         # computed by `window` from the bounds (before any check)
         self._lo = self._hi = np.zeros(0)
@@ -126,6 +138,23 @@ class _Guard:
             self._fixed_rows = fixed[self.grad.rows]
             self._bounds_key = key
         return self._lo, self._hi
+
+
+def _proven_finite(nlp: "NLP") -> bool:
+    """Whether the cost, the constraints and their derivatives are finite wherever the
+    variables and parameters are (overflow aside), for an NLP whose solver runs the hazard
+    analysis anyway (`NLP.watchdog_reason`); False for the others, which keep the check.
+    """
+    plugin = None if nlp.preset is None else nlp.preset.plugin
+    if not needs_watchdog(plugin) or nlp.watchdog_reason() is not None:
+        return False
+    cost = nlp.f
+    return nan_hazard(nlp.w, nlp.p, type(cost)(1, 1), cost) is None
+
+
+def _modest(a: np.ndarray) -> bool:
+    """Every entry finite and at most `MODEST` in magnitude."""
+    return bool(a.size == 0 or np.abs(a).max() <= MODEST)  # NaN compares False
 
 
 def _push(lbx: np.ndarray, ubx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -176,6 +205,8 @@ def check_start(nlp: "NLP", w0: np.ndarray, pv: np.ndarray,
     lo, hi = guard.window(lbx, ubx)
     w = np.clip(np.asarray(w0, dtype=float), lo, hi)
     pv = np.asarray(pv, dtype=float)
+    if guard.proven and _modest(w) and _modest(pv):
+        return None  # nothing can be NaN or inf here: proven from the expressions
     try:
         if guard.grad.finite(w, pv) and (guard.hess is None or guard.hess.finite(w, pv)):
             return None  # the common case, in a few microseconds

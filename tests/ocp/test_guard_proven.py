@@ -1,0 +1,80 @@
+"""The start-point guard's shortcut: an NLP proven free of NaN and inf at finite points
+(`ocpkit.ocp.solvers.hazard`) skips the evaluation at a finite, modest start, and only there.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from ocpkit.dynamics import Model
+from ocpkit.ocp import OCP, MultipleShooting
+from ocpkit.ocp.session import guard
+from ocpkit.ocp.solvers.watchdog import needs_watchdog
+
+pytestmark = pytest.mark.skipif(not needs_watchdog("fatrop"),
+                                reason="the hazard pass runs only where fatrop is watched")
+
+
+def _ocp(cost=lambda x, u: u["force"] ** 2):
+    m = Model(["pos", "vel"], ["force"], ode=lambda x, u, p: ca.vertcat(x["vel"], u["force"]))
+    o = OCP(m, 2.0)
+    o.initial_state([0, 0])
+    o.final_state([1, 0])
+    o.minimize(running=cost)
+    return o
+
+
+def _guard(ocp: OCP, solver: str = "fatrop"):
+    nlp = ocp.build(MultipleShooting(N=10), solver)
+    return nlp, guard._guard(nlp)
+
+
+def test_a_polynomial_problem_is_proven_and_solves_as_before():
+    ocp = _ocp()
+    nlp, g = _guard(ocp)
+    assert g.proven
+    sol = ocp.solve(MultipleShooting(N=10), solver="fatrop")
+    ref = _ocp().solve(MultipleShooting(N=10), solver="ipopt")
+    assert sol.success and ref.success
+    # minimum energy double integrator, rest to rest over 1 in 2 s: 12 d^2 / T^3 = 1.5,
+    # reached by the discretization only approximately; both solvers agree
+    assert abs(sol.cost - ref.cost) <= 1e-6 * abs(ref.cost)
+    assert 1.4 < ref.cost < 1.6
+
+
+@pytest.mark.parametrize("cost", [lambda x, u: ca.exp(u["force"]),  # overflows: inf
+                                  lambda x, u: ca.sqrt(2 + u["force"]),  # NaN below -2
+                                  lambda x, u: 1 / (1 + x["pos"] ** 2)])  # a pole
+def test_a_cost_that_can_be_nonfinite_is_not_proven(cost):
+    _, g = _guard(_ocp(cost))
+    assert not g.proven
+
+
+def test_only_the_watched_solvers_take_the_shortcut():
+    _, g = _guard(_ocp(), "ipopt")  # no hazard pass for IPOPT: its first solve pays none
+    assert not g.proven
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, 1e9])
+def test_a_start_that_is_not_modest_is_still_evaluated(bad):
+    nlp, g = _guard(_ocp())
+    assert g.proven
+    calls = []
+    finite = g.grad.finite
+    g.grad.finite = lambda w, p: calls.append(1) or finite(w, p)  # type: ignore[method-assign]
+    try:
+        lbx, ubx = np.full(nlp.maps.nw, -np.inf), np.full(nlp.maps.nw, np.inf)
+        w0 = np.zeros(nlp.maps.nw)
+        assert guard.check_start(nlp, w0, np.zeros(0), (lbx, ubx)) is None
+        assert calls == []  # skipped: proven and modest
+        w0[3] = bad
+        out = guard.check_start(nlp, w0, np.zeros(0), (lbx, ubx))
+        assert calls == [1]  # evaluated
+        if np.isfinite(bad):
+            assert out is None  # 1e9 is finite everywhere here
+        else:
+            assert out is not None and out[1]["return_status"] == "Invalid_Number_Detected"
+    finally:
+        del g.grad.finite
