@@ -20,7 +20,8 @@ it: IPOPT solves again, so its time is fatrop's failed try plus IPOPT's re-solve
 cost IPOPT's. Per variant the summary counts the cases where it ends at the same optimum
 as IPOPT (1e-6 relative to ``max(1, |cost|)``), a better one, a worse one, or falls back;
 the cases where IPOPT fails and the variant does not count as better. It ends with the
-geometric mean of the time ratio variant / IPOPT (the fallback's time included), and the
+geometric means of the time ratios variant / IPOPT, of the re-solve (the fallback's time
+included) and of the first solve (build + solve), and the
 worse cases on the slow test's grid (library problems, ms-rk4 and dc-radau3 at N = 50:
 ``tests/ocp/test_auto.py``), where a pick may not lose.
 
@@ -151,22 +152,28 @@ def run(quick: bool, repeats: int, only: list[str] | None) -> list[dict]:
 
 
 def summary(records: list[dict]) -> list[list[str]]:
-    """Per fatrop variant: verdict counts, worse cases on the test grid, time ratio."""
+    """Per fatrop variant: verdict counts, the geometric means of its re-solve (a
+    fallback's included) and first solve (build + solve) over IPOPT's, and its worse cases
+    on the test grid.
+    """
     rows = []
     for label in list(VARIANTS)[1:]:
         counts = {k: 0 for k in ("same", "better", "worse", "fallback", "both fail")}
-        logs, worse_on_test = [], []
+        logs, firsts, worse_on_test = [], [], []
         for rec in records:
             got, ref = rec[label], rec["ipopt"]
             counts[got["verdict"]] += 1
             if ref["success"]:
                 logs.append(math.log(got["effective"] / ref["resolve"]))
+                firsts.append(math.log(got["first"] / ref["first"]))
             if got["verdict"] == "worse" and rec["library"] and rec["N"] == TEST_N \
                     and rec["method"] in TEST_METHODS:
                 worse_on_test.append(f"{rec['problem']} {rec['method']}")
         geo = math.exp(sum(logs) / len(logs)) if logs else math.nan
+        geo_first = math.exp(sum(firsts) / len(firsts)) if firsts else math.nan
         rows.append([label, counts["same"], counts["better"], counts["worse"],
                      counts["fallback"], counts["both fail"], f"{geo:.2f}x",
+                     f"{geo_first:.2f}x",
                      ", ".join(worse_on_test) or "none"])
     return rows
 
@@ -198,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nagainst IPOPT over {len(records)} cases (same: {SAME:g} relative; a fatrop "
           "failure falls back to IPOPT: its time is the failed try plus IPOPT's)")
     print(T.format_table(["variant", "same", "better", "worse", "fallback", "both fail",
-                          "geomean time / IPOPT",
+                          "geomean re-solve / IPOPT", "geomean first solve / IPOPT",
                           f"worse on the test grid (library, N = {TEST_N})"],
                          summary(records)))
     if args.json:

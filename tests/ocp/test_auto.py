@@ -211,6 +211,26 @@ def test_auto_reaches_ipopts_optimum_on_the_bench_library(name, method):
     assert sol.cost <= ref.cost + 1e-6 * max(1.0, abs(ref.cost)), sol.stats.solver_choice
 
 
+@pytest.mark.slow
+@pytest.mark.skipif(not FATROP_OK, reason="fatrop not in this CasADi")
+@pytest.mark.parametrize("options", [None, {"fatrop.mu_init": 1e-2}])
+def test_free_time_stays_ipopt_while_fatrop_loses_a_library_case(options):
+    """The evidence of the free-time row (`benchmarks/free_time.py`): fatrop, with ocpkit's
+    defaults and with a smaller initial barrier parameter, ends at a worse local optimum
+    than IPOPT on the P3 plan under dc-radau3 at N = 50, a case of the library test above
+    (11.2779 against 11.2634). Should fatrop reach IPOPT's optimum there, measure again.
+    """
+    assert auto.RULES["free time"] == (auto.FALLBACK,)
+    problem = get_problem("p3-plan")
+    spec = {**parse_method("dc-radau3"), "N": 50}
+    tr = make_transcription(spec)
+    guess = problem.initial_guess(spec)
+    ref = problem.build().solve(tr, solver="ipopt", guess=guess)
+    got = problem.build().solve(tr, solver="fatrop", guess=guess, solver_options=options)
+    assert ref.success and got.success, (ref.status, got.status)
+    assert got.cost > ref.cost + 1e-4 * abs(ref.cost), (got.cost, ref.cost)
+
+
 @pytest.mark.skipif(not FATROP_OK, reason="fatrop not in this CasADi")
 def test_a_pick_whose_build_raises_falls_back_and_is_not_tried_again():
     """fatrop's structure detection rejects collocation with path rows at the nodes only."""

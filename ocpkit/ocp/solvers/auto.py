@@ -13,10 +13,23 @@ Why the table is what it is (measured on the bench library, ``ocpkit.bench.probl
 each problem under ms-euler, ms-rk4, ss-rk4 and dc-radau3 at N = 50, both solvers from the
 same default start; ``benchmarks/default_path.py`` repeats the comparison):
 
-- Free final time: IPOPT. fatrop reaches a worse local optimum on the P3 plan (11.2014
-  against IPOPT's 11.1723 with ms-euler, 11.2903 against 11.2412 with ms-rk4) and on a
-  minimum-time problem (1.1688 against 1.1497); on P1, the double integrator and the
-  brachistochrone it reached the same one. A faster solve of a worse optimum is no win.
+- Free final time: IPOPT (``benchmarks/free_time.py``: every free-time library problem
+  and the users' P1 and minimum-time car, under ms-euler, ms-rk4 and dc-radau3 at N = 30,
+  50 and 100, 72 cases, each solver from the same default start). Against IPOPT's optimum
+  (the same to 1e-6 relative) fatrop with ocpkit's defaults ends at the same one in 59
+  cases, a better one in 5, a worse one in 6 and fails in 2 (IPOPT solves again); with a
+  smaller initial barrier parameter (``fatrop.mu_init`` 1e-2; fatrop's default, like
+  IPOPT's, is 0.1) 61 / 6 / 4 / 1, with 1e-3 60 / 6 / 4 / 2. The optima that differ are
+  the P3 plan's (within about 1 % of each other) and P1's with alpha 0.1 (within 3e-4):
+  which one a path ends in is luck, IPOPT's as much as fatrop's, and on the aggregate
+  fatrop would win, its re-solves at 0.51-0.58x IPOPT's (geometric mean, a fallback's try
+  included; its first solve at about 1.9x). It is not picked because this rule is held
+  to never ending worse than IPOPT on the library under ms-rk4 and dc-radau3 at N = 50,
+  and every variant does there: the P3 plan with dc-radau3 at 11.2779 against 11.2634,
+  with ocpkit's defaults also with ms-rk4 (11.2903 against 11.2412), with mu_init 1e-2
+  also P1 (alpha 0.1) with dc-radau3 (5.001981 against 5.001910). On P1 with alpha 1 and
+  10, the double integrator, the brachistochrone and the car every variant reaches
+  IPOPT's optimum (or fails over to it).
 - Not stage-wise (single shooting has no states as variables): IPOPT, the only one that
   takes it.
 - Phases: fatrop, then IPOPT. The two-phase brachistochrone: the same optimum (to 1.2e-8)
@@ -84,7 +97,7 @@ REASONS: Mapping[str, str] = MappingProxyType({
     "not stage-wise": "the transcription has no stage-wise NLP",
     "phases": "a multi-phase trajectory",
     "re-plans": "re-plans from the last plan (an MPC)",
-    "free time": "a free final time (fatrop reaches worse local optima there)",
+    "free time": "a free final time (fatrop ends worse than IPOPT on some, P3 among them)",
     "DAE": "a DAE (algebraic states at every node)",
     "large": f"a stage-wise NLP of more than {LARGE_N} intervals",
     "stage-wise": "a fixed-time stage-wise NLP",
