@@ -12,7 +12,9 @@ Solvers (`VARIANTS`): IPOPT (``solver="ipopt"``), fatrop with ocpkit's defaults,
 fatrop with a smaller initial barrier parameter (``fatrop.mu_init``: fatrop's default
 in CasADi's plugin is 0.1, IPOPT's too; 1e-2 and 1e-3 start nearer the boundary of the
 inequalities, which changes the path through a nonconvex problem, not the optimality
-conditions it ends at).
+conditions it ends at). A last row, not a candidate, runs IPOPT on the NLP layout
+that fatrop is given (the final time a state at every stage): it separates what the
+layout changes from what fatrop's iterations change.
 
 Per case and solver: the cost, success, iterations and the median re-solve (the same start
 each time, the NLP built once). A fatrop failure counts as what ``solver="auto"`` does with
@@ -41,12 +43,13 @@ import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable, Mapping  # noqa: E402
+from dataclasses import replace  # noqa: E402
 from typing import Any  # noqa: E402
 
 from _users import USERS  # noqa: E402
 
 from ocpkit.bench import get_problem, make_transcription, parse_method, problems  # noqa: E402
-from ocpkit.ocp import OCP  # noqa: E402
+from ocpkit.ocp import OCP, SOLVERS, Solver  # noqa: E402
 
 METHODS = ("ms-euler", "ms-rk4", "dc-radau3")
 NS = (30, 50, 100)
@@ -58,12 +61,18 @@ TEST_N = 50
 #: Relative cost difference (to ``max(1, |IPOPT's cost|)``) that counts as the same optimum.
 SAME = 1e-6
 
-#: label -> (solver name, solver_options); the first is the reference.
-VARIANTS: dict[str, tuple[str, Mapping[str, Any] | None]] = {
+#: IPOPT on the stage-wise layout that fatrop is given (the final time carried as a state
+#: at every stage, its equalities linking the stages): which optimum a path ends in
+#: depends on the layout as well as on the solver.
+IPOPT_STAGEWISE = replace(SOLVERS["ipopt"], name="ipopt_stagewise", stagewise=True)
+
+#: label -> (solver, solver_options); the first is the reference.
+VARIANTS: dict[str, tuple[str | Solver, Mapping[str, Any] | None]] = {
     "ipopt": ("ipopt", None),
     "fatrop": ("fatrop", None),
     "fatrop mu 1e-2": ("fatrop", {"fatrop.mu_init": 1e-2}),
     "fatrop mu 1e-3": ("fatrop", {"fatrop.mu_init": 1e-3}),
+    "ipopt, fatrop's layout": (IPOPT_STAGEWISE, None),
 }
 
 
@@ -85,7 +94,7 @@ def cases() -> list[tuple[str, bool, Callable[[], OCP], Callable[[dict], Any]]]:
     return out
 
 
-def measure(make: Callable[[], OCP], spec: dict, guess: Any, solver: str,
+def measure(make: Callable[[], OCP], spec: dict, guess: Any, solver: str | Solver,
             options: Mapping[str, Any] | None, repeats: int) -> dict:
     """One solver on one case: the first solve (build + solve), then `repeats` re-solves."""
     ocp = make()
@@ -152,9 +161,9 @@ def run(quick: bool, repeats: int, only: list[str] | None) -> list[dict]:
 
 
 def summary(records: list[dict]) -> list[list[str]]:
-    """Per fatrop variant: verdict counts, the geometric means of its re-solve (a
-    fallback's included) and first solve (build + solve) over IPOPT's, and its worse cases
-    on the test grid.
+    """Per variant (fatrop's, and IPOPT on fatrop's layout): verdict counts, the
+    geometric means of its re-solve (a fallback's included) and first solve (build +
+    solve) over IPOPT's, and its worse cases on the test grid.
     """
     rows = []
     for label in list(VARIANTS)[1:]:

@@ -22,14 +22,17 @@ same default start; ``benchmarks/default_path.py`` repeats the comparison):
   IPOPT's, is 0.1) 61 / 6 / 4 / 1, with 1e-3 60 / 6 / 4 / 2. The optima that differ are
   the P3 plan's (within about 1 % of each other) and P1's with alpha 0.1 (within 3e-4):
   which one a path ends in is luck, IPOPT's as much as fatrop's, and on the aggregate
-  fatrop would win, its re-solves at 0.51-0.58x IPOPT's (geometric mean, a fallback's try
-  included; its first solve at about 1.9x). It is not picked because this rule is held
+  fatrop would win, its re-solves at 0.51-0.59x IPOPT's (geometric mean, a fallback's try
+  included; its first solve at 1.7-1.9x). It is not picked because this rule is held
   to never ending worse than IPOPT on the library under ms-rk4 and dc-radau3 at N = 50,
   and every variant does there: the P3 plan with dc-radau3 at 11.2779 against 11.2634,
   with ocpkit's defaults also with ms-rk4 (11.2903 against 11.2412), with mu_init 1e-2
-  also P1 (alpha 0.1) with dc-radau3 (5.001981 against 5.001910). On P1 with alpha 1 and
-  10, the double integrator, the brachistochrone and the car every variant reaches
-  IPOPT's optimum (or fails over to it).
+  also P1 (alpha 0.1) with dc-radau3 (5.001981 against 5.001910). That P3 loss is the
+  layout's, not fatrop's iterations: IPOPT itself, on the NLP laid out as fatrop is given
+  it (the final time a state at every stage), ends at the same 11.2779, and over the 72
+  cases at the same optimum as on its own layout in 62, better in 5, worse in 5 (all
+  worse ones the P3 plan's). On P1 with alpha 1 and 10, the double integrator, the
+  brachistochrone and the car every variant reaches IPOPT's optimum (or fails over to it).
 - Not stage-wise (single shooting has no states as variables): IPOPT, the only one that
   takes it.
 - Phases: fatrop, then IPOPT. The two-phase brachistochrone: the same optimum (to 1.2e-8)
