@@ -10,9 +10,9 @@ N = 30, 50 and 100 (``ocpkit.bench.parse_method`` / ``make_transcription``).
 
 Solvers (`VARIANTS`): IPOPT (``solver="ipopt"``), fatrop with ocpkit's defaults, and
 fatrop with a smaller initial barrier parameter (``fatrop.mu_init``: fatrop's default
-in CasADi's plugin is 0.1, IPOPT's too; 1e-2 and 1e-3 start nearer the boundary of the
-inequalities, which changes the path through a nonconvex problem, not the optimality
-conditions it ends at). A last row, not a candidate, runs IPOPT on the NLP layout
+in CasADi's plugin is 0.1, IPOPT's too; 1e-2 and 1e-3 weight the barrier less from the
+first iteration on, which changes the path through a nonconvex problem, not the
+optimality conditions it ends at). A last row, not a candidate, runs IPOPT on the NLP layout
 that fatrop is given (the final time a state at every stage): it separates what the
 layout changes from what fatrop's iterations change.
 
