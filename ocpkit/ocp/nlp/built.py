@@ -14,7 +14,7 @@ from typing import Any, Literal, TypedDict
 import casadi as ca
 import numpy as np
 
-from ..._casadi.fastcall import BufferedCall
+from ..._casadi.fastcall import BufferedCall, PinnedCall
 from ..solvers.base import derivative_options
 from ..solvers.hazard import nan_hazard
 from ..solvers.quiet import build_nlpsol, no_banner
@@ -157,9 +157,10 @@ class NLP:
             solver = fresh_instance(solver, self.source, self.options, self.preset)
             caller = None  # see repeatable.py
         if caller is None or caller.fn is not solver:
-            caller = self._calls[warm] = wrap_call(BufferedCall(solver), self.scaling)
             with no_banner(self.preset is not None and self.preset.banner):
-                return self._run(caller, inputs, warm)  # the first call makes the call memory
+                # the buffer (made here) and the first call make the call memory
+                caller = self._calls[warm] = wrap_call(PinnedCall(solver), self.scaling)
+                return self._run(caller, inputs, warm)
         return self._run(caller, inputs, warm)
 
     def _run(self, caller: Any, inputs: dict[str, np.ndarray],
@@ -211,13 +212,17 @@ class NLP:
         caller: BufferedCall | Literal[False] | None = self._calls.get("traj")
         if caller is None:
             dense = all(self.traj.sparsity_out(i).is_dense() for i in range(self.traj.n_out()))
-            caller = BufferedCall(self.traj) if dense else False
+            caller = PinnedCall(self.traj, stats=False) if dense else False
             self._calls["traj"] = caller
         if caller is False:  # structural zeros: the plain call keeps the shapes right
             return [np.asarray(v, dtype=float) for v in self.traj(w, pv)]
-        outs, _ = caller(dict(zip(self.traj.name_in(), (w, pv))))
-        return [outs[name].reshape(self.traj.size_out(i), order="F")
-                for i, name in enumerate(self.traj.name_out())]
+        shapes = self._calls.get("traj_shapes")
+        if shapes is None:
+            shapes = self._calls["traj_shapes"] = (
+                tuple(self.traj.name_in()),
+                tuple((name, self.traj.size_out(i)) for i, name in enumerate(self.traj.name_out())))
+        outs, _ = caller(dict(zip(shapes[0], (w, pv))))
+        return [outs[name].reshape(size, order="F") for name, size in shapes[1]]
 
     def sizes(self) -> NLPSizes:
         """Numbers of variables, constraints and Jacobian / Hessian nonzeros (computed once)."""

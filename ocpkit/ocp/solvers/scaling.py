@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..._casadi.fastcall import BufferedCall
+from ..._casadi.fastcall import BufferedCall, PinnedCall
 from .base import Solver
 from .sanitize import sanitized_problem
 
@@ -49,16 +49,27 @@ class ObjectiveScaling:
     grad: ca.Function
 
     def __post_init__(self) -> None:
-        self._call = BufferedCall(self.grad)
+        self._call = PinnedCall(self.grad, stats=False)
+        self._last: tuple[bytes, bytes, float] | None = None
 
     def scale(self, w0: np.ndarray, p: np.ndarray) -> float:
-        """IPOPT's gradient-based objective scale at the start point `w0` (nw,)."""
-        out, _ = self._call({self.grad.name_in(0): w0, self.grad.name_in(1): p})
-        g = out[self.grad.name_out(0)]
-        norm = float(np.max(np.abs(g), initial=0.0))
-        if not np.isfinite(norm) or norm <= MAX_GRADIENT:
-            return 1.0
-        return max(MAX_GRADIENT / norm, MIN_SCALE)
+        """IPOPT's gradient-based objective scale at the start point `w0` (nw,).
+
+        The last start point's scale is kept: a re-solve from the same point and
+        parameters evaluates no gradient.
+        """
+        key_w, key_p = w0.tobytes(), p.tobytes()
+        last = self._last
+        if last is not None and last[0] == key_w and last[1] == key_p:
+            return last[2]
+        with self._call.lock:
+            self._call.load({self.grad.name_in(0): w0, self.grad.name_in(1): p})
+            self._call.run()
+            norm = float(np.max(np.abs(self._call.arrays_out[0]), initial=0.0))
+        s = 1.0 if not np.isfinite(norm) or norm <= MAX_GRADIENT else max(MAX_GRADIENT / norm,
+                                                                           MIN_SCALE)
+        self._last = (key_w, key_p, s)
+        return s
 
 
 def objective_scaling(f: ca.SX | ca.MX, w: ca.SX | ca.MX, p: ca.SX | ca.MX,

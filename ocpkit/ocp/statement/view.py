@@ -174,11 +174,29 @@ class StatementView:
                 horizon_key(self.horizon), self.bounded_states, jit)
 
     def bounds(self, nlp: Any) -> tuple[np.ndarray, ...]:
-        """``(lbx, ubx, lbg, ubg)`` of `nlp` (built from this statement) for its numbers."""
-        horizon = self.horizon
-        return nlp.maps.bounds(self.state_bounds, self.control_bounds,
-                               (horizon.lower, horizon.upper), self._ocp._initial,
-                               self._ocp._final, v_bounds=self.variable_bounds)
+        """``(lbx, ubx, lbg, ubg)`` of `nlp` (built from this statement) for its numbers.
+
+        Read-only arrays, kept on `nlp` with the numbers they came from: a re-solve with
+        the same bounds, boundary values and horizon gets them without assembling again.
+        """
+        ocp, horizon = self._ocp, self.horizon
+        v_bounds = self.variable_bounds
+        key = (ocp._x_lb.tobytes(), ocp._x_ub.tobytes(), ocp._u_lb.tobytes(),
+               ocp._u_ub.tobytes(), horizon.lower, horizon.upper,
+               tuple(ocp._initial.items()), tuple(ocp._final.items()),
+               v_bounds[0].tobytes(), v_bounds[1].tobytes())
+        calls = getattr(nlp, "_calls", None)  # a phase's view keeps none
+        cached = None if calls is None else calls.get("bounds")
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        out = nlp.maps.bounds(self.state_bounds, self.control_bounds,
+                              (horizon.lower, horizon.upper), ocp._initial, ocp._final,
+                              v_bounds=v_bounds)
+        if calls is not None:
+            for a in out:
+                a.flags.writeable = False
+            calls["bounds"] = (key, out)
+        return out
 
     def default_guess(self) -> Any:
         """The OCP's default guess (`OCP.default_guess`)."""
