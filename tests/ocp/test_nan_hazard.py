@@ -13,7 +13,7 @@ import pytest
 from ocpkit.bench import problems
 from ocpkit.ocp import DirectCollocation, MultipleShooting
 from ocpkit.ocp.nlp import built
-from ocpkit.ocp.solvers.hazard import nan_hazard
+from ocpkit.ocp.solvers.hazard import _clear_by_operations, _value_pass, nan_hazard
 
 W = ca.SX.sym("w", 2)
 P = ca.SX.sym("p")
@@ -123,3 +123,30 @@ def test_a_cleared_fatrop_solve_forks_nothing(monkeypatch):
     ocp = problems()["p1-alpha1"].build()
     sol = ocp.solve(MultipleShooting(N=20), solver="fatrop")
     assert sol.success and np.isfinite(sol.cost)
+
+
+#: Graphs of harmless operations only, with their constants: finite (cleared without the
+#: value pass) and not (the pass decides).
+SHORTCUT = [
+    ("sums, products, sin", x * y + ca.sin(x) - 3.0 * y, ca.vertcat(x * x, ca.cos(y) * x), True),
+    ("if_else, floor", x * x, ca.vertcat(ca.if_else(x > 0, y, -y), ca.floor(x) * y), True),
+    ("an inf constant", x * x, ca.vertcat(x + ca.inf * y), False),
+    ("a NaN constant", x * x, ca.vertcat(float("nan") * y - x), False),
+]
+
+
+@pytest.mark.parametrize("name, f, g, clear", SHORTCUT, ids=[c[0] for c in SHORTCUT])
+def test_the_operations_shortcut_clears_only_what_the_value_pass_clears(name, f, g, clear):
+    fun = ca.Function("hazard", [W, P], [f, g], {"allow_free": True})
+    ops = [fun.instruction_id(k) for k in range(fun.n_instructions())]
+    assert _clear_by_operations(fun, ops) is clear
+    full = _value_pass(fun, ops)
+    assert nan_hazard(W, P, f, g) == full
+    assert (full is None) if clear else (full is not None and "constant" in full)
+
+
+@pytest.mark.parametrize("name, f, g, expected", CASES, ids=[c[0] for c in CASES])
+def test_nan_hazard_says_what_the_value_pass_says(name, f, g, expected):
+    fun = ca.Function("hazard", [W, P], [f, g], {"allow_free": True})
+    ops = [fun.instruction_id(k) for k in range(fun.n_instructions())]
+    assert nan_hazard(W, P, f, g) == _value_pass(fun, ops)

@@ -140,5 +140,4 @@ def _use(nlp: Any, library: str, how: str) -> bool:
     nlp.solver, nlp.source = solver, library
     nlp._warm = None
     nlp._calls = {k: v for k, v in nlp._calls.items() if k == "traj"}
-    nlp.warm_solver()
-    return True
+    return True  # the warm instance is rebuilt from the library by its next warm start

@@ -109,7 +109,7 @@ class NLP:
         return (self.transcription.key(), self.preset.stagewise, self.maps.nw, self.maps.ng)
 
     def warm_solver(self) -> ca.Function:
-        """The solver for warm starts from a nearby solution (`OCP.build` builds it).
+        """The solver for warm starts from a nearby solution (built by the first one).
 
         An interior-point method restarted at a solution with its default initial barrier
         parameter first walks away from it; the warm instance starts with a small one

@@ -119,7 +119,9 @@ def build(statement: StatementView, cache: BuildCache, transcription: Transcript
     if jit == "auto":
         nlp.compiling = pending_compile()
     nlp.key, nlp.spec, nlp.transcription, nlp.preset = key, spec, transcription, preset
-    nlp.warm_solver()  # built now, so that a warm start builds nothing
+    # The warm-start instance (`NLP.warm_solver`) is built by the first warm start that
+    # needs it, not here: a first solve, a cold re-solve and an MPC (which builds its own
+    # re-plan instance) never use it, and it costs about as much as the solver itself.
     nlp.build_time = time.perf_counter() - t0
     cache.full[key] = nlp
     if quick is not None:

@@ -109,14 +109,32 @@ def nan_hazard(w: Any, p: Any, f: Any, g: Any) -> str | None:
     if not all(isinstance(e, ca.SX) for e in (w, p, f, g)):
         return "not an SX graph"
     fun = ca.Function("hazard", [w, p], [f, g], {"allow_free": True})
+    ops = [fun.instruction_id(k) for k in range(fun.n_instructions())]
+    if _clear_by_operations(fun, ops):
+        return None
+    return _value_pass(fun, ops)
+
+
+def _value_pass(fun: ca.Function, ops: list[int]) -> str | None:
+    """`nan_hazard` of `fun` (outputs: the cost, then the constraints) by the pass over its
+    instructions `ops`, tracking each value (see the module).
+    """
     size = fun.sz_w()
     varies = [False] * size
     nonfinite: list[str | None] = [None] * size  # what can make the value NaN or inf
     hazard: list[str | None] = [None] * size  # what can make a derivative NaN or inf
     const: list[float | None] = [None] * size
-    op_id, op_in, op_out = fun.instruction_id, fun.instruction_input, fun.instruction_output
-    for k in range(fun.n_instructions()):
-        op = op_id(k)
+    op_in, op_out = fun.instruction_input, fun.instruction_output
+    for k, op in enumerate(ops):
+        if op in _TOTAL:  # the common case, as `_step` has it: inherited, nothing new
+            ins = op_in(k)
+            moving = any(varies[i] for i in ins)
+            bad = next((nonfinite[i] for i in ins if nonfinite[i] is not None), None)
+            inherited = None if not moving else next(
+                (hazard[i] for i in ins if hazard[i] is not None), None)
+            for o in op_out(k):
+                varies[o], nonfinite[o], hazard[o], const[o] = moving, bad, inherited, None
+            continue
         if op == ca.OP_OUTPUT:
             (i,) = op_in(k)
             if hazard[i] is not None:
@@ -140,6 +158,22 @@ def nan_hazard(w: Any, p: Any, f: Any, g: Any) -> str | None:
             varies[o], nonfinite[o], hazard[o] = state
             const[o] = None
     return None
+
+
+#: Operations that can make no value or derivative NaN or inf (with finite constants):
+#: a graph of these only is clear without following its values.
+_HARMLESS = _TOTAL | _ZERO_DERIVATIVE | {_O.OP_INPUT, _O.OP_OUTPUT, _O.OP_CONST}
+
+
+def _clear_by_operations(fun: ca.Function, ops: list[int]) -> bool:
+    """Whether `fun`'s instructions `ops` are all `_HARMLESS` and its constants finite:
+    then `nan_hazard` is None (nothing can create a NaN or inf, nor a singular
+    derivative), found without the pass over the values. False: the pass decides.
+    """
+    if not _HARMLESS.issuperset(ops):
+        return False
+    return all(math.isfinite(float(fun.instruction_constant(k)))
+               for k, op in enumerate(ops) if op == ca.OP_CONST)
 
 
 def _step(op: int, ins: list[int], varies: list[bool], nonfinite: list[str | None],

@@ -1,0 +1,219 @@
+"""The first solve of a new problem (build + solve, empty JIT cache): the default path
+(``solver="auto"``) against ``solver="ipopt"`` (issue 21: "no slower than today's
+interpreted first solve"), with where the default path's first solve spends its time.
+
+Each measurement is one fresh Python process (``--repeats R`` of them per problem and
+side, the two sides alternating): it imports ocpkit, loads the ``nlpsol`` plugins (a
+one-off ``dlopen`` of a few ms per process, not a cost of a new problem), states the
+problem, then times one ``ocp.solve(tr, guess=...)`` (build + solve). ``jit`` is left at
+its default (``"auto"``: the first solve of an NLP of at least 100 variables hashes its
+index key and looks the cache up) with ``$OCPKIT_JIT_CACHE`` an empty private folder per
+process, unless ``--jit-off`` (``$OCPKIT_JIT=off``).
+
+Problems: every single-phase bench-library problem at MS RK4, N = 50, with its own guess
+(as ``benchmarks/default_path.py``), and the users' problems of ``benchmarks/_users.py``.
+
+The breakdown (milliseconds, exclusive: a step's time without the steps inside it, so the
+columns add up to the first solve) times ocpkit's own functions from the outside (wrapped
+in the child process, a few microseconds each): ``transcribe`` (the transcription's
+expressions), ``structure`` (the stage structure: `try_stage_structure`, `structure_of`),
+``cost`` (the NaN-safe, scaled cost: `solver_problem`), ``nlpsol`` (CasADi's solver
+construction, derivatives included: fatrop's ``blocksparsity`` is in it), ``warm`` (the
+warm-start instance, when built), ``finish`` (the rest of `NLPBuilder.finish`: index maps,
+the trajectory function), ``hazard`` (`nan_hazard`), ``worker`` (the watched child's
+fork), ``jit`` (``jit="auto"``'s key and look-up), ``start`` (the start point), ``run``
+(the solver's call itself), ``solution`` (the `Solution`), ``other`` (the rest: the
+``auto`` rule, bounds, checks).
+
+The table gives, per problem, the solver the default path ran, the median first solve of
+each side, their ratio default / ipopt, and the geometric mean of the ratios; then the
+default path's breakdown (median of each column over the repeats).
+
+Run: ``python benchmarks/first_solve.py [--repeats 3] [--only NAME ...] [--jit-off] [--json]``
+(about 2 min at 3 repeats on 2 busy cores).
+"""
+
+from __future__ import annotations
+
+import _timing as T
+
+T.pin_blas_env(1)
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import os  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from collections import defaultdict  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+from typing import Any  # noqa: E402
+
+#: The breakdown's columns, in order.
+PARTS = ("transcribe", "structure", "cost", "nlpsol", "warm", "finish", "hazard", "worker",
+         "jit", "start", "run", "solution", "other")
+
+
+class Timers:
+    """Exclusive wall time per label of wrapped functions (nested calls subtracted)."""
+
+    def __init__(self) -> None:
+        self.spent: dict[str, float] = defaultdict(float)
+        self._stack: list[float] = []
+
+    def wrap(self, label: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            self._stack.append(0.0)
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent = time.perf_counter() - t0
+                inner = self._stack.pop()
+                self.spent[label] += spent - inner
+                if self._stack:
+                    self._stack[-1] += spent
+        return timed
+
+
+def instrument(timers: Timers) -> None:
+    """Wrap the functions of the breakdown where the first solve looks them up."""
+    from ocpkit._casadi import fastcall  # noqa: F401 - loaded before patching
+    from ocpkit.ocp import problem
+    from ocpkit.ocp.nlp import builder, built
+    from ocpkit.ocp.session import diagnostics
+    from ocpkit.ocp.solvers.watched_worker import WatchedWorker
+    from ocpkit.ocp.transcriptions.base import Transcription
+
+    def patch(owner: Any, name: str, label: str) -> None:
+        setattr(owner, name, timers.wrap(label, getattr(owner, name)))
+
+    patch(Transcription, "transcribe", "transcribe")
+    for name in ("try_stage_structure", "structure_of"):
+        patch(builder, name, "structure")
+    patch(builder, "solver_problem", "cost")
+    patch(builder, "build_nlpsol", "nlpsol")
+    patch(builder.NLPBuilder, "finish", "finish")
+    patch(built, "build_nlpsol", "warm")  # `NLP.warm_solver`'s
+    patch(built, "nan_hazard", "hazard")
+    patch(built, "switch_when_ready", "jit")
+    patch(WatchedWorker, "_start", "worker")
+    patch(built.NLP, "_run", "run")
+    patch(problem, "start_point", "start")
+    patch(diagnostics, "make_solution", "solution")
+
+
+def cases() -> dict[str, tuple[Callable[[], Any], Callable[[], Any], Callable[[], Any]]]:
+    """``name -> (make OCP, make transcription, make guess)`` of every problem measured."""
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from _users import USERS
+
+    from ocpkit.bench import get_problem, make_transcription, parse_method, problems
+    from ocpkit.ocp import OCP
+
+    spec = {**parse_method("ms-rk4"), "N": 50}
+    out: dict[str, tuple] = {}
+    for name in problems():
+        p = get_problem(name)
+        if not isinstance(p.build(), OCP):  # phases: not a single OCP
+            continue
+        out[name] = (p.build, lambda: make_transcription(spec),
+                     lambda p=p: p.initial_guess(spec))
+    for name, (make, tr) in USERS.items():
+        out[name] = (make, tr, lambda: None)
+    return out
+
+
+def child(name: str, solver: str) -> dict:
+    """One first solve of `name` with `solver`, in this (fresh) process."""
+    import casadi as ca
+
+    make, make_tr, make_guess = cases()[name]
+    for plugin in ("ipopt", "fatrop"):
+        ca.has_nlpsol(plugin)  # loads the plugin: once per process, not per problem
+    timers = Timers()
+    instrument(timers)
+    ocp, tr, guess = make(), make_tr(), make_guess()
+    t0 = time.perf_counter()
+    sol = ocp.solve(tr, solver=solver, guess=guess)
+    total = time.perf_counter() - t0
+    parts = {k: timers.spent.get(k, 0.0) for k in PARTS if k != "other"}
+    parts["other"] = total - sum(parts.values())
+    return {"total": total, "parts": parts, "solver": sol.stats.solver,
+            "success": bool(sol.success), "cost": float(sol.cost),
+            "iterations": sol.stats.iterations}
+
+
+def measure(name: str, solver: str, jit_off: bool) -> dict:
+    """`child` in a fresh interpreter with an empty JIT cache."""
+    env = dict(os.environ)
+    with tempfile.TemporaryDirectory() as cache:
+        env["OCPKIT_JIT_CACHE"] = cache
+        if jit_off:
+            env["OCPKIT_JIT"] = "off"
+        else:
+            env.pop("OCPKIT_JIT", None)
+        out = subprocess.run([sys.executable, os.path.abspath(__file__), "--child", name,
+                              solver], env=env, capture_output=True, text=True, timeout=600,
+                             check=False)
+    if out.returncode:
+        raise RuntimeError(f"{name} ({solver}): {out.stderr.strip()[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _ms(seconds: float) -> str:
+    return f"{seconds * 1e3:.1f}"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--only", nargs="+", default=None, help="problem names")
+    ap.add_argument("--jit-off", action="store_true", help="$OCPKIT_JIT=off")
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        print(json.dumps(child(*args.child)))
+        return
+    names = [n for n in cases() if args.only is None or n in args.only]
+    print(T.blas_report())
+    results: dict[str, dict] = {}
+    for name in names:
+        runs: dict[str, list] = {"auto": [], "ipopt": []}
+        for _ in range(args.repeats):
+            for side in runs:
+                runs[side].append(measure(name, side, args.jit_off))
+        results[name] = runs
+        d = runs["auto"][-1]
+        print(f"  {name}: {d['solver']}, {_ms(T.median([r['total'] for r in runs['auto']]))} "
+              f"/ {_ms(T.median([r['total'] for r in runs['ipopt']]))} ms", flush=True)
+    rows, parts, ratios = [], [], []
+    for name, runs in results.items():
+        a = statistics.median(r["total"] for r in runs["auto"])
+        i = statistics.median(r["total"] for r in runs["ipopt"])
+        ratios.append(a / i)
+        last = runs["auto"][-1]
+        same = abs(last["cost"] - runs["ipopt"][-1]["cost"]) <= 1e-6 * max(
+            1.0, abs(runs["ipopt"][-1]["cost"]))
+        rows.append([name, last["solver"], _ms(a), _ms(i), f"{a / i:.2f}x",
+                     "yes" if same else "no"])
+        parts.append([name] + [_ms(statistics.median(r["parts"][k] for r in runs["auto"]))
+                               for k in PARTS])
+    print(f"\nfirst solve (build + solve), median of {args.repeats} fresh processes each"
+          f"{' ($OCPKIT_JIT=off)' if args.jit_off else ''}")
+    print(T.format_table(["problem", "default ran", "default ms", "ipopt ms",
+                          "default / ipopt", "same cost"], rows))
+    geo = math.exp(sum(math.log(r) for r in ratios) / len(ratios)) if ratios else float("nan")
+    print(f"geometric mean default / ipopt: {geo:.2f}x over {len(ratios)} problems")
+    print("\nthe default path's first solve, ms (exclusive parts; see the docstring)")
+    print(T.format_table(["problem", *PARTS], parts))
+    if args.json:
+        print(json.dumps({"results": results, "geomean": geo}))
+
+
+if __name__ == "__main__":
+    main()
