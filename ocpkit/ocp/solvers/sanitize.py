@@ -52,8 +52,7 @@ def _finite_or_sentinel(expr: Any) -> Any:
     n = int(expr.numel())
     if n == 0:
         return expr
-    rows = [ca.if_else(ca.fabs(expr[i]) < ca.inf, expr[i], SENTINEL) for i in range(n)]
-    return ca.vertcat(*rows)
+    return ca.if_else(ca.fabs(expr) < ca.inf, expr, SENTINEL)  # entry by entry
 
 
 def _summands(expr: Any, limit: int = 100000) -> list:
@@ -74,8 +73,13 @@ def _summands(expr: Any, limit: int = 100000) -> list:
 def sanitized_problem(problem: dict) -> dict:
     """``{"x", "f", "g", "p"}`` with every term of the cost ``f`` finite (see the module)."""
     terms = _summands(problem["f"])
-    f = sum((_finite_or_sentinel(t) for t in terms[1:]), _finite_or_sentinel(terms[0]))
-    return {**problem, "f": f}
+    if len(terms) > 1:  # SX scalars: one vector operation instead of one per term
+        safe = ca.vertsplit(_finite_or_sentinel(ca.vertcat(*terms)))
+        f = safe[0]
+        for term in safe[1:]:  # the same sum, term by term, as before: the same graph
+            f = f + term
+        return {**problem, "f": f}
+    return {**problem, "f": _finite_or_sentinel(terms[0])}
 
 
 #: Values at or beyond this are the sentinel (0.5: a sentinel scaled and unscaled again).
