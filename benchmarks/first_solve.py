@@ -53,8 +53,8 @@ from collections.abc import Callable  # noqa: E402
 from typing import Any  # noqa: E402
 
 #: The breakdown's columns, in order.
-PARTS = ("transcribe", "structure", "cost", "nlpsol", "warm", "finish", "hazard", "worker",
-         "jit", "start", "run", "solution", "other")
+PARTS = ("rule", "options", "spec", "transcribe", "structure", "cost", "nlpsol", "warm",
+         "finish", "hazard", "worker", "jit", "start", "checks", "run", "solution", "other")
 
 
 class Timers:
@@ -81,16 +81,20 @@ class Timers:
 
 def instrument(timers: Timers) -> None:
     """Wrap the functions of the breakdown where the first solve looks them up."""
-    from ocpkit._casadi import fastcall  # noqa: F401 - loaded before patching
     from ocpkit.ocp import problem
     from ocpkit.ocp.nlp import builder, built
-    from ocpkit.ocp.session import diagnostics
+    from ocpkit.ocp.session import auto, core, diagnostics, guard
     from ocpkit.ocp.solvers.watched_worker import WatchedWorker
+    from ocpkit.ocp.statement.view import StatementView
     from ocpkit.ocp.transcriptions.base import Transcription
 
     def patch(owner: Any, name: str, label: str) -> None:
-        setattr(owner, name, timers.wrap(label, getattr(owner, name)))
+        if hasattr(owner, name):  # an older checkout (``--against``) may lack one
+            setattr(owner, name, timers.wrap(label, getattr(owner, name)))
 
+    patch(auto, "resolve", "rule")
+    patch(core, "resolve_options", "options")
+    patch(StatementView, "spec", "spec")
     patch(Transcription, "transcribe", "transcribe")
     for name in ("try_stage_structure", "structure_of"):
         patch(builder, name, "structure")
@@ -104,6 +108,8 @@ def instrument(timers: Timers) -> None:
     patch(built.NLP, "_run", "run")
     patch(problem, "start_point", "start")
     patch(diagnostics, "make_solution", "solution")
+    for name in ("check_start", "over_constrained"):
+        patch(guard, name, "checks")
 
 
 def cases() -> dict[str, tuple[Callable[[], Any], Callable[[], Any], Callable[[], Any]]]:
@@ -147,9 +153,12 @@ def child(name: str, solver: str) -> dict:
             "iterations": sol.stats.iterations}
 
 
-def measure(name: str, solver: str, jit_off: bool) -> dict:
-    """`child` in a fresh interpreter with an empty JIT cache."""
+def measure(name: str, solver: str, jit_off: bool, tree: str | None = None) -> dict:
+    """`child` in a fresh interpreter with an empty JIT cache, importing the ocpkit of
+    `tree` (a checkout's root; None: this one's).
+    """
     env = dict(os.environ)
+    env["PYTHONPATH"] = os.path.abspath(tree or os.path.join(os.path.dirname(__file__), ".."))
     with tempfile.TemporaryDirectory() as cache:
         env["OCPKIT_JIT_CACHE"] = cache
         if jit_off:
@@ -168,11 +177,54 @@ def _ms(seconds: float) -> str:
     return f"{seconds * 1e3:.1f}"
 
 
+def _median(runs: list[dict], part: str | None = None) -> float:
+    """The median first solve over `runs` [s], or of one of its parts."""
+    return statistics.median(r["total"] if part is None else r["parts"][part] for r in runs)
+
+
+def _geomean(values: list[float]) -> float:
+    return math.exp(sum(math.log(v) for v in values) / len(values)) if values else float("nan")
+
+
+def report(results: dict[str, dict], repeats: int, jit_off: bool, against: str | None) -> dict:
+    """Print the tables of `results` (``name -> side -> runs``); return the geometric means."""
+    rows, parts, ratios, before = [], [], [], []
+    for name, runs in results.items():
+        a, i = _median(runs["auto"]), _median(runs["ipopt"])
+        ratios.append(a / i)
+        last, ref = runs["auto"][-1], runs["ipopt"][-1]
+        same = abs(last["cost"] - ref["cost"]) <= 1e-6 * max(1.0, abs(ref["cost"]))
+        row = [name, last["solver"], _ms(a), _ms(i), f"{a / i:.2f}x", "yes" if same else "no"]
+        if against:
+            a0, i0 = _median(runs["auto@"]), _median(runs["ipopt@"])
+            before.append(a0 / i0)
+            row += [_ms(a0), _ms(i0), f"{a0 / i0:.2f}x"]
+        rows.append(row)
+        parts.append([name] + [f"{_ms(_median(runs['auto'], k))}/{_ms(_median(runs['ipopt'], k))}"
+                               for k in PARTS])
+    print(f"\nfirst solve (build + solve), median of {repeats} fresh processes each"
+          f"{' ($OCPKIT_JIT=off)' if jit_off else ''}")
+    heads = ["problem", "default ran", "default ms", "ipopt ms", "default / ipopt", "same cost"]
+    if against:
+        heads += ["against: default ms", "ipopt ms", "default / ipopt"]
+    print(T.format_table(heads, rows))
+    geo = {"geomean": _geomean(ratios)}
+    print(f"geometric mean default / ipopt: {geo['geomean']:.2f}x over {len(ratios)} problems")
+    if against:
+        geo["geomean_against"] = _geomean(before)
+        print(f"geometric mean default / ipopt of {against}: {geo['geomean_against']:.2f}x")
+    print("\nthe first solve's parts, ms, default path / ipopt (exclusive; see the docstring)")
+    print(T.format_table(["problem", *PARTS], parts))
+    return geo
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--only", nargs="+", default=None, help="problem names")
     ap.add_argument("--jit-off", action="store_true", help="$OCPKIT_JIT=off")
+    ap.add_argument("--against", default=None, metavar="DIR",
+                    help="also measure the ocpkit of another checkout (its root), alternating")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -181,38 +233,21 @@ def main() -> None:
         return
     names = [n for n in cases() if args.only is None or n in args.only]
     print(T.blas_report())
+    sides = [("auto", None), ("ipopt", None)]
+    if args.against:
+        sides += [("auto", args.against), ("ipopt", args.against)]
     results: dict[str, dict] = {}
     for name in names:
-        runs: dict[str, list] = {"auto": [], "ipopt": []}
+        runs: dict[str, list] = {side + ("@" if tree else ""): [] for side, tree in sides}
         for _ in range(args.repeats):
-            for side in runs:
-                runs[side].append(measure(name, side, args.jit_off))
+            for side, tree in sides:
+                runs[side + ("@" if tree else "")].append(measure(name, side, args.jit_off, tree))
         results[name] = runs
-        d = runs["auto"][-1]
-        print(f"  {name}: {d['solver']}, {_ms(T.median([r['total'] for r in runs['auto']]))} "
-              f"/ {_ms(T.median([r['total'] for r in runs['ipopt']]))} ms", flush=True)
-    rows, parts, ratios = [], [], []
-    for name, runs in results.items():
-        a = statistics.median(r["total"] for r in runs["auto"])
-        i = statistics.median(r["total"] for r in runs["ipopt"])
-        ratios.append(a / i)
-        last = runs["auto"][-1]
-        same = abs(last["cost"] - runs["ipopt"][-1]["cost"]) <= 1e-6 * max(
-            1.0, abs(runs["ipopt"][-1]["cost"]))
-        rows.append([name, last["solver"], _ms(a), _ms(i), f"{a / i:.2f}x",
-                     "yes" if same else "no"])
-        parts.append([name] + [_ms(statistics.median(r["parts"][k] for r in runs["auto"]))
-                               for k in PARTS])
-    print(f"\nfirst solve (build + solve), median of {args.repeats} fresh processes each"
-          f"{' ($OCPKIT_JIT=off)' if args.jit_off else ''}")
-    print(T.format_table(["problem", "default ran", "default ms", "ipopt ms",
-                          "default / ipopt", "same cost"], rows))
-    geo = math.exp(sum(math.log(r) for r in ratios) / len(ratios)) if ratios else float("nan")
-    print(f"geometric mean default / ipopt: {geo:.2f}x over {len(ratios)} problems")
-    print("\nthe default path's first solve, ms (exclusive parts; see the docstring)")
-    print(T.format_table(["problem", *PARTS], parts))
+        print(f"  {name}: {runs['auto'][-1]['solver']}, {_ms(_median(runs['auto']))} "
+              f"/ {_ms(_median(runs['ipopt']))} ms", flush=True)
+    geo = report(results, args.repeats, args.jit_off, args.against)
     if args.json:
-        print(json.dumps({"results": results, "geomean": geo}))
+        print(json.dumps({"results": results, **geo}))
 
 
 if __name__ == "__main__":
