@@ -46,8 +46,8 @@ import casadi as ca
 
 from . import jit
 
-__all__ = ["BackgroundCompile", "auto_enabled", "compiles_allowed", "JIT_ENV", "JIT_CACHED",
-           "LOCK_STALE_S", "warn_once"]
+__all__ = ["BackgroundCompile", "FolderWatch", "auto_enabled", "compiles_allowed", "JIT_ENV",
+           "JIT_CACHED", "LOCK_STALE_S", "warn_once"]
 
 JIT_ENV = "OCPKIT_JIT"
 #: The value of ``$OCPKIT_JIT`` that uses cached libraries and compiles nothing.
@@ -131,17 +131,10 @@ class BackgroundCompile:
             None (with one warning per process) without a C compiler, without ``fork``, or
             when the cache folder is not private (`ocpkit._casadi.jit.private_cache_dir`).
         """
-        compiler = jit.find_compiler()
-        if compiler is None:
-            warn_once('jit="auto": no C compiler found (set $CC); using interpreted functions')
+        where = cls._where()
+        if where is None:
             return None
-        if not hasattr(os, "fork"):
-            warn_once('jit="auto": no fork() on this platform; using interpreted functions '
-                      "(jit=True compiles, waiting)")
-            return None
-        cache = jit.private_cache_dir()
-        if cache is None:
-            return None
+        cache, compiler = where
         digest = hashlib.sha256(key)
         digest.update(name.encode() + ca.__version__.encode())
         digest.update(" ".join(jit.JIT_FLAGS).encode())
@@ -152,6 +145,30 @@ class BackgroundCompile:
         if job._ready is None and launch:
             job.launch()
         return job
+
+    @staticmethod
+    def _where() -> tuple[Path, str] | None:
+        """``(cache folder, compiler)``, or None (with one warning per process) without a C
+        compiler, without ``fork``, or when the folder is not private.
+        """
+        compiler = jit.find_compiler()
+        if compiler is None:
+            warn_once('jit="auto": no C compiler found (set $CC); using interpreted functions')
+            return None
+        if not hasattr(os, "fork"):
+            warn_once('jit="auto": no fork() on this platform; using interpreted functions '
+                      "(jit=True compiles, waiting)")
+            return None
+        cache = jit.private_cache_dir()
+        return None if cache is None else (cache, compiler)
+
+    @classmethod
+    def folder(cls) -> Path | None:
+        """The private cache folder `start` would use, or None where `start` returns None
+        (the same warnings): for a caller that looks at the folder before making a key.
+        """
+        where = cls._where()
+        return None if where is None else where[0]
 
     def _known_failure(self) -> bool:
         """Whether a compile of this key failed before (its ``.failed`` note, which says
@@ -261,6 +278,43 @@ class BackgroundCompile:
         os.close(fd)
         os.waitpid(pid, 0)  # the intermediate child exits right after its fork
         self.forked += 1
+
+
+class FolderWatch:
+    """Whether a cache folder holds anything of one name (a library, its ``.ref``, a lock
+    or a ``.failed`` note: every file `BackgroundCompile` makes for a name starts with
+    ``<name>_``), looked at again only when the folder changed.
+
+    Where nothing of the name is there, no key of that name can be in the cache: a caller
+    can put making its key off (`ocpkit.ocp.nlp.autojit`: the hash of an NLP's serialized
+    expressions) until something appears or it wants to compile.
+    """
+
+    __slots__ = ("cache", "prefix", "_stamp")
+
+    #: A folder changed within this many seconds [s] is listed again even if its
+    #: modification time looks the same (coarse timestamps on some file systems).
+    FRESH_S = 2.0
+
+    def __init__(self, cache: Path, name: str) -> None:
+        self.cache, self.prefix = cache, f"{name}_"
+        self._stamp: int | None = None  # the folder's mtime [ns] when last listed empty
+
+    def seen(self) -> bool:
+        """Whether the folder holds a file of this name (an ``os.stat`` while unchanged)."""
+        try:
+            stamp = os.stat(self.cache).st_mtime_ns
+        except OSError:
+            return False
+        if stamp == self._stamp and time.time_ns() - stamp > self.FRESH_S * 1e9:
+            return False
+        try:
+            with os.scandir(self.cache) as entries:
+                found = any(e.name.startswith(self.prefix) for e in entries)
+        except OSError:
+            return False
+        self._stamp = None if found else stamp
+        return found
 
 
 def _publish(path: Path, text: str) -> None:

@@ -6,6 +6,7 @@ term by term.
 
 from __future__ import annotations
 
+import os
 from dataclasses import replace
 
 import casadi as ca
@@ -95,3 +96,101 @@ def test_the_nan_safe_cost_is_the_same_graph_as_term_by_term(name):
     assert f_got.serialize() == f_ref.serialize()
     w = np.random.default_rng(0).normal(size=nlp.w.numel())
     assert float(f_got(w, np.ones(nlp.p.numel()))) == float(f_ref(w, np.ones(nlp.p.numel())))
+
+
+# -- jit="auto": no key made while nothing of the NLP's name is in the cache ----------------
+@pytest.fixture
+def empty_cache(tmp_path, monkeypatch):
+    """jit="auto" on, an empty private cache, every NLP compiled, `solver_key` counted,
+    no compiler started (`launch` recorded instead).
+    """
+    from ocpkit._casadi import background
+    from ocpkit._casadi import jit as jitmod
+    from ocpkit.ocp.nlp import autojit
+
+    if jitmod.find_compiler() is None:
+        pytest.skip("no C compiler")
+    folder = tmp_path / "jit"
+    monkeypatch.setenv("OCPKIT_JIT_CACHE", str(folder))
+    monkeypatch.setenv("OCPKIT_JIT", "on")
+    monkeypatch.setattr(autojit, "MIN_VARIABLES", 0)
+    keys, launches = [], []
+    key = autojit.solver_key
+    monkeypatch.setattr(autojit, "solver_key", lambda nlp: keys.append(1) or key(nlp))
+    monkeypatch.setattr(background.BackgroundCompile, "_launch",
+                        lambda self: launches.append(self.ref.name))
+    monkeypatch.setattr(background.BackgroundCompile, "_stale", lambda self: False)  # "running"
+    return folder, keys, launches
+
+
+def _p1():
+    from .conftest import build_p1
+
+    return build_p1(1.0), MultipleShooting(N=8, integrator="euler")
+
+
+def test_an_empty_cache_makes_no_key_until_the_launch(empty_cache):
+    from ocpkit.ocp.nlp import autojit
+
+    folder, keys, launches = empty_cache
+    ocp, tr = _p1()
+    first = ocp.solve(tr, solver="ipopt")
+    nlp = ocp.build(tr, "ipopt")
+    assert nlp.compiling.deferred and keys == []  # nothing of its name: no hash
+    for _ in range(autojit.LAUNCH_AT - 2):
+        again = ocp.solve(tr, solver="ipopt")
+    assert keys == [] and launches == []
+    ocp.solve(tr, solver="ipopt")  # the LAUNCH_AT-th solve: the key, then the compile
+    assert keys == [1] and len(launches) == 1 and not nlp.compiling.deferred
+    assert isinstance(nlp.source, dict)  # still interpreted (nothing compiled here)
+    ref, _ = _p1()
+    plain = ref.solve(tr, solver="ipopt", jit=False)
+    for sol in (first, again):
+        assert sol.stats.iterations == plain.stats.iterations
+        np.testing.assert_allclose(sol.x, plain.x, rtol=0, atol=0)
+
+
+def test_a_file_of_the_name_appearing_makes_the_key(empty_cache):
+    folder, keys, launches = empty_cache
+    ocp, tr = _p1()
+    ocp.solve(tr, solver="ipopt")
+    nlp = ocp.build(tr, "ipopt")
+    assert nlp.compiling.deferred and keys == []
+    (folder / f"{nlp.solver.name()}_0123.lock").write_text("0")  # another process's compile
+    ocp.solve(tr, solver="ipopt")
+    assert keys == [1] and not nlp.compiling.deferred and launches == []
+    other, _ = _p1()  # a new NLP of the same name looks its key up at its first solve
+    other.solve(tr, solver="ipopt")
+    assert keys == [1, 1] and not other.build(tr, "ipopt").compiling.deferred
+
+
+def test_asking_for_the_job_makes_the_key(empty_cache):
+    folder, keys, launches = empty_cache
+    ocp, tr = _p1()
+    ocp.solve(tr, solver="ipopt")
+    auto_jit = ocp.build(tr, "ipopt").compiling
+    job = auto_jit.job
+    assert keys == [1] and job is not None and job.forked == 0 and not auto_jit.deferred
+    assert auto_jit.job is job  # made once
+
+
+def test_the_folder_watch_lists_only_a_changed_folder(tmp_path, monkeypatch):
+    from ocpkit._casadi import background
+
+    folder = tmp_path / "c"
+    folder.mkdir()
+    watch = background.FolderWatch(folder, "ocp_ms")
+    (folder / "other_ms_1.ref").write_text("x")  # another name's file
+    assert not watch.seen()
+    old = 1_000_000_000  # an old, unchanged folder: an os.stat, no listing
+    os.utime(folder, ns=(old, old))
+    assert not watch.seen()
+
+    def no_listing(path):
+        raise AssertionError("an unchanged folder is not listed again")
+
+    monkeypatch.setattr(background.os, "scandir", no_listing)
+    assert not watch.seen()
+    monkeypatch.undo()
+    (folder / "ocp_ms_abc.so").write_text("x")  # changes the folder's mtime
+    assert watch.seen()

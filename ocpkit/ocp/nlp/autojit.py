@@ -4,9 +4,14 @@ The rule (what keeps it cheap where it does not pay):
 
 - nothing happens at build: a built NLP that is never solved costs nothing;
 - at the NLP's first solve, if it has at least `MIN_VARIABLES` variables, the cache is
-  looked up (the hash of the serialized expressions: 10-50 ms) and a hit is used by that
-  solve; on a miss it runs interpreted, and nothing else happens: an NLP solved once
-  never pays for a compiler, and its first solve does not share the CPU with one;
+  looked up and a hit is used by that solve; on a miss it runs interpreted, and nothing
+  else happens: an NLP solved once never pays for a compiler, and its first solve does
+  not share the CPU with one. The look-up's key is the hash of the serialized
+  expressions (3-30 ms for P1 at N = 50, by the machine's load), made only where the
+  cache folder holds a file of the NLP's name (`ocpkit._casadi.background.FolderWatch`:
+  a listing, then an ``os.stat`` a solve while the folder is unchanged); with nothing of
+  the name there no key can hit, and the key is made when such a file appears (another
+  process's compile) or at the `LAUNCH_AT`-th solve;
 - at its `LAUNCH_AT`-th solve (an MPC's re-plan) a detached, niced child starts compiling
   (`ocpkit._casadi.background`) while that solve runs interpreted: a compile takes one
   core for tens of seconds (P1: about 20 s, P3: about 45 s on the 2-core machine this was
@@ -28,9 +33,11 @@ from __future__ import annotations
 
 import functools
 import warnings
+import weakref
+from collections.abc import Callable
 from typing import Any
 
-from ..._casadi.background import BackgroundCompile, auto_enabled, compiles_allowed
+from ..._casadi.background import BackgroundCompile, FolderWatch, auto_enabled, compiles_allowed
 from ..._casadi.jit import compiled_source, generated_code
 from ..solvers.quiet import build_nlpsol
 
@@ -48,14 +55,46 @@ LAUNCH_AT = 10
 
 
 class AutoJit:
-    """The background compile of one NLP: not started, running (`job`), or over."""
+    """The background compile of one NLP: not started, put off (`deferred`), running
+    (`job`), or over.
+    """
 
-    __slots__ = ("started", "job", "solves")
+    __slots__ = ("started", "_job", "solves", "_deferred", "_watch")
 
     def __init__(self) -> None:
         self.started = False
-        self.job: BackgroundCompile | None = None
+        self._job: BackgroundCompile | None = None
         self.solves = 0  # the solves polled so far
+        #: ``() -> BackgroundCompile | None``: the look-up put off (its key not made yet)
+        self._deferred: Callable[[], BackgroundCompile | None] | None = None
+        self._watch: FolderWatch | None = None
+
+    @property
+    def deferred(self) -> bool:
+        """Whether the look-up is put off: nothing of the NLP's name is in the cache yet."""
+        return self._deferred is not None
+
+    @property
+    def job(self) -> BackgroundCompile | None:
+        """The background compile (the look-up made now if it was put off), or None."""
+        if self._deferred is not None:
+            make, self._deferred = self._deferred, None
+            self._job = make()
+        return self._job
+
+    @job.setter
+    def job(self, value: BackgroundCompile | None) -> None:
+        self._job, self._deferred = value, None
+
+    def defer(self, make: Callable[[], BackgroundCompile | None], watch: FolderWatch) -> None:
+        """Put the look-up `make` off until `watch` sees a file of the name (or `job` is
+        asked for).
+        """
+        self._deferred, self._watch = make, watch
+
+    def may_hit(self) -> bool:
+        """Whether a put-off look-up could find something now (a file of the name appeared)."""
+        return self._watch is not None and self._watch.seen()
 
 
 def pending_compile() -> AutoJit | None:
@@ -93,15 +132,25 @@ def switch_when_ready(nlp: Any) -> bool:
     if auto is None:
         return False
     auto.solves += 1
+    launch = auto.solves >= LAUNCH_AT and compiles_allowed()
     if not auto.started:
         auto.started = True
         if nlp.maps.nw < MIN_VARIABLES or nlp.preset is None:
             nlp.compiling = None
             return False
-        auto.job = BackgroundCompile.start(solver_key(nlp), nlp.solver.name(),
-                                           functools.partial(generated_code, nlp.solver,
-                                                             nlp.solver.name()), launch=False)
-    elif auto.job is not None and auto.solves >= LAUNCH_AT and compiles_allowed():
+        cache = BackgroundCompile.folder()  # None: no compiler (one warning), no fork
+        if cache is None:
+            nlp.compiling = None
+            return False
+        watch = FolderWatch(cache, nlp.solver.name())
+        auto.defer(functools.partial(_look_up, weakref.ref(nlp)), watch)
+        if watch.seen():  # something of this name is cached: look the key up now
+            auto.job  # noqa: B018 - makes the key and looks it up
+    elif auto.deferred and (launch or auto.may_hit()):
+        auto.job  # noqa: B018 - the key is made now: a compile to start, or a file to find
+    if auto.deferred:  # nothing of this name in the cache: no library to find yet
+        return False
+    if auto.job is not None and launch:
         auto.job.launch()  # from the LAUNCH_AT-th solve on; a no-op once launched
     if auto.job is None:
         nlp.compiling = None
@@ -113,6 +162,17 @@ def switch_when_ready(nlp: Any) -> bool:
         return False
     nlp.compiling = None
     return _use(nlp, library, "auto")
+
+
+def _look_up(ref: "weakref.ref[Any]") -> BackgroundCompile | None:
+    """`BackgroundCompile.start` of the NLP `ref` refers to, not launched (None if gone)."""
+    nlp = ref()
+    if nlp is None:
+        return None
+    name = nlp.solver.name()
+    return BackgroundCompile.start(solver_key(nlp), name,
+                                   functools.partial(generated_code, nlp.solver, name),
+                                   launch=False)
 
 
 def attach_jit(nlp: Any, jit: bool | str) -> None:
