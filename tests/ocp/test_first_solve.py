@@ -194,3 +194,30 @@ def test_the_folder_watch_lists_only_a_changed_folder(tmp_path, monkeypatch):
     monkeypatch.undo()
     (folder / "ocp_ms_abc.so").write_text("x")  # changes the folder's mtime
     assert watch.seen()
+
+
+# -- the default guess's repair: violating nodes found by one mapped call -------------------
+@pytest.mark.parametrize("name", ["p1-alpha1", "p3-plan"])
+def test_the_nodes_to_repair_are_those_a_node_by_node_check_finds(name):
+    from ocpkit.ocp.session.guess import _violating
+
+    ocp = problems()[name].build()
+    nlp = ocp.build(MultipleShooting(N=30), solver="ipopt")
+    st = ocp.statement
+    guess = st.default_guess()
+    s, v = ca.SX.sym("s"), st.variable_symbol
+    x, u = st.state_symbol, st.control_symbol
+    g = ca.substitute(nlp.spec.path(x, u, s * guess.tf, nlp.spec.p, v), v,
+                      ca.DM(st.variable_guess))
+    p = ca.vertcat(nlp.spec.p, s)
+    jac = ca.Function("Gx", [x, u, p], [g, ca.jacobian(g, x)])
+    tau = nlp.node_tau
+    xs, us, pv = guess.X(tau), guess.U(tau), st.parameter_values
+    lb, ub = nlp.spec.path_lb, nlp.spec.path_ub
+    loop = []
+    for k in range(1, len(tau) - 1):  # the reference: node by node
+        gv = np.asarray(jac(xs[k], us[min(k, len(us) - 1)], np.append(pv, tau[k]))[0]).ravel()
+        if np.any(np.abs(np.clip(gv, lb, ub) - gv) > 1e-9):
+            loop.append(k)
+    assert loop  # the straight line crosses an obstacle
+    assert _violating(jac, xs, us, pv, lb, ub, tau, True) == loop

@@ -216,7 +216,7 @@ def repair_guess(guess: Guess, g: ca.SX, symbols: tuple, pv: np.ndarray, lb: np.
     span = np.maximum(np.abs(xs).max(axis=0), 1.0)
     new = xs.copy()
     nx = xs.shape[1]
-    for k in range(1, len(node_tau) - 1):
+    for k in _violating(jac, xs, us, pv, lb, ub, node_tau, with_tau):
         uk = us[min(k, len(us) - 1)]
         xk = xs[k].copy()
         cap = 0.02 * float(span.max())
@@ -253,6 +253,24 @@ def repair_guess(guess: Guess, g: ca.SX, symbols: tuple, pv: np.ndarray, lb: np.
     return Guess(lambda tau: X0(tau) + np.stack(
         [np.interp(tau, node_tau, shift[:, i]) for i in range(xs.shape[1])], axis=1),
         guess.U, guess.tf, guess.source)
+
+
+def _violating(jac: ca.Function, xs: np.ndarray, us: np.ndarray, pv: np.ndarray,
+               lb: np.ndarray, ub: np.ndarray, node_tau: np.ndarray,
+               with_tau: bool) -> list[int]:
+    """The interior nodes whose guess violates a path constraint, found by one call of
+    `jac` mapped over them (the same values as node by node): the others stay as they are.
+    """
+    ks = np.arange(1, len(node_tau) - 1)
+    if not ks.size:
+        return []
+    uk = us[np.minimum(ks, len(us) - 1)]
+    pk = np.repeat(np.asarray(pv, dtype=float).reshape(-1, 1), ks.size, axis=1)
+    if with_tau:
+        pk = np.vstack([pk, np.asarray(node_tau, dtype=float)[ks].reshape(1, -1)])
+    gv = np.asarray(jac.map(int(ks.size))(xs[ks].T, uk.T, pk)[0]).T  # (K, ng)
+    target = np.clip(gv, lb, ub)
+    return [int(k) for k in ks[(np.abs(target - gv) > 1e-9).any(axis=1)]]
 
 
 def _normal(tangent: np.ndarray, support: np.ndarray) -> np.ndarray:
