@@ -158,12 +158,15 @@ class NLPBuilder:
         w = ca.vertcat(*[b.sym for b in blocks])
         g = ca.vertcat(*[c.expr for c in cblocks]) if cblocks else self.sym(0, 1)
         maps = _IndexMaps.from_blocks(blocks, cblocks, nx, nu)
-        stages = try_stage_structure(blocks, cblocks) if spec.stagewise else None
+        hpipm = spec.stagewise and spec.structure_options is not None
+        if hpipm:  # the structure checked on the sparsity (found once: it is the layout's)
+            stages = structure_of(w, g, *stage_tags(blocks, cblocks), maps.row_labels)
+        else:
+            stages = try_stage_structure(blocks, cblocks) if spec.stagewise else None
         opts = with_stage_structure(options, stages)  # fatrop's manual structure
         if spec.equality_flags:
             opts["equality"] = [bool(e) for e in maps.equality]
-        if spec.stagewise and spec.structure_options is not None:  # checked on the sparsity
-            stages = structure_of(w, g, *stage_tags(blocks, cblocks), maps.row_labels)
+        if hpipm:
             opts = merge_options(opts, spec.structure_options(stages))
         problem, scaling = solver_problem(w, self.f, g, self.p, spec)
         try:
