@@ -27,7 +27,13 @@ from ..solvers.base import Solver, merge_options
 from ..solvers.quiet import build_nlpsol
 from ..solvers.scaling import solver_problem
 from .built import NLP
-from .stages import stage_tags, structure_of, try_stage_structure, with_stage_structure
+from .stages import (
+    StageStructure,
+    stage_tags,
+    structure_of,
+    try_stage_structure,
+    with_stage_structure,
+)
 
 __all__ = ["NLPBuilder", "NLP", "VarBlock", "ConBlock"]
 
@@ -158,16 +164,17 @@ class NLPBuilder:
         w = ca.vertcat(*[b.sym for b in blocks])
         g = ca.vertcat(*[c.expr for c in cblocks]) if cblocks else self.sym(0, 1)
         maps = _IndexMaps.from_blocks(blocks, cblocks, nx, nu)
-        hpipm = spec.stagewise and spec.structure_options is not None
-        if hpipm:  # the structure checked on the sparsity (found once: it is the layout's)
+        qp_structure = spec.structure_options if spec.stagewise else None
+        stages: StageStructure | None = None
+        if qp_structure is not None:  # checked on the sparsity (found once: the layout's)
             stages = structure_of(w, g, *stage_tags(blocks, cblocks), maps.row_labels)
-        else:
-            stages = try_stage_structure(blocks, cblocks) if spec.stagewise else None
+        elif spec.stagewise:
+            stages = try_stage_structure(blocks, cblocks)
         opts = with_stage_structure(options, stages)  # fatrop's manual structure
         if spec.equality_flags:
             opts["equality"] = [bool(e) for e in maps.equality]
-        if hpipm:
-            opts = merge_options(opts, spec.structure_options(stages))
+        if qp_structure is not None and stages is not None:
+            opts = merge_options(opts, qp_structure(stages))
         problem, scaling = solver_problem(w, self.f, g, self.p, spec)
         try:
             solver = build_nlpsol(name, spec, problem, opts)
