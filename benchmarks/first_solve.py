@@ -15,22 +15,30 @@ Problems: every single-phase bench-library problem at MS RK4, N = 50, with its o
 
 The breakdown (milliseconds, exclusive: a step's time without the steps inside it, so the
 columns add up to the first solve) times ocpkit's own functions from the outside (wrapped
-in the child process, a few microseconds each): ``transcribe`` (the transcription's
+in the child process, a few microseconds each): ``rule`` (``solver="auto"``'s choice),
+``options`` (the solver's options, checked and merged), ``spec`` (the statement's
+expressions), ``transcribe`` (the transcription's
 expressions), ``structure`` (the stage structure: `try_stage_structure`, `structure_of`),
 ``cost`` (the NaN-safe, scaled cost: `solver_problem`), ``nlpsol`` (CasADi's solver
 construction, derivatives included: fatrop's ``blocksparsity`` is in it), ``warm`` (the
 warm-start instance, when built), ``finish`` (the rest of `NLPBuilder.finish`: index maps,
 the trajectory function), ``hazard`` (`nan_hazard`), ``worker`` (the watched child's
-fork), ``jit`` (``jit="auto"``'s key and look-up), ``start`` (the start point), ``run``
-(the solver's call itself), ``solution`` (the `Solution`), ``other`` (the rest: the
-``auto`` rule, bounds, checks).
+fork), ``jit`` (``jit="auto"``'s key and look-up), ``start`` (the start point),
+``checks`` (the start-point guard, the count of free variables), ``run`` (the solver's
+call itself), ``solution`` (the `Solution`), ``other`` (the rest: bounds, the fallback's
+bookkeeping, lazy imports).
 
 The table gives, per problem, the solver the default path ran, the median first solve of
-each side, their ratio default / ipopt, and the geometric mean of the ratios; then the
-default path's breakdown (median of each column over the repeats).
+each side, their ratio default / ipopt, whether both reached the same cost, and the
+geometric mean of the ratios; then both sides' breakdowns (median of each column over the
+repeats, default / ipopt). ``--against DIR`` measures the ocpkit of another checkout (its
+root, say ``git archive <commit> | tar -x -C DIR``) in the same run, alternating with this
+one's, and adds its columns: before and after from one command. The order of the sides
+is reversed every other repeat.
 
-Run: ``python benchmarks/first_solve.py [--repeats 3] [--only NAME ...] [--jit-off] [--json]``
-(about 2 min at 3 repeats on 2 busy cores).
+Run: ``python benchmarks/first_solve.py [--repeats 3] [--only NAME ...] [--jit-off]
+[--against DIR] [--json]`` (about 3 min at 3 repeats on 2 busy cores, twice that with
+``--against``).
 """
 
 from __future__ import annotations
@@ -239,8 +247,8 @@ def main() -> None:
     results: dict[str, dict] = {}
     for name in names:
         runs: dict[str, list] = {side + ("@" if tree else ""): [] for side, tree in sides}
-        for _ in range(args.repeats):
-            for side, tree in sides:
+        for rep in range(args.repeats):
+            for side, tree in sides if rep % 2 == 0 else sides[::-1]:  # no order favoured
                 runs[side + ("@" if tree else "")].append(measure(name, side, args.jit_off, tree))
         results[name] = runs
         print(f"  {name}: {runs['auto'][-1]['solver']}, {_ms(_median(runs['auto']))} "
