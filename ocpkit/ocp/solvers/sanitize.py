@@ -73,12 +73,9 @@ def _summands(expr: Any, limit: int = 100000) -> list:
 def sanitized_problem(problem: dict) -> dict:
     """``{"x", "f", "g", "p"}`` with every term of the cost ``f`` finite (see the module)."""
     terms = _summands(problem["f"])
-    if len(terms) > 1:  # SX scalars: one vector operation instead of one per term
-        safe = ca.vertsplit(_finite_or_sentinel(ca.vertcat(*terms)))
-        f = safe[0]
-        for term in safe[1:]:  # the same sum, term by term, as before: the same graph
-            f = f + term
-        return {**problem, "f": f}
+    if len(terms) > 1:  # SX scalars: one vector operation instead of one per term, and
+        # their sum in one call, in order: the same graph as term by term (tested)
+        return {**problem, "f": ca.sum1(_finite_or_sentinel(ca.vertcat(*terms)))}
     return {**problem, "f": _finite_or_sentinel(terms[0])}
 
 
