@@ -23,6 +23,10 @@ deleted. The compiler is forked twice (a grandchild, adopted by the system at on
 never a zombie of the parent, and one that outlives its parent finishes its compile into
 the cache and ends.
 
+`FolderWatch` tells, for an os.stat while the folder is unchanged, whether the folder holds
+any file of a name, so that a caller can put making its key off while nothing of that
+name can be found (``jit="auto"``'s first solve on an empty cache).
+
 ``$OCPKIT_JIT=off`` (also ``0``, ``false``, ``no``) turns ``jit="auto"`` into
 ``jit=False`` for the process (the test suite sets it); ``jit=True`` still compiles.
 ``$OCPKIT_JIT=cached`` keeps the look-up (a library already in the cache is used) but starts
