@@ -166,6 +166,8 @@ class NLPBuilder:
             stages = structure_of(w, g, *stage_tags(blocks, cblocks), maps.row_labels)
             opts = merge_options(opts, spec.structure_options(stages))
         problem, scaling = solver_problem(w, self.f, g, self.p, spec)
+        if spec.problem_options is not None:  # sqp_hpipm's convexified Hessian, say
+            opts = spec.problem_options(problem, opts)
         try:
             solver = build_nlpsol(name, spec, problem, opts)
         except RuntimeError as exc:

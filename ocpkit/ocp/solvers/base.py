@@ -183,6 +183,10 @@ class Solver:
     real_time_defaults : mapping
         Options of MPC real-time iterations unless the user sets them (their QP solver,
         their convexification); empty: the solver's own `defaults`.
+    problem_options : callable or None
+        ``f(problem, options) -> options``: completes the finished options from the problem
+        that ``nlpsol`` gets (``{"x", "f", "g", "p"}``), at build (a Hessian function of
+        ocpkit's, say); None: nothing.
     """
 
     name: str
@@ -214,6 +218,7 @@ class Solver:
     codegen_options: Mapping[str, Any] | None = None
     structure_options: Callable[[Any], Mapping[str, Any]] | None = None
     real_time_defaults: Mapping[str, Any] = field(default_factory=dict)
+    problem_options: Callable[[Mapping[str, Any], dict[str, Any]], dict[str, Any]] | None = None
 
     def __post_init__(self) -> None:
         for name in ("name", "plugin"):

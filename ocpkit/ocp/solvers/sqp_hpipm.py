@@ -10,15 +10,18 @@ What ocpkit sets around it:
   (the next node's control coefficients enter an interval) by the stage-wise checks, any
   other row or cost coupling non-adjacent stages by `OCPDefinitionError` naming the row;
   ``elastic_mode`` (slack variables) and a limited-memory Hessian (dense) by `OptionError`.
-- The exact Hessian of the Lagrangian with sqpmethod's ``"eigen-clip"`` convexification
-  (each block's eigenvalues below ``convexify_margin`` lifted to it; the blocks are the
-  stage blocks, so HPIPM's structure is kept) and sqpmethod's line search. P1 at N = 50:
-  10 iterations; with ``"regularize"`` (one Gershgorin shift of the whole Hessian) 500
-  iterations and not converged. CasADi's eigenvalue routine fails on some blocks (P3,
-  collocation of P1, ``max_iter_eig`` does not help): sqpmethod then stops without a
-  status, which ocpkit reports as ``Stopped_Without_Status`` (a failure, with the iterate).
-  At most 100 iterations: the converged solves of the bench library take 2 to 14, and a
-  diverging one (the isoperimetric problem) then fails in 0.2 s instead of 1 s.
+- The exact Hessian of the Lagrangian, each block's eigenvalues below ``convexify_margin``
+  lifted to it (``"eigen-clip"``; the blocks are the strongly connected components of the
+  Hessian's sparsity, the stage blocks, so HPIPM's structure is kept), and sqpmethod's
+  line search. P1 at N = 50: 10 iterations; with ``"regularize"`` (one Gershgorin shift of
+  the whole Hessian) 500 iterations and not converged. ocpkit computes the eigenvalues
+  itself, with LAPACK (`ocpkit.ocp.solvers.convexify`), and hands sqpmethod the
+  convexified Hessian as its ``hess_lag`` (its own convexification off): CasADi's
+  eigenvalue iteration stalls on blocks whose tridiagonal form splits inside (the P3 plan,
+  collocation of P1: a pair of eigenvalues ``+-a`` beside round-off entries), gives up
+  after ``max_iter_eig`` iterations, and sqpmethod then stops inside the iteration without
+  a status. At most 100 iterations: the converged solves of the bench library take 2 to
+  14, and a diverging one (the isoperimetric problem) then fails in 0.2 s instead of 1 s.
 - HPIPM's infinite bounds replaced by +-1e4 (``inf``): it bounds every variable, and at its
   default of 1e8 it stops at its iteration limit whenever a variable is fixed at a nonzero
   value (the answer right, the status a failure). 1e4 bounds each QP step. Its residual
@@ -38,6 +41,7 @@ import casadi as ca
 from ..._validation import check_options
 from ...errors import OptionError
 from .base import Solver, merge_options
+from .convexify import hessian_options
 
 __all__ = ["SQP_HPIPM", "HPIPM_DEFAULTS"]
 
@@ -99,8 +103,7 @@ SQP_HPIPM = Solver(
         "print_iteration": False,
         "print_status": False,
         "qpsol": "hpipm",
-        "convexify_strategy": "eigen-clip",
-        "max_iter_eig": 1000,
+        "convexify_strategy": "eigen-clip",  # computed by ocpkit (`problem_options`)
         "max_iter": 100,
         "tol_pr": 1e-8,
         "tol_du": 1e-8,
@@ -113,6 +116,7 @@ SQP_HPIPM = Solver(
     limit_statuses=frozenset({"Maximum_Iterations_Exceeded"}),
     finish_options=finish_options,
     structure_options=structure_options,
+    problem_options=hessian_options,  # the eigen-clip Hessian as hess_lag (see above)
     # one step per re-plan: the Gershgorin shift that RealTimeIteration builds as one function
     real_time_defaults={"convexify_strategy": "regularize"},
 )
