@@ -1,17 +1,18 @@
 """sqp_hpipm (CasADi's SQP with HPIPM on the stage structure) against IPOPT and fatrop, one run.
 
-Cases: every problem of the bench library (`ocpkit.bench.problems`, its own default guess)
-with Euler/RK4 multiple shooting ("ms", N = 40) and Radau collocation ("dc", N = 20), and P1
-(alpha = 1, N = 50 Euler, the spec's transcription) and the P3 plan (N = 50 Euler, the bump
-guess of `ocpkit.bench.reference.p3_guess`). For each case and solver: success, iterations,
-the median time of `--repeats` solves from the same guess (the build excluded), the cost and
+Cases: every single-phase problem of the bench library (`ocpkit.bench.problems`, its own
+default guess) with RK4 multiple shooting ("ms-rk4") and Radau collocation of degree 3
+("dc-radau3"), both at N = `--N` (50), and P1 (alpha = 1, N = 50 Euler, the spec's
+transcription) and the P3 plan (N = 50 Euler, the bump guess of
+`ocpkit.bench.reference.p3_guess`). For each case and solver: success, iterations, the
+median time of `--repeats` solves from the same guess (the build excluded), the cost and
 its distance to IPOPT's (relative), and the time as a ratio to IPOPT's and fatrop's of the
 same run. A case a solver cannot take (a layout HPIPM refuses) is shown as "refused".
 
 The last lines count, per transcription class, where each solver wins: the fastest among
 those that succeed with IPOPT's optimum to 1e-6 (relative) or a better one.
 
-Run: ``python benchmarks/hpipm.py [--repeats 5] [--only NAME ...] [--json]``
+Run: ``python benchmarks/hpipm.py [--repeats 5] [--N 50] [--only NAME ...] [--json]``
 """
 
 from __future__ import annotations
@@ -35,18 +36,24 @@ SOLVERS = ("ipopt", "fatrop", "sqp_hpipm")
 SAME = 1e-6  # relative distance to IPOPT's cost that counts as the same optimum
 
 
-def cases(only: list[str]) -> list[tuple[str, str, object, object, object]]:
+METHODS = (("ms-rk4", {"method": "ms", "integrator": "rk4"}),
+           ("dc-radau3", {"method": "dc", "scheme": "radau", "degree": 3}))
+
+
+def cases(only: list[str], N: int = 50) -> list[tuple[str, str, object, object, object]]:
     """``(name, class, make_ocp, make_transcription, guess)`` of every case."""
     out: list = [
-        ("P1 alpha=1", "ms", lambda: p1_ocp(1.0),
+        ("P1 alpha=1", "ms-euler", lambda: p1_ocp(1.0),
          lambda: MultipleShooting(N=50, integrator="euler"), None),
-        ("P3 plan", "ms", lambda: p3_ocp(weight=1.0),
+        ("P3 plan", "ms-euler", lambda: p3_ocp(weight=1.0),
          lambda: MultipleShooting(N=50, integrator="euler"), p3_guess()),
     ]
     for name, prob in problems().items():
-        for method, N in (("ms", 40), ("dc", 20)):
-            spec = normalize_spec({"method": method, "N": N})
-            out.append((f"{name} {method}", method, prob.build,
+        if "phases" in prob.features:  # a Trajectory: no stage structure for HPIPM
+            continue
+        for label, method in METHODS:
+            spec = normalize_spec({**method, "N": N})
+            out.append((f"{name} {label}", label, prob.build,
                         lambda spec=spec: make_transcription(spec), prob.initial_guess(spec)))
     return [c for c in out if not only or any(o in c[0] for o in only)]
 
@@ -57,8 +64,9 @@ def measure(make, transcription, guess, solver: str, repeats: int) -> dict:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            first = ocp.solve(tr, solver=solver, guess=guess)
-            times, sol = T.repeat(lambda: ocp.solve(tr, solver=solver, guess=guess), repeats)
+            first = ocp.solve(tr, solver=solver, guess=guess, jit=False)
+            times, sol = T.repeat(lambda: ocp.solve(tr, solver=solver, guess=guess, jit=False),
+                                  repeats)
     except (OCPDefinitionError, OptionError) as exc:
         return {"solver": solver, "refused": str(exc).splitlines()[0][:120]}
     return {"solver": solver, "success": bool(sol.success), "status": sol.status,
@@ -75,12 +83,13 @@ def _distance(cost: float, ref: float | None) -> float | None:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--N", type=int, default=50, help="intervals of the library's cases")
     p.add_argument("--only", nargs="*", default=[])
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
     rows, out = [], []
     wins: dict[str, dict[str, int]] = {}
-    for name, cls, make, tr, guess in cases(args.only):
+    for name, cls, make, tr, guess in cases(args.only, args.N):
         got = {s: measure(make, tr, guess, s, args.repeats) for s in SOLVERS}
         ref = got["ipopt"]
         ref_cost = ref.get("cost") if ref.get("success") else None

@@ -32,7 +32,8 @@ from pathlib import Path
 import casadi as ca
 
 __all__ = ["compiled_source", "compiled_functions", "jit_cache_dir", "private_cache_dir",
-           "verified", "find_compiler", "JIT_FLAGS", "generated_code", "functions_code",
+           "verified", "find_compiler", "JIT_FLAGS", "generated_code", "calls_callback",
+           "functions_code",
            "library_path", "build_library", "load_verified"]
 
 JIT_FLAGS = ("-O1", "-fPIC", "-shared")  # -O2 compiles 2-3x longer for ~no gain here
@@ -131,9 +132,24 @@ def _fallback(why: str) -> None:
 def generated_code(solver: ca.Function, name: str) -> bytes:
     """C code of every function `solver` calls (its oracle and the derivatives it made),
     generated in memory: nothing is written, and the working directory is not changed.
+
+    A function that calls a Python callback (`calls_callback`: a Hessian given as an option,
+    say) has no C code; it is left out, and a solver built from the library takes it from
+    the options it was given, as the first one did.
     """
-    return _code([solver.oracle(), *(solver.get_function(f) for f in solver.get_function())],
-                 name)
+    functions = [solver.oracle(), *(solver.get_function(f) for f in solver.get_function())]
+    return _code([fn for fn in functions if not calls_callback(fn)], name)
+
+
+def calls_callback(fn: ca.Function) -> bool:
+    """Whether `fn` is, or calls at any depth, a ``casadi.Callback`` (which has no C code)."""
+    if fn.class_name() == "CallbackInternal":
+        return True
+    try:
+        names = fn.get_function()
+    except RuntimeError:  # a function that embeds none
+        return False
+    return any(calls_callback(fn.get_function(n)) for n in names)
 
 
 def functions_code(functions: list[ca.Function], name: str) -> bytes:
