@@ -159,3 +159,133 @@ def test_a_stage_without_its_closing_rows_is_refused():
     with pytest.raises(OCPDefinitionError, match="do not come first \\(at 'gap 0'\\)"):
         structure_of(x, ca.vertcat(x[0], x[1] - x[0], x[2] - x[1]), [0, 1, 2], np.ones(3, bool),
                      [0, 0, 1], ["x0 bound", "gap 0", "gap 1"])
+
+
+# -- the convexified Hessian (issue 21: CasADi's eigenvalue iteration stalls on some blocks) --
+
+def _block_matrix(rng: np.random.Generator, sizes: tuple[int, ...]) -> tuple[np.ndarray, list]:
+    """A symmetric matrix of dense indefinite blocks of `sizes`, its variables shuffled."""
+    n = sum(sizes)
+    perm = rng.permutation(n)
+    H, blocks, at = np.zeros((n, n)), [], 0
+    for m in sizes:
+        idx = np.sort(perm[at:at + m])
+        B = rng.standard_normal((m, m))
+        H[np.ix_(idx, idx)] = B + B.T
+        blocks.append(idx)
+        at += m
+    return H, blocks
+
+
+def _convexify_dense(H: np.ndarray, **kw) -> tuple[np.ndarray, ca.Sparsity]:
+    from ocpkit.ocp.solvers.convexify import BlockConvexify
+
+    Hs = ca.sparsify(ca.DM(H))  # the structural zeros of `H`: its zero entries
+    cb = BlockConvexify("cvx", Hs.sparsity(), **kw)
+    out = np.asarray(cb(Hs.nonzeros())).reshape(-1)
+    return np.array(ca.DM(cb.out_sparsity, out)), cb.out_sparsity
+
+
+def test_block_convexification_clips_each_blocks_spectrum():
+    rng = np.random.default_rng(7)
+    H, blocks = _block_matrix(rng, (1, 3, 5, 5, 2))
+    H[blocks[1][0], blocks[1][0]] = 0.0  # a zero inside a block: the block is dense after
+    C, sp = _convexify_dense(H, margin=1e-3)
+    np.testing.assert_allclose(C, C.T, atol=1e-13)
+    for idx in blocks:
+        rest = np.setdiff1d(np.arange(H.shape[0]), idx)
+        assert not C[np.ix_(idx, rest)].any()  # no coupling between blocks
+        lam_in = np.linalg.eigvalsh(H[np.ix_(idx, idx)])
+        lam_out = np.linalg.eigvalsh(C[np.ix_(idx, idx)])
+        np.testing.assert_allclose(lam_out, np.sort(np.maximum(lam_in, 1e-3)), atol=1e-12)
+        # eigen-clip only adds curvature: C - H is positive semidefinite on the block
+        assert np.linalg.eigvalsh(C[np.ix_(idx, idx)] - H[np.ix_(idx, idx)]).min() > -1e-12
+    # the block-dense pattern of CasADi's own convexification (HPIPM keeps its stages)
+    Hm = ca.MX.sym("H", ca.sparsify(ca.DM(H)).sparsity())
+    assert sp == ca.convexify(Hm, {"strategy": "eigen-clip"}).sparsity()
+    # where CasADi's eigenvalue iteration converges, the same numbers
+    ref = ca.Function("c", [Hm], [ca.convexify(Hm, {"strategy": "eigen-clip", "margin": 1e-3})])
+    np.testing.assert_allclose(C, np.array(ref(ca.sparsify(ca.DM(H)))), atol=1e-10)
+
+
+def test_block_convexification_of_p3s_stalling_block():
+    # a stage block of the P3 plan at its first SQP iterate (N = 50 RK4): a +-0.022
+    # eigenvalue pair beside round-off entries; CasADi's symmetric QR deflates an inner
+    # off-diagonal, then iterates the top pair with the bottom block's shift (~0), which
+    # converges by (0.0216 / 0.0219)^2 a step: no status after max_iter_eig = 1000
+    B = np.zeros((7, 7))
+    B[4, :] = B[:, 4] = [-3.113e-07, -2.160e-02, 7.174e-04, 2.107e-03, -2.675e-04, 1.073e-03,
+                         6.434e-04]
+    B[2, 2], B[5, 5], B[6, 6], B[3, 3] = 8.199e-15, 4.263e-16, 4.263e-16, 1.242e-46
+    B[2, 3] = B[3, 2] = 8.739e-31
+    B[2, 5] = B[5, 2] = B[2, 6] = B[6, 2] = 2.937e-19
+    C, _ = _convexify_dense(B, margin=1e-7)
+    lam = np.linalg.eigvalsh(B)
+    np.testing.assert_allclose(np.linalg.eigvalsh(C), np.sort(np.maximum(lam, 1e-7)),
+                               atol=1e-15)
+    assert lam.min() < -0.02 and np.linalg.eigvalsh(C).min() == pytest.approx(1e-7, rel=1e-6)
+    R, _ = _convexify_dense(B, margin=1e-7, reflect=True)  # "eigen-reflect": |lambda|
+    np.testing.assert_allclose(np.linalg.eigvalsh(R), np.sort(np.maximum(np.abs(lam), 1e-7)),
+                               atol=1e-15)
+    B[4, 4] = np.nan
+    N, _ = _convexify_dense(B)  # not finite in, NaN out (the QP then fails by name)
+    assert np.isnan(N[4, 4])
+
+
+def test_collocation_of_p1_reaches_ipopts_optimum():
+    # CasADi's eigenvalue convexification stopped this one at its first iterate without a
+    # status (Stopped_Without_Status); ocpkit's converges to IPOPT's optimum
+    from ocpkit.ocp import DirectCollocation
+
+    tr = DirectCollocation(N=20, scheme="radau", degree=3)
+    ref = p1_ocp(1.0).solve(tr)
+    sol = p1_ocp(1.0).solve(tr, solver="sqp_hpipm")
+    assert ref.success and sol.success and sol.stats.solver == "sqp_hpipm"
+    assert sol.cost == pytest.approx(ref.cost, rel=1e-6)
+    assert sol.tf == pytest.approx(ref.tf, rel=1e-5)
+    np.testing.assert_allclose(sol.x, ref.x, atol=1e-4)
+    assert sol.stats.max_violation < 1e-8 and sol.stats.iterations <= 15
+    nlp = p1_ocp(1.0).build(tr, "sqp_hpipm")
+    assert nlp.options["convexify_strategy"] == "none" and "hess_lag" in nlp.options
+
+
+def _p3_case():
+    from ocpkit.bench import make_transcription, normalize_spec, problems
+
+    prob = problems()["p3-plan"]
+    spec = normalize_spec({"method": "ms", "integrator": "rk4", "N": 50})
+    return prob, make_transcription(spec), prob.initial_guess(spec)
+
+
+def test_p3_iterates_past_the_block_that_stalled_casadi():
+    # from the library's guess CasADi's convexification gave up at the first iterate
+    # (0 iterations, Stopped_Without_Status); now each iteration gets its convex Hessian
+    prob, tr, guess = _p3_case()
+    sol = prob.build().solve(tr, solver="sqp_hpipm", guess=guess,
+                             solver_options={"max_iter": 3})
+    assert sol.stats.iterations == 3 and sol.status == "Maximum_Iterations_Exceeded"
+    assert np.isfinite(sol.cost) and np.all(np.isfinite(sol.x))
+
+
+def test_p3_reaches_ipopts_optimum_from_a_nearby_plan():
+    # IPOPT's plan with its time stretched by 30 % (no multipliers): the same optimum
+    prob, tr, guess = _p3_case()
+    ref = prob.build().solve(tr, solver="ipopt", guess=guess)
+    tf = 1.3 * ref.tf
+    start = {"tf": tf,
+             "x": lambda t: [np.interp(t / tf * ref.tf, ref.t, c) for c in ref.x.T],
+             "u": lambda t: [np.interp(t / tf * ref.tf, ref.t[:-1], c) for c in ref.u.T]}
+    sol = prob.build().solve(tr, solver="sqp_hpipm", guess=start)
+    assert ref.success and sol.success
+    assert sol.cost == pytest.approx(ref.cost, rel=1e-6)
+    np.testing.assert_allclose(sol.x, ref.x, atol=1e-3)
+
+
+def test_the_callback_hessian_is_left_out_of_generated_code():
+    from ocpkit._casadi.jit import calls_callback, generated_code
+
+    nlp = _lq().build(MultipleShooting(N=5, integrator="rk4"), "sqp_hpipm")
+    hess = nlp.solver.get_function("nlp_hess_l")
+    assert calls_callback(hess) and not calls_callback(nlp.solver.get_function("nlp_jac_fg"))
+    code = generated_code(nlp.solver, "lq")
+    assert b"#error" not in code and b"nlp_jac_fg" in code
