@@ -40,7 +40,8 @@ STRATEGIES = ("eigen-clip", "eigen-reflect")
 
 def _blocks(sparsity: ca.Sparsity) -> list[np.ndarray]:
     """The variables of each strongly connected component of ``sparsity + sparsity'``,
-    sorted within each (CasADi's blocks for its eigenvalue convexification)."""
+    sorted within each (CasADi's blocks for its eigenvalue convexification).
+    """
     n_blocks, index, offset = (sparsity + sparsity.T).scc()
     index = np.asarray(index, dtype=int)
     return [np.sort(index[offset[k]:offset[k + 1]]) for k in range(n_blocks)]
@@ -82,50 +83,58 @@ class BlockConvexify(ca.Callback):
         n = sparsity.size1()
         self.out_sparsity = ca.Sparsity.triplet(n, n, rows.tolist(), cols.tolist())
         self.out_nnz = int(self.out_sparsity.nnz())
-        # (i, j) -> position among the nonzeros, for the input and the output patterns
-        in_pos = _positions(sparsity)
-        out_pos = _positions(self.out_sparsity)
-        # per block size m: (n_m, m, m) gather indices into the input (in_nnz: a zero) and
-        # scatter indices into the output
+        # per block size m: (n_m, m, m) gather indices into the input nonzeros (in_nnz: an
+        # entry that is no nonzero, read as 0) and scatter indices into the output's
         self.groups: list[tuple[np.ndarray, np.ndarray]] = []
         for blocks in by_size.values():
-            b = np.stack(blocks)  # (n_m, m)
-            r, c = b[:, :, None], b[:, None, :]
-            key_in = in_pos.get
-            gather = np.vectorize(lambda i, j: key_in((i, j), self.in_nnz))(r, c)
-            scatter = np.vectorize(lambda i, j: out_pos[(i, j)])(r, c)
-            self.groups.append((gather.astype(np.int64), scatter.astype(np.int64)))
+            m = blocks[0].size
+            # get_nz(rows, cols): the nonzero positions of the rows x cols submatrix (-1: none)
+            gather = np.array([sparsity.get_nz(b.tolist(), b.tolist()) for b in blocks],
+                              dtype=np.int64).reshape(-1, m, m)
+            gather[gather < 0] = self.in_nnz
+            scatter = np.array([self.out_sparsity.get_nz(b.tolist(), b.tolist())
+                                for b in blocks], dtype=np.int64).reshape(-1, m, m)
+            self.groups.append((gather, scatter))
         self.construct(name, {})
 
     # -- casadi.Callback interface ------------------------------------------------------
     def get_n_in(self) -> int:
+        """One input: the matrix's nonzeros."""
         return 1
 
     def get_n_out(self) -> int:
+        """One output: the convexified matrix's nonzeros."""
         return 1
 
     def get_name_in(self, i: int) -> str:
+        """``h``."""
         return "h"
 
     def get_name_out(self, i: int) -> str:
+        """``h_convex``."""
         return "h_convex"
 
     def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        """Dense, shape (in_nnz, 1)."""
         return ca.Sparsity.dense(self.in_nnz, 1)
 
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        """Dense, shape (out_nnz, 1)."""
         return ca.Sparsity.dense(self.out_nnz, 1)
 
     def has_eval_buffer(self) -> bool:
+        """Evaluated on CasADi's buffers (`eval_buffer`), without conversions."""
         return True
 
     def eval_buffer(self, arg: list, res: list) -> int:
+        """`convexify` from CasADi's input buffer into its output buffer."""
         h = np.frombuffer(arg[0], dtype=np.float64, count=self.in_nnz)
         out = np.frombuffer(res[0], dtype=np.float64, count=self.out_nnz)
         out[:] = self.convexify(h)
         return 0
 
     def eval(self, arg: list) -> list:
+        """`convexify` on CasADi matrices (used when buffers are not)."""
         return [self.convexify(np.asarray(arg[0], dtype=float).reshape(-1))]
 
     # -- the computation ----------------------------------------------------------------
@@ -146,11 +155,6 @@ class BlockConvexify(ca.Callback):
             lam = np.maximum(np.abs(lam) if self.reflect else lam, self.margin)
             out[scatter] = (vec * lam[:, None, :]) @ np.swapaxes(vec, 1, 2)
         return out
-
-
-def _positions(sparsity: ca.Sparsity) -> dict[tuple[int, int], int]:
-    rows, cols = sparsity.get_triplet()
-    return {(int(r), int(c)): k for k, (r, c) in enumerate(zip(rows, cols))}
 
 
 def convexified_hessian(problem: Mapping[str, Any], strategy: str = "eigen-clip",
