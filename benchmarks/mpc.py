@@ -124,6 +124,8 @@ def _policies(only):
             real_time=True, cold_solver="ipopt", jit=True)),
         ("ocpkit MPC + sqp_hpipm", lambda: OcpkitPolicy("ocpkit MPC + sqp_hpipm",
                                                         "sqp_hpipm")),
+        ("ocpkit MPC + sqp_hpipm, exact Hessian", lambda: OcpkitPolicy(
+            "ocpkit MPC + sqp_hpipm, exact Hessian", "sqp_hpipm", {"convexify_strategy": "none"})),
         ("ocpkit MPC + SQP-RTI (hpipm)", lambda: OcpkitPolicy(
             "ocpkit MPC + SQP-RTI (hpipm)", "sqp_hpipm", real_time=True, cold_solver="fatrop")),
         ("ocpkit MPC + SQP-RTI (hpipm), jit", lambda: OcpkitPolicy(

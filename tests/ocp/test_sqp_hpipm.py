@@ -289,3 +289,25 @@ def test_the_callback_hessian_is_left_out_of_generated_code():
     assert calls_callback(hess) and not calls_callback(nlp.solver.get_function("nlp_jac_fg"))
     code = generated_code(nlp.solver, "lq")
     assert b"#error" not in code and b"nlp_jac_fg" in code
+
+
+def test_the_exact_hessian_converges_on_p3s_first_mpc_plan():
+    # the MPC's OCP at its first step: eigen-clip changes the indefinite Hessian at the
+    # solution (the obstacle's multiplier) and crawls linearly; HPIPM takes the exact one
+    # ("none", which CasADi documents as 'NONE' and reads lowercase) and SQP converges
+    from ocpkit.bench.mpc_reference import MPC_N, P3_MPC_GUESS, p3_mpc_ocp
+    from ocpkit.bench.reference import P3_START
+
+    ocp = p3_mpc_ocp()
+    ocp.initial_state(P3_START)
+    tr = MultipleShooting(N=MPC_N, integrator="rk4")
+    ref = ocp.solve(tr, solver="ipopt", guess=P3_MPC_GUESS)
+    sol = ocp.solve(tr, solver="sqp_hpipm", guess=P3_MPC_GUESS,
+                    solver_options={"convexify_strategy": "none"})
+    assert ref.success and sol.success and sol.stats.iterations < 60
+    assert sol.cost == pytest.approx(ref.cost, rel=1e-6)
+    clipped = ocp.solve(tr, solver="sqp_hpipm", guess=P3_MPC_GUESS,
+                        solver_options={"max_iter": 60})
+    assert not clipped.success  # linear convergence: not there in 60 iterations
+    with pytest.raises(OptionError, match="'none', 'regularize'"):
+        ocp.solve(tr, solver="sqp_hpipm", solver_options={"convexify_strategy": "NONE"})

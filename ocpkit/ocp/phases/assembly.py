@@ -219,6 +219,8 @@ def _solver(w, f, g, p, preset, options: dict, eq: np.ndarray) -> NLP:
     if preset.equality_flags:
         opts["equality"] = [bool(e) for e in eq]
     problem, scaling = solver_problem(w, f, g, p, preset)
+    if preset.problem_options is not None:  # sqp_hpipm's convexified Hessian, say
+        opts = preset.problem_options(problem, opts)
     solver = build_nlpsol("trajectory", preset, problem, opts)
     maps = SimpleNamespace(nw=int(w.numel()), ng=int(g.numel()))
     nlp = NLP(solver=solver, traj=None, maps=maps, w=w, g=g, f=f, p=p, options=opts,

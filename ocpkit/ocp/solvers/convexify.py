@@ -146,6 +146,7 @@ class BlockConvexify(ca.Callback):
         out = np.empty(self.out_nnz)
         for gather, scatter in self.groups:
             blocks = padded[gather]  # (n_m, m, m)
+            blocks = 0.5 * (blocks + np.swapaxes(blocks, 1, 2))  # round-off asymmetry
             if blocks.shape[1] == 1:
                 lam = blocks[:, 0, 0]
                 out[scatter[:, 0, 0]] = np.maximum(np.abs(lam) if self.reflect else lam,

@@ -50,8 +50,15 @@ def _is_bool(v: Any) -> bool:
     return isinstance(v, (bool, np.bool_)) or (isinstance(v, _INTEGER) and v in (0, 1))
 
 
+#: Settings CasADi lists under another spelling than the one it reads: (plugin, option) to
+#: {listed: read}. sqpmethod documents ``NONE`` (no convexification) and accepts ``none``.
+_READ_AS = {("sqpmethod", "convexify_strategy"): {"NONE": "none"}}
+
+
 def _enumeration(plugin: str, name: str) -> list[str] | None:
-    """The settings CasADi's description of option `name` lists (``"a|b|c. ..."``)."""
+    """The settings CasADi's description of option `name` lists (``"a|b|c. ..."``), in the
+    spelling CasADi reads (`_READ_AS`).
+    """
     try:
         info = ca.nlpsol_option_info(plugin, name)
     except RuntimeError:
@@ -59,7 +66,8 @@ def _enumeration(plugin: str, name: str) -> list[str] | None:
     head = info.split(". ")[0].strip()
     if "|" not in head or not re.fullmatch(r"[\w\-]+(\s*\|\s*[\w\-]+)+", head):
         return None
-    return [v.strip() for v in head.split("|")]
+    read_as = _READ_AS.get((plugin, name), {})
+    return [read_as.get(v.strip(), v.strip()) for v in head.split("|")]
 
 
 def _range_rule(name: str, value: Any, where: str) -> None:
