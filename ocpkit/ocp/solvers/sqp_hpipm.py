@@ -20,12 +20,19 @@ What ocpkit sets around it:
   eigenvalue iteration stalls on blocks whose tridiagonal form splits inside (the P3 plan,
   collocation of P1: a pair of eigenvalues ``+-a`` beside round-off entries), gives up
   after ``max_iter_eig`` iterations, and sqpmethod then stops inside the iteration without
-  a status. At most 100 iterations: the converged solves of the bench library take 2 to
-  14, and a diverging one (the isoperimetric problem) then fails in 0.2 s instead of 1 s.
+  a status. ``convexify_strategy="none"`` hands HPIPM the exact Hessian: its Riccati
+  recursion takes indefinite stage blocks while its reduced Hessians stay positive, and
+  near a solution whose Hessian is indefinite (an active obstacle constraint) SQP then
+  converges where eigen-clip's changed Hessian crawls linearly (P3's MPC plans: 33
+  iterations against more than 400); from a poor guess (the free-time problems) its steps
+  diverge. At most 100 iterations: the converged solves of the bench library take 2 to
+  86, and a diverging one (the isoperimetric problem) then fails in 0.2 s instead of 1 s.
 - HPIPM's infinite bounds replaced by +-1e4 (``inf``): it bounds every variable, and at its
   default of 1e8 it stops at its iteration limit whenever a variable is fixed at a nonzero
   value (the answer right, the status a failure). 1e4 bounds each QP step. Its residual
-  tolerances at 1e-10, under sqpmethod's 1e-8.
+  tolerances at 1e-9, under sqpmethod's 1e-8: at 1e-10 the same SQP iterates (P1, RK4 and
+  Radau collocation at N = 50: the same iterations, costs within 2e-10) took twice as long,
+  HPIPM's last iterations spent on digits that the next linearization discards.
 - HPIPM keeps no workspace between calls: identical solves repeat themselves (no fresh
   instance) and it is an interior point (no zeroed multipliers for warm starts).
 - It runs the MPC's real-time iterations with HPIPM as their QP solver and the Gershgorin
@@ -52,8 +59,8 @@ _GENERAL_CONIC = frozenset({"error_on_fail", "print_time", "record_time", "verbo
 HPIPM_DEFAULTS: dict[str, Any] = {
     "error_on_fail": False,
     "inf": 1e4,
-    "hpipm": {"mode": "balance", "res_g_max": 1e-10, "res_b_max": 1e-10, "res_d_max": 1e-10,
-              "res_m_max": 1e-10, "iter_max": 100},
+    "hpipm": {"mode": "balance", "res_g_max": 1e-9, "res_b_max": 1e-9, "res_d_max": 1e-9,
+              "res_m_max": 1e-9, "iter_max": 100},
 }
 
 
