@@ -190,6 +190,8 @@ def test_block_convexification_clips_each_blocks_spectrum():
     rng = np.random.default_rng(7)
     H, blocks = _block_matrix(rng, (1, 3, 5, 5, 2))
     H[blocks[1][0], blocks[1][0]] = 0.0  # a zero inside a block: the block is dense after
+    big = blocks[3]  # diagonally dominant: kept as it is (Gershgorin), no eigendecomposition
+    H[np.ix_(big, big)] += 20.0 * np.eye(big.size)
     C, sp = _convexify_dense(H, margin=1e-3)
     np.testing.assert_allclose(C, C.T, atol=1e-13)
     for idx in blocks:

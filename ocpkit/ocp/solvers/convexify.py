@@ -19,7 +19,9 @@ entries (1e-23 beside 1e-16) of such a block.
 eigensolver (``numpy.linalg.eigh``) instead: the same blocks, each block's eigenvalues
 below the margin lifted to it (``"eigen-clip"``) or their magnitudes taken first
 (``"eigen-reflect"``), the same block-dense sparsity (so a Riccati QP solver keeps its
-stage structure). Blocks of equal size are decomposed together, one stacked call per size.
+stage structure). Blocks of equal size are decomposed together, one stacked call per size;
+a block that Gershgorin's bound already shows to have no eigenvalue below the margin is
+kept as it is.
 A non-finite Hessian gives a NaN one (the QP solver or the line search then fails by
 name). `hessian_options` swaps it in for sqpmethod's own convexification.
 """
@@ -152,9 +154,15 @@ class BlockConvexify(ca.Callback):
                 out[scatter[:, 0, 0]] = np.maximum(np.abs(lam) if self.reflect else lam,
                                                    self.margin)
                 continue
-            lam, vec = np.linalg.eigh(blocks)
-            lam = np.maximum(np.abs(lam) if self.reflect else lam, self.margin)
-            out[scatter] = (vec * lam[:, None, :]) @ np.swapaxes(vec, 1, 2)
+            # a block whose Gershgorin bound is at least the margin keeps its eigenvalues
+            diag = np.diagonal(blocks, axis1=1, axis2=2)
+            bound = (2 * diag - np.abs(blocks).sum(axis=2)).min(axis=1)
+            todo = bound < self.margin
+            out[scatter[~todo]] = blocks[~todo]
+            if todo.any():
+                lam, vec = np.linalg.eigh(blocks[todo])
+                lam = np.maximum(np.abs(lam) if self.reflect else lam, self.margin)
+                out[scatter[todo]] = (vec * lam[:, None, :]) @ np.swapaxes(vec, 1, 2)
         return out
 
 
