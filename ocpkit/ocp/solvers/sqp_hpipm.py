@@ -26,7 +26,11 @@ What ocpkit sets around it:
   converges where eigen-clip's changed Hessian crawls linearly (P3's MPC plans: 33
   iterations against more than 400); from a poor guess (the free-time problems) its steps
   diverge. At most 100 iterations: the converged solves of the bench library take 2 to
-  86, and a diverging one (the isoperimetric problem) then fails in 0.2 s instead of 1 s.
+  43 (`benchmarks/hpipm.py`, N = 50), and a diverging one (the isoperimetric problem) then
+  fails in 0.2 s instead of 1 s. From the library's guesses the free-time plans with
+  obstacles (P3) end in other local optima than IPOPT's (P3 has many; SQP's full steps
+  leave the guess's neighbourhood in the first iterations), so `solver="auto"` keeps
+  IPOPT for them.
 - HPIPM's infinite bounds replaced by +-1e4 (``inf``): it bounds every variable, and at its
   default of 1e8 it stops at its iteration limit whenever a variable is fixed at a nonzero
   value (the answer right, the status a failure). 1e4 bounds each QP step. Its residual
