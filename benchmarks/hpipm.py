@@ -12,7 +12,10 @@ same run. A case a solver cannot take (a layout HPIPM refuses) is shown as "refu
 The last lines count, per transcription class, where each solver wins: the fastest among
 those that succeed with IPOPT's optimum to 1e-6 (relative) or a better one.
 
-Run: ``python benchmarks/hpipm.py [--repeats 5] [--N 50] [--only NAME ...] [--json]``
+``--exact`` adds sqp_hpipm with the exact Hessian (``convexify_strategy="none"``, no
+convexification) as a fourth solver.
+
+Run: ``python benchmarks/hpipm.py [--repeats 5] [--N 50] [--exact] [--only NAME ...] [--json]``
 """
 
 from __future__ import annotations
@@ -33,6 +36,8 @@ from ocpkit.errors import OCPDefinitionError, OptionError  # noqa: E402
 from ocpkit.ocp import MultipleShooting  # noqa: E402
 
 SOLVERS = ("ipopt", "fatrop", "sqp_hpipm")
+#: ``--exact``: sqp_hpipm with the exact Hessian (no convexification) as a fourth column
+EXACT = ("sqp_hpipm exact", "sqp_hpipm", {"convexify_strategy": "none"})
 SAME = 1e-6  # relative distance to IPOPT's cost that counts as the same optimum
 
 
@@ -58,18 +63,23 @@ def cases(only: list[str], N: int = 50) -> list[tuple[str, str, object, object, 
     return [c for c in out if not only or any(o in c[0] for o in only)]
 
 
-def measure(make, transcription, guess, solver: str, repeats: int) -> dict:
+def measure(make, transcription, guess, solver: str, repeats: int,
+            options: dict | None = None, label: str | None = None) -> dict:
     """One solver on one case: the first solve, then `repeats` timed ones."""
     ocp, tr = make(), transcription()
+    label = label or solver
+
+    def solve():
+        return ocp.solve(tr, solver=solver, solver_options=options, guess=guess, jit=False)
+
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            first = ocp.solve(tr, solver=solver, guess=guess, jit=False)
-            times, sol = T.repeat(lambda: ocp.solve(tr, solver=solver, guess=guess, jit=False),
-                                  repeats)
+            first = solve()
+            times, sol = T.repeat(solve, repeats)
     except (OCPDefinitionError, OptionError) as exc:
-        return {"solver": solver, "refused": str(exc).splitlines()[0][:120]}
-    return {"solver": solver, "success": bool(sol.success), "status": sol.status,
+        return {"solver": label, "refused": str(exc).splitlines()[0][:120]}
+    return {"solver": label, "success": bool(sol.success), "status": sol.status,
             "iterations": sol.stats.iterations, "solve": T.median(times),
             "build": first.stats.build_time, "cost": float(sol.cost)}
 
@@ -85,12 +95,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--N", type=int, default=50, help="intervals of the library's cases")
     p.add_argument("--only", nargs="*", default=[])
+    p.add_argument("--exact", action="store_true",
+                   help="also sqp_hpipm with the exact Hessian (convexify_strategy='none')")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
     rows, out = [], []
     wins: dict[str, dict[str, int]] = {}
     for name, cls, make, tr, guess in cases(args.only, args.N):
         got = {s: measure(make, tr, guess, s, args.repeats) for s in SOLVERS}
+        if args.exact:
+            got[EXACT[0]] = measure(make, tr, guess, EXACT[1], args.repeats, EXACT[2], EXACT[0])
         ref = got["ipopt"]
         ref_cost = ref.get("cost") if ref.get("success") else None
         good = {}
@@ -110,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
                          f"{m['cost']:.8g}", "" if d is None else f"{d:+.1e}"])
         if good:
             best = min(good, key=lambda s: good[s])
-            wins.setdefault(cls, {s: 0 for s in SOLVERS})[best] += 1
+            wins.setdefault(cls, {s: 0 for s in got})[best] += 1
     if args.json:
         print(json.dumps({"blas": T.blas_report(), "repeats": args.repeats, "rows": out,
                           "wins": wins}))
