@@ -214,7 +214,7 @@ def test_block_convexification_of_p3s_stalling_block():
     # a stage block of the P3 plan at its first SQP iterate (N = 50 RK4): a +-0.022
     # eigenvalue pair beside round-off entries; CasADi's symmetric QR deflates an inner
     # off-diagonal, then iterates the top pair with the bottom block's shift (~0), which
-    # converges by (0.0216 / 0.0219)^2 a step: no status after max_iter_eig = 1000
+    # converges by 0.0216 / 0.0219 a step: 1876 steps, no status at max_iter_eig = 1000
     B = np.zeros((7, 7))
     B[4, :] = B[:, 4] = [-3.113e-07, -2.160e-02, 7.174e-04, 2.107e-03, -2.675e-04, 1.073e-03,
                          6.434e-04]

@@ -11,9 +11,10 @@ shift of the bottom sub-block, the rotations stop at the zero (the bottom sub-bl
 changes) and the top sub-block iterates with a shift that is not its own. With a pair of
 eigenvalues nearly symmetric about that shift, as the ``+-a`` pair of the rank-two blocks
 that the constraint multipliers give a stage of the P3 plan, it converges by
-``(lambda_2 / lambda_1)^2`` a step (0.976: about 1800 steps) or never; its deflation test,
-relative to the two neighbouring diagonal entries only, also never deflates the round-off
-entries (1e-23 beside 1e-16) of such a block.
+``|lambda_2 / lambda_1|`` a step: 0.988 on one of P3's blocks at its first iterate (1876
+steps, past the ``max_iter_eig`` of 1000), 1.000 on another (``+-0.04022``: not within
+50000). Its deflation test, relative to the two neighbouring diagonal entries only, also
+never deflates the round-off entries (1e-23 beside 1e-16) of such a block.
 
 `convexified_hessian` returns the same convexification computed by LAPACK's symmetric
 eigensolver (``numpy.linalg.eigh``) instead: the same blocks, each block's eigenvalues
