@@ -176,6 +176,8 @@ class NLPBuilder:
         if qp_structure is not None and stages is not None:
             opts = merge_options(opts, qp_structure(stages))
         problem, scaling = solver_problem(w, self.f, g, self.p, spec)
+        if spec.problem_options is not None:  # sqp_hpipm's convexified Hessian, say
+            opts = spec.problem_options(problem, opts)
         try:
             solver = build_nlpsol(name, spec, problem, opts)
         except RuntimeError as exc:

@@ -10,19 +10,33 @@ What ocpkit sets around it:
   (the next node's control coefficients enter an interval) by the stage-wise checks, any
   other row or cost coupling non-adjacent stages by `OCPDefinitionError` naming the row;
   ``elastic_mode`` (slack variables) and a limited-memory Hessian (dense) by `OptionError`.
-- The exact Hessian of the Lagrangian with sqpmethod's ``"eigen-clip"`` convexification
-  (each block's eigenvalues below ``convexify_margin`` lifted to it; the blocks are the
-  stage blocks, so HPIPM's structure is kept) and sqpmethod's line search. P1 at N = 50:
-  10 iterations; with ``"regularize"`` (one Gershgorin shift of the whole Hessian) 500
-  iterations and not converged. CasADi's eigenvalue routine fails on some blocks (P3,
-  collocation of P1, ``max_iter_eig`` does not help): sqpmethod then stops without a
-  status, which ocpkit reports as ``Stopped_Without_Status`` (a failure, with the iterate).
-  At most 100 iterations: the converged solves of the bench library take 2 to 14, and a
-  diverging one (the isoperimetric problem) then fails in 0.2 s instead of 1 s.
+- The exact Hessian of the Lagrangian, each block's eigenvalues below ``convexify_margin``
+  lifted to it (``"eigen-clip"``; the blocks are the strongly connected components of the
+  Hessian's sparsity, the stage blocks, so HPIPM's structure is kept), and sqpmethod's
+  line search. P1 at N = 50: 10 iterations; with ``"regularize"`` (one Gershgorin shift of
+  the whole Hessian) 500 iterations and not converged. ocpkit computes the eigenvalues
+  itself, with LAPACK (`ocpkit.ocp.solvers.convexify`), and hands sqpmethod the
+  convexified Hessian as its ``hess_lag`` (its own convexification off): CasADi's
+  eigenvalue iteration stalls on blocks whose tridiagonal form splits inside (the P3 plan,
+  collocation of P1: a pair of eigenvalues ``+-a`` beside round-off entries), gives up
+  after ``max_iter_eig`` iterations, and sqpmethod then stops inside the iteration without
+  a status. ``convexify_strategy="none"`` hands HPIPM the exact Hessian: its Riccati
+  recursion takes indefinite stage blocks while its reduced Hessians stay positive, and
+  near a solution whose Hessian is indefinite (an active obstacle constraint) SQP then
+  converges where eigen-clip's changed Hessian crawls linearly (P3's MPC plans: 33
+  iterations against more than 400); from a poor guess (the free-time problems) its steps
+  diverge. At most 100 iterations: the converged solves of the bench library take 2 to
+  43 (`benchmarks/hpipm.py`, N = 50), and a diverging one (the isoperimetric problem) then
+  fails in 0.2 s instead of 1 s. From the library's guesses the free-time plans with
+  obstacles (P3) end in other local optima than IPOPT's (P3 has many; SQP's full steps
+  leave the guess's neighbourhood in the first iterations), so `solver="auto"` keeps
+  IPOPT for them.
 - HPIPM's infinite bounds replaced by +-1e4 (``inf``): it bounds every variable, and at its
   default of 1e8 it stops at its iteration limit whenever a variable is fixed at a nonzero
   value (the answer right, the status a failure). 1e4 bounds each QP step. Its residual
-  tolerances at 1e-10, under sqpmethod's 1e-8.
+  tolerances at 1e-9, under sqpmethod's 1e-8: at 1e-10 the same SQP iterates (P1, RK4 and
+  Radau collocation at N = 50: the same iterations, costs within 2e-10) took twice as long,
+  HPIPM's last iterations spent on digits that the next linearization discards.
 - HPIPM keeps no workspace between calls: identical solves repeat themselves (no fresh
   instance) and it is an interior point (no zeroed multipliers for warm starts).
 - It runs the MPC's real-time iterations with HPIPM as their QP solver and the Gershgorin
@@ -38,6 +52,7 @@ import casadi as ca
 from ..._validation import check_options
 from ...errors import OptionError
 from .base import Solver, merge_options
+from .convexify import hessian_options
 
 __all__ = ["SQP_HPIPM", "HPIPM_DEFAULTS"]
 
@@ -48,8 +63,8 @@ _GENERAL_CONIC = frozenset({"error_on_fail", "print_time", "record_time", "verbo
 HPIPM_DEFAULTS: dict[str, Any] = {
     "error_on_fail": False,
     "inf": 1e4,
-    "hpipm": {"mode": "balance", "res_g_max": 1e-10, "res_b_max": 1e-10, "res_d_max": 1e-10,
-              "res_m_max": 1e-10, "iter_max": 100},
+    "hpipm": {"mode": "balance", "res_g_max": 1e-9, "res_b_max": 1e-9, "res_d_max": 1e-9,
+              "res_m_max": 1e-9, "iter_max": 100},
 }
 
 
@@ -99,8 +114,7 @@ SQP_HPIPM = Solver(
         "print_iteration": False,
         "print_status": False,
         "qpsol": "hpipm",
-        "convexify_strategy": "eigen-clip",
-        "max_iter_eig": 1000,
+        "convexify_strategy": "eigen-clip",  # computed by ocpkit (`problem_options`)
         "max_iter": 100,
         "tol_pr": 1e-8,
         "tol_du": 1e-8,
@@ -113,6 +127,7 @@ SQP_HPIPM = Solver(
     limit_statuses=frozenset({"Maximum_Iterations_Exceeded"}),
     finish_options=finish_options,
     structure_options=structure_options,
+    problem_options=hessian_options,  # the eigen-clip Hessian as hess_lag (see above)
     # one step per re-plan: the Gershgorin shift that RealTimeIteration builds as one function
     real_time_defaults={"convexify_strategy": "regularize"},
 )
