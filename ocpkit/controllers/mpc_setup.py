@@ -272,7 +272,10 @@ def warm_caller(nlp: NLP, real_time: bool, max_iter: int | None, max_time: float
         spin forever (`NLP.watchdog_reason`) is stopped.
     """
     opts = nlp.options
-    if real_time and opts.get("convexify_strategy", "regularize") in CONVEXIFY:
+    # an eigenvalue convexification computed by ocpkit (`ocpkit.ocp.solvers.convexify`)
+    # leaves "none" in the options: its steps are the SQP solver's own, not `RealTimeIteration`'s
+    eigen = getattr(opts.get("hess_lag"), "convexify", None) is not None
+    if real_time and not eigen and opts.get("convexify_strategy", "regularize") in CONVEXIFY:
         assert max_iter is not None  # real-time iterations: 1 unless given (MPC.__init__)
         rti = RealTimeIteration(
             nlp.w, nlp.p, nlp.f, nlp.g, qpsol=opts.get("qpsol", "qpoases"),

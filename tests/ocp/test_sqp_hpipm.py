@@ -313,3 +313,24 @@ def test_the_exact_hessian_converges_on_p3s_first_mpc_plan():
     assert not clipped.success  # linear convergence: not there in 60 iterations
     with pytest.raises(OptionError, match="'none', 'regularize'"):
         ocp.solve(tr, solver="sqp_hpipm", solver_options={"convexify_strategy": "NONE"})
+
+
+def test_real_time_iterations_keep_the_eigenvalue_convexification_asked_for():
+    # ocpkit's eigen-clip leaves convexify_strategy="none" in the built options; the MPC's
+    # real-time steps must still be convexified ones (sqpmethod with ocpkit's Hessian),
+    # not the unconvexified `RealTimeIteration` that "none" would otherwise select
+    m = Model(["pos", "vel"], ["force"], ode=lambda x, u, p: ca.vertcat(x["vel"], u["force"]),
+              control_bounds={"force": (-1.0, 1.0)})
+    o = OCP(m, 2.0)
+    o.initial_state([0.0, 0.0])
+    o.minimize(running=lambda x, u: (x["pos"] - 1) ** 2 + 0.1 * u["force"] ** 2)
+    eig = MPC(o, MultipleShooting(N=10), solver="sqp_hpipm", real_time=True,
+              solver_options={"convexify_strategy": "eigen-clip"})
+    reg = MPC(o, MultipleShooting(N=10), solver="sqp_hpipm", real_time=True)
+    assert eig._warm is not None  # sqpmethod's own step, with the convexified Hessian
+    assert reg._warm is None  # RealTimeIteration (its Gershgorin shift)
+    x = np.array([0.0, 0.0])
+    for t in (0.0, 0.1, 0.2):
+        ue, ur = eig(t, x), reg(t, x)
+        assert np.all(np.abs(ue) <= 1.0 + 1e-9) and np.all(np.abs(ur) <= 1.0 + 1e-9)
+    assert eig.stats[-1].solver == "sqp_hpipm"
