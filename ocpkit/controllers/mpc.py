@@ -24,16 +24,16 @@ from .._casadi.fastcall import PinnedCall
 from .._validation import check_int
 from ..errors import DimensionError, OCPDefinitionError, OptionError, SolveError
 from ..ocp.problem import OCP
-from ..ocp.session.auto import budget_needs, pick
+from ..ocp.session.auto import budget_needs
 from ..ocp.solution.solution import Solution, SolveStats
 from ..ocp.solvers.base import Solver
 from ..ocp.solvers.quiet import no_banner
 from ..ocp.solvers.registry import solver_choices, solver_preset
 from ..ocp.solvers.scaling import wrap_call
-from ..ocp.solvers.watchdog import WATCHDOG_STATUS, SolverHang
 from ..ocp.transcriptions.base import Transcription
 from .base import as_states, check_time
 from .first_solve import check_first_solve, first_search
+from .mpc_fallback import ReplanFallback, build_replans, called, judge, replan_choice
 from .mpc_setup import (
     ON_FAILURE,
     WARM_STARTS,
@@ -44,11 +44,9 @@ from .mpc_setup import (
     check_unchanged,
     check_within_horizon,
     cold_start,
-    finite_result,
     real_time_options,
     switch_compiled,
     warm_caller,
-    worst_violation,
 )
 from .shift import Shifter
 from .window import RecentList
@@ -72,6 +70,8 @@ class MPC:
         A registered name or a `Solver` object (as for `OCP.solve`); ``"auto"`` (the
         default): the rule's pick among the solvers with what the settings need
         (`real_time`, `max_iter`, `max_time`), kept for every re-plan; `solver_choice` says why.
+        A re-plan the pick fails is solved again by IPOPT from the same start within the
+        step (`ocpkit.controllers.mpc_fallback`; that step's ``stats`` say so).
     solver_options : dict, optional
         As for `OCP.solve`; they apply to every call.
     sampling_time : float, optional
@@ -208,8 +208,10 @@ class MPC:
             raise ValueError(f"`on_failure` must be one of {ON_FAILURE}, got {on_failure!r}")
         if warm_start not in WARM_STARTS:
             raise ValueError(f"`warm_start` must be one of {WARM_STARTS}, got {warm_start!r}")
-        solver, self.solver_choice = pick(ocp.statement, transcription, solver, solver_options,
-                                          budget_needs(real_time, max_iter, max_time), True)
+        requested = solver  # the search of ``first_solve="multistart"`` picks for itself
+        solver, self.solver_choice, fallback = replan_choice(
+            ocp.statement, transcription, solver, solver_options,
+            budget_needs(real_time, max_iter, max_time))
         spec = solver_preset(solver)
         cold_spec = solver_preset(cold_solver) if cold_solver is not None else spec
         if real_time:
@@ -237,9 +239,17 @@ class MPC:
         n_before = ocp.n_builds
         # `ocp.t` is absolute time: the horizon starts at the call's t (a number per solve)
         self._start_time = time_parameter is None and ocp.statement.spec(True).uses_time
-        nlp = ocp.build(transcription, solver, solver_options, jit=jit,
-                        measured_initial=True, start_time=self._start_time)
+        nlp, self.solver_choice, fallback = build_replans(
+            lambda pick: ocp.build(transcription, pick, solver_options, jit=jit,
+                                   measured_initial=True, start_time=self._start_time),
+            solver, self.solver_choice, fallback)  # "auto": the fallback if the pick cannot
         self.nlp = nlp
+        if nlp.preset is not spec:  # the pick could not take it: the fallback throughout
+            cold_spec = nlp.preset if cold_spec is spec else cold_spec
+            solver = self.solver = spec = nlp.preset
+        # "auto": a re-plan the pick fails is solved again by the fallback (`mpc_fallback`)
+        self._fallback = (None if fallback is None or real_time else ReplanFallback(
+            nlp, fallback, solver_options, max_iter, max_time, self.solver_choice))
         self.build_time = nlp.build_time if ocp.n_builds > n_before else 0.0
         horizon = ocp.horizon
         if sampling_time is None:
@@ -281,9 +291,10 @@ class MPC:
         self._bounds = MeasuredBounds(ocp, maps.bounds, self._x0_cols, self._x0_rows,
                                       self._x0_idx)
         # ``first_solve="multistart"``: the first re-plan starts from the best of `starts`
-        self.first_search = first_search(ocp, transcription, cold_solver or solver,
-                                         solver_options if cold_solver in (None, solver) else None,
-                                         guess, first_solve, starts)
+        self.first_search = first_search(
+            ocp, transcription, cold_solver or requested,
+            solver_options if cold_solver in (None, requested) else None, guess, first_solve,
+            starts)
         if self.first_search is not None and self.first_search.best is not None:
             self.guess = self.first_search.best
         self.reset()
@@ -377,19 +388,24 @@ class MPC:
                                       self._x0_cols)
             caller = self._cold_call
         w0[self._x0_cols] = x
-        res, stats, error, solve_time = _called(
-            caller, dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv, **duals))
-        status = self.nlp.preset.status(stats, "exception" if error else "unknown")
-        # A NaN or inf anywhere (fatrop's NaN-safe cost sentinel included) is never success.
-        finite = res is not None and finite_result(res)
-        worst = worst_violation(res, bounds) if res is not None and finite else float("nan")
-        converged = finite and error is None and bool(stats.get("success", False))
+        inputs = dict(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=pv, **duals)
+        res, stats, error, solve_time = called(caller, inputs)
         # A warm re-plan stopped by its budget: applied if its iterate is feasible (always
         # in real-time mode), else a failure.
-        budget = (finite and error is None and not converged and caller is self._warm_call
-                  and self.nlp.preset.is_limited(stats)
-                  and (self.real_time or worst <= self.budget_tol))
-        ok = converged or budget
+        verdict = judge(self.nlp.preset, res, stats, error, bounds,
+                        caller is self._warm_call, self.real_time, self.budget_tol)
+        preset, choice = self.nlp.preset, self.solver_choice
+        if not verdict.ok and self._fallback is not None:  # "auto": solved again, same start
+            failed = error or f"{preset.name}: {verdict.status}"
+            res, stats, error, more = self._fallback.solve(inputs)
+            solve_time += more
+            preset, choice = self._fallback.solver, self._fallback.why(preset.name,
+                                                                        verdict.status)
+            verdict = judge(preset, res, stats, error, bounds, True, False, self.budget_tol)
+            if not verdict.ok:
+                error = f"{failed}; {error or f'{preset.name}: {verdict.status}'}"
+        status, finite, worst = verdict.status, verdict.finite, verdict.worst
+        budget, ok = verdict.limited, verdict.ok
         if budget:
             self.limited.append(t)
         if ok:
@@ -403,9 +419,7 @@ class MPC:
             self._last = (w_new, lam_x, lam_g, t, tf)
             u = w_new[self._u0_cols].copy()
         else:
-            if not finite:
-                status = "non-finite" if error is None else status
-            message = error or f"{self.nlp.preset.name}: {status}"
+            message = error or f"{preset.name}: {status}"
             if self.on_failure == "raise":
                 raise SolveError(f"MPC re-plan at t = {t:g} failed: {message}")
             if self.on_failure == "shift" and shifted is not None:
@@ -417,21 +431,21 @@ class MPC:
             self.failures.append(MPCFailure(t, status, message, applied))
         u = np.clip(u, *self.ocp.statement.control_bounds)
         self._held, self._t_replan = u, t
-        self._pending = (res, stats, error, w0, bounds, pv, solve_time)
+        self._pending = (res, stats, error, w0, bounds, pv, solve_time, preset.name, choice)
         self._plan, self.plan_time = None, t
         wall = time.perf_counter() - t_start
         self._step_times.append(wall)
-        self.stats.append(self._solve_stats(stats, solve_time, worst))
+        self.stats.append(self._solve_stats(stats, solve_time, worst, preset.name, choice))
         return u.copy()
 
-    def _solve_stats(self, stats: dict, solve_time: float, worst: float) -> SolveStats:
+    def _solve_stats(self, stats: dict, solve_time: float, worst: float, solver: str,
+                     choice: str) -> SolveStats:
         first = len(self.stats) == 0 and not self.stats.dropped
         return SolveStats(
             iterations=int(stats.get("iter_count", 0)), solve_time=solve_time,
             build_time=self.build_time if first else 0.0, max_violation=worst,
-            solver=self.nlp.preset.name, transcription=self._transcription_repr, **self._sizes,
-            objective_scale=float(stats.get("objective_scale", 1.0)),
-            solver_choice=self.solver_choice)
+            solver=solver, transcription=self._transcription_repr, **self._sizes,
+            objective_scale=float(stats.get("objective_scale", 1.0)), solver_choice=choice)
 
     @property
     def plan(self) -> Solution | None:
@@ -439,10 +453,10 @@ class MPC:
         if self._plan is None and self._pending is not None:
             from ..ocp.session.diagnostics import make_solution
 
-            res, stats, error, w0, bounds, pv, solve_time = self._pending
+            res, stats, error, w0, bounds, pv, solve_time, solver, choice = self._pending
             self._plan = make_solution(self.ocp.statement, self.nlp, res, stats, error, w0,
                                        bounds, pv, solve_time, 0.0)
-            self._plan.stats.solver_choice = self.solver_choice
+            self._plan.stats.solver, self._plan.stats.solver_choice = solver, choice
             if self._start_time:  # the statement's functions take the OCP's parameters
                 self._plan._problem = (self.nlp.spec, pv[:-1])
         return self._plan
@@ -451,17 +465,3 @@ class MPC:
         return (f"MPC({self.transcription!r}, solver={self.nlp.preset.name!r}, "
                 f"sampling_time={self.sampling_time:g})")
 
-
-def _called(caller: Any, inputs: dict) -> tuple[dict | None, dict, str | None, float]:
-    """``caller(inputs)`` as ``(outputs or None, stats, error message or None, seconds)``: a
-    re-plan stopped by the watchdog or raising is a named failure, not an exception.
-    """
-    error, res, stats = None, None, {}
-    t0 = time.perf_counter()
-    try:
-        res, stats = caller(inputs)
-    except SolverHang as exc:  # stopped by the watchdog: a named failure, not a hang
-        error, stats = str(exc), {"return_status": WATCHDOG_STATUS}
-    except RuntimeError as exc:
-        error = str(exc).strip().splitlines()[-1] if str(exc).strip() else "error"
-    return res, stats, error, time.perf_counter() - t0

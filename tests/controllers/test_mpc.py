@@ -295,7 +295,8 @@ def test_iteration_budget_bounds_each_warm_replan():
 
 def test_a_feasible_iterate_stopped_by_the_budget_is_applied():
     di, ocp = _linear_mpc_ocp()  # linear constraints: one Newton step makes them hold
-    mpc = MPC(ocp, MultipleShooting(N=N, integrator="euler"), max_iter=1)
+    # IPOPT's step (its re-plans start at a barrier parameter of 1e-9)
+    mpc = MPC(ocp, MultipleShooting(N=N, integrator="euler"), solver="ipopt", max_iter=1)
     sim = simulate(di, mpc, [1.0, -0.5, 0.3, 0.8], dt=H, steps=10, method="euler", clip=False)
     assert not mpc.failures and len(mpc.limited) >= 5
     assert max(s.iterations for s in mpc.stats[1:]) <= 1

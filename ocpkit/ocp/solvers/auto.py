@@ -72,7 +72,7 @@ LARGE_N = 400
 RULES: Mapping[str, tuple[str, ...]] = MappingProxyType({
     "not stage-wise": ("ipopt",),
     "phases": ("fatrop", "ipopt"),
-    "re-plans": ("ipopt",),
+    "re-plans": ("fatrop", "ipopt"),
     "free time": ("ipopt",),
     "DAE": ("ipopt",),
     "large": ("ipopt",),
@@ -154,7 +154,8 @@ def classify(structure: Structure) -> str:
         return "not stage-wise"
     if structure.phases > 1:
         return "phases"
-    if structure.replans:
+    if structure.replans and not (structure.free_time or structure.dae
+                                  or structure.N > LARGE_N):  # else as their class says
         return "re-plans"
     if structure.free_time:
         return "free time"
