@@ -12,14 +12,16 @@ Two closed loops, 100 re-plans each:
 
 For each: the Opti loop, ocpkit's MPC with its defaults but no compile (``$OCPKIT_JIT=off``:
 what the solver choice alone gives), with IPOPT and with fatrop (``jit=False``), each
-``--repeats`` closed loops; a step's time is the wall time from the measured state to the
-returned control. Then the MPC with its defaults and the compile allowed (a fresh, empty
-private cache): one closed loop, in which the tenth re-plan starts the background compile;
-the script waits for it (as ``benchmarks/default_path.py`` does) and runs ``--repeats``
-more loops on the compiled functions. Steps on interpreted functions, the step that
-switched and the steps after the switch are reported apart. Ratios are medians of warm
-steps (the first, cold step of each loop left out) against the Opti loop's, in the same
-run.
+``--repeats`` closed loops, one loop of each in turn (a load that comes and goes on the
+machine falls on all of them); a step's time is the wall time from the measured state to
+the returned control. Then the MPC with its defaults and the compile allowed (a fresh,
+empty private cache): one closed loop, in which the tenth re-plan starts the background
+compile; the script waits for it (as ``benchmarks/default_path.py`` does) and runs
+``--repeats`` more loops on the compiled functions, in turn with as many Opti loops (their
+own baseline). Steps on interpreted functions (beside the compile from the tenth on), the
+step that switched and the steps after the switch are reported apart. Ratios are medians
+of warm steps (the first, cold step of each loop left out) against the Opti loop's, in
+the same run.
 
 Run: ``python benchmarks/mpc_auto.py [--repeats R] [--cases NAME ...] [--no-compile]``.
 """
@@ -260,27 +262,36 @@ def measure_case(name: str, repeats: int, compile_allowed: bool) -> list[list[st
     case = CASES[name]
     sample, wind, run, make = case["sample"], case["wind"], case["run"], case["mpc"]
     rows: list[list[str]] = []
-    opti = _loops(Sampled(case["opti"](), sample, wind), run, repeats)
-    base = 1e3 * float(np.median(_warm(opti)))
-    rows.append(_row("plain casadi.Opti + IPOPT (expand)", _warm(opti), opti, base))
     saved = os.environ.get("OCPKIT_JIT")
     os.environ["OCPKIT_JIT"] = "off"
-    try:
+    try:  # every approach one closed loop in turn, so that the load of the machine is shared
+        ctrls = {"plain casadi.Opti + IPOPT (expand)": Sampled(case["opti"](), sample, wind)}
         for label, kwargs in (("ocpkit MPC, defaults, no compile", {}),
                               ("ocpkit MPC + IPOPT (jit=False)", {"solver": "ipopt", "jit": False}),
                               ("ocpkit MPC + fatrop (jit=False)",
                                {"solver": "fatrop", "jit": False})):
             policy = MPCPolicy(make(**kwargs), wind)
-            loops = _loops(Sampled(policy, sample, wind), run, repeats)
-            rows.append(_row(label, _warm(loops), loops, base))
             if not kwargs:
-                rows[-1][0] += f" [{policy.mpc.nlp.preset.name}]"
+                label += f" [{policy.mpc.nlp.preset.name}]"
                 choice = policy.mpc.solver_choice
+            ctrls[label] = Sampled(policy, sample, wind)
+        runs: dict[str, list[dict]] = {label: [] for label in ctrls}
+        for _ in range(repeats):
+            for label, ctrl in ctrls.items():
+                runs[label].append(_loops(ctrl, run, 1))
     finally:
         if saved is None:
             os.environ.pop("OCPKIT_JIT", None)
         else:
             os.environ["OCPKIT_JIT"] = saved
+    merged = {label: {**r[-1], "times": [t for x in r for t in x["times"]],
+                      "kinds": [k for x in r for k in x["kinds"]],
+                      "failed": max(x["failed"] for x in r)} for label, r in runs.items()}
+    opti = merged.pop("plain casadi.Opti + IPOPT (expand)")
+    base = 1e3 * float(np.median(_warm(opti)))
+    rows.append(_row("plain casadi.Opti + IPOPT (expand)", _warm(opti), opti, base))
+    for label, loops in merged.items():
+        rows.append(_row(label, _warm(loops), loops, base))
     print(f"{name}: solver_choice = {choice!r}")
     if not compile_allowed:
         return rows
@@ -301,7 +312,17 @@ def measure_case(name: str, repeats: int, compile_allowed: bool) -> list[list[st
             print(f"{name}: first loop's steps {first['kinds'][0].count('interpreted')} "
                   f"interpreted, {first['kinds'][0].count('switch')} switch; waited "
                   f"{waited:.1f} s for the compile after it")
-            after = _loops(ctrl, run, repeats)
+            opti_ctrl = Sampled(case["opti"](), sample, wind)
+            after_runs, opti_runs = [], []
+            for _ in range(repeats):  # in turn with the Opti loop, its own baseline
+                after_runs.append(_loops(ctrl, run, 1))
+                opti_runs.append(_loops(opti_ctrl, run, 1))
+            after = {**after_runs[-1], "times": [t for x in after_runs for t in x["times"]],
+                     "kinds": [k for x in after_runs for k in x["kinds"]],
+                     "failed": max(x["failed"] for x in after_runs)}
+            opti2 = {**opti_runs[-1], "times": [t for x in opti_runs for t in x["times"]],
+                     "kinds": [k for x in opti_runs for k in x["kinds"]],
+                     "failed": max(x["failed"] for x in opti_runs)}
         finally:
             if saved_cache is None:
                 os.environ.pop("OCPKIT_JIT_CACHE", None)
@@ -317,6 +338,10 @@ def measure_case(name: str, repeats: int, compile_allowed: bool) -> list[list[st
                      both, base))
     rows.append(_row("ocpkit MPC, defaults: after the switch", _warm(both, "compiled"),
                      after, base))
+    base2 = 1e3 * float(np.median(_warm(opti2)))
+    rows.append(_row("  the same, against Opti loops run in turn with it",
+                     _warm(both, "compiled"), after, base2))
+    rows.append(_row("  plain casadi.Opti, in turn with it", _warm(opti2), opti2, base2))
     return rows
 
 

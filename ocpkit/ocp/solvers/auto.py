@@ -21,10 +21,18 @@ same default start; ``benchmarks/default_path.py`` repeats the comparison):
   takes it.
 - Phases: fatrop, then IPOPT. The two-phase brachistochrone: the same optimum (to 1.2e-8)
   in 22-46 iterations against IPOPT's 32-60, 1.2-2.3x faster.
-- MPC re-plans: IPOPT. P3 in the wind (``benchmarks/mpc.py --repeats 1``, 100 steps):
-  median step 3.4 ms with IPOPT against 7.0 ms with fatrop (fatrop's warm start takes no
-  multipliers), both with 0 failed steps and the same closed loop (final error 0.162).
-  With real-time iterations or a budget the caller needs, the solver that has them.
+- MPC re-plans (a fixed-time, ODE problem of at most `LARGE_N` intervals, solved again and
+  again from the last plan; a free-time, DAE or large MPC is classed as its problem):
+  fatrop, then IPOPT. ``benchmarks/mpc_auto.py --repeats 5`` (one closed loop of each
+  solver in turn, interpreted functions, 100 re-plans a loop): P3 in the wind (N = 20),
+  median step 3.2 ms with fatrop against 3.8 ms with IPOPT (95th percentile 5.6 against
+  7.7 ms; a plain Opti loop 7.8 ms); a unicycle around a disc (N = 20), 2.7 against
+  4.5 ms (Opti 12.6 ms; a more loaded run). Both with 0 failed steps and the same closed
+  loop (P3: final error 0.162, closest approach 3.092 m). The older measurement here (fatrop
+  7.0 against IPOPT 3.4 ms) predates fatrop's long-lived watched worker and its stage
+  structure. A re-plan fatrop fails is solved again by IPOPT from the same start within
+  that step (`ocpkit.controllers.mpc_fallback`). With real-time iterations or a budget the
+  caller needs, the solver that has them (a wall-time budget: IPOPT).
 - DAE: IPOPT. dae-index1 (MS RK4, N = 50): fatrop 24 ms a re-solve against 4.7 ms for
   IPOPT (Opti) on the same NLP, the same 4 iterations and optimum
   (``benchmarks/default_path.py``).
