@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._casadi.fastcall import PinnedCall
 from .._validation import check_int
-from ..errors import DimensionError, OCPDefinitionError, OptionError, SolveError
+from ..errors import DimensionError, OptionError, SolveError
 from ..ocp.problem import OCP
 from ..ocp.session.auto import budget_needs
 from ..ocp.solution.solution import Solution, SolveStats
@@ -36,11 +36,12 @@ from .first_solve import check_first_solve, first_search
 from .mpc_fallback import ReplanFallback, build_replans, called, judge, replan_choice
 from .mpc_setup import (
     ON_FAILURE,
-    WARM_STARTS,
     MeasuredBounds,
     MPCFailure,
     active_only,
     check_arguments,
+    check_choices,
+    check_time_parameter,
     check_unchanged,
     check_within_horizon,
     cold_start,
@@ -150,6 +151,9 @@ class MPC:
         Wall time of each re-plan [s], from the measured state to the returned control.
     nlp : ocpkit.ocp.nlp.builder.NLP
         The NLP built once.
+    fallback : Solver or None
+        Under ``solver="auto"``: the solver that solves a failed re-plan again within its
+        step (IPOPT); None for a named solver, real-time iterations, or when the pick is it.
 
     Notes
     -----
@@ -199,15 +203,7 @@ class MPC:
         check_arguments(ocp, sampling_time, max_iter, max_time, real_time, budget_tol, jit)
         self.stats_window = (None if stats_window is None
                              else check_int(stats_window, "stats_window", 1))
-        if isinstance(transcription, Transcription) and transcription.controls == "cubic":
-            raise OCPDefinitionError(
-                "`transcription` has controls='cubic', whose first coefficient is not the "
-                "control at the horizon's start that MPC applies; use controls='linear' "
-                "(its first coefficient is u(0)) or 'constant'")
-        if on_failure not in ON_FAILURE:
-            raise ValueError(f"`on_failure` must be one of {ON_FAILURE}, got {on_failure!r}")
-        if warm_start not in WARM_STARTS:
-            raise ValueError(f"`warm_start` must be one of {WARM_STARTS}, got {warm_start!r}")
+        check_choices(transcription, on_failure, warm_start)
         requested = solver  # the search of ``first_solve="multistart"`` picks for itself
         solver, self.solver_choice, fallback = replan_choice(
             ocp.statement, transcription, solver, solver_options,
@@ -223,12 +219,7 @@ class MPC:
                                   f"wall-time limit); real-time iterations take `max_iter` steps")
             max_iter = 1 if max_iter is None else max_iter
             solver_options = real_time_options(solver_options, spec)  # qrqp unless named
-        if time_parameter is not None:
-            if time_parameter not in ocp.parameters:
-                raise OptionError(f"`time_parameter` {time_parameter!r} is not a parameter of "
-                                  f"the OCP (declared: {sorted(ocp.parameters)})")
-            if ocp.parameters[time_parameter].size != 1:
-                raise DimensionError(f"`time_parameter` {time_parameter!r} must be a scalar")
+        check_time_parameter(ocp, time_parameter)
         check_first_solve(first_solve, starts)
         self.ocp, self.transcription, self.solver = ocp, transcription, solver
         self.on_failure, self.real_time = on_failure, bool(real_time)
@@ -312,6 +303,11 @@ class MPC:
         self.failures: RecentList[MPCFailure] = RecentList(self.stats_window)
         self.limited: RecentList[float] = RecentList(self.stats_window)
         self._step_times: RecentList[float] = RecentList(self.stats_window)
+
+    @property
+    def fallback(self) -> Solver | None:
+        """The solver that solves a re-plan the pick failed again, or None (see the class)."""
+        return None if self._fallback is None else self._fallback.solver
 
     @property
     def step_times(self) -> NDArray[np.float64]:

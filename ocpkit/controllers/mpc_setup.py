@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from .._casadi.fastcall import PinnedCall
 from .._validation import check_bool, check_int, check_jit, check_positive
-from ..errors import OCPDefinitionError
+from ..errors import DimensionError, OCPDefinitionError, OptionError
 from ..ocp.nlp.autojit import switch_when_ready
 from ..ocp.nlp.built import NLP
 from ..ocp.session.guess import resolve_guess, straight_line_guess
@@ -27,10 +27,12 @@ from ..ocp.solvers.quiet import build_nlpsol, no_banner
 from ..ocp.solvers.registry import budget_options
 from ..ocp.solvers.sanitize import all_finite
 from ..ocp.solvers.scaling import wrap_call
+from ..ocp.transcriptions.base import Transcription
 from ..ocp.transcriptions.globals import fill_start
 from .rti import CONVEXIFY, RealTimeIteration
 
 __all__ = ["MPCFailure", "ON_FAILURE", "WARM_STARTS", "MeasuredBounds", "warm_solver",
+           "check_choices", "check_time_parameter",
            "active_only", "finite_result", "worst_violation", "check_arguments",
            "REAL_TIME_QPSOL", "real_time_options", "warm_caller", "cold_start"]
 
@@ -97,6 +99,34 @@ def check_arguments(ocp: Any, sampling_time: Any, max_iter: Any, max_time: Any,
     check_bool(real_time, "real_time")
     check_positive(budget_tol, "budget_tol", strict=False)
     check_jit(jit, "jit")
+
+
+def check_choices(transcription: Any, on_failure: Any, warm_start: Any) -> None:
+    """Refuse cubic controls (their first coefficient is not the control `MPC` applies) and
+    an unknown `on_failure` or `warm_start` (ValueError).
+    """
+    if isinstance(transcription, Transcription) and transcription.controls == "cubic":
+        raise OCPDefinitionError(
+            "`transcription` has controls='cubic', whose first coefficient is not the "
+            "control at the horizon's start that MPC applies; use controls='linear' "
+            "(its first coefficient is u(0)) or 'constant'")
+    if on_failure not in ON_FAILURE:
+        raise ValueError(f"`on_failure` must be one of {ON_FAILURE}, got {on_failure!r}")
+    if warm_start not in WARM_STARTS:
+        raise ValueError(f"`warm_start` must be one of {WARM_STARTS}, got {warm_start!r}")
+
+
+def check_time_parameter(ocp: Any, time_parameter: str | None) -> None:
+    """`time_parameter`, if given, must name a scalar parameter of `ocp` (`OptionError`,
+    `DimensionError`).
+    """
+    if time_parameter is None:
+        return
+    if time_parameter not in ocp.parameters:
+        raise OptionError(f"`time_parameter` {time_parameter!r} is not a parameter of "
+                          f"the OCP (declared: {sorted(ocp.parameters)})")
+    if ocp.parameters[time_parameter].size != 1:
+        raise DimensionError(f"`time_parameter` {time_parameter!r} must be a scalar")
 
 
 def check_within_horizon(sampling_time: float, horizon: Any, tf: float | None = None) -> None:

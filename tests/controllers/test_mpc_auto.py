@@ -67,10 +67,10 @@ def test_the_default_mpc_runs_the_replans_pick_with_a_fallback():
     want = next(n for n in auto.RULES["re-plans"] if SOLVERS[n].available())
     assert mpc.nlp.preset is SOLVERS[want]
     assert mpc.solver_choice == f"auto: {auto.REASONS['re-plans']} -> {want}"
-    assert mpc._fallback is not None and mpc._fallback.solver is SOLVERS[auto.FALLBACK]
-    assert MPC(_unicycle_ocp(), TR, solver="fatrop")._fallback is None  # named: none
+    assert mpc.fallback is SOLVERS[auto.FALLBACK]
+    assert MPC(_unicycle_ocp(), TR, solver="fatrop").fallback is None  # named: none
     timed = MPC(_unicycle_ocp(), TR, max_time=1.0)  # only IPOPT has a wall-time budget
-    assert timed.nlp.preset is SOLVERS["ipopt"] and timed._fallback is None
+    assert timed.nlp.preset is SOLVERS["ipopt"] and timed.fallback is None
 
 
 @needs_fatrop
@@ -146,7 +146,7 @@ def test_a_pick_that_cannot_take_the_nlp_is_replaced_at_the_build():
     ocp.subject_to_path(lambda x, u: [x["p"] >= 1.0, u["u"] <= 2.0])
     tr = MultipleShooting(N=4, integrator="euler")
     mpc = MPC(ocp, tr)
-    assert mpc.nlp.preset is SOLVERS["ipopt"] and mpc._fallback is None
+    assert mpc.nlp.preset is SOLVERS["ipopt"] and mpc.fallback is None
     assert "fatrop cannot take it" in mpc.solver_choice
     assert mpc.solver_choice.endswith("fell back to ipopt")
     ref = MPC(ocp, tr, solver="ipopt")
