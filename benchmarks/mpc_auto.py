@@ -23,7 +23,11 @@ step that switched and the steps after the switch are reported apart. Ratios are
 of warm steps (the first, cold step of each loop left out) against the Opti loop's, in
 the same run.
 
-Run: ``python benchmarks/mpc_auto.py [--repeats R] [--cases NAME ...] [--no-compile]``.
+``--rti`` adds real-time iterations (``solver="sqpmethod"``, qrqp, ``jit=True``) for
+comparison: one SQP step a re-plan, not a converged solve, so never the default.
+
+Run: ``python benchmarks/mpc_auto.py [--repeats R] [--cases NAME ...] [--no-compile]
+[--rti]``.
 """
 
 from __future__ import annotations
@@ -258,7 +262,8 @@ def _row(name: str, steps: np.ndarray, loops: dict, base: float | None) -> list[
             f"{loops['closest']:.3f}", ratio]
 
 
-def measure_case(name: str, repeats: int, compile_allowed: bool) -> list[list[str]]:
+def measure_case(name: str, repeats: int, compile_allowed: bool,
+                 rti: bool = False) -> list[list[str]]:
     case = CASES[name]
     sample, wind, run, make = case["sample"], case["wind"], case["run"], case["mpc"]
     rows: list[list[str]] = []
@@ -266,10 +271,15 @@ def measure_case(name: str, repeats: int, compile_allowed: bool) -> list[list[st
     os.environ["OCPKIT_JIT"] = "off"
     try:  # every approach one closed loop in turn, so that the load of the machine is shared
         ctrls = {"plain casadi.Opti + IPOPT (expand)": Sampled(case["opti"](), sample, wind)}
-        for label, kwargs in (("ocpkit MPC, defaults, no compile", {}),
-                              ("ocpkit MPC + IPOPT (jit=False)", {"solver": "ipopt", "jit": False}),
-                              ("ocpkit MPC + fatrop (jit=False)",
-                               {"solver": "fatrop", "jit": False})):
+        approaches: list[tuple[str, dict[str, Any]]] = [
+            ("ocpkit MPC, defaults, no compile", {}),
+            ("ocpkit MPC + IPOPT (jit=False)", {"solver": "ipopt", "jit": False}),
+            ("ocpkit MPC + fatrop (jit=False)", {"solver": "fatrop", "jit": False})]
+        if rti:  # for comparison only: one SQP step a re-plan is not a converged solve
+            approaches.append(("ocpkit MPC + SQP-RTI (qrqp), jit=True", {
+                "solver": "sqpmethod", "solver_options": {"qpsol": "qrqp"}, "real_time": True,
+                "cold_solver": "ipopt", "jit": True}))
+        for label, kwargs in approaches:
             policy = MPCPolicy(make(**kwargs), wind)
             if not kwargs:
                 label += f" [{policy.mpc.nlp.preset.name}]"
@@ -351,12 +361,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
     ap.add_argument("--no-compile", action="store_true",
                     help="leave out the loops with the background compile allowed")
+    ap.add_argument("--rti", action="store_true",
+                    help="add real-time iterations (one SQP step a re-plan, compiled) to compare")
     args = ap.parse_args(argv)
     if args.repeats < 1:
         ap.error("`--repeats` must be >= 1")
     print(T.blas_report())
     for name in args.cases:
-        rows = measure_case(name, args.repeats, not args.no_compile)
+        rows = measure_case(name, args.repeats, not args.no_compile, args.rti)
         print(f"\n{name} ({CASES[name]['closest']}):")
         print(T.format_table(["approach", "median ms", "p95 ms", "steps", "failed",
                               "final err", "closest", "Opti / this"], rows))
