@@ -145,6 +145,12 @@ def measure(make, repeats: int) -> dict:
             sim = run_p3_mpc(ctrl, steps=1000, dt=0.01, wind=WIND)  # calls ctrl.reset()
         times.append(np.array(ctrl.times))
         failed.append(len(ctrl.failed))
+    # jit="auto" (the defaults' row): a background compile started in these loops is waited
+    # for, so that it never runs beside the next approach (`benchmarks/mpc_auto.py` times the
+    # steps after its switch)
+    job = getattr(getattr(getattr(policy, "mpc", None), "nlp", None), "compiling", None)
+    if getattr(job, "job", None) is not None:
+        job.job.wait(900.0)
     allt = np.concatenate([t[1:] for t in times])  # warm steps of every repeat
     first = np.array([t[0] for t in times])
     steps = np.concatenate(times)

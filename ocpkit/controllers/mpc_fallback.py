@@ -34,7 +34,7 @@ from ..ocp.solvers.auto import FALLBACK, choose, is_auto
 from ..ocp.solvers.base import Solver
 from ..ocp.solvers.quiet import build_nlpsol
 from ..ocp.solvers.registry import budget_options, merge_options, resolve_options
-from ..ocp.solvers.scaling import solver_problem
+from ..ocp.solvers.scaling import solver_problem, wrap_call
 from ..ocp.solvers.watchdog import WATCHDOG_STATUS, SolverHang
 from ..ocp.transcriptions.base import Transcription
 from .mpc_setup import finite_result, worst_violation
@@ -183,18 +183,19 @@ class ReplanFallback:
     def __init__(self, nlp: NLP, solver: Solver, solver_options: Mapping[str, Any] | None,
                  max_iter: int | None, max_time: float | None, reason: str) -> None:
         self.nlp, self.solver, self.reason = nlp, solver, reason
-        self._options = merge_options(resolve_options(solver, solver_options),
+        suggested = (nlp.transcription.solver_defaults(solver)
+                     if isinstance(nlp.transcription, Transcription) else None)
+        self._options = merge_options(resolve_options(solver, solver_options, suggested),
                                       budget_options(solver, max_iter, max_time))
-        self._call: PinnedCall | None = None
+        self._call: Any = None
 
-    def _caller(self) -> PinnedCall:
-        if self._call is None:
+    def _caller(self) -> Any:
+        if self._call is None:  # the problem as the fallback takes it (IPOPT: as stated)
             nlp = self.nlp
             problem, scaling = solver_problem(nlp.w, nlp.f, nlp.g, nlp.p, self.solver)
-            assert scaling is None  # the fallback scales its own objective (IPOPT)
             fn: ca.Function = build_nlpsol(f"{nlp.solver.name()}_fallback", self.solver,
                                            problem, self._options)
-            self._call = PinnedCall(fn)
+            self._call = wrap_call(PinnedCall(fn), scaling)
         return self._call
 
     def solve(self, inputs: Mapping[str, np.ndarray]
