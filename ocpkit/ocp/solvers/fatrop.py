@@ -18,10 +18,14 @@ What ocpkit sets around it:
   (`ocpkit.ocp.session.guard`), and the objective scaled by IPOPT's gradient rule, since
   fatrop scales none of its own (`ocpkit.ocp.solvers.scaling`).
 - Warm starts (fatrop takes no multipliers from CasADi) with a small barrier parameter,
-  1e-6; MPC re-plans with 1e-4: on the P3 MPC in wind 648 iterations in 99 re-plans
-  against 797 at 1e-6, at most 27 a step against 68 (95th percentile of the step time 6 ms
-  against 18 ms), the median 5 iterations against 4. P1 after alpha 1 -> 1.2: 5
-  iterations (11 at fatrop's default).
+  1e-6. P1 after alpha 1 -> 1.2: 5 iterations (11 at fatrop's default).
+- MPC re-plans with 1e-6 and ``bound_push = 1e-8`` (fatrop's default push, 1e-2, moves
+  the shifted plan off the bounds it holds active): on the P3 MPC in wind 515 iterations in
+  99 re-plans against 648 with 1e-4 and the default push (797 with 1e-6 and it), at most
+  23 a step against 27, the median 4 against 5; the unicycle of
+  ``benchmarks/mpc_auto.py`` 635 against 824, a double-integrator regulator (three runs of
+  60 re-plans) 1308 against 1490; the same closed loops, no step failed that did not fail
+  with the old settings. ``mu_init = 1e-5`` (with the small push) lost a P3 step.
 """
 
 from __future__ import annotations
@@ -47,7 +51,7 @@ FATROP = Solver(
     nan_sentinel=True,
     guard_hessian=True,
     warm_options={"mu_init": 1e-6},
-    mpc_warm_options={"mu_init": 1e-4},
+    mpc_warm_options={"mu_init": 1e-6, "bound_push": 1e-8},
     iteration_option="fatrop.max_iter",
     success_statuses=frozenset({"SOLVER_RET_SUCCESS"}),
     limit_statuses=frozenset({"SOLVER_RET_LIMITED"}),
