@@ -23,16 +23,18 @@ same default start; ``benchmarks/default_path.py`` repeats the comparison):
   in 22-46 iterations against IPOPT's 32-60, 1.2-2.3x faster.
 - MPC re-plans (a fixed-time, ODE problem of at most `LARGE_N` intervals, solved again and
   again from the last plan; a free-time, DAE or large MPC is classed as its problem):
-  fatrop, then IPOPT. ``benchmarks/mpc_auto.py --repeats 5`` (one closed loop of each
-  solver in turn, interpreted functions, 100 re-plans a loop): P3 in the wind (N = 20),
-  median step 3.2 ms with fatrop against 3.8 ms with IPOPT (95th percentile 5.6 against
-  7.7 ms; a plain Opti loop 7.8 ms); a unicycle around a disc (N = 20), 2.7 against
-  4.5 ms (Opti 12.6 ms; a more loaded run). Both with 0 failed steps and the same closed
-  loop (P3: final error 0.162, closest approach 3.092 m). The older measurement here (fatrop
-  7.0 against IPOPT 3.4 ms) predates fatrop's long-lived watched worker and its stage
-  structure. A re-plan fatrop fails is solved again by IPOPT from the same start within
-  that step (`ocpkit.controllers.mpc_fallback`). With real-time iterations or a budget the
-  caller needs, the solver that has them (a wall-time budget: IPOPT).
+  fatrop, then IPOPT. ``benchmarks/mpc_auto.py --repeats 5 --no-compile`` (one closed
+  loop of each solver in turn, interpreted functions, 100 re-plans a loop, the 2-core
+  machine at a load of about 2.5): P3 in the wind (N = 20), median step 3.4-3.7 ms with
+  fatrop against 5.9 ms with IPOPT (95th percentile 8.2-10.3 against 16.5 ms; a plain
+  Opti loop 9.6 ms); a unicycle around a disc (N = 20), 2.2-2.4 against 3.8 ms (Opti
+  11.0 ms). Both with 0 failed steps and the same closed loop (P3: final error 0.162,
+  closest approach 3.092 m). The older measurement here (fatrop 7.0 against IPOPT 3.4 ms)
+  predates fatrop's long-lived watched worker, its stage structure and its re-plan
+  settings (`ocpkit.ocp.solvers.fatrop`). A re-plan fatrop fails is solved again by IPOPT
+  from the same start within that step (`ocpkit.controllers.mpc_fallback`). With
+  real-time iterations or a budget the caller needs, the solver that has them (a
+  wall-time budget: IPOPT).
 - DAE: IPOPT. dae-index1 (MS RK4, N = 50): fatrop 24 ms a re-solve against 4.7 ms for
   IPOPT (Opti) on the same NLP, the same 4 iterations and optimum
   (``benchmarks/default_path.py``).
