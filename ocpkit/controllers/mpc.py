@@ -388,8 +388,8 @@ class MPC:
         res, stats, error, solve_time = called(caller, inputs)
         # A warm re-plan stopped by its budget: applied if its iterate is feasible (always
         # in real-time mode), else a failure.
-        verdict = judge(self.nlp.preset, res, stats, error, bounds,
-                        caller is self._warm_call, self.real_time, self.budget_tol)
+        verdict = judge(self.nlp.preset, res, stats, error, bounds, caller is self._warm_call,
+                        self.real_time, self.budget_tol, self.max_iter)
         preset, choice = self.nlp.preset, self.solver_choice
         if not verdict.ok and self._fallback is not None:  # "auto": solved again, same start
             failed = error or f"{preset.name}: {verdict.status}"
@@ -397,7 +397,8 @@ class MPC:
             solve_time += more
             preset, choice = self._fallback.solver, self._fallback.why(preset.name,
                                                                         verdict.status)
-            verdict = judge(preset, res, stats, error, bounds, True, False, self.budget_tol)
+            verdict = judge(preset, res, stats, error, bounds, True, False, self.budget_tol,
+                            self.max_iter)
             if not verdict.ok:
                 error = f"{failed}; {error or f'{preset.name}: {verdict.status}'}"
         status, finite, worst = verdict.status, verdict.finite, verdict.worst

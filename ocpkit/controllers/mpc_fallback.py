@@ -35,11 +35,16 @@ from ..ocp.solvers.base import Solver
 from ..ocp.solvers.quiet import build_nlpsol
 from ..ocp.solvers.registry import budget_options, merge_options, resolve_options
 from ..ocp.solvers.scaling import solver_problem, wrap_call
+from ..ocp.solvers.status import UNKNOWN_STATUSES, named_status
 from ..ocp.solvers.watchdog import WATCHDOG_STATUS, SolverHang
 from ..ocp.transcriptions.base import Transcription
 from .mpc_setup import finite_result, worst_violation
 
-__all__ = ["Verdict", "judge", "replan_choice", "build_replans", "ReplanFallback", "called"]
+__all__ = ["Verdict", "judge", "replan_choice", "build_replans", "ReplanFallback", "called",
+           "LIMIT_STATUS"]
+
+#: What `judge` names a catch-all status at the iteration budget (as `named_status` does).
+LIMIT_STATUS = "Maximum_Iterations_Exceeded"
 
 
 @dataclass(frozen=True)
@@ -76,8 +81,14 @@ class Verdict:
 
 
 def judge(preset: Solver, res: dict | None, stats: Mapping[str, Any], error: str | None,
-          bounds: tuple, budgeted: bool, real_time: bool, budget_tol: float) -> Verdict:
+          bounds: tuple, budgeted: bool, real_time: bool, budget_tol: float,
+          max_iter: int | None = None) -> Verdict:
     """The `Verdict` on one solver call of a re-plan.
+
+    A catch-all status (fatrop's ``SOLVER_RET_UNKNOWN``) is named from the returned iterate
+    (`ocpkit.ocp.solvers.status.named_status`): at `max_iter` iterations of a budgeted
+    call it is the budget's (``Maximum_Iterations_Exceeded``, applied under the same rule as
+    any spent budget), else ``Infeasible_Point`` or ``Numerical_Difficulties``.
 
     Parameters
     ----------
@@ -97,14 +108,22 @@ def judge(preset: Solver, res: dict | None, stats: Mapping[str, Any], error: str
         Real-time iterations: every finite iterate of a spent budget is applied.
     budget_tol : float
         The largest violation of an applied budget-limited iterate.
+    max_iter : int, optional
+        The MPC's iteration budget of a budgeted call.
     """
     status = preset.status(stats, "exception" if error else "unknown")
     # A NaN or inf anywhere (fatrop's NaN-safe cost sentinel included) is never success.
     finite = res is not None and finite_result(res)
     worst = worst_violation(res, bounds) if res is not None and finite else float("nan")
     converged = finite and error is None and bool(stats.get("success", False))
-    limited = (finite and error is None and not converged and budgeted
-               and preset.is_limited(stats) and (real_time or worst <= budget_tol))
+    spent = preset.is_limited(stats)
+    if finite and error is None and not converged and status in UNKNOWN_STATUSES:
+        budget = {preset.plugin: {"max_iter": max_iter}} if budgeted and max_iter else {}
+        status = named_status(status, preset.plugin, budget, int(stats.get("iter_count", 0)),
+                              worst, budget_tol)
+        spent = spent or status == LIMIT_STATUS
+    limited = (finite and error is None and not converged and budgeted and spent
+               and (real_time or worst <= budget_tol))
     if not finite and error is None:
         status = "non-finite"
     return Verdict(status, bool(finite), worst, bool(converged), bool(limited))

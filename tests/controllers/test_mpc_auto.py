@@ -107,8 +107,10 @@ def test_a_named_solver_has_no_fallback_and_a_failed_replan_is_recorded():
     u = mpc(0.2, X1)
     assert len(seen) == 1 and len(mpc.failures) == 1
     f = mpc.failures[0]
-    assert f.applied == "shifted plan" and f.status == mpc.nlp.preset.status(seen[0])
-    assert f.message == f"fatrop: {f.status}"
+    assert mpc.nlp.preset.status(seen[0]) == "SOLVER_RET_UNKNOWN"  # fatrop's catch-all
+    # named from the iterate: the MPC has no budget of its own, and the iterate is infeasible
+    assert f.applied == "shifted plan" and f.status == "Infeasible_Point"
+    assert f.message == "fatrop: Infeasible_Point"
     assert mpc.stats[-1].solver == "fatrop" and mpc.stats[-1].solver_choice == "requested"
     np.testing.assert_allclose(u, previous.u[1], atol=1e-12)  # the old plan one step on
 
@@ -163,3 +165,38 @@ def test_a_free_time_mpc_is_picked_as_free_time():
     want = next(n for n in auto.RULES["free time"] if SOLVERS[n].available())
     assert mpc.nlp.preset is SOLVERS[want]
     assert mpc.solver_choice.startswith(f"auto: {auto.REASONS['free time']}")
+
+
+@needs_fatrop
+def test_the_fallback_keeps_the_mpcs_iteration_budget():
+    mpc = MPC(_unicycle_ocp(), TR, max_iter=1)
+    assert mpc.nlp.preset is SOLVERS["fatrop"] and mpc.fallback is SOLVERS["ipopt"]
+    mpc(0.0, X0)  # cold: the solvers' own limits
+    for k, x in enumerate((X1, X1 + 0.05, X1 + 0.1), start=1):
+        mpc(0.2 * k, x)
+    fell = [s for s in list(mpc.stats)[1:] if s.solver == "ipopt"]
+    assert fell and all(s.solver_choice.endswith("fell back to ipopt") for s in fell)
+    assert all(s.iterations <= 1 for s in fell)  # IPOPT held to the same one iteration
+    for f in mpc.failures:  # both stopped by the budget short of feasibility
+        assert f.message.startswith("fatrop: ") and "; ipopt: " in f.message
+        assert f.status in SOLVERS["ipopt"].limit_statuses
+
+
+@needs_fatrop
+def test_fatrop_stopped_by_the_budget_at_a_feasible_iterate_is_applied():
+    """fatrop reports its iteration limit as the catch-all SOLVER_RET_UNKNOWN: at the MPC's
+    budget it counts as the budget's, so a feasible iterate is applied as for IPOPT.
+    """
+    from ocpkit.dynamics import DoubleIntegrator
+
+    di = DoubleIntegrator(a_max=1e3)  # linear dynamics, bounds far: one step is feasible
+    ocp = OCP(di, horizon=1.0)
+    ocp.minimize(running=lambda x, u: x["x"] ** 2 + x["y"] ** 2 + 0.1 * u["ax"] ** 2
+                 + 0.1 * u["ay"] ** 2)
+    mpc = MPC(ocp, MultipleShooting(N=10, integrator="euler"), solver="fatrop", max_iter=1)
+    x = np.array([1.0, -0.5, 0.3, 0.8])
+    mpc(0.0, x)
+    for k in range(1, 4):
+        mpc(0.1 * k, x * (1 - 0.1 * k))
+    assert not mpc.failures and len(mpc.limited) == 3
+    assert all(s.max_violation <= 1e-6 for s in list(mpc.stats)[1:])
