@@ -225,6 +225,5 @@ def _solver(w, f, g, p, preset, options: dict, eq: np.ndarray) -> NLP:
     maps = SimpleNamespace(nw=int(w.numel()), ng=int(g.numel()))
     nlp = NLP(solver=solver, traj=None, maps=maps, w=w, g=g, f=f, p=p, options=opts,
               source=problem, scaling=scaling)
-    nlp.preset = preset
-    nlp.warm_solver()  # built now, so that a warm start builds nothing
+    nlp.preset = preset  # the warm-start instance is built by the first warm start
     return nlp

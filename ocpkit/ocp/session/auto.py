@@ -152,7 +152,7 @@ def pick(statement: StatementView, transcription: Any, solver: str | Solver,
          replans: bool = False) -> tuple[str | Solver, str]:
     """``(solver, why)``: `solver` as given with `REQUESTED`, or for ``"auto"`` the pick of
     the rule for `statement` under `transcription` (no fallback: for a caller that runs
-    one solver throughout, an MPC say) and its reason. A `transcription` that is not one
+    one solver throughout, a code export say) and its reason. A `transcription` that is not one
     gets the fallback solver, so that the caller's own check names the problem.
     """
     if not is_auto(solver):
