@@ -32,7 +32,7 @@ CATEGORIES: tuple[tuple[str, str, str], ...] = (
     ("linear algebra", r"mumps|openblas|blasfeo|lapack|gfortran|hsl|spral", r""),
     ("functions", r"libcasadi\.so", r"SXFunction::eval|MXFunction::eval|casadi_"),
     ("functions", r"libm\.so|libm-", r""),
-    ("functions", r"^jit_|\.so$", r"^casadi_f|^f\d"),  # compiled (jit) libraries
+    ("functions", r"^ocp_\w+_[0-9a-f]{16}\.so", r""),  # compiled (jit) libraries
     ("solver", r"libipopt|fatrop|hpipm|libcasadi_nlpsol|libcasadi_conic", r""),
     ("solver", r"libcasadi\.so", r""),  # CasADi's solver interfaces and buffers
     ("memory", r"libc\.so|libc-", r"malloc|free|_int_|unlink_chunk|consolidate|tcache"),

@@ -340,13 +340,13 @@ def main(argv: list[str] | None = None) -> int:
               f"({100 * b[part] / b['total']:.0f} %)")
     print("  (functions and Python from the same re-solves; linear algebra from IPOPT's "
           "timing statistics of an extra call, whole ms)")
-    sampled = sampled_breakdown("P1 (users)", SAMPLED_LOOPS)
+    sampled = sampled_breakdown("P1 (users)", SAMPLED_LOOPS, {"OCPKIT_JIT": "off"})
     if sampled is None:
         print("  (no sampled breakdown: Linux perf is not available here)")
     else:
         per_solve, pct = sampled
         print(f"  sampled with perf over {SAMPLED_LOOPS} re-solves ({_ms(per_solve)} ms each; "
-              "IPOPT's timers above undercount MUMPS):")
+              "interpreted functions; IPOPT's timers above undercount MUMPS):")
         for part, share in sorted(pct.items(), key=lambda kv: -kv[1]):
             print(f"    {part:16s} {share:5.1f} %  ({1e3 * per_solve * share / 100:.2f} ms)")
         b["sampled"] = {"per_solve": per_solve, "percent": pct}

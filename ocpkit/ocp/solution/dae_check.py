@@ -31,24 +31,46 @@ DAE_STATUS = "Algebraic_Equation_Unsolvable"
 _COND_MAX = 1e12
 
 
-def _all_regular(model: Any, jac: ca.Function, x: np.ndarray, u: np.ndarray, pm: np.ndarray,
-                 d: np.ndarray, z0: np.ndarray, tol: float) -> bool:
+def _functions(model: Any, K: int, keep: dict | None) -> tuple[ca.Function, ...]:
+    """``(dg/dz, z_root, g and dg/dz mapped over K nodes)`` of `model`; kept in `keep` (the
+    solved NLP's function cache) with the model they came from: making them (a Jacobian
+    and three maps) cost more than evaluating them (dae-index1 at N = 50: 2.4 of the
+    2.7 ms this check took a solve).
+    """
+    cached = None if keep is None else keep.get("dae_check")
+    if cached is not None and cached[0] is model and cached[1] == K:
+        return cached[2]
+    nz = model.nz
+    zsym = ca.SX.sym("z", nz)
+    xs, us, ps = ca.SX.sym("x", model.nx), ca.SX.sym("u", model.nu), ca.SX.sym("p", model.np)
+    dsym = ca.SX.sym("d", model.nd)
+    jac = ca.Function("dg_dz", [xs, zsym, us, ps, dsym],
+                      [ca.jacobian(model.g(xs, zsym, us, ps, dsym), zsym)])
+    fns = (jac, model.z_root.map(K), model.g.map(K), jac.map(K))
+    if keep is not None:
+        keep["dae_check"] = (model, K, fns)
+    return fns
+
+
+def _all_regular(model: Any, fns: tuple[ca.Function, ...], x: np.ndarray, u: np.ndarray,
+                 pm: np.ndarray, d: np.ndarray, z0: np.ndarray, tol: float) -> bool:
     """Whether every node has a regular root, found by one mapped call of each function
     (the node-by-node loop of `dae_violations`, which names the failing nodes, costs a call
     per node and function: dae-index1 at N = 50, 27 ms a solve against IPOPT's 7 ms).
     False when any node fails or a Newton solve raised.
     """
     K, nz = x.shape[0], model.nz
+    _, z_root, g_map, jac_map = fns
     P, D = np.tile(pm, (K, 1)).T, np.tile(d, (K, 1)).T
     args = np.vstack([x.T, u.T, P, D])
     try:
-        z = np.asarray(model.z_root.map(K)(z0, args), dtype=float).reshape(nz, K)
+        z = np.asarray(z_root(z0, args), dtype=float).reshape(nz, K)
     except RuntimeError:
         return False
-    res = np.asarray(model.g.map(K)(x.T, z, u.T, P, D), dtype=float)
+    res = np.asarray(g_map(x.T, z, u.T, P, D), dtype=float)
     if res.size and not (np.max(np.abs(res)) <= tol):
         return False
-    J = np.asarray(jac.map(K)(x.T, z, u.T, P, D), dtype=float).reshape(nz, K, nz)
+    J = np.asarray(jac_map(x.T, z, u.T, P, D), dtype=float).reshape(nz, K, nz)
     J = J.transpose(1, 0, 2)  # (K, nz, nz): node k's dg/dz
     return bool(np.isfinite(J).all() and np.all(np.linalg.cond(J) <= _COND_MAX))
 
@@ -78,13 +100,12 @@ def dae_violations(sol: Any, tol: float = 1e-6) -> list[Violation]:
     pm = np.reshape(np.asarray(pm, dtype=float), -1)
     z0 = _starts(sol, K, nz)
     d = np.zeros(model.nd)
-    zsym = ca.SX.sym("z", nz)
-    xs, us, ps = ca.SX.sym("x", model.nx), ca.SX.sym("u", model.nu), ca.SX.sym("p", model.np)
-    dsym = ca.SX.sym("d", model.nd)
-    jac = ca.Function("dg_dz", [xs, zsym, us, ps, dsym],
-                      [ca.jacobian(model.g(xs, zsym, us, ps, dsym), zsym)])
-    if _all_regular(model, jac, sol.x, u, pm, d, z0, tol):
+    ref = getattr(sol, "_nlp", None)
+    nlp = ref() if callable(ref) else None
+    fns = _functions(model, K, getattr(nlp, "_calls", None))
+    if _all_regular(model, fns, sol.x, u, pm, d, z0, tol):
         return []
+    jac = fns[0]
     bad: list[Violation] = []
     for k in range(K):
         args = np.concatenate([sol.x[k], u[k], pm, d])
