@@ -140,7 +140,7 @@ def test_the_operations_shortcut_clears_only_what_the_value_pass_clears(name, f,
     fun = ca.Function("hazard", [W, P], [f, g], {"allow_free": True})
     ops = [fun.instruction_id(k) for k in range(fun.n_instructions())]
     assert _clear_by_operations(fun, ops) is clear
-    full = _value_pass(fun, ops)
+    full = _value_pass(fun, ops)[0]
     assert nan_hazard(W, P, f, g) == full
     assert (full is None) if clear else (full is not None and "constant" in full)
 
@@ -149,4 +149,19 @@ def test_the_operations_shortcut_clears_only_what_the_value_pass_clears(name, f,
 def test_nan_hazard_says_what_the_value_pass_says(name, f, g, expected):
     fun = ca.Function("hazard", [W, P], [f, g], {"allow_free": True})
     ops = [fun.instruction_id(k) for k in range(fun.n_instructions())]
-    assert nan_hazard(W, P, f, g) == _value_pass(fun, ops)
+    assert nan_hazard(W, P, f, g) == _value_pass(fun, ops)[0]
+
+
+def test_nan_hazards_names_a_cost_that_can_overflow_from_the_same_pass():
+    from ocpkit.ocp.solvers.hazard import nan_hazards
+
+    w = ca.SX.sym("w", 2)
+    p = ca.SX.sym("p")
+    g = ca.vertcat(w[0] ** 2, w[0] * w[1])
+    assert nan_hazards(w, p, ca.exp(w[1]), g) == (None, "exp in the cost")
+    assert nan_hazards(w, p, w[0] * w[1] + ca.sin(w[0]), g) == (None, None)
+    # a constraint's hazard comes first; the cost is then not looked at
+    first, cost = nan_hazards(w, p, ca.exp(w[1]), ca.vertcat(ca.sqrt(w[0])))
+    assert first is not None and cost is None
+    # and the values agree with evaluation: exp(w1) overflows at finite w1
+    assert not np.isfinite(float(ca.Function("f", [w], [ca.exp(w[1])])([0.0, 1000.0])))

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..._casadi.fastcall import BufferedCall, PinnedCall
 from ..solvers.base import derivative_options
-from ..solvers.hazard import nan_hazard
+from ..solvers.hazard import nan_hazards
 from ..solvers.quiet import build_nlpsol, no_banner
 from ..solvers.repeatable import fresh_instance, needs_fresh_instance
 from ..solvers.scaling import wrap_call
@@ -74,7 +74,7 @@ class NLP:
     _workers: dict = field(default_factory=dict, repr=False)
     _node_tau: np.ndarray | None = field(default=None, repr=False)
     _duals: Any = field(default=None, repr=False)
-    _hazard: tuple | None = field(default=None, repr=False)  # (reason or None,), once asked
+    _hazard: tuple | None = field(default=None, repr=False)  # `nan_hazards`, once asked
     #: For `ocpkit.ocp.solution.sampling`: the transcription's `Interpolant` (asked once).
     sampling: Any = field(default=None, repr=False)
     #: ``jit="auto"``: the background compile to switch to (`ocpkit.ocp.nlp.autojit`),
@@ -188,8 +188,18 @@ class NLP:
         if not needs_watchdog(plugin):
             return None
         if self._hazard is None:
-            self._hazard = (nan_hazard(self.w, self.p, self.f, self.g),)
+            self._hazard = nan_hazards(self.w, self.p, self.f, self.g)
         return self._hazard[0]
+
+    def nonfinite_cost_reason(self) -> str | None:
+        """Why the cost's value can be NaN or inf at finite variables (``"exp in the
+        cost"``), from the pass that `watchdog_reason` makes; None when it cannot, or when
+        no such pass is made for this NLP's solver (then nothing is proven either way:
+        see `watchdog_reason`, which then says None too).
+        """
+        if self.watchdog_reason() is None and self._hazard is not None:
+            return self._hazard[1]
+        return None
 
     def watched(self, caller: Any) -> Any:
         """`caller` (``inputs -> (outputs, stats)``), run under the watchdog when

@@ -13,7 +13,7 @@ constraint row or cost term.
 The check reuses the functions the solver itself generated (``nlp_grad``, ``nlp_hess_l``),
 called through a buffer. Where the expression graph proves that nothing can be NaN or inf
 at finite variables (`ocpkit.ocp.solvers.hazard`, already run for the solvers that the
-watchdog guards, and a second pass over the cost), a start point that is finite and below
+watchdog guards, which also reads whether the cost can be), a start point that is finite and below
 `MODEST` in magnitude needs no evaluation: fatrop's one-iteration library problems spent
 0.11-0.13 ms of their 1.1-1.2 ms re-solves here.
 """
@@ -27,7 +27,6 @@ import casadi as ca
 import numpy as np
 
 from ..solution.solution import Violation
-from ..solvers.hazard import nan_hazard
 from ..solvers.sanitize import SENTINEL, restore_nonfinite
 from ..solvers.watchdog import needs_watchdog
 
@@ -148,8 +147,7 @@ def _proven_finite(nlp: "NLP") -> bool:
     plugin = None if nlp.preset is None else nlp.preset.plugin
     if not needs_watchdog(plugin) or nlp.watchdog_reason() is not None:
         return False
-    cost = nlp.f
-    return nan_hazard(nlp.w, nlp.p, type(cost)(1, 1), cost) is None
+    return nlp.nonfinite_cost_reason() is None  # found by the same pass
 
 
 def _modest(a: np.ndarray) -> bool:

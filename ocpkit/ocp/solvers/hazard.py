@@ -39,7 +39,7 @@ from typing import Any
 
 import casadi as ca
 
-__all__ = ["nan_hazard"]
+__all__ = ["nan_hazard", "nan_hazards"]
 
 _O = ca
 #: Finite where the inputs are finite, non-finite where one is, finite derivatives where
@@ -106,19 +106,30 @@ def nan_hazard(w: Any, p: Any, f: Any, g: Any) -> str | None:
         The first operation found that makes it possible ("sqrt", "a call of ..."), or None.
         Expressions that are not ``SX`` are not looked into: "not an SX graph".
     """
+    return nan_hazards(w, p, f, g)[0]
+
+
+def nan_hazards(w: Any, p: Any, f: Any, g: Any) -> tuple[str | None, str | None]:
+    """``(nan_hazard, cost)``: `nan_hazard`'s answer and, from the same pass, why the cost's
+    value can be NaN or inf at finite variables (``"exp in the cost"``), or None.
+
+    The cost's reason is only looked for while `nan_hazard` finds nothing: when the first
+    entry is not None, the second is None whatever the cost.
+    """
     if not all(isinstance(e, ca.SX) for e in (w, p, f, g)):
-        return "not an SX graph"
+        return "not an SX graph", None
     fun = ca.Function("hazard", [w, p], [f, g], {"allow_free": True})
     ops = [fun.instruction_id(k) for k in range(fun.n_instructions())]
     if _clear_by_operations(fun, ops):
-        return None
+        return None, None
     return _value_pass(fun, ops)
 
 
-def _value_pass(fun: ca.Function, ops: list[int]) -> str | None:
-    """`nan_hazard` of `fun` (outputs: the cost, then the constraints) by the pass over its
+def _value_pass(fun: ca.Function, ops: list[int]) -> tuple[str | None, str | None]:
+    """`nan_hazards` of `fun` (outputs: the cost, then the constraints) by the pass over its
     instructions `ops`, tracking each value (see the module).
     """
+    cost: str | None = None
     size = fun.sz_w()
     varies = [False] * size
     nonfinite: list[str | None] = [None] * size  # what can make the value NaN or inf
@@ -138,9 +149,11 @@ def _value_pass(fun: ca.Function, ops: list[int]) -> str | None:
         if op == ca.OP_OUTPUT:
             (i,) = op_in(k)
             if hazard[i] is not None:
-                return hazard[i]
-            if op_out(k)[0] == 1 and varies[i] and nonfinite[i] is not None:
-                return f"{nonfinite[i]} in a constraint"  # the cost is made NaN-safe
+                return hazard[i], None
+            if varies[i] and nonfinite[i] is not None:
+                if op_out(k)[0] == 1:
+                    return f"{nonfinite[i]} in a constraint", None
+                cost = cost or f"{nonfinite[i]} in the cost"  # made NaN-safe for fatrop
             continue
         if op == ca.OP_INPUT:
             (o,) = op_out(k)
@@ -157,7 +170,7 @@ def _value_pass(fun: ca.Function, ops: list[int]) -> str | None:
         for o in op_out(k):
             varies[o], nonfinite[o], hazard[o] = state
             const[o] = None
-    return None
+    return None, cost
 
 
 #: Operations that can make no value or derivative NaN or inf (with finite constants):
