@@ -78,3 +78,15 @@ def test_a_start_that_is_not_modest_is_still_evaluated(bad):
             assert out is not None and out[1]["return_status"] == "Invalid_Number_Detected"
     finally:
         del g.grad.finite
+
+
+def test_a_proven_nlp_makes_no_guard_function_until_a_start_needs_one():
+    nlp, g = _guard(_ocp())
+    lbx, ubx = np.full(nlp.maps.nw, -np.inf), np.full(nlp.maps.nw, np.inf)
+    assert guard.check_start(nlp, np.zeros(nlp.maps.nw), np.zeros(0), (lbx, ubx)) is None
+    assert not g._made  # skipped, nothing made
+    w0 = np.zeros(nlp.maps.nw)
+    w0[0] = np.nan
+    out = guard.check_start(nlp, w0, np.zeros(0), (lbx, ubx))
+    assert g._made and out is not None
+    assert out[1]["return_status"] == "Invalid_Number_Detected"

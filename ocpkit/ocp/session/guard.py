@@ -21,6 +21,7 @@ watchdog guards, which also reads whether the cost can be), a start point that i
 from __future__ import annotations
 
 import threading
+import weakref
 from typing import TYPE_CHECKING
 
 import casadi as ca
@@ -102,9 +103,27 @@ class _Eval:
 
 
 class _Guard:
-    """The functions and the bound push of one NLP, made once (kept in ``nlp._calls``)."""
+    """The functions and the bound push of one NLP, made once (kept in ``nlp._calls``).
+
+    The functions are made at the first evaluation: an NLP proven free of NaN and inf
+    (`proven`) whose starts are modest never needs them.
+    """
 
     def __init__(self, nlp: "NLP") -> None:
+        self._nlp = weakref.ref(nlp)  # the NLP keeps its guard: no reference cycle
+        self._grad: _Eval | None = None
+        self._hess: _Eval | None = None
+        self._made = False
+        #: No NaN or inf is possible at finite, `MODEST` points (see the module docstring).
+        self.proven = _proven_finite(nlp)
+        self._bounds_key: bytes | None = None
+        # computed by `window` from the bounds (before any check)
+        self._lo = self._hi = np.zeros(0)
+        self._fixed = np.zeros(0, dtype=bool)
+
+    def _make(self) -> None:
+        nlp = self._nlp()
+        assert nlp is not None  # called from a check of this NLP
         try:
             grad = nlp.solver.get_function("nlp_grad")
         except RuntimeError:  # a solver that made no such function: build it
@@ -114,27 +133,40 @@ class _Guard:
             grad = ca.Function("guard_grad", [nlp.w, nlp.p, lam_f, lam],
                                [nlp.f, nlp.g, ca.gradient(lag, nlp.w)],
                                ["x", "p", "lam_f", "lam_g"], ["f", "g", "grad_gamma_x"])
-        self.grad = _Eval(grad, "grad_gamma_x")
-        self.hess = None
+        self._grad = _Eval(grad, "grad_gamma_x")
         if nlp.preset is not None and nlp.preset.guard_hessian:  # `Solver.guard_hessian`
             try:
-                self.hess = _Eval(nlp.solver.get_function("nlp_hess_l"), None)
+                self._hess = _Eval(nlp.solver.get_function("nlp_hess_l"), None)
             except RuntimeError:
-                self.hess = None
-        #: No NaN or inf is possible at finite, `MODEST` points (see the module docstring).
-        self.proven = _proven_finite(nlp)
-        self._bounds_key: bytes | None = None
-        # computed by `window` from the bounds (before any check)
-        self._lo = self._hi = np.zeros(0)
-        self._fixed_rows = np.zeros(0, dtype=bool)
+                self._hess = None
+        self._made = True
+
+    @property
+    def grad(self) -> _Eval:
+        """The cost, constraints and gradient of the Lagrangian (made on first use)."""
+        if not self._made:
+            self._make()
+        assert self._grad is not None
+        return self._grad
+
+    @property
+    def hess(self) -> _Eval | None:
+        """The Hessian of the Lagrangian where the solver is guarded on it (fatrop), else None."""
+        if not self._made:
+            self._make()
+        return self._hess
+
+    @property
+    def fixed_rows(self) -> np.ndarray:
+        """Whether each stored entry of the gradient is a fixed variable's (``lbx == ubx``)."""
+        return self._fixed[self.grad.rows]
 
     def window(self, lbx: np.ndarray, ubx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``[lo, hi]``: the bounds pushed inward (`pushed_start`), recomputed when they change."""
         key = lbx.tobytes() + ubx.tobytes()
         if key != self._bounds_key:
             self._lo, self._hi = _push(lbx, ubx)
-            fixed = lbx == ubx
-            self._fixed_rows = fixed[self.grad.rows]
+            self._fixed = lbx == ubx
             self._bounds_key = key
         return self._lo, self._hi
 
@@ -216,7 +248,7 @@ def check_start(nlp: "NLP", w0: np.ndarray, pv: np.ndarray,
     values_ok = bool(np.isfinite(f).all() and np.isfinite(g).all())
     bad_grad = ~np.isfinite(dl)
     if guard.hess is None:  # IPOPT and SQP never step in a fixed variable
-        bad_grad &= ~guard._fixed_rows
+        bad_grad &= ~guard.fixed_rows
     bad_hess = np.zeros(0, dtype=bool)
     if guard.hess is not None and values_ok and not bad_grad.any():
         houts = guard.hess(w, pv)
