@@ -268,14 +268,22 @@ def test_free_horizon_mpc_shrinks_its_horizon(solver):
     with pytest.raises(ValueError, match="sampling_time"):
         MPC(ocp, MultipleShooting(N=20, integrator="rk4"), solver=solver)
     mpc = MPC(ocp, MultipleShooting(N=20, integrator="rk4"), solver=solver, sampling_time=0.1)
-    x, tfs = np.array([1.0, -0.5, 0.0, 0.0]), []
+    x, tfs, states = np.array([1.0, -0.5, 0.0, 0.0]), [], []
     for k in range(8):
+        states.append(x.copy())
         mpc(0.1 * k, x)
         tfs.append(mpc.plan.tf)
         x = mpc.plan.x_at(0.1)  # the plant follows the plan's own prediction
     assert not mpc.failures
     np.testing.assert_allclose(np.diff(tfs), -0.1, atol=0.015)  # time to go shrinks with time
-    assert np.median([s.iterations for s in mpc.stats[1:]]) < mpc.stats[0].iterations
+    # the warm re-plans take fewer iterations than cold solves from the same states
+    fresh = MPC(ocp, MultipleShooting(N=20, integrator="rk4"), solver=solver, sampling_time=0.1)
+    cold = []
+    for k in range(1, 8):
+        fresh.reset()
+        fresh(0.1 * k, states[k])
+        cold.append(fresh.stats[-1].iterations)
+    assert sum(s.iterations for s in mpc.stats[1:]) < sum(cold)
 
 
 def test_iteration_budget_bounds_each_warm_replan():
