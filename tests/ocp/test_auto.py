@@ -22,6 +22,7 @@ from ocpkit.ocp import (
 from ocpkit.ocp.session import auto as session_auto
 from ocpkit.ocp.solvers import auto
 from ocpkit.ocp.solvers.auto import Choice, Structure, choose, classify
+from tests._small_problems import fatrop_limited
 
 FATROP_OK = SOLVERS["fatrop"].available()
 
@@ -109,11 +110,7 @@ def test_build_auto_builds_the_pick():
 @pytest.mark.skipif(not FATROP_OK, reason="fatrop not in this CasADi")
 def test_failure_falls_back_to_ipopt_from_the_same_start(monkeypatch):
     """fatrop with a budget of 2 iterations stops at its limit: IPOPT solves again."""
-    tiny = replace(SOLVERS["fatrop"], name="fatrop_2it",
-                   defaults={**SOLVERS["fatrop"].defaults,
-                             "fatrop": {**SOLVERS["fatrop"].defaults["fatrop"], "max_iter": 2}})
-    monkeypatch.setattr(auto, "SOLVERS", {**SOLVERS, "fatrop": tiny})
-    monkeypatch.setattr(auto, "RULES", {**auto.RULES, "stage-wise": ("fatrop", "ipopt")})
+    tiny = fatrop_limited(monkeypatch, 2)
     ocp, tr = _bryson()
     limited = ocp.solve(tr, solver=tiny)
     assert not limited.success and limited.status == "Maximum_Iterations_Exceeded"

@@ -12,6 +12,7 @@ from ocpkit.dynamics import Unicycle
 from ocpkit.errors import OptionError
 from ocpkit.ocp import OCP, MultipleShooting
 from ocpkit.ocp.export import generate_c
+from tests._small_problems import design_variable_ocp
 
 X0 = [0.0, 0.0, 0.0]
 X0_NEW, A_NEW = [0.1, -0.2, 0.3], 2.0
@@ -117,14 +118,7 @@ def test_measured_initial_export_skips_state_path_rows_at_node_zero():
 
 def test_exported_function_of_an_ocp_with_a_design_variable_matches_solve():
     # min ∫u² + (x(1) - k)² + (k - 2)² with x' = u, x(0) = 0: x(1) = k/2 and k = 4/3 (cost 4/3)
-    from ocpkit.dynamics import Model
-
-    m = Model(states=["x"], controls=["u"], ode=lambda x, u, p: [u["u"]])
-    ocp = OCP(m, 1.0)
-    k = ocp.variable("k", guess=1.0, lower=0.0, upper=5.0)
-    ocp.initial_state([0.0])
-    ocp.minimize(running=lambda x, u: u["u"] ** 2,
-                 terminal=lambda xf, tf: (xf["x"] - k) ** 2 + (k - 2.0) ** 2)
+    ocp = design_variable_ocp()
     tr = MultipleShooting(N=10, integrator="rk4")
     sol = ocp.solve(tr)
     assert sol.success and abs(sol.variables["k"][0] - 4.0 / 3.0) < 1e-6

@@ -5,9 +5,9 @@ from __future__ import annotations
 import casadi as ca
 import pytest
 
-from ocpkit.dynamics import Model
-from ocpkit.ocp import OCP, MultipleShooting
+from ocpkit.ocp import MultipleShooting
 from ocpkit.ocp.solvers.status import named_status
+from tests._small_problems import rest_to_rest
 
 OPTS = {"fatrop": {"max_iter": 50}}
 
@@ -28,17 +28,8 @@ def test_max_iter_at_the_top_level_counts_too():
         "Maximum_Iterations_Exceeded")
 
 
-def _ocp(cost=lambda x, u: u["force"] ** 2):
-    m = Model(["pos", "vel"], ["force"], ode=lambda x, u, p: ca.vertcat(x["vel"], u["force"]))
-    o = OCP(m, 2.0)
-    o.initial_state([0, 0])
-    o.final_state([1, 0])
-    o.minimize(running=cost)
-    return o
-
-
 def test_an_infeasible_fatrop_solve_is_named_infeasible():
-    o = _ocp()
+    o = rest_to_rest()
     o.bound_state("pos", upper=0.5)  # the final state pos = 1 cannot be reached
     sol = o.solve(MultipleShooting(N=20), solver="fatrop")
     assert not sol.success
@@ -48,7 +39,7 @@ def test_an_infeasible_fatrop_solve_is_named_infeasible():
 
 
 def test_a_fatrop_solve_stopped_by_max_iter_is_named_a_limit():
-    o = _ocp(lambda x, u: u["force"] ** 2 + x["pos"] ** 4 + ca.sin(10 * x["vel"]))
+    o = rest_to_rest(lambda x, u: u["force"] ** 2 + x["pos"] ** 4 + ca.sin(10 * x["vel"]))
     sol = o.solve(MultipleShooting(N=20), solver="fatrop", solver_options={"fatrop.max_iter": 3})
     assert not sol.success
     assert sol.status == "Maximum_Iterations_Exceeded"

@@ -7,7 +7,6 @@ term by term.
 from __future__ import annotations
 
 import os
-from dataclasses import replace
 
 import casadi as ca
 import numpy as np
@@ -15,9 +14,8 @@ import pytest
 
 from ocpkit.bench import problems
 from ocpkit.ocp import MultipleShooting
-from ocpkit.ocp.solvers import auto
-from ocpkit.ocp.solvers.registry import SOLVERS
 from ocpkit.ocp.solvers.sanitize import SENTINEL, _summands, sanitized_problem
+from tests._small_problems import fatrop_limited
 
 FATROP_OK = ca.has_nlpsol("fatrop")
 
@@ -63,11 +61,7 @@ def test_a_warm_start_built_on_demand_matches_a_fresh_ocps():
 
 @pytest.mark.skipif(not FATROP_OK, reason="fatrop not in this CasADi")
 def test_the_fallback_is_built_when_the_pick_fails_and_solves_right(monkeypatch):
-    tiny = replace(SOLVERS["fatrop"], name="fatrop_2it",
-                   defaults={**SOLVERS["fatrop"].defaults,
-                             "fatrop": {**SOLVERS["fatrop"].defaults["fatrop"], "max_iter": 2}})
-    monkeypatch.setattr(auto, "SOLVERS", {**SOLVERS, "fatrop": tiny})
-    monkeypatch.setattr(auto, "RULES", {**auto.RULES, "stage-wise": ("fatrop", "ipopt")})
+    fatrop_limited(monkeypatch, 2)
     ocp, tr = _bryson()
     sol = ocp.solve(tr)
     assert sol.success and sol.stats.solver == "ipopt"

@@ -8,22 +8,13 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ocpkit.dynamics import Model
 from ocpkit.ocp import OCP, MultipleShooting
 from ocpkit.ocp.session import guard
 from ocpkit.ocp.solvers.watchdog import needs_watchdog
+from tests._small_problems import rest_to_rest
 
 pytestmark = pytest.mark.skipif(not needs_watchdog("fatrop"),
                                 reason="the hazard pass runs only where fatrop is watched")
-
-
-def _ocp(cost=lambda x, u: u["force"] ** 2):
-    m = Model(["pos", "vel"], ["force"], ode=lambda x, u, p: ca.vertcat(x["vel"], u["force"]))
-    o = OCP(m, 2.0)
-    o.initial_state([0, 0])
-    o.final_state([1, 0])
-    o.minimize(running=cost)
-    return o
 
 
 def _guard(ocp: OCP, solver: str = "fatrop"):
@@ -32,11 +23,11 @@ def _guard(ocp: OCP, solver: str = "fatrop"):
 
 
 def test_a_polynomial_problem_is_proven_and_solves_as_before():
-    ocp = _ocp()
+    ocp = rest_to_rest()
     nlp, g = _guard(ocp)
     assert g.proven
     sol = ocp.solve(MultipleShooting(N=10), solver="fatrop")
-    ref = _ocp().solve(MultipleShooting(N=10), solver="ipopt")
+    ref = rest_to_rest().solve(MultipleShooting(N=10), solver="ipopt")
     assert sol.success and ref.success
     # minimum energy double integrator, rest to rest over 1 in 2 s: 12 d^2 / T^3 = 1.5,
     # reached by the discretization only approximately; both solvers agree
@@ -48,18 +39,18 @@ def test_a_polynomial_problem_is_proven_and_solves_as_before():
                                   lambda x, u: ca.sqrt(2 + u["force"]),  # NaN below -2
                                   lambda x, u: 1 / (1 + x["pos"] ** 2)])  # a pole
 def test_a_cost_that_can_be_nonfinite_is_not_proven(cost):
-    _, g = _guard(_ocp(cost))
+    _, g = _guard(rest_to_rest(cost))
     assert not g.proven
 
 
 def test_only_the_watched_solvers_take_the_shortcut():
-    _, g = _guard(_ocp(), "ipopt")  # no hazard pass for IPOPT: its first solve pays none
+    _, g = _guard(rest_to_rest(), "ipopt")  # no hazard pass for IPOPT: its first solve pays none
     assert not g.proven
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, 1e9])
 def test_a_start_that_is_not_modest_is_still_evaluated(bad):
-    nlp, g = _guard(_ocp())
+    nlp, g = _guard(rest_to_rest())
     assert g.proven
     calls = []
     finite = g.grad.finite
@@ -81,7 +72,7 @@ def test_a_start_that_is_not_modest_is_still_evaluated(bad):
 
 
 def test_a_proven_nlp_makes_no_guard_function_until_a_start_needs_one():
-    nlp, g = _guard(_ocp())
+    nlp, g = _guard(rest_to_rest())
     lbx, ubx = np.full(nlp.maps.nw, -np.inf), np.full(nlp.maps.nw, np.inf)
     assert guard.check_start(nlp, np.zeros(nlp.maps.nw), np.zeros(0), (lbx, ubx)) is None
     assert not g._made  # skipped, nothing made

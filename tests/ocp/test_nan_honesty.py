@@ -18,6 +18,7 @@ from ocpkit.dynamics import Model
 from ocpkit.ocp import OCP, MultipleShooting
 from ocpkit.ocp.session.diagnostics import violations
 from ocpkit.ocp.session.guard import check_start, pushed_start
+from tests._small_problems import rest_to_rest
 
 REPRODUCER = textwrap.dedent("""
     import json, sys, time
@@ -56,17 +57,8 @@ def test_nan_dynamics_fail_fast_and_named(solver, integrator):
     assert "NaN or inf at the start point" in out["message"]
 
 
-def _p():
-    m = Model(["pos", "vel"], ["force"], ode=lambda x, u, p: ca.vertcat(x["vel"], u["force"]))
-    o = OCP(m, 2.0)
-    o.initial_state([0, 0])
-    o.final_state([1, 0])
-    o.minimize(running=lambda x, u: u["force"] ** 2)
-    return o
-
-
 def test_violations_count_nan_as_infinite_and_name_it():
-    o = _p()
+    o = rest_to_rest()
     sol = o.solve(MultipleShooting(N=4, integrator="euler"))
     assert sol.success
     nlp = o.build(MultipleShooting(N=4, integrator="euler"))

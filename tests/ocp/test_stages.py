@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from ocpkit.bench.reference import p1_ocp
-from ocpkit.dynamics import Model
 from ocpkit.errors import OCPDefinitionError
 from ocpkit.ocp import OCP, DirectCollocation, MultipleShooting
 from ocpkit.ocp.nlp import builder as nlp_builder
@@ -23,18 +22,9 @@ from ocpkit.ocp.nlp.stages import (
     try_stage_structure,
     with_stage_structure,
 )
+from tests._small_problems import design_variable_ocp
 
 pytestmark = pytest.mark.skipif(not ca.has_nlpsol("fatrop"), reason="no fatrop plugin")
-
-
-def _design_variable_ocp() -> OCP:
-    m = Model(states=["x"], controls=["u"], ode=lambda x, u, p: [u["u"]])
-    ocp = OCP(m, 1.0)
-    k = ocp.variable("k", guess=1.0, lower=0.0, upper=5.0)
-    ocp.initial_state([0.0])
-    ocp.minimize(running=lambda x, u: u["u"] ** 2,
-                 terminal=lambda xf, tf: (xf["x"] - k) ** 2 + (k - 2.0) ** 2)
-    return ocp
 
 
 LAYOUTS = {  # name: (ocp factory, transcription)
@@ -43,7 +33,7 @@ LAYOUTS = {  # name: (ocp factory, transcription)
     "collocation radau 3": (lambda: p1_ocp(1.0), DirectCollocation(N=7)),
     "collocation legendre 2": (lambda: p1_ocp(1.0, horizon=20.0),
                                DirectCollocation(N=6, degree=2, scheme="legendre")),
-    "design variable": (_design_variable_ocp, MultipleShooting(N=8, integrator="rk4")),
+    "design variable": (design_variable_ocp, MultipleShooting(N=8, integrator="rk4")),
 }
 
 
