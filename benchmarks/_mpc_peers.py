@@ -14,6 +14,9 @@ reports as a skip.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import casadi as ca
 import numpy as np
 
@@ -34,7 +37,8 @@ HOVER = 0.5 * P["m"] * P["g"]
 T_MAX = 0.75 * P["m"] * P["g"]
 H = MPC_HORIZON / MPC_N
 CX, CY, RADIUS = P3_OBSTACLE[0], P3_OBSTACLE[1], P3_OBSTACLE[2] + MARGIN_TIGHTENING
-_IPOPT = {"print_level": 0, "sb": "yes", "tol": 1e-8}
+#: IPOPT's options in every plain Opti and rockit loop.
+IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "tol": 1e-8}
 
 
 def ode(x, u, w):
@@ -66,6 +70,25 @@ def first_guess():
     return X, np.full((2, MPC_N), HOVER)
 
 
+def warm_step(opti: ca.Opti, last: Any, U: Any,
+              cold_start: Callable[[], None]) -> tuple[np.ndarray, bool, Any]:
+    """One re-plan of a plain Opti MPC whose parameters are set: started by `cold_start()`
+    (which sets the initial values) the first time, else from `last`, the previous
+    solution's primal and dual values. Returns ``(U[:, 0], solved, the solution to start
+    the next re-plan from)`` (a failed solve: its debug value, and `last` kept).
+    """
+    if last is None:
+        cold_start()
+    else:
+        opti.set_initial(last.value_variables())
+        opti.set_initial(opti.lam_g, last.value(opti.lam_g))
+    try:
+        sol = opti.solve()
+    except RuntimeError:
+        return np.asarray(opti.debug.value(U[:, 0])).ravel(), False, last
+    return np.asarray(sol.value(U[:, 0])).ravel(), True, sol
+
+
 class OptiLoop:
     """casadi.Opti + IPOPT (expand), the last solution (primal and dual) as the next start."""
 
@@ -84,7 +107,7 @@ class OptiLoop:
         opti.subject_to(opti.bounded(0, U, T_MAX))
         opti.subject_to((X[0, 1:] - CX) ** 2 + (X[2, 1:] - CY) ** 2 >= RADIUS ** 2)
         opti.minimize(J)
-        opti.solver("ipopt", {"expand": True, "print_time": False}, dict(_IPOPT))
+        opti.solver("ipopt", {"expand": True, "print_time": False}, dict(IPOPT_OPTIONS))
         self.opti, self.X, self.U, self.x0, self.w = opti, X, U, x0, w
         self.reset()
 
@@ -95,20 +118,15 @@ class OptiLoop:
         opti = self.opti
         opti.set_value(self.x0, x)
         opti.set_value(self.w, w)
-        if self._sol is None:
+
+        def cold() -> None:
             X, U = first_guess()
             X[:, 0] = x
             opti.set_initial(self.X, X)
             opti.set_initial(self.U, U)
-        else:
-            opti.set_initial(self._sol.value_variables())
-            opti.set_initial(opti.lam_g, self._sol.value(opti.lam_g))
-        try:
-            sol = opti.solve()
-        except RuntimeError:
-            return np.asarray(opti.debug.value(self.U[:, 0])).ravel(), False
-        self._sol = sol
-        return np.asarray(sol.value(self.U[:, 0])).ravel(), True
+
+        u, ok, self._sol = warm_step(opti, self._sol, self.U, cold)
+        return u, ok
 
 
 class RockitLoop:
@@ -130,7 +148,7 @@ class RockitLoop:
         ocp.subject_to((x[0] - CX) ** 2 + (x[2] - CY) ** 2 >= RADIUS ** 2, include_first=False)
         ocp.subject_to(ocp.at_t0(x) == x0)
         ocp.method(MultipleShooting(N=MPC_N, M=1, intg="rk"))
-        ocp.solver("ipopt", {"expand": True, "print_time": False, "ipopt": dict(_IPOPT)})
+        ocp.solver("ipopt", {"expand": True, "print_time": False, "ipopt": dict(IPOPT_OPTIONS)})
         ocp.set_value(x0, np.zeros(6))
         ocp.set_value(w, np.zeros(2))
         Xs, Us = ocp.sample(x, grid="control")[1], ocp.sample(u, grid="control-")[1]

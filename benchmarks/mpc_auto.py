@@ -47,6 +47,7 @@ from typing import Any  # noqa: E402
 
 import casadi as ca  # noqa: E402
 import numpy as np  # noqa: E402
+from _mpc_peers import IPOPT_OPTIONS, OptiLoop, warm_step  # noqa: E402
 
 from ocpkit.bench.mpc_reference import P3_GOAL, p3_mpc, run_p3_mpc  # noqa: E402
 from ocpkit.bench.reference import P3_OBSTACLE  # noqa: E402
@@ -112,8 +113,7 @@ class UnicycleOpti:
         cx, cy, r = U_OBSTACLE
         opti.subject_to((X[0, 1:] - cx) ** 2 + (X[1, 1:] - cy) ** 2 >= r ** 2)
         opti.minimize(J)
-        opti.solver("ipopt", {"expand": True, "print_time": False},
-                    {"print_level": 0, "sb": "yes", "tol": 1e-8})
+        opti.solver("ipopt", {"expand": True, "print_time": False}, dict(IPOPT_OPTIONS))
         self.opti, self.X, self.U, self.x0 = opti, X, U, x0
         self.reset()
 
@@ -123,18 +123,13 @@ class UnicycleOpti:
     def step(self, t: float, x: np.ndarray) -> tuple[np.ndarray, bool]:
         opti = self.opti
         opti.set_value(self.x0, x)
-        if self._sol is None:
+
+        def cold() -> None:
             opti.set_initial(self.X, np.tile(x[:, None], (1, U_N + 1)))
             opti.set_initial(self.U, np.tile([[0.25], [0.0]], (1, U_N)))
-        else:
-            opti.set_initial(self._sol.value_variables())
-            opti.set_initial(opti.lam_g, self._sol.value(opti.lam_g))
-        try:
-            sol = opti.solve()
-        except RuntimeError:
-            return np.asarray(opti.debug.value(self.U[:, 0])).ravel(), False
-        self._sol = sol
-        return np.asarray(sol.value(self.U[:, 0])).ravel(), True
+
+        u, ok, self._sol = warm_step(opti, self._sol, self.U, cold)
+        return u, ok
 
 
 # -- policies and the closed loop ------------------------------------------------------------
@@ -221,7 +216,7 @@ def _p3_mpc(**kwargs: Any) -> MPC:
 
 CASES: dict[str, dict[str, Any]] = {
     "p3-wind": {"sample": P3_SAMPLE, "wind": True, "run": _run_p3, "mpc": _p3_mpc,
-                "opti": lambda: __import__("_mpc_peers").OptiLoop(),
+                "opti": lambda: OptiLoop(),
                 "closest": "closest approach to the obstacle's centre [m] (margin 3)"},
     "unicycle": {"sample": U_H, "wind": False, "run": _run_unicycle, "mpc": unicycle_mpc,
                  "opti": UnicycleOpti,
