@@ -227,9 +227,9 @@ def worst_violation(res: dict, bounds: tuple) -> float:
 class MeasuredBounds:
     """The solver's ``lbx, ubx, lbg, ubg`` of an MPC re-plan from the measured state.
 
-    The OCP's own numbers (state and control bounds, the horizon's, final states) are
-    assembled by `assemble` (``NLP.maps.bounds``) again only when they changed since the last
-    call; node 0's states are left free and fixed by their initial rows to the measurement.
+    The OCP's own numbers (`StatementView.bounds_key`) are assembled by `assemble`
+    (``NLP.maps.bounds``) again only when they changed since the last call; node 0's states
+    are left free and fixed by their initial rows to the measurement.
 
     Parameters
     ----------
@@ -251,10 +251,9 @@ class MeasuredBounds:
     def __call__(self, x: NDArray[np.float64]) -> tuple[np.ndarray, ...]:
         """Bounds for the measured state `x`, shape (nx,); fresh ``lbg, ubg`` per call."""
         st = self.ocp.statement
-        (x_lb, x_ub), (u_lb, u_ub), horizon = st.state_bounds, st.control_bounds, st.horizon
-        key = (x_lb.tobytes(), x_ub.tobytes(), u_lb.tobytes(), u_ub.tobytes(), horizon.lower,
-               horizon.upper, tuple(st.final.items()))
+        key = st.bounds_key()
         if self._cache is None or self._cache[0] != key:
+            (x_lb, x_ub), (u_lb, u_ub), horizon = st.state_bounds, st.control_bounds, st.horizon
             lbx, ubx, lbg, ubg = self.assemble(
                 (x_lb, x_ub), (u_lb, u_ub), (horizon.lower, horizon.upper),
                 dict.fromkeys(range(st.model.nx), 0.0), st.final,

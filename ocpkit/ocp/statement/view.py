@@ -173,25 +173,34 @@ class StatementView:
         return (self.version, transcription_key, solver, repr(sorted(options.items())),
                 horizon_key(self.horizon), self.bounded_states, jit)
 
+    def bounds_key(self) -> tuple:
+        """The numbers an NLP's bounds are assembled from (state, control, horizon and
+        design-variable bounds, the fixed initial and final states), as a comparable key:
+        a cache of assembled bounds is valid while it is unchanged.
+        """
+        ocp, horizon = self._ocp, self.horizon
+        v_lb, v_ub = self.variable_bounds
+        return (ocp._x_lb.tobytes(), ocp._x_ub.tobytes(), ocp._u_lb.tobytes(),
+                ocp._u_ub.tobytes(), horizon.lower, horizon.upper,
+                tuple(ocp._initial.items()), tuple(ocp._final.items()),
+                v_lb.tobytes(), v_ub.tobytes())
+
     def bounds(self, nlp: Any) -> tuple[np.ndarray, ...]:
         """``(lbx, ubx, lbg, ubg)`` of `nlp` (built from this statement) for its numbers.
 
-        Read-only arrays, kept on `nlp` with the numbers they came from: a re-solve with
-        the same bounds, boundary values and horizon gets them without assembling again.
+        Read-only arrays, kept on `nlp` with the numbers they came from (`bounds_key`): a
+        re-solve with the same bounds, boundary values and horizon gets them without
+        assembling again.
         """
         ocp, horizon = self._ocp, self.horizon
-        v_bounds = self.variable_bounds
-        key = (ocp._x_lb.tobytes(), ocp._x_ub.tobytes(), ocp._u_lb.tobytes(),
-               ocp._u_ub.tobytes(), horizon.lower, horizon.upper,
-               tuple(ocp._initial.items()), tuple(ocp._final.items()),
-               v_bounds[0].tobytes(), v_bounds[1].tobytes())
+        key = self.bounds_key()
         calls = getattr(nlp, "_calls", None)  # a phase's view keeps none
         cached = None if calls is None else calls.get("bounds")
         if cached is not None and cached[0] == key:
             return cached[1]
         out = nlp.maps.bounds(self.state_bounds, self.control_bounds,
                               (horizon.lower, horizon.upper), ocp._initial, ocp._final,
-                              v_bounds=v_bounds)
+                              v_bounds=self.variable_bounds)
         if calls is not None:
             for a in out:
                 a.flags.writeable = False
