@@ -43,9 +43,10 @@ from .mpc_setup import (
     check_choices,
     check_time_parameter,
     check_unchanged,
-    check_within_horizon,
     cold_start,
+    failed_replan,
     real_time_options,
+    sampling_time_of,
     switch_compiled,
     warm_caller,
 )
@@ -242,15 +243,7 @@ class MPC:
         self._fallback = (None if fallback is None or real_time else ReplanFallback(
             nlp, fallback, solver_options, max_iter, max_time, self.solver_choice))
         self.build_time = nlp.build_time if ocp.n_builds > n_before else 0.0
-        horizon = ocp.horizon
-        if sampling_time is None:
-            if horizon.free:
-                raise ValueError("`sampling_time` is required with a free horizon")
-            sampling_time = ocp.statement.tf_guess * float(transcription.mesh[0])
-        if not (np.isfinite(sampling_time) and sampling_time > 0):
-            raise ValueError(f"`sampling_time` must be > 0 [s], got {sampling_time!r}")
-        check_within_horizon(sampling_time, horizon, ocp.statement.tf_guess)
-        self.sampling_time = float(sampling_time)
+        self.sampling_time = sampling_time_of(sampling_time, ocp, transcription)
         self._ocp_version = ocp.statement.version  # the statement the NLP was built from
         maps = nlp.maps
         self._x0_cols = maps.x_idx[0]
@@ -392,15 +385,10 @@ class MPC:
                         self.real_time, self.budget_tol, self.max_iter)
         preset, choice = self.nlp.preset, self.solver_choice
         if not verdict.ok and self._fallback is not None:  # "auto": solved again, same start
-            failed = error or f"{preset.name}: {verdict.status}"
-            res, stats, error, more = self._fallback.solve(inputs)
+            res, stats, error, more, verdict, choice = self._fallback.retry(
+                inputs, bounds, preset.name, verdict, error, self.budget_tol, self.max_iter)
             solve_time += more
-            preset, choice = self._fallback.solver, self._fallback.why(preset.name,
-                                                                        verdict.status)
-            verdict = judge(preset, res, stats, error, bounds, True, False, self.budget_tol,
-                            self.max_iter)
-            if not verdict.ok:
-                error = f"{failed}; {error or f'{preset.name}: {verdict.status}'}"
+            preset = self._fallback.solver
         status, finite, worst = verdict.status, verdict.finite, verdict.worst
         budget, ok = verdict.limited, verdict.ok
         if budget:
@@ -419,13 +407,9 @@ class MPC:
             message = error or f"{preset.name}: {status}"
             if self.on_failure == "raise":
                 raise SolveError(f"MPC re-plan at t = {t:g} failed: {message}")
-            if self.on_failure == "shift" and shifted is not None:
-                u, applied = shifted[self._u0_cols].copy(), "shifted plan"
-            elif res is not None and finite:
-                u, applied = res["x"][self._u0_cols].copy(), "iterate"
-            else:
-                u, applied = w0[self._u0_cols].copy(), "initial guess"
-            self.failures.append(MPCFailure(t, status, message, applied))
+            u, failure = failed_replan(t, status, message, self.on_failure, shifted, res,
+                                       finite, w0, self._u0_cols)
+            self.failures.append(failure)
         u = np.clip(u, *self.ocp.statement.control_bounds)
         self._held, self._t_replan = u, t
         self._pending = (res, stats, error, w0, bounds, pv, solve_time, preset.name, choice)

@@ -227,3 +227,19 @@ class ReplanFallback:
         """The step's ``solver_choice`` after `failed` ended with `status`."""
         return f"{self.reason}; {failed} failed (status {status}); fell back to " \
                f"{self.solver.name}"
+
+    def retry(self, inputs: Mapping[str, np.ndarray], bounds: tuple, failed: str,
+              verdict: Verdict, error: str | None, budget_tol: float,
+              max_iter: int | None) -> tuple[dict | None, dict, str | None, float, Verdict, str]:
+        """A re-plan that `failed` (a solver's name) ended with `verdict` (and `error`),
+        solved again by the fallback from the same start: ``(outputs, stats, error,
+        seconds, its verdict, the step's solver_choice)``. When the fallback fails too, the
+        error names both solvers.
+        """
+        first = error or f"{failed}: {verdict.status}"
+        res, stats, error, seconds = self.solve(inputs)
+        again = judge(self.solver, res, stats, error, bounds, True, False, budget_tol,
+                      max_iter)
+        if not again.ok:
+            error = f"{first}; {error or f'{self.solver.name}: {again.status}'}"
+        return res, stats, error, seconds, again, self.why(failed, verdict.status)

@@ -2,8 +2,9 @@
 
 The warm-start instance of a re-plan (`warm_solver`: warm-start settings, the iteration and
 time budgets), the bounds with the measured state (`MeasuredBounds`), the checks of a
-re-plan's result (`finite_result`, `worst_violation`), what a failed re-plan records
-(`MPCFailure`), and the choices MPC takes.
+re-plan's result (`finite_result`, `worst_violation`), what a failed re-plan applies and
+records (`failed_replan`, `MPCFailure`), the sampling time (`sampling_time_of`), and the
+choices MPC takes.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from ..ocp.transcriptions.globals import fill_start
 from .rti import CONVEXIFY, RealTimeIteration
 
 __all__ = ["MPCFailure", "ON_FAILURE", "WARM_STARTS", "MeasuredBounds", "warm_solver",
-           "check_choices", "check_time_parameter",
+           "failed_replan", "sampling_time_of", "check_choices", "check_time_parameter",
            "active_only", "finite_result", "worst_violation", "check_arguments",
            "REAL_TIME_QPSOL", "real_time_options", "warm_caller", "cold_start"]
 
@@ -64,6 +65,23 @@ class MPCFailure:
     status: str
     message: str
     applied: str
+
+
+def failed_replan(t: float, status: str, message: str, on_failure: str, shifted: Any,
+                  res: dict | None, finite: bool, w0: NDArray[np.float64],
+                  u0_cols: NDArray[np.int64]) -> tuple[NDArray[np.float64], MPCFailure]:
+    """The control a failed re-plan applies and its `MPCFailure`: with
+    ``on_failure="shift"`` the `shifted` last plan's (where there is one), else the
+    solver's finite iterate `res`, else the start point `w0`; `u0_cols` are the first
+    control's variables.
+    """
+    if on_failure == "shift" and shifted is not None:
+        u, applied = shifted[u0_cols].copy(), "shifted plan"
+    elif res is not None and finite:
+        u, applied = res["x"][u0_cols].copy(), "iterate"
+    else:
+        u, applied = w0[u0_cols].copy(), "initial guess"
+    return u, MPCFailure(t, status, message, applied)
 
 
 def check_arguments(ocp: Any, sampling_time: Any, max_iter: Any, max_time: Any,
@@ -127,6 +145,26 @@ def check_time_parameter(ocp: Any, time_parameter: str | None) -> None:
                           f"the OCP (declared: {sorted(ocp.parameters)})")
     if ocp.parameters[time_parameter].size != 1:
         raise DimensionError(f"`time_parameter` {time_parameter!r} must be a scalar")
+
+
+def sampling_time_of(sampling_time: float | None, ocp: Any, transcription: Any) -> float:
+    """An `MPC`'s sampling time [s]: `sampling_time` checked (finite, > 0, within the
+    horizon: `check_within_horizon`), or by default the first interval of a fixed horizon.
+
+    Raises
+    ------
+    ValueError
+        No `sampling_time` for a free horizon, or one out of range.
+    """
+    horizon, tf = ocp.horizon, ocp.statement.tf_guess
+    if sampling_time is None:
+        if horizon.free:
+            raise ValueError("`sampling_time` is required with a free horizon")
+        sampling_time = tf * float(transcription.mesh[0])
+    if not (np.isfinite(sampling_time) and sampling_time > 0):
+        raise ValueError(f"`sampling_time` must be > 0 [s], got {sampling_time!r}")
+    check_within_horizon(sampling_time, horizon, tf)
+    return float(sampling_time)
 
 
 def check_within_horizon(sampling_time: float, horizon: Any, tf: float | None = None) -> None:
